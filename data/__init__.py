@@ -1,0 +1,1 @@
+"""Datasets shipped with twitchfit (installed as the package ``twitchfit.data``)."""

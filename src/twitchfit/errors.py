@@ -1,0 +1,53 @@
+"""The project's exceptions.
+
+Every error a user can cause carries what they need to act on it: the file (where there is one), the
+field or argument, and the offending value. The CLI turns these into one line and exit status 2.
+"""
+from __future__ import annotations
+
+
+class TwitchfitError(Exception):
+    """Base class of all errors raised deliberately by twitchfit.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong and, where useful, what is allowed.
+    file : str, optional
+        The file the problem was found in.
+    field : str, optional
+        The key, column or argument at fault.
+    value : object, optional
+        The offending value, shown with ``repr``.
+    """
+
+    def __init__(self, message: str, *, file: str | None = None, field: str | None = None,
+                 value: object = None):
+        self.message = message
+        self.file = None if file is None else str(file)
+        self.field = field
+        self.value = value
+        super().__init__(self.one_line())
+
+    def one_line(self) -> str:
+        """Return the error as a single human-readable line."""
+        where = []
+        if self.file is not None:
+            where.append(self.file)
+        if self.field is not None:
+            where.append(self.field)
+        prefix = ": ".join(where)
+        text = self.message if not prefix else f"{prefix}: {self.message}"
+        return text.replace("\n", " ")
+
+
+class ParameterError(TwitchfitError, ValueError):
+    """A model parameter (rate, amplitude) is not a finite positive number."""
+
+
+class DataError(TwitchfitError, ValueError):
+    """A data file (literature table, trace) is missing, unreadable or malformed."""
+
+
+class SpecError(TwitchfitError, ValueError):
+    """A fit specification is invalid."""

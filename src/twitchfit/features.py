@@ -1,0 +1,207 @@
+"""Twitch features by root finding on the exact solution: t_c, t_half, f_peak and the impulse.
+
+The force ``F`` is the convolution of three exponential densities, hence log-concave and unimodal. So
+
+- the contraction time ``t_c`` is the single root of ``F'/F = k2_star C / F - k3`` (decreasing in t), and
+- the half-relaxation point ``t_c + t_half`` is the single root after the peak of
+  ``log F(t) - log(F_peak / 2)``, a concave decreasing function there.
+
+Both are solved with Newton's method on scale-free ratios of the exact solution (``k1_star P / C`` and
+``k2_star C / F``, which never overflow or underflow), kept inside a bracket with bisection as a fall-back,
+to full double precision. Nothing is read off a sampled grid. For the half-relaxation root, log-concavity
+gives a start on the left of the root (``t_c + ln 2 / k_slowest``), after which Newton's iterates on a
+concave function approach the root monotonically from the right.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from .errors import ParameterError
+from .model import _first_invalid, broadcast_flat, raise_invalid, scaled_dd2, scaled_dd3
+from .parameters import PARAMETER_NAMES
+
+_MAX_ITERATIONS = 100
+_RELATIVE_TOLERANCE = 4e-16
+#: Halley's method converges cubically: a relative step below this leaves an error far below 1e-16.
+_HALLEY_STOP = 1e-7
+_LN2 = math.log(2.0)
+
+
+@numba.njit(cache=True, inline="always")
+def _ratios(t, k1, k2, k3):
+    """Return ``(Q, R, log_shape)`` at ``t > 0``.
+
+    ``Q = k1_star P / C``, ``R = k2_star C / F`` (both 1/ms), and ``log_shape = log(F / (A t**2))`` plus
+    the slowest rate times t, where ``A = p0 k1_star k2_star``; all independent of k1_star, k2_star, p0.
+    """
+    slow12 = min(k1, k2)
+    slowest = min(slow12, k3)
+    m2 = scaled_dd2(k1, k2, t)
+    m3 = scaled_dd3(k1, k2, k3, t)
+    q = math.exp(-(k1 - slow12) * t) / (t * m2)
+    r = math.exp(-(slow12 - slowest) * t) * m2 / (t * m3)
+    return q, r, math.log(m3)
+
+
+@numba.njit(cache=True, inline="always")
+def _log_force_shape(t, k1, k2, k3):
+    """``log(F / A)`` at ``t > 0`` with ``A = p0 k1_star k2_star``."""
+    slowest = min(k1, k2, k3)
+    return 2.0 * math.log(t) - slowest * t + math.log(scaled_dd3(k1, k2, k3, t))
+
+
+@numba.njit(cache=True)
+def contraction_time_scalar(k1, k2, k3):
+    """Time to peak force, ms, for one set of rates (1/ms).
+
+    Halley's method on ``g(t) = log(k2_star C / (k3 F))`` (decreasing, single root at the peak), started at
+    the mode of the gamma density with the same mean and variance as the three-stage cascade (exact at
+    equal rates) and kept inside a bracket, with bisection where a step would leave it.
+    """
+    mean = 1.0 / k1 + 1.0 / k2 + 1.0 / k3
+    variance = 1.0 / (k1 * k1) + 1.0 / (k2 * k2) + 1.0 / (k3 * k3)
+    t = mean - variance / mean
+    lower = 0.0
+    upper = math.inf
+    for _ in range(_MAX_ITERATIONS):
+        q, r, _unused = _ratios(t, k1, k2, k3)
+        g = math.log(r / k3)
+        if g > 0.0:
+            lower = t
+        elif g < 0.0:
+            upper = t
+        else:
+            return t
+        slope = q - k2 - r + k3  # g'
+        curvature = q * (k2 - k1 - q) - r * slope  # g''
+        denominator = 2.0 * slope * slope - g * curvature
+        candidate = t - 2.0 * g * slope / denominator if denominator != 0.0 else math.nan
+        if not (lower < candidate < upper):
+            candidate = 0.5 * (lower + upper) if upper < math.inf else 2.0 * t
+        elif abs(candidate - t) <= _HALLEY_STOP * t:
+            return candidate
+        if upper - lower <= _RELATIVE_TOLERANCE * t:
+            return candidate
+        t = candidate
+    return t
+
+
+@numba.njit(cache=True)
+def half_relaxation_point_scalar(t_peak, k1, k2, k3):
+    """Time (ms after the stimulus) at which the force has fallen to half its peak.
+
+    Halley's method on ``h(t) = log F(t) - log(F_peak / 2)``, concave and decreasing after the peak, from
+    ``t_peak + ln 2 / k_slowest`` (left of the root by log-concavity), kept inside a bracket.
+    """
+    slowest = min(k1, k2, k3)
+    target = _log_force_shape(t_peak, k1, k2, k3) - _LN2
+    t = t_peak + _LN2 / slowest
+    lower = t_peak
+    upper = math.inf
+    for _ in range(_MAX_ITERATIONS):
+        q, r, log_m3 = _ratios(t, k1, k2, k3)
+        h = 2.0 * math.log(t) - slowest * t + log_m3 - target
+        if h > 0.0:
+            lower = t
+        elif h < 0.0:
+            upper = t
+        else:
+            return t
+        slope = r - k3  # h' = F'/F
+        curvature = r * (q - k2 - r + k3)  # h''
+        denominator = 2.0 * slope * slope - h * curvature
+        candidate = t - 2.0 * h * slope / denominator if denominator != 0.0 else math.nan
+        if not (lower < candidate < upper):
+            candidate = 0.5 * (lower + upper) if upper < math.inf else 2.0 * t - t_peak
+        elif abs(candidate - t) <= _HALLEY_STOP * t:
+            return candidate
+        if upper - lower <= _RELATIVE_TOLERANCE * t:
+            return candidate
+        t = candidate
+    return t
+
+
+@numba.njit(cache=True)
+def _features_kernel(k1, k1_star, k2, k2_star, k3, p0, t_c, t_half, f_peak, impulse):
+    column, index = _first_invalid(k1, k1_star, k2, k2_star, k3, p0)
+    if column >= 0:
+        return column, index
+    for i in range(k1.shape[0]):
+        peak = contraction_time_scalar(k1[i], k2[i], k3[i])
+        t_c[i] = peak
+        t_half[i] = half_relaxation_point_scalar(peak, k1[i], k2[i], k3[i]) - peak
+        amplitude = p0[i] * k1_star[i] * k2_star[i]
+        f_peak[i] = amplitude * math.exp(_log_force_shape(peak, k1[i], k2[i], k3[i]))
+        impulse[i] = amplitude / (k1[i] * k2[i] * k3[i])
+    return -1, -1
+
+
+@dataclass(frozen=True)
+class TwitchFeatures:
+    """Features of a model twitch; every field has the broadcast shape of the parameters.
+
+    Attributes
+    ----------
+    t_c : float or ndarray, ms
+        Contraction time: stimulus to peak force.
+    t_half : float or ndarray, ms
+        Half-relaxation time: peak to 50 % of peak force on the decay.
+    f_peak : float or ndarray, model force units
+        Peak force.
+    impulse : float or ndarray, model force units times ms
+        Force-time integral over the whole twitch, ``p0 k1_star k2_star / (k1 k2 k3)``.
+    """
+
+    t_c: np.ndarray
+    t_half: np.ndarray
+    f_peak: np.ndarray
+    impulse: np.ndarray
+
+    def summary(self) -> dict:
+        """Plain-JSON form: floats, or nested lists for arrays."""
+        return {name: np.asarray(getattr(self, name)).tolist()
+                for name in ("t_c", "t_half", "f_peak", "impulse")}
+
+
+def twitch_features(k1, k1_star, k2, k2_star, k3, p0=1.0) -> TwitchFeatures:
+    """Contraction time, half-relaxation time, peak force and impulse of the model twitch.
+
+    Parameters
+    ----------
+    k1, k1_star, k2, k2_star, k3 : float or array_like, 1/ms
+        Rates of the model; arrays broadcast against each other.
+    p0 : float or array_like
+        Initial permeability.
+
+    Returns
+    -------
+    TwitchFeatures
+        Scalars (0-d) where all parameters are scalars, else arrays of the broadcast shape.
+
+    Raises
+    ------
+    ParameterError
+        If a parameter is not a finite positive number.
+    """
+    shape, flat = broadcast_flat(PARAMETER_NAMES, (k1, k1_star, k2, k2_star, k3, p0))
+    n = flat[0].shape[0]
+    out = [np.empty(n) for _ in range(4)]
+    column, index = _features_kernel(*flat, *out)
+    if column >= 0:
+        raise_invalid(flat, column, index)
+    if shape == ():
+        return TwitchFeatures(*(float(a[0]) for a in out))
+    return TwitchFeatures(*(a.reshape(shape) for a in out))
+
+
+def force_shape_factor(k1, k2, k3):
+    """Return ``F_peak / (p0 k1_star k2_star)`` for rates in 1/ms (a convenience for normalising)."""
+    features = twitch_features(k1, 1.0, k2, 1.0, k3, 1.0)
+    return features.f_peak
+
+
+__all__ = ["TwitchFeatures", "twitch_features", "force_shape_factor", "ParameterError"]

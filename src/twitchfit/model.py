@@ -1,0 +1,310 @@
+"""The closed-form solution of the biomimetic twitch model.
+
+The model (Neidhard-Doll et al. 2004, eqs. 27, 30-32), time in ms and rates in 1/ms::
+
+    P' = -k1 P,                 P(0) = p0      (SR calcium permeability)
+    C' = k1_star P - k2 C,      C(0) = 0       (free calcium)
+    F' = k2_star C - k3 F,      F(0) = 0       (force)
+
+is solved exactly with divided differences of the exponential function, evaluated at the points
+``x_i = -k_i t``::
+
+    P(t) = p0 exp(-k1 t)
+    C(t) = p0 k1_star t e[x1, x2]
+    F(t) = p0 k1_star k2_star t**2 e[x1, x2, x3]
+
+Written as a sum of exponentials over products of rate differences, the same solution divides by zero
+where two rates are equal and loses all its digits where they nearly are. Here ``e[x1, x2]`` is
+``exp(max) * phi1(difference)`` with ``phi1(z) = expm1(z) / z``, and ``e[x1, x2, x3]`` is either the
+divided-difference recurrence (when the points spread by at least one unit, where it loses at most a few
+ulps) or a Taylor series about the points' mean in complete homogeneous symmetric polynomials (McCurdy,
+Ng & Parlett, Math. Comp. 43, 1984), which is exact at coinciding rates. The relative error of P, C and F is
+a few 1e-16 times ``max(1, k t)``.
+
+The scalar kernels are compiled with numba: a batch of 32 parameter sets (an emcee ensemble) is evaluated in
+microseconds, which NumPy's per-call overhead cannot reach. This module holds only mathematics: no fitting,
+no I/O, no plotting.
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import pandas as pd
+
+from .errors import ParameterError
+from .parameters import PARAMETER_NAMES
+
+#: Spread of the points below which e[x1, x2, x3] is summed as a Taylor series.
+_SERIES_SPREAD = 1.0
+#: Terms of that series: with points within 2/3 of their mean the truncation error is below 1e-16.
+_SERIES_TERMS = 17
+
+
+@numba.njit(cache=True, inline="always")
+def phi1(z):
+    """``(exp(z) - 1) / z`` for ``z <= 0``, with its limit 1 at ``z = 0``."""
+    if z == 0.0:
+        return 1.0
+    return math.expm1(z) / z
+
+
+@numba.njit(cache=True, inline="always")
+def _sort3_descending(a, b, c):
+    """Return ``a, b, c`` sorted so that the first is the largest (exact: no arithmetic)."""
+    if a < b:
+        a, b = b, a
+    if b < c:
+        b, c = c, b
+    if a < b:
+        a, b = b, a
+    return a, b, c
+
+
+@numba.njit(cache=True)
+def scaled_dd2(ka, kb, t):
+    """Scaled divided difference ``e[-ka t, -kb t] * exp(min(ka, kb) t)``.
+
+    Parameters
+    ----------
+    ka, kb : float
+        Rates, 1/ms, positive.
+    t : float
+        Time, ms, non-negative.
+    """
+    return phi1(-abs(ka - kb) * t)
+
+
+@numba.njit(cache=True)
+def scaled_dd3(ka, kb, kc, t):
+    """Scaled divided difference ``e[-ka t, -kb t, -kc t] * exp(min(ka, kb, kc) t)``.
+
+    Parameters
+    ----------
+    ka, kb, kc : float
+        Rates, 1/ms, positive, in any order.
+    t : float
+        Time, ms, non-negative.
+    """
+    fast, middle, slow = _sort3_descending(ka, kb, kc)
+    spread = (fast - slow) * t
+    if spread >= _SERIES_SPREAD:
+        # x1 = -fast t <= x2 = -middle t <= x3 = -slow t; everything scaled by exp(x3).
+        upper = phi1(-(middle - slow) * t)
+        lower = math.exp(-(middle - slow) * t) * phi1(-(fast - middle) * t)
+        return (upper - lower) / spread
+    mean_rate = (fast + middle + slow) / 3.0
+    y1 = -(fast - mean_rate) * t
+    y2 = -(middle - mean_rate) * t
+    y3 = -(slow - mean_rate) * t
+    power = 1.0  # y1**n
+    h2 = 1.0  # complete homogeneous polynomial of degree n in (y1, y2)
+    h3 = 1.0  # ... in (y1, y2, y3)
+    factorial = 2.0
+    total = 0.5
+    for n in range(1, _SERIES_TERMS):
+        power *= y1
+        h2 = h2 * y2 + power
+        h3 = h3 * y3 + h2
+        factorial *= n + 2
+        total += h3 / factorial
+    return math.exp(-(mean_rate - slow) * t) * total
+
+
+@numba.njit(cache=True)
+def state_at(t, k1, k1_star, k2, k2_star, k3, p0):
+    """Return ``(P, C, F)`` at one time ``t`` (ms); zero force and calcium before the stimulus."""
+    if t < 0.0:
+        return 0.0, 0.0, 0.0
+    permeability = p0 * math.exp(-k1 * t)
+    calcium = p0 * k1_star * t * math.exp(-min(k1, k2) * t) * scaled_dd2(k1, k2, t)
+    slowest = min(k1, k2, k3)
+    force = p0 * k1_star * k2_star * t * t * math.exp(-slowest * t) * scaled_dd3(k1, k2, k3, t)
+    return permeability, calcium, force
+
+
+@numba.njit(cache=True)
+def _states_kernel(t, k1, k1_star, k2, k2_star, k3, p0, permeability, calcium, force):
+    for i in range(t.shape[0]):
+        permeability[i], calcium[i], force[i] = state_at(
+            t[i], k1[i], k1_star[i], k2[i], k2_star[i], k3[i], p0[i])
+
+
+@numba.njit(cache=True)
+def _force_kernel(t, k1, k1_star, k2, k2_star, k3, p0, force):
+    for i in range(t.shape[0]):
+        force[i] = state_at(t[i], k1[i], k1_star[i], k2[i], k2_star[i], k3[i], p0[i])[2]
+
+
+@numba.njit(cache=True)
+def _first_invalid(k1, k1_star, k2, k2_star, k3, p0):
+    """Index ``(parameter, element)`` of the first value that is not finite and positive, or (-1, -1)."""
+    columns = (k1, k1_star, k2, k2_star, k3, p0)
+    for j in range(6):
+        column = columns[j]
+        for i in range(column.shape[0]):
+            value = column[i]
+            if not (value > 0.0 and value < math.inf):
+                return j, i
+    return -1, -1
+
+
+def _as_float_array(name, value):
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ParameterError(f"must be a number, got {value!r}", field=name, value=value) from None
+
+
+def broadcast_flat(names, values):
+    """Convert to float64, broadcast and flatten; return the broadcast shape and the flat arrays.
+
+    Raises
+    ------
+    ParameterError
+        If a value is not a number or the shapes do not broadcast.
+    """
+    arrays = [_as_float_array(name, value) for name, value in zip(names, values)]
+    try:
+        shape = np.broadcast(*arrays).shape
+    except ValueError:
+        raise ParameterError("shapes do not broadcast: "
+                             + ", ".join(f"{n} {a.shape}" for n, a in zip(names, arrays)),
+                             field="shape", value=None) from None
+    flat = []
+    for array in arrays:
+        if array.shape == shape:
+            flat.append(np.ascontiguousarray(array).ravel())
+        elif array.ndim == 0:
+            flat.append(np.full(shape, array).ravel())
+        else:
+            flat.append(np.broadcast_to(array, shape).ravel())
+    return shape, flat
+
+
+def raise_invalid(flat_parameters, column, index):
+    """Raise the :class:`ParameterError` for the value a kernel's check found invalid."""
+    bad = float(flat_parameters[column][index])
+    raise ParameterError(f"must be a finite positive number, got {bad!r}",
+                         field=PARAMETER_NAMES[column], value=bad)
+
+
+def _broadcast_flat(t, k1, k1_star, k2, k2_star, k3, p0):
+    """Check, broadcast and flatten time and parameters (see :func:`broadcast_flat`).
+
+    Raises
+    ------
+    ParameterError
+        If a parameter is not a finite positive number, or a time is not finite.
+    """
+    shape, flat = broadcast_flat(("t",) + PARAMETER_NAMES, (t, k1, k1_star, k2, k2_star, k3, p0))
+    column, index = _first_invalid(*flat[1:])
+    if column >= 0:
+        raise_invalid(flat[1:], column, index)
+    if not np.isfinite(flat[0]).all():
+        bad = float(flat[0][~np.isfinite(flat[0])][0])
+        raise ParameterError(f"times must be finite numbers, got {bad!r}", field="t", value=bad)
+    return shape, flat
+
+
+def validate_parameters(**parameters) -> dict[str, np.ndarray]:
+    """Check model parameters and return them as float arrays.
+
+    Parameters
+    ----------
+    **parameters : float or array_like
+        Any of ``k1, k1_star, k2, k2_star, k3, p0``; each must be finite and positive.
+
+    Returns
+    -------
+    dict of str to ndarray
+        The same parameters as float64 arrays (not broadcast).
+
+    Raises
+    ------
+    ParameterError
+        If a name is unknown, or a value is not a number, not finite, or not positive.
+    """
+    arrays = {}
+    for name, value in parameters.items():
+        if name not in PARAMETER_NAMES:
+            raise ParameterError(f"unknown model parameter (expected one of {', '.join(PARAMETER_NAMES)})",
+                                 field=name, value=value)
+        array = _as_float_array(name, value)
+        bad = ~(np.isfinite(array) & (array > 0.0))
+        if bad.any():
+            first = float(array[bad].flat[0]) if array.ndim else float(array)
+            raise ParameterError(f"must be a finite positive number, got {first!r}", field=name,
+                                 value=first)
+        arrays[name] = array
+    return arrays
+
+
+def states(t, k1, k1_star, k2, k2_star, k3, p0=1.0):
+    """Permeability, calcium and force at times ``t`` from the exact solution.
+
+    Parameters
+    ----------
+    t : array_like, ms
+        Times after the stimulus; before it (``t < 0``) all three states are zero.
+    k1, k1_star, k2, k2_star, k3 : float or array_like, 1/ms
+        Rates (see :class:`twitchfit.parameters.ModelParameters`); broadcast against ``t``.
+    p0 : float or array_like
+        Initial permeability.
+
+    Returns
+    -------
+    P, C, F : ndarray
+        Arrays of the broadcast shape.
+    """
+    shape, flat = _broadcast_flat(t, k1, k1_star, k2, k2_star, k3, p0)
+    out = [np.empty(flat[0].shape[0]) for _ in range(3)]
+    _states_kernel(*flat, *out)
+    return tuple(array.reshape(shape) for array in out)
+
+
+def force(t, k1, k1_star, k2, k2_star, k3, p0=1.0):
+    """Force ``F(t)`` from the exact solution (model units); zero before the stimulus.
+
+    Parameters are those of :func:`states`; returns an ndarray of the broadcast shape.
+    """
+    shape, flat = _broadcast_flat(t, k1, k1_star, k2, k2_star, k3, p0)
+    out = np.empty(flat[0].shape[0])
+    _force_kernel(*flat, out)
+    return out.reshape(shape)
+
+
+def simulate(t, k1, k1_star, k2, k2_star, k3, p0=1.0) -> pd.DataFrame:
+    """Simulate one twitch at the times ``t``.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,), ms
+        Times after the stimulus.
+    k1, k1_star, k2, k2_star, k3 : float, 1/ms
+        Rates of the model.
+    p0 : float
+        Initial permeability.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``t`` (ms), ``P``, ``C``, ``F``, one row per time.
+    """
+    time = np.atleast_1d(np.asarray(t, dtype=np.float64))
+    if time.ndim != 1:
+        raise ParameterError("times must be one-dimensional", field="t", value=time.shape)
+    for name, value in {"k1": k1, "k1_star": k1_star, "k2": k2, "k2_star": k2_star, "k3": k3,
+                        "p0": p0}.items():
+        if np.ndim(value) != 0:
+            raise ParameterError("simulate takes one parameter set (scalars)", field=name, value=value)
+    permeability, calcium, force_values = states(time, k1, k1_star, k2, k2_star, k3, p0)
+    return pd.DataFrame({"t": time, "P": permeability, "C": calcium, "F": force_values})
+
+
+def impulse(k1, k1_star, k2, k2_star, k3, p0=1.0):
+    """Force-time integral of the twitch, ``p0 k1_star k2_star / (k1 k2 k3)`` (model units times ms)."""
+    params = validate_parameters(k1=k1, k1_star=k1_star, k2=k2, k2_star=k2_star, k3=k3, p0=p0)
+    return (params["p0"] * params["k1_star"] * params["k2_star"]
+            / (params["k1"] * params["k2"] * params["k3"]))
