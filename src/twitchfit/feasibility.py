@@ -32,7 +32,7 @@ from .errors import ParameterError
 def _equal_rate_half_point() -> float:
     """Root ``tau_h > 2`` of ``2 log(tau/2) - (tau - 2) + log 2 = 0`` (peak of t**2 exp(-t) at 2)."""
     return brentq(lambda tau: 2.0 * math.log(tau / 2.0) - (tau - 2.0) + math.log(2.0), 2.0 + 1e-9,
-                  20.0, xtol=1e-15, rtol=4.5e-16)
+                  20.0, xtol=1e-15, rtol=1e-15)
 
 
 #: Smallest ``t_half / t_c`` the linear cascade can produce (all three rates equal), about 1.0780.
