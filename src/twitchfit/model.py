@@ -308,3 +308,42 @@ def impulse(k1, k1_star, k2, k2_star, k3, p0=1.0):
     params = validate_parameters(k1=k1, k1_star=k1_star, k2=k2, k2_star=k2_star, k3=k3, p0=p0)
     return (params["p0"] * params["k1_star"] * params["k2_star"]
             / (params["k1"] * params["k2"] * params["k3"]))
+
+
+@numba.njit(cache=True)
+def _shape_matrix_kernel(time, k1, k2, k3, onset, calcium, out):
+    for m in range(k1.shape[0]):
+        for i in range(time.shape[0]):
+            s = time[i] - onset[m]
+            if s <= 0.0:
+                out[m, i] = 0.0
+            elif calcium:
+                out[m, i] = s * math.exp(-min(k1[m], k2[m]) * s) * scaled_dd2(k1[m], k2[m], s)
+            else:
+                slowest = min(k1[m], k2[m], k3[m])
+                out[m, i] = s * s * math.exp(-slowest * s) * scaled_dd3(k1[m], k2[m], k3[m], s)
+
+
+def shape_matrix(time, k1, k2, k3, onset, signal="force"):
+    """Unit-amplitude force (or calcium) shape for many parameter sets at many times.
+
+    Parameters
+    ----------
+    time : ndarray, shape (n,), ms
+        Times after the stimulus.
+    k1, k2, k3 : ndarray, shape (m,), 1/ms
+        Rates, already checked to be finite and positive.
+    onset : ndarray, shape (m,), ms
+        Latency between stimulus and the start of the cascade; the shape is zero before it.
+    signal : {"force", "calcium"}
+        ``F / (p0 k1_star k2_star)`` or ``C / (p0 k1_star)``.
+
+    Returns
+    -------
+    ndarray, shape (m, n)
+    """
+    time = np.ascontiguousarray(time, dtype=np.float64)
+    arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (k1, k2, k3, onset)]
+    out = np.empty((arrays[0].shape[0], time.shape[0]))
+    _shape_matrix_kernel(time, *arrays, signal == "calcium", out)
+    return out

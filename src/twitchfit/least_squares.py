@@ -1,0 +1,308 @@
+"""Stage 1: weighted least squares with lmfit, seeded multi-start, and identifiability at the optimum.
+
+The fit minimises the weighted residuals of the targets only (no prior), in the fitting coordinates of
+:mod:`twitchfit.objective` (log for positive parameters). Starts: the spec's values, then ``n_starts - 1``
+points drawn from the priors with the spec's seed. Among starts that reach the same chi-square (within
+1e-9 relative), the one with the highest prior density is kept: where the data leave a direction
+undetermined, that puts the optimum where the prior says the answer is.
+
+Identifiability: the singular values ``s`` of the weighted Jacobian ``d residuals / d u`` at the optimum.
+A direction with ``1/s > 1`` is one the data constrain to worse than a factor e (one unit of log): it is
+reported as not determined by the data, with its weights on the parameters. Where there are fewer
+residuals than varied parameters, the missing singular values are zero.
+"""
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import lmfit
+import numpy as np
+
+from .objective import Problem
+
+#: 1/s above this (in log units) means the data do not determine a direction.
+UNDETERMINED_SD = 1.0
+#: Starts whose chi-square differ by less than this (absolute + relative) count as equally good.
+_TIE = 1e-9
+_TIE_ABSOLUTE = 1e-6
+
+
+@dataclass(frozen=True)
+class LeastSquaresResult:
+    """The least-squares optimum and its statistics.
+
+    Attributes
+    ----------
+    names : tuple of str
+        Varied parameters.
+    values : ndarray, shape (ndim,)
+        Best-fit natural values.
+    stderr : ndarray, shape (ndim,)
+        Standard errors in natural units from the covariance (delta method from the fitting coordinate);
+        NaN where lmfit could not estimate them (a singular or ill-conditioned Jacobian).
+    coordinates : ndarray, shape (ndim,)
+        Best fit in fitting coordinates.
+    correlations : ndarray, shape (ndim, ndim)
+        Correlations of the fitting coordinates (NaN if not estimated).
+    chisqr, redchi, aic, bic : float
+        From lmfit; ``redchi`` is NaN where there are no degrees of freedom.
+    n_data, n_varied : int
+    n_starts : int
+    start_chisqr : tuple of float
+        Chi-square reached from each start.
+    success : bool
+    message : str
+    method : str
+    residuals : ndarray
+        Weighted residuals at the optimum.
+    identifiability : dict
+        Plain-JSON analysis of the weighted Jacobian (see module docstring).
+    """
+
+    names: tuple
+    values: np.ndarray
+    stderr: np.ndarray
+    coordinates: np.ndarray
+    correlations: np.ndarray
+    chisqr: float
+    redchi: float
+    aic: float
+    bic: float
+    n_data: int
+    n_varied: int
+    n_starts: int
+    start_chisqr: tuple
+    success: bool
+    message: str
+    method: str
+    residuals: np.ndarray
+    identifiability: dict
+
+    def summary(self) -> dict:
+        """Plain-JSON form (NaN as None)."""
+        return {
+            "parameters": {name: {"value": _plain(v), "stderr": _plain(s)}
+                           for name, v, s in zip(self.names, self.values, self.stderr)},
+            "correlations": {a: {b: _plain(self.correlations[i, j]) for j, b in enumerate(self.names)}
+                             for i, a in enumerate(self.names)},
+            "chisqr": _plain(self.chisqr), "redchi": _plain(self.redchi), "aic": _plain(self.aic),
+            "bic": _plain(self.bic), "n_data": self.n_data, "n_varied": self.n_varied,
+            "n_starts": self.n_starts, "start_chisqr": [_plain(c) for c in self.start_chisqr],
+            "success": self.success, "message": self.message, "method": self.method,
+        }
+
+
+def _plain(value):
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _lmfit_parameters(problem: Problem, start) -> lmfit.Parameters:
+    params = lmfit.Parameters()
+    for j, p in enumerate(problem.varied):
+        lower, upper = p.coordinate_bounds
+        value = float(np.clip(start[j], lower, upper))
+        params.add(f"u{j}", value=value, min=lower, max=upper)
+    return params
+
+
+def _coordinates(params: lmfit.Parameters, n: int) -> np.ndarray:
+    return np.array([params[f"u{j}"].value for j in range(n)], dtype=float)
+
+
+def _start_points(problem: Problem, n_starts: int, seed) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    starts = [problem.initial_coordinates()]
+    attempts = 0
+    while len(starts) < n_starts and attempts < 1000 * n_starts:
+        attempts += 1
+        theta = np.empty(problem.ndim)
+        for j, p in enumerate(problem.varied):
+            if p.prior is not None:
+                theta[j] = float(p.prior.sample(rng))
+            else:
+                theta[j] = rng.uniform(p.lower, p.upper)
+        theta = _sort_ordered(problem, theta)
+        if problem.inside(theta[None, :])[0]:
+            starts.append(problem.to_coordinates(theta))
+    return np.array(starts)
+
+
+def _sort_ordered(problem: Problem, theta) -> np.ndarray:
+    """Rearrange the values of the ordered rates so that they satisfy the order constraint.
+
+    The force shape is invariant under permutations of (k1, k2, k3), and the calcium shape under
+    permutations of (k1, k2), so for targets that see only these shapes the rearranged point fits exactly
+    as well. Only used where that holds (see :func:`fit_least_squares`).
+    """
+    theta = np.array(theta, dtype=float)
+    names = problem.varied_names
+    positions = [names.index(name) for name in problem.order if name in names]
+    if len(positions) == len(problem.order) and len(positions) > 1:
+        theta[positions] = np.sort(theta[positions])[::-1]
+    return theta
+
+
+def _jacobian(problem: Problem, coordinates, noise_sd) -> np.ndarray:
+    """Central-difference Jacobian of the weighted residuals in fitting coordinates."""
+    n = problem.ndim
+    columns = []
+    for j in range(n):
+        step = 1e-6 * max(1.0, abs(coordinates[j]))
+        plus = coordinates.copy()
+        minus = coordinates.copy()
+        plus[j] += step
+        minus[j] -= step
+        r_plus = problem.residuals(problem.to_natural(plus), noise_sd)
+        r_minus = problem.residuals(problem.to_natural(minus), noise_sd)
+        columns.append((r_plus - r_minus) / (2.0 * step))
+    return np.stack(columns, axis=1)
+
+
+def identifiability(problem: Problem, coordinates, noise_sd=None) -> dict:
+    """Singular-value analysis of the weighted Jacobian at ``coordinates`` (plain JSON).
+
+    Returns
+    -------
+    dict
+        ``singular_values`` (descending, padded with zeros to ndim), ``condition_number``,
+        ``determined_sd`` (1/s, the log-unit spread each direction is determined to),
+        ``directions`` (each with its singular value, ``sd_log`` and parameter ``weights``),
+        ``undetermined`` (the directions with ``sd_log > 1``), ``rank`` and per-parameter
+        ``parameters[name] = {"determined_by_data": bool, "undetermined_weight": w}`` where ``w`` is the
+        squared length of the parameter's axis projected on the undetermined subspace (0 = fully
+        determined, 1 = fully undetermined).
+    """
+    names = problem.varied_names
+    jacobian = _jacobian(problem, np.asarray(coordinates, dtype=float), noise_sd)
+    _, singular, vt = np.linalg.svd(jacobian, full_matrices=True)
+    s = np.zeros(len(names))
+    s[: singular.size] = singular
+    with np.errstate(divide="ignore"):
+        sd_log = np.where(s > 0, 1.0 / s, np.inf)
+    directions = []
+    for i in range(len(names)):
+        weights = {name: float(w) for name, w in zip(names, vt[i])}
+        directions.append({"singular_value": float(s[i]),
+                           "sd_log": None if not math.isfinite(sd_log[i]) else float(sd_log[i]),
+                           "weights": weights})
+    undetermined_mask = sd_log > UNDETERMINED_SD
+    null_basis = vt[undetermined_mask]
+    per_parameter = {}
+    for j, name in enumerate(names):
+        weight = float(np.sum(null_basis[:, j] ** 2)) if null_basis.size else 0.0
+        per_parameter[name] = {"determined_by_data": weight < 0.5, "undetermined_weight": weight}
+    smax = float(s.max()) if s.size else 0.0
+    smin = float(s.min()) if s.size else 0.0
+    return {
+        "singular_values": [float(v) for v in s],
+        "condition_number": None if smin <= 0 else smax / smin,
+        "rank": int(np.sum(s > smax * 1e-10)) if smax > 0 else 0,
+        "n_data": int(jacobian.shape[0]),
+        "threshold_sd_log": UNDETERMINED_SD,
+        "directions": directions,
+        "undetermined": [d for d, bad in zip(directions, undetermined_mask) if bad],
+        "parameters": per_parameter,
+        "explanation": ("directions in log-parameter space the data determine to within sd_log = 1/s; "
+                        "sd_log > 1 (a factor e) means the data leave that direction to the prior"),
+    }
+
+
+def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts: int = 8,
+                      seed=1) -> LeastSquaresResult:
+    """Stage 1: the weighted least-squares fit of the targets.
+
+    Parameters
+    ----------
+    problem : Problem
+    method : str
+        An lmfit method name (``least_squares``, ``leastsq``, ``nelder``, ...).
+    n_starts : int
+        Number of starts: the spec's values, then seeded draws from the priors.
+    seed : int
+        Seed of the start draws.
+
+    Returns
+    -------
+    LeastSquaresResult
+    """
+    if problem.ndim == 0:
+        raise ValueError("nothing to fit: no parameter varies")
+    noise_sd = None
+    noise_index = problem.varied_names.index("noise_sd") if "noise_sd" in problem.varied_names else None
+    if noise_index is not None:
+        noise_sd = float(problem.varied[noise_index].value)
+
+    def residual(params):
+        coordinates = _coordinates(params, problem.ndim)
+        return problem.residuals(problem.to_natural(coordinates), noise_sd)
+
+    best = None
+    start_chisqr = []
+    for start in _start_points(problem, n_starts, seed):
+        try:
+            with warnings.catch_warnings(), np.errstate(invalid="ignore"):
+                # lmfit warns when the covariance of an undetermined direction is negative or singular;
+                # the identifiability analysis below reports that properly.
+                warnings.simplefilter("ignore", RuntimeWarning)
+                result = lmfit.minimize(residual, _lmfit_parameters(problem, start), method=method)
+        except (ValueError, FloatingPointError):
+            start_chisqr.append(math.nan)
+            continue
+        chisqr = float(np.sum(residual(result.params) ** 2))
+        start_chisqr.append(chisqr)
+        coordinates = _coordinates(result.params, problem.ndim)
+        prior = float(problem.log_prior(problem.to_natural(coordinates)[None, :])[0])
+        if best is None:
+            best = (chisqr, prior, result)
+            continue
+        tie = abs(chisqr - best[0]) <= _TIE_ABSOLUTE + _TIE * max(chisqr, best[0])
+        if (not tie and chisqr < best[0]) or (tie and prior > best[1]):
+            best = (chisqr, prior, result)
+    if best is None:
+        raise ValueError("no least-squares start succeeded")
+    result = best[2]
+    coordinates = _coordinates(result.params, problem.ndim)
+    # Rearrange the ordered rates (an exact symmetry of the targets) into the constraint's order.
+    theta = _sort_ordered(problem, problem.to_natural(coordinates))
+    coordinates = problem.to_coordinates(theta)
+    if noise_index is not None:
+        # Least squares keeps the noise fixed; its estimate is the rms residual of the traces.
+        trace_residuals = problem.residuals(theta, noise_sd)[-sum(t.signal.size for t in problem.traces):]
+        theta[noise_index] = noise_sd * float(np.sqrt(np.mean(trace_residuals ** 2)))
+        coordinates = problem.to_coordinates(theta)
+    residuals = problem.residuals(theta, noise_sd=theta[noise_index] if noise_index is not None else None)
+    n_data = residuals.size
+    stderr_u = np.array([result.params[f"u{j}"].stderr or math.nan for j in range(problem.ndim)])
+    stderr = np.array([abs(theta[j]) * stderr_u[j] if p.log_scale else stderr_u[j]
+                       for j, p in enumerate(problem.varied)])
+    correlations = np.full((problem.ndim, problem.ndim), math.nan)
+    if result.covar is not None and np.all(np.isfinite(result.covar)):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            d = np.sqrt(np.diag(result.covar))
+            correlations = result.covar / np.outer(d, d)
+    chisqr = float(np.sum(residuals ** 2))
+    nfree = n_data - problem.ndim
+    return LeastSquaresResult(
+        names=problem.varied_names,
+        values=theta,
+        stderr=stderr,
+        coordinates=coordinates,
+        correlations=correlations,
+        chisqr=chisqr,
+        redchi=chisqr / nfree if nfree > 0 else math.nan,
+        aic=float(n_data * math.log(max(chisqr, 1e-300) / n_data) + 2 * problem.ndim),
+        bic=float(n_data * math.log(max(chisqr, 1e-300) / n_data) + math.log(n_data) * problem.ndim),
+        n_data=n_data,
+        n_varied=problem.ndim,
+        n_starts=len(start_chisqr),
+        start_chisqr=tuple(start_chisqr),
+        success=bool(result.success),
+        message=str(result.message),
+        method=method,
+        residuals=residuals,
+        identifiability=identifiability(problem, coordinates,
+                                        theta[noise_index] if noise_index is not None else None),
+    )

@@ -1,0 +1,358 @@
+"""Residuals, log-likelihood and the vectorised log-posterior of one fit.
+
+A :class:`Problem` holds what a fit needs, already checked: the parameters (value, bounds, vary, prior),
+the targets (feature times with spreads; prepared traces), the order constraint and the mechanics
+constants. It evaluates everything for many parameter sets at once (an emcee ensemble), with the exact
+model.
+
+Coordinates. Positive parameters (rates, amplitude, scale, noise_sd, and any parameter whose lower bound is
+positive) are sampled and least-squares fitted in their logarithm, ``u = log(theta)``; the others (onset,
+baseline) as they are. Priors are stated on ``theta``; the log-posterior in ``u`` adds the log-Jacobian
+``sum(log theta)`` so that the prior is the one the spec states. Everything reported is in ``theta``.
+
+Model. The force is ``F(t) = amplitude * scale * shape(t - onset) + baseline`` with
+``amplitude = p0 k1_star k2_star`` (or the ``amplitude`` parameter where a spec names it) and
+``shape = F / (p0 k1_star k2_star)``; t_c is reported from the stimulus, i.e. including the onset latency.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import SpecError
+from .features import twitch_features
+from .mechanics import viscoelastic_constants_array
+from .model import shape_matrix
+from .parameters import PAPER_PARAMETERS, PARAMETER_NAMES
+
+#: Nuisance parameters a trace may need, with their default (fixed) values and units.
+NUISANCE_DEFAULTS = {"onset": 0.0, "baseline": 0.0, "scale": 1.0, "noise_sd": None}
+PARAMETER_UNITS = {"k1": "1/ms", "k1_star": "1/ms", "k2": "1/ms", "k2_star": "1/ms", "k3": "1/ms",
+                   "p0": "1", "amplitude": "model force units", "onset": "ms",
+                   "baseline": "signal units", "scale": "signal units per model unit",
+                   "noise_sd": "signal units"}
+RATE_NAMES = ("k1", "k2", "k3")
+DERIVED_UNITS = {"t_c": "ms", "t_half": "ms", "f_peak": "signal units", "impulse": "signal units x ms",
+                 "tau3": "ms", "tau2_star": "ms", "c1": "force ms/length", "c12": "force ms/length",
+                 "c2": "force ms/length"}
+_LOG_2PI = math.log(2.0 * math.pi)
+
+
+@dataclass(frozen=True)
+class ParameterDefinition:
+    """One parameter of a fit.
+
+    Attributes
+    ----------
+    name : str
+    value : float
+        Initial (and, where ``vary`` is false, fixed) value.
+    lower, upper : float
+        Bounds.
+    vary : bool
+    prior : object or None
+        A :class:`twitchfit.priors.Prior` (``log_pdf``, ``sample``, ``interval``, ``sd``...) for varied
+        parameters.
+    log_scale : bool
+        Whether the parameter is fitted and sampled in its logarithm.
+    """
+
+    name: str
+    value: float
+    lower: float
+    upper: float
+    vary: bool
+    prior: object = None
+    log_scale: bool = True
+
+    def to_coordinate(self, theta):
+        """Natural value(s) to fitting coordinate(s)."""
+        return np.log(theta) if self.log_scale else np.asarray(theta, dtype=float)
+
+    def to_natural(self, u):
+        """Fitting coordinate(s) to natural value(s)."""
+        return np.exp(u) if self.log_scale else np.asarray(u, dtype=float)
+
+    @property
+    def coordinate_bounds(self) -> tuple[float, float]:
+        """Bounds in the fitting coordinate."""
+        if self.log_scale:
+            return (math.log(self.lower) if self.lower > 0 else -math.inf,
+                    math.log(self.upper) if math.isfinite(self.upper) else math.inf)
+        return self.lower, self.upper
+
+
+@dataclass(frozen=True)
+class FeaturesData:
+    """A features target: times in ms with their spreads; optional peak force."""
+
+    t_c: float
+    t_c_sd: float
+    t_half: float
+    t_half_sd: float
+    f_peak: float | None = None
+    f_peak_sd: float | None = None
+    label: str = "features"
+
+    def values(self) -> np.ndarray:
+        """Observed values, in the order t_c, t_half[, f_peak]."""
+        out = [self.t_c, self.t_half] + ([self.f_peak] if self.f_peak is not None else [])
+        return np.asarray(out, dtype=float)
+
+    def spreads(self) -> np.ndarray:
+        """Spreads in the same order as :meth:`values`."""
+        out = [self.t_c_sd, self.t_half_sd] + ([self.f_peak_sd] if self.f_peak is not None else [])
+        return np.asarray(out, dtype=float)
+
+
+@dataclass(frozen=True)
+class TraceData:
+    """A prepared trace target: time in ms after the stimulus, baseline-subtracted signal."""
+
+    time_ms: np.ndarray
+    signal: np.ndarray
+    noise_sd: float | None
+    kind: str = "force"
+    label: str = "trace"
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Everything the objective needs for one fit (see the module docstring).
+
+    Attributes
+    ----------
+    parameters : tuple of ParameterDefinition
+        Every parameter that enters the model, varied or fixed.
+    features : tuple of FeaturesData
+    traces : tuple of TraceData
+    order : tuple of str
+        Rate names that must be non-increasing, e.g. ``("k1", "k2", "k3")`` for k1 >= k2 >= k3.
+    mechanics : dict or None
+        ``{"stiffness": k, "dforce_dcalcium": dF/dC}`` for the viscoelastic constants.
+    """
+
+    parameters: tuple
+    features: tuple = ()
+    traces: tuple = ()
+    order: tuple = ()
+    mechanics: dict | None = None
+    _index: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self):
+        names = [p.name for p in self.parameters]
+        if len(set(names)) != len(names):
+            raise SpecError("parameter declared twice", field="parameters", value=names)
+        uses_amplitude = "amplitude" in names
+        for name in ("k1_star", "k2_star", "p0"):
+            if uses_amplitude and any(p.name == name and p.vary for p in self.parameters):
+                raise SpecError("amplitude replaces p0 k1_star k2_star; do not also vary "
+                                f"{name} (the force cannot tell them apart)", field=f"parameters.{name}",
+                                value=True)
+        if self.traces and any(t.noise_sd is None for t in self.traces) and "noise_sd" not in names:
+            raise SpecError("a trace without noise_sd needs a noise_sd parameter", field="parameters",
+                            value=None)
+        varied = [p for p in self.parameters if p.vary]
+        fixed = {name: getattr(PAPER_PARAMETERS, name) for name in PARAMETER_NAMES}
+        fixed.update({name: value for name, value in NUISANCE_DEFAULTS.items() if value is not None})
+        fixed.update({p.name: p.value for p in self.parameters if not p.vary})
+        for p in varied:
+            fixed.pop(p.name, None)
+        priors = [(j, getattr(p.prior, "_log_pdf_array", p.prior.log_pdf))
+                  for j, p in enumerate(varied) if p.prior is not None]
+        self._index.update({
+            "column": {p.name: j for j, p in enumerate(varied)},
+            "fixed": fixed,
+            "lower": np.array([p.lower for p in varied], dtype=float),
+            "upper": np.array([p.upper for p in varied], dtype=float),
+            "log_mask": np.array([p.log_scale for p in varied], dtype=bool),
+            "initial": np.array([p.value for p in varied], dtype=float),
+            "priors": priors,
+            "amplitude_declared": uses_amplitude,
+        })
+
+    # -- parameter bookkeeping -------------------------------------------------------------------
+    @property
+    def varied(self) -> tuple:
+        """The varied parameters, in declaration order."""
+        return tuple(p for p in self.parameters if p.vary)
+
+    @property
+    def varied_names(self) -> tuple[str, ...]:
+        """Names of the varied parameters."""
+        return tuple(p.name for p in self.varied)
+
+    @property
+    def ndim(self) -> int:
+        """Number of varied parameters."""
+        return len(self._index["column"])
+
+    def initial_coordinates(self) -> np.ndarray:
+        """The spec's initial values of the varied parameters, in fitting coordinates."""
+        return self.to_coordinates(self._index["initial"])
+
+    def to_natural(self, u) -> np.ndarray:
+        """Fitting coordinates, shape (..., ndim), to natural values of the same shape."""
+        u = np.asarray(u, dtype=float)
+        mask = self._index["log_mask"]
+        return np.where(mask, np.exp(np.where(mask, u, 0.0)), u)
+
+    def to_coordinates(self, theta) -> np.ndarray:
+        """Natural values of the varied parameters, shape (..., ndim), to fitting coordinates."""
+        theta = np.asarray(theta, dtype=float)
+        mask = self._index["log_mask"]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(mask, np.log(np.where(mask, theta, 1.0)), theta)
+
+    def full_parameters(self, theta) -> dict:
+        """All model and nuisance parameters from natural values (m, ndim).
+
+        Varied parameters are arrays of shape (m,), fixed ones floats; ``amplitude`` is
+        ``p0 k1_star k2_star`` unless the spec declares it.
+        """
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        values = dict(self._index["fixed"])
+        for name, j in self._index["column"].items():
+            values[name] = theta[:, j]
+        if not self._index["amplitude_declared"]:
+            values["amplitude"] = values["p0"] * values["k1_star"] * values["k2_star"]
+        return values
+
+    # -- prior --------------------------------------------------------------------------------------
+    def inside(self, theta) -> np.ndarray:
+        """Boolean (m,): inside the bounds and satisfying the order constraint."""
+        theta = np.atleast_2d(theta)
+        ok = np.all((theta >= self._index["lower"]) & (theta <= self._index["upper"]), axis=1)
+        if self.order:
+            full = self.full_parameters(theta)
+            for faster, slower in zip(self.order[:-1], self.order[1:]):
+                ok &= full[faster] >= full[slower]
+        return ok
+
+    def log_prior(self, theta) -> np.ndarray:
+        """Log prior density of natural values (m, ndim); -inf outside bounds or constraints."""
+        theta = np.atleast_2d(theta)
+        inside = self.inside(theta)
+        safe = np.where(inside[:, None], theta, self._index["initial"])
+        total = np.zeros(theta.shape[0])
+        for j, log_pdf in self._index["priors"]:
+            total += log_pdf(safe[:, j])
+        return np.where(inside, total, -np.inf)
+
+    # -- model predictions -----------------------------------------------------------------------
+    def predicted_features(self, full) -> dict[str, np.ndarray]:
+        """t_c (from the stimulus, incl. onset), t_half, f_peak (signal units), impulse; arrays (m,)."""
+        shape = twitch_features(full["k1"], 1.0, full["k2"], 1.0, full["k3"], 1.0)
+        gain = full["amplitude"] * full["scale"]
+        return {"t_c": shape.t_c + full["onset"], "t_half": shape.t_half, "f_peak": shape.f_peak * gain,
+                "impulse": shape.impulse * gain}
+
+    def predicted_trace(self, full, trace: TraceData) -> np.ndarray:
+        """Model signal at the trace's times, shape (m, n)."""
+        m = _ensemble_size(full)
+        rates = [np.broadcast_to(full[name], (m,)) for name in ("k1", "k2", "k3", "onset")]
+        shape = shape_matrix(trace.time_ms, *rates, signal=trace.kind)
+        if trace.kind == "calcium":
+            gain = full["p0"] * full["k1_star"] * full["scale"]
+        else:
+            gain = full["amplitude"] * full["scale"]
+        gain = np.broadcast_to(gain, (m,))
+        baseline = np.broadcast_to(full["baseline"], (m,))
+        return gain[:, None] * shape + baseline[:, None]
+
+    def _trace_noise(self, full, trace: TraceData) -> np.ndarray:
+        m = _ensemble_size(full)
+        if trace.noise_sd is not None:
+            return np.full(m, trace.noise_sd)
+        return np.broadcast_to(full["noise_sd"], (m,))
+
+    # -- residuals and likelihood --------------------------------------------------------------------
+    def residuals(self, theta, noise_sd=None) -> np.ndarray:
+        """Weighted residuals ``(model - data) / spread`` for one parameter set (natural values, ndim).
+
+        ``noise_sd`` overrides the noise level of traces that fit it (least squares keeps it fixed).
+        """
+        full = self.full_parameters(np.asarray(theta, dtype=float)[None, :])
+        parts = []
+        if self.features:
+            predicted = self.predicted_features(full)
+            for target in self.features:
+                model = [predicted["t_c"][0], predicted["t_half"][0]]
+                if target.f_peak is not None:
+                    model.append(predicted["f_peak"][0])
+                parts.append((np.asarray(model) - target.values()) / target.spreads())
+        for trace in self.traces:
+            sigma = trace.noise_sd if trace.noise_sd is not None else (
+                noise_sd if noise_sd is not None else float(full["noise_sd"][0]))
+            parts.append((self.predicted_trace(full, trace)[0] - trace.signal) / sigma)
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def n_data(self) -> int:
+        """Number of residuals."""
+        return sum(len(t.values()) for t in self.features) + sum(t.signal.size for t in self.traces)
+
+    def log_likelihood(self, theta) -> np.ndarray:
+        """Gaussian log-likelihood of all targets for natural values (m, ndim); shape (m,)."""
+        theta = np.atleast_2d(theta)
+        full = self.full_parameters(theta)
+        total = np.zeros(theta.shape[0])
+        if self.features:
+            predicted = self.predicted_features(full)
+            for target in self.features:
+                columns = [predicted["t_c"], predicted["t_half"]]
+                if target.f_peak is not None:
+                    columns.append(predicted["f_peak"])
+                model = np.stack(columns, axis=1)
+                spreads = target.spreads()
+                z = (model - target.values()) / spreads
+                total += -0.5 * np.sum(z * z, axis=1) - np.sum(np.log(spreads)) - 0.5 * len(spreads) * _LOG_2PI
+        for trace in self.traces:
+            sigma = self._trace_noise(full, trace)
+            z = (self.predicted_trace(full, trace) - trace.signal) / sigma[:, None]
+            n = trace.signal.size
+            total += -0.5 * np.sum(z * z, axis=1) - n * np.log(sigma) - 0.5 * n * _LOG_2PI
+        return total
+
+    def log_posterior(self, u) -> np.ndarray:
+        """Log posterior in fitting coordinates ``u`` (m, ndim), for emcee with ``vectorize=True``.
+
+        Includes the log-Jacobian of the log transform, so the prior is the one stated on the natural
+        values. Returns -inf outside bounds and constraints without evaluating the model there.
+        """
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        theta = self.to_natural(u)
+        out = self.log_prior(theta)
+        jacobian = np.sum(u[:, self._index["log_mask"]], axis=1)
+        good = np.isfinite(out)
+        if good.any():
+            out[good] += jacobian[good] + self.log_likelihood(theta[good])
+        out[~np.isfinite(out)] = -np.inf
+        return out
+
+    # -- derived quantities ----------------------------------------------------------------------
+    def derived(self, theta) -> dict[str, np.ndarray]:
+        """Derived quantities per parameter set (natural values, (m, ndim)): features and mechanics."""
+        full = self.full_parameters(theta)
+        out = self.predicted_features(full)
+        if self.mechanics:
+            out.update(viscoelastic_constants_array(full["k2_star"], full["k3"],
+                                                    self.mechanics["stiffness"],
+                                                    self.mechanics["dforce_dcalcium"]))
+        return out
+
+
+def _ensemble_size(full) -> int:
+    """Number of parameter sets in a ``full_parameters`` dict (the length of its array entries)."""
+    for value in full.values():
+        if np.ndim(value):
+            return int(np.shape(value)[0])
+    return 1
+
+
+def default_log_scale(name: str, lower: float) -> bool:
+    """Whether a parameter is fitted in its logarithm: positive-only quantities are."""
+    if name in ("onset", "baseline"):
+        return False
+    return lower > 0.0 or name in PARAMETER_NAMES or name in ("amplitude", "scale", "noise_sd")

@@ -1,0 +1,354 @@
+"""One fit from spec to result: build the problem, check reachability, least squares, posterior.
+
+:func:`build_problem` turns a checked :class:`~twitchfit.spec.FitSpec` into an
+:class:`~twitchfit.objective.Problem` (reading and preprocessing traces, recording provenance);
+:func:`run_fit` runs both stages and returns a :class:`~twitchfit.results.FitResult`. Writing the result
+folder is :func:`twitchfit.results.write_result`.
+
+Status. ``infeasible`` when a features target lies outside the reach of the linear cascade by more than
+:data:`FEASIBILITY_TOLERANCE_SD` reported spreads (or at all, where no spread is known): the least-squares
+fit is reported as the closest the model gets, the posterior is not sampled, and the closest reachable
+twitch is named. ``not_converged`` when the chain reached ``max_steps`` before emcee's convergence rule was
+met (the posterior is reported, flagged). ``ok`` otherwise.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import __version__
+from .errors import SpecError
+from .feasibility import describe, feasibility
+from .least_squares import fit_least_squares
+from .objective import FeaturesData, ParameterDefinition, Problem, TraceData, default_log_scale
+from .sampling import SamplerSettings, describe_distribution, sample_posterior
+from .spec import FeaturesTarget, FitSpec, load_spec
+
+#: A features target outside the reachable cone by more than this many spreads makes a fit infeasible.
+FEASIBILITY_TOLERANCE_SD = 2.0
+#: A posterior 90 % interval wider than this fraction of the prior's says the answer came from the prior.
+FROM_PRIOR_WIDTH_RATIO = 0.5
+
+
+@dataclass(frozen=True)
+class PreparedProblem:
+    """A problem with what was done to get it: provenance of each target."""
+
+    problem: Problem
+    targets: tuple  # plain-JSON description of each target, incl. data file hashes and preprocessing
+    prepared_traces: tuple  # PreparedTrace objects, for figures
+
+
+def build_problem(spec: FitSpec) -> PreparedProblem:
+    """Read the spec's data and assemble the :class:`Problem`.
+
+    Raises
+    ------
+    DataError
+        If a trace cannot be read or preprocessed.
+    SpecError
+        If the parameters do not make a well-posed model (e.g. amplitude and k1_star both varied).
+    """
+    from .traces import preprocess, read_trace
+
+    features = []
+    traces = []
+    prepared = []
+    described = []
+    for index, target in enumerate(spec.targets):
+        if isinstance(target, FeaturesTarget):
+            features.append(FeaturesData(target.t_c, target.t_c_sd, target.t_half, target.t_half_sd,
+                                         target.f_peak, target.f_peak_sd, label=f"targets[{index}]"))
+            described.append(target.summary())
+            continue
+        options = {"signal": target.signal}
+        if target.format == "csv":
+            options.update(time_column=target.time_column, signal_column=target.signal_column,
+                           stimulus_column=target.stimulus_column, time_unit=target.time_unit)
+        else:
+            options.update(channel=target.channel)
+        trace = read_trace(target.path, target.format, **options)
+        ready = preprocess(trace, stimulus_time=target.stimulus_time, window=target.window,
+                           downsample=target.downsample if target.downsample > 1 else None)
+        keep = ready.time_ms >= 0.0 if target.window is None else np.ones(ready.n_samples, dtype=bool)
+        traces.append(TraceData(ready.time_ms[keep], ready.signal[keep], target.noise_sd,
+                                kind=target.signal, label=f"targets[{index}]"))
+        prepared.append(ready)
+        entry = target.summary()
+        entry["data"] = ready.summary()
+        if target.window is None:
+            entry["data"]["steps"] = list(entry["data"]["steps"]) + [
+                {"step": "fit_samples", "rule": "samples at or after the stimulus (no window given)",
+                 "n_samples": int(keep.sum())}]
+        described.append(entry)
+    parameters = []
+    for name, parameter in spec.parameters.items():
+        parameters.append(ParameterDefinition(
+            name=name, value=parameter.value, lower=parameter.min, upper=parameter.max,
+            vary=parameter.vary, prior=parameter.prior,
+            log_scale=default_log_scale(name, parameter.min)))
+    mechanics = None if spec.mechanics is None else {
+        "stiffness": spec.mechanics.stiffness, "dforce_dcalcium": spec.mechanics.dforce_dcalcium}
+    try:
+        problem = Problem(tuple(parameters), tuple(features), tuple(traces), tuple(spec.constraints),
+                          mechanics)
+    except SpecError as error:
+        raise SpecError(error.message, file=str(spec.path), field=error.field, value=error.value) from None
+    return PreparedProblem(problem, tuple(described), tuple(prepared))
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """Everything a fit produced.
+
+    Attributes
+    ----------
+    spec : FitSpec
+    prepared : PreparedProblem
+    status : str
+        ``ok``, ``infeasible`` or ``not_converged``.
+    feasible : bool
+    feasibility : list of dict
+        Per features target: the :func:`twitchfit.feasibility.feasibility` summary and its description.
+    least_squares : LeastSquaresResult
+    posterior : PosteriorResult or None
+        None where the posterior was not sampled (infeasible targets).
+    warnings : tuple of str
+    timings : dict
+        Seconds spent in each stage.
+    """
+
+    spec: FitSpec
+    prepared: PreparedProblem
+    status: str
+    feasible: bool
+    feasibility: list
+    least_squares: object
+    posterior: object
+    warnings: tuple
+    timings: dict
+
+    def summary(self) -> dict:
+        """The plain-JSON summary written as ``summary.json``."""
+        return build_summary(self)
+
+
+def _check_feasibility(problem: Problem):
+    checks = []
+    for target in problem.features:
+        result = feasibility(target.t_c, target.t_half, target.t_c_sd, target.t_half_sd)
+        entry = result.summary()
+        entry["description"] = describe(result)
+        entry["target"] = target.label
+        distance = result.distance_sd
+        entry["within_tolerance"] = bool(result.feasible or (
+            math.isfinite(distance) and distance <= FEASIBILITY_TOLERANCE_SD))
+        checks.append(entry)
+    return checks
+
+
+def run_fit(spec, progress: bool | None = None, progress_callback=None) -> FitResult:
+    """Run the least-squares and posterior stages of one spec.
+
+    Parameters
+    ----------
+    spec : FitSpec or path
+        A checked spec, or the path of a spec file.
+    progress : bool, optional
+        Show emcee's progress bar; default: the spec's ``mcmc.progress``.
+    progress_callback : callable, optional
+        ``callback(step, max_steps)`` during sampling.
+
+    Returns
+    -------
+    FitResult
+    """
+    if not isinstance(spec, FitSpec):
+        spec = load_spec(spec)
+    timings = {}
+    start = time.perf_counter()
+    prepared = build_problem(spec)
+    problem = prepared.problem
+    warnings = []
+    checks = _check_feasibility(problem)
+    point_feasible = all(bool(check["feasible"]) for check in checks)
+    within = all(check["within_tolerance"] for check in checks)
+    for check in checks:
+        if not check["feasible"]:
+            warnings.append(f"{check['target']}: {check['description']}")
+    timings["prepare_s"] = time.perf_counter() - start
+
+    start = time.perf_counter()
+    settings = spec.least_squares
+    least = fit_least_squares(problem, method=settings.method, n_starts=settings.n_starts,
+                              seed=settings.seed)
+    timings["least_squares_s"] = time.perf_counter() - start
+    if not least.success:
+        warnings.append(f"least squares reported: {least.message}")
+    for direction in least.identifiability["undetermined"]:
+        weights = ", ".join(f"{w:+.2f} log {name}" for name, w in direction["weights"].items()
+                            if abs(w) >= 0.1)
+        sd = direction["sd_log"]
+        sd_text = "not at all" if sd is None else f"only to +-{sd:.3g} in log units"
+        warnings.append(f"the data determine the direction ({weights}) {sd_text}: "
+                        "there the answer comes from the prior")
+    warnings.extend(_trace_checks(prepared, least))
+
+    posterior = None
+    status = "ok"
+    if not within:
+        status = "infeasible"
+        warnings.insert(0, "infeasible: the targets lie outside what the linear cascade can produce; "
+                        "the least-squares result is the closest it gets, and no posterior was sampled")
+    else:
+        mcmc = spec.mcmc
+        sampler_settings = SamplerSettings(
+            nwalkers=mcmc.nwalkers, max_steps=mcmc.max_steps, seed=mcmc.seed,
+            min_tau_multiple=mcmc.min_tau_multiple, tau_rtol=mcmc.tau_rtol,
+            check_every=mcmc.check_every,
+            progress=mcmc.progress if progress is None else progress,
+            moves=getattr(mcmc, "moves", "stretch"))
+        start = time.perf_counter()
+        posterior = sample_posterior(problem, least.coordinates, sampler_settings, progress_callback)
+        timings["sampling_s"] = time.perf_counter() - start
+        if not posterior.converged:
+            status = "not_converged"
+            warnings.insert(0, f"not converged: after {posterior.n_steps} steps (max_steps) the chain "
+                            f"is {posterior.n_steps / float(np.max(posterior.tau)):.1f} autocorrelation "
+                            f"times long; {mcmc.min_tau_multiple:g} and a settled estimate are required")
+        acceptance = float(np.mean(posterior.acceptance_fraction))
+        if not 0.1 <= acceptance <= 0.9:
+            warnings.append(f"mean acceptance fraction {acceptance:.2f} is outside 0.1-0.9")
+    return FitResult(spec, prepared, status, bool(point_feasible), checks, least, posterior,
+                     tuple(warnings), timings)
+
+
+def _trace_checks(prepared: PreparedProblem, least) -> list[str]:
+    """Warnings where the model does not describe a trace to within its noise."""
+    out = []
+    problem = prepared.problem
+    theta = least.values
+    full = problem.full_parameters(theta[None, :])
+    for trace, ready in zip(problem.traces, prepared.prepared_traces):
+        model = problem.predicted_trace(full, trace)[0]
+        rms = float(np.sqrt(np.mean((model - trace.signal) ** 2)))
+        noise = trace.noise_sd if trace.noise_sd is not None else float(np.broadcast_to(
+            full["noise_sd"], (1,))[0])
+        # Block averaging by a factor n divides independent noise by sqrt(n).
+        reference = None if ready.baseline_sd is None else (
+            ready.baseline_sd / math.sqrt(ready.downsample_factor))
+        if trace.noise_sd is not None and rms > 1.5 * noise:
+            out.append(f"{trace.label}: rms residual {rms:.3g} is {rms / noise:.1f} x the stated noise_sd "
+                       f"{noise:.3g}: the model does not describe this trace to within its noise")
+        elif reference and rms > 1.5 * reference:
+            out.append(f"{trace.label}: rms residual {rms:.3g} is {rms / reference:.1f} x the pre-stimulus "
+                       f"noise {reference:.3g}: there is structure the model does not describe")
+    return out
+
+
+# -- summary -------------------------------------------------------------------------------------------
+
+def _prior_entry(parameter) -> dict | None:
+    prior = parameter.prior
+    if prior is None:
+        return None
+    low, high = prior.interval(0.9)
+    entry = prior.summary()
+    entry.update({"describe": prior.describe(), "sd": _finite(prior.sd), "q05": _finite(low),
+                  "q95": _finite(high), "defaulted": bool(getattr(parameter, "prior_defaulted", False))})
+    return entry
+
+
+def _finite(value):
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        return None
+    return value if math.isfinite(value) else None
+
+
+def build_summary(result: FitResult) -> dict:
+    """Assemble the plain-JSON summary of a fit (the single source for reports and the database)."""
+    spec = result.spec
+    problem = result.prepared.problem
+    least = result.least_squares
+    theta = least.values
+    ls_derived = {name: float(np.asarray(values)[0])
+                  for name, values in problem.derived(theta[None, :]).items()}
+    posterior_block = None
+    diagnostics = None
+    widths = {}
+    if result.posterior is not None:
+        post = result.posterior
+        posterior_block = {"parameters": {}, "derived": {}}
+        for j, name in enumerate(post.names):
+            stats = describe_distribution(post.samples[..., j])
+            posterior_block["parameters"][name] = stats
+            prior = _prior_entry(spec.parameters[name])
+            if prior and prior["q05"] is not None and prior["q95"] is not None and stats["q95"] is not None:
+                ratio = (stats["q95"] - stats["q05"]) / (prior["q95"] - prior["q05"])
+                widths[name] = {"prior_q05": prior["q05"], "prior_q95": prior["q95"],
+                                "prior_sd": prior["sd"], "posterior_q05": stats["q05"],
+                                "posterior_q95": stats["q95"], "posterior_sd": stats["sd"],
+                                "width_ratio": ratio, "from_prior": bool(ratio > FROM_PRIOR_WIDTH_RATIO)}
+        for name, values in post.derived.items():
+            posterior_block["derived"][name] = describe_distribution(values)
+        diagnostics = post.diagnostics()
+    parameters = {}
+    for name, parameter in spec.parameters.items():
+        parameters[name] = {"value": parameter.value, "min": parameter.min, "max": parameter.max,
+                            "vary": parameter.vary, "unit": _unit(name), "prior": _prior_entry(parameter)}
+    data_files = []
+    preprocessing = []
+    for target in result.prepared.targets:
+        if "data" in target:
+            data_files.append({"path": target["data"]["source"], "sha256": target["data"]["sha256"]})
+            preprocessing.append({"target": target.get("path", ""), "steps": target["data"]["steps"]})
+    summary = {
+        "name": spec.name,
+        "title": spec.title,
+        "model": spec.model,
+        "status": result.status,
+        "feasible": result.feasible,
+        "feasibility": result.feasibility,
+        "condition": spec.condition.summary(),
+        "targets": list(result.prepared.targets),
+        "parameters": parameters,
+        "constraints": {"order": list(spec.constraints)},
+        "least_squares": least.summary(),
+        "least_squares_derived": ls_derived,
+        "posterior": posterior_block,
+        "prior_vs_posterior": widths,
+        "diagnostics": diagnostics,
+        "identifiability": least.identifiability,
+        "warnings": list(result.warnings),
+        "units": {"parameters": {name: _unit(name) for name in spec.parameters},
+                  "derived": _derived_units()},
+        "provenance": {
+            "twitchfit_version": __version__,
+            "spec_path": str(spec.path),
+            "spec_sha256": spec.sha256,
+            "data_files": data_files,
+            "preprocessing": preprocessing,
+            "least_squares_seed": spec.least_squares.seed,
+            "mcmc_seed": spec.mcmc.seed,
+            "seed": spec.mcmc.seed,
+            "spec": spec.summary(),
+        },
+    }
+    return summary
+
+
+def _unit(name: str) -> str:
+    from .objective import PARAMETER_UNITS
+
+    return PARAMETER_UNITS.get(name, "")
+
+
+def _derived_units() -> dict:
+    from .objective import DERIVED_UNITS
+
+    return dict(DERIVED_UNITS)

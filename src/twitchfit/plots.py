@@ -1,0 +1,242 @@
+"""Figures: the paper's twitch figures, the feasibility map, and the fit figures.
+
+Figures are built on :class:`matplotlib.figure.Figure` directly (no pyplot state, no display needed) and
+written with :func:`save_figure`. Nothing here computes a result that is not also available as numbers.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from .feasibility import MINIMUM_RATIO
+
+PAPER_STYLE = {"P": ("tab:green", "SR permeability P"), "C": ("tab:blue", "free calcium C"),
+               "F": ("tab:red", "force F")}
+
+
+def save_figure(figure: Figure, path, dpi: int = 120) -> Path:
+    """Write ``figure`` to ``path`` (format from the suffix) atomically and return the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_name(f".{path.name}.partial{path.suffix}")
+    figure.savefig(temporary, dpi=dpi, bbox_inches="tight")
+    os.replace(temporary, path)
+    return path
+
+
+def draw_normalised_states(ax, frame) -> None:
+    """The paper's Fig. 4: P, C and F, each normalised to its peak, on one axis."""
+    for column, (colour, label) in PAPER_STYLE.items():
+        values = frame[column].to_numpy()
+        peak = np.max(values)
+        ax.plot(frame["t"], values / peak if peak > 0 else values, color=colour, label=label)
+    ax.set_xlabel("time after stimulus (ms)")
+    ax.set_ylabel("normalised to peak")
+    ax.set_title("P, C and F (cf. paper Fig. 4)")
+    ax.legend(frameon=False)
+
+
+def draw_twitch(ax, frame, features, paper_features=None) -> None:
+    """The paper's Fig. 5: the force twitch with t_c and t_1/2 marked."""
+    force = frame["F"].to_numpy()
+    t_c, t_half, f_peak = float(features.t_c), float(features.t_half), float(features.f_peak)
+    ax.plot(frame["t"], force, color="tab:red", label="force F (exact)")
+    ax.axvline(t_c, color="0.4", lw=0.8, ls="--")
+    ax.axvline(t_c + t_half, color="0.4", lw=0.8, ls=":")
+    ax.plot([t_c], [f_peak], "o", color="black", ms=4)
+    ax.plot([t_c + t_half], [f_peak / 2], "o", color="black", ms=4)
+    ax.annotate("", xy=(0, 0.2 * f_peak), xytext=(t_c, 0.2 * f_peak),
+                arrowprops={"arrowstyle": "<->", "color": "0.3"})
+    ax.text(t_c / 2, 0.23 * f_peak, f"t_c = {t_c:.2f} ms", ha="center", fontsize=9)
+    ax.annotate("", xy=(t_c, 0.5 * f_peak), xytext=(t_c + t_half, 0.5 * f_peak),
+                arrowprops={"arrowstyle": "<->", "color": "0.3"})
+    ax.text(t_c + t_half / 2, 0.53 * f_peak, f"t_1/2 = {t_half:.2f} ms", ha="center", fontsize=9)
+    if paper_features is not None:
+        ax.text(0.98, 0.95, f"paper (ode45): t_c {paper_features['t_c']} ms, "
+                f"t_1/2 {paper_features['t_half']} ms", transform=ax.transAxes, ha="right", va="top",
+                fontsize=8, color="0.3")
+    ax.set_xlabel("time after stimulus (ms)")
+    ax.set_ylabel("force (model units)")
+    ax.set_title("Isometric twitch (cf. paper Fig. 5)")
+
+
+def twitch_figure(frame, features, paper_features=None) -> Figure:
+    """Two panels: normalised P, C, F (Fig. 4) and the twitch with its features (Fig. 5)."""
+    figure = Figure(figsize=(11, 4.2))
+    left, right = figure.subplots(1, 2)
+    draw_normalised_states(left, frame)
+    draw_twitch(right, frame, features, paper_features)
+    figure.tight_layout()
+    return figure
+
+
+def draw_feasibility_map(ax, table=None, points=None, label_rows=True) -> None:
+    """The reachable region of the linear cascade in the (t_c, t_half) plane, with literature rows.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    table : pandas.DataFrame, optional
+        Literature rows with ``t_c_ms, t_half_ms`` (optional ``t_c_sd_ms, t_half_sd_ms``), ``feasible`` and
+        ``id``; each is drawn with its spread and labelled.
+    points : list of dict, optional
+        Extra points to highlight, each with ``t_c``, ``t_half``, ``label`` and optional ``marker``.
+    """
+    values = []
+    if table is not None and len(table):
+        values += list(table["t_c_ms"]) + list(table["t_half_ms"])
+    for point in points or []:
+        values += [point["t_c"], point["t_half"]]
+    low = min(values + [10.0]) / 2.0
+    high = max(values + [100.0]) * 2.0
+    grid = np.geomspace(low, high, 200)
+    ax.fill_between(grid, MINIMUM_RATIO * grid, high * 10, color="tab:green", alpha=0.12,
+                    label="reachable by the linear cascade")
+    ax.plot(grid, MINIMUM_RATIO * grid, color="tab:green", lw=1.2,
+            label=f"boundary t_1/2 = {MINIMUM_RATIO:.4f} t_c (k1 = k2 = k3)")
+    ax.plot(grid, grid, color="0.6", lw=0.7, ls=":", label="t_1/2 = t_c")
+    if table is not None and len(table):
+        feasible = table["feasible"].to_numpy(dtype=bool)
+        for mask, colour, name in ((feasible, "tab:blue", "Table 1, reachable"),
+                                   (~feasible, "tab:red", "Table 1, not reachable")):
+            rows = table[mask]
+            if not len(rows):
+                continue
+            xerr = rows["t_c_sd_ms"].fillna(0).to_numpy() if "t_c_sd_ms" in rows else None
+            yerr = rows["t_half_sd_ms"].fillna(0).to_numpy() if "t_half_sd_ms" in rows else None
+            ax.errorbar(rows["t_c_ms"], rows["t_half_ms"], xerr=xerr, yerr=yerr, fmt="o", ms=4,
+                        color=colour, lw=0.8, capsize=2, label=name)
+        if label_rows:
+            for _, row in table.iterrows():
+                ax.annotate(str(row["id"]), (row["t_c_ms"], row["t_half_ms"]), fontsize=6,
+                            xytext=(3, 3), textcoords="offset points", color="0.25")
+    for point in points or []:
+        ax.plot([point["t_c"]], [point["t_half"]], point.get("marker", "*"), ms=12,
+                color=point.get("color", "black"), label=point.get("label"))
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlim(low, high)
+    ax.set_ylim(low, high)
+    ax.set_xlabel("contraction time t_c (ms)")
+    ax.set_ylabel("half-relaxation time t_1/2 (ms)")
+    ax.set_title("What the linear cascade can reach")
+    ax.legend(fontsize=7, loc="upper left", frameon=False)
+
+
+def feasibility_figure(table=None, points=None) -> Figure:
+    """A square figure of :func:`draw_feasibility_map`."""
+    figure = Figure(figsize=(8.5, 8))
+    ax = figure.subplots()
+    draw_feasibility_map(ax, table, points)
+    figure.tight_layout()
+    return figure
+
+
+# -- fit figures ---------------------------------------------------------------------------------------
+
+def _labels(names, units) -> list[str]:
+    return [f"{name} ({units.get(name, '')})" if units.get(name) else name for name in names]
+
+
+def corner_figure(posterior, least_squares_values=None, units=None):
+    """Corner plot of the posterior (the corner package), least-squares optimum marked."""
+    import corner
+
+    flat = posterior.flat_samples()
+    figure = Figure(figsize=(2.2 * flat.shape[1] + 1, 2.2 * flat.shape[1] + 1))
+    corner.corner(flat, labels=_labels(posterior.names, units or {}), fig=figure,
+                  truths=None if least_squares_values is None else list(least_squares_values),
+                  truth_color="tab:red", quantiles=[0.05, 0.5, 0.95], show_titles=True,
+                  title_fmt=".3g", title_kwargs={"fontsize": 8}, label_kwargs={"fontsize": 8})
+    return figure
+
+
+def chains_figure(posterior, units=None):
+    """Trace of every walker for every parameter; burn-in shaded."""
+    chain = posterior.full_chain
+    ndim = chain.shape[2]
+    figure = Figure(figsize=(9, 1.8 * ndim + 0.6))
+    axes = figure.subplots(ndim, 1, sharex=True, squeeze=False)[:, 0]
+    steps = np.arange(chain.shape[0])
+    labels = _labels(posterior.names, units or {})
+    for j, ax in enumerate(axes):
+        ax.plot(steps, chain[:, :, j], color="k", alpha=0.15, lw=0.4)
+        ax.axvspan(0, posterior.burn, color="tab:orange", alpha=0.15)
+        ax.set_ylabel(labels[j], fontsize=8)
+    axes[0].set_title(f"{chain.shape[1]} walkers, {chain.shape[0]} steps; burn-in {posterior.burn} "
+                      f"(shaded), thin {posterior.thin}; converged: {posterior.converged}", fontsize=9)
+    axes[-1].set_xlabel("step")
+    figure.tight_layout()
+    return figure
+
+
+def fit_figure(problem, prepared_traces, least_values, posterior=None, title="", n_draws=200, seed=0):
+    """Posterior predictive twitch band (5-95 %) and median, with the targets or traces drawn on it.
+
+    Parameters
+    ----------
+    problem : twitchfit.objective.Problem
+    prepared_traces : sequence of PreparedTrace
+        For the data points of trace targets.
+    least_values : ndarray, shape (ndim,)
+        The least-squares optimum (drawn as a dashed line).
+    posterior : PosteriorResult, optional
+        Without it only the least-squares curve is drawn.
+    """
+    from .objective import TraceData
+
+    n_panels = max(1, len(problem.traces) + (1 if problem.features else 0))
+    figure = Figure(figsize=(7.5, 4.2 * n_panels))
+    axes = figure.subplots(n_panels, 1, squeeze=False)[:, 0]
+    rng = np.random.default_rng(seed)
+    draws = None
+    if posterior is not None:
+        flat = posterior.flat_samples()
+        draws = flat[rng.choice(flat.shape[0], size=min(n_draws, flat.shape[0]), replace=False)]
+    panel = 0
+    if problem.features:
+        ax = axes[panel]
+        panel += 1
+        predicted = problem.predicted_features(problem.full_parameters(least_values[None, :]))
+        t_end = 3.0 * float(predicted["t_c"][0] + predicted["t_half"][0])
+        for target in problem.features:
+            t_end = max(t_end, 2.5 * (target.t_c + target.t_half))
+        grid = np.linspace(0.0, t_end, 600)
+        probe = TraceData(grid, np.zeros_like(grid), 1.0)
+        _draw_band(ax, problem, probe, least_values, draws)
+        for target in problem.features:
+            peak = target.f_peak if target.f_peak is not None else float(
+                np.max(problem.predicted_trace(problem.full_parameters(least_values[None, :]), probe)))
+            ax.errorbar([target.t_c], [peak], xerr=[target.t_c_sd],
+                        yerr=None if target.f_peak_sd is None else [target.f_peak_sd], fmt="o",
+                        color="black", capsize=3, label="target t_c (and f_peak)")
+            ax.errorbar([target.t_c + target.t_half], [peak / 2.0], xerr=[target.t_half_sd], fmt="s",
+                        color="black", capsize=3, label="target t_c + t_1/2 at half peak")
+        ax.set_xlabel("time after stimulus (ms)")
+        ax.set_ylabel("force (model units)")
+        ax.legend(fontsize=7, frameon=False)
+    for trace, ready in zip(problem.traces, prepared_traces):
+        ax = axes[panel]
+        panel += 1
+        ax.plot(ready.time_ms, ready.signal, ".", ms=2, color="0.5", label="data (baseline subtracted)")
+        _draw_band(ax, problem, trace, least_values, draws)
+        ax.set_xlabel("time after stimulus (ms)")
+        ax.set_ylabel(f"{trace.kind} ({ready.trace.unit})")
+        ax.legend(fontsize=7, frameon=False)
+    axes[0].set_title(title, fontsize=10)
+    figure.tight_layout()
+    return figure
+
+
+def _draw_band(ax, problem, trace, least_values, draws) -> None:
+    best = problem.predicted_trace(problem.full_parameters(least_values[None, :]), trace)[0]
+    if draws is not None:
+        curves = problem.predicted_trace(problem.full_parameters(draws), trace)
+        low, median, high = np.quantile(curves, [0.05, 0.5, 0.95], axis=0)
+        ax.fill_between(trace.time_ms, low, high, color="tab:red", alpha=0.25,
+                        label="posterior predictive 5-95 %")
+        ax.plot(trace.time_ms, median, color="tab:red", lw=1.2, label="posterior median")
+    ax.plot(trace.time_ms, best, color="tab:blue", lw=1.0, ls="--", label="least squares")

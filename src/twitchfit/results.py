@@ -1,0 +1,132 @@
+"""Result folders: writing a fit's outputs atomically and reading them back.
+
+``DIR/<name>/`` holds ``summary.json`` (plain JSON, the single source for reports and the database),
+``posterior.nc`` (ArviZ InferenceData in NetCDF: the posterior draws per walker in natural units,
+derived quantities alongside, the log posterior in ``sample_stats``), and the figures ``fit.png``,
+``corner.png`` and ``chains.png``. Everything is written into a temporary folder that is renamed into place
+when complete, so a result folder that exists is always whole.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .errors import DataError
+
+SUMMARY_FILE = "summary.json"
+POSTERIOR_FILE = "posterior.nc"
+FIGURES = ("fit.png", "corner.png", "chains.png")
+
+
+def _json_ready(value):
+    """Replace non-finite floats by None, recursively (JSON has no NaN)."""
+    if isinstance(value, dict):
+        return {str(k): _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        value = float(value)
+        return value if np.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.ndarray):
+        return _json_ready(value.tolist())
+    return value
+
+
+def write_json(payload, path) -> None:
+    """Write plain JSON (NaN and inf as null)."""
+    Path(path).write_text(json.dumps(_json_ready(payload), indent=2, allow_nan=False) + "\n",
+                          encoding="utf-8")
+
+
+def inference_data(result):
+    """The posterior as ArviZ InferenceData (chains = walkers), or None without a posterior."""
+    post = result.posterior
+    if post is None:
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        import arviz as az
+    posterior = {name: np.swapaxes(post.samples[..., j], 0, 1) for j, name in enumerate(post.names)}
+    for name, values in post.derived.items():
+        posterior[name] = np.swapaxes(values, 0, 1)
+    attrs = {"twitchfit_fit": result.spec.name, "burn": post.burn, "thin": post.thin,
+             "seed": post.seed, "converged": int(post.converged), "spec_sha256": result.spec.sha256,
+             "note": "chains are emcee walkers; values in natural units (rates 1/ms, times ms)"}
+    return az.from_dict(posterior=posterior, sample_stats={"lp": np.swapaxes(post.log_prob, 0, 1)},
+                        attrs=attrs)
+
+
+def write_result(result, out_dir) -> Path:
+    """Write ``out_dir/<name>/`` atomically and return its path.
+
+    Parameters
+    ----------
+    result : twitchfit.pipeline.FitResult
+    out_dir : path
+        The parent folder (created if missing).
+    """
+    from .plots import chains_figure, corner_figure, fit_figure, save_figure
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    name = result.spec.name
+    final = out_dir / name
+    partial = out_dir / f".{name}.partial-{os.getpid()}"
+    if partial.exists():
+        shutil.rmtree(partial)
+    partial.mkdir()
+    try:
+        summary = result.summary()
+        summary["files"] = {"summary": SUMMARY_FILE, "posterior": None, "figures": {}}
+        units = summary["units"]["parameters"]
+        problem = result.prepared.problem
+        least = result.least_squares
+        save_figure(fit_figure(problem, result.prepared.prepared_traces, least.values, result.posterior,
+                               title=f"{result.spec.title} [{result.status}]"), partial / "fit.png")
+        summary["files"]["figures"]["fit"] = "fit.png"
+        if result.posterior is not None:
+            save_figure(corner_figure(result.posterior, least.values, units), partial / "corner.png")
+            save_figure(chains_figure(result.posterior, units), partial / "chains.png")
+            summary["files"]["figures"].update({"corner": "corner.png", "chains": "chains.png"})
+            inference_data(result).to_netcdf(str(partial / POSTERIOR_FILE))
+            summary["files"]["posterior"] = POSTERIOR_FILE
+        write_json(summary, partial / SUMMARY_FILE)
+        if final.exists():
+            old = out_dir / f".{name}.old-{os.getpid()}"
+            os.replace(final, old)
+            os.replace(partial, final)
+            shutil.rmtree(old)
+        else:
+            os.replace(partial, final)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    return final
+
+
+def read_summary(result_dir) -> dict:
+    """Read ``summary.json`` of a result folder.
+
+    Raises
+    ------
+    DataError
+        If the folder or its summary is missing or not valid JSON.
+    """
+    path = Path(result_dir) / SUMMARY_FILE
+    if not path.is_file():
+        raise DataError("not a twitchfit result folder (no summary.json)", file=str(result_dir),
+                        field=SUMMARY_FILE, value=None)
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as error:
+        raise DataError(f"invalid JSON: {error.msg} at line {error.lineno}", file=str(path),
+                        field=SUMMARY_FILE, value=None) from None

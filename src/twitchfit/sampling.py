@@ -1,0 +1,227 @@
+"""Stage 2: the Bayesian posterior with emcee, run until converged by emcee's own rule.
+
+The ensemble is evaluated all at once (``vectorize=True``) with the exact model. Walkers start in a small
+ball around the least-squares optimum, inside the bounds and constraints. Every ``check_every`` steps the
+integrated autocorrelation time ``tau`` is estimated; the run is converged when the chain is longer than
+``min_tau_multiple * tau`` for every parameter and the estimate changed by less than ``tau_rtol`` since
+the previous check (the rule of emcee's documentation, "Saving & monitoring progress"). Otherwise it stops
+at ``max_steps`` and is flagged as not converged.
+
+Burn-in is ``2 max(tau)`` and thinning ``max(1, min(tau) / 2)``; the effective sample size of each
+parameter is ``nwalkers * (n_steps - burn) / tau``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import emcee
+import numpy as np
+
+from .objective import Problem
+
+
+#: emcee move mixtures by name: the affine-invariant stretch move (emcee's default), or differential
+#: evolution with a snooker share (better on strongly curved posteriors, slower per step).
+MOVES = {
+    "stretch": lambda: emcee.moves.StretchMove(),
+    "de": lambda: [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)],
+}
+
+
+@dataclass(frozen=True)
+class SamplerSettings:
+    """Settings of the emcee run (from the spec's ``[mcmc]`` table)."""
+
+    nwalkers: int = 32
+    max_steps: int = 20000
+    seed: int = 1234
+    min_tau_multiple: float = 50.0
+    tau_rtol: float = 0.01
+    check_every: int = 500
+    progress: bool = True
+    ball_scale: float = 1e-3
+    moves: str = "stretch"
+
+
+@dataclass(frozen=True)
+class PosteriorResult:
+    """The posterior sample and its diagnostics.
+
+    Attributes
+    ----------
+    names : tuple of str
+        Varied parameters.
+    samples : ndarray, shape (n_draws, nwalkers, ndim)
+        Natural values after burn-in and thinning (draw, walker/chain, parameter).
+    log_prob : ndarray, shape (n_draws, nwalkers)
+        Log posterior (fitting coordinates) of each kept sample.
+    full_chain : ndarray, shape (n_steps, nwalkers, ndim)
+        The whole chain in natural values, for trace plots.
+    derived : dict of str to ndarray, each (n_draws, nwalkers)
+        Derived quantities per kept sample.
+    acceptance_fraction : ndarray, shape (nwalkers,)
+    tau : ndarray, shape (ndim,)
+        Integrated autocorrelation times, steps.
+    n_steps, burn, thin : int
+    ess : ndarray, shape (ndim,)
+        Effective sample sizes.
+    converged : bool
+    tau_history : tuple of (int, tuple of float)
+        Steps and tau at each check.
+    seed : int
+    """
+
+    names: tuple
+    samples: np.ndarray
+    log_prob: np.ndarray
+    full_chain: np.ndarray
+    derived: dict
+    acceptance_fraction: np.ndarray
+    tau: np.ndarray
+    n_steps: int
+    burn: int
+    thin: int
+    ess: np.ndarray
+    converged: bool
+    tau_history: tuple
+    seed: int
+
+    def flat_samples(self) -> np.ndarray:
+        """Kept samples as (n, ndim)."""
+        return self.samples.reshape(-1, self.samples.shape[-1])
+
+    def diagnostics(self) -> dict:
+        """Plain-JSON diagnostics."""
+        return {
+            "acceptance_fraction": float(np.mean(self.acceptance_fraction)),
+            "acceptance_fraction_min": float(np.min(self.acceptance_fraction)),
+            "acceptance_fraction_max": float(np.max(self.acceptance_fraction)),
+            "tau": {name: _plain(t) for name, t in zip(self.names, self.tau)},
+            "n_steps": self.n_steps,
+            "chain_length_in_tau": _plain(self.n_steps / float(np.max(self.tau))),
+            "burn": self.burn,
+            "thin": self.thin,
+            "n_draws": int(self.samples.shape[0] * self.samples.shape[1]),
+            "ess": {name: _plain(e) for name, e in zip(self.names, self.ess)},
+            "converged": self.converged,
+            "nwalkers": int(self.samples.shape[1]),
+            "seed": self.seed,
+            "tau_history": [{"step": step, "tau": [_plain(t) for t in taus]}
+                            for step, taus in self.tau_history],
+        }
+
+
+def _plain(value):
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def initial_ball(problem: Problem, centre, nwalkers: int, rng, scale: float = 1e-3) -> np.ndarray:
+    """Walker starts around ``centre`` (fitting coordinates), all with a finite log posterior.
+
+    Each coordinate is perturbed by ``scale`` (relative in log coordinates, absolute otherwise times
+    ``max(1, |centre|)``); points outside the bounds or the order constraint are drawn again, and where
+    the optimum sits on a constraint boundary the ordered rates are nudged apart.
+    """
+    centre = np.asarray(centre, dtype=float)
+    width = scale * np.maximum(1.0, np.abs(centre))
+    starts = []
+    attempts = 0
+    while len(starts) < nwalkers:
+        attempts += 1
+        if attempts > 10000 * nwalkers:
+            raise ValueError("could not place walkers with a finite posterior around the optimum")
+        candidate = centre + width * rng.standard_normal(centre.size)
+        if np.isfinite(problem.log_posterior(candidate[None, :])[0]):
+            starts.append(candidate)
+        elif attempts % 100 == 0:
+            width = width * 2.0
+    return np.array(starts)
+
+
+def sample_posterior(problem: Problem, centre, settings: SamplerSettings,
+                     progress_callback=None) -> PosteriorResult:
+    """Run emcee from a ball around ``centre`` (fitting coordinates) until converged or ``max_steps``.
+
+    Parameters
+    ----------
+    problem : Problem
+    centre : ndarray, shape (ndim,)
+        The least-squares optimum in fitting coordinates.
+    settings : SamplerSettings
+    progress_callback : callable, optional
+        Called as ``progress_callback(step, max_steps)`` every ``check_every`` steps (for batch runners);
+        the tqdm bar of emcee is shown when ``settings.progress`` is true.
+
+    Returns
+    -------
+    PosteriorResult
+    """
+    rng = np.random.default_rng(settings.seed)
+    start = initial_ball(problem, centre, settings.nwalkers, rng, settings.ball_scale)
+    moves = MOVES[settings.moves]()
+    sampler = emcee.EnsembleSampler(settings.nwalkers, problem.ndim, problem.log_posterior,
+                                    vectorize=True, moves=moves)
+    sampler.random_state = np.random.RandomState(settings.seed).get_state()
+    previous_tau = None
+    history = []
+    converged = False
+    tau = np.full(problem.ndim, np.inf)
+    for _ in sampler.sample(start, iterations=settings.max_steps, progress=settings.progress):
+        step = sampler.iteration
+        if step % settings.check_every:
+            continue
+        if progress_callback is not None:
+            progress_callback(step, settings.max_steps)
+        tau = sampler.get_autocorr_time(tol=0)
+        history.append((step, tuple(float(t) for t in tau)))
+        if previous_tau is not None and np.all(np.isfinite(tau)):
+            long_enough = np.all(tau * settings.min_tau_multiple < step)
+            settled = np.all(np.abs(previous_tau - tau) / tau < settings.tau_rtol)
+            if long_enough and settled:
+                converged = True
+                break
+        previous_tau = tau
+    n_steps = sampler.iteration
+    if not converged or len(history) == 0 or history[-1][0] != n_steps:
+        tau = sampler.get_autocorr_time(tol=0)
+    tau_max = float(np.max(tau)) if np.all(np.isfinite(tau)) else n_steps / 2.0
+    tau_min = float(np.min(tau)) if np.all(np.isfinite(tau)) else 1.0
+    burn = int(min(n_steps // 2, math.ceil(2.0 * tau_max)))
+    thin = max(1, int(0.5 * tau_min))
+    chain_u = sampler.get_chain(discard=burn, thin=thin)
+    log_prob = sampler.get_log_prob(discard=burn, thin=thin)
+    samples = problem.to_natural(chain_u)
+    flat = samples.reshape(-1, problem.ndim)
+    derived_flat = problem.derived(flat)
+    derived = {name: np.asarray(values).reshape(samples.shape[:2]) for name, values in derived_flat.items()}
+    ess = settings.nwalkers * (n_steps - burn) / np.asarray(tau, dtype=float)
+    return PosteriorResult(
+        names=problem.varied_names,
+        samples=samples,
+        log_prob=log_prob,
+        full_chain=problem.to_natural(sampler.get_chain()),
+        derived=derived,
+        acceptance_fraction=np.asarray(sampler.acceptance_fraction),
+        tau=np.asarray(tau, dtype=float),
+        n_steps=int(n_steps),
+        burn=burn,
+        thin=thin,
+        ess=ess,
+        converged=converged,
+        tau_history=tuple(history),
+        seed=settings.seed,
+    )
+
+
+def describe_distribution(values) -> dict:
+    """Mean, sd, median, 5 % and 95 % quantiles of a sample (plain JSON; non-finite values dropped)."""
+    values = np.asarray(values, dtype=float).ravel()
+    finite = values[np.isfinite(values)]
+    if finite.size == 0:
+        return {"mean": None, "sd": None, "median": None, "q05": None, "q95": None, "n": 0}
+    q05, median, q95 = np.quantile(finite, [0.05, 0.5, 0.95])
+    return {"mean": float(np.mean(finite)), "sd": float(np.std(finite, ddof=1)) if finite.size > 1 else 0.0,
+            "median": float(median), "q05": float(q05), "q95": float(q95), "n": int(finite.size),
+            "n_non_finite": int(values.size - finite.size)}
