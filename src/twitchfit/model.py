@@ -151,10 +151,20 @@ def _first_invalid(k1, k1_star, k2, k2_star, k3, p0):
 
 
 def _as_float_array(name, value):
+    """``value`` as a float64 array; text (even numeric text such as "0.1") and booleans are refused."""
+    kind = np.asarray(value).dtype.kind
+    if isinstance(value, (str, bytes, bool)) or kind in "USOb":
+        if not (kind == "O" and _all_numbers(value)):
+            raise ParameterError(f"must be a number, got {value!r}", field=name, value=value)
     try:
         return np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
         raise ParameterError(f"must be a number, got {value!r}", field=name, value=value) from None
+
+
+def _all_numbers(value) -> bool:
+    return all(isinstance(item, (int, float, np.number)) and not isinstance(item, bool)
+               for item in np.asarray(value, dtype=object).ravel())
 
 
 def broadcast_flat(names, values):
@@ -292,7 +302,7 @@ def simulate(t, k1, k1_star, k2, k2_star, k3, p0=1.0) -> pd.DataFrame:
     pandas.DataFrame
         Columns ``t`` (ms), ``P``, ``C``, ``F``, one row per time.
     """
-    time = np.atleast_1d(np.asarray(t, dtype=np.float64))
+    time = np.atleast_1d(_as_float_array("t", t))
     if time.ndim != 1:
         raise ParameterError("times must be one-dimensional", field="t", value=time.shape)
     for name, value in {"k1": k1, "k1_star": k1_star, "k2": k2, "k2_star": k2_star, "k3": k3,

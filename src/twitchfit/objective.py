@@ -30,7 +30,7 @@ from .parameters import PAPER_PARAMETERS, PARAMETER_NAMES
 #: Nuisance parameters a trace may need, with their default (fixed) values and units.
 NUISANCE_DEFAULTS = {"onset": 0.0, "baseline": 0.0, "scale": 1.0, "noise_sd": None}
 PARAMETER_UNITS = {"k1": "1/ms", "k1_star": "1/ms", "k2": "1/ms", "k2_star": "1/ms", "k3": "1/ms",
-                   "p0": "1", "amplitude": "model force units", "onset": "ms",
+                   "p0": "1", "amplitude": "1/ms^2", "onset": "ms",
                    "baseline": "signal units", "scale": "signal units per model unit",
                    "noise_sd": "signal units"}
 RATE_NAMES = ("k1", "k2", "k3")

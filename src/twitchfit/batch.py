@@ -1,0 +1,158 @@
+"""Fitting many specs: in this process, in local worker processes, or on a Dask cluster.
+
+Each spec is fitted by :func:`fit_one`, which never raises: it returns a plain :class:`BatchItem` saying
+what happened, so one failure does not stop the others. Seeds come from the specs, so results are
+identical whichever way the batch ran. Local parallelism uses :mod:`concurrent.futures` processes; a lab
+that outgrows one machine passes the address of an existing Dask distributed scheduler (no home-made
+scheduler here).
+"""
+from __future__ import annotations
+
+import os
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import TwitchfitError
+
+
+@dataclass(frozen=True)
+class BatchItem:
+    """The outcome of one spec in a batch.
+
+    Attributes
+    ----------
+    spec_path : str
+    name : str or None
+        The spec's name (None if the spec could not be read).
+    status : str
+        The fit's status (``ok``, ``infeasible``, ``not_converged``) or ``failed``.
+    result_dir : str or None
+    error : str or None
+        One line saying why it failed.
+    input_error : bool
+        True when the failure was bad input (an invalid spec or data file).
+    seconds : float
+    """
+
+    spec_path: str
+    name: str | None
+    status: str
+    result_dir: str | None
+    error: str | None
+    input_error: bool
+    seconds: float
+
+    def summary(self) -> dict:
+        """Plain-JSON form."""
+        return {name: getattr(self, name) for name in self.__dataclass_fields__}
+
+
+def fit_one(spec_path, out_dir, progress: bool = False) -> BatchItem:
+    """Load, fit and write one spec; report failures instead of raising."""
+    from .pipeline import run_fit
+    from .results import write_result
+    from .spec import load_spec
+
+    start = time.perf_counter()
+    name = None
+    try:
+        spec = load_spec(spec_path)
+        name = spec.name
+        result = run_fit(spec, progress=progress)
+        folder = write_result(result, out_dir)
+        return BatchItem(str(spec_path), name, result.status, str(folder), None, False,
+                         time.perf_counter() - start)
+    except TwitchfitError as error:
+        return BatchItem(str(spec_path), name, "failed", None, error.one_line(), True,
+                         time.perf_counter() - start)
+    except Exception as error:  # noqa: BLE001 - a batch reports every failure and goes on
+        where = traceback.extract_tb(error.__traceback__)[-1]
+        text = f"{type(error).__name__}: {error} (at {Path(where.filename).name}:{where.lineno})"
+        return BatchItem(str(spec_path), name, "failed", None, text, False, time.perf_counter() - start)
+
+
+def _check_unique_names(spec_paths) -> list[BatchItem]:
+    """Specs that share a name would overwrite each other's folder: fail the later ones up front."""
+    from .spec import load_spec
+
+    seen = {}
+    duplicates = []
+    for path in spec_paths:
+        try:
+            name = load_spec(path).name
+        except TwitchfitError:
+            continue  # reported when it is fitted
+        if name in seen:
+            duplicates.append(BatchItem(str(path), name, "failed", None,
+                                        f"{path}: name: {name!r} is also the name of {seen[name]}; "
+                                        "each spec needs its own name (its output folder)", True, 0.0))
+        else:
+            seen[name] = str(path)
+    return duplicates
+
+
+def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = None,
+              progress: bool = True, on_done=None) -> list[BatchItem]:
+    """Fit every spec and write its result folder under ``out_dir``.
+
+    Parameters
+    ----------
+    spec_paths : sequence of path
+    out_dir : path
+    jobs : int
+        Local worker processes (1: in this process, with the sampler's own progress bar for a single
+        spec).
+    dask_scheduler : str, optional
+        Address of a running Dask distributed scheduler, e.g. ``tcp://10.0.0.5:8786``; overrides ``jobs``.
+    progress : bool
+        Show progress: the sampler's bar for a single spec, one overall bar for a batch.
+    on_done : callable, optional
+        Called with each :class:`BatchItem` as it completes.
+
+    Returns
+    -------
+    list of BatchItem
+        In the order of ``spec_paths``.
+    """
+    spec_paths = [str(p) for p in spec_paths]
+    out_dir = str(out_dir)
+    duplicates = {item.spec_path: item for item in _check_unique_names(spec_paths)}
+    todo = [p for p in spec_paths if p not in duplicates]
+    results = dict(duplicates)
+    single = len(todo) == 1 and dask_scheduler is None
+    bar = None
+    if progress and not single:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(spec_paths), desc="fits", unit="fit", initial=len(duplicates))
+
+    def finish(item):
+        results[item.spec_path] = item
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"{item.name or Path(item.spec_path).name}: {item.status}")
+        if on_done is not None:
+            on_done(item)
+
+    if dask_scheduler is not None:
+        from distributed import Client, as_completed as dask_completed
+
+        with Client(dask_scheduler) as client:
+            futures = [client.submit(fit_one, path, out_dir, False, pure=False) for path in todo]
+            for future in dask_completed(futures):
+                finish(future.result())
+    elif jobs <= 1 or len(todo) <= 1:
+        for path in todo:
+            finish(fit_one(path, out_dir, progress=progress and single))
+    else:
+        workers = min(jobs, len(todo), os.cpu_count() or 1)
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = [pool.submit(fit_one, path, out_dir, False) for path in todo]
+            for future in as_completed(futures):
+                finish(future.result())
+    if bar is not None:
+        bar.close()
+    return [results[path] for path in spec_paths]

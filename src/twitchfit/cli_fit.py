@@ -1,0 +1,98 @@
+"""Sub-commands of the fitting pipeline (``twitchfit fit``), registered by :mod:`twitchfit.cli`."""
+from __future__ import annotations
+
+import json
+import sys
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_USAGE = 2
+
+
+def _positive_int(text):
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
+    return value
+
+
+def _command_fit(args) -> int:
+    from .batch import run_batch
+    from .results import read_summary
+
+    items = run_batch(args.specs, args.out, jobs=args.jobs, dask_scheduler=args.dask_scheduler,
+                      progress=not args.no_progress)
+    failed = [item for item in items if item.status == "failed"]
+    if args.json:
+        print(json.dumps([item.summary() for item in items], indent=2))
+    else:
+        for item in items:
+            if item.status == "failed":
+                continue
+            summary = read_summary(item.result_dir)
+            print(_one_fit_text(summary, item))
+        if len(items) > 1:
+            counts = {}
+            for item in items:
+                counts[item.status] = counts.get(item.status, 0) + 1
+            print("batch: " + ", ".join(f"{n} {status}" for status, n in sorted(counts.items())))
+    for item in failed:
+        print(f"twitchfit: error: {item.error}", file=sys.stderr)
+    if failed:
+        return EXIT_USAGE if all(item.input_error for item in failed) else EXIT_FAILED
+    return EXIT_OK
+
+
+def _fmt(value, digits=4):
+    return "-" if value is None else f"{value:.{digits}g}"
+
+
+def _one_fit_text(summary, item) -> str:
+    lines = [f"{summary['name']}: {summary['status']}  ({item.seconds:.1f} s) -> {item.result_dir}"]
+    for warning in summary["warnings"]:
+        lines.append(f"  warning: {warning}")
+    least = summary["least_squares"]["parameters"]
+    posterior = (summary.get("posterior") or {}).get("parameters", {})
+    lines.append(f"  {'parameter':12s} {'least sq.':>11s} {'stderr':>10s} {'post. median':>13s} "
+                 f"{'90 % interval':>25s}")
+    for name, entry in least.items():
+        post = posterior.get(name)
+        interval = "" if not post else f"[{_fmt(post['q05'])}, {_fmt(post['q95'])}]"
+        lines.append(f"  {name:12s} {_fmt(entry['value']):>11s} {_fmt(entry['stderr']):>10s} "
+                     f"{_fmt(post['median']) if post else '-':>13s} {interval:>25s}")
+    derived = (summary.get("posterior") or {}).get("derived", {})
+    for name in ("t_c", "t_half", "f_peak"):
+        if name in derived:
+            d = derived[name]
+            lines.append(f"  {name:12s} {_fmt(summary['least_squares_derived'][name]):>11s} {'':>10s} "
+                         f"{_fmt(d['median']):>13s} {'[' + _fmt(d['q05']) + ', ' + _fmt(d['q95']) + ']':>25s}")
+    diagnostics = summary.get("diagnostics")
+    if diagnostics:
+        taus = [t for t in diagnostics["tau"].values() if t is not None]
+        lines.append(f"  sampler: {diagnostics['n_steps']} steps, {diagnostics['chain_length_in_tau']:.0f} "
+                     f"x max tau ({max(taus):.0f}), acceptance {diagnostics['acceptance_fraction']:.2f}, "
+                     f"converged {diagnostics['converged']}")
+    return "\n".join(lines)
+
+
+def add_commands(commands) -> None:
+    """Register ``fit`` (and later stages) on the CLI's sub-parser collection."""
+    fit = commands.add_parser("fit", help="fit specs: least squares, then the emcee posterior")
+    fit.add_argument("specs", nargs="+", metavar="SPEC", help="fit specification(s), fits/*.toml")
+    fit.add_argument("--out", default="results", help="parent folder of the result folders (results)")
+    fit.add_argument("--jobs", type=_positive_int, default=1, help="local worker processes (1)")
+    fit.add_argument("--dask-scheduler", metavar="ADDRESS",
+                     help="run the batch on an existing Dask distributed scheduler")
+    fit.add_argument("--no-progress", action="store_true", help="no progress bars")
+    fit.add_argument("--json", action="store_true", help="print a plain-JSON list of outcomes")
+    fit.set_defaults(handler=_command_fit)
+    try:
+        from .cli_results import add_commands as add_result_commands
+    except ImportError:
+        return
+    add_result_commands(commands)

@@ -1,0 +1,1026 @@
+"""Fit specifications: one TOML file per fit, read and checked into frozen dataclasses.
+
+:func:`load_spec` reads a spec file, checks every part of it and returns a :class:`FitSpec`. Nothing is
+repaired or guessed: unknown keys, wrong types, missing required keys and inconsistent values raise
+:class:`~twitchfit.errors.SpecError` naming the spec file, the key (e.g. ``parameters.k1.min``) and the
+value. The schema, with units (time in ms, rates in 1/ms)::
+
+    name = "frog_tibialis_10C"            # required, [A-Za-z0-9_.-]+ (the output folder's name)
+    title = "Frog anterior tibialis, 10 C" # required
+    model = "biomimetic"                  # required; the only model for now
+    description = "..."                   # optional
+
+    [condition]                           # optional, all keys optional
+    muscle = "anterior tibialis"          # text
+    species = "frog"                      # text
+    temperature_c = 10.0                  # degrees C
+    literature = "<id>"                   # a literature row id (checked)
+
+    [[targets]]                           # one or more targets
+    kind = "features"                     # twitch times, ms (and optionally the peak force)
+    t_c = 36.2                            # with t_c_sd, t_half, t_half_sd: all required ...
+    t_c_sd = 0.5
+    t_half = 58.4
+    t_half_sd = 0.5
+    f_peak = 1.0                          # optional, with f_peak_sd (both or neither)
+    f_peak_sd = 0.05
+    # ... or literature = "<id>" instead of t_c and t_half: the times and spreads come from the
+    # literature table; t_c_sd / t_half_sd, if given, override or fill in the table's spreads.
+
+    [[targets]]
+    kind = "trace"                        # a recorded force or calcium time course
+    path = "../data/trace.csv"            # required; relative to the spec file's folder
+    format = "csv"                        # required: "csv" or "ddf"
+    time_column = "time_ms"               # csv: required; not allowed for ddf
+    signal_column = "force"               # csv: required; not allowed for ddf
+    stimulus_column = "stimulus"          # csv: optional; not allowed for ddf
+    channel = "AI1"                       # ddf: optional; not allowed for csv
+    time_unit = "ms"                      # required: "ms" or "s" (the record's time column)
+    signal = "force"                      # required: "force" or "calcium"
+    stimulus_time = 20.0                  # optional, ms on the record's clock
+    window = [0.0, 400.0]                 # optional, ms after the stimulus, start < end
+    downsample = 1                        # optional, positive integer (default 1)
+    noise_sd = 0.01                       # optional, > 0, signal units; omit to fit the noise
+                                          # (then a noise_sd parameter must be declared)
+
+    [parameters.k1]                       # one table per parameter
+    value = 0.1578                        # required; initial (or fixed) value
+    min = 0.001                           # required when varied; optional when vary = false
+    max = 10.0                            # required when varied; optional when vary = false
+    vary = true                           # optional, default true
+    prior = { dist = "lognormal", median = 0.1578, sigma = 0.5 }   # optional, see twitchfit.priors
+
+    [constraints]                         # optional
+    order = ["k1", "k2", "k3"]            # k1 >= k2 >= k3; varied rates only, no repeats
+
+    [mechanics]                           # optional; both keys required when present
+    stiffness = 1.0                       # series stiffness k, force per length, > 0
+    dforce_dcalcium = 2.0                 # dF/dC, force per calcium unit, > 0
+
+    [least_squares]                       # optional, defaults shown
+    method = "least_squares"              # an lmfit method (LEAST_SQUARES_METHODS)
+    n_starts = 8                          # seeded multi-start inside the bounds, >= 1
+    seed = 1
+
+    [mcmc]                                # optional, defaults shown
+    nwalkers = 32                         # even and >= 2 x the number of varied parameters
+    max_steps = 20000
+    seed = 1234
+    min_tau_multiple = 50                 # chain longer than this many autocorrelation times ...
+    tau_rtol = 0.01                       # ... and tau changed by less than this fraction
+    check_every = 500                     # steps between convergence checks, <= max_steps
+    progress = true
+
+Parameters (:data:`ALLOWED_PARAMETERS`): the model's ``k1 k1_star k2 k2_star k3`` (1/ms) and ``p0``
+(dimensionless); ``amplitude = p0 k1_star k2_star`` (1/ms**2 times the unit of p0, the only combination
+of the three that the force identifies); the nuisance parameters ``onset`` (ms), ``baseline``, ``scale``
+and ``noise_sd`` (signal units). Rules checked besides the per-key ones:
+
+- ``k1``, ``k2`` and ``k3`` must be declared; so must ``k1_star``, ``k2_star`` and ``p0`` unless
+  ``amplitude`` is declared, in which case none of the three may vary (they would be unidentifiable) and
+  only a calcium trace target still needs ``p0`` and ``k1_star``.
+- Rates, ``p0``, ``amplitude``, ``scale`` and ``noise_sd`` are positive (the fit works in their
+  logarithm): their ``min`` (or, for a fixed parameter without bounds, their value) must be > 0.
+  ``min < max`` and ``min <= value <= max``.
+- A varied parameter without a prior gets ``uniform`` over ``[min, max]``, recorded with
+  ``prior_defaulted = True``. A prior's support must contain the value and overlap the bounds.
+- At least one parameter varies; ``onset``, ``baseline`` and ``scale`` may only vary when there is a
+  trace target, and ``noise_sd`` only when some trace target omits ``noise_sd``.
+- The order constraint holds at the initial values.
+"""
+from __future__ import annotations
+
+import hashlib
+import itertools
+import math
+import numbers
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import ClassVar
+
+from .errors import DataError, SpecError
+from .parameters import PARAMETER_NAMES
+from .priors import Prior, UniformPrior, make_prior
+
+#: The models a spec may name.
+MODELS = ("biomimetic",)
+
+#: Rate constants of the model, 1/ms.
+RATE_NAMES = ("k1", "k1_star", "k2", "k2_star", "k3")
+
+#: Nuisance parameters of a trace fit.
+NUISANCE_NAMES = ("onset", "baseline", "scale", "noise_sd")
+
+#: Every parameter name a spec may declare.
+ALLOWED_PARAMETERS = (*PARAMETER_NAMES, "amplitude", *NUISANCE_NAMES)
+
+#: Parameters that must be positive (their ``min`` must be > 0).
+POSITIVE_PARAMETERS = (*RATE_NAMES, "p0", "amplitude", "scale", "noise_sd")
+
+#: Units of the parameters; "signal" is the unit of the trace's signal column.
+PARAMETER_UNITS = {
+    "k1": "1/ms", "k1_star": "1/ms", "k2": "1/ms", "k2_star": "1/ms", "k3": "1/ms", "p0": "1",
+    "amplitude": "1/ms^2", "onset": "ms", "baseline": "signal", "scale": "signal",
+    "noise_sd": "signal",
+}
+
+#: lmfit minimisation methods a spec may name (those that need no user-supplied Jacobian or Hessian;
+#: ``emcee`` is excluded, sampling is configured in ``[mcmc]``).
+LEAST_SQUARES_METHODS = (
+    "least_squares", "leastsq", "nelder", "powell", "lbfgsb", "cg", "bfgs", "tnc", "cobyla", "slsqp",
+    "trust-constr", "differential_evolution", "basinhopping", "ampgo", "shgo", "dual_annealing",
+)
+
+#: Allowed spec file name / output folder name characters.
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_.-]+")
+
+_TOP_KEYS = ("name", "title", "model", "description", "condition", "targets", "parameters",
+             "constraints", "mechanics", "least_squares", "mcmc")
+_CONDITION_KEYS = ("muscle", "species", "temperature_c", "literature")
+_FEATURES_KEYS = ("kind", "t_c", "t_c_sd", "t_half", "t_half_sd", "f_peak", "f_peak_sd", "literature")
+_TRACE_KEYS = ("kind", "path", "format", "time_column", "signal_column", "stimulus_column", "channel",
+               "time_unit", "signal", "stimulus_time", "window", "downsample", "noise_sd")
+_CSV_ONLY_KEYS = ("time_column", "signal_column", "stimulus_column")
+_DDF_ONLY_KEYS = ("channel",)
+_PARAMETER_KEYS = ("value", "min", "max", "vary", "prior")
+_CONSTRAINT_KEYS = ("order",)
+_MECHANICS_KEYS = ("stiffness", "dforce_dcalcium")
+_LEAST_SQUARES_KEYS = ("method", "n_starts", "seed")
+_MCMC_KEYS = ("nwalkers", "max_steps", "seed", "min_tau_multiple", "tau_rtol", "check_every",
+              "progress")
+_TARGET_KINDS = ("features", "trace")
+_TRACE_FORMATS = ("csv", "ddf")
+_TIME_UNITS = ("ms", "s")
+_SIGNALS = ("force", "calcium")
+_AMPLITUDE_FACTORS = ("p0", "k1_star", "k2_star")
+_MISSING = object()
+
+
+def _json_float(value: float | None) -> float | None:
+    """A float for JSON: ``None`` for None and for infinite bounds."""
+    if value is None or not math.isfinite(value):
+        return None
+    return float(value)
+
+
+# --------------------------------------------------------------------------------------------------
+# Result types
+# --------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Condition:
+    """The experimental condition a spec describes (all optional).
+
+    Attributes
+    ----------
+    muscle, species : str or None
+        Free text.
+    temperature_c : float or None
+        Muscle temperature, degrees C.
+    literature : str or None
+        Id of a literature row (checked to exist) describing the same condition.
+    """
+
+    muscle: str | None = None
+    species: str | None = None
+    temperature_c: float | None = None
+    literature: str | None = None
+
+    def summary(self) -> dict:
+        """Plain-JSON summary."""
+        return {"muscle": self.muscle, "species": self.species, "temperature_c": self.temperature_c,
+                "literature": self.literature}
+
+
+@dataclass(frozen=True)
+class FeaturesTarget:
+    """Twitch times (and optionally the peak force) to fit.
+
+    Attributes
+    ----------
+    t_c, t_c_sd : float, ms
+        Contraction time (stimulus to peak) and its spread.
+    t_half, t_half_sd : float, ms
+        Half-relaxation time (peak to half peak on the decay) and its spread.
+    f_peak, f_peak_sd : float or None
+        Peak force and its spread, in the model's force unit; both or neither.
+    literature : str or None
+        The literature row id the times came from, if any.
+    source : str or None
+        That row's reference text.
+    t_c_sd_origin, t_half_sd_origin : str
+        ``"spec"`` when the spread was written in the spec, ``"literature"`` when it came from the table.
+    """
+
+    t_c: float
+    t_c_sd: float
+    t_half: float
+    t_half_sd: float
+    f_peak: float | None = None
+    f_peak_sd: float | None = None
+    literature: str | None = None
+    source: str | None = None
+    t_c_sd_origin: str = "spec"
+    t_half_sd_origin: str = "spec"
+    kind: ClassVar[str] = "features"
+
+    def summary(self) -> dict:
+        """Plain-JSON summary (times in ms)."""
+        return {"kind": self.kind, "t_c": self.t_c, "t_c_sd": self.t_c_sd, "t_half": self.t_half,
+                "t_half_sd": self.t_half_sd, "f_peak": self.f_peak, "f_peak_sd": self.f_peak_sd,
+                "literature": self.literature, "source": self.source,
+                "t_c_sd_origin": self.t_c_sd_origin, "t_half_sd_origin": self.t_half_sd_origin}
+
+
+@dataclass(frozen=True)
+class TraceTarget:
+    """A recorded force or calcium time course to fit.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+        The record, absolute (resolved against the spec file's folder); it exists.
+    path_text : str
+        The path as written in the spec.
+    format : str
+        ``"csv"`` or ``"ddf"``.
+    time_column, signal_column : str or None
+        CSV columns of time and signal (None for DDF).
+    stimulus_column : str or None
+        CSV column marking the stimulus, if any.
+    channel : str or None
+        DDF channel name, if given.
+    time_unit : str
+        Unit of the record's time, ``"ms"`` or ``"s"``.
+    signal : str
+        ``"force"`` or ``"calcium"``.
+    stimulus_time : float or None
+        Stimulus time, ms on the record's clock.
+    window : (float, float) or None
+        Fitted span, ms after the stimulus, ``start < end``.
+    downsample : int
+        Keep every ``downsample``-th sample (>= 1).
+    noise_sd : float or None
+        Known noise standard deviation, signal units; None to fit the ``noise_sd`` parameter.
+    """
+
+    path: Path
+    path_text: str
+    format: str
+    time_unit: str
+    signal: str
+    time_column: str | None = None
+    signal_column: str | None = None
+    stimulus_column: str | None = None
+    channel: str | None = None
+    stimulus_time: float | None = None
+    window: tuple[float, float] | None = None
+    downsample: int = 1
+    noise_sd: float | None = None
+    kind: ClassVar[str] = "trace"
+
+    @property
+    def fits_noise(self) -> bool:
+        """True when the noise sd is a fitted parameter (``noise_sd`` omitted)."""
+        return self.noise_sd is None
+
+    def summary(self) -> dict:
+        """Plain-JSON summary."""
+        return {"kind": self.kind, "path": str(self.path), "path_text": self.path_text,
+                "format": self.format, "time_column": self.time_column,
+                "signal_column": self.signal_column, "stimulus_column": self.stimulus_column,
+                "channel": self.channel, "time_unit": self.time_unit, "signal": self.signal,
+                "stimulus_time": self.stimulus_time,
+                "window": None if self.window is None else list(self.window),
+                "downsample": self.downsample, "noise_sd": self.noise_sd}
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One parameter's initial value, bounds, whether it varies, and its prior.
+
+    Attributes
+    ----------
+    name : str
+        One of :data:`ALLOWED_PARAMETERS`.
+    value : float
+        Initial value (the fixed value when ``vary`` is False), unit :data:`PARAMETER_UNITS`.
+    min, max : float
+        Bounds, ``min < max``; ``-inf``/``inf`` for a fixed parameter declared without bounds.
+    vary : bool
+        Whether the fit adjusts it.
+    prior : Prior or None
+        Its prior; None only for a fixed parameter declared without one.
+    prior_defaulted : bool
+        True when no prior was written and the uniform prior over ``[min, max]`` was used.
+    unit : str
+        The parameter's unit.
+    """
+
+    name: str
+    value: float
+    min: float
+    max: float
+    vary: bool
+    prior: Prior | None
+    prior_defaulted: bool = False
+    unit: str = ""
+
+    def summary(self) -> dict:
+        """Plain-JSON summary (infinite bounds as None)."""
+        return {"name": self.name, "value": self.value, "min": _json_float(self.min),
+                "max": _json_float(self.max), "vary": self.vary, "unit": self.unit,
+                "prior": None if self.prior is None else self.prior.summary(),
+                "prior_defaulted": self.prior_defaulted}
+
+
+@dataclass(frozen=True)
+class Mechanics:
+    """Constants for the viscoelastic reading of the fitted rates (:mod:`twitchfit.mechanics`).
+
+    Attributes
+    ----------
+    stiffness : float
+        Series stiffness ``k``, force per length.
+    dforce_dcalcium : float
+        ``dF/dC``, force per calcium unit.
+    """
+
+    stiffness: float
+    dforce_dcalcium: float
+
+    def summary(self) -> dict:
+        """Plain-JSON summary."""
+        return {"stiffness": self.stiffness, "dforce_dcalcium": self.dforce_dcalcium}
+
+
+@dataclass(frozen=True)
+class LeastSquaresSettings:
+    """Settings of the least-squares stage.
+
+    Attributes
+    ----------
+    method : str
+        An lmfit method name (:data:`LEAST_SQUARES_METHODS`).
+    n_starts : int
+        Number of seeded starts inside the bounds (>= 1).
+    seed : int
+        Seed of the start points (>= 0).
+    """
+
+    method: str = "least_squares"
+    n_starts: int = 8
+    seed: int = 1
+
+    def summary(self) -> dict:
+        """Plain-JSON summary."""
+        return {"method": self.method, "n_starts": self.n_starts, "seed": self.seed}
+
+
+@dataclass(frozen=True)
+class McmcSettings:
+    """Settings of the emcee sampling stage.
+
+    Attributes
+    ----------
+    nwalkers : int
+        Number of walkers; even and at least twice the number of varied parameters.
+    max_steps : int
+        Largest number of steps per walker.
+    seed : int
+        Seed of the sampler (>= 0).
+    min_tau_multiple : float
+        Converged when the chain is longer than this many integrated autocorrelation times ...
+    tau_rtol : float
+        ... and the autocorrelation time estimate changed by less than this fraction since the last
+        check.
+    check_every : int
+        Steps between convergence checks (<= max_steps).
+    progress : bool
+        Whether to show a progress bar.
+    """
+
+    nwalkers: int = 32
+    max_steps: int = 20000
+    seed: int = 1234
+    min_tau_multiple: float = 50.0
+    tau_rtol: float = 0.01
+    check_every: int = 500
+    progress: bool = True
+
+    def summary(self) -> dict:
+        """Plain-JSON summary."""
+        return {"nwalkers": self.nwalkers, "max_steps": self.max_steps, "seed": self.seed,
+                "min_tau_multiple": self.min_tau_multiple, "tau_rtol": self.tau_rtol,
+                "check_every": self.check_every, "progress": self.progress}
+
+
+@dataclass(frozen=True)
+class FitSpec:
+    """A checked fit specification (see the module docstring for the file format).
+
+    Attributes
+    ----------
+    name : str
+        Short name, safe as a folder name.
+    title : str
+        Human-readable title.
+    model : str
+        The model (``"biomimetic"``).
+    description : str or None
+        Free text.
+    condition : Condition
+        The experimental condition (all fields None if the spec has no ``[condition]``).
+    targets : tuple of FeaturesTarget or TraceTarget
+        What to fit, in file order (at least one).
+    parameters : dict of str to ParameterSpec
+        The declared parameters, in file order.
+    constraints : tuple of str
+        Order constraint: ``constraints[0] >= constraints[1] >= ...`` (empty when none).
+    mechanics : Mechanics or None
+        Constants for the viscoelastic reading, if given.
+    least_squares : LeastSquaresSettings
+    mcmc : McmcSettings
+    path : pathlib.Path
+        The spec file, absolute.
+    sha256 : str
+        SHA-256 of the spec file's bytes, hex.
+    """
+
+    name: str
+    title: str
+    model: str
+    description: str | None
+    condition: Condition
+    targets: tuple
+    parameters: dict
+    constraints: tuple[str, ...]
+    mechanics: Mechanics | None
+    least_squares: LeastSquaresSettings
+    mcmc: McmcSettings
+    path: Path
+    sha256: str
+
+    @property
+    def varied(self) -> tuple[str, ...]:
+        """Names of the varied parameters, in file order."""
+        return tuple(name for name, parameter in self.parameters.items() if parameter.vary)
+
+    @property
+    def n_varied(self) -> int:
+        """Number of varied parameters."""
+        return len(self.varied)
+
+    @property
+    def features_targets(self) -> tuple[FeaturesTarget, ...]:
+        """The features targets, in file order."""
+        return tuple(target for target in self.targets if isinstance(target, FeaturesTarget))
+
+    @property
+    def trace_targets(self) -> tuple[TraceTarget, ...]:
+        """The trace targets, in file order."""
+        return tuple(target for target in self.targets if isinstance(target, TraceTarget))
+
+    def summary(self) -> dict:
+        """Plain-JSON summary of the whole spec."""
+        return {
+            "name": self.name, "title": self.title, "model": self.model,
+            "description": self.description, "condition": self.condition.summary(),
+            "targets": [target.summary() for target in self.targets],
+            "parameters": {name: parameter.summary() for name, parameter in self.parameters.items()},
+            "varied": list(self.varied), "constraints": {"order": list(self.constraints)},
+            "mechanics": None if self.mechanics is None else self.mechanics.summary(),
+            "least_squares": self.least_squares.summary(), "mcmc": self.mcmc.summary(),
+            "path": str(self.path), "sha256": self.sha256,
+        }
+
+
+# --------------------------------------------------------------------------------------------------
+# Reading helpers: each names the file and the dotted key on failure
+# --------------------------------------------------------------------------------------------------
+def _type_name(value) -> str:
+    if isinstance(value, dict):
+        return "table"
+    if isinstance(value, list):
+        return "array"
+    return type(value).__name__
+
+
+class _Reader:
+    """Checks values of one spec file; every failure raises SpecError naming the file."""
+
+    def __init__(self, file: str):
+        self.file = file
+        self.literature = None  # the literature table, read on first use
+
+    def fail(self, message: str, where: str, value=None):
+        raise SpecError(message, file=self.file, field=where, value=value)
+
+    @staticmethod
+    def key(where: str, name: str) -> str:
+        return name if not where else f"{where}.{name}"
+
+    def check_keys(self, table: dict, allowed, where: str, what: str) -> None:
+        for name, value in table.items():
+            if name not in allowed:
+                self.fail(f"unknown key {name!r} (= {value!r}) in {what}; allowed keys: "
+                          f"{', '.join(allowed)}",
+                          self.key(where, name), value)
+
+    def table(self, parent: dict, name: str, where: str, *, required: bool = False):
+        """A sub-table, or None when absent and not required."""
+        key = self.key(where, name)
+        if name not in parent:
+            if required:
+                self.fail(f"missing required table [{key}]", key)
+            return None
+        value = parent[name]
+        if not isinstance(value, dict):
+            self.fail(f"must be a table, got {value!r} ({_type_name(value)})", key, value)
+        return value
+
+    def get(self, table: dict, name: str, where: str, required: bool, default):
+        if name in table:
+            return table[name]
+        if required:
+            self.fail(f"missing required key {name!r}", self.key(where, name))
+        return default
+
+    def number(self, table: dict, name: str, where: str, *, required: bool = True, default=None,
+               positive: bool = False) -> float | None:
+        """A finite number (int or float, not bool), converted to float."""
+        value = self.get(table, name, where, required, _MISSING)
+        if value is _MISSING:
+            return default
+        return self.as_number(value, self.key(where, name), positive=positive)
+
+    def as_number(self, value, key: str, *, positive: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            self.fail(f"must be a number, got {value!r} ({_type_name(value)})", key, value)
+        number = float(value)
+        if not math.isfinite(number):
+            self.fail(f"must be a finite number, got {value!r}", key, value)
+        if positive and not number > 0.0:
+            self.fail(f"must be > 0, got {value!r}", key, value)
+        return number
+
+    def integer(self, table: dict, name: str, where: str, *, default: int,
+                minimum: int | None = None) -> int:
+        """An integer (not bool, not float), optionally at least ``minimum``."""
+        key = self.key(where, name)
+        value = self.get(table, name, where, False, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(f"must be an integer, got {value!r} ({_type_name(value)})", key, value)
+        if minimum is not None and value < minimum:
+            self.fail(f"must be an integer >= {minimum}, got {value!r}", key, value)
+        return value
+
+    def boolean(self, table: dict, name: str, where: str, *, default: bool) -> bool:
+        key = self.key(where, name)
+        value = self.get(table, name, where, False, default)
+        if not isinstance(value, bool):
+            self.fail(f"must be true or false, got {value!r} ({_type_name(value)})", key, value)
+        return value
+
+    def string(self, table: dict, name: str, where: str, *, required: bool = True, default=None,
+               choices=None) -> str | None:
+        """A non-empty string, optionally one of ``choices``."""
+        key = self.key(where, name)
+        value = self.get(table, name, where, required, _MISSING)
+        if value is _MISSING:
+            return default
+        if not isinstance(value, str):
+            self.fail(f"must be a string, got {value!r} ({_type_name(value)})", key, value)
+        if choices is not None and value not in choices:
+            allowed = ", ".join(repr(choice) for choice in choices)
+            self.fail(f"must be one of {allowed}, got {value!r}", key, value)
+        if not value.strip():
+            self.fail(f"must not be empty, got {value!r}", key, value)
+        return value
+
+
+# --------------------------------------------------------------------------------------------------
+# Sections
+# --------------------------------------------------------------------------------------------------
+def _literature_row(reader: _Reader, row_id, where: str):
+    """The literature row ``row_id``; SpecError naming the spec file and ``where`` if unknown."""
+    from .literature import get_literature_row, load_literature  # lazy: pandas only when needed
+
+    if not isinstance(row_id, str):
+        reader.fail(f"must be a literature row id (a string), got {row_id!r} ({_type_name(row_id)})",
+                    where, row_id)
+    try:
+        if reader.literature is None:  # read the table once per spec
+            reader.literature = load_literature()
+        return get_literature_row(row_id, reader.literature)
+    except DataError as error:
+        reader.fail(f"literature id {row_id!r} cannot be used: {error.one_line()}", where, row_id)
+
+
+def _read_condition(reader: _Reader, data: dict) -> Condition:
+    table = reader.table(data, "condition", "")
+    if table is None:
+        return Condition()
+    reader.check_keys(table, _CONDITION_KEYS, "condition", "[condition]")
+    literature = None
+    if "literature" in table:
+        literature = table["literature"]
+        _literature_row(reader, literature, "condition.literature")
+    return Condition(
+        muscle=reader.string(table, "muscle", "condition", required=False),
+        species=reader.string(table, "species", "condition", required=False),
+        temperature_c=reader.number(table, "temperature_c", "condition", required=False),
+        literature=literature,
+    )
+
+
+def _literature_value(row, column: str) -> float | None:
+    """A numeric cell of a literature row as a float, None when empty (NaN)."""
+    value = row[column]
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return None
+    return number if math.isfinite(number) else None
+
+
+def _cell_text(value: float | None) -> str:
+    """A literature cell for a message: ``empty`` or the number."""
+    return "empty" if value is None else repr(value)
+
+
+def _read_features(reader: _Reader, table: dict, where: str) -> FeaturesTarget:
+    reader.check_keys(table, _FEATURES_KEYS, where, "a features target")
+    f_peak = reader.number(table, "f_peak", where, required=False, positive=True)
+    f_peak_sd = reader.number(table, "f_peak_sd", where, required=False, positive=True)
+    if (f_peak is None) != (f_peak_sd is None):
+        given, missing = ("f_peak", "f_peak_sd") if f_peak is not None else ("f_peak_sd", "f_peak")
+        reader.fail(f"{given} = {table[given]!r} is given without {missing}; give both or neither",
+                    reader.key(where, missing), table[given])
+    if "literature" not in table:
+        return FeaturesTarget(
+            t_c=reader.number(table, "t_c", where, positive=True),
+            t_c_sd=reader.number(table, "t_c_sd", where, positive=True),
+            t_half=reader.number(table, "t_half", where, positive=True),
+            t_half_sd=reader.number(table, "t_half_sd", where, positive=True),
+            f_peak=f_peak, f_peak_sd=f_peak_sd,
+        )
+    literature_key = reader.key(where, "literature")
+    row_id = table["literature"]
+    for name in ("t_c", "t_half"):
+        if name in table:
+            reader.fail(f"give either literature = {row_id!r} or the numbers t_c and t_half, not "
+                        f"both (got {name} = {table[name]!r})", reader.key(where, name), table[name])
+    row = _literature_row(reader, row_id, literature_key)
+    values = {}
+    origins = {}
+    for name, column, spread_column in (("t_c", "t_c_ms", "t_c_sd_ms"),
+                                        ("t_half", "t_half_ms", "t_half_sd_ms")):
+        value = _literature_value(row, column)
+        if value is None or not value > 0.0:
+            reader.fail(f"literature row {row_id!r} has no positive {column} "
+                        f"({_cell_text(value)})",
+                        literature_key, row_id)
+        values[name] = value
+        spread = reader.number(table, f"{name}_sd", where, required=False, positive=True)
+        origins[name] = "spec"
+        if spread is None:
+            spread = _literature_value(row, spread_column)
+            origins[name] = "literature"
+            if spread is None or not spread > 0.0:
+                reader.fail(f"literature row {row_id!r} reports no positive spread for {name} "
+                            f"({spread_column} is {_cell_text(spread)}); give "
+                            f"{name}_sd in the target", reader.key(where, f"{name}_sd"), row_id)
+        values[f"{name}_sd"] = spread
+    source = row["source"] if "source" in row.index else None
+    return FeaturesTarget(**values, f_peak=f_peak, f_peak_sd=f_peak_sd, literature=row_id,
+                          source=None if source is None else str(source),
+                          t_c_sd_origin=origins["t_c"], t_half_sd_origin=origins["t_half"])
+
+
+def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTarget:
+    reader.check_keys(table, _TRACE_KEYS, where, "a trace target")
+    path_text = reader.string(table, "path", where)
+    file_format = reader.string(table, "format", where, choices=_TRACE_FORMATS)
+    not_allowed = _DDF_ONLY_KEYS if file_format == "csv" else _CSV_ONLY_KEYS
+    for name in not_allowed:
+        if name in table:
+            other = "ddf" if file_format == "csv" else "csv"
+            reader.fail(f"{name} = {table[name]!r} is only for format = {other!r}, this target has "
+                        f"format = {file_format!r}", reader.key(where, name), table[name])
+    path = Path(path_text).expanduser()
+    if not path.is_absolute():
+        path = base / path
+    path = path.resolve()
+    if not path.is_file():
+        state = "is not a file" if path.exists() else "not found"
+        reader.fail(f"trace file {state}: {str(path)!r} (written {path_text!r}, relative to the spec "
+                    "file's folder)", reader.key(where, "path"), path_text)
+    csv = file_format == "csv"
+    window = None
+    if "window" in table:
+        key = reader.key(where, "window")
+        raw = table["window"]
+        if not isinstance(raw, list) or len(raw) != 2:
+            reader.fail(f"must be an array [start, end] of two numbers (ms after the stimulus), got "
+                        f"{raw!r}", key, raw)
+        start, end = (reader.as_number(item, key) for item in raw)
+        if not start < end:
+            reader.fail(f"window = {raw!r}: start must be less than end", key, raw)
+        window = (start, end)
+    return TraceTarget(
+        path=path, path_text=path_text, format=file_format,
+        time_unit=reader.string(table, "time_unit", where, choices=_TIME_UNITS),
+        signal=reader.string(table, "signal", where, choices=_SIGNALS),
+        time_column=reader.string(table, "time_column", where) if csv else None,
+        signal_column=reader.string(table, "signal_column", where) if csv else None,
+        stimulus_column=reader.string(table, "stimulus_column", where, required=False),
+        channel=reader.string(table, "channel", where, required=False),
+        stimulus_time=reader.number(table, "stimulus_time", where, required=False),
+        window=window,
+        downsample=reader.integer(table, "downsample", where, default=1, minimum=1),
+        noise_sd=reader.number(table, "noise_sd", where, required=False, positive=True),
+    )
+
+
+def _read_targets(reader: _Reader, data: dict, base: Path) -> tuple:
+    if "targets" not in data:
+        reader.fail("missing required [[targets]]; give at least one target", "targets")
+    raw = data["targets"]
+    if not isinstance(raw, list):
+        reader.fail(f"must be an array of tables (write [[targets]]), got {_type_name(raw)} {raw!r}",
+                    "targets", raw)
+    if not raw:
+        reader.fail(f"targets = {raw!r}: give at least one target", "targets", raw)
+    targets = []
+    for index, table in enumerate(raw):
+        where = f"targets[{index}]"
+        if not isinstance(table, dict):
+            reader.fail(f"must be a table, got {table!r} ({_type_name(table)})", where, table)
+        kind = reader.string(table, "kind", where, choices=_TARGET_KINDS)
+        if kind == "features":
+            targets.append(_read_features(reader, table, where))
+        else:
+            targets.append(_read_trace(reader, table, where, base))
+    return tuple(targets)
+
+
+def _read_parameter(reader: _Reader, name: str, table, where: str) -> ParameterSpec:
+    if not isinstance(table, dict):
+        reader.fail(f"must be a table with keys {', '.join(_PARAMETER_KEYS)}, got {table!r} "
+                    f"({_type_name(table)})", where, table)
+    reader.check_keys(table, _PARAMETER_KEYS, where, f"parameter {name!r}")
+    value = reader.number(table, "value", where)
+    vary = reader.boolean(table, "vary", where, default=True)
+    low = reader.number(table, "min", where, required=vary, default=-math.inf)
+    high = reader.number(table, "max", where, required=vary, default=math.inf)
+    if not low < high:
+        reader.fail(f"min ({low!r}) must be less than max ({high!r})", reader.key(where, "min"), low)
+    if name in POSITIVE_PARAMETERS:
+        if math.isfinite(low) and not low > 0.0:
+            reader.fail(f"{name} must be positive, so min must be > 0, got {low!r}",
+                        reader.key(where, "min"), low)
+        if not value > 0.0:
+            reader.fail(f"{name} must be positive, got value = {value!r}",
+                        reader.key(where, "value"), value)
+    if not low <= value <= high:
+        reader.fail(f"value ({value!r}) is outside [min, max] = [{low!r}, {high!r}]",
+                    reader.key(where, "value"), value)
+    prior_where = reader.key(where, "prior")
+    prior_defaulted = False
+    if "prior" in table:
+        prior = make_prior(table["prior"], prior_where, file=reader.file,
+                           default_lower=low if math.isfinite(low) else None,
+                           default_upper=high if math.isfinite(high) else None)
+        if not prior.contains(value):
+            reader.fail(f"the prior ({prior.describe()}) has zero density at value = {value!r}",
+                        prior_where, value)
+        support_low, support_high = prior.support
+        if not max(support_low, low) < min(support_high, high):
+            reader.fail(f"the prior's support [{support_low!r}, {support_high!r}] does not overlap "
+                        f"the bounds [{low!r}, {high!r}] in an interval", prior_where, value)
+    elif vary:
+        prior = UniformPrior(low, high)
+        prior_defaulted = True
+    else:
+        prior = None
+    return ParameterSpec(name=name, value=value, min=low, max=high, vary=vary, prior=prior,
+                         prior_defaulted=prior_defaulted, unit=PARAMETER_UNITS[name])
+
+
+def _read_parameters(reader: _Reader, data: dict) -> dict:
+    table = reader.table(data, "parameters", "", required=True)
+    parameters = {}
+    for name, entry in table.items():
+        where = f"parameters.{name}"
+        if name not in ALLOWED_PARAMETERS:
+            reader.fail(f"unknown parameter {name!r} (= {entry!r}); allowed parameters: "
+                        f"{', '.join(ALLOWED_PARAMETERS)}", where, entry)
+        parameters[name] = _read_parameter(reader, name, entry, where)
+    return parameters
+
+
+def _check_parameter_set(reader: _Reader, parameters: dict, targets: tuple) -> None:
+    """Rules across parameters and targets (see the module docstring)."""
+    for name in ("k1", "k2", "k3"):
+        if name not in parameters:
+            reader.fail(f"the rate {name} must be declared ([parameters.{name}])",
+                        f"parameters.{name}")
+    calcium = any(isinstance(target, TraceTarget) and target.signal == "calcium" for target in targets)
+    if "amplitude" in parameters:
+        for name in _AMPLITUDE_FACTORS:
+            if name in parameters and parameters[name].vary:
+                reader.fail(f"{name} has vary = True, but it cannot vary when amplitude (= p0 "
+                            "k1_star k2_star) is declared: the force identifies only the product; "
+                            "set vary = false or drop amplitude", f"parameters.{name}.vary", True)
+        needed = ("p0", "k1_star") if calcium else ()
+    else:
+        needed = _AMPLITUDE_FACTORS
+    for name in needed:
+        if name not in parameters:
+            reason = ("a calcium trace target needs it" if "amplitude" in parameters
+                      else "declare it, or declare amplitude instead of p0, k1_star and k2_star")
+            reader.fail(f"parameter {name} must be declared ({reason})", f"parameters.{name}")
+    if not any(parameter.vary for parameter in parameters.values()):
+        reader.fail(f"no parameter varies among {sorted(parameters)!r}; set vary = true on at "
+                    "least one", "parameters", sorted(parameters))
+    traces = [target for target in targets if isinstance(target, TraceTarget)]
+    for name in ("onset", "baseline", "scale"):
+        if name in parameters and parameters[name].vary and not traces:
+            reader.fail(f"{name} has vary = True but no trace target uses it; set vary = false or "
+                        "drop it",
+                        f"parameters.{name}.vary", True)
+    fitting_noise = [index for index, target in enumerate(targets)
+                     if isinstance(target, TraceTarget) and target.fits_noise]
+    if fitting_noise and "noise_sd" not in parameters:
+        index = fitting_noise[0]
+        reader.fail("this trace target has no noise_sd, so the noise is fitted and a "
+                    "[parameters.noise_sd] must be declared; or give noise_sd here",
+                    f"targets[{index}].noise_sd", None)
+    if "noise_sd" in parameters and parameters["noise_sd"].vary and not fitting_noise:
+        reader.fail("noise_sd has vary = True but every trace target gives its own noise_sd (or "
+                    "there is no trace target); set vary = false or drop it",
+                    "parameters.noise_sd.vary", True)
+
+
+def _read_constraints(reader: _Reader, data: dict, parameters: dict) -> tuple[str, ...]:
+    table = reader.table(data, "constraints", "")
+    if table is None:
+        return ()
+    reader.check_keys(table, _CONSTRAINT_KEYS, "constraints", "[constraints]")
+    if "order" not in table:
+        return ()
+    order = table["order"]
+    key = "constraints.order"
+    if not isinstance(order, list) or not all(isinstance(name, str) for name in order):
+        reader.fail(f"must be an array of rate names, e.g. [\"k1\", \"k2\", \"k3\"], got {order!r}",
+                    key, order)
+    if len(order) < 2:
+        reader.fail(f"an order constraint needs at least two rates, got {order!r}", key, order)
+    seen = set()
+    for name in order:
+        if name in seen:
+            reader.fail(f"{name!r} appears more than once in {order!r}", key, name)
+        seen.add(name)
+        if name not in RATE_NAMES:
+            reader.fail(f"{name!r} is not a rate; allowed: {', '.join(RATE_NAMES)}", key, name)
+        if name not in parameters:
+            reader.fail(f"{name!r} is not declared in [parameters]", key, name)
+        if not parameters[name].vary:
+            reader.fail(f"{name!r} is fixed (vary = false); order constraints apply to varied rates "
+                        "only (bound it with min/max instead)", key, name)
+    for first, second in itertools.pairwise(order):
+        a, b = parameters[first].value, parameters[second].value
+        if not a >= b:
+            reader.fail(f"the initial values violate the order {order!r} ({first} >= {second}): "
+                        f"{first} = {a!r}, {second} = {b!r}", key, order)
+    return tuple(order)
+
+
+def _read_mechanics(reader: _Reader, data: dict) -> Mechanics | None:
+    table = reader.table(data, "mechanics", "")
+    if table is None:
+        return None
+    reader.check_keys(table, _MECHANICS_KEYS, "mechanics", "[mechanics]")
+    return Mechanics(stiffness=reader.number(table, "stiffness", "mechanics", positive=True),
+                     dforce_dcalcium=reader.number(table, "dforce_dcalcium", "mechanics",
+                                                   positive=True))
+
+
+def _read_least_squares(reader: _Reader, data: dict) -> LeastSquaresSettings:
+    table = reader.table(data, "least_squares", "")
+    defaults = LeastSquaresSettings()
+    if table is None:
+        return defaults
+    where = "least_squares"
+    reader.check_keys(table, _LEAST_SQUARES_KEYS, where, "[least_squares]")
+    return LeastSquaresSettings(
+        method=reader.string(table, "method", where, required=False, default=defaults.method,
+                             choices=LEAST_SQUARES_METHODS),
+        n_starts=reader.integer(table, "n_starts", where, default=defaults.n_starts, minimum=1),
+        seed=reader.integer(table, "seed", where, default=defaults.seed, minimum=0),
+    )
+
+
+def _read_mcmc(reader: _Reader, data: dict, varied: tuple[str, ...]) -> McmcSettings:
+    table = reader.table(data, "mcmc", "")
+    defaults = McmcSettings()
+    where = "mcmc"
+    table = {} if table is None else table
+    reader.check_keys(table, _MCMC_KEYS, where, "[mcmc]")
+    nwalkers = reader.integer(table, "nwalkers", where, default=defaults.nwalkers, minimum=2)
+    note = "" if "nwalkers" in table else " (the default)"
+    needed = 2 * len(varied)
+    if nwalkers % 2 or nwalkers < needed:
+        reader.fail(f"nwalkers must be even and at least 2 x {len(varied)} varied parameters = "
+                    f"{needed} ({', '.join(varied)}), got {nwalkers}{note}", "mcmc.nwalkers",
+                    nwalkers)
+    max_steps = reader.integer(table, "max_steps", where, default=defaults.max_steps, minimum=1)
+    check_every = reader.integer(table, "check_every", where, default=defaults.check_every,
+                                 minimum=1)
+    if check_every > max_steps:
+        reader.fail(f"check_every ({check_every}) must not exceed max_steps ({max_steps}), or "
+                    "convergence is never checked", "mcmc.check_every", check_every)
+    return McmcSettings(
+        nwalkers=nwalkers, max_steps=max_steps,
+        seed=reader.integer(table, "seed", where, default=defaults.seed, minimum=0),
+        min_tau_multiple=reader.number(table, "min_tau_multiple", where, required=False,
+                                       default=defaults.min_tau_multiple, positive=True),
+        tau_rtol=reader.number(table, "tau_rtol", where, required=False, default=defaults.tau_rtol,
+                               positive=True),
+        check_every=check_every,
+        progress=reader.boolean(table, "progress", where, default=defaults.progress),
+    )
+
+
+def _read_file(path: Path) -> tuple[bytes, dict]:
+    label = str(path)
+    try:
+        content = path.read_bytes()
+    except FileNotFoundError:
+        raise SpecError("spec file not found", file=label, value=label) from None
+    except IsADirectoryError:
+        raise SpecError("spec path is a folder, not a file", file=label, value=label) from None
+    except OSError as error:
+        raise SpecError(f"cannot read the spec file: {error}", file=label, value=label) from None
+    try:
+        text = content.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise SpecError(f"not UTF-8 text: {error}", file=label, value=label) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        message = " ".join(str(error).split())
+        raise SpecError(f"TOML syntax error: {message}", file=label, value=None) from None
+    return content, data
+
+
+def load_spec(path) -> FitSpec:
+    """Read and check a fit specification.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The TOML spec file. Trace paths in it are resolved against its folder.
+
+    Returns
+    -------
+    FitSpec
+
+    Raises
+    ------
+    SpecError
+        If the file cannot be read, is not valid TOML, or breaks any rule of the schema (module
+        docstring). The error names the file, the dotted key (e.g. ``parameters.k1.min`` or
+        ``targets[1].noise_sd``) and the offending value.
+    """
+    path = Path(path).expanduser().resolve()
+    content, data = _read_file(path)
+    reader = _Reader(str(path))
+    reader.check_keys(data, _TOP_KEYS, "", "the spec's top level")
+    name = reader.string(data, "name", "")
+    if not NAME_PATTERN.fullmatch(name) or name in (".", "..") or len(name) > 200:
+        reader.fail(f"name must be 1-200 characters from A-Z a-z 0-9 _ . - (and not '.' or '..'), it "
+                    f"names the output folder; got {name!r}", "name", name)
+    title = reader.string(data, "title", "")
+    model = reader.string(data, "model", "", choices=MODELS)
+    description = None
+    if "description" in data:
+        description = data["description"]
+        if not isinstance(description, str):
+            reader.fail(f"must be a string, got {description!r} ({_type_name(description)})",
+                        "description", description)
+    condition = _read_condition(reader, data)
+    targets = _read_targets(reader, data, path.parent)
+    parameters = _read_parameters(reader, data)
+    _check_parameter_set(reader, parameters, targets)
+    constraints = _read_constraints(reader, data, parameters)
+    mechanics = _read_mechanics(reader, data)
+    least_squares = _read_least_squares(reader, data)
+    varied = tuple(name for name, parameter in parameters.items() if parameter.vary)
+    mcmc = _read_mcmc(reader, data, varied)
+    return FitSpec(name=name, title=title, model=model, description=description, condition=condition,
+                   targets=targets, parameters=parameters, constraints=constraints,
+                   mechanics=mechanics, least_squares=least_squares, mcmc=mcmc, path=path,
+                   sha256=hashlib.sha256(content).hexdigest())

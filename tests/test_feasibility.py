@@ -1,0 +1,182 @@
+"""The reachable (t_c, t_half) set of the linear cascade (twitchfit.feasibility), checked independently.
+
+- ``MINIMUM_RATIO`` against ``mpmath.findroot`` at 30 digits of the equal-rate half-point equation
+  (1e-13), and against ``twitch_features`` at three equal rates (1e-13);
+- that it *is* the minimum: no ratio below ``MINIMUM_RATIO (1 - 1e-12)`` in a seeded sample of 10^5 rate
+  triples log-uniform in [1e-4, 10] 1/ms, and Nelder-Mead from seeded starts ends at equal rates;
+- scale invariance (rates times s gives times over s, 1e-12);
+- ``feasibility()``: closest points on the boundary and reachable (1e-9), the projection in spread units
+  checked on a hand-built example and by direct minimisation, feasible pairs returned unchanged, errors.
+"""
+from __future__ import annotations
+
+import json
+import math
+
+import mpmath
+import numpy as np
+import pytest
+from scipy.optimize import minimize, minimize_scalar
+
+from twitchfit import twitch_features
+from twitchfit.errors import ParameterError
+from twitchfit.feasibility import MINIMUM_RATIO, Feasibility, describe, feasibility
+
+
+def _ratio(k1, k2, k3):
+    features = twitch_features(k1, 1.0, k2, 1.0, k3, 1.0)
+    return features.t_half / features.t_c
+
+
+# --- the minimum ratio --------------------------------------------------------------------------
+
+def test_minimum_ratio_matches_mpmath_root():
+    with mpmath.workdps(30):
+        def half_point_equation(tau):
+            return 2 * mpmath.log(tau / 2) - (tau - 2) + mpmath.log(2)
+
+        tau_h = mpmath.findroot(half_point_equation, (mpmath.mpf(3), mpmath.mpf(6)), solver="anderson")
+        assert tau_h > 2
+        expected = float((tau_h - 2) / 2)
+    assert MINIMUM_RATIO == pytest.approx(expected, rel=1e-13, abs=0.0)
+    assert MINIMUM_RATIO == pytest.approx(1.07796, abs=1e-5)
+
+
+@pytest.mark.parametrize("rate", [1e-4, 0.02, 1.0, 10.0])
+def test_minimum_ratio_is_the_equal_rate_ratio(rate):
+    assert _ratio(rate, rate, rate) == pytest.approx(MINIMUM_RATIO, rel=1e-13)
+
+
+def test_no_sampled_rate_triple_goes_below_the_minimum():
+    rng = np.random.default_rng(20240601)
+    rates = np.exp(rng.uniform(math.log(1e-4), math.log(10.0), size=(100_000, 3)))
+    ratios = _ratio(rates[:, 0], rates[:, 1], rates[:, 2])
+    assert np.all(np.isfinite(ratios))
+    assert ratios.min() >= MINIMUM_RATIO * (1.0 - 1e-12)
+
+
+def test_local_minimisation_ends_at_equal_rates():
+    """Minimise t_half / t_c over log(k2 / k1), log(k3 / k1) (the ratio does not depend on the scale)."""
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        k1 = math.exp(rng.uniform(math.log(1e-3), math.log(1.0)))
+        start = rng.uniform(-3.0, 3.0, size=2)
+        assert _ratio(k1, k1 * math.exp(start[0]), k1 * math.exp(start[1])) > MINIMUM_RATIO * 1.01
+
+        def objective(log_ratios, k1=k1):
+            return _ratio(k1, k1 * math.exp(log_ratios[0]), k1 * math.exp(log_ratios[1]))
+
+        result = minimize(objective, start, method="Nelder-Mead",
+                          options={"xatol": 1e-10, "fatol": 1e-16, "maxiter": 20_000})
+        assert result.success
+        # The minimum is quadratic, so double precision in the ratio pins the rates to ~1e-7.
+        assert np.max(np.abs(result.x)) < 1e-5
+        assert result.fun == pytest.approx(MINIMUM_RATIO, rel=1e-12)
+
+
+@pytest.mark.parametrize("scale", [1e-3, 7.3, 1e3])
+def test_scaling_rates_scales_times_inversely(scale):
+    rates = np.array([0.1578, 0.0628, 0.0172])
+    base = twitch_features(rates[0], 0.29, rates[1], 0.0572, rates[2])
+    scaled = twitch_features(*(rates[:1] * scale), 0.29, *(rates[1:2] * scale), 0.0572,
+                             *(rates[2:] * scale))
+    assert scaled.t_c == pytest.approx(base.t_c / scale, rel=1e-12)
+    assert scaled.t_half == pytest.approx(base.t_half / scale, rel=1e-12)
+
+
+# --- feasibility() ------------------------------------------------------------------------------
+
+def _assert_reachable(result):
+    """The closest point is on the boundary and three equal rates 2 / closest_t_c produce it."""
+    assert result.closest_t_half / result.closest_t_c == pytest.approx(MINIMUM_RATIO, rel=1e-14)
+    assert result.closest_rate == pytest.approx(2.0 / result.closest_t_c, rel=1e-15)
+    rate = result.closest_rate
+    features = twitch_features(rate, 1.0, rate, 1.0, rate, 1.0)
+    assert features.t_c == pytest.approx(result.closest_t_c, rel=1e-9)
+    assert features.t_half == pytest.approx(result.closest_t_half, rel=1e-9)
+
+
+@pytest.mark.parametrize("t_c, t_half", [(40.0, 30.0), (10.0, 2.0), (73.2, 78.0)])
+def test_unreachable_pair_without_spreads(t_c, t_half):
+    result = feasibility(t_c, t_half)
+    assert not result.feasible
+    assert result.ratio == pytest.approx(t_half / t_c, rel=1e-15)
+    assert result.ratio_shortfall == pytest.approx(MINIMUM_RATIO / (t_half / t_c) - 1.0, rel=1e-14)
+    _assert_reachable(result)
+    # Without spreads both times move by the same factor: t_c down, t_half up, product unchanged.
+    assert result.closest_t_c < t_c and result.closest_t_half > t_half
+    assert t_c / result.closest_t_c == pytest.approx(result.closest_t_half / t_half, rel=1e-14)
+    assert math.isnan(result.distance_sd)
+    assert describe(result).startswith("not reachable")
+
+
+def test_projection_in_spread_units_hand_built_example():
+    """Start on the boundary, step D spreads along the normal to the infeasible side, project back."""
+    sd_c, sd_h, t_c0, steps = 2.0, 4.0, 30.0, 3.0
+    slope = MINIMUM_RATIO * sd_c / sd_h  # the boundary t_half = M t_c in spread units: v = slope u
+    norm = math.sqrt(1.0 + slope * slope)
+    u = t_c0 / sd_c + steps * slope / norm
+    v = MINIMUM_RATIO * t_c0 / sd_h - steps / norm
+    t_c, t_half = u * sd_c, v * sd_h
+    result = feasibility(t_c, t_half, sd_c, sd_h)
+    assert not result.feasible
+    assert result.closest_t_c == pytest.approx(t_c0, rel=1e-14)
+    assert result.closest_t_half == pytest.approx(MINIMUM_RATIO * t_c0, rel=1e-14)
+    assert result.distance_sd == pytest.approx(steps, rel=1e-14)
+    # The offset (in spread units) is orthogonal to the boundary direction (1, slope).
+    offset = np.array([(t_c - result.closest_t_c) / sd_c, (t_half - result.closest_t_half) / sd_h])
+    assert abs(offset @ np.array([1.0, slope])) < 1e-12 * np.linalg.norm(offset) * norm
+    _assert_reachable(result)
+    assert "3.00 reported spreads away" in describe(result)
+
+
+@pytest.mark.parametrize("t_c, t_half, sd_c, sd_h", [(40.0, 30.0, 5.0, 1.0), (10.0, 2.0, 0.5, 3.0),
+                                                     (24.0, 18.0, 2.0, 2.0)])
+def test_projection_is_the_nearest_boundary_point(t_c, t_half, sd_c, sd_h):
+    result = feasibility(t_c, t_half, sd_c, sd_h)
+
+    def distance(boundary_t_c):
+        return math.hypot((t_c - boundary_t_c) / sd_c, (t_half - MINIMUM_RATIO * boundary_t_c) / sd_h)
+
+    nearest = minimize_scalar(distance, bracket=(0.1 * t_c, 2.0 * t_c), tol=1e-12)
+    assert result.closest_t_c == pytest.approx(nearest.x, rel=1e-7)
+    assert result.distance_sd == pytest.approx(nearest.fun, rel=1e-12)
+    _assert_reachable(result)
+
+
+@pytest.mark.parametrize("t_c, t_half", [(36.4, 58.1), (10.0, 10.0 * MINIMUM_RATIO), (5.0, 500.0)])
+def test_feasible_pair_is_returned_unchanged(t_c, t_half):
+    for spreads in ((), (1.0, 2.0)):
+        result = feasibility(t_c, t_half, *spreads)
+        assert result.feasible
+        assert result.closest_t_c == t_c and result.closest_t_half == t_half
+        assert result.ratio_shortfall == 0.0 and result.distance_sd == 0.0
+        assert math.isnan(result.closest_rate)
+        assert result.minimum_ratio == MINIMUM_RATIO
+        assert describe(result).startswith("reachable")
+
+
+def test_arrays_broadcast_and_summary_is_json():
+    result = feasibility(np.array([[40.0], [36.4]]), np.array([30.0, 58.1, 20.0]), 2.0, 3.0)
+    assert isinstance(result, Feasibility)
+    assert result.feasible.shape == (2, 3)
+    np.testing.assert_array_equal(result.feasible, [[False, True, False], [False, True, False]])
+    json.dumps(result.summary())
+    assert describe(result, (1, 1)).startswith("reachable")
+    assert describe(result, (0, 0)).startswith("not reachable")
+
+
+@pytest.mark.parametrize("name", ["t_c", "t_half", "t_c_sd", "t_half_sd"])
+@pytest.mark.parametrize("bad", [-1.0, 0.0, math.nan, math.inf, "long"], ids=repr)
+def test_bad_input_raises_naming_it(name, bad):
+    arguments = {"t_c": 40.0, "t_half": 30.0, "t_c_sd": 2.0, "t_half_sd": 3.0, name: bad}
+    with pytest.raises(ParameterError) as error:
+        feasibility(**arguments)
+    assert error.value.field == name
+
+
+@pytest.mark.parametrize("given, missing", [("t_c_sd", "t_half_sd"), ("t_half_sd", "t_c_sd")])
+def test_one_spread_alone_raises_naming_the_missing_one(given, missing):
+    with pytest.raises(ParameterError) as error:
+        feasibility(40.0, 30.0, **{given: 2.0})
+    assert error.value.field == missing
