@@ -14,6 +14,12 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree th
     __version__ = "0.0.0+unknown"
 
 __all__ = [
-    "ModelParameters", "PAPER_FEATURES", "PAPER_PARAMETERS", "PARAMETER_NAMES", "TwitchFeatures",
-    "simulate", "twitch_features", "__version__",
+    "PAPER_FEATURES",
+    "PAPER_PARAMETERS",
+    "PARAMETER_NAMES",
+    "ModelParameters",
+    "TwitchFeatures",
+    "__version__",
+    "simulate",
+    "twitch_features",
 ]

@@ -138,7 +138,8 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
             on_done(item)
 
     if dask_scheduler is not None:
-        from distributed import Client, as_completed as dask_completed
+        from distributed import Client
+        from distributed import as_completed as dask_completed
 
         with Client(dask_scheduler) as client:
             futures = [client.submit(fit_one, path, out_dir, False, pure=False) for path in todo]

@@ -27,7 +27,7 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     """ArgumentParser whose errors are one line and an exception, not usage text and sys.exit."""
 
-    def error(self, message):  # noqa: D401 - argparse API
+    def error(self, message):
         raise UsageError(f"{self.prog}: {message}")
 
 
@@ -209,10 +209,7 @@ def _command_literature(args) -> int:
 
 
 def _is_missing(value) -> bool:
-    try:
-        return bool(value != value)  # NaN
-    except (TypeError, ValueError):
-        return False
+    return isinstance(value, float) and math.isnan(value)
 
 
 def _plain(value):

@@ -161,7 +161,8 @@ def describe(result: Feasibility, index=()) -> str:
         return (f"reachable: t_half/t_c = {pick('ratio'):.4g} >= {result.minimum_ratio:.4f}, the minimum "
                 "of the linear cascade")
     text = (f"not reachable by the linear cascade: t_half/t_c = {pick('ratio'):.4g} is below its minimum "
-            f"{result.minimum_ratio:.4f} (three equal rates) by {100 * pick('ratio_shortfall'):.1f} %; "
+            f"{result.minimum_ratio:.4f} (three equal rates; {1 + pick('ratio_shortfall'):.3g} times this "
+            "ratio); "
             f"closest reachable twitch t_c = {pick('closest_t_c'):.4g} ms, "
             f"t_half = {pick('closest_t_half'):.4g} ms (k1 = k2 = k3 = {pick('closest_rate'):.4g} 1/ms)")
     distance = pick("distance_sd")

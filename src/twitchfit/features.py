@@ -204,4 +204,4 @@ def force_shape_factor(k1, k2, k3):
     return features.f_peak
 
 
-__all__ = ["TwitchFeatures", "twitch_features", "force_shape_factor", "ParameterError"]
+__all__ = ["ParameterError", "TwitchFeatures", "force_shape_factor", "twitch_features"]

@@ -153,9 +153,9 @@ def _first_invalid(k1, k1_star, k2, k2_star, k3, p0):
 def _as_float_array(name, value):
     """``value`` as a float64 array; text (even numeric text such as "0.1") and booleans are refused."""
     kind = np.asarray(value).dtype.kind
-    if isinstance(value, (str, bytes, bool)) or kind in "USOb":
-        if not (kind == "O" and _all_numbers(value)):
-            raise ParameterError(f"must be a number, got {value!r}", field=name, value=value)
+    refused = isinstance(value, (str, bytes, bool)) or kind in "USOb"
+    if refused and not (kind == "O" and _all_numbers(value)):
+        raise ParameterError(f"must be a number, got {value!r}", field=name, value=value)
     try:
         return np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):

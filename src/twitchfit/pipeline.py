@@ -5,10 +5,12 @@
 :func:`run_fit` runs both stages and returns a :class:`~twitchfit.results.FitResult`. Writing the result
 folder is :func:`twitchfit.results.write_result`.
 
-Status. ``infeasible`` when a features target lies outside the reach of the linear cascade by more than
-:data:`FEASIBILITY_TOLERANCE_SD` reported spreads (or at all, where no spread is known): the least-squares
-fit is reported as the closest the model gets, the posterior is not sampled, and the closest reachable
-twitch is named. ``not_converged`` when the chain reached ``max_steps`` before emcee's convergence rule was
+Status. ``infeasible`` when a features target lies outside the reach of the linear cascade
+(``t_half / t_c`` below its minimum): the closest reachable twitch is named in the warnings, and the
+least-squares fit is reported as the closest the model gets. Where the target is within
+:data:`FEASIBILITY_TOLERANCE_SD` reported spreads of the reachable region, the posterior is still sampled
+(it then describes the reachable twitches the spreads allow, pressed against the boundary), with the
+status still ``infeasible``; further out no posterior is sampled. ``not_converged`` when the chain reached ``max_steps`` before emcee's convergence rule was
 met (the posterior is reported, flagged). ``ok`` otherwise.
 """
 from __future__ import annotations
@@ -198,12 +200,17 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None) -> FitRe
     warnings.extend(_trace_checks(prepared, least))
 
     posterior = None
-    status = "ok"
+    status = "ok" if point_feasible else "infeasible"
     if not within:
-        status = "infeasible"
-        warnings.insert(0, "infeasible: the targets lie outside what the linear cascade can produce; "
-                        "the least-squares result is the closest it gets, and no posterior was sampled")
+        warnings.insert(0, "infeasible: the targets lie outside what the linear cascade can produce, by "
+                        f"more than {FEASIBILITY_TOLERANCE_SD:g} reported spreads; the least-squares "
+                        "result is the closest it gets, and no posterior was sampled")
     else:
+        if not point_feasible:
+            warnings.insert(0, "infeasible: the reported values lie outside what the linear cascade can "
+                            f"produce, but within {FEASIBILITY_TOLERANCE_SD:g} reported spreads; the "
+                            "posterior describes the reachable twitches closest to them, not the reported "
+                            "values")
         mcmc = spec.mcmc
         sampler_settings = SamplerSettings(
             nwalkers=mcmc.nwalkers, max_steps=mcmc.max_steps, seed=mcmc.seed,
@@ -215,7 +222,7 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None) -> FitRe
         posterior = sample_posterior(problem, least.coordinates, sampler_settings, progress_callback)
         timings["sampling_s"] = time.perf_counter() - start
         if not posterior.converged:
-            status = "not_converged"
+            status = "not_converged" if status == "ok" else status
             warnings.insert(0, f"not converged: after {posterior.n_steps} steps (max_steps) the chain "
                             f"is {posterior.n_steps / float(np.max(posterior.tau)):.1f} autocorrelation "
                             f"times long; {mcmc.min_tau_multiple:g} and a settled estimate are required")

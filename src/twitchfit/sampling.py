@@ -20,7 +20,6 @@ import numpy as np
 
 from .objective import Problem
 
-
 #: emcee move mixtures by name: the affine-invariant stretch move (emcee's default), or differential
 #: evolution with a snooker share (better on strongly curved posteriors, slower per step).
 MOVES = {
