@@ -55,13 +55,29 @@ import json
 import math
 import os
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import pandas as pd
-from sqlalchemy import (Boolean, Column, Float, ForeignKey, Integer, MetaData, String, Table, Text,
-                        UniqueConstraint, create_engine, delete, event, inspect, insert, select,
-                        update)
+from sqlalchemy import (
+    Boolean,
+    Column,
+    Float,
+    ForeignKey,
+    Integer,
+    MetaData,
+    String,
+    Table,
+    Text,
+    UniqueConstraint,
+    create_engine,
+    delete,
+    event,
+    insert,
+    inspect,
+    select,
+    update,
+)
 from sqlalchemy.dialects.mysql import LONGTEXT
 from sqlalchemy.engine import URL, Engine, make_url
 from sqlalchemy.exc import ArgumentError, NoSuchModuleError, SQLAlchemyError
@@ -230,12 +246,13 @@ def _parse_url(url) -> URL:
             raise DataError("the database URL or path is empty", field="url", value=text)
         return URL.create("sqlite", database=str(Path(text).expanduser()))
     if not isinstance(url, str):
-        raise DataError("the database must be a URL, a path or an engine from connect()",
-                        field="url", value=url)
+        raise DataError(f"the database must be a URL, a path or an engine from connect(), got "
+                        f"{_short(url)}", field="url", value=url)
     try:
         return make_url(url)
-    except ArgumentError as error:
-        raise DataError(f"not a valid database URL ({error})", field="url", value=url) from None
+    except (ArgumentError, ValueError) as error:
+        raise DataError(f"{url!r} is not a valid database URL ({error})", field="url",
+                        value=url) from None
 
 
 def _sqlite_file(url: URL) -> Path | None:
@@ -298,15 +315,15 @@ def connect(url=DEFAULT_URL, *, create: bool = False) -> Engine:
     sqlite_file = _sqlite_file(parsed)
     if sqlite_file is not None:
         if not create and not sqlite_file.is_file():
-            raise DataError("no database at this path (export results into it first)",
+            raise DataError(f"no database at {shown!r} (export results into it first)",
                             field="url", value=shown)
         if create and not sqlite_file.parent.is_dir():
-            raise DataError(f"the folder {str(sqlite_file.parent)!r} of the database does not exist",
-                            field="url", value=shown)
+            raise DataError(f"the folder {str(sqlite_file.parent)!r} of the database {shown!r} does "
+                            "not exist", field="url", value=shown)
     try:
         engine = create_engine(parsed)
     except (ArgumentError, NoSuchModuleError, ImportError, TypeError, ValueError) as error:
-        raise DataError(f"cannot open the database URL ({type(error).__name__}: {error})",
+        raise DataError(f"cannot open the database URL {shown!r} ({type(error).__name__}: {error})",
                         field="url", value=shown) from None
     if parsed.get_backend_name() == "sqlite" and parsed.get_driver_name() in ("pysqlite", ""):
         _add_sqlite_transactions(engine)
@@ -315,7 +332,7 @@ def connect(url=DEFAULT_URL, *, create: bool = False) -> Engine:
             pass
     except SQLAlchemyError as error:
         engine.dispose()
-        raise DataError(f"cannot connect to the database ({_error_text(error)})",
+        raise DataError(f"cannot connect to the database {shown!r} ({_error_text(error)})",
                         field="url", value=shown) from None
     return engine
 
@@ -348,7 +365,8 @@ def _check_schema(connection, shown: str) -> None:
     names = set(inspect(connection).get_table_names())
     missing = [table.name for table in TABLES if table.name not in names]
     if missing:
-        raise DataError(f"not a twitchfit parameter database (no table {missing[0]!r})",
+        raise DataError(f"{shown!r} is not a twitchfit parameter database (no table "
+                        f"{missing[0]!r})",
                         field="url", value=shown)
     version = connection.execute(select(schema_meta.c.value).where(
         schema_meta.c.key == "schema_version")).scalar_one_or_none()
@@ -359,7 +377,8 @@ def _check_version(version, shown: str) -> None:
     try:
         number = int(version)
     except (TypeError, ValueError):
-        raise DataError("the database has no valid schema_version", field="schema_meta.schema_version",
+        raise DataError(f"no valid schema_version (got {_short(version)})",
+                        field="schema_meta.schema_version",
                         value=version, file=shown) from None
     if number > SCHEMA_VERSION:
         raise DataError(f"the database has table layout {number}, newer than this twitchfit's "
@@ -385,14 +404,26 @@ def _ensure_schema(connection, shown: str) -> None:
 # --------------------------------------------------------------------------------------------------
 # Reading and checking summaries
 # --------------------------------------------------------------------------------------------------
+_NO_VALUE = object()
+
+
+def _short(value, limit: int = 80) -> str:
+    """``repr`` of a value, cut to ``limit`` characters for messages."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 class _Checker:
     """Typed access to a summary's fields; failures name the file, the dotted field and the value."""
 
     def __init__(self, file: str):
         self.file = file
 
-    def fail(self, message: str, field: str, value=None):
-        raise DataError(message, file=self.file, field=field, value=value)
+    def fail(self, message: str, field: str, value=_NO_VALUE):
+        if value is not _NO_VALUE:
+            message = f"{message} (got {_short(value)})"
+        raise DataError(message, file=self.file, field=field,
+                        value=None if value is _NO_VALUE else value)
 
     def get(self, mapping: dict, key: str, where: str, kind: str, *, required: bool = True):
         field = f"{where}.{key}" if where else key
@@ -458,7 +489,7 @@ def find_result_dirs(parent) -> list[Path]:
     """
     parent = Path(parent)
     if not parent.is_dir():
-        raise DataError("not a folder", file=str(parent), field="results", value=str(parent))
+        raise DataError("not a folder", file=str(parent), field="result folder", value=str(parent))
     return sorted(child for child in parent.iterdir()
                   if child.is_dir() and not child.name.startswith(".")
                   and (child / SUMMARY_FILE).is_file())
@@ -516,7 +547,7 @@ def _fit_row(check: _Checker, summary: dict, text: str, result_hash: str) -> dic
     converged = check.get(diagnostics, "converged", "diagnostics", "bool?", required=False)
     n_draws = check.get(diagnostics, "n_draws", "diagnostics", "int?", required=False)
     if posterior is not None and status == "infeasible":
-        check.fail("an infeasible fit has no posterior", "posterior", "<object>")
+        check.fail("must be null for an infeasible fit (no posterior is sampled)", "posterior")
     return {
         "name": name,
         "title": check.get(summary, "title", "", "str?"),
@@ -710,7 +741,7 @@ def _ordered(names, order) -> list:
 # Export
 # --------------------------------------------------------------------------------------------------
 def _utc_now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+    return datetime.now(UTC).isoformat(timespec="seconds")
 
 
 def export_results(result_dirs, url=DEFAULT_URL) -> ExportReport:
@@ -763,8 +794,9 @@ def export_results(result_dirs, url=DEFAULT_URL) -> ExportReport:
                         _replace_fit(connection, existing[item.name][0], item, created_at)
                         replaced.append(item.name)
         except SQLAlchemyError as error:
-            raise DataError(f"the database refused the export, nothing was written "
-                            f"({_error_text(error)})", field="url", value=database.shown) from None
+            raise DataError(f"the database {database.shown!r} refused the export, nothing was "
+                            f"written ({_error_text(error)})", field="url",
+                            value=database.shown) from None
         return ExportReport(database.shown, tuple(inserted), tuple(replaced), tuple(unchanged))
 
 
@@ -811,6 +843,8 @@ def _frame(connection, statement) -> pd.DataFrame:
         dtype = _dtype(column)
         if dtype is not None:
             frame[column.key] = frame[column.key].astype(dtype)
+        else:  # text: pandas' default string dtype where it has one (pandas 3), else object
+            frame[column.key] = frame[column.key].infer_objects()
     return frame
 
 
@@ -821,7 +855,8 @@ def _read(url, reader):
                 _check_schema(connection, database.shown)
                 return reader(connection, database.shown)
         except SQLAlchemyError as error:
-            raise DataError(f"cannot read the database ({_error_text(error)})", field="url",
+            raise DataError(f"cannot read the database {database.shown!r} ({_error_text(error)})",
+                            field="url",
                             value=database.shown) from None
 
 
@@ -840,7 +875,8 @@ def _as_list(value, field: str) -> list:
     try:
         return list(value)
     except TypeError:
-        raise DataError("must be text or a list of text", field=field, value=value) from None
+        raise DataError(f"must be text or a list of text (got {_short(value)})", field=field,
+                        value=value) from None
 
 
 def _filter_fits(frame: pd.DataFrame, *, name=None, species=None, muscle=None, status=None,
@@ -856,19 +892,22 @@ def _filter_fits(frame: pd.DataFrame, *, name=None, species=None, muscle=None, s
         wanted = _as_list(status, "status")
         for value in wanted:
             if value not in STATUSES:
-                raise DataError(f"must be one of {', '.join(STATUSES)}", field="status", value=value)
+                raise DataError(f"must be one of {', '.join(STATUSES)} (got {_short(value)})",
+                                field="status", value=value)
         keep &= frame["status"].isin(wanted)
     if model is not None:
         keep &= frame["model"].isin(_as_list(model, "model"))
     if feasible is not None:
         if not isinstance(feasible, bool):
-            raise DataError("must be true or false", field="feasible", value=feasible)
+            raise DataError(f"must be true or false (got {_short(feasible)})", field="feasible",
+                            value=feasible)
         keep &= frame["feasible"].fillna(not feasible).astype(bool) == feasible
     if temperature_c is not None:
         temperature = frame["temperature_c"].astype(float)
         if isinstance(temperature_c, (tuple, list)):
             if len(temperature_c) != 2:
-                raise DataError("must be a temperature or a (low, high) pair, degrees C",
+                raise DataError(f"must be a temperature or a (low, high) pair, degrees C (got "
+                                f"{_short(temperature_c)})",
                                 field="temperature_c", value=temperature_c)
             low, high = (float(v) for v in temperature_c)
             keep &= (temperature >= low) & (temperature <= high)
@@ -901,8 +940,8 @@ def list_fits(url=DEFAULT_URL, *, name=None, species=None, muscle=None, status=N
     DataError
         If the database does not exist or is not a twitchfit database, or a filter value is invalid.
     """
-    filters = dict(name=name, species=species, muscle=muscle, status=status, model=model,
-                   feasible=feasible, temperature_c=temperature_c)
+    filters = {"name": name, "species": species, "muscle": muscle, "status": status,
+               "model": model, "feasible": feasible, "temperature_c": temperature_c}
 
     def reader(connection, _shown):
         frame = _frame(connection, select(*_fit_columns(False)).order_by(fits.c.name))
@@ -940,7 +979,7 @@ def get_fit(url, name: str) -> dict:
             close = difflib.get_close_matches(str(name), known, n=3)
             hint = f"; did you mean {', '.join(map(repr, close))}?" if close else (
                 f"; the database has {len(known)} fits" + (" (see list_fits)" if known else ""))
-            raise DataError(f"no fit of this name{hint}", file=shown, field="name", value=name)
+            raise DataError(f"no fit named {name!r}{hint}", file=shown, field="name", value=name)
         fit_id = int(fit["fit_id"].iloc[0])
         out = {"fit": fit}
         for table, key, order in ((parameters, "parameter", PARAMETER_ORDER),
@@ -967,7 +1006,8 @@ def _statistics_table(url, table, key: str, order, *, statistic, wide, filters) 
     if statistic is None and wide:
         statistic = "median"
     if statistic is not None and statistic not in allowed:
-        raise DataError(f"must be one of {', '.join(allowed)}", field="statistic", value=statistic)
+        raise DataError(f"must be one of {', '.join(allowed)} (got {_short(statistic)})",
+                        field="statistic", value=statistic)
 
     def reader(connection, _shown):
         fit_frame = _filter_fits(_frame(connection, select(*_fit_columns(False))), **filters)
@@ -1027,8 +1067,8 @@ def parameters_table(url=DEFAULT_URL, species=None, muscle=None, status=None, st
     pandas.DataFrame
         Rates in 1/ms (see the ``unit`` column).
     """
-    filters = dict(name=name, species=species, muscle=muscle, status=status, model=model,
-                   feasible=feasible, temperature_c=temperature_c)
+    filters = {"name": name, "species": species, "muscle": muscle, "status": status,
+               "model": model, "feasible": feasible, "temperature_c": temperature_c}
     return _statistics_table(url, parameters, "parameter", PARAMETER_ORDER, statistic=statistic,
                              wide=wide, filters=filters)
 
@@ -1040,8 +1080,8 @@ def derived_table(url=DEFAULT_URL, species=None, muscle=None, status=None, stati
 
     As :func:`parameters_table`, with a ``quantity`` column instead of ``parameter`` (no ``ls_stderr``).
     """
-    filters = dict(name=name, species=species, muscle=muscle, status=status, model=model,
-                   feasible=feasible, temperature_c=temperature_c)
+    filters = {"name": name, "species": species, "muscle": muscle, "status": status,
+               "model": model, "feasible": feasible, "temperature_c": temperature_c}
     return _statistics_table(url, derived, "quantity", DERIVED_ORDER, statistic=statistic,
                              wide=wide, filters=filters)
 
@@ -1230,12 +1270,12 @@ def format_fit(details: dict) -> str:
              f"  condition: species {_text(fit['species'])}, muscle {_text(fit['muscle'])}, "
              f"{temperature}" + ("" if _is_missing(fit["literature"])
                                  else f", literature {fit['literature']}"),
-             f"  status {fit['status']} ({feasible}), model {fit['model']}, seed {_text(fit['seed'])}, "
-             f"posterior draws {_text(fit['n_draws'])}",
+             (f"  status {fit['status']} ({feasible}), model {fit['model']}, "
+              f"seed {_text(fit['seed'])}, posterior draws {_text(fit['n_draws'])}"),
              f"  spec {_text(fit['spec_path'])} (sha256 {_text(fit['spec_sha256'])})",
              f"  data {_text(fit['data_sha256'])}",
-             f"  twitchfit {_text(fit['twitchfit_version'])}, exported {fit['created_at']}, "
-             f"result sha256 {fit['result_hash']}", ""]
+             (f"  twitchfit {_text(fit['twitchfit_version'])}, exported {fit['created_at']}, "
+              f"result sha256 {fit['result_hash']}"), ""]
     header = ["parameter", "unit", "least sq.", "stderr", "post. median", "90 % interval", "prior"]
     rows = []
     for row in details["parameters"].itertuples(index=False):

@@ -50,10 +50,12 @@ def draw_twitch(ax, frame, features, paper_features=None) -> None:
     ax.plot([t_c + t_half], [f_peak / 2], "o", color="black", ms=4)
     ax.annotate("", xy=(0, 0.2 * f_peak), xytext=(t_c, 0.2 * f_peak),
                 arrowprops={"arrowstyle": "<->", "color": "0.3"})
-    ax.text(t_c / 2, 0.23 * f_peak, f"t_c = {t_c:.2f} ms", ha="center", fontsize=9)
+    ax.text(t_c / 2, 0.24 * f_peak, f"t_c = {t_c:.2f} ms", ha="center", va="bottom", fontsize=9,
+            bbox={"facecolor": "white", "edgecolor": "none", "pad": 1})
     ax.annotate("", xy=(t_c, 0.5 * f_peak), xytext=(t_c + t_half, 0.5 * f_peak),
                 arrowprops={"arrowstyle": "<->", "color": "0.3"})
-    ax.text(t_c + t_half / 2, 0.53 * f_peak, f"t_1/2 = {t_half:.2f} ms", ha="center", fontsize=9)
+    ax.text(t_c + t_half / 2, 0.54 * f_peak, f"t_1/2 = {t_half:.2f} ms", ha="center", va="bottom",
+            fontsize=9, bbox={"facecolor": "white", "edgecolor": "none", "pad": 1})
     if paper_features is not None:
         ax.text(0.98, 0.95, f"paper (ode45): t_c {paper_features['t_c']} ms, "
                 f"t_1/2 {paper_features['t_half']} ms", transform=ax.transAxes, ha="right", va="top",
@@ -110,9 +112,10 @@ def draw_feasibility_map(ax, table=None, points=None, label_rows=True) -> None:
             ax.errorbar(rows["t_c_ms"], rows["t_half_ms"], xerr=xerr, yerr=yerr, fmt="o", ms=4,
                         color=colour, lw=0.8, capsize=2, label=name)
         if label_rows:
-            for _, row in table.iterrows():
-                ax.annotate(str(row["id"]), (row["t_c_ms"], row["t_half_ms"]), fontsize=6,
-                            xytext=(3, 3), textcoords="offset points", color="0.25")
+            # Numbers next to the points (row order of the table); the key is drawn beside the axes.
+            for number, (_, row) in enumerate(table.iterrows(), start=1):
+                ax.annotate(str(number), (row["t_c_ms"], row["t_half_ms"]), fontsize=7,
+                            xytext=(3, 3), textcoords="offset points", color="0.15")
     for point in points or []:
         ax.plot([point["t_c"]], [point["t_half"]], point.get("marker", "*"), ms=12,
                 color=point.get("color", "black"), label=point.get("label"))
@@ -127,11 +130,16 @@ def draw_feasibility_map(ax, table=None, points=None, label_rows=True) -> None:
 
 
 def feasibility_figure(table=None, points=None) -> Figure:
-    """A square figure of :func:`draw_feasibility_map`."""
-    figure = Figure(figsize=(8.5, 8))
-    ax = figure.subplots()
+    """:func:`draw_feasibility_map` with a numbered key of the table's rows on the right."""
+    figure = Figure(figsize=(13, 8))
+    ax = figure.add_axes([0.07, 0.08, 0.55, 0.86])
     draw_feasibility_map(ax, table, points)
-    figure.tight_layout()
+    if table is not None and len(table):
+        lines = []
+        for number, (_, row) in enumerate(table.iterrows(), start=1):
+            mark = "" if bool(row["feasible"]) else "  (not reachable)"
+            lines.append(f"{number:2d}  {row['id']}{mark}")
+        figure.text(0.64, 0.94, "\n".join(lines), va="top", ha="left", fontsize=7.5, family="monospace")
     return figure
 
 

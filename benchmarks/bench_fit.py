@@ -1,0 +1,112 @@
+"""Benchmark of the fitting pipeline: prints its figures, checks nothing (not a test).
+
+Usage (from the repository root)::
+
+    python benchmarks/bench_fit.py            # all three figures
+    python benchmarks/bench_fit.py --quick    # skip the all-specs batch
+
+Figures, all measured in this run:
+
+(a) the frog 10 °C fit (fits/frog_tibialis_10C.toml): least squares and a converged posterior together,
+    seconds (target: under 10 s on a 2-core machine). Numba's JIT is warmed up first.
+(b) every spec in fits/ fitted and written (figures, NetCDF) with ``--jobs 2``, seconds (target: under
+    3 minutes).
+(c) cost per posterior sample of twitchfit's sampler against lmfit's built-in ``Minimizer.emcee`` driving
+    a ``solve_ivp`` residual on the same spec (RK45 at ode45's default tolerances, features read off a
+    0.1 ms grid: what a port of the paper's MATLAB script would do), extrapolated from a short run of the
+    baseline; and the ratio (target: at least 100x).
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import glob
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+FROG = ROOT / "fits" / "frog_tibialis_10C.toml"
+
+
+def frog_fit_seconds() -> tuple[float, object]:
+    from twitchfit.pipeline import run_fit
+
+    run_fit(FROG, progress=False)  # warm-up: numba JIT caches, imports
+    start = time.perf_counter()
+    result = run_fit(FROG, progress=False)
+    return time.perf_counter() - start, result
+
+
+def all_specs_seconds(jobs: int) -> tuple[float, list]:
+    from twitchfit.batch import run_batch
+
+    specs = sorted(glob.glob(str(ROOT / "fits" / "*.toml")))
+    with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
+        items = run_batch(specs, out, jobs=jobs, progress=False)
+        return time.perf_counter() - start, items
+
+
+def lmfit_baseline_seconds_per_sample(n_steps: int = 6, nwalkers: int = 32) -> float:
+    """lmfit Minimizer.emcee with a solve_ivp residual on the frog spec: seconds per posterior sample."""
+    import lmfit
+
+    from twitchfit.reference import features_from_grid
+    from twitchfit.spec import load_spec
+
+    spec = load_spec(FROG)
+    target = spec.features_targets[0]
+    data = np.array([target.t_c, target.t_half, target.f_peak])
+    spread = np.array([target.t_c_sd, target.t_half_sd, target.f_peak_sd])
+    params = lmfit.Parameters()
+    for name in ("k1", "k2", "k3", "amplitude"):
+        p = spec.parameters[name]
+        params.add(name, value=p.value, min=p.min, max=p.max)
+
+    def residual(values):
+        v = values.valuesdict()
+        t_c, t_half, f_peak = features_from_grid(v["k1"], v["amplitude"], v["k2"], 1.0, v["k3"], 1.0)
+        return (np.array([t_c, t_half, f_peak]) - data) / spread
+
+    minimizer = lmfit.Minimizer(residual, params)
+    start = time.perf_counter()
+    with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+        warnings.simplefilter("ignore")  # lmfit warns (and prints) that a 6-step chain is short: it is
+        minimizer.emcee(steps=n_steps, nwalkers=nwalkers, burn=0, thin=1, progress=False, seed=1234)
+    return (time.perf_counter() - start) / (n_steps * nwalkers)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="skip the all-specs batch")
+    parser.add_argument("--jobs", type=int, default=2)
+    args = parser.parse_args(argv)
+
+    seconds, result = frog_fit_seconds()
+    post = result.posterior
+    n_samples = post.n_steps * post.samples.shape[1]
+    ours = result.timings["sampling_s"] / n_samples
+    print(f"(a) frog 10 C fit: {seconds:.2f} s (least squares {result.timings['least_squares_s']:.2f} s, "
+          f"posterior {result.timings['sampling_s']:.2f} s, {post.n_steps} steps, "
+          f"converged {post.converged}); target < 10 s")
+    if not args.quick:
+        batch_seconds, items = all_specs_seconds(args.jobs)
+        statuses = {}
+        for item in items:
+            statuses[item.status] = statuses.get(item.status, 0) + 1
+        print(f"(b) all {len(items)} specs in fits/, --jobs {args.jobs}: {batch_seconds:.1f} s "
+              f"({statuses}); target < 180 s")
+    baseline = lmfit_baseline_seconds_per_sample()
+    print(f"(c) per posterior sample: twitchfit {ours * 1e6:.1f} us, lmfit Minimizer.emcee + solve_ivp "
+          f"{baseline * 1e6:.0f} us; speed-up {baseline / ours:.0f}x; target >= 100x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
