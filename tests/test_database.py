@@ -36,7 +36,7 @@ def _cat_spec(text: str) -> str:
     text = text.replace(f'name = "{FROG}"', f'name = "{CAT}"')
     text = re.sub(r"\[condition\]\n.*?\n\n",
                   '[condition]\nmuscle = "soleus"\nspecies = "cat"\ntemperature_c = 37.0\n\n',
-                  text, flags=re.S)
+                  text, flags=re.DOTALL)
     return text.replace("max_steps = 20000", "max_steps = 3000")
 
 
@@ -44,7 +44,7 @@ def _infeasible_spec(text: str) -> str:
     text = text.replace(f'name = "{FROG}"', f'name = "{INFEASIBLE}"')
     text = re.sub(r"\[condition\]\n.*?\n\n",
                   '[condition]\nmuscle = "anterior tibialis"\nspecies = "Cat"\n'
-                  'temperature_c = 37.0\n\n', text, flags=re.S)
+                  'temperature_c = 37.0\n\n', text, flags=re.DOTALL)
     text = text.replace("t_c = 36.2\nt_c_sd = 0.5\nt_half = 58.4\nt_half_sd = 0.5\n",
                         f'literature = "{LITERATURE_ID}"\nt_c_sd = 1.0\nt_half_sd = 1.0\n')
     assert LITERATURE_ID in text and CAT not in text
@@ -197,6 +197,7 @@ def test_reexport_changes_nothing(results, database):
     assert report.unchanged == (FROG, CAT, INFEASIBLE)
     assert report.inserted == () and report.replaced == ()
     assert _dump(database) == before  # row counts, ids and created_at all kept
+    assert db.format_export_report(report).splitlines()[1] == f"  unchanged: {FROG}, {CAT}, {INFEASIBLE}"
 
 
 def test_refit_replaces_rows(results, database, tmp_path):
@@ -262,6 +263,11 @@ def test_failure_during_write_rolls_back(results, database, tmp_path, monkeypatc
         db.export_results(folders, database)
     assert calls == ["copy_0", "copy_1", "copy_2"]
     assert _dump(database) == before
+    calls.clear()
+    fresh = tmp_path / "fresh.sqlite"
+    with pytest.raises(DataError):
+        db.export_results(folders, fresh)
+    assert not fresh.exists()  # no empty file is left behind
 
 
 def test_duplicate_names_in_one_export(results, tmp_path):
@@ -532,7 +538,7 @@ def test_format_helpers(database):
     text = db.format_fit(db.get_fit(database, INFEASIBLE))
     assert text.startswith(f"{INFEASIBLE}: ") and LITERATURE_ID in text
     for parameter in ("k1", "k2", "k3", "amplitude", "t_c", "t_half"):
-        assert re.search(rf"^\s+{parameter}\s", text, flags=re.M), parameter
+        assert re.search(rf"^\s+{parameter}\s", text, flags=re.MULTILINE), parameter
 
 
 def test_find_result_dirs(results, tmp_path):

@@ -9,18 +9,6 @@ EXIT_FAILED = 1
 EXIT_USAGE = 2
 
 
-def _positive_int(text):
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
-    return value
-
-
 def _command_fit(args) -> int:
     from .batch import run_batch
     from .results import read_summary
@@ -85,6 +73,8 @@ def add_commands(commands) -> None:
     fit = commands.add_parser("fit", help="fit specs: least squares, then the emcee posterior")
     fit.add_argument("specs", nargs="+", metavar="SPEC", help="fit specification(s), fits/*.toml")
     fit.add_argument("--out", default="results", help="parent folder of the result folders (results)")
+    from .cli import _positive_int
+
     fit.add_argument("--jobs", type=_positive_int, default=1, help="local worker processes (1)")
     fit.add_argument("--dask-scheduler", metavar="ADDRESS",
                      help="run the batch on an existing Dask distributed scheduler")

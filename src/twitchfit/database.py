@@ -495,7 +495,7 @@ def find_result_dirs(parent) -> list[Path]:
                   and (child / SUMMARY_FILE).is_file())
 
 
-def load_result(result_dir) -> _LoadedResult:
+def _load_result(result_dir) -> _LoadedResult:
     """Read and check one result folder's ``summary.json`` and build its database rows.
 
     Raises
@@ -769,13 +769,26 @@ def export_results(result_dirs, url=DEFAULT_URL) -> ExportReport:
     """
     if isinstance(result_dirs, (str, os.PathLike)):
         result_dirs = [result_dirs]
-    loaded = [load_result(folder) for folder in result_dirs]
+    loaded = [_load_result(folder) for folder in result_dirs]
     seen = {}
     for item in loaded:
         if item.name in seen:
             raise DataError(f"fit name {item.name!r} is also in {seen[item.name]}; export one of them",
                             file=str(Path(item.folder) / SUMMARY_FILE), field="name", value=item.name)
         seen[item.name] = str(Path(item.folder) / SUMMARY_FILE)
+    new_file = None if isinstance(url, Engine) else _sqlite_file(_parse_url(url))
+    if new_file is not None and new_file.exists():
+        new_file = None
+    try:
+        return _export(loaded, url)
+    except DataError:
+        # A failed export into a new SQLite file leaves the empty file sqlite made: remove it.
+        if new_file is not None and new_file.is_file() and new_file.stat().st_size == 0:
+            new_file.unlink()
+        raise
+
+
+def _export(loaded: list, url) -> ExportReport:
     inserted, replaced, unchanged = [], [], []
     created_at = _utc_now()
     with _Database(url, create=True) as database:
@@ -1245,6 +1258,18 @@ def _table_text(header, rows, indent: str = "") -> list:
         cells = [str(cell).ljust(width) for cell, width in zip(row, widths)]
         lines.append((indent + "  ".join(cells)).rstrip())
     return lines
+
+
+def format_export_report(report: ExportReport) -> str:
+    """One line per outcome of :func:`export_results` (inserted, replaced, unchanged)."""
+    head = (f"{report.database}: {len(report.inserted)} inserted, {len(report.replaced)} replaced "
+            f"(refit), {len(report.unchanged)} unchanged")
+    lines = [head]
+    for label, names in (("inserted", report.inserted), ("replaced", report.replaced),
+                         ("unchanged", report.unchanged)):
+        if names:
+            lines.append(f"  {label}: {', '.join(names)}")
+    return "\n".join(lines)
 
 
 def format_fit_list(frame: pd.DataFrame) -> str:

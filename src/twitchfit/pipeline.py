@@ -26,7 +26,7 @@ from .errors import SpecError
 from .feasibility import describe, feasibility
 from .least_squares import fit_least_squares
 from .objective import FeaturesData, ParameterDefinition, Problem, TraceData, default_log_scale
-from .sampling import SamplerSettings, describe_distribution, sample_posterior
+from .sampling import describe_distribution, sample_posterior
 from .spec import FeaturesTarget, FitSpec, load_spec
 
 #: A features target outside the reachable cone by more than this many spreads makes a fit infeasible.
@@ -212,14 +212,8 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None) -> FitRe
                             "posterior describes the reachable twitches closest to them, not the reported "
                             "values")
         mcmc = spec.mcmc
-        sampler_settings = SamplerSettings(
-            nwalkers=mcmc.nwalkers, max_steps=mcmc.max_steps, seed=mcmc.seed,
-            min_tau_multiple=mcmc.min_tau_multiple, tau_rtol=mcmc.tau_rtol,
-            check_every=mcmc.check_every,
-            progress=mcmc.progress if progress is None else progress,
-            moves=getattr(mcmc, "moves", "stretch"))
         start = time.perf_counter()
-        posterior = sample_posterior(problem, least.coordinates, sampler_settings, progress_callback)
+        posterior = sample_posterior(problem, least.coordinates, mcmc, progress, progress_callback)
         timings["sampling_s"] = time.perf_counter() - start
         if not posterior.converged:
             status = "not_converged" if status == "ok" else status

@@ -187,9 +187,14 @@ def _lookup(summary: dict, key: str, default=None):
 
 
 def _value(summary: dict, key: str, tag: str = "span", unit: str | None = None, classes: str = "") -> str:
-    """An element showing the number at ``key`` with its ``data-key`` and full-precision ``data-value``."""
-    value = _lookup(summary, key)
-    attributes = f' data-key="{_escape(key)}"'
+    """An element showing the number at ``key`` with its ``data-key`` and full-precision ``data-value``.
+
+    A key absent from the summary is shown as a dash without ``data-key``; a ``None`` value (JSON null)
+    as a dash with ``data-key`` but no ``data-value``.
+    """
+    value = _lookup(summary, key, _MISSING)
+    attributes = "" if value is _MISSING else f' data-key="{_escape(key)}"'
+    value = None if value is _MISSING else value
     if _is_number(value) and math.isfinite(float(value)):
         attributes += f' data-value="{_escape(repr(value))}"'
     names = classes
@@ -522,16 +527,12 @@ def _section_fitted(summary: dict) -> str:
             described = prior.get("describe") or prior.get("description") or prior.get("dist", "")
             if prior.get("defaulted"):
                 described += " (default: none written in the spec)"
-            interval = (f'<td class="num"><span data-key="{base}.prior.q05"'
-                        f'{_data_value(prior.get("q05"))}>{_escape(format_number(prior.get("q05")))}</span>'
-                        f' &ndash; <span data-key="{base}.prior.q95"{_data_value(prior.get("q95"))}>'
-                        f'{_escape(format_number(prior.get("q95")))}</span></td>')
+            interval = (f'<td class="num">{_value(summary, f"{base}.prior.q05")} &ndash; '
+                        f'{_value(summary, f"{base}.prior.q95")}</td>')
         else:
             described, interval = "none", '<td class="num missing">\u2014</td>'
-        bounds = (f'<td class="num"><span data-key="{base}.min"{_data_value(parameter.get("min"))}>'
-                  f'{_escape(format_number(parameter.get("min")))}</span> &ndash; '
-                  f'<span data-key="{base}.max"{_data_value(parameter.get("max"))}>'
-                  f'{_escape(format_number(parameter.get("max")))}</span></td>')
+        bounds = (f'<td class="num">{_value(summary, f"{base}.min")} &ndash; '
+                  f'{_value(summary, f"{base}.max")}</td>')
         varied = "varied" if parameter.get("vary") else "fixed"
         rows.append(f"<th>{_escape(name)}</th>{_text_cell(PARAMETER_MEANING.get(name, ''))}"
                     f"{_text_cell(unit)}{_text_cell(described)}{interval}{bounds}"

@@ -20,27 +20,11 @@ import numpy as np
 
 from .objective import Problem
 
-#: emcee move mixtures by name: the affine-invariant stretch move (emcee's default), or differential
-#: evolution with a snooker share (better on strongly curved posteriors, slower per step).
-MOVES = {
-    "stretch": lambda: emcee.moves.StretchMove(),
-    "de": lambda: [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)],
-}
-
-
-@dataclass(frozen=True)
-class SamplerSettings:
-    """Settings of the emcee run (from the spec's ``[mcmc]`` table)."""
-
-    nwalkers: int = 32
-    max_steps: int = 20000
-    seed: int = 1234
-    min_tau_multiple: float = 50.0
-    tau_rtol: float = 0.01
-    check_every: int = 500
-    progress: bool = True
-    ball_scale: float = 1e-3
-    moves: str = "stretch"
+#: emcee's affine-invariant stretch move: on the frog spec it needs fewer seconds to convergence than
+#: differential evolution with a snooker share, whose proposals cost more per step.
+MOVES = emcee.moves.StretchMove
+#: Relative size of the ball of walker starts around the optimum.
+BALL_SCALE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -139,7 +123,7 @@ def initial_ball(problem: Problem, centre, nwalkers: int, rng, scale: float = 1e
     return np.array(starts)
 
 
-def sample_posterior(problem: Problem, centre, settings: SamplerSettings,
+def sample_posterior(problem: Problem, centre, settings, progress=None,
                      progress_callback=None) -> PosteriorResult:
     """Run emcee from a ball around ``centre`` (fitting coordinates) until converged or ``max_steps``.
 
@@ -148,26 +132,27 @@ def sample_posterior(problem: Problem, centre, settings: SamplerSettings,
     problem : Problem
     centre : ndarray, shape (ndim,)
         The least-squares optimum in fitting coordinates.
-    settings : SamplerSettings
+    settings : twitchfit.spec.McmcSettings
+        ``nwalkers, max_steps, seed, min_tau_multiple, tau_rtol, check_every, progress``.
+    progress : bool, optional
+        Show emcee's tqdm bar; default ``settings.progress``.
     progress_callback : callable, optional
-        Called as ``progress_callback(step, max_steps)`` every ``check_every`` steps (for batch runners);
-        the tqdm bar of emcee is shown when ``settings.progress`` is true.
+        Called as ``progress_callback(step, max_steps)`` every ``check_every`` steps (for batch runners).
 
     Returns
     -------
     PosteriorResult
     """
     rng = np.random.default_rng(settings.seed)
-    start = initial_ball(problem, centre, settings.nwalkers, rng, settings.ball_scale)
-    moves = MOVES[settings.moves]()
+    start = initial_ball(problem, centre, settings.nwalkers, rng, BALL_SCALE)
     sampler = emcee.EnsembleSampler(settings.nwalkers, problem.ndim, problem.log_posterior,
-                                    vectorize=True, moves=moves)
+                                    vectorize=True, moves=MOVES())
     sampler.random_state = np.random.RandomState(settings.seed).get_state()
     previous_tau = None
     history = []
     converged = False
     tau = np.full(problem.ndim, np.inf)
-    for _ in sampler.sample(start, iterations=settings.max_steps, progress=settings.progress):
+    for _ in sampler.sample(start, iterations=settings.max_steps, progress=settings.progress if progress is None else progress):
         step = sampler.iteration
         if step % settings.check_every:
             continue

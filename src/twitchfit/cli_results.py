@@ -1,0 +1,153 @@
+"""Sub-commands on finished fits: ``twitchfit report``, ``twitchfit export`` and ``twitchfit db``.
+
+Registered by :mod:`twitchfit.cli_fit`. Each is a thin layer over :mod:`twitchfit.report` and
+:mod:`twitchfit.database`; errors are :class:`~twitchfit.errors.TwitchfitError` and become one line and exit
+status 2 in :func:`twitchfit.cli.main`.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .errors import DataError
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+
+
+def _result_dirs(paths) -> list[Path]:
+    """Result folders named on the command line; a folder of result folders stands for all of them."""
+    from .database import find_result_dirs
+    from .results import SUMMARY_FILE
+
+    folders = []
+    for text in paths:
+        path = Path(text)
+        if (path / SUMMARY_FILE).is_file():
+            folders.append(path)
+            continue
+        if not path.is_dir():
+            raise DataError("no such result folder", file=str(path), field="RESULT_DIR", value=str(path))
+        inside = find_result_dirs(path)
+        if not inside:
+            raise DataError("neither a result folder (no summary.json) nor a folder of result folders",
+                            file=str(path), field="RESULT_DIR", value=str(path))
+        folders.extend(inside)
+    return folders
+
+
+def _command_report(args) -> int:
+    from .report import write_report, write_reports_and_index
+
+    if args.index:
+        if len(args.result_dirs) != 1:
+            raise DataError("--index takes one RESULTS_DIR (the --out folder of twitchfit fit)",
+                            field="--index", value=" ".join(args.result_dirs))
+        written = write_reports_and_index(args.result_dirs[0])
+        for failure_folder, message in written.failures:
+            print(f"twitchfit: could not write the report of {failure_folder}: {message}")
+        for path in written.reports:
+            print(f"wrote {path}")
+        print(f"wrote {written.index}")
+        return EXIT_FAILED if written.failures else EXIT_OK
+    folders = _result_dirs(args.result_dirs)
+    if args.out and len(folders) > 1:
+        out_dir = Path(args.out)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        targets = [out_dir / f"{folder.name}.html" for folder in folders]
+    elif args.out:
+        targets = [Path(args.out)]
+    else:
+        targets = [None] * len(folders)
+    for folder, target in zip(folders, targets):
+        print(f"wrote {write_report(folder, target)}")
+    return EXIT_OK
+
+
+def _command_export(args) -> int:
+    from .database import (
+        export_csv,
+        export_json,
+        export_parquet,
+        export_results,
+        format_export_report,
+    )
+
+    folders = _result_dirs(args.result_dirs)
+    report = export_results(folders, args.db)
+    if args.json_output:
+        print(json.dumps(report.summary() if hasattr(report, "summary") else str(report), indent=2))
+    else:
+        print(format_export_report(report))
+    if args.csv:
+        for path in export_csv(args.db, args.csv):
+            print(f"wrote {path}")
+    if args.parquet:
+        for path in export_parquet(args.db, args.parquet):
+            print(f"wrote {path}")
+    if args.json_file:
+        print(f"wrote {export_json(args.db, args.json_file)}")
+    return EXIT_OK
+
+
+def _command_db_list(args) -> int:
+    from .database import format_fit_list, list_fits
+
+    frame = list_fits(args.db, species=args.species, muscle=args.muscle, status=args.status)
+    if args.json:
+        print(frame.to_json(orient="records", indent=2))
+    else:
+        print(format_fit_list(frame))
+    return EXIT_OK
+
+
+def _command_db_show(args) -> int:
+    from .database import format_fit, get_fit
+
+    details = get_fit(args.db, args.name)
+    if args.json:
+        print(json.dumps({key: json.loads(frame.to_json(orient="records")) for key, frame in details.items()},
+                         indent=2))
+    else:
+        print(format_fit(details))
+    return EXIT_OK
+
+
+def add_commands(commands) -> None:
+    """Register ``report``, ``export`` and ``db`` on the CLI's sub-parser collection."""
+    report = commands.add_parser("report", help="self-contained HTML reports of finished fits")
+    report.add_argument("result_dirs", nargs="+", metavar="RESULT_DIR",
+                        help="result folder(s) DIR/<name>, or the folder holding them")
+    report.add_argument("--out", metavar="FILE",
+                        help="output file (one fit) or folder (several); default RESULT_DIR/report.html")
+    report.add_argument("--index", action="store_true",
+                        help="RESULT_DIR is a results folder: write every fit's report and index.html")
+    report.set_defaults(handler=_command_report)
+
+    export = commands.add_parser("export", help="put finished fits into the parameter database")
+    export.add_argument("result_dirs", nargs="+", metavar="RESULT_DIR",
+                        help="result folder(s) DIR/<name>, or the folder holding them")
+    export.add_argument("--db", default="params.sqlite",
+                        help="SQLite file or any SQLAlchemy URL (default params.sqlite)")
+    export.add_argument("--csv", metavar="DIR", help="also write every table as CSV into DIR")
+    export.add_argument("--parquet", metavar="DIR", help="also write every table as Parquet into DIR")
+    export.add_argument("--json", dest="json_file", metavar="FILE",
+                        help="also write the whole database as one plain-JSON file")
+    export.add_argument("--print-json", dest="json_output", action="store_true",
+                        help="print what was exported as JSON")
+    export.set_defaults(handler=_command_export)
+
+    database = commands.add_parser("db", help="what the parameter database holds")
+    sub = database.add_subparsers(dest="db_command", metavar="ACTION", required=True)
+    listing = sub.add_parser("list", help="one line per stored fit")
+    listing.add_argument("--db", default="params.sqlite", help="SQLite file or SQLAlchemy URL")
+    listing.add_argument("--species", help="only fits whose species contains this text")
+    listing.add_argument("--muscle", help="only fits whose muscle contains this text")
+    listing.add_argument("--status", help="only fits with this status")
+    listing.add_argument("--json", action="store_true", help="print plain JSON")
+    listing.set_defaults(handler=_command_db_list)
+    show = sub.add_parser("show", help="everything stored for one fit")
+    show.add_argument("name", help="the fit's name")
+    show.add_argument("--db", default="params.sqlite", help="SQLite file or SQLAlchemy URL")
+    show.add_argument("--json", action="store_true", help="print plain JSON")
+    show.set_defaults(handler=_command_db_show)
