@@ -379,3 +379,35 @@ def test_write_reports_and_index(fits, tmp_path):
     page = Page(render_index(root))
     links = [element["attrs"]["href"] for element in page.find("a")]
     assert links == ["broken/summary.json", "cat_infeasible/report.html"]
+
+
+def test_not_converged_report_shows_fail(fits, tmp_path):
+    folder = tmp_path / "unconverged"
+    shutil.copytree(fits["ok"]["folder"], folder)
+    summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    summary["status"] = "not_converged"
+    summary["diagnostics"]["converged"] = False
+    summary["warnings"].insert(0, "not converged: after 6500 steps (max_steps) the chain is short")
+    (folder / "summary.json").write_text(json.dumps(summary), encoding="utf-8")
+    page = Page(render_report(folder))
+    (badge_holder,) = page.find(id="status-badge")
+    assert page.text_of(badge_holder) == "not_converged"
+    (verdict,) = page.find(id="convergence-verdict")
+    assert page.text_of(verdict).startswith("FAIL") and "fail" in verdict["attrs"]["class"]
+    assert "did not converge" in page.section_text("posterior")
+
+
+def test_marginals_figure_axes_follow_the_sign_of_the_parameter():
+    from twitchfit.report import marginals_figure
+
+    rng = np.random.default_rng(5)
+    summary = {"parameters": {
+        "baseline": {"min": -1.0, "max": 1.0, "prior": {"dist": "normal", "mu": 0.0, "sigma": 0.1}},
+        "k3": {"min": 1e-4, "max": 10.0, "prior": {"dist": "loguniform", "lower": 1e-4, "upper": 10.0}}}}
+    draws = {"baseline": rng.normal(0.01, 0.02, 2000), "k3": rng.lognormal(np.log(0.02), 0.1, 2000)}
+    figure = marginals_figure(summary, draws)
+    visible = [ax for ax in figure.axes if ax.get_visible()]
+    assert [ax.get_xscale() for ax in visible] == ["linear", "log"]
+    # The log panel spans the prior's 99 % interval, clipped to the bounds [1e-4, 10].
+    low, high = visible[1].get_xlim()
+    assert 1e-4 <= low < 2e-4 and 5.0 < high <= 10.0

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -284,6 +285,11 @@ def main(argv=None) -> int:
     except TwitchfitError as error:
         print(f"twitchfit: error: {error.one_line()}", file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:
+        # The reader went away (``twitchfit literature | head``): stop quietly.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_OK
     except OSError as error:
         name = getattr(error, "filename", None)
         print(f"twitchfit: error: {name or ''}: {error.strerror or error}", file=sys.stderr)

@@ -333,14 +333,19 @@ class Problem:
 
     # -- derived quantities ----------------------------------------------------------------------
     def derived(self, theta) -> dict[str, np.ndarray]:
-        """Derived quantities per parameter set (natural values, (m, ndim)): features and mechanics."""
+        """Derived quantities per parameter set (natural values, (m, ndim)): features and mechanics.
+
+        Every entry is an array of shape (m,), also where it depends only on fixed parameters.
+        """
         full = self.full_parameters(theta)
+        m = np.atleast_2d(theta).shape[0]
         out = self.predicted_features(full)
         if self.mechanics:
             out.update(viscoelastic_constants_array(full["k2_star"], full["k3"],
                                                     self.mechanics["stiffness"],
                                                     self.mechanics["dforce_dcalcium"]))
-        return out
+        return {name: np.broadcast_to(np.asarray(values, dtype=float), (m,)).copy()
+                for name, values in out.items()}
 
 
 def _ensemble_size(full) -> int:

@@ -198,6 +198,11 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None) -> FitRe
         warnings.append(f"the data determine the direction ({weights}) {sd_text}: "
                         "there the answer comes from the prior")
     warnings.extend(_trace_checks(prepared, least))
+    if problem.mechanics and "k2_star" not in problem.varied_names:
+        k2_star = problem.full_parameters(least.values[None, :])["k2_star"]
+        warnings.append(f"the viscoelastic constants use k2_star = {float(np.ravel(k2_star)[0]):.4g} 1/ms, "
+                        "which this spec fixes (the force determines only p0 k1_star k2_star): tau2*, c1 "
+                        "and c2 inherit that assumption")
 
     posterior = None
     status = "ok" if point_feasible else "infeasible"

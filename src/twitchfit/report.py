@@ -84,6 +84,7 @@ DERIVED_MEANING = {
     "c2": "passive dashpot c2",
 }
 _TARGET_QUANTITIES = ("t_c", "t_half", "f_peak")
+_SPREAD_ORIGIN = {"spec": "spread written in the spec", "literature": "spread from the literature table"}
 
 _CSS = """
 :root { --ok: #1b7f3b; --bad: #b3261e; --warn: #b26a00; --line: #d0d4da; --soft: #f4f6f8; }
@@ -129,7 +130,8 @@ ol.steps li, ul.targets li { margin: 0.2em 0; }
   body { font-size: 10pt; max-width: none; padding: 0; }
   h2 { page-break-after: avoid; break-after: avoid; }
   h3 { page-break-after: avoid; break-after: avoid; }
-  table, figure, dl.facts, #warnings, .verdict { page-break-inside: avoid; break-inside: avoid; }
+  table, figure, dl.facts, #warnings, .verdict, .block { page-break-inside: avoid;
+    break-inside: avoid; }
   figure img { max-height: 24cm; width: auto; }
   * { -webkit-print-color-adjust: exact; print-color-adjust: exact; }
   a { color: inherit; text-decoration: none; }
@@ -381,17 +383,18 @@ def _features_target_html(summary: dict, index: int, target: dict) -> str:
         text += f" {_escape(unit)}"
         origin = target.get(f"{quantity}_sd_origin")
         if origin:
-            text += f" <span class=\"note\">(spread from the {_escape(origin)})</span>"
+            words = _SPREAD_ORIGIN.get(origin, f"spread from the {origin}")
+            text += f" <span class=\"note\">({_escape(words)})</span>"
         pieces.append(text)
     html_text = f"<strong>Twitch features</strong> (target {index}): " + "; ".join(pieces) + "."
     if target.get("literature"):
-        html_text += (f"<br>Taken from the literature table (Table 1 of the paper), row "
-                      f"<code>{_escape(target['literature'])}</code>")
+        html_text += ("<br>Taken from Table 1 of Neidhard-Doll et al. (2004) (the literature table "
+                      f"shipped with twitchfit), row <code>{_escape(target['literature'])}</code>")
         if target.get("source"):
-            html_text += f": {_escape(target['source'])}"
+            html_text += f": {_escape(str(target['source']).rstrip('.'))}"
         html_text += "."
     elif target.get("source"):
-        html_text += f"<br>Source: {_escape(target['source'])}."
+        html_text += f"<br>Source: {_escape(str(target['source']).rstrip('.'))}."
     else:
         html_text += " <span class=\"note\">(numbers written in the spec; no literature row given)</span>"
     return html_text
@@ -448,7 +451,8 @@ def _trace_target_html(summary: dict, index: int, target: dict) -> str:
                  f"<code>{_escape(target.get('signal_column'))}</code>")
     elif target.get("channel"):
         text += f"; channel <code>{_escape(target.get('channel'))}</code>"
-    text += f"), unit {_escape(data.get('unit', 'unspecified'))}.<br>SHA-256 <code>{_escape(data.get('sha256'))}</code>."
+    text += (f"), unit {_escape(data.get('unit', 'unspecified'))}.<br>SHA-256 "
+             f"<code>{_escape(data.get('sha256'))}</code>.")
     if target.get("noise_sd") is not None:
         text += f" Noise standard deviation stated in the spec: {_value(summary, f'{base}.noise_sd')}."
     else:
@@ -537,12 +541,12 @@ def _section_fitted(summary: dict) -> str:
         rows.append(f"<th>{_escape(name)}</th>{_text_cell(PARAMETER_MEANING.get(name, ''))}"
                     f"{_text_cell(unit)}{_text_cell(described)}{interval}{bounds}"
                     f"{_cell(summary, f'{base}.value')}{_text_cell(varied)}")
-    parts.append("<h3>Parameters and priors</h3><p class=\"note\">The prior says what was assumed about a "
-                 "parameter before seeing the data; the 90 % prior interval runs from its 5th to its 95th "
-                 "percentile. The fit never leaves the bounds. The start value is where least squares "
+    parts.append("<div class=\"block\"><h3>Parameters and priors</h3><p class=\"note\">The prior "
+                 "says what was assumed about a parameter before seeing the data; the 90 % prior "
+                 "interval runs from its 5th to its 95th percentile. The fit never leaves the bounds. The start value is where least squares "
                  "starts (for a fixed parameter: the value used).</p>")
     parts.append(_table(["parameter", "meaning", "unit", "prior", "90 % prior interval", "bounds",
-                         "start / fixed value", "varied?"], rows, table_id="priors"))
+                         "start / fixed value", "varied?"], rows, table_id="priors") + "</div>")
     parts.append("</section>")
     return "".join(parts)
 
@@ -567,7 +571,8 @@ def _section_least_squares(summary: dict) -> str:
         base = f"least_squares.parameters.{name}"
         rows.append(f"<th>{_escape(name)}</th>{_cell(summary, f'{base}.value')}"
                     f"{_cell(summary, f'{base}.stderr')}{_text_cell(_unit(summary, name))}")
-    parts.append(_table(["parameter", "value", "standard error", "unit"], rows, table_id="least-squares-table"))
+    parts.append(_table(["parameter", "value", "standard error", "unit"], rows,
+                        table_id="least-squares-table"))
     statistics = [
         ("chisqr", "chi-square", "sum of squared residuals, each in units of its spread"),
         ("redchi", "reduced chi-square", ("chi-square per degree of freedom (data minus varied parameters); "
@@ -650,9 +655,10 @@ def _section_posterior(summary: dict) -> str:
                     f"{_text_cell(_unit(summary, name, 'derived'))}{_target_cell(summary, name)}"
                     f"{_cell(summary, f'least_squares_derived.{name}')}{posterior_cells}")
     if rows:
-        parts.append("<h3>Twitch features and derived quantities against the targets</h3>")
-        parts.append(_table(["quantity", "unit", "target \u00b1 spread", "least squares",
-                             "posterior median", "q05", "q95"], rows, table_id="derived"))
+        parts.append("<div class=\"block\"><h3>Twitch features and derived quantities against the "
+                     "targets</h3>" + _table(["quantity", "unit", "target \u00b1 spread", "least squares",
+                                              "posterior median", "q05", "q95"], rows, table_id="derived")
+                     + "</div>")
     parts.append("</section>")
     return "".join(parts)
 
@@ -673,6 +679,16 @@ def _prior_from_summary(entry: dict, where: str, file: str):
         return make_prior(table, where, file=file)
     except TwitchfitError as error:
         raise DataError(error.message, file=file, field=error.field, value=error.value) from None
+
+
+def _log_ticks(ax, decades: float) -> None:
+    """Readable ticks on a logarithmic x axis: decades when wide, 1-2-5 steps when narrow."""
+    from matplotlib import ticker
+
+    subs = (1.0,) if decades > 2.5 else (1.0, 2.0, 5.0)
+    ax.xaxis.set_major_locator(ticker.LogLocator(base=10.0, subs=subs))
+    ax.xaxis.set_major_formatter(ticker.FuncFormatter(lambda x, _: f"{x:.3g}"))
+    ax.xaxis.set_minor_formatter(ticker.NullFormatter())
 
 
 def marginals_figure(summary: dict, draws: dict, file: str = "summary.json"):
@@ -741,6 +757,7 @@ def marginals_figure(summary: dict, draws: dict, file: str = "summary.json"):
             ax.plot(grid, prior_density, color="tab:green", lw=2.0, label="prior")
         if positive:
             ax.set_xscale("log")
+            _log_ticks(ax, (span_high - span_low) / math.log(10.0))
         ax.set_xlim(inverse(span_low), inverse(span_high))
         least = _lookup(summary, f"least_squares.parameters.{name}.value")
         if _is_number(least):
@@ -886,8 +903,9 @@ def _section_diagnostics(summary: dict) -> str:
         converged = bool(diagnostics.get("converged"))
         rule = ""
         if mcmc.get("min_tau_multiple") is not None:
-            rule = (f" The rule: the chain is at least {_value(summary, 'provenance.spec.mcmc.min_tau_multiple')}"
-                    f" times the longest autocorrelation time, and that estimate changed by less than "
+            multiple = _value(summary, "provenance.spec.mcmc.min_tau_multiple")
+            rule = (f" The rule: the chain is at least {multiple} times the longest autocorrelation "
+                    "time, and that estimate changed by less than "
                     f"{_value(summary, 'provenance.spec.mcmc.tau_rtol')} (relative) since the last check.")
         verdict = ("PASS: the sampler met its convergence rule." if converged else
                    "FAIL: the sampler did not meet its convergence rule; the posterior is not reliable.")
@@ -1161,8 +1179,7 @@ def render_index(results_dir) -> str:
         if target_file != REPORT_FILE:
             link += ' <span class="note">(no report yet)</span>'
         condition = summary.get("condition") or {}
-        temperature = (_value(summary, "condition.temperature_c", tag="td")
-                       if condition.get("temperature_c") is not None else '<td class="num missing">\u2014</td>')
+        temperature = _value(summary, "condition.temperature_c", tag="td")
         rows.append(f'<tr data-fit="{_escape(name)}"><td>{link}<br><span class="note">'
                     f'{_escape(summary.get("title") or "")}</span></td>'
                     f'{_text_cell(condition.get("muscle") or "")}{_text_cell(condition.get("species") or "")}'
