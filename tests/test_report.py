@@ -408,6 +408,7 @@ def test_marginals_figure_axes_follow_the_sign_of_the_parameter():
     figure = marginals_figure(summary, draws)
     visible = [ax for ax in figure.axes if ax.get_visible()]
     assert [ax.get_xscale() for ax in visible] == ["linear", "log"]
-    # The log panel spans the prior's 99 % interval, clipped to the bounds [1e-4, 10].
+    # The log panel spans the prior's 99 % interval, clipped to the bounds [1e-4, 10] (to 1e-12
+    # relative: the limits pass through exp(log(bound))).
     low, high = visible[1].get_xlim()
-    assert 1e-4 <= low < 2e-4 and 5.0 < high <= 10.0
+    assert 1e-4 * (1 - 1e-12) <= low < 2e-4 and 5.0 < high <= 10.0 * (1 + 1e-12)

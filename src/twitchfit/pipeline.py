@@ -316,6 +316,7 @@ def build_summary(result: FitResult) -> dict:
     summary = {
         "name": spec.name,
         "title": spec.title,
+        "description": spec.description,
         "model": spec.model,
         "status": result.status,
         "feasible": result.feasible,
@@ -332,7 +333,7 @@ def build_summary(result: FitResult) -> dict:
         "identifiability": least.identifiability,
         "warnings": list(result.warnings),
         "units": {"parameters": {name: _unit(name) for name in spec.parameters},
-                  "derived": _derived_units()},
+                  "derived": _derived_units(result.prepared)},
         "provenance": {
             "twitchfit_version": __version__,
             "spec_path": str(spec.path),
@@ -354,7 +355,15 @@ def _unit(name: str) -> str:
     return PARAMETER_UNITS.get(name, "")
 
 
-def _derived_units() -> dict:
+def _derived_units(prepared: PreparedProblem) -> dict:
+    """Units of the derived quantities: force in the trace's unit where a force trace was fitted."""
     from .objective import DERIVED_UNITS
 
-    return dict(DERIVED_UNITS)
+    units = dict(DERIVED_UNITS)
+    trace_units = {ready.trace.unit for ready, trace in zip(prepared.prepared_traces,
+                                                            prepared.problem.traces)
+                   if trace.kind == "force"}
+    force_unit = trace_units.pop() if len(trace_units) == 1 else "model force units"
+    units["f_peak"] = force_unit
+    units["impulse"] = f"{force_unit} x ms"
+    return units

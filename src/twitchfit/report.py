@@ -18,8 +18,10 @@ as Python's shortest round-trip ``repr``), so that ``float(data-value)`` equals 
 exactly.
 
 Functions: :func:`render_report` / :func:`write_report` for one folder, :func:`render_index` /
-:func:`write_index` for a folder of result folders, :func:`write_reports_and_index` for both. Nothing here
-prints.
+:func:`write_index` for a folder of result folders, :func:`write_reports_and_index` for both (returning a
+:class:`ReportsWritten`); :func:`marginals_figure` and :func:`read_posterior_draws` are the pieces of the
+prior-versus-posterior figure. Files are written atomically (temporary file, then ``os.replace``). Nothing
+here prints.
 """
 from __future__ import annotations
 
@@ -985,7 +987,8 @@ def _section_diagnostics(summary: dict) -> str:
                              "weight in undetermined directions", "posterior / prior 90 % width",
                              "answer mostly from the prior?", "verdict"], rows, table_id="identifiability"))
     if identifiability.get("explanation"):
-        parts.append(f"<p class=\"note\">{_escape(identifiability['explanation'])}.</p>")
+        explanation = str(identifiability["explanation"])
+        parts.append(f"<p class=\"note\">Note: {_escape(explanation.rstrip('.'))}.</p>")
     parts.append("</section>")
     return "".join(parts)
 
