@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import io
 import glob
+import io
 import sys
 import tempfile
 import time

@@ -143,7 +143,7 @@ def test_feasibility_reachable_pair(capsys):
 
 def test_feasibility_plot(capsys, tmp_path):
     plot = tmp_path / "map.png"
-    status, out, err = run(capsys, "feasibility", "--plot", plot)
+    status, _, err = run(capsys, "feasibility", "--plot", plot)
     assert status == 0, err
     assert plot.read_bytes()[:8] == PNG_MAGIC
 
@@ -151,6 +151,7 @@ def test_feasibility_plot(capsys, tmp_path):
 def test_feasibility_needs_both_times(capsys):
     status, out, err = run(capsys, "feasibility", "--t-c", 53)
     assert status == 2
+    assert out == ""
     assert len(err.strip().splitlines()) == 1 and "--t-half" in err
 
 
@@ -187,6 +188,7 @@ def test_literature_one_row(capsys):
 def test_literature_unknown_id(capsys):
     status, out, err = run(capsys, "literature", "--id", "unknown")
     assert status == 2
+    assert out == ""
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "unknown" in lines[0]
     assert "Traceback" not in err
@@ -202,7 +204,12 @@ def test_literature_unknown_id(capsys):
     (["features", "--k3", "inf"], "--k3", "inf"),
     (["simulate", "--dt", "-0.1"], "--dt", "-0.1"),
     (["feasibility", "--t-c", "-3", "--t-half", "4"], "--t-c", "-3"),
-], ids=["k1-negative", "k1-zero", "k1-nan", "k1-text", "k3-inf", "dt-negative", "t_c-negative"])
+    (["feasibility", "--t-c", "30", "--t-half", "40", "--t-c-sd", "0"], "--t-c-sd", "0"),
+    (["fit", "x.toml", "--jobs", "0"], "--jobs", "0"),
+    (["fit", "x.toml", "--jobs", "abc"], "--jobs", "abc"),
+    (["bogus"], "COMMAND", "bogus"),
+], ids=["k1-negative", "k1-zero", "k1-nan", "k1-text", "k3-inf", "dt-negative", "t_c-negative",
+        "t_c_sd-zero", "jobs-zero", "jobs-text", "unknown-command"])
 def test_bad_argument_one_line_exit_2(capsys, argv, argument, value):
     status, out, err = run(capsys, *argv)
     assert status == 2
@@ -217,6 +224,7 @@ def test_fit_missing_file(capsys, tmp_path):
     missing = tmp_path / "no_such_spec.toml"
     status, out, err = run(capsys, "fit", missing, "--out", tmp_path / "out", "--no-progress")
     assert status == 2
+    assert out == ""
     lines = err.strip().splitlines()
     assert len(lines) == 1 and str(missing) in lines[0]
     assert "Traceback" not in err
@@ -228,6 +236,7 @@ def test_fit_spec_with_unknown_key(capsys, tmp_path):
     spec.write_text(text, encoding="utf-8")
     status, out, err = run(capsys, "fit", spec, "--out", tmp_path / "out", "--no-progress")
     assert status == 2
+    assert out == ""
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
     assert str(spec) in lines[0] and "walkers" in lines[0]

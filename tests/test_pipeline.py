@@ -79,9 +79,13 @@ def _without_timings(value):
 
 
 def _summary_text(result) -> str:
-    from twitchfit.results import _json_ready
+    """The summary as canonical JSON text (NaN spelled out, so that equal NaNs compare equal)."""
+    return json.dumps(_without_timings(result.summary()), sort_keys=True, default=_plain_value)
 
-    return json.dumps(_without_timings(_json_ready(result.summary())), sort_keys=True, allow_nan=False)
+
+def _plain_value(value):
+    """NumPy scalars and arrays as Python values, for ``json.dumps(default=...)``."""
+    return value.tolist() if hasattr(value, "tolist") else repr(value)
 
 
 # -- small specs --------------------------------------------------------------------------------------
@@ -516,6 +520,17 @@ def test_ddf_trace_fits_and_records_preprocessing(ddf_case):
     target = summary["targets"][0]
     assert target["format"] == "ddf"
     assert target["data"]["unit"] == "mN"
+
+
+def test_ddf_summary_json_records_data_hash(ddf_case, tmp_path):
+    folder = write_result(ddf_case["result"], tmp_path)
+    written = _plain_json((folder / "summary.json").read_text(encoding="utf-8"))
+    digest = hashlib.sha256(ddf_case["data"].read_bytes()).hexdigest()
+    assert [entry["sha256"] for entry in written["provenance"]["data_files"]] == [digest]
+    assert [s["step"] for s in written["provenance"]["preprocessing"][0]["steps"]] == [
+        "stimulus", "baseline", "window"]
+    assert written["provenance"]["spec_sha256"] == hashlib.sha256(
+        ddf_case["spec"].read_bytes()).hexdigest()
 
 
 # -- infeasible, not converged ---------------------------------------------------------------------------

@@ -45,8 +45,8 @@ def main(argv=None) -> int:
         for seed in range(args.first_seed, args.first_seed + args.n):
             csv = work / f"trace_{seed}.csv"
             write_trace_csv(synthetic_twitch(scale=scale, noise_sd=0.01, seed=seed), csv)
-            text = re.sub(r'^name = ".*"$', f'name = "coverage_{seed}"', template, flags=re.M)
-            text = re.sub(r'^path = ".*"$', f'path = "{csv.name}"', text, flags=re.M)
+            text = re.sub(r'^name = ".*"$', f'name = "coverage_{seed}"', template, flags=re.MULTILINE)
+            text = re.sub(r'^path = ".*"$', f'path = "{csv.name}"', text, flags=re.MULTILINE)
             spec = work / f"coverage_{seed}.toml"
             spec.write_text(text, encoding="utf-8")
             specs.append(spec)

@@ -74,21 +74,26 @@ def fit_one(spec_path, out_dir, progress: bool = False) -> BatchItem:
         return BatchItem(str(spec_path), name, "failed", None, text, False, time.perf_counter() - start)
 
 
-def _check_unique_names(spec_paths) -> list[BatchItem]:
-    """Specs that share a name would overwrite each other's folder: fail the later ones up front."""
+def _check_unique_names(spec_paths) -> dict[int, BatchItem]:
+    """Specs that share a name would overwrite each other's folder: fail the later ones up front.
+
+    Returns the failures keyed by their position in ``spec_paths`` (the same file listed twice is fitted
+    once; its later listings fail).
+    """
     from .spec import load_spec
 
     seen = {}
-    duplicates = []
-    for path in spec_paths:
+    duplicates = {}
+    for position, path in enumerate(spec_paths):
         try:
             name = load_spec(path).name
         except TwitchfitError:
             continue  # reported when it is fitted
         if name in seen:
-            duplicates.append(BatchItem(str(path), name, "failed", None,
-                                        f"{path}: name: {name!r} is also the name of {seen[name]}; "
-                                        "each spec needs its own name (its output folder)", True, 0.0))
+            duplicates[position] = BatchItem(
+                str(path), name, "failed", None,
+                f"{path}: name: {name!r} is also the name of {seen[name]}; each spec needs its own name "
+                "(its output folder), and each is fitted once", True, 0.0)
         else:
             seen[name] = str(path)
     return duplicates
@@ -117,10 +122,12 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
     list of BatchItem
         In the order of ``spec_paths``.
     """
-    spec_paths = [str(p) for p in spec_paths]
-    out_dir = str(out_dir)
-    duplicates = {item.spec_path: item for item in _check_unique_names(spec_paths)}
-    todo = [p for p in spec_paths if p not in duplicates]
+    # Absolute paths, so that workers (local processes or Dask workers in other folders) read and write
+    # where the batch was submitted.
+    spec_paths = [str(Path(p).resolve()) if Path(p).exists() else str(p) for p in spec_paths]
+    out_dir = str(Path(out_dir).resolve())
+    duplicates = _check_unique_names(spec_paths)
+    todo = [(position, path) for position, path in enumerate(spec_paths) if position not in duplicates]
     results = dict(duplicates)
     single = len(todo) == 1 and dask_scheduler is None
     bar = None
@@ -129,8 +136,8 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
 
         bar = tqdm(total=len(spec_paths), desc="fits", unit="fit", initial=len(duplicates))
 
-    def finish(item):
-        results[item.spec_path] = item
+    def finish(position, item):
+        results[position] = item
         if bar is not None:
             bar.update(1)
             bar.set_postfix_str(f"{item.name or Path(item.spec_path).name}: {item.status}")
@@ -142,18 +149,19 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
         from distributed import as_completed as dask_completed
 
         with Client(dask_scheduler) as client:
-            futures = [client.submit(fit_one, path, out_dir, False, pure=False) for path in todo]
-            for future in dask_completed(futures):
-                finish(future.result())
+            futures = {client.submit(fit_one, path, out_dir, False, pure=False): position
+                       for position, path in todo}
+            for future in dask_completed(list(futures)):
+                finish(futures[future], future.result())
     elif jobs <= 1 or len(todo) <= 1:
-        for path in todo:
-            finish(fit_one(path, out_dir, progress=progress and single))
+        for position, path in todo:
+            finish(position, fit_one(path, out_dir, progress=progress and single))
     else:
         workers = min(jobs, len(todo), os.cpu_count() or 1)
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(fit_one, path, out_dir, False) for path in todo]
+            futures = {pool.submit(fit_one, path, out_dir, False): position for position, path in todo}
             for future in as_completed(futures):
-                finish(future.result())
+                finish(futures[future], future.result())
     if bar is not None:
         bar.close()
-    return [results[path] for path in spec_paths]
+    return [results[position] for position in range(len(spec_paths))]

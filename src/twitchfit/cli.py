@@ -65,13 +65,10 @@ def _model_parameters(args) -> dict[str, float]:
 
 
 def _print_json(payload) -> None:
-    print(json.dumps(payload, indent=2, allow_nan=False, default=_json_default))
+    """Print plain JSON: NaN and infinities (e.g. an undefined distance) become null."""
+    from .results import json_ready
 
-
-def _json_default(value):
-    if hasattr(value, "tolist"):
-        return value.tolist()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+    print(json.dumps(json_ready(payload), indent=2, allow_nan=False))
 
 
 def _features_payload(parameters) -> dict:

@@ -73,8 +73,15 @@ class Feasibility:
     distance_sd: np.ndarray
 
     def summary(self) -> dict:
-        """Plain-JSON form of all fields."""
-        return {name: np.asarray(getattr(self, name)).tolist() for name in self.__dataclass_fields__}
+        """Plain-JSON form of all fields (NaN, e.g. an undefined distance, as None)."""
+        def plain(value):
+            if isinstance(value, list):
+                return [plain(v) for v in value]
+            if isinstance(value, float) and not math.isfinite(value):
+                return None
+            return value
+
+        return {name: plain(np.asarray(getattr(self, name)).tolist()) for name in self.__dataclass_fields__}
 
 
 def _positive(name, value):

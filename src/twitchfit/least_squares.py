@@ -40,14 +40,18 @@ class LeastSquaresResult:
     values : ndarray, shape (ndim,)
         Best-fit natural values.
     stderr : ndarray, shape (ndim,)
-        Standard errors in natural units from the covariance (delta method from the fitting coordinate);
-        NaN where lmfit could not estimate them (a singular or ill-conditioned Jacobian).
+        Standard errors in natural units from the covariance ``(J^T J)^-1`` of the weighted residuals
+        at the optimum (delta method from the fitting coordinate); NaN where the Jacobian is singular
+        (a direction the data do not determine). The noise level's is ``sigma / sqrt(2 n)``.
     coordinates : ndarray, shape (ndim,)
         Best fit in fitting coordinates.
     correlations : ndarray, shape (ndim, ndim)
         Correlations of the fitting coordinates (NaN if not estimated).
     chisqr, redchi, aic, bic : float
-        From lmfit; ``redchi`` is NaN where there are no degrees of freedom.
+        Of the weighted residuals at the optimum, with lmfit's definitions
+        (``aic = n log(chisqr/n) + 2 k``, ``bic = n log(chisqr/n) + log(n) k``, k the fitted parameters);
+        ``redchi`` is NaN where there are no degrees of freedom. Where the noise level is fitted, it is
+        the rms of the trace residuals and these statistics use it.
     n_data, n_varied : int
     n_starts : int
     start_chisqr : tuple of float
@@ -100,11 +104,12 @@ def _plain(value):
 
 
 def _lmfit_parameters(problem: Problem, start) -> lmfit.Parameters:
+    """lmfit parameters ``u0, u1, ...`` in fitting coordinates; the noise level is held fixed."""
     params = lmfit.Parameters()
     for j, p in enumerate(problem.varied):
         lower, upper = p.coordinate_bounds
         value = float(np.clip(start[j], lower, upper))
-        params.add(f"u{j}", value=value, min=lower, max=upper)
+        params.add(f"u{j}", value=value, min=lower, max=upper, vary=p.name != "noise_sd")
     return params
 
 
@@ -145,11 +150,19 @@ def _sort_ordered(problem: Problem, theta) -> np.ndarray:
     return theta
 
 
+def _fitted_columns(problem: Problem) -> list[int]:
+    """Indices of the varied parameters that least squares fits (all but the noise level)."""
+    return [j for j, name in enumerate(problem.varied_names) if name != "noise_sd"]
+
+
 def _jacobian(problem: Problem, coordinates, noise_sd) -> np.ndarray:
-    """Central-difference Jacobian of the weighted residuals in fitting coordinates."""
-    n = problem.ndim
+    """Central-difference Jacobian of the weighted residuals in fitting coordinates.
+
+    Columns are the parameters least squares fits (:func:`_fitted_columns`); the noise level does not
+    change the weighted residuals' shape and is estimated from their rms instead.
+    """
     columns = []
-    for j in range(n):
+    for j in _fitted_columns(problem):
         step = 1e-6 * max(1.0, abs(coordinates[j]))
         plus = coordinates.copy()
         minus = coordinates.copy()
@@ -161,7 +174,7 @@ def _jacobian(problem: Problem, coordinates, noise_sd) -> np.ndarray:
     return np.stack(columns, axis=1)
 
 
-def identifiability(problem: Problem, coordinates, noise_sd=None) -> dict:
+def identifiability(problem: Problem, coordinates, noise_sd=None, jacobian=None) -> dict:
     """Singular-value analysis of the weighted Jacobian at ``coordinates`` (plain JSON).
 
     Returns
@@ -175,8 +188,9 @@ def identifiability(problem: Problem, coordinates, noise_sd=None) -> dict:
         squared length of the parameter's axis projected on the undetermined subspace (0 = fully
         determined, 1 = fully undetermined).
     """
-    names = problem.varied_names
-    jacobian = _jacobian(problem, np.asarray(coordinates, dtype=float), noise_sd)
+    names = tuple(problem.varied_names[j] for j in _fitted_columns(problem))
+    if jacobian is None:
+        jacobian = _jacobian(problem, np.asarray(coordinates, dtype=float), noise_sd)
     _, singular, vt = np.linalg.svd(jacobian, full_matrices=True)
     s = np.zeros(len(names))
     s[: singular.size] = singular
@@ -208,6 +222,30 @@ def identifiability(problem: Problem, coordinates, noise_sd=None) -> dict:
         "explanation": ("directions in log-parameter space the data determine to within sd_log = 1/s; "
                         "sd_log > 1 (a factor e) means the data leave that direction to the prior"),
     }
+
+
+def _covariance(problem: Problem, theta, jacobian):
+    """Standard errors (natural units) and correlations (fitting coordinates) from the Jacobian.
+
+    ``cov(u) = (J^T J)^-1`` for residuals weighted by their spreads; NaN everywhere when ``J^T J`` is
+    singular (a direction the data do not determine), as lmfit does. The noise level gets NaN here.
+    """
+    columns = _fitted_columns(problem)
+    n = problem.ndim
+    stderr = np.full(n, math.nan)
+    correlations = np.full((n, n), math.nan)
+    if jacobian.shape[0] < jacobian.shape[1]:
+        return stderr, correlations
+    _, singular, vt = np.linalg.svd(jacobian, full_matrices=False)
+    if singular.size == 0 or singular.min() <= singular.max() * 1e-10:
+        return stderr, correlations
+    covariance = (vt.T / singular ** 2) @ vt
+    sd_u = np.sqrt(np.diag(covariance))
+    for position, j in enumerate(columns):
+        p = problem.varied[j]
+        stderr[j] = abs(theta[j]) * sd_u[position] if p.log_scale else sd_u[position]
+    correlations[np.ix_(columns, columns)] = covariance / np.outer(sd_u, sd_u)
+    return stderr, correlations
 
 
 def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts: int = 8,
@@ -247,7 +285,10 @@ def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts:
                 # lmfit warns when the covariance of an undetermined direction is negative or singular;
                 # the identifiability analysis below reports that properly.
                 warnings.simplefilter("ignore", RuntimeWarning)
-                result = lmfit.minimize(residual, _lmfit_parameters(problem, start), method=method)
+                # Residuals are weighted by the stated spreads (or the noise level): their covariance is
+                # not rescaled by the reduced chi-square.
+                result = lmfit.minimize(residual, _lmfit_parameters(problem, start), method=method,
+                                        scale_covar=False)
         except (ValueError, FloatingPointError):
             start_chisqr.append(math.nan)
             continue
@@ -273,18 +314,18 @@ def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts:
         trace_residuals = problem.residuals(theta, noise_sd)[-sum(t.signal.size for t in problem.traces):]
         theta[noise_index] = noise_sd * float(np.sqrt(np.mean(trace_residuals ** 2)))
         coordinates = problem.to_coordinates(theta)
-    residuals = problem.residuals(theta, noise_sd=theta[noise_index] if noise_index is not None else None)
+    final_noise = theta[noise_index] if noise_index is not None else None
+    residuals = problem.residuals(theta, noise_sd=final_noise)
     n_data = residuals.size
-    stderr_u = np.array([result.params[f"u{j}"].stderr or math.nan for j in range(problem.ndim)])
-    stderr = np.array([abs(theta[j]) * stderr_u[j] if p.log_scale else stderr_u[j]
-                       for j, p in enumerate(problem.varied)])
-    correlations = np.full((problem.ndim, problem.ndim), math.nan)
-    if result.covar is not None and np.all(np.isfinite(result.covar)):
-        with np.errstate(invalid="ignore", divide="ignore"):
-            d = np.sqrt(np.diag(result.covar))
-            correlations = result.covar / np.outer(d, d)
+    jacobian = _jacobian(problem, coordinates, final_noise)
+    stderr, correlations = _covariance(problem, theta, jacobian)
+    if noise_index is not None:
+        # Standard error of a Gaussian sd estimated from n residuals.
+        n_trace = sum(t.signal.size for t in problem.traces)
+        stderr[noise_index] = theta[noise_index] / math.sqrt(2.0 * n_trace)
     chisqr = float(np.sum(residuals ** 2))
-    nfree = n_data - problem.ndim
+    n_fitted = len(_fitted_columns(problem))
+    nfree = n_data - n_fitted
     return LeastSquaresResult(
         names=problem.varied_names,
         values=theta,
@@ -293,8 +334,8 @@ def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts:
         correlations=correlations,
         chisqr=chisqr,
         redchi=chisqr / nfree if nfree > 0 else math.nan,
-        aic=float(n_data * math.log(max(chisqr, 1e-300) / n_data) + 2 * problem.ndim),
-        bic=float(n_data * math.log(max(chisqr, 1e-300) / n_data) + math.log(n_data) * problem.ndim),
+        aic=float(n_data * math.log(max(chisqr, 1e-300) / n_data) + 2 * n_fitted),
+        bic=float(n_data * math.log(max(chisqr, 1e-300) / n_data) + math.log(n_data) * n_fitted),
         n_data=n_data,
         n_varied=problem.ndim,
         n_starts=len(start_chisqr),
@@ -303,6 +344,5 @@ def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts:
         message=str(result.message),
         method=method,
         residuals=residuals,
-        identifiability=identifiability(problem, coordinates,
-                                        theta[noise_index] if noise_index is not None else None),
+        identifiability=identifiability(problem, coordinates, final_noise, jacobian),
     )

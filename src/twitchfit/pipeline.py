@@ -81,6 +81,11 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
         prepared.append(ready)
         entry = target.summary()
         entry["data"] = ready.summary()
+        if trace.metadata.get("format") == "ddf":
+            entry["data"]["calibration"] = {
+                "formula": trace.metadata.get("calibration_formula"),
+                "scale_units_per_volt": trace.metadata.get("scale"),
+                "offset_volts": trace.metadata.get("offset_volts"), "unit": trace.unit}
         if target.window is None:
             entry["data"]["steps"] = list(entry["data"]["steps"]) + [
                 {"step": "fit_samples", "rule": "samples at or after the stimulus (no window given)",
@@ -181,6 +186,12 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None) -> FitRe
     for check in checks:
         if not check["feasible"]:
             warnings.append(f"{check['target']}: {check['description']}")
+    for ready, trace in zip(prepared.prepared_traces, problem.traces):
+        pulses = ready.trace.metadata.get("stimulus_times_ms") or []
+        if len(pulses) > 1:
+            warnings.append(f"{trace.label}: the record has {len(pulses)} stimulus pulses (at "
+                            f"{', '.join(f'{p:g}' for p in pulses[:5])} ms); the first is time zero, but "
+                            "the model describes a single twitch")
     timings["prepare_s"] = time.perf_counter() - start
 
     start = time.perf_counter()

@@ -23,12 +23,12 @@ POSTERIOR_FILE = "posterior.nc"
 FIGURES = ("fit.png", "corner.png", "chains.png")
 
 
-def _json_ready(value):
-    """Replace non-finite floats by None, recursively (JSON has no NaN)."""
+def json_ready(value):
+    """Replace non-finite floats by None and NumPy scalars and arrays by plain types, recursively."""
     if isinstance(value, dict):
-        return {str(k): _json_ready(v) for k, v in value.items()}
+        return {str(k): json_ready(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_json_ready(v) for v in value]
+        return [json_ready(v) for v in value]
     if isinstance(value, (np.floating, float)):
         value = float(value)
         return value if np.isfinite(value) else None
@@ -37,13 +37,13 @@ def _json_ready(value):
     if isinstance(value, np.bool_):
         return bool(value)
     if isinstance(value, np.ndarray):
-        return _json_ready(value.tolist())
+        return json_ready(value.tolist())
     return value
 
 
 def write_json(payload, path) -> None:
     """Write plain JSON (NaN and inf as null)."""
-    Path(path).write_text(json.dumps(_json_ready(payload), indent=2, allow_nan=False) + "\n",
+    Path(path).write_text(json.dumps(json_ready(payload), indent=2, allow_nan=False) + "\n",
                           encoding="utf-8")
 
 
@@ -80,6 +80,7 @@ def write_result(result, out_dir) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     name = result.spec.name
     final = out_dir / name
+    _remove_stale(out_dir, name)
     partial = out_dir / f".{name}.partial-{os.getpid()}"
     if partial.exists():
         shutil.rmtree(partial)
@@ -111,6 +112,25 @@ def write_result(result, out_dir) -> Path:
         shutil.rmtree(partial, ignore_errors=True)
         raise
     return final
+
+
+def _remove_stale(out_dir: Path, name: str) -> None:
+    """Remove temporary folders of this fit left by writers that no longer run (a crash, a kill)."""
+    for pattern in (f".{name}.partial-*", f".{name}.old-*"):
+        for folder in out_dir.glob(pattern):
+            pid_text = folder.name.rsplit("-", 1)[-1]
+            if pid_text.isdigit() and int(pid_text) != os.getpid() and not _running(int(pid_text)):
+                shutil.rmtree(folder, ignore_errors=True)
+
+
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def read_summary(result_dir) -> dict:

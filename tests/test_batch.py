@@ -1,0 +1,237 @@
+"""Tests of batch fitting (twitchfit.batch): in this process, in local worker processes and on Dask.
+
+Small features specs (16 walkers, 1000 steps) keep each fit to about a second. Seeds come from the
+specs, so a batch gives the same numbers however it ran; the reference for the parallel and Dask runs is
+the serial run.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from twitchfit.batch import BatchItem, fit_one, run_batch
+from twitchfit.cli import main
+from twitchfit.results import read_summary
+
+
+def _reject_constant(name):
+    raise ValueError(f"not plain JSON: {name}")
+
+
+def small_spec(folder: Path, name: str, t_c: float, t_half: float, spread: float = 0.5,
+               max_steps: int = 1000, extra: str = "") -> Path:
+    """A features spec varying k1, k2, k3 (log-normal priors on k1 and k2, log-uniform on k3)."""
+    text = f'''name = "{name}"
+title = "{name}"
+model = "biomimetic"
+{extra}
+[[targets]]
+kind = "features"
+t_c = {t_c}
+t_c_sd = {spread}
+t_half = {t_half}
+t_half_sd = {spread}
+
+[parameters.k1]
+value = 0.1578
+min = 0.001
+max = 10.0
+prior = {{ dist = "lognormal", median = 0.1578, sigma = 0.5 }}
+
+[parameters.k2]
+value = 0.0628
+min = 0.001
+max = 10.0
+prior = {{ dist = "lognormal", median = 0.0628, sigma = 0.5 }}
+
+[parameters.k3]
+value = 0.0172
+min = 0.0001
+max = 10.0
+prior = {{ dist = "loguniform", lower = 0.0001, upper = 10.0 }}
+
+[parameters.k1_star]
+value = 0.29
+vary = false
+
+[parameters.k2_star]
+value = 0.0572
+vary = false
+
+[parameters.p0]
+value = 1.0
+vary = false
+
+[constraints]
+order = ["k1", "k2", "k3"]
+
+[least_squares]
+n_starts = 3
+seed = 1
+
+[mcmc]
+nwalkers = 16
+max_steps = {max_steps}
+seed = 1234
+check_every = 500
+progress = false
+'''
+    path = folder / f"{name}.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _numbers(item: BatchItem) -> dict:
+    """The summary of a finished item (it holds no timings; folder names in it are relative)."""
+    assert item.status != "failed", item.error
+    return read_summary(item.result_dir)
+
+
+@pytest.fixture(scope="module")
+def specs(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("batch_specs")
+    return [small_spec(folder, "batch_frog", 36.2, 58.4),
+            small_spec(folder, "batch_soleus", 73.4, 84.2, spread=5.0)]
+
+
+@pytest.fixture(scope="module")
+def serial(specs, tmp_path_factory):
+    return run_batch(specs, tmp_path_factory.mktemp("serial"), jobs=1, progress=False)
+
+
+def test_serial_batch_writes_every_folder(serial, specs):
+    assert [item.spec_path for item in serial] == [str(p) for p in specs]
+    assert [item.name for item in serial] == ["batch_frog", "batch_soleus"]
+    for item in serial:
+        assert item.status in ("ok", "not_converged")
+        assert item.error is None and item.input_error is False
+        assert Path(item.result_dir, "summary.json").is_file()
+        json.dumps(item.summary(), allow_nan=False)
+
+
+def test_parallel_batch_gives_identical_numbers(serial, specs, tmp_path):
+    parallel = run_batch(specs, tmp_path, jobs=2, progress=False)
+    assert [item.spec_path for item in parallel] == [item.spec_path for item in serial]
+    assert [item.status for item in parallel] == [item.status for item in serial]
+    for a, b in zip(serial, parallel):
+        assert _numbers(a) == _numbers(b)
+
+
+def test_invalid_spec_among_valid_ones(specs, tmp_path):
+    """One spec with a bad value: the others finish, the failure is one line naming file and key."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text(specs[0].read_text(encoding="utf-8").replace("nwalkers = 16", "nwalkers = 15")
+                   .replace('name = "batch_frog"', 'name = "batch_bad"'), encoding="utf-8")
+    valid = small_spec(tmp_path, "batch_valid", 36.2, 58.4, max_steps=500)
+    items = run_batch([valid, bad], tmp_path / "out", jobs=1, progress=False)
+    good, failed = items
+    assert good.status in ("ok", "not_converged")
+    assert Path(good.result_dir, "summary.json").is_file()
+    assert failed.status == "failed"
+    assert failed.input_error is True
+    assert failed.result_dir is None
+    assert "\n" not in failed.error
+    assert str(bad) in failed.error and "mcmc.nwalkers" in failed.error and "15" in failed.error
+    assert not (tmp_path / "out" / "batch_bad").exists()
+
+
+def test_cli_exit_status_nonzero_when_one_fails(capsys, tmp_path):
+    valid = small_spec(tmp_path, "cli_valid", 36.2, 58.4, max_steps=500)
+    broken = tmp_path / "broken.toml"
+    broken.write_text('name = "broken"\ntitle = "x"\nmodel = "biomimetic"\n[[targets]]\n', "utf-8")
+    status = main(["fit", str(valid), str(broken), "--out", str(tmp_path / "out"), "--no-progress"])
+    captured = capsys.readouterr()
+    assert status != 0
+    assert "cli_valid" in captured.out
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and str(broken) in lines[0]
+    assert "Traceback" not in captured.err
+    assert (tmp_path / "out" / "cli_valid" / "summary.json").is_file()
+
+
+def test_cli_json_outcomes(capsys, tmp_path):
+    broken = tmp_path / "broken.toml"
+    broken.write_text("this is not TOML = = =\n", encoding="utf-8")
+    status = main(["fit", str(broken), "--out", str(tmp_path / "out"), "--no-progress", "--json"])
+    captured = capsys.readouterr()
+    assert status == 2
+    (outcome,) = json.loads(captured.out, parse_constant=_reject_constant)
+    assert outcome["status"] == "failed" and outcome["input_error"] is True
+    assert "TOML" in outcome["error"]
+
+
+def test_duplicate_names_second_fails(tmp_path):
+    first = small_spec(tmp_path, "twin", 36.2, 58.4, max_steps=500)
+    other = tmp_path / "other"
+    other.mkdir()
+    second = small_spec(other, "twin", 73.4, 84.2, spread=5.0, max_steps=500)
+    items = run_batch([first, second], tmp_path / "out", jobs=1, progress=False)
+    assert items[0].status in ("ok", "not_converged")
+    assert items[1].status == "failed"
+    assert items[1].input_error is True
+    assert "twin" in items[1].error and str(first) in items[1].error
+    assert "\n" not in items[1].error
+    # The folder is the first spec's.
+    summary = read_summary(tmp_path / "out" / "twin")
+    assert summary["provenance"]["spec_path"] == str(first.resolve())
+
+
+def test_same_spec_listed_twice_is_fitted_once(tmp_path):
+    """``twitchfit fit fits/*.toml fits/x.toml`` lists x twice: x is fitted, the repeat reported."""
+    spec = small_spec(tmp_path, "listed_twice", 36.2, 58.4, max_steps=500)
+    items = run_batch([spec, spec], tmp_path / "out", jobs=1, progress=False)
+    assert items[0].status in ("ok", "not_converged"), items[0].error
+    assert Path(items[0].result_dir, "summary.json").is_file()
+    assert items[1].status == "failed"
+    assert "\n" not in items[1].error
+
+
+def test_fit_one_never_raises(tmp_path):
+    item = fit_one(tmp_path / "missing.toml", tmp_path / "out")
+    assert item.status == "failed" and item.input_error is True
+    assert "not found" in item.error
+
+
+@pytest.fixture(scope="module")
+def dask_cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        yield cluster
+
+
+def test_dask_batch_identical_to_local(serial, specs, tmp_path, dask_cluster):
+    items = run_batch(specs, tmp_path, dask_scheduler=dask_cluster.scheduler_address, progress=False)
+    assert [item.spec_path for item in items] == [item.spec_path for item in serial]
+    assert [item.status for item in items] == [item.status for item in serial]
+    for a, b in zip(serial, items):
+        assert _numbers(a) == _numbers(b)
+
+
+def test_dask_batch_with_relative_paths(tmp_path, monkeypatch, dask_cluster):
+    """Relative spec and output paths mean the submitting machine's folders, whatever the worker's
+    working directory (on a real cluster it is not the client's)."""
+    import os
+
+    import distributed
+
+    client_folder = tmp_path / "client"
+    worker_folder = tmp_path / "worker"
+    client_folder.mkdir()
+    worker_folder.mkdir()
+    small_spec(client_folder, "relative", 36.2, 58.4, max_steps=500)
+    monkeypatch.chdir(client_folder)
+    with distributed.Client(dask_cluster.scheduler_address) as client:
+        previous = client.run(os.getcwd)
+        client.run(os.chdir, str(worker_folder))
+        try:
+            (item,) = run_batch(["relative.toml"], "out", dask_scheduler=dask_cluster.scheduler_address,
+                                progress=False)
+        finally:
+            for address, folder in previous.items():
+                client.run(os.chdir, folder, workers=[address])
+    assert item.status in ("ok", "not_converged"), item.error
+    assert (client_folder / "out" / "relative" / "summary.json").is_file()
+    assert not (worker_folder / "out").exists()
