@@ -275,7 +275,6 @@ def ddf_case(tmp_path_factory):
                      units="mN", scale=2.5, offset=0.1)
     target = '''path = "trace.ddf"
 format = "ddf"
-time_unit = "ms"
 signal = "force"
 window = [0.0, 300.0]
 noise_sd = 0.05'''

@@ -280,7 +280,6 @@ kind = "trace"
 path = "../data/trace.csv"
 format = "ddf"
 channel = "AI1"
-time_unit = "s"
 signal = "calcium"
 noise_sd = 0.02
 '''
@@ -288,7 +287,8 @@ noise_sd = 0.02
         ("[parameters.noise_sd]\nvalue = 0.01\nmin = 1e-5\nmax = 1.0\n",
          "[parameters.noise_sd]\nvalue = 0.01\nmin = 1e-5\nmax = 1.0\nvary = false\n")]))
     (target,) = spec.targets
-    assert (target.format, target.channel, target.time_unit, target.signal) == ("ddf", "AI1", "s",
+    # A .ddf file's clock comes from its Sample Frequency header: times are ms.
+    assert (target.format, target.channel, target.time_unit, target.signal) == ("ddf", "AI1", "ms",
                                                                                   "calcium")
     assert target.time_column is None and target.signal_column is None
     assert target.noise_sd == 0.02 and not target.fits_noise
@@ -755,3 +755,19 @@ def test_literature_and_numbers_together(tmp_path):
 def test_literature_id_must_be_a_string(tmp_path):
     expect_error(tmp_path, edits=[(FEATURES, "[[targets]]\nkind = \"features\"\nliterature = 3\n")],
                  field="targets[0].literature", value=3, contains="must be a literature row id")
+
+
+def test_ddf_trace_refuses_time_unit(tmp_path):
+    trace = '''\
+[[targets]]
+kind = "trace"
+path = "../data/trace.csv"
+format = "ddf"
+time_unit = "s"
+signal = "force"
+noise_sd = 0.02
+'''
+    with pytest.raises(SpecError) as error:
+        load_spec(write_spec(tmp_path, HEADER + trace + PARAMETERS + REST))
+    assert error.value.field == "targets[0].time_unit"
+    assert "only for format = 'csv'" in error.value.one_line()

@@ -35,7 +35,8 @@ value. The schema, with units (time in ms, rates in 1/ms)::
     signal_column = "force"               # csv: required; not allowed for ddf
     stimulus_column = "stimulus"          # csv: optional; not allowed for ddf
     channel = "AI1"                       # ddf: optional; not allowed for csv
-    time_unit = "ms"                      # required: "ms" or "s" (the record's time column)
+    time_unit = "ms"                      # csv: required, "ms" or "s"; not allowed for ddf (its header
+                                          # Sample Frequency sets the clock)
     signal = "force"                      # required: "force" or "calcium"
     stimulus_time = 20.0                  # optional, ms on the record's clock
     window = [0.0, 400.0]                 # optional, ms after the stimulus, start < end
@@ -142,7 +143,7 @@ _CONDITION_KEYS = ("muscle", "species", "temperature_c", "literature")
 _FEATURES_KEYS = ("kind", "t_c", "t_c_sd", "t_half", "t_half_sd", "f_peak", "f_peak_sd", "literature")
 _TRACE_KEYS = ("kind", "path", "format", "time_column", "signal_column", "stimulus_column", "channel",
                "time_unit", "signal", "stimulus_time", "window", "downsample", "noise_sd")
-_CSV_ONLY_KEYS = ("time_column", "signal_column", "stimulus_column")
+_CSV_ONLY_KEYS = ("time_column", "signal_column", "stimulus_column", "time_unit")
 _DDF_ONLY_KEYS = ("channel",)
 _PARAMETER_KEYS = ("value", "min", "max", "vary", "prior")
 _CONSTRAINT_KEYS = ("order",)
@@ -731,7 +732,8 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
         window = (start, end)
     return TraceTarget(
         path=path, path_text=path_text, format=file_format,
-        time_unit=reader.string(table, "time_unit", where, choices=_TIME_UNITS),
+        # A .ddf file's clock comes from its Sample Frequency header; time_unit is for CSV columns.
+        time_unit=reader.string(table, "time_unit", where, choices=_TIME_UNITS) if csv else "ms",
         signal=reader.string(table, "signal", where, choices=_SIGNALS),
         time_column=reader.string(table, "time_column", where) if csv else None,
         signal_column=reader.string(table, "signal_column", where) if csv else None,
