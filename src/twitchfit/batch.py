@@ -15,7 +15,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import TwitchfitError
+from .errors import FitError, TwitchfitError
 
 
 @dataclass(frozen=True)
@@ -66,8 +66,8 @@ def fit_one(spec_path, out_dir, progress: bool = False) -> BatchItem:
         return BatchItem(str(spec_path), name, result.status, str(folder), None, False,
                          time.perf_counter() - start)
     except TwitchfitError as error:
-        return BatchItem(str(spec_path), name, "failed", None, error.one_line(), True,
-                         time.perf_counter() - start)
+        return BatchItem(str(spec_path), name, "failed", None, error.one_line(),
+                         not isinstance(error, FitError), time.perf_counter() - start)
     except Exception as error:  # noqa: BLE001 - a batch reports every failure and goes on
         where = traceback.extract_tb(error.__traceback__)[-1]
         text = f"{type(error).__name__}: {error} (at {Path(where.filename).name}:{where.lineno})"

@@ -51,3 +51,7 @@ class DataError(TwitchfitError, ValueError):
 
 class SpecError(TwitchfitError, ValueError):
     """A fit specification is invalid."""
+
+
+class FitError(TwitchfitError, RuntimeError):
+    """A fit could not be carried out (no optimiser start succeeded, no valid walker start)."""

@@ -20,13 +20,16 @@ from dataclasses import dataclass
 import lmfit
 import numpy as np
 
-from .objective import Problem
+from .errors import FitError
+from .objective import CALCIUM_SYMMETRIC, FORCE_SYMMETRIC, Problem
 
 #: 1/s above this (in log units) means the data do not determine a direction.
 UNDETERMINED_SD = 1.0
 #: Starts whose chi-square differ by less than this (absolute + relative) count as equally good.
 _TIE = 1e-9
 _TIE_ABSOLUTE = 1e-6
+#: Refits at most this many times while the noise estimate settles.
+_NOISE_ITERATIONS = 10
 
 
 @dataclass(frozen=True)
@@ -125,7 +128,9 @@ def _start_points(problem: Problem, n_starts: int, seed) -> np.ndarray:
         attempts += 1
         theta = np.empty(problem.ndim)
         for j, p in enumerate(problem.varied):
-            if p.prior is not None:
+            if p.name == "noise_sd":
+                theta[j] = p.value  # held fixed by least squares (estimated from the residuals)
+            elif p.prior is not None:
                 theta[j] = float(p.prior.sample(rng))
             else:
                 theta[j] = rng.uniform(p.lower, p.upper)
@@ -135,19 +140,36 @@ def _start_points(problem: Problem, n_starts: int, seed) -> np.ndarray:
     return np.array(starts)
 
 
-def _sort_ordered(problem: Problem, theta) -> np.ndarray:
-    """Rearrange the values of the ordered rates so that they satisfy the order constraint.
+def _order_is_symmetry(problem: Problem) -> bool:
+    """Whether permuting the ordered rates leaves every target's model unchanged.
 
-    The force shape is invariant under permutations of (k1, k2, k3), and the calcium shape under
-    permutations of (k1, k2), so for targets that see only these shapes the rearranged point fits exactly
-    as well. Only used where that holds (see :func:`fit_least_squares`).
+    The force shape is invariant under permutations of (k1, k2, k3), the calcium shape under
+    permutations of (k1, k2); nothing else in the order constraint is a symmetry.
+    """
+    ordered = set(problem.order)
+    if len(ordered) < 2:
+        return False
+    if any(trace.kind == "calcium" for trace in problem.traces):
+        return ordered <= CALCIUM_SYMMETRIC
+    return ordered <= FORCE_SYMMETRIC
+
+
+def _sort_ordered(problem: Problem, theta) -> np.ndarray:
+    """Rearrange the ordered rates into the constraint's order where that is an exact symmetry.
+
+    The rearranged point fits exactly as well (see :func:`_order_is_symmetry`); it is kept only if it
+    also lies inside every parameter's own bounds. Otherwise ``theta`` is returned unchanged.
     """
     theta = np.array(theta, dtype=float)
+    if not _order_is_symmetry(problem):
+        return theta
     names = problem.varied_names
     positions = [names.index(name) for name in problem.order if name in names]
-    if len(positions) == len(problem.order) and len(positions) > 1:
-        theta[positions] = np.sort(theta[positions])[::-1]
-    return theta
+    if len(positions) != len(problem.order):
+        return theta
+    candidate = theta.copy()
+    candidate[positions] = np.sort(theta[positions])[::-1]
+    return candidate if problem.inside(candidate[None, :])[0] else theta
 
 
 def _fitted_columns(problem: Problem) -> list[int]:
@@ -174,6 +196,12 @@ def _jacobian(problem: Problem, coordinates, noise_sd) -> np.ndarray:
     return np.stack(columns, axis=1)
 
 
+def _prior_scale(parameter) -> float:
+    """The prior sd of a parameter fitted on its natural scale (1 where there is none or it is infinite)."""
+    sd = getattr(parameter.prior, "sd", None) if parameter.prior is not None else None
+    return float(sd) if sd is not None and math.isfinite(sd) and sd > 0 else 1.0
+
+
 def identifiability(problem: Problem, coordinates, noise_sd=None, jacobian=None) -> dict:
     """Singular-value analysis of the weighted Jacobian at ``coordinates`` (plain JSON).
 
@@ -191,6 +219,11 @@ def identifiability(problem: Problem, coordinates, noise_sd=None, jacobian=None)
     names = tuple(problem.varied_names[j] for j in _fitted_columns(problem))
     if jacobian is None:
         jacobian = _jacobian(problem, np.asarray(coordinates, dtype=float), noise_sd)
+    # Parameters fitted as they are (onset, baseline) are measured in their prior sd, so that "1" means
+    # the same for every direction: no better determined than the prior's own spread.
+    units = np.array([1.0 if problem.varied[j].log_scale else _prior_scale(problem.varied[j])
+                      for j in _fitted_columns(problem)])
+    jacobian = jacobian * units
     _, singular, vt = np.linalg.svd(jacobian, full_matrices=True)
     s = np.zeros(len(names))
     s[: singular.size] = singular
@@ -219,8 +252,9 @@ def identifiability(problem: Problem, coordinates, noise_sd=None, jacobian=None)
         "directions": directions,
         "undetermined": [d for d, bad in zip(directions, undetermined_mask) if bad],
         "parameters": per_parameter,
-        "explanation": ("directions in log-parameter space the data determine to within sd_log = 1/s; "
-                        "sd_log > 1 (a factor e) means the data leave that direction to the prior"),
+        "explanation": ("directions in log-parameter space (onset and baseline in units of their prior "
+                        "sd) that the data determine to within sd_log = 1/s; sd_log > 1 (a factor e, or "
+                        "one prior sd) means the data leave that direction to the prior"),
     }
 
 
@@ -248,6 +282,52 @@ def _covariance(problem: Problem, theta, jacobian):
     return stderr, correlations
 
 
+def _best_start(problem: Problem, starts, noise_sd, method):
+    """Minimise from every start; return the best lmfit result and the chi-square of each start.
+
+    Among starts whose chi-square ties (absolute 1e-6 plus relative 1e-9), the one with the highest
+    prior density wins (evaluated after rearranging the ordered rates, as the result will be).
+    """
+    def residual(params):
+        return problem.residuals(problem.to_natural(_coordinates(params, problem.ndim)), noise_sd)
+
+    best = None
+    start_chisqr = []
+    for start in starts:
+        try:
+            with warnings.catch_warnings(), np.errstate(invalid="ignore"):
+                # lmfit warns when the covariance of an undetermined direction is negative or singular;
+                # the identifiability analysis reports that properly.
+                warnings.simplefilter("ignore", RuntimeWarning)
+                result = lmfit.minimize(residual, _lmfit_parameters(problem, start), method=method,
+                                        scale_covar=False)
+        except (ValueError, FloatingPointError):
+            start_chisqr.append(math.nan)
+            continue
+        chisqr = float(np.sum(residual(result.params) ** 2))
+        start_chisqr.append(chisqr)
+        theta = _sort_ordered(problem, problem.to_natural(_coordinates(result.params, problem.ndim)))
+        prior = float(problem.log_prior(theta[None, :])[0])
+        if best is None:
+            best = (chisqr, prior, result)
+            continue
+        tie = abs(chisqr - best[0]) <= _TIE_ABSOLUTE + _TIE * max(chisqr, best[0])
+        if (not tie and chisqr < best[0]) or (tie and prior > best[1]):
+            best = (chisqr, prior, result)
+    if best is None:
+        raise FitError(f"no least-squares start succeeded ({len(start_chisqr)} tried with {method})",
+                       field="least_squares.method", value=method)
+    return best[2], tuple(start_chisqr)
+
+
+def _noise_estimate(problem: Problem, theta) -> float:
+    """Rms residual (signal units) of the traces that fit their noise level."""
+    full = problem.full_parameters(np.asarray(theta)[None, :])
+    squares = [(problem.predicted_trace(full, trace)[0] - trace.signal) ** 2
+               for trace in problem.traces if trace.noise_sd is None]
+    return float(np.sqrt(np.mean(np.concatenate(squares))))
+
+
 def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts: int = 8,
                       seed=1) -> LeastSquaresResult:
     """Stage 1: the weighted least-squares fit of the targets.
@@ -267,53 +347,27 @@ def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts:
     LeastSquaresResult
     """
     if problem.ndim == 0:
-        raise ValueError("nothing to fit: no parameter varies")
-    noise_sd = None
+        raise FitError("nothing to fit: no parameter varies", field="parameters", value=None)
     noise_index = problem.varied_names.index("noise_sd") if "noise_sd" in problem.varied_names else None
+    noise_sd = float(problem.varied[noise_index].value) if noise_index is not None else None
+    result, start_chisqr = _best_start(problem, _start_points(problem, n_starts, seed), noise_sd, method)
+    theta = problem.to_natural(_coordinates(result.params, problem.ndim))
     if noise_index is not None:
-        noise_sd = float(problem.varied[noise_index].value)
-
-    def residual(params):
-        coordinates = _coordinates(params, problem.ndim)
-        return problem.residuals(problem.to_natural(coordinates), noise_sd)
-
-    best = None
-    start_chisqr = []
-    for start in _start_points(problem, n_starts, seed):
-        try:
-            with warnings.catch_warnings(), np.errstate(invalid="ignore"):
-                # lmfit warns when the covariance of an undetermined direction is negative or singular;
-                # the identifiability analysis below reports that properly.
-                warnings.simplefilter("ignore", RuntimeWarning)
-                # Residuals are weighted by the stated spreads (or the noise level): their covariance is
-                # not rescaled by the reduced chi-square.
-                result = lmfit.minimize(residual, _lmfit_parameters(problem, start), method=method,
-                                        scale_covar=False)
-        except (ValueError, FloatingPointError):
-            start_chisqr.append(math.nan)
-            continue
-        chisqr = float(np.sum(residual(result.params) ** 2))
-        start_chisqr.append(chisqr)
-        coordinates = _coordinates(result.params, problem.ndim)
-        prior = float(problem.log_prior(problem.to_natural(coordinates)[None, :])[0])
-        if best is None:
-            best = (chisqr, prior, result)
-            continue
-        tie = abs(chisqr - best[0]) <= _TIE_ABSOLUTE + _TIE * max(chisqr, best[0])
-        if (not tie and chisqr < best[0]) or (tie and prior > best[1]):
-            best = (chisqr, prior, result)
-    if best is None:
-        raise ValueError("no least-squares start succeeded")
-    result = best[2]
-    coordinates = _coordinates(result.params, problem.ndim)
-    # Rearrange the ordered rates (an exact symmetry of the targets) into the constraint's order.
-    theta = _sort_ordered(problem, problem.to_natural(coordinates))
+        # Least squares holds the noise level fixed; it is re-estimated as the rms residual of the traces
+        # that fit it, and the fit repeated until the estimate settles (it matters where other targets
+        # with stated spreads share the fit).
+        for _ in range(_NOISE_ITERATIONS):
+            estimate = _noise_estimate(problem, theta)
+            settled = abs(estimate - noise_sd) <= 1e-3 * noise_sd
+            noise_sd = estimate
+            if settled:
+                break
+            result, _ = _best_start(problem, problem.to_coordinates(theta)[None, :], noise_sd, method)
+            theta = problem.to_natural(_coordinates(result.params, problem.ndim))
+        theta[noise_index] = noise_sd
+    # Rearrange the ordered rates into the constraint's order where that is an exact symmetry.
+    theta = _sort_ordered(problem, theta)
     coordinates = problem.to_coordinates(theta)
-    if noise_index is not None:
-        # Least squares keeps the noise fixed; its estimate is the rms residual of the traces.
-        trace_residuals = problem.residuals(theta, noise_sd)[-sum(t.signal.size for t in problem.traces):]
-        theta[noise_index] = noise_sd * float(np.sqrt(np.mean(trace_residuals ** 2)))
-        coordinates = problem.to_coordinates(theta)
     final_noise = theta[noise_index] if noise_index is not None else None
     residuals = problem.residuals(theta, noise_sd=final_noise)
     n_data = residuals.size
@@ -321,7 +375,7 @@ def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts:
     stderr, correlations = _covariance(problem, theta, jacobian)
     if noise_index is not None:
         # Standard error of a Gaussian sd estimated from n residuals.
-        n_trace = sum(t.signal.size for t in problem.traces)
+        n_trace = sum(t.signal.size for t in problem.traces if t.noise_sd is None)
         stderr[noise_index] = theta[noise_index] / math.sqrt(2.0 * n_trace)
     chisqr = float(np.sum(residuals ** 2))
     n_fitted = len(_fitted_columns(problem))

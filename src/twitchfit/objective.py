@@ -17,7 +17,7 @@ Model. The force is ``F(t) = amplitude * scale * shape(t - onset) + baseline`` w
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -27,13 +27,12 @@ from .mechanics import viscoelastic_constants_array
 from .model import shape_matrix
 from .parameters import PAPER_PARAMETERS, PARAMETER_NAMES
 
-#: Nuisance parameters a trace may need, with their default (fixed) values and units.
+#: Nuisance parameters a trace may need, with their default (fixed) values.
 NUISANCE_DEFAULTS = {"onset": 0.0, "baseline": 0.0, "scale": 1.0, "noise_sd": None}
-PARAMETER_UNITS = {"k1": "1/ms", "k1_star": "1/ms", "k2": "1/ms", "k2_star": "1/ms", "k3": "1/ms",
-                   "p0": "1", "amplitude": "1/ms^2", "onset": "ms",
-                   "baseline": "signal units", "scale": "signal units per model unit",
-                   "noise_sd": "signal units"}
-RATE_NAMES = ("k1", "k2", "k3")
+#: Rates whose permutations leave the force shape unchanged.
+FORCE_SYMMETRIC = frozenset({"k1", "k2", "k3"})
+#: Rates whose permutations leave the calcium shape unchanged.
+CALCIUM_SYMMETRIC = frozenset({"k1", "k2"})
 DERIVED_UNITS = {"t_c": "ms", "t_half": "ms", "f_peak": "signal units", "impulse": "signal units x ms",
                  "tau3": "ms", "tau2_star": "ms", "c1": "force ms/length", "c12": "force ms/length",
                  "c2": "force ms/length"}
@@ -66,14 +65,6 @@ class ParameterDefinition:
     vary: bool
     prior: object = None
     log_scale: bool = True
-
-    def to_coordinate(self, theta):
-        """Natural value(s) to fitting coordinate(s)."""
-        return np.log(theta) if self.log_scale else np.asarray(theta, dtype=float)
-
-    def to_natural(self, u):
-        """Fitting coordinate(s) to natural value(s)."""
-        return np.exp(u) if self.log_scale else np.asarray(u, dtype=float)
 
     @property
     def coordinate_bounds(self) -> tuple[float, float]:
@@ -139,9 +130,11 @@ class Problem:
     traces: tuple = ()
     order: tuple = ()
     mechanics: dict | None = None
-    _index: dict = field(default_factory=dict, repr=False, compare=False)
+    _index: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self):
+        # A prior narrower than [min, max] narrows the bounds: there the posterior is zero.
+        object.__setattr__(self, "parameters", tuple(_within_prior(p) for p in self.parameters))
         names = [p.name for p in self.parameters]
         if len(set(names)) != len(names):
             raise SpecError("parameter declared twice", field="parameters", value=names)
@@ -155,6 +148,9 @@ class Problem:
             raise SpecError("a trace without noise_sd needs a noise_sd parameter", field="parameters",
                             value=None)
         varied = [p for p in self.parameters if p.vary]
+        if varied and all(p.name == "noise_sd" for p in varied):
+            raise SpecError("only noise_sd varies: vary at least one model parameter",
+                            field="parameters.noise_sd.vary", value=True)
         fixed = {name: getattr(PAPER_PARAMETERS, name) for name in PARAMETER_NAMES}
         fixed.update({name: value for name, value in NUISANCE_DEFAULTS.items() if value is not None})
         fixed.update({p.name: p.value for p in self.parameters if not p.vary})
@@ -162,8 +158,14 @@ class Problem:
             fixed.pop(p.name, None)
         priors = [(j, getattr(p.prior, "_log_pdf_array", p.prior.log_pdf))
                   for j, p in enumerate(varied) if p.prior is not None]
+        column = {p.name: j for j, p in enumerate(varied)}
+        pairs = list(zip(self.order[:-1], self.order[1:]))
         self._index.update({
-            "column": {p.name: j for j, p in enumerate(varied)},
+            "column": column,
+            "order_columns": [(column[a], column[b]) for a, b in pairs if a in column and b in column],
+            "order_fixed": [(a, b) for a, b in pairs if a not in column or b not in column],
+            "features": [(t.values(), t.spreads(), float(np.sum(np.log(t.spreads()))))
+                         for t in self.features],
             "fixed": fixed,
             "lower": np.array([p.lower for p in varied], dtype=float),
             "upper": np.array([p.upper for p in varied], dtype=float),
@@ -225,9 +227,11 @@ class Problem:
         """Boolean (m,): inside the bounds and satisfying the order constraint."""
         theta = np.atleast_2d(theta)
         ok = np.all((theta >= self._index["lower"]) & (theta <= self._index["upper"]), axis=1)
-        if self.order:
+        for faster, slower in self._index["order_columns"]:
+            ok &= theta[:, faster] >= theta[:, slower]
+        if self._index["order_fixed"]:
             full = self.full_parameters(theta)
-            for faster, slower in zip(self.order[:-1], self.order[1:]):
+            for faster, slower in self._index["order_fixed"]:
                 ok &= full[faster] >= full[slower]
         return ok
 
@@ -262,32 +266,41 @@ class Problem:
         baseline = np.broadcast_to(full["baseline"], (m,))
         return gain[:, None] * shape + baseline[:, None]
 
-    def _trace_noise(self, full, trace: TraceData) -> np.ndarray:
-        m = _ensemble_size(full)
-        if trace.noise_sd is not None:
-            return np.full(m, trace.noise_sd)
-        return np.broadcast_to(full["noise_sd"], (m,))
-
     # -- residuals and likelihood --------------------------------------------------------------------
-    def residuals(self, theta, noise_sd=None) -> np.ndarray:
-        """Weighted residuals ``(model - data) / spread`` for one parameter set (natural values, ndim).
+    def _standardised(self, theta, noise_sd=None):
+        """Standardised residuals ``(model - data) / sigma`` of every target, for natural values (m, ndim).
 
-        ``noise_sd`` overrides the noise level of traces that fit it (least squares keeps it fixed).
+        Returns a list of ``(z, log_sigma)`` with ``z`` of shape (m, n_k) and ``log_sigma`` the sum of
+        ``log sigma`` over the target's points, shape (m,). ``noise_sd`` overrides the fitted noise level
+        of traces that fit it (least squares holds it fixed).
         """
-        full = self.full_parameters(np.asarray(theta, dtype=float)[None, :])
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        full = self.full_parameters(theta)
+        m = theta.shape[0]
         parts = []
         if self.features:
             predicted = self.predicted_features(full)
-            for target in self.features:
-                model = [predicted["t_c"][0], predicted["t_half"][0]]
+            for target, (values, spreads, log_sigma) in zip(self.features, self._index["features"]):
+                columns = [predicted["t_c"], predicted["t_half"]]
                 if target.f_peak is not None:
-                    model.append(predicted["f_peak"][0])
-                parts.append((np.asarray(model) - target.values()) / target.spreads())
+                    columns.append(predicted["f_peak"])
+                z = (np.stack(columns, axis=1) - values) / spreads
+                parts.append((z, np.full(m, log_sigma)))
         for trace in self.traces:
-            sigma = trace.noise_sd if trace.noise_sd is not None else (
-                noise_sd if noise_sd is not None else float(full["noise_sd"][0]))
-            parts.append((self.predicted_trace(full, trace)[0] - trace.signal) / sigma)
-        return np.concatenate(parts) if parts else np.zeros(0)
+            if trace.noise_sd is not None:
+                sigma = np.full(m, trace.noise_sd)
+            elif noise_sd is not None:
+                sigma = np.full(m, noise_sd)
+            else:
+                sigma = np.broadcast_to(full["noise_sd"], (m,))
+            z = (self.predicted_trace(full, trace) - trace.signal) / sigma[:, None]
+            parts.append((z, trace.signal.size * np.log(sigma)))
+        return parts
+
+    def residuals(self, theta, noise_sd=None) -> np.ndarray:
+        """Weighted residuals ``(model - data) / spread`` for one parameter set (natural values, ndim)."""
+        parts = self._standardised(np.asarray(theta, dtype=float)[None, :], noise_sd)
+        return np.concatenate([z[0] for z, _ in parts]) if parts else np.zeros(0)
 
     def n_data(self) -> int:
         """Number of residuals."""
@@ -296,23 +309,9 @@ class Problem:
     def log_likelihood(self, theta) -> np.ndarray:
         """Gaussian log-likelihood of all targets for natural values (m, ndim); shape (m,)."""
         theta = np.atleast_2d(theta)
-        full = self.full_parameters(theta)
         total = np.zeros(theta.shape[0])
-        if self.features:
-            predicted = self.predicted_features(full)
-            for target in self.features:
-                columns = [predicted["t_c"], predicted["t_half"]]
-                if target.f_peak is not None:
-                    columns.append(predicted["f_peak"])
-                model = np.stack(columns, axis=1)
-                spreads = target.spreads()
-                z = (model - target.values()) / spreads
-                total += -0.5 * np.sum(z * z, axis=1) - np.sum(np.log(spreads)) - 0.5 * len(spreads) * _LOG_2PI
-        for trace in self.traces:
-            sigma = self._trace_noise(full, trace)
-            z = (self.predicted_trace(full, trace) - trace.signal) / sigma[:, None]
-            n = trace.signal.size
-            total += -0.5 * np.sum(z * z, axis=1) - n * np.log(sigma) - 0.5 * n * _LOG_2PI
+        for z, log_sigma in self._standardised(theta):
+            total += -0.5 * np.sum(z * z, axis=1) - log_sigma - 0.5 * z.shape[1] * _LOG_2PI
         return total
 
     def log_posterior(self, u) -> np.ndarray:
@@ -354,6 +353,17 @@ def _ensemble_size(full) -> int:
         if np.ndim(value):
             return int(np.shape(value)[0])
     return 1
+
+
+def _within_prior(parameter: ParameterDefinition) -> ParameterDefinition:
+    """The parameter with its bounds narrowed to its prior's support (unchanged if already inside)."""
+    if parameter.prior is None or not parameter.vary:
+        return parameter
+    low, high = parameter.prior.support
+    lower, upper = max(parameter.lower, low), min(parameter.upper, high)
+    if (lower, upper) == (parameter.lower, parameter.upper):
+        return parameter
+    return replace(parameter, lower=lower, upper=upper)
 
 
 def default_log_scale(name: str, lower: float) -> bool:

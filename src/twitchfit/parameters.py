@@ -10,7 +10,8 @@ from dataclasses import asdict, dataclass
 #: Names of the model parameters, in the order of the paper's equations.
 PARAMETER_NAMES = ("k1", "k1_star", "k2", "k2_star", "k3", "p0")
 
-#: Units of the model parameters (time in ms).
+#: Units of every parameter a fit can name: the model's (time in ms; P, C and F are dimensionless model
+#: units, so ``amplitude = p0 k1_star k2_star`` is 1/ms^2) and the nuisance parameters of a trace.
 PARAMETER_UNITS = {
     "k1": "1/ms",
     "k1_star": "1/ms",
@@ -18,6 +19,11 @@ PARAMETER_UNITS = {
     "k2_star": "1/ms",
     "k3": "1/ms",
     "p0": "1",
+    "amplitude": "1/ms^2",
+    "onset": "ms",
+    "baseline": "signal units",
+    "scale": "signal units per model unit",
+    "noise_sd": "signal units",
 }
 
 

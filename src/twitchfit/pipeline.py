@@ -22,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import __version__
-from .errors import SpecError
-from .feasibility import describe, feasibility
+from .errors import FitError, SpecError
+from .feasibility import MINIMUM_RATIO, describe, feasibility
 from .least_squares import fit_least_squares
 from .objective import FeaturesData, ParameterDefinition, Problem, TraceData, default_log_scale
 from .sampling import describe_distribution, sample_posterior
@@ -144,12 +144,30 @@ class FitResult:
 
 
 def _check_feasibility(problem: Problem):
+    """Reachability of each features target by the cascade (t_c measured from the cascade's start).
+
+    A features target's t_c runs from the stimulus; the cascade starts ``onset`` later. With a fixed onset
+    the check uses ``t_c - onset``; with a varied one, ``t_c`` minus the onset's upper bound, the most
+    favourable case (so a fit is only called infeasible when no allowed onset could rescue it).
+    """
+    onset = next((p for p in problem.parameters if p.name == "onset"), None)
+    shift = 0.0 if onset is None else (onset.upper if onset.vary else onset.value)
     checks = []
     for target in problem.features:
-        result = feasibility(target.t_c, target.t_half, target.t_c_sd, target.t_half_sd)
+        cascade_t_c = target.t_c - shift
+        if cascade_t_c <= 0.0:
+            checks.append({"target": target.label, "feasible": True, "within_tolerance": True,
+                           "ratio": None, "minimum_ratio": MINIMUM_RATIO, "ratio_shortfall": 0.0,
+                           "closest_t_c": None, "closest_t_half": None, "closest_rate": None,
+                           "distance_sd": 0.0, "onset_ms": shift,
+                           "description": f"t_c {target.t_c:g} ms is within the allowed onset latency "
+                           f"({shift:g} ms): any twitch shape can be placed there"})
+            continue
+        result = feasibility(cascade_t_c, target.t_half, target.t_c_sd, target.t_half_sd)
         entry = result.summary()
         entry["description"] = describe(result)
         entry["target"] = target.label
+        entry["onset_ms"] = shift
         distance = result.distance_sd
         entry["within_tolerance"] = bool(result.feasible or (
             math.isfinite(distance) and distance <= FEASIBILITY_TOLERANCE_SD))
@@ -172,9 +190,26 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None) -> FitRe
     Returns
     -------
     FitResult
+
+    Raises
+    ------
+    SpecError, DataError
+        Bad spec or data.
+    FitError
+        A stage could not be carried out; the message names the spec file.
     """
     if not isinstance(spec, FitSpec):
         spec = load_spec(spec)
+    try:
+        return _run_fit(spec, progress, progress_callback)
+    except FitError as error:
+        if error.file is not None:
+            raise
+        raise FitError(error.message, file=str(spec.path), field=error.field, value=error.value) from None
+
+
+def _run_fit(spec: FitSpec, progress, progress_callback) -> FitResult:
+    """:func:`run_fit` for a checked spec."""
     timings = {}
     start = time.perf_counter()
     prepared = build_problem(spec)
@@ -205,7 +240,7 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None) -> FitRe
         weights = ", ".join(f"{w:+.2f} log {name}" for name, w in direction["weights"].items()
                             if abs(w) >= 0.1)
         sd = direction["sd_log"]
-        sd_text = "not at all" if sd is None else f"only to +-{sd:.3g} in log units"
+        sd_text = "not at all" if sd is None else f"only to +-{sd:.3g} (log units; prior sds for onset and baseline)"
         warnings.append(f"the data determine the direction ({weights}) {sd_text}: "
                         "there the answer comes from the prior")
     warnings.extend(_trace_checks(prepared, least))
@@ -236,6 +271,9 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None) -> FitRe
             warnings.insert(0, f"not converged: after {posterior.n_steps} steps (max_steps) the chain "
                             f"is {posterior.n_steps / float(np.max(posterior.tau)):.1f} autocorrelation "
                             f"times long; {mcmc.min_tau_multiple:g} and a settled estimate are required")
+        if posterior.ball_widened:
+            warnings.append("some walkers could not start near the least-squares optimum (it lies where "
+                            "the posterior is zero or at a constraint); the start ball was widened")
         acceptance = float(np.mean(posterior.acceptance_fraction))
         if not 0.1 <= acceptance <= 0.9:
             warnings.append(f"mean acceptance fraction {acceptance:.2f} is outside 0.1-0.9")
@@ -361,7 +399,7 @@ def build_summary(result: FitResult) -> dict:
 
 
 def _unit(name: str) -> str:
-    from .objective import PARAMETER_UNITS
+    from .parameters import PARAMETER_UNITS
 
     return PARAMETER_UNITS.get(name, "")
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import emcee
 import numpy as np
 
+from .errors import FitError
 from .objective import Problem
 
 #: emcee's affine-invariant stretch move: on the frog spec it needs fewer seconds to convergence than
@@ -53,6 +54,8 @@ class PosteriorResult:
     tau_history : tuple of (int, tuple of float)
         Steps and tau at each check.
     seed : int
+    ball_widened : bool
+        True when the ball of walker starts had to be widened to find starts with a finite posterior.
     """
 
     names: tuple
@@ -69,6 +72,7 @@ class PosteriorResult:
     converged: bool
     tau_history: tuple
     seed: int
+    ball_widened: bool = False
 
     def flat_samples(self) -> np.ndarray:
         """Kept samples as (n, ndim)."""
@@ -100,27 +104,35 @@ def _plain(value):
     return value if math.isfinite(value) else None
 
 
-def initial_ball(problem: Problem, centre, nwalkers: int, rng, scale: float = 1e-3) -> np.ndarray:
+def initial_ball(problem: Problem, centre, nwalkers: int, rng) -> tuple[np.ndarray, bool]:
     """Walker starts around ``centre`` (fitting coordinates), all with a finite log posterior.
 
-    Each coordinate is perturbed by ``scale`` (relative in log coordinates, absolute otherwise times
-    ``max(1, |centre|)``); points outside the bounds or the order constraint are drawn again, and where
-    the optimum sits on a constraint boundary the ordered rates are nudged apart.
+    Each coordinate is perturbed by :data:`BALL_SCALE` times ``max(1, |centre|)``; points outside the
+    bounds or the order constraint (an optimum on a constraint boundary puts half of them there) are drawn
+    again. After every 100 rejections in a row the ball is widened by 2; the second value returned says
+    whether that happened.
     """
     centre = np.asarray(centre, dtype=float)
-    width = scale * np.maximum(1.0, np.abs(centre))
+    width = BALL_SCALE * np.maximum(1.0, np.abs(centre))
     starts = []
     attempts = 0
+    rejected = 0
+    widened = False
     while len(starts) < nwalkers:
         attempts += 1
         if attempts > 10000 * nwalkers:
-            raise ValueError("could not place walkers with a finite posterior around the optimum")
+            raise FitError("could not place walkers with a finite posterior around the least-squares "
+                           "optimum", field="mcmc", value=None)
         candidate = centre + width * rng.standard_normal(centre.size)
         if np.isfinite(problem.log_posterior(candidate[None, :])[0]):
             starts.append(candidate)
-        elif attempts % 100 == 0:
-            width = width * 2.0
-    return np.array(starts)
+            rejected = 0
+        else:
+            rejected += 1
+            if rejected % 100 == 0:
+                width = width * 2.0
+                widened = True
+    return np.array(starts), widened
 
 
 def sample_posterior(problem: Problem, centre, settings, progress=None,
@@ -144,7 +156,7 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     PosteriorResult
     """
     rng = np.random.default_rng(settings.seed)
-    start = initial_ball(problem, centre, settings.nwalkers, rng, BALL_SCALE)
+    start, widened = initial_ball(problem, centre, settings.nwalkers, rng)
     sampler = emcee.EnsembleSampler(settings.nwalkers, problem.ndim, problem.log_posterior,
                                     vectorize=True, moves=MOVES())
     sampler.random_state = np.random.RandomState(settings.seed).get_state()
@@ -168,8 +180,7 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
                 break
         previous_tau = tau
     n_steps = sampler.iteration
-    if not converged or len(history) == 0 or history[-1][0] != n_steps:
-        tau = sampler.get_autocorr_time(tol=0)
+    tau = sampler.get_autocorr_time(tol=0)
     tau_max = float(np.max(tau)) if np.all(np.isfinite(tau)) else n_steps / 2.0
     tau_min = float(np.min(tau)) if np.all(np.isfinite(tau)) else 1.0
     burn = int(min(n_steps // 2, math.ceil(2.0 * tau_max)))
@@ -196,6 +207,7 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
         converged=converged,
         tau_history=tuple(history),
         seed=settings.seed,
+        ball_widened=widened,
     )
 
 
@@ -204,7 +216,8 @@ def describe_distribution(values) -> dict:
     values = np.asarray(values, dtype=float).ravel()
     finite = values[np.isfinite(values)]
     if finite.size == 0:
-        return {"mean": None, "sd": None, "median": None, "q05": None, "q95": None, "n": 0}
+        return {"mean": None, "sd": None, "median": None, "q05": None, "q95": None, "n": 0,
+                "n_non_finite": int(values.size)}
     q05, median, q95 = np.quantile(finite, [0.05, 0.5, 0.95])
     return {"mean": float(np.mean(finite)), "sd": float(np.std(finite, ddof=1)) if finite.size > 1 else 0.0,
             "median": float(median), "q05": float(q05), "q95": float(q95), "n": int(finite.size),

@@ -102,7 +102,7 @@ from pathlib import Path
 from typing import ClassVar
 
 from .errors import DataError, SpecError
-from .parameters import PARAMETER_NAMES
+from .parameters import PARAMETER_NAMES, PARAMETER_UNITS
 from .priors import Prior, UniformPrior, make_prior
 
 #: The models a spec may name.
@@ -121,11 +121,6 @@ ALLOWED_PARAMETERS = (*PARAMETER_NAMES, "amplitude", *NUISANCE_NAMES)
 POSITIVE_PARAMETERS = (*RATE_NAMES, "p0", "amplitude", "scale", "noise_sd")
 
 #: Units of the parameters; "signal" is the unit of the trace's signal column.
-PARAMETER_UNITS = {
-    "k1": "1/ms", "k1_star": "1/ms", "k2": "1/ms", "k2_star": "1/ms", "k3": "1/ms", "p0": "1",
-    "amplitude": "1/ms^2", "onset": "ms", "baseline": "signal", "scale": "signal",
-    "noise_sd": "signal",
-}
 
 #: lmfit minimisation methods a spec may name (those that need no user-supplied Jacobian or Hessian;
 #: ``emcee`` is excluded, sampling is configured in ``[mcmc]``).
