@@ -10,6 +10,7 @@ import json
 from pathlib import Path
 
 import pytest
+from spec_writers import features_spec
 
 from twitchfit.batch import BatchItem, fit_one, run_batch
 from twitchfit.cli import main
@@ -23,64 +24,8 @@ def _reject_constant(name):
 def small_spec(folder: Path, name: str, t_c: float, t_half: float, spread: float = 0.5,
                max_steps: int = 1000, extra: str = "") -> Path:
     """A features spec varying k1, k2, k3 (log-normal priors on k1 and k2, log-uniform on k3)."""
-    text = f'''name = "{name}"
-title = "{name}"
-model = "biomimetic"
-{extra}
-[[targets]]
-kind = "features"
-t_c = {t_c}
-t_c_sd = {spread}
-t_half = {t_half}
-t_half_sd = {spread}
-
-[parameters.k1]
-value = 0.1578
-min = 0.001
-max = 10.0
-prior = {{ dist = "lognormal", median = 0.1578, sigma = 0.5 }}
-
-[parameters.k2]
-value = 0.0628
-min = 0.001
-max = 10.0
-prior = {{ dist = "lognormal", median = 0.0628, sigma = 0.5 }}
-
-[parameters.k3]
-value = 0.0172
-min = 0.0001
-max = 10.0
-prior = {{ dist = "loguniform", lower = 0.0001, upper = 10.0 }}
-
-[parameters.k1_star]
-value = 0.29
-vary = false
-
-[parameters.k2_star]
-value = 0.0572
-vary = false
-
-[parameters.p0]
-value = 1.0
-vary = false
-
-[constraints]
-order = ["k1", "k2", "k3"]
-
-[least_squares]
-n_starts = 3
-seed = 1
-
-[mcmc]
-nwalkers = 16
-max_steps = {max_steps}
-seed = 1234
-check_every = 500
-progress = false
-'''
-    path = folder / f"{name}.toml"
-    path.write_text(text, encoding="utf-8")
-    return path
+    return features_spec(folder, name, t_c, spread, t_half, spread, max_steps=max_steps, n_starts=3,
+                         extra=extra)
 
 
 def _numbers(item: BatchItem) -> dict:

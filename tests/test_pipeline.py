@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 from scipy import stats
 from scipy.optimize import brentq
+from spec_writers import features_spec
 
 import twitchfit
 from twitchfit import PAPER_PARAMETERS
@@ -125,58 +126,6 @@ prior = { dist = "loguniform", lower = 0.001, upper = 10.0 }
 [constraints]
 order = ["k1", "k2", "k3"]
 """
-
-
-def features_spec(folder: Path, name: str, t_c, t_c_sd, t_half, t_half_sd, max_steps=2000,
-                  check_every=500) -> Path:
-    """A features spec varying k1, k2, k3 (log-normal priors on k1, k2 at the paper's values)."""
-    text = f'''name = "{name}"
-title = "{name}"
-model = "biomimetic"
-
-[[targets]]
-kind = "features"
-t_c = {t_c}
-t_c_sd = {t_c_sd}
-t_half = {t_half}
-t_half_sd = {t_half_sd}
-
-[parameters.k1]
-value = 0.1578
-min = 0.001
-max = 10.0
-prior = {{ dist = "lognormal", median = 0.1578, sigma = 0.5 }}
-
-[parameters.k2]
-value = 0.0628
-min = 0.001
-max = 10.0
-prior = {{ dist = "lognormal", median = 0.0628, sigma = 0.5 }}
-
-[parameters.k3]
-value = 0.0172
-min = 0.0001
-max = 10.0
-prior = {{ dist = "loguniform", lower = 0.0001, upper = 10.0 }}
-
-[parameters.k1_star]
-value = 0.29
-vary = false
-
-[parameters.k2_star]
-value = 0.0572
-vary = false
-
-[parameters.p0]
-value = 1.0
-vary = false
-
-[constraints]
-order = ["k1", "k2", "k3"]
-''' + _MCMC.format(n_starts=4, max_steps=max_steps, check_every=check_every)
-    path = folder / f"{name}.toml"
-    path.write_text(text, encoding="utf-8")
-    return path
 
 
 def trace_spec(folder: Path, name: str, target: str, amplitude: float, max_steps: int) -> Path:
