@@ -547,3 +547,20 @@ def test_find_result_dirs(results, tmp_path):
     shutil.copytree(results[FROG], tmp_path / ".hidden")
     (tmp_path / "empty").mkdir()
     assert db.find_result_dirs(tmp_path) == []
+
+
+def test_infeasible_fit_with_a_posterior_is_exported(results, tmp_path):
+    # A target just outside the reachable region, within the tolerance: status infeasible, and the
+    # posterior of the closest reachable twitches is sampled. Its statistics are stored like any other.
+    def make_infeasible(summary):
+        summary["status"] = "infeasible"
+        summary["feasible"] = False
+
+    folder = _copy_result(results[FROG], tmp_path, edit=make_infeasible, name="near_boundary")
+    path = tmp_path / "params.sqlite"
+    report = db.export_results([folder], path)
+    assert report.inserted == ("near_boundary",)
+    stored = db.get_fit(path, "near_boundary")
+    assert stored["fit"]["status"].iloc[0] == "infeasible"
+    k3 = stored["parameters"].set_index("parameter").loc["k3"]
+    assert k3["median"] == _summary(folder)["posterior"]["parameters"]["k3"]["median"]

@@ -542,12 +542,12 @@ def _fit_row(check: _Checker, summary: dict, text: str, result_hash: str) -> dic
     condition = check.get(summary, "condition", "", "dict")
     least = check.get(summary, "least_squares", "", "dict")
     provenance = check.get(summary, "provenance", "", "dict")
-    posterior = check.get(summary, "posterior", "", "dict?")
+    # Checked for its type only: an infeasible fit may carry a posterior too (where the target lies within
+    # the tolerance of the reachable region, the posterior of the closest reachable twitches is sampled).
+    check.get(summary, "posterior", "", "dict?")
     diagnostics = check.get(summary, "diagnostics", "", "dict?", required=False) or {}
     converged = check.get(diagnostics, "converged", "diagnostics", "bool?", required=False)
     n_draws = check.get(diagnostics, "n_draws", "diagnostics", "int?", required=False)
-    if posterior is not None and status == "infeasible":
-        check.fail("must be null for an infeasible fit (no posterior is sampled)", "posterior")
     return {
         "name": name,
         "title": check.get(summary, "title", "", "str?"),
