@@ -412,3 +412,17 @@ def test_marginals_figure_axes_follow_the_sign_of_the_parameter():
     # relative: the limits pass through exp(log(bound))).
     low, high = visible[1].get_xlim()
     assert 1e-4 * (1 - 1e-12) <= low < 2e-4 and 5.0 < high <= 10.0 * (1 + 1e-12)
+
+
+def test_infeasible_report_with_a_posterior_says_what_the_posterior_describes(fits, tmp_path):
+    # A target within the tolerance of the reachable region: status infeasible, posterior sampled.
+    folder = tmp_path / "near_boundary"
+    shutil.copytree(fits["ok"]["folder"], folder)
+    summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    summary["status"] = "infeasible"
+    (folder / "summary.json").write_text(json.dumps(summary), encoding="utf-8")
+    page = Page(render_report(folder))
+    warnings_text = page.section_text("warnings")
+    assert "closest twitches the model can make, not the reported values" in warnings_text
+    assert "no posterior was sampled" not in warnings_text
+    assert "k3" in page.section_text("posterior")

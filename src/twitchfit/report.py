@@ -51,9 +51,15 @@ STATUS_TEXT = {
           "rule.",
     "infeasible": "The targets lie outside what the model can produce. The least-squares result below is "
                   "the closest twitch the model can make; no posterior was sampled.",
+    "infeasible_with_posterior": "The targets lie outside what the model can produce, but within the "
+                                 "tolerance of their stated spreads. The least-squares result and the "
+                                 "posterior below describe the closest twitches the model can make, not "
+                                 "the reported values.",
     "not_converged": "The sampler stopped at its step limit before its convergence rule was met. The "
                      "posterior numbers below are shown but are not reliable.",
 }
+#: The statuses a fit can end with.
+STATUSES = ("ok", "infeasible", "not_converged")
 #: Top-level keys a summary must have for a report.
 REQUIRED_KEYS = ("name", "status", "warnings", "targets", "parameters", "least_squares")
 #: Significant digits of displayed numbers.
@@ -282,8 +288,8 @@ def _load_summary(result_dir: Path) -> dict:
         if key not in summary:
             raise DataError(f"summary.json has no {key!r}", file=str(summary_path), field=key, value=None)
     status = summary["status"]
-    if status not in STATUS_TEXT:
-        raise DataError(f"unknown status; one of {', '.join(STATUS_TEXT)}", file=str(summary_path),
+    if status not in STATUSES:
+        raise DataError(f"unknown status; one of {', '.join(STATUSES)}", file=str(summary_path),
                         field="status", value=status)
     if not isinstance(summary["warnings"], list):
         raise DataError("warnings must be a list of strings", file=str(summary_path), field="warnings",
@@ -347,13 +353,21 @@ def _why_infeasible(summary: dict) -> list[str]:
     return reasons
 
 
+def _status_text(summary: dict) -> str:
+    """The sentence explaining the status (an infeasible fit may or may not carry a posterior)."""
+    status = summary["status"]
+    if status == "infeasible" and summary.get("posterior") is not None:
+        return STATUS_TEXT["infeasible_with_posterior"]
+    return STATUS_TEXT[status]
+
+
 def _section_warnings(summary: dict) -> str:
     status = summary["status"]
     title = summary.get("title") or summary["name"]
     parts = [f'<section id="warnings" class="status-{_escape(status)}">',
              f"<h1>{_escape(title)}</h1>",
              (f'<p class="status">Fit <code>{_escape(summary["name"])}</code> &mdash; status '
-             f'<span id="status-badge">{_badge(status)}</span>. {_escape(STATUS_TEXT[status])}</p>')]
+             f'<span id="status-badge">{_badge(status)}</span>. {_escape(_status_text(summary))}</p>')]
     if status == "infeasible":
         reasons = _why_infeasible(summary)
         if reasons:
@@ -517,10 +531,10 @@ def _section_fitted(summary: dict) -> str:
                     f"t_1/2 / t_c = {_value(summary, f'feasibility.{index}.ratio')}, minimum "
                     f"{_value(summary, f'feasibility.{index}.minimum_ratio')}.")
             if not entry.get("feasible"):
-                text += f" {_escape(entry.get('description', ''))}"
+                text += f" {_escape(entry.get('description', ''))}."
                 if entry.get("within_tolerance"):
-                    text += (" The shortfall is within the tolerance of the stated spreads, so the fit "
-                             "went ahead.")
+                    text += (" The shortfall is within the tolerance of the stated spreads, so the "
+                             "posterior was still sampled.")
             parts.append(text + "</li>")
         parts.append("</ul>")
 
