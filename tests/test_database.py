@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import re
 import shutil
 import sqlite3
@@ -562,5 +563,20 @@ def test_infeasible_fit_with_a_posterior_is_exported(results, tmp_path):
     assert report.inserted == ("near_boundary",)
     stored = db.get_fit(path, "near_boundary")
     assert stored["fit"]["status"].iloc[0] == "infeasible"
+    k3 = stored["parameters"].set_index("parameter").loc["k3"]
+    assert k3["median"] == _summary(folder)["posterior"]["parameters"]["k3"]["median"]
+
+
+@pytest.mark.skipif(not os.environ.get("TWITCHFIT_TEST_DATABASE_URL"),
+                    reason="set TWITCHFIT_TEST_DATABASE_URL (e.g. postgresql+psycopg://user@host/db) to test "
+                           "a server database")
+def test_export_to_a_server_database(results, tmp_path):
+    url = os.environ["TWITCHFIT_TEST_DATABASE_URL"]
+    name = f"server_check_{os.getpid()}"
+    folder = _copy_result(results[FROG], tmp_path, name=name)
+    first = db.export_results([folder], url)
+    again = db.export_results([folder], url)
+    assert name in first.inserted and name in again.unchanged
+    stored = db.get_fit(url, name)
     k3 = stored["parameters"].set_index("parameter").loc["k3"]
     assert k3["median"] == _summary(folder)["posterior"]["parameters"]["k3"]["median"]
