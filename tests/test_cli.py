@@ -273,3 +273,23 @@ def test_fit_frog_spec(capsys, tmp_path):
                          parse_constant=_reject_constant)
     assert summary["status"] == "ok"
     assert str(folder) in stdout
+
+
+def test_mechanics_constants_lead_lag_and_plot(capsys, tmp_path):
+    # Hand-derived at the paper's k2* = 0.0572 and k3 = 0.0172 with k = 1, dF/dC = 10:
+    # tau3 = 1/k3, tau2* = 10/k2*, c1 = k tau2*, c12 = k tau3, c2 = c1 c12 / (c1 - c12).
+    plot = tmp_path / "internal.png"
+    payload = run_json(capsys, "mechanics", "--stiffness", 1, "--dforce-dcalcium", 10, "--plot", plot,
+                       "--json")
+    constants = payload["viscoelastic_constants"]
+    tau3, tau2 = 1 / 0.0172, 10 / 0.0572
+    assert constants["tau3"] == pytest.approx(tau3, rel=1e-12)
+    assert constants["tau2_star"] == pytest.approx(tau2, rel=1e-12)
+    assert constants["c2"] == pytest.approx(tau2 * tau3 / (tau2 - tau3), rel=1e-12)
+    assert payload["lead_lag"]["leads_during_rise"] and payload["lead_lag"]["lags_during_relaxation"]
+    assert plot.read_bytes()[:8] == PNG_MAGIC
+
+
+def test_mechanics_negative_dashpot_is_reported(capsys):
+    status, out, _ = run(capsys, "mechanics", "--stiffness", 1, "--dforce-dcalcium", 0.5)
+    assert status == 0 and "negative or infinite" in out

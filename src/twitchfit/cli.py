@@ -147,6 +147,45 @@ def _command_features(args) -> int:
     return EXIT_OK
 
 
+def _command_mechanics(args) -> int:
+    import numpy as np
+
+    from .mechanics import internal_forces, lead_lag, viscoelastic_constants
+
+    parameters = _model_parameters(args)
+    constants = viscoelastic_constants(parameters["k2_star"], parameters["k3"], args.stiffness,
+                                       args.dforce_dcalcium)
+    claim = lead_lag(**parameters, dforce_dcalcium=args.dforce_dcalcium)
+    payload = {"parameters": parameters, "viscoelastic_constants": constants.summary(),
+               "lead_lag": claim.summary()}
+    if args.plot:
+        from .plots import internal_forces_figure, save_figure
+
+        time = np.linspace(0.0, args.t_max, 2001)
+        frame = internal_forces(time, **parameters, dforce_dcalcium=args.dforce_dcalcium)
+        save_figure(internal_forces_figure(frame, claim, constants), args.plot)
+        payload["plot"] = str(args.plot)
+    if args.json:
+        _print_json(payload)
+        return EXIT_OK
+    summary = constants.summary()
+    print("energetic-viscoelastic constants (eqs. 18-29)")
+    for name, unit in (("tau3", "ms"), ("tau2_star", "ms"), ("c1", "force ms/length"),
+                       ("c12", "force ms/length"), ("c2", "force ms/length")):
+        value = summary[name]
+        print(f"  {name:10s} {'inf' if value is None else f'{value:.6g}':>12s} {unit}")
+    if constants.warning:
+        print(f"  warning: {constants.warning}")
+    crossing = "never" if claim.crossing_time is None else f"at {claim.crossing_time:.4g} ms"
+    print(f"F_A = (dF/dC) C peaks at {claim.active_peak_time:.4g} ms, F at {claim.force_peak_time:.4g} ms; "
+          f"they cross {crossing}")
+    print(f"  F_A > F throughout the rise: {claim.leads_during_rise}; "
+          f"F_A < F after the crossing: {claim.lags_during_relaxation}")
+    if args.plot:
+        print(f"wrote {args.plot}")
+    return EXIT_OK
+
+
 def _command_feasibility(args) -> int:
     from .feasibility import describe, feasibility
 
@@ -238,6 +277,18 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_options(features)
     features.add_argument("--json", action="store_true", help="print plain JSON")
     features.set_defaults(handler=_command_features)
+
+    mechanics = commands.add_parser("mechanics", help="the energetic-viscoelastic reading: tau3, tau2*, "
+                                    "c1, c12, c2 and the internal forces F_A, F_C")
+    _add_model_options(mechanics)
+    mechanics.add_argument("--stiffness", type=_finite_positive, required=True,
+                           help="series elastic stiffness k, force per length")
+    mechanics.add_argument("--dforce-dcalcium", type=_finite_positive, required=True,
+                           help="dF/dC, force per calcium unit")
+    mechanics.add_argument("--t-max", type=_finite_positive, default=400.0, help="end of the plot, ms")
+    mechanics.add_argument("--plot", metavar="FILE", help="draw F, F_A and F_C with the crossing")
+    mechanics.add_argument("--json", action="store_true", help="print plain JSON")
+    mechanics.set_defaults(handler=_command_mechanics)
 
     feasible = commands.add_parser("feasibility", help="can the model reach a (t_c, t_half) pair?")
     feasible.add_argument("--t-c", type=_finite_positive, help="contraction time, ms")

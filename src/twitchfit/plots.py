@@ -248,3 +248,41 @@ def _draw_band(ax, problem, trace, least_values, draws) -> None:
                         label="posterior predictive 5-95 %")
         ax.plot(trace.time_ms, median, color="tab:red", lw=1.2, label="posterior median")
     ax.plot(trace.time_ms, best, color="tab:blue", lw=1.0, ls="--", label="least squares")
+
+
+def internal_forces_figure(frame, lead_lag_result, constants=None) -> Figure:
+    """External force F, active-state force F_A = (dF/dC) C and the dashpot force F_C = F_A - F.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        From :func:`twitchfit.mechanics.internal_forces` (columns ``t, F, F_A, F_C``).
+    lead_lag_result : twitchfit.mechanics.LeadLag
+    constants : twitchfit.mechanics.ViscoelasticConstants, optional
+        Written into the title when given.
+    """
+    figure = Figure(figsize=(8, 4.5))
+    ax = figure.subplots()
+    ax.plot(frame["t"], frame["F"], color="tab:red", label="external force F")
+    ax.plot(frame["t"], frame["F_A"], color="tab:purple", label="active-state force F_A = (dF/dC) C")
+    ax.plot(frame["t"], frame["F_C"], color="0.4", ls="--", label="F_C = F_A - F (active dashpot c1)")
+    ax.axhline(0.0, color="0.7", lw=0.6)
+    ax.axvline(lead_lag_result.force_peak_time, color="tab:red", lw=0.7, ls=":",
+               label=f"F peak, t_c = {lead_lag_result.force_peak_time:.3g} ms")
+    if lead_lag_result.crossing_time is not None:
+        ax.axvline(lead_lag_result.crossing_time, color="0.2", lw=0.7, ls="-.",
+                   label=f"F_A = F at {lead_lag_result.crossing_time:.3g} ms")
+    title = ("F_A leads F during the rise" if lead_lag_result.leads_during_rise
+             else "F_A does not lead F throughout the rise")
+    title += ("; lags it during relaxation" if lead_lag_result.lags_during_relaxation
+              else "; does not lag it throughout relaxation")
+    if constants is not None:
+        c2 = "inf" if not np.isfinite(constants.c2) else f"{constants.c2:.3g}"
+        title += (f"\ntau3 {constants.tau3:.3g} ms, tau2* {constants.tau2_star:.3g} ms, "
+                  f"c1 {constants.c1:.3g}, c12 {constants.c12:.3g}, c2 {c2}")
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel("time after stimulus (ms)")
+    ax.set_ylabel("force (model units)")
+    ax.legend(fontsize=7, frameon=False)
+    figure.tight_layout()
+    return figure
