@@ -46,7 +46,10 @@ vary = false
 
 [constraints]
 order = ["k1", "k2", "k3"]
+'''
 
+#: The [least_squares] and [mcmc] sections of small test specs: 16 walkers.
+STAGES = '''
 [least_squares]
 n_starts = {n_starts}
 seed = 1
@@ -65,8 +68,8 @@ def features_spec(folder: Path, name: str, t_c, t_c_sd, t_half, t_half_sd, *, ma
     """Write ``folder/name.toml``: a features target, k1, k2, k3 varied (log-normal priors on k1 and k2
     at the paper's values, log-uniform on k3), order k1 >= k2 >= k3, 16 walkers."""
     text = FEATURES_SPEC.format(name=name, extra=extra, t_c=t_c, t_c_sd=t_c_sd, t_half=t_half,
-                                t_half_sd=t_half_sd, n_starts=n_starts, max_steps=max_steps,
-                                check_every=check_every)
+                                t_half_sd=t_half_sd)
+    text += STAGES.format(n_starts=n_starts, max_steps=max_steps, check_every=check_every)
     path = Path(folder) / f"{name}.toml"
     path.write_text(text, encoding="utf-8")
     return path

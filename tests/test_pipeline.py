@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from scipy import stats
 from scipy.optimize import brentq
-from spec_writers import features_spec
+from spec_writers import STAGES, features_spec
 
 import twitchfit
 from twitchfit import PAPER_PARAMETERS
@@ -91,19 +91,6 @@ def _plain_value(value):
 
 # -- small specs --------------------------------------------------------------------------------------
 
-_MCMC = """
-[least_squares]
-n_starts = {n_starts}
-seed = 1
-
-[mcmc]
-nwalkers = 16
-max_steps = {max_steps}
-seed = 1234
-check_every = {check_every}
-progress = false
-"""
-
 _RATES_WIDE = """
 [parameters.k1]
 value = 0.2
@@ -143,7 +130,7 @@ value = {amplitude}
 min = 0.0001
 max = 10.0
 prior = {{ dist = "loguniform", lower = 0.0001, upper = 10.0 }}
-''' + _MCMC.format(n_starts=4, max_steps=max_steps, check_every=500)
+''' + STAGES.format(n_starts=4, max_steps=max_steps, check_every=500)
     path = folder / f"{name}.toml"
     path.write_text(text, encoding="utf-8")
     return path
