@@ -22,6 +22,7 @@ import numpy as np
 
 from .errors import FitError
 from .objective import CALCIUM_SYMMETRIC, FORCE_SYMMETRIC, Problem
+from .results import finite_or_none
 
 #: 1/s above this (in log units) means the data do not determine a direction.
 UNDETERMINED_SD = 1.0
@@ -90,20 +91,15 @@ class LeastSquaresResult:
     def summary(self) -> dict:
         """Plain-JSON form (NaN as None)."""
         return {
-            "parameters": {name: {"value": _plain(v), "stderr": _plain(s)}
+            "parameters": {name: {"value": finite_or_none(v), "stderr": finite_or_none(s)}
                            for name, v, s in zip(self.names, self.values, self.stderr)},
-            "correlations": {a: {b: _plain(self.correlations[i, j]) for j, b in enumerate(self.names)}
+            "correlations": {a: {b: finite_or_none(self.correlations[i, j]) for j, b in enumerate(self.names)}
                              for i, a in enumerate(self.names)},
-            "chisqr": _plain(self.chisqr), "redchi": _plain(self.redchi), "aic": _plain(self.aic),
-            "bic": _plain(self.bic), "n_data": self.n_data, "n_varied": self.n_varied,
-            "n_starts": self.n_starts, "start_chisqr": [_plain(c) for c in self.start_chisqr],
+            "chisqr": finite_or_none(self.chisqr), "redchi": finite_or_none(self.redchi), "aic": finite_or_none(self.aic),
+            "bic": finite_or_none(self.bic), "n_data": self.n_data, "n_varied": self.n_varied,
+            "n_starts": self.n_starts, "start_chisqr": [finite_or_none(c) for c in self.start_chisqr],
             "success": self.success, "message": self.message, "method": self.method,
         }
-
-
-def _plain(value):
-    value = float(value)
-    return value if math.isfinite(value) else None
 
 
 def _lmfit_parameters(problem: Problem, start) -> lmfit.Parameters:

@@ -26,6 +26,7 @@ from .errors import FitError, SpecError
 from .feasibility import MINIMUM_RATIO, describe, feasibility
 from .least_squares import fit_least_squares
 from .objective import FeaturesData, ParameterDefinition, Problem, TraceData, default_log_scale
+from .results import finite_or_none
 from .sampling import describe_distribution, sample_posterior
 from .spec import FeaturesTarget, FitSpec, load_spec
 
@@ -312,17 +313,9 @@ def _prior_entry(parameter) -> dict | None:
         return None
     low, high = prior.interval(0.9)
     entry = prior.summary()
-    entry.update({"describe": prior.describe(), "sd": _finite(prior.sd), "q05": _finite(low),
-                  "q95": _finite(high), "defaulted": bool(getattr(parameter, "prior_defaulted", False))})
+    entry.update({"describe": prior.describe(), "sd": finite_or_none(prior.sd), "q05": finite_or_none(low),
+                  "q95": finite_or_none(high), "defaulted": bool(getattr(parameter, "prior_defaulted", False))})
     return entry
-
-
-def _finite(value):
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        return None
-    return value if math.isfinite(value) else None
 
 
 def build_summary(result: FitResult) -> dict:

@@ -9,6 +9,7 @@ when complete, so a result folder that exists is always whole.
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import warnings
@@ -21,6 +22,15 @@ from .errors import DataError
 SUMMARY_FILE = "summary.json"
 POSTERIOR_FILE = "posterior.nc"
 FIGURES = ("fit.png", "corner.png", "chains.png")
+
+
+def finite_or_none(value):
+    """``float(value)``, or None where it is not a finite number (JSON has no NaN or infinity)."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return None
+    return number if math.isfinite(number) else None
 
 
 def json_ready(value):

@@ -20,6 +20,7 @@ import numpy as np
 
 from .errors import FitError
 from .objective import Problem
+from .results import finite_or_none
 
 #: emcee's affine-invariant stretch move: on the frog spec it needs fewer seconds to convergence than
 #: differential evolution with a snooker share, whose proposals cost more per step.
@@ -84,24 +85,19 @@ class PosteriorResult:
             "acceptance_fraction": float(np.mean(self.acceptance_fraction)),
             "acceptance_fraction_min": float(np.min(self.acceptance_fraction)),
             "acceptance_fraction_max": float(np.max(self.acceptance_fraction)),
-            "tau": {name: _plain(t) for name, t in zip(self.names, self.tau)},
+            "tau": {name: finite_or_none(t) for name, t in zip(self.names, self.tau)},
             "n_steps": self.n_steps,
-            "chain_length_in_tau": _plain(self.n_steps / float(np.max(self.tau))),
+            "chain_length_in_tau": finite_or_none(self.n_steps / float(np.max(self.tau))),
             "burn": self.burn,
             "thin": self.thin,
             "n_draws": int(self.samples.shape[0] * self.samples.shape[1]),
-            "ess": {name: _plain(e) for name, e in zip(self.names, self.ess)},
+            "ess": {name: finite_or_none(e) for name, e in zip(self.names, self.ess)},
             "converged": self.converged,
             "nwalkers": int(self.samples.shape[1]),
             "seed": self.seed,
-            "tau_history": [{"step": step, "tau": [_plain(t) for t in taus]}
+            "tau_history": [{"step": step, "tau": [finite_or_none(t) for t in taus]}
                             for step, taus in self.tau_history],
         }
-
-
-def _plain(value):
-    value = float(value)
-    return value if math.isfinite(value) else None
 
 
 def initial_ball(problem: Problem, centre, nwalkers: int, rng) -> tuple[np.ndarray, bool]:
