@@ -127,3 +127,22 @@ def test_identifiability_measures_linear_parameters_in_prior_sds():
     # A 300-point trace with 1 % noise determines everything, the baseline to well under its prior sd.
     assert fit.identifiability["undetermined"] == []
     assert all(entry["determined_by_data"] for entry in fit.identifiability["parameters"].values())
+
+
+def test_a_features_target_the_fit_cannot_meet_is_reported():
+    from twitchfit.pipeline import _features_checks
+
+    # A clean 10 degree C trace and a features target twice as slow: the trace wins, the target is missed.
+    time = np.arange(0.0, 300.0, 1.0)
+    k = [np.array([v]) for v in (P.k1, P.k2, P.k3)]
+    signal = 60.0 * shape_matrix(time, *k, np.array([0.0]))[0]
+    parameters = (rate("k1", 0.15), rate("k2", 0.06), rate("k3", 0.02),
+                  rate("amplitude", 60.0, LogUniformPrior(1.0, 100.0), 1.0, 100.0))
+    problem = Problem(parameters, features=(FeaturesData(72.7, 3.6, 127.3, 3.6, label="targets[1]"),),
+                      traces=(TraceData(time, signal, 1e-3),), order=("k1", "k2", "k3"))
+    fit = fit_least_squares(problem, n_starts=2, seed=1)
+    warnings = _features_checks(problem, fit)
+    assert len(warnings) == 2 and all("targets[1]: the fit misses" in w for w in warnings)
+    # A target the fit meets raises nothing.
+    met = Problem(parameters, features=(FeaturesData(36.43, 0.5, 58.09, 0.5),), order=("k1", "k2", "k3"))
+    assert _features_checks(met, fit_least_squares(met, n_starts=2, seed=1)) == []

@@ -245,6 +245,7 @@ def _run_fit(spec: FitSpec, progress, progress_callback) -> FitResult:
         warnings.append(f"the data determine the direction ({weights}) {sd_text}: "
                         "there the answer comes from the prior")
     warnings.extend(_trace_checks(prepared, least))
+    warnings.extend(_features_checks(problem, least))
     if problem.mechanics and "k2_star" not in problem.varied_names:
         k2_star = problem.full_parameters(least.values[None, :])["k2_star"]
         warnings.append(f"the viscoelastic constants use k2_star = {float(np.ravel(k2_star)[0]):.4g} 1/ms, "
@@ -280,6 +281,30 @@ def _run_fit(spec: FitSpec, progress, progress_callback) -> FitResult:
             warnings.append(f"mean acceptance fraction {acceptance:.2f} is outside 0.1-0.9")
     return FitResult(spec, prepared, status, bool(point_feasible), checks, least, posterior,
                      tuple(warnings), timings)
+
+
+#: A least-squares prediction further than this many spreads from a features target is reported.
+MISFIT_SD = 3.0
+
+
+def _features_checks(problem: Problem, least) -> list[str]:
+    """Warnings where the least-squares fit misses a features target by more than MISFIT_SD spreads."""
+    if not problem.features:
+        return []
+    predicted = problem.predicted_features(problem.full_parameters(least.values[None, :]))
+    out = []
+    for target in problem.features:
+        quantities = [("t_c", target.t_c, target.t_c_sd), ("t_half", target.t_half, target.t_half_sd)]
+        if target.f_peak is not None:
+            quantities.append(("f_peak", target.f_peak, target.f_peak_sd))
+        for name, value, spread in quantities:
+            model = float(np.ravel(predicted[name])[0])
+            z = (model - value) / spread
+            if abs(z) > MISFIT_SD:
+                out.append(f"{target.label}: the fit misses {name} by {z:+.1f} spreads (predicted "
+                           f"{model:.4g}, target {value:.4g} +- {spread:.3g}): the targets are not "
+                           "consistent with each other or with the model")
+    return out
 
 
 def _trace_checks(prepared: PreparedProblem, least) -> list[str]:
