@@ -26,7 +26,7 @@ from sqlalchemy.exc import OperationalError
 from twitchfit import database as db
 from twitchfit.errors import DataError
 from twitchfit.pipeline import run_fit
-from twitchfit.results import SUMMARY_FILE, write_result
+from twitchfit.results import SUMMARY_FILE, find_result_dirs, write_result
 
 FROG_SPEC = Path(__file__).resolve().parents[1] / "fits" / "frog_tibialis_10C.toml"
 FROG, CAT, INFEASIBLE = "frog_tibialis_10C", "cat_soleus_37C", "cat_tibialis_37C_infeasible"
@@ -544,10 +544,10 @@ def test_format_helpers(database):
 
 def test_find_result_dirs(results, tmp_path):
     parent = Path(results[FROG]).parent
-    assert db.find_result_dirs(parent) == sorted(Path(p) for p in results.values())
+    assert find_result_dirs(parent) == sorted(Path(p) for p in results.values())
     shutil.copytree(results[FROG], tmp_path / ".hidden")
     (tmp_path / "empty").mkdir()
-    assert db.find_result_dirs(tmp_path) == []
+    assert find_result_dirs(tmp_path) == []
 
 
 def test_infeasible_fit_with_a_posterior_is_exported(results, tmp_path):

@@ -17,8 +17,7 @@ EXIT_FAILED = 1
 
 def _result_dirs(paths) -> list[Path]:
     """Result folders named on the command line; a folder of result folders stands for all of them."""
-    from .database import find_result_dirs
-    from .results import SUMMARY_FILE
+    from .results import SUMMARY_FILE, find_result_dirs
 
     folders = []
     for text in paths:

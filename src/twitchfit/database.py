@@ -477,24 +477,6 @@ class _LoadedResult:
     targets: list
 
 
-def find_result_dirs(parent) -> list[Path]:
-    """The result folders directly inside ``parent`` (subfolders holding a ``summary.json``).
-
-    Hidden folders (the ``.name.partial-*`` folders of writes in progress) are skipped. Sorted by name.
-
-    Raises
-    ------
-    DataError
-        If ``parent`` is not a folder.
-    """
-    parent = Path(parent)
-    if not parent.is_dir():
-        raise DataError("not a folder", file=str(parent), field="result folder", value=str(parent))
-    return sorted(child for child in parent.iterdir()
-                  if child.is_dir() and not child.name.startswith(".")
-                  and (child / SUMMARY_FILE).is_file())
-
-
 def _load_result(result_dir) -> _LoadedResult:
     """Read and check one result folder's ``summary.json`` and build its database rows.
 

@@ -39,7 +39,7 @@ from urllib.parse import quote
 import numpy as np
 
 from .errors import DataError, TwitchfitError
-from .results import POSTERIOR_FILE, SUMMARY_FILE, read_summary
+from .results import POSTERIOR_FILE, SUMMARY_FILE, find_result_dirs, read_summary
 
 #: File name of a fit's report inside its result folder.
 REPORT_FILE = "report.html"
@@ -1152,13 +1152,6 @@ def _times_cell(summary: dict, quantity: str) -> str:
     return f'<td class="num">{text}</td>'
 
 
-def _result_folders(root: Path) -> list[Path]:
-    """Sub-folders of ``root`` with a ``summary.json`` (hidden and partial folders left out), by name."""
-    return sorted((path for path in root.iterdir()
-                   if path.is_dir() and not path.name.startswith(".") and (path / SUMMARY_FILE).is_file()),
-                  key=lambda path: path.name)
-
-
 def render_index(results_dir) -> str:
     """An HTML index of every fit in the sub-folders of ``results_dir``, as text.
 
@@ -1174,9 +1167,7 @@ def render_index(results_dir) -> str:
         If ``results_dir`` is not a folder.
     """
     root = Path(results_dir)
-    if not root.is_dir():
-        raise DataError("not a folder", file=str(root), field="results_dir", value=str(root))
-    entries = [_index_entry(folder) for folder in _result_folders(root)]
+    entries = [_index_entry(folder) for folder in find_result_dirs(root, field="results_dir")]
     rows = []
     points = []
     markers = ("*", "P", "X", "D", "o", "s", "^", "v", "h", "p")
@@ -1278,11 +1269,9 @@ def write_reports_and_index(results_dir) -> ReportsWritten:
         If ``results_dir`` is not a folder.
     """
     root = Path(results_dir)
-    if not root.is_dir():
-        raise DataError("not a folder", file=str(root), field="results_dir", value=str(root))
     reports = []
     failures = []
-    for folder in _result_folders(root):
+    for folder in find_result_dirs(root, field="results_dir"):
         try:
             reports.append(write_report(folder))
         except DataError as error:

@@ -143,6 +143,24 @@ def _running(pid: int) -> bool:
     return True
 
 
+def find_result_dirs(parent, field: str = "result folder") -> list[Path]:
+    """The result folders directly inside ``parent`` (subfolders holding a ``summary.json``).
+
+    Hidden folders (the ``.name.partial-*`` folders of writes in progress) are skipped. Sorted by name.
+
+    Raises
+    ------
+    DataError
+        If ``parent`` is not a folder (``field`` names the argument in the message).
+    """
+    parent = Path(parent)
+    if not parent.is_dir():
+        raise DataError("not a folder", file=str(parent), field=field, value=str(parent))
+    return sorted(child for child in parent.iterdir()
+                  if child.is_dir() and not child.name.startswith(".")
+                  and (child / SUMMARY_FILE).is_file())
+
+
 def read_summary(result_dir) -> dict:
     """Read ``summary.json`` of a result folder.
 
