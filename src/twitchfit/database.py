@@ -83,7 +83,7 @@ from sqlalchemy.engine import URL, Engine, make_url
 from sqlalchemy.exc import ArgumentError, NoSuchModuleError, SQLAlchemyError
 
 from .errors import DataError, TwitchfitError
-from .results import SUMMARY_FILE, write_json
+from .results import SUMMARY_FILE, parse_summary, write_json
 
 #: Version of the table layout; a database written by a newer layout is refused.
 SCHEMA_VERSION = 1
@@ -460,10 +460,6 @@ _KIND_TEXT = {"number": "a number", "int": "a whole number", "str": "text", "boo
               "dict": "an object", "list": "a list"}
 
 
-def _reject_constant(name):
-    raise ValueError(f"{name} is not valid JSON")
-
-
 @dataclass(frozen=True)
 class _LoadedResult:
     """One result folder's summary, checked and turned into rows."""
@@ -492,21 +488,9 @@ def _load_result(result_dir) -> _LoadedResult:
         raise DataError("not a twitchfit result folder (no summary.json)", file=str(folder),
                         field=SUMMARY_FILE, value=None)
     raw = path.read_bytes()
-    try:
-        text = raw.decode("utf-8")
-        summary = json.loads(text, parse_constant=_reject_constant)
-    except UnicodeDecodeError as error:
-        raise DataError(f"not UTF-8 text ({error.reason} at byte {error.start})", file=str(path),
-                        field=SUMMARY_FILE, value=None) from None
-    except json.JSONDecodeError as error:
-        raise DataError(f"invalid JSON: {error.msg} at line {error.lineno}", file=str(path),
-                        field=SUMMARY_FILE, value=None) from None
-    except ValueError as error:
-        raise DataError(f"invalid JSON: {error}", file=str(path), field=SUMMARY_FILE,
-                        value=None) from None
+    summary = parse_summary(raw, path)
+    text = raw.decode("utf-8")
     check = _Checker(str(path))
-    if not isinstance(summary, dict):
-        check.fail("must be a JSON object", "(top level)", type(summary).__name__)
     result_hash = hashlib.sha256(raw).hexdigest()
     fit = _fit_row(check, summary, text, result_hash)
     return _LoadedResult(str(folder), fit["name"], result_hash, fit,

@@ -26,7 +26,7 @@ from .errors import FitError, SpecError
 from .feasibility import MINIMUM_RATIO, describe, feasibility
 from .least_squares import fit_least_squares
 from .objective import FeaturesData, ParameterDefinition, Problem, TraceData, default_log_scale
-from .results import finite_or_none
+from .results import FORMAT_VERSION, finite_or_none
 from .sampling import describe_distribution, sample_posterior
 from .spec import FeaturesTarget, FitSpec, load_spec
 
@@ -381,6 +381,7 @@ def build_summary(result: FitResult) -> dict:
             data_files.append({"path": target["data"]["source"], "sha256": target["data"]["sha256"]})
             preprocessing.append({"target": target.get("path", ""), "steps": target["data"]["steps"]})
     summary = {
+        "format_version": FORMAT_VERSION,
         "name": spec.name,
         "title": spec.title,
         "description": spec.description,

@@ -17,11 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
+from . import __version__
 from .errors import DataError
 
 SUMMARY_FILE = "summary.json"
 POSTERIOR_FILE = "posterior.nc"
 FIGURES = ("fit.png", "corner.png", "chains.png")
+#: Version of the result-folder format (``format_version`` in summary.json). Readers refuse newer ones.
+FORMAT_VERSION = 1
 
 
 def finite_or_none(value):
@@ -161,20 +164,55 @@ def find_result_dirs(parent, field: str = "result folder") -> list[Path]:
                   and (child / SUMMARY_FILE).is_file())
 
 
-def read_summary(result_dir) -> dict:
-    """Read ``summary.json`` of a result folder.
+def _reject_constant(name):
+    raise ValueError(f"{name} is not valid JSON")
+
+
+def parse_summary(raw: bytes, path) -> dict:
+    """Parse the bytes of a ``summary.json`` and check that this version can read it.
 
     Raises
     ------
     DataError
-        If the folder or its summary is missing or not valid JSON.
+        If the bytes are not UTF-8 JSON (NaN and Infinity are not JSON), the top level is not an object,
+        or ``format_version`` is missing from a summary that names a version this twitchfit does not know
+        (a result folder written by a newer version).
+    """
+    try:
+        summary = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant)
+    except UnicodeDecodeError as error:
+        raise DataError(f"not UTF-8 text ({error.reason} at byte {error.start})", file=str(path),
+                        field=SUMMARY_FILE, value=None) from None
+    except json.JSONDecodeError as error:
+        raise DataError(f"invalid JSON: {error.msg} at line {error.lineno}", file=str(path),
+                        field=SUMMARY_FILE, value=None) from None
+    except ValueError as error:
+        raise DataError(f"invalid JSON: {error}", file=str(path), field=SUMMARY_FILE,
+                        value=None) from None
+    if not isinstance(summary, dict):
+        raise DataError("must be a JSON object", file=str(path), field="(top level)",
+                        value=type(summary).__name__)
+    version = summary.get("format_version", 1)
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise DataError("must be a positive integer", file=str(path), field="format_version",
+                        value=version)
+    if version > FORMAT_VERSION:
+        raise DataError(f"written by a newer twitchfit (result format {version}; this version "
+                        f"{__version__} reads up to {FORMAT_VERSION}): upgrade twitchfit to read it",
+                        file=str(path), field="format_version", value=version)
+    return summary
+
+
+def read_summary(result_dir) -> dict:
+    """Read and check ``summary.json`` of a result folder (see :func:`parse_summary`).
+
+    Raises
+    ------
+    DataError
+        If the folder or its summary is missing, unreadable, not valid JSON or from a newer version.
     """
     path = Path(result_dir) / SUMMARY_FILE
     if not path.is_file():
         raise DataError("not a twitchfit result folder (no summary.json)", file=str(result_dir),
                         field=SUMMARY_FILE, value=None)
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as error:
-        raise DataError(f"invalid JSON: {error.msg} at line {error.lineno}", file=str(path),
-                        field=SUMMARY_FILE, value=None) from None
+    return parse_summary(path.read_bytes(), path)
