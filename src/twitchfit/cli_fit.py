@@ -86,3 +86,6 @@ def add_commands(commands) -> None:
     except ImportError:
         return
     add_result_commands(commands)
+    from .cli_validate import add_commands as add_validate_commands
+
+    add_validate_commands(commands)

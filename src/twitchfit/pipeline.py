@@ -211,9 +211,36 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None) -> FitRe
 
 def _run_fit(spec: FitSpec, progress, progress_callback) -> FitResult:
     """:func:`run_fit` for a checked spec."""
-    timings = {}
     start = time.perf_counter()
     prepared = build_problem(spec)
+    return fit_prepared(spec, prepared, progress, progress_callback,
+                        prepare_s=time.perf_counter() - start)
+
+
+def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progress_callback=None, *,
+                 prepare_s: float = 0.0, sample_outside_tolerance: bool = False) -> FitResult:
+    """Both stages for an assembled problem (the spec supplies the settings and seeds).
+
+    Parameters
+    ----------
+    spec : FitSpec
+    prepared : PreparedProblem
+        From :func:`build_problem`, or with simulated data (:mod:`twitchfit.calibration`).
+    progress, progress_callback
+        As for :func:`run_fit`.
+    prepare_s : float
+        Seconds already spent preparing, for ``timings``.
+    sample_outside_tolerance : bool
+        Sample the posterior even where a features target lies further outside the reachable region
+        than :data:`FEASIBILITY_TOLERANCE_SD` spreads (the status stays ``infeasible``). Calibration
+        studies need the posterior of every simulated data set; a user's fit does not get one there.
+
+    Returns
+    -------
+    FitResult
+    """
+    timings = {}
+    start = time.perf_counter()
     problem = prepared.problem
     warnings = []
     checks = _check_feasibility(problem)
@@ -228,7 +255,7 @@ def _run_fit(spec: FitSpec, progress, progress_callback) -> FitResult:
             warnings.append(f"{trace.label}: the record has {len(pulses)} stimulus pulses (at "
                             f"{', '.join(f'{p:g}' for p in pulses[:5])} ms); the first is time zero, but "
                             "the model describes a single twitch")
-    timings["prepare_s"] = time.perf_counter() - start
+    timings["prepare_s"] = prepare_s + time.perf_counter() - start
 
     start = time.perf_counter()
     settings = spec.least_squares
@@ -254,7 +281,7 @@ def _run_fit(spec: FitSpec, progress, progress_callback) -> FitResult:
 
     posterior = None
     status = "ok" if point_feasible else "infeasible"
-    if not within:
+    if not within and not sample_outside_tolerance:
         warnings.insert(0, "infeasible: the targets lie outside what the linear cascade can produce, by "
                         f"more than {FEASIBILITY_TOLERANCE_SD:g} reported spreads; the least-squares "
                         "result is the closest it gets, and no posterior was sampled")

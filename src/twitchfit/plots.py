@@ -286,3 +286,71 @@ def internal_forces_figure(frame, lead_lag_result, constants=None) -> Figure:
     ax.legend(fontsize=7, frameon=False)
     figure.tight_layout()
     return figure
+
+
+def _panel_grid(n: int, width: float = 3.2, height: float = 2.6):
+    columns = min(3, max(1, n))
+    rows = int(np.ceil(n / columns))
+    figure = Figure(figsize=(width * columns, height * rows + 0.4))
+    axes = figure.subplots(rows, columns, squeeze=False).ravel()
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    return figure, axes[:n]
+
+
+def sbc_rank_figure(summary: dict) -> Figure:
+    """Rank histograms of a simulation-based calibration study, 99 % band of a uniform histogram shaded.
+
+    Parameters
+    ----------
+    summary : dict
+        :func:`twitchfit.calibration.sbc_summary`.
+    """
+    names = list(summary["parameters"])
+    figure, axes = _panel_grid(len(names))
+    bins = summary["rank_bins"]
+    edges = np.linspace(0, summary["rank_draws"] + 1, bins + 1)
+    for ax, name in zip(axes, names):
+        entry = summary["parameters"][name]
+        histogram = entry["histogram"]
+        low, high = histogram["band_99"]
+        ax.axhspan(low, high, color="0.85", zorder=0)
+        ax.axhline(histogram["expected"], color="0.5", lw=0.8, zorder=1)
+        ax.bar(edges[:-1], histogram["counts"], width=np.diff(edges), align="edge", color="tab:blue",
+               edgecolor="white", zorder=2)
+        p_value = histogram["p_value"]
+        covered = entry["coverage"]["90"]["observed"]
+        ax.set_title(f"{name}: chi-square p = {p_value:.2g}\n90 % interval coverage "
+                     f"{100 * covered:.0f} %" if p_value is not None and covered is not None else name,
+                     fontsize=8)
+        ax.set_xlabel(f"rank of the truth among {summary['rank_draws']} draws", fontsize=8)
+        ax.set_xlim(0, summary["rank_draws"] + 1)
+    figure.suptitle(f"Simulation-based calibration: {summary['n_ranked']} replicates; grey: 99 % band of "
+                    "a uniform histogram", fontsize=9)
+    figure.tight_layout()
+    return figure
+
+
+def recovery_figure(summary: dict) -> Figure:
+    """Posterior medians and 90 % intervals of every recovery replicate, sorted, truth as a line."""
+    names = list(summary["parameters"])
+    figure, axes = _panel_grid(len(names))
+    replicates = [r for r in summary["replicates"] if r["posterior"] is not None]
+    for ax, name in zip(axes, names):
+        truth = summary["parameters"][name]["truth"]
+        rows = sorted((r["posterior"][name] for r in replicates), key=lambda entry: entry["median"])
+        positions = np.arange(len(rows))
+        for position, entry in zip(positions, rows):
+            covered = entry["q05"] <= truth <= entry["q95"]
+            ax.plot([entry["q05"], entry["q95"]], [position, position],
+                    color="tab:blue" if covered else "tab:red", lw=0.8)
+        ax.plot([entry["median"] for entry in rows], positions, "k.", ms=2)
+        ax.axvline(truth, color="k", lw=1.0)
+        coverage = summary["parameters"][name]["coverage"]["90"]["observed"]
+        ax.set_title(f"{name}: truth {truth:.4g}; 90 % coverage "
+                     f"{'-' if coverage is None else f'{100 * coverage:.0f} %'}", fontsize=8)
+        ax.set_yticks([])
+        ax.set_xlabel("posterior median and 90 % interval (red: misses)", fontsize=8)
+    figure.suptitle(f"Recovery: {len(replicates)} replicates at fixed parameters", fontsize=9)
+    figure.tight_layout()
+    return figure

@@ -89,15 +89,8 @@ def write_result(result, out_dir) -> Path:
     """
     from .plots import chains_figure, corner_figure, fit_figure, save_figure
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    name = result.spec.name
-    final = out_dir / name
-    _remove_stale(out_dir, name)
-    partial = out_dir / f".{name}.partial-{os.getpid()}"
-    if partial.exists():
-        shutil.rmtree(partial)
-    partial.mkdir()
+    final = Path(out_dir) / result.spec.name
+    partial = partial_folder(final)
     try:
         summary = result.summary()
         summary["files"] = {"summary": SUMMARY_FILE, "posterior": None, "figures": {}}
@@ -114,17 +107,39 @@ def write_result(result, out_dir) -> Path:
             inference_data(result).to_netcdf(str(partial / POSTERIOR_FILE))
             summary["files"]["posterior"] = POSTERIOR_FILE
         write_json(summary, partial / SUMMARY_FILE)
-        if final.exists():
-            old = out_dir / f".{name}.old-{os.getpid()}"
-            os.replace(final, old)
-            os.replace(partial, final)
-            shutil.rmtree(old)
-        else:
-            os.replace(partial, final)
+        publish_folder(partial, final)
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)
         raise
     return final
+
+
+def partial_folder(final) -> Path:
+    """A fresh temporary folder next to ``final`` (``.name.partial-PID``), for :func:`publish_folder`."""
+    final = Path(final)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale(final.parent, final.name)
+    partial = final.parent / f".{final.name}.partial-{os.getpid()}"
+    if partial.exists():
+        shutil.rmtree(partial)
+    partial.mkdir()
+    return partial
+
+
+def publish_folder(partial, final) -> None:
+    """Move the complete folder ``partial`` to ``final``, replacing an older ``final``.
+
+    Two renames: the old folder is moved aside, then the new one into place, so ``final`` is at every
+    moment either the old or the new folder, never a mixture.
+    """
+    partial, final = Path(partial), Path(final)
+    if final.exists():
+        old = final.parent / f".{final.name}.old-{os.getpid()}"
+        os.replace(final, old)
+        os.replace(partial, final)
+        shutil.rmtree(old)
+    else:
+        os.replace(partial, final)
 
 
 def _remove_stale(out_dir: Path, name: str) -> None:
