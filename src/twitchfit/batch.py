@@ -35,6 +35,10 @@ class BatchItem:
     input_error : bool
         True when the failure was bad input (an invalid spec or data file).
     seconds : float
+    action : str
+        ``fitted`` (from the start), ``resumed`` (an interrupted chain was continued) or ``up_to_date``
+        (with ``resume``: the result folder was already complete and made from the same spec, data and
+        version, so nothing was done).
     """
 
     spec_path: str
@@ -44,15 +48,24 @@ class BatchItem:
     error: str | None
     input_error: bool
     seconds: float
+    action: str = "fitted"
 
     def summary(self) -> dict:
         """Plain-JSON form."""
         return {name: getattr(self, name) for name in self.__dataclass_fields__}
 
 
-def fit_one(spec_path, out_dir, progress: bool = False) -> BatchItem:
-    """Load, fit and write one spec; report failures instead of raising."""
-    from .pipeline import run_fit
+def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) -> BatchItem:
+    """Load, fit and write one spec; report failures instead of raising.
+
+    The chain is checkpointed next to the result folder while sampling (``out_dir/<name>.chain.h5``) and
+    removed once the folder is written. With ``resume``, an interrupted chain is continued, and a result
+    folder that is complete and was made from the same spec, data files and twitchfit version is kept as
+    it is. A changed input is never mixed with old results: it is fitted afresh (or, for a saved chain,
+    refused with one line).
+    """
+    from .checkpoint import checkpoint_path
+    from .pipeline import build_problem, input_hashes, run_fit
     from .results import write_result
     from .spec import load_spec
 
@@ -61,10 +74,18 @@ def fit_one(spec_path, out_dir, progress: bool = False) -> BatchItem:
     try:
         spec = load_spec(spec_path)
         name = spec.name
-        result = run_fit(spec, progress=progress)
+        final = Path(out_dir) / name
+        if resume and not checkpoint_path(out_dir, name).exists():
+            status = _up_to_date_status(final, input_hashes(spec, build_problem(spec)))
+            if status is not None:
+                return BatchItem(str(spec_path), name, status, str(final), None, False,
+                                 time.perf_counter() - start, "up_to_date")
+        action = "resumed" if resume and checkpoint_path(out_dir, name).exists() else "fitted"
+        result = run_fit(spec, progress=progress, checkpoint_dir=out_dir, resume=resume)
         folder = write_result(result, out_dir)
+        checkpoint_path(out_dir, name).unlink(missing_ok=True)
         return BatchItem(str(spec_path), name, result.status, str(folder), None, False,
-                         time.perf_counter() - start)
+                         time.perf_counter() - start, action)
     except TwitchfitError as error:
         return BatchItem(str(spec_path), name, "failed", None, error.one_line(),
                          not isinstance(error, FitError), time.perf_counter() - start)
@@ -72,6 +93,21 @@ def fit_one(spec_path, out_dir, progress: bool = False) -> BatchItem:
         where = traceback.extract_tb(error.__traceback__)[-1]
         text = f"{type(error).__name__}: {error} (at {Path(where.filename).name}:{where.lineno})"
         return BatchItem(str(spec_path), name, "failed", None, text, False, time.perf_counter() - start)
+
+
+def _up_to_date_status(folder: Path, hashes: dict) -> str | None:
+    """The status of a complete result folder made from exactly these inputs, else None."""
+    from .results import read_summary
+
+    try:
+        summary = read_summary(folder)
+    except TwitchfitError:
+        return None
+    provenance = summary.get("provenance") or {}
+    made_from = {"spec_sha256": provenance.get("spec_sha256"),
+                 "data_sha256": [entry.get("sha256") for entry in provenance.get("data_files") or []],
+                 "twitchfit_version": provenance.get("twitchfit_version")}
+    return summary.get("status") if made_from == hashes else None
 
 
 def _check_unique_names(spec_paths) -> dict[int, BatchItem]:
@@ -100,7 +136,7 @@ def _check_unique_names(spec_paths) -> dict[int, BatchItem]:
 
 
 def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = None,
-              progress: bool = True, on_done=None) -> list[BatchItem]:
+              progress: bool = True, on_done=None, resume: bool = False) -> list[BatchItem]:
     """Fit every spec and write its result folder under ``out_dir``.
 
     Parameters
@@ -116,6 +152,8 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
         Show progress: the sampler's bar for a single spec, one overall bar for a batch.
     on_done : callable, optional
         Called with each :class:`BatchItem` as it completes.
+    resume : bool
+        Continue interrupted chains and keep up-to-date result folders (see :func:`fit_one`).
 
     Returns
     -------
@@ -149,19 +187,26 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
         from distributed import as_completed as dask_completed
 
         with Client(dask_scheduler) as client:
-            futures = {client.submit(fit_one, path, out_dir, False, pure=False): position
+            futures = {client.submit(fit_one, path, out_dir, False, resume, pure=False): position
                        for position, path in todo}
             for future in dask_completed(list(futures)):
                 finish(futures[future], future.result())
     elif jobs <= 1 or len(todo) <= 1:
         for position, path in todo:
-            finish(position, fit_one(path, out_dir, progress=progress and single))
+            finish(position, fit_one(path, out_dir, progress=progress and single, resume=resume))
     else:
         workers = min(jobs, len(todo), os.cpu_count() or 1)
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(fit_one, path, out_dir, False): position for position, path in todo}
+        pool = ProcessPoolExecutor(max_workers=workers)
+        try:
+            futures = {pool.submit(fit_one, path, out_dir, False, resume): position
+                       for position, path in todo}
             for future in as_completed(futures):
                 finish(futures[future], future.result())
+        except KeyboardInterrupt:
+            # The workers received the same interrupt and saved their chains; start nothing new.
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
     if bar is not None:
         bar.close()
     return [results[position] for position in range(len(spec_paths))]

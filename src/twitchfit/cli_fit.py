@@ -2,19 +2,34 @@
 from __future__ import annotations
 
 import json
+import signal
 import sys
 
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+
+def _interrupt(signum, frame):
+    """SIGTERM (a scheduler stopping the job) is handled like Ctrl-C: save the chain, then stop."""
+    raise KeyboardInterrupt
 
 
 def _command_fit(args) -> int:
     from .batch import run_batch
     from .results import read_summary
 
-    items = run_batch(args.specs, args.out, jobs=args.jobs, dask_scheduler=args.dask_scheduler,
-                      progress=not args.no_progress)
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        items = run_batch(args.specs, args.out, jobs=args.jobs, dask_scheduler=args.dask_scheduler,
+                          progress=not args.no_progress, resume=args.resume)
+    except KeyboardInterrupt:
+        print(f"twitchfit: interrupted; the chains sampled so far are kept in {args.out}/*.chain.h5: "
+              "run the same command with --resume to continue them", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     failed = [item for item in items if item.status == "failed"]
     if args.json:
         print(json.dumps([item.summary() for item in items], indent=2))
@@ -41,7 +56,9 @@ def _fmt(value, digits=4):
 
 
 def _one_fit_text(summary, item) -> str:
-    lines = [f"{summary['name']}: {summary['status']}  ({item.seconds:.1f} s) -> {item.result_dir}"]
+    done = {"fitted": "", "resumed": ", interrupted chain continued",
+            "up_to_date": ", up to date: kept (same spec, data and version)"}[item.action]
+    lines = [f"{summary['name']}: {summary['status']}  ({item.seconds:.1f} s{done}) -> {item.result_dir}"]
     for warning in summary["warnings"]:
         lines.append(f"  warning: {warning}")
     least = summary["least_squares"]["parameters"]
@@ -79,6 +96,9 @@ def add_commands(commands) -> None:
     fit.add_argument("--dask-scheduler", metavar="ADDRESS",
                      help="run the batch on an existing Dask distributed scheduler")
     fit.add_argument("--no-progress", action="store_true", help="no progress bars")
+    fit.add_argument("--resume", action="store_true",
+                     help="continue interrupted chains (OUT/<name>.chain.h5) and keep result folders that "
+                     "are up to date with their spec and data")
     fit.add_argument("--json", action="store_true", help="print a plain-JSON list of outcomes")
     fit.set_defaults(handler=_command_fit)
     try:

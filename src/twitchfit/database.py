@@ -265,12 +265,21 @@ def _sqlite_file(url: URL) -> Path | None:
     return Path(database)
 
 
-def _add_sqlite_transactions(engine: Engine) -> None:
+#: Seconds a SQLite connection waits for another writer (a concurrent export) before giving up.
+SQLITE_BUSY_TIMEOUT_S = 120.0
+
+
+def _add_sqlite_transactions(engine: Engine, immediate: bool) -> None:
     """Make pysqlite honour transactions fully (DDL included) and enforce foreign keys.
 
     The ``sqlite3`` module otherwise commits DDL on its own and begins transactions late; this is the
     recipe from the SQLAlchemy documentation ("Serializable isolation / Savepoints / Transactional DDL").
+    Writers (``immediate``) begin with ``BEGIN IMMEDIATE``, taking the write lock before their first read:
+    two exports into one file then run one after the other (the second waits up to
+    :data:`SQLITE_BUSY_TIMEOUT_S`) instead of both reading and one failing with "database is locked"
+    when it tries to write.
     """
+    begin = "BEGIN IMMEDIATE" if immediate else "BEGIN"
 
     @event.listens_for(engine, "connect")
     def _connect(dbapi_connection, _record):
@@ -281,7 +290,7 @@ def _add_sqlite_transactions(engine: Engine) -> None:
 
     @event.listens_for(engine, "begin")
     def _begin(connection):
-        connection.exec_driver_sql("BEGIN")
+        connection.exec_driver_sql(begin)
 
 
 def connect(url=DEFAULT_URL, *, create: bool = False) -> Engine:
@@ -295,7 +304,8 @@ def connect(url=DEFAULT_URL, *, create: bool = False) -> Engine:
         that lives as long as the returned engine.
     create : bool
         Allow a SQLite file that does not exist yet (it is created on first write). Without it a
-        missing SQLite file is an error, so a typo does not silently query an empty database.
+        missing SQLite file is an error, so a typo does not silently query an empty database. A SQLite
+        database opened with ``create`` is opened as a writer (transactions take the write lock first).
 
     Returns
     -------
@@ -320,13 +330,15 @@ def connect(url=DEFAULT_URL, *, create: bool = False) -> Engine:
         if create and not sqlite_file.parent.is_dir():
             raise DataError(f"the folder {str(sqlite_file.parent)!r} of the database {shown!r} does "
                             "not exist", field="url", value=shown)
+    pysqlite = parsed.get_backend_name() == "sqlite" and parsed.get_driver_name() in ("pysqlite", "")
     try:
-        engine = create_engine(parsed)
+        engine = create_engine(parsed, **({"connect_args": {"timeout": SQLITE_BUSY_TIMEOUT_S}}
+                                          if pysqlite else {}))
     except (ArgumentError, NoSuchModuleError, ImportError, TypeError, ValueError) as error:
         raise DataError(f"cannot open the database URL {shown!r} ({type(error).__name__}: {error})",
                         field="url", value=shown) from None
-    if parsed.get_backend_name() == "sqlite" and parsed.get_driver_name() in ("pysqlite", ""):
-        _add_sqlite_transactions(engine)
+    if pysqlite:
+        _add_sqlite_transactions(engine, immediate=create)
     try:
         with engine.connect():
             pass

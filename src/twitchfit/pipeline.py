@@ -176,7 +176,8 @@ def _check_feasibility(problem: Problem):
     return checks
 
 
-def run_fit(spec, progress: bool | None = None, progress_callback=None) -> FitResult:
+def run_fit(spec, progress: bool | None = None, progress_callback=None, checkpoint_dir=None,
+            resume: bool = False) -> FitResult:
     """Run the least-squares and posterior stages of one spec.
 
     Parameters
@@ -187,6 +188,12 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None) -> FitRe
         Show emcee's progress bar; default: the spec's ``mcmc.progress``.
     progress_callback : callable, optional
         ``callback(step, max_steps)`` during sampling.
+    checkpoint_dir : path, optional
+        Keep the chain in ``checkpoint_dir/<name>.chain.h5`` while sampling (see
+        :mod:`twitchfit.checkpoint`), so an interrupted run can be continued.
+    resume : bool
+        Continue the chain found there, after checking that the spec, the data and the version are the
+        ones it was made with.
 
     Returns
     -------
@@ -195,30 +202,50 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None) -> FitRe
     Raises
     ------
     SpecError, DataError
-        Bad spec or data.
+        Bad spec or data, or a checkpoint made from other inputs.
     FitError
         A stage could not be carried out; the message names the spec file.
+    KeyboardInterrupt
+        After saving the chain so far (with ``checkpoint_dir``).
     """
     if not isinstance(spec, FitSpec):
         spec = load_spec(spec)
     try:
-        return _run_fit(spec, progress, progress_callback)
+        return _run_fit(spec, progress, progress_callback, checkpoint_dir, resume)
     except FitError as error:
         if error.file is not None:
             raise
         raise FitError(error.message, file=str(spec.path), field=error.field, value=error.value) from None
 
 
-def _run_fit(spec: FitSpec, progress, progress_callback) -> FitResult:
+def _run_fit(spec: FitSpec, progress, progress_callback, checkpoint_dir, resume) -> FitResult:
     """:func:`run_fit` for a checked spec."""
+    from .checkpoint import Checkpoint, checkpoint_path
+
     start = time.perf_counter()
     prepared = build_problem(spec)
+    checkpoint = None if checkpoint_dir is None else Checkpoint(
+        checkpoint_path(checkpoint_dir, spec.name), chain_fingerprint(spec, prepared))
     return fit_prepared(spec, prepared, progress, progress_callback,
-                        prepare_s=time.perf_counter() - start)
+                        prepare_s=time.perf_counter() - start, checkpoint=checkpoint, resume=resume)
+
+
+def input_hashes(spec: FitSpec, prepared: PreparedProblem) -> dict:
+    """What a fit was made from: the spec's and every data file's SHA-256, and the twitchfit version."""
+    return {"spec_sha256": spec.sha256,
+            "data_sha256": [target["data"]["sha256"] for target in prepared.targets if "data" in target],
+            "twitchfit_version": __version__}
+
+
+def chain_fingerprint(spec: FitSpec, prepared: PreparedProblem) -> dict:
+    """The inputs a saved chain belongs to: :func:`input_hashes` and the sampler's dimensions and seed."""
+    return {**input_hashes(spec, prepared), "varied": list(prepared.problem.varied_names),
+            "nwalkers": spec.mcmc.nwalkers, "mcmc_seed": spec.mcmc.seed}
 
 
 def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progress_callback=None, *,
-                 prepare_s: float = 0.0, sample_outside_tolerance: bool = False) -> FitResult:
+                 prepare_s: float = 0.0, sample_outside_tolerance: bool = False, checkpoint=None,
+                 resume: bool = False) -> FitResult:
     """Both stages for an assembled problem (the spec supplies the settings and seeds).
 
     Parameters
@@ -234,6 +261,9 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
         Sample the posterior even where a features target lies further outside the reachable region
         than :data:`FEASIBILITY_TOLERANCE_SD` spreads (the status stays ``infeasible``). Calibration
         studies need the posterior of every simulated data set; a user's fit does not get one there.
+    checkpoint : twitchfit.checkpoint.Checkpoint, optional
+    resume : bool
+        As for :func:`twitchfit.sampling.sample_posterior`.
 
     Returns
     -------
@@ -293,7 +323,8 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
                             "values")
         mcmc = spec.mcmc
         start = time.perf_counter()
-        posterior = sample_posterior(problem, least.coordinates, mcmc, progress, progress_callback)
+        posterior = sample_posterior(problem, least.coordinates, mcmc, progress, progress_callback,
+                                     checkpoint=checkpoint, resume=resume)
         timings["sampling_s"] = time.perf_counter() - start
         if not posterior.converged:
             status = "not_converged" if status == "ok" else status

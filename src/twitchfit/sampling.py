@@ -132,7 +132,7 @@ def initial_ball(problem: Problem, centre, nwalkers: int, rng) -> tuple[np.ndarr
 
 
 def sample_posterior(problem: Problem, centre, settings, progress=None,
-                     progress_callback=None) -> PosteriorResult:
+                     progress_callback=None, checkpoint=None, resume: bool = False) -> PosteriorResult:
     """Run emcee from a ball around ``centre`` (fitting coordinates) until converged or ``max_steps``.
 
     Parameters
@@ -146,35 +146,69 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
         Show emcee's tqdm bar; default ``settings.progress``.
     progress_callback : callable, optional
         Called as ``progress_callback(step, max_steps)`` every ``check_every`` steps (for batch runners).
+    checkpoint : twitchfit.checkpoint.Checkpoint, optional
+        Where the chain is saved every ``check_every`` steps and when the run is interrupted.
+    resume : bool
+        Continue the chain saved in ``checkpoint`` (when there is one) instead of starting afresh. The
+        sampler's random state is saved with the chain, so a run continued from a periodic checkpoint is
+        step for step the uninterrupted run; after a Ctrl-C between checkpoints it differs only in where
+        the convergence checks fall.
 
     Returns
     -------
     PosteriorResult
+
+    Raises
+    ------
+    KeyboardInterrupt
+        After saving the chain so far to ``checkpoint``.
     """
-    rng = np.random.default_rng(settings.seed)
-    start, widened = initial_ball(problem, centre, settings.nwalkers, rng)
     sampler = emcee.EnsembleSampler(settings.nwalkers, problem.ndim, problem.log_posterior,
                                     vectorize=True, moves=MOVES())
-    sampler.random_state = np.random.RandomState(settings.seed).get_state()
-    previous_tau = None
-    history = []
-    converged = False
-    tau = np.full(problem.ndim, np.inf)
-    for _ in sampler.sample(start, iterations=settings.max_steps, progress=settings.progress if progress is None else progress):
-        step = sampler.iteration
-        if step % settings.check_every:
-            continue
+    saved = checkpoint.load() if checkpoint is not None and resume and checkpoint.exists() else None
+    if saved is None:
+        rng = np.random.default_rng(settings.seed)
+        initial, widened = initial_ball(problem, centre, settings.nwalkers, rng)
+        sampler.random_state = np.random.RandomState(settings.seed).get_state()
+        history = []
+    else:
+        initial = _restore(sampler.backend, saved)
+        widened = saved.ball_widened
+        history = list(saved.tau_history)
+    state = {"previous_tau": np.asarray(history[-1][1]) if history else None, "converged": False}
+
+    def check(step) -> bool:
+        """emcee's convergence rule at ``step``; True when converged."""
         if progress_callback is not None:
             progress_callback(step, settings.max_steps)
         tau = sampler.get_autocorr_time(tol=0)
         history.append((step, tuple(float(t) for t in tau)))
-        if previous_tau is not None and np.all(np.isfinite(tau)):
+        previous, state["previous_tau"] = state["previous_tau"], tau
+        if previous is not None and np.all(np.isfinite(tau)):
             long_enough = np.all(tau * settings.min_tau_multiple < step)
-            settled = np.all(np.abs(previous_tau - tau) / tau < settings.tau_rtol)
-            if long_enough and settled:
-                converged = True
-                break
-        previous_tau = tau
+            settled = np.all(np.abs(previous - tau) / tau < settings.tau_rtol)
+            state["converged"] = bool(long_enough and settled)
+        return state["converged"]
+
+    # A run interrupted during a convergence check saved that step but not its check: do it now.
+    interrupted_check = (saved is not None and sampler.iteration % settings.check_every == 0
+                         and (not history or history[-1][0] != sampler.iteration))
+    remaining = max(0, settings.max_steps - sampler.iteration)
+    show = settings.progress if progress is None else progress
+    try:
+        if not (interrupted_check and check(sampler.iteration)):
+            for _ in sampler.sample(initial, iterations=remaining, progress=show):
+                if sampler.iteration % settings.check_every:
+                    continue
+                if check(sampler.iteration):
+                    break
+                if checkpoint is not None:
+                    checkpoint.save(sampler.backend, history, widened)
+    except KeyboardInterrupt:
+        if checkpoint is not None:
+            checkpoint.save(sampler.backend, history, widened)
+        raise
+    converged = state["converged"]
     n_steps = sampler.iteration
     tau = sampler.get_autocorr_time(tol=0)
     tau_max = float(np.max(tau)) if np.all(np.isfinite(tau)) else n_steps / 2.0
@@ -205,6 +239,18 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
         seed=settings.seed,
         ball_widened=widened,
     )
+
+
+def _restore(backend, saved) -> emcee.State:
+    """Load a saved chain into an emcee in-memory ``backend``; return the state to continue from."""
+    n = saved.n_steps
+    backend.grow(n, None)
+    backend.chain[:n] = saved.chain
+    backend.log_prob[:n] = saved.log_prob
+    backend.accepted = saved.accepted.astype(backend.accepted.dtype)
+    backend.iteration = n
+    backend.random_state = saved.random_state
+    return emcee.State(saved.chain[-1], log_prob=saved.log_prob[-1], random_state=saved.random_state)
 
 
 def describe_distribution(values) -> dict:

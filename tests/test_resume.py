@@ -1,0 +1,358 @@
+"""Interrupted and repeated work: checkpoints, --resume, determinism, concurrent writers.
+
+The reference for a resumed run is the same spec run without interruption in the same test: the
+continued chain must equal it sample for sample (the sampler's random state is saved with the chain),
+which implies equality in distribution.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from spec_writers import features_spec
+
+from twitchfit.checkpoint import Checkpoint, checkpoint_path
+from twitchfit.cli import main
+from twitchfit.pipeline import build_problem, chain_fingerprint, run_fit
+from twitchfit.results import FIGURES, POSTERIOR_FILE, SUMMARY_FILE
+from twitchfit.sampling import sample_posterior
+from twitchfit.spec import load_spec
+
+#: Steps per convergence check in these specs, and the largest number of steps.
+CHECK_EVERY = 250
+MAX_STEPS = 3000
+
+
+@pytest.fixture(scope="module")
+def spec_path(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("resume_spec")
+    return features_spec(folder, "resume_frog", 36.2, 0.5, 58.4, 0.5, max_steps=MAX_STEPS,
+                         check_every=CHECK_EVERY)
+
+
+@pytest.fixture(scope="module")
+def prepared(spec_path):
+    spec = load_spec(spec_path)
+    prepared = build_problem(spec)
+    least = run_fit(spec).least_squares
+    return spec, prepared, least
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(prepared):
+    spec, ready, least = prepared
+    return sample_posterior(ready.problem, least.coordinates, spec.mcmc, progress=False)
+
+
+class _InterruptAfter:
+    """The problem, but Ctrl-C arrives during the ``calls``-th evaluation of the log posterior."""
+
+    def __init__(self, problem, calls):
+        self._problem = problem
+        self._left = calls
+
+    def __getattr__(self, name):
+        return getattr(self._problem, name)
+
+    def log_posterior(self, u):
+        self._left -= 1
+        if self._left <= 0:
+            raise KeyboardInterrupt
+        return self._problem.log_posterior(u)
+
+
+def _assert_same_posterior(first, second):
+    np.testing.assert_array_equal(first.full_chain, second.full_chain)
+    np.testing.assert_array_equal(first.samples, second.samples)
+    np.testing.assert_array_equal(first.acceptance_fraction, second.acceptance_fraction)
+    assert first.tau_history == second.tau_history
+    assert (first.n_steps, first.burn, first.thin, first.converged) == (
+        second.n_steps, second.burn, second.thin, second.converged)
+
+
+# The stretch move evaluates the ensemble in two halves: two calls per step (plus those that place the
+# walkers), so these interrupt in the middle of a step, between convergence checks, at two points.
+@pytest.mark.parametrize("calls", [2 * 617 + 1, 2 * 1000 + 1])
+def test_interrupted_chain_resumes_to_the_uninterrupted_result(prepared, uninterrupted, tmp_path, calls):
+    spec, ready, least = prepared
+    checkpoint = Checkpoint(tmp_path / "chain.h5", chain_fingerprint(spec, ready))
+    with pytest.raises(KeyboardInterrupt):
+        sample_posterior(_InterruptAfter(ready.problem, calls), least.coordinates, spec.mcmc,
+                         progress=False, checkpoint=checkpoint)
+    saved = checkpoint.load()
+    assert 0 < saved.n_steps < calls // 2 and saved.n_steps % CHECK_EVERY
+    np.testing.assert_array_equal(ready.problem.to_natural(saved.chain),
+                                  uninterrupted.full_chain[:saved.n_steps])
+    resumed = sample_posterior(ready.problem, least.coordinates, spec.mcmc, progress=False,
+                               checkpoint=checkpoint, resume=True)
+    _assert_same_posterior(resumed, uninterrupted)
+
+
+def test_interrupt_inside_a_convergence_check_is_checked_on_resume(prepared, uninterrupted, tmp_path):
+    spec, ready, least = prepared
+    checkpoint = Checkpoint(tmp_path / "chain.h5", chain_fingerprint(spec, ready))
+
+    def interrupt(step, _max_steps):
+        if step == 2 * CHECK_EVERY:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        sample_posterior(ready.problem, least.coordinates, spec.mcmc, progress=False,
+                         progress_callback=interrupt, checkpoint=checkpoint)
+    saved = checkpoint.load()
+    assert saved.n_steps == 2 * CHECK_EVERY
+    assert [step for step, _ in saved.tau_history] == [CHECK_EVERY]
+    resumed = sample_posterior(ready.problem, least.coordinates, spec.mcmc, progress=False,
+                               checkpoint=checkpoint, resume=True)
+    _assert_same_posterior(resumed, uninterrupted)
+
+
+def test_checkpoint_is_readable_by_emcee(prepared, uninterrupted, tmp_path):
+    import emcee
+
+    spec, ready, least = prepared
+    checkpoint = Checkpoint(tmp_path / "chain.h5", chain_fingerprint(spec, ready))
+    with pytest.raises(KeyboardInterrupt):
+        sample_posterior(_InterruptAfter(ready.problem, 2 * 700 + 1), least.coordinates, spec.mcmc,
+                         progress=False, checkpoint=checkpoint)
+    backend = emcee.backends.HDFBackend(str(checkpoint.path), read_only=True)
+    assert backend.iteration == checkpoint.load().n_steps > 0
+    np.testing.assert_array_equal(ready.problem.to_natural(backend.get_chain()),
+                                  uninterrupted.full_chain[:backend.iteration])
+
+
+def _fit_cli(spec, out, *extra):
+    return main(["fit", str(spec), "--out", str(out), "--no-progress", *extra])
+
+
+def _interrupted_checkpoint(spec, out, capsys) -> Path:
+    """Run the CLI fit until its first checkpoint, then stop it as Ctrl-C would (exit status 130)."""
+    from twitchfit import checkpoint as module
+
+    original = module.Checkpoint.save
+
+    def save_then_interrupt(self, backend, history, widened):
+        original(self, backend, history, widened)
+        raise KeyboardInterrupt
+
+    module.Checkpoint.save = save_then_interrupt
+    try:
+        assert _fit_cli(spec, out) == 130
+    finally:
+        module.Checkpoint.save = original
+    err = capsys.readouterr().err
+    assert "--resume" in err and "Traceback" not in err
+    path = checkpoint_path(out, load_spec(spec).name)
+    assert path.is_file() and not (Path(out) / load_spec(spec).name).exists()
+    return path
+
+
+def test_cli_resume_equals_uninterrupted_and_removes_checkpoint(spec_path, tmp_path, capsys):
+    assert _fit_cli(spec_path, tmp_path / "whole") == 0
+    chain = _interrupted_checkpoint(spec_path, tmp_path / "cut", capsys)
+    assert _fit_cli(spec_path, tmp_path / "cut", "--resume") == 0
+    assert "interrupted chain continued" in capsys.readouterr().out
+    assert not chain.exists()
+    name = load_spec(spec_path).name
+    _assert_same_folder(tmp_path / "whole" / name, tmp_path / "cut" / name)
+
+
+def test_resume_refuses_a_chain_from_a_changed_spec(spec_path, tmp_path, capsys):
+    spec = tmp_path / spec_path.name
+    shutil.copyfile(spec_path, spec)
+    chain = _interrupted_checkpoint(spec, tmp_path / "out", capsys)
+    spec.write_text(spec.read_text(encoding="utf-8").replace("t_c_sd = 0.5", "t_c_sd = 0.6"),
+                    encoding="utf-8")
+    assert _fit_cli(spec, tmp_path / "out", "--resume") == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert str(chain) in err and "spec_sha256" in err
+    assert chain.is_file() and not (tmp_path / "out" / "resume_frog").exists()
+    # Without --resume the changed spec is fitted from the start; the old chain is not used.
+    assert _fit_cli(spec, tmp_path / "out") == 0
+    assert not chain.exists()
+
+
+def test_resume_refuses_a_chain_from_a_changed_data_file(tmp_path, capsys):
+    from twitchfit.synthetic import synthetic_twitch, write_trace_csv
+
+    data = tmp_path / "trace.csv"
+    write_trace_csv(synthetic_twitch(duration_ms=300.0, noise_sd=0.01, seed=3), data)
+    spec = tmp_path / "trace.toml"
+    spec.write_text(_TRACE_SPEC, encoding="utf-8")
+    chain = _interrupted_checkpoint(spec, tmp_path / "out", capsys)
+    write_trace_csv(synthetic_twitch(duration_ms=300.0, noise_sd=0.01, seed=4), data)
+    assert _fit_cli(spec, tmp_path / "out", "--resume") == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(chain) in err and "data_sha256" in err
+
+
+def test_unreadable_checkpoint_is_one_line(spec_path, tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    checkpoint_path(out, "resume_frog").write_bytes(b"\x00garbage, not HDF5")
+    assert _fit_cli(spec_path, out, "--resume") == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "resume_frog.chain.h5" in err and "Traceback" not in err
+
+
+def test_resume_keeps_an_up_to_date_result_and_refits_a_changed_one(spec_path, tmp_path, capsys):
+    spec = tmp_path / spec_path.name
+    shutil.copyfile(spec_path, spec)
+    out = tmp_path / "out"
+    assert _fit_cli(spec, out) == 0
+    summary = out / "resume_frog" / SUMMARY_FILE
+    before = summary.stat().st_mtime_ns
+    capsys.readouterr()
+    assert _fit_cli(spec, out, "--resume") == 0
+    assert "up to date" in capsys.readouterr().out
+    assert summary.stat().st_mtime_ns == before
+    spec.write_text(spec.read_text(encoding="utf-8").replace("t_half_sd = 0.5", "t_half_sd = 0.7"),
+                    encoding="utf-8")
+    assert _fit_cli(spec, out, "--resume") == 0
+    assert "up to date" not in capsys.readouterr().out
+    written = json.loads(summary.read_text(encoding="utf-8"))
+    assert written["provenance"]["spec_sha256"] == load_spec(spec).sha256
+    assert written["targets"][0]["t_half_sd"] == 0.7
+
+
+def _assert_same_folder(first: Path, second: Path):
+    """Identical result folders: every file byte for byte, except ArviZ's ``created_at`` timestamp."""
+    import xarray as xr
+
+    assert sorted(p.name for p in first.iterdir()) == sorted(p.name for p in second.iterdir())
+    for name in (SUMMARY_FILE, *FIGURES):
+        assert (first / name).read_bytes() == (second / name).read_bytes(), name
+    for group in ("posterior", "sample_stats"):
+        a = xr.open_dataset(first / POSTERIOR_FILE, group=group, engine="h5netcdf").load()
+        b = xr.open_dataset(second / POSTERIOR_FILE, group=group, engine="h5netcdf").load()
+        for dataset in (a, b):
+            dataset.attrs.pop("created_at")
+        assert a.identical(b), group
+
+
+def test_same_spec_and_seed_give_identical_files(spec_path, tmp_path):
+    assert _fit_cli(spec_path, tmp_path / "a") == 0
+    assert _fit_cli(spec_path, tmp_path / "b") == 0
+    _assert_same_folder(tmp_path / "a" / "resume_frog", tmp_path / "b" / "resume_frog")
+    with h5py.File(tmp_path / "a" / "resume_frog" / POSTERIOR_FILE) as handle:
+        assert "created_at" in handle["posterior"].attrs  # the one difference allowed
+
+
+# -- a real kill, and two writers at once -------------------------------------------------------------
+
+def _spawn_fit(spec, out):
+    return subprocess.Popen([sys.executable, "-m", "twitchfit", "fit", str(spec), "--out", str(out),
+                             "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for(path: Path, process, limit_s=120.0):
+    deadline = time.monotonic() + limit_s
+    while not path.exists():
+        assert process.poll() is None, process.communicate()
+        assert time.monotonic() < deadline, f"{path} never appeared"
+        time.sleep(0.02)
+
+
+def test_killed_fit_resumes_from_its_last_checkpoint(spec_path, tmp_path, capsys):
+    chain = checkpoint_path(tmp_path / "killed", "resume_frog")
+    process = _spawn_fit(spec_path, tmp_path / "killed")
+    _wait_for(chain, process)
+    process.send_signal(signal.SIGKILL)
+    process.communicate()
+    assert process.returncode == -signal.SIGKILL
+    assert Checkpoint(chain, {}).path.is_file()
+    assert _fit_cli(spec_path, tmp_path / "killed", "--resume") == 0
+    assert _fit_cli(spec_path, tmp_path / "whole") == 0
+    _assert_same_folder(tmp_path / "whole" / "resume_frog", tmp_path / "killed" / "resume_frog")
+
+
+def test_two_batches_into_one_folder_and_database_at_once(spec_path, tmp_path):
+    out = tmp_path / "shared"
+    first, second = _spawn_fit(spec_path, out), _spawn_fit(spec_path, out)
+    for process in (first, second):
+        _, err = process.communicate(timeout=300)
+        assert process.returncode == 0, err
+    folder = out / "resume_frog"
+    assert sorted(p.name for p in out.iterdir()) == ["resume_frog"]  # no partial, old or chain files
+    assert _fit_cli(spec_path, tmp_path / "alone") == 0
+    _assert_same_folder(tmp_path / "alone" / "resume_frog", folder)
+
+    database = tmp_path / "params.sqlite"
+    exports = [subprocess.Popen([sys.executable, "-m", "twitchfit", "export", str(out), "--db",
+                                 str(database)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True) for _ in range(4)]
+    outputs = [process.communicate(timeout=300) for process in exports]
+    assert all(process.returncode == 0 for process in exports), outputs
+    assert sum("1 inserted" in out for out, _ in outputs) == 1
+    assert sum("1 unchanged" in out for out, _ in outputs) == 3
+    import sqlite3
+
+    with sqlite3.connect(database) as connection:
+        assert connection.execute("PRAGMA integrity_check").fetchone() == ("ok",)
+        assert connection.execute("SELECT COUNT(*) FROM fits").fetchone() == (1,)
+        # One row per declared parameter of the one fit: k1, k2, k3 varied, k1_star, k2_star, p0 fixed.
+        assert connection.execute("SELECT COUNT(*) FROM parameters").fetchone() == (6,)
+
+
+_TRACE_SPEC = '''name = "resume_trace"
+title = "resume_trace"
+model = "biomimetic"
+
+[[targets]]
+kind = "trace"
+path = "trace.csv"
+format = "csv"
+time_column = "time_ms"
+signal_column = "force"
+stimulus_column = "stimulus"
+time_unit = "ms"
+signal = "force"
+noise_sd = 0.01
+
+[parameters.k1]
+value = 0.15
+min = 0.001
+max = 10.0
+prior = { dist = "loguniform", lower = 0.001, upper = 10.0 }
+
+[parameters.k2]
+value = 0.06
+min = 0.001
+max = 10.0
+prior = { dist = "loguniform", lower = 0.001, upper = 10.0 }
+
+[parameters.k3]
+value = 0.02
+min = 0.001
+max = 10.0
+prior = { dist = "loguniform", lower = 0.001, upper = 10.0 }
+
+[parameters.amplitude]
+value = 0.02
+min = 0.0001
+max = 10.0
+prior = { dist = "loguniform", lower = 0.0001, upper = 10.0 }
+
+[constraints]
+order = ["k1", "k2", "k3"]
+
+[least_squares]
+n_starts = 2
+seed = 1
+
+[mcmc]
+nwalkers = 16
+max_steps = 2000
+seed = 1234
+check_every = 250
+progress = false
+'''
