@@ -1,0 +1,189 @@
+"""Simulation-based calibration and recovery studies (twitchfit.calibration, ``twitchfit validate``).
+
+The statistics are checked against scipy and against an exactly known posterior (a conjugate normal
+model) where calibrated and miscalibrated rank draws are made on purpose; the prior draws against an
+independent sampler (scipy.stats); the CLI runs a small study end to end. The full studies (N = 200) are
+``validation/sbc_studies.py``; their numbers are in the README.
+"""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from scipy import stats
+from spec_writers import features_spec
+
+from twitchfit.calibration import (
+    RANK_DRAWS,
+    coverage,
+    draw_from_prior,
+    rank_histogram,
+    simulate_problem,
+)
+from twitchfit.cli import main
+from twitchfit.pipeline import build_problem
+from twitchfit.spec import load_spec
+
+SEED = 20261213
+#: Significance level of each goodness-of-fit test of the prior draws.
+KS_ALPHA = 1e-3
+
+
+@pytest.fixture(scope="module")
+def spec_path(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("sbc_spec")
+    return features_spec(folder, "sbc_frog", 36.2, 0.5, 58.4, 0.5, max_steps=2000, check_every=250)
+
+
+@pytest.fixture(scope="module")
+def prepared(spec_path):
+    return build_problem(load_spec(spec_path))
+
+
+def test_rank_histogram_matches_scipy():
+    ranks = np.array([0, 5, 9, 10, 10, 55, 99, 99, 42, 73, 18, 88])
+    histogram = rank_histogram(ranks)
+    assert histogram["counts"] == [3, 3, 0, 0, 1, 1, 0, 1, 1, 2]  # by hand: bins of 10 ranks
+    expected = stats.chisquare(histogram["counts"])
+    assert histogram["chi_square"] == pytest.approx(expected.statistic, rel=1e-12)
+    assert histogram["p_value"] == pytest.approx(expected.pvalue, rel=1e-12)
+    assert histogram["dof"] == 9 and histogram["expected"] == pytest.approx(1.2)
+    assert histogram["band_99"] == [int(v) for v in stats.binom(12, 0.1).ppf([0.005, 0.995])]
+
+
+def test_coverage_binomial_test():
+    inside = np.array([True] * 170 + [False] * 30)
+    result = coverage(inside, 0.9)
+    assert result["observed"] == pytest.approx(0.85)
+    assert result["p_value"] == pytest.approx(stats.binomtest(170, 200, 0.9).pvalue, rel=1e-12)
+    assert result["sd"] == pytest.approx(np.sqrt(0.09 / 200))
+
+
+def _normal_model_ranks(n, posterior_sd_factor, rng):
+    """Ranks of truths under a conjugate normal model: theta ~ N(0, 1), y ~ N(theta, 1).
+
+    The exact posterior is N(y / 2, 1 / 2); ``posterior_sd_factor`` != 1 makes it wrong on purpose.
+    """
+    ranks = []
+    for _ in range(n):
+        theta = rng.standard_normal()
+        y = theta + rng.standard_normal()
+        draws = y / 2 + posterior_sd_factor * np.sqrt(0.5) * rng.standard_normal(RANK_DRAWS)
+        ranks.append(int(np.sum(draws < theta)))
+    return np.array(ranks)
+
+
+def test_ranks_are_uniform_for_the_exact_posterior_and_not_for_a_wrong_one():
+    """The test can fail: a posterior 40 % too narrow or too wide is caught at N = 400."""
+    rng = np.random.default_rng(SEED)
+    assert rank_histogram(_normal_model_ranks(400, 1.0, rng))["p_value"] > 0.01
+    assert rank_histogram(_normal_model_ranks(400, 0.6, rng))["p_value"] < 1e-6   # too narrow: a U
+    assert rank_histogram(_normal_model_ranks(400, 1.4, rng))["p_value"] < 1e-6   # too wide: a hump
+
+
+def test_prior_draws_follow_the_truncated_prior(prepared):
+    """Against an independent sampler: scipy.stats marginals, order k1 >= k2 >= k3 imposed by rejection."""
+    problem = prepared.problem
+    rng = np.random.default_rng(SEED)
+    draws = np.array([draw_from_prior(problem, rng) for _ in range(3000)])
+    assert draws.shape == (3000, 3)
+    assert np.all(draws[:, 0] >= draws[:, 1]) and np.all(draws[:, 1] >= draws[:, 2])
+    reference_rng = np.random.default_rng(SEED + 1)
+    size = 200000
+    k1 = stats.lognorm(s=0.5, scale=0.1578).rvs(size, random_state=reference_rng)
+    k2 = stats.lognorm(s=0.5, scale=0.0628).rvs(size, random_state=reference_rng)
+    k3 = stats.loguniform(1e-4, 10.0).rvs(size, random_state=reference_rng)
+    reference = np.stack([k1, k2, k3], axis=1)
+    keep = ((k1 >= k2) & (k2 >= k3) & (k1 <= 10) & (k2 <= 10) & (k1 >= 1e-3) & (k2 >= 1e-3))
+    # Each marginal by a two-sample KS test at 0.001 (three tests: family-wise false alarms 0.3 %).
+    for j in range(3):
+        assert stats.ks_2samp(draws[:, j], reference[keep, j]).pvalue > KS_ALPHA, j
+    # The same test does reject the prior without the order constraint (it can fail).
+    assert stats.ks_2samp(draws[:, 1], reference[:3000, 1]).pvalue < KS_ALPHA
+
+
+def test_simulated_features_have_the_stated_spreads(prepared):
+    problem = prepared.problem
+    theta = np.array([0.1578, 0.0628, 0.0172])
+    predicted = problem.predicted_features(problem.full_parameters(theta[None, :]))
+    rng = np.random.default_rng(SEED)
+    samples = np.array([[simulated.problem.features[0].t_c, simulated.problem.features[0].t_half]
+                        for simulated in (simulate_problem(prepared, theta, rng) for _ in range(4000))])
+    centre = np.array([predicted["t_c"][0], predicted["t_half"][0]])
+    # Mean within 4 standard errors (0.5 / sqrt(4000)), sd within 5 % (its sampling sd is about 1.1 %).
+    np.testing.assert_allclose(samples.mean(axis=0), centre, atol=4 * 0.5 / np.sqrt(4000))
+    np.testing.assert_allclose(samples.std(axis=0, ddof=1), [0.5, 0.5], rtol=0.05)
+    assert simulate_problem(prepared, theta, rng).problem.features[0].t_c_sd == 0.5
+
+
+def test_simulated_trace_noise_is_the_drawn_noise_sd():
+    spec = load_spec("fits/frog_tibialis_10C_trace.toml")
+    ready = build_problem(spec)
+    problem = ready.problem
+    theta = np.array([spec.parameters[name].value for name in problem.varied_names])
+    theta[problem.varied_names.index("noise_sd")] = 0.05
+    simulated = simulate_problem(ready, theta, np.random.default_rng(SEED))
+    trace = simulated.problem.traces[0]
+    model = problem.predicted_trace(problem.full_parameters(theta[None, :]), trace)[0]
+    residual = trace.signal - model
+    assert residual.size == problem.traces[0].signal.size
+    # sd within 4 sampling sds (0.05 / sqrt(2 n)) of the drawn 0.05; mean within 4 standard errors.
+    assert abs(residual.std(ddof=1) - 0.05) < 4 * 0.05 / np.sqrt(2 * residual.size)
+    assert abs(residual.mean()) < 4 * 0.05 / np.sqrt(residual.size)
+    np.testing.assert_array_equal(trace.time_ms, problem.traces[0].time_ms)
+
+
+def test_cli_sbc_smoke(spec_path, tmp_path, capsys):
+    """A small study end to end: every replicate fitted, ranks in range, files written, same seed same
+    numbers with one or two processes."""
+    out = tmp_path / "sbc"
+    assert main(["validate", "sbc", str(spec_path), "--n", "4", "--out", str(out), "--no-progress",
+                 "--seed", "3"]) == 0
+    text = capsys.readouterr().out
+    assert "SBC of" in text and "k3" in text
+    summary = json.loads((out / "sbc.json").read_text(encoding="utf-8"))
+    assert sorted(p.name for p in out.iterdir()) == ["report.html", "sbc.json", "sbc_ranks.png"]
+    assert summary["n"] == 4 and summary["n_failed"] == 0 and summary["n_ranked"] == 4
+    for entry in summary["parameters"].values():
+        assert len(entry["ranks"]) == 4 and all(0 <= r <= RANK_DRAWS for r in entry["ranks"])
+        assert sum(entry["histogram"]["counts"]) == 4
+        assert entry["coverage"]["90"]["n"] == 4
+    html = (out / "report.html").read_text(encoding="utf-8")
+    assert "Simulation-based calibration" in html and "data:image/png;base64," in html
+    assert main(["validate", "sbc", str(spec_path), "--n", "4", "--out", str(tmp_path / "again"),
+                 "--no-progress", "--seed", "3", "--jobs", "2"]) == 0
+    again = json.loads((tmp_path / "again" / "sbc.json").read_text(encoding="utf-8"))
+    assert again["replicates"] == [{**r, "seconds": a["seconds"]} for r, a in
+                                   zip(summary["replicates"], again["replicates"])]
+
+
+def test_cli_recovery_with_a_given_truth(spec_path, tmp_path, capsys):
+    out = tmp_path / "recovery"
+    assert main(["validate", "recovery", str(spec_path), "--n", "3", "--truth", "k3=0.02", "--out",
+                 str(out), "--no-progress", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["truth"] == {"k1": 0.1578, "k2": 0.0628, "k3": 0.02}
+    entry = summary["parameters"]["k3"]
+    assert entry["n"] == 3 and entry["bias"] == pytest.approx(entry["mean_median"] - 0.02)
+    written = json.loads((out / "recovery.json").read_text(encoding="utf-8"))
+    medians = [r["posterior"]["k3"]["median"] for r in written["replicates"]]
+    assert entry["mean_median"] == pytest.approx(np.mean(medians), rel=1e-12)
+    assert (out / "recovery.png").is_file() and (out / "report.html").is_file()
+
+
+@pytest.mark.parametrize(("argv", "needle"), [
+    (["validate", "recovery", "{spec}", "--truth", "k9=1"], "--truth k9"),
+    (["validate", "recovery", "{spec}", "--truth", "k3=abc"], "--truth"),
+    (["validate", "recovery", "{spec}", "--truth", "k3=20"], "--truth"),   # above its max 10
+    (["validate", "recovery", "{spec}", "--truth", "k1=0.001"], "--truth"),  # breaks k1 >= k2
+    (["validate", "sbc", "{spec}", "--n", "0", "--out", "{out}"], "--n"),
+    (["validate", "sbc", "{spec}", "--n", "3"], "--out"),
+    (["validate", "sbc", "{missing}", "--n", "3", "--out", "{out}"], "missing.toml"),
+])
+def test_cli_bad_arguments_one_line_exit_2(spec_path, tmp_path, capsys, argv, needle):
+    argv = [a.format(spec=spec_path, missing=tmp_path / "missing.toml", out=tmp_path / "x") for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err and "Traceback" not in err
+    assert not (tmp_path / "x").exists()
