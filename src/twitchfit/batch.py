@@ -196,7 +196,9 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
             finish(position, fit_one(path, out_dir, progress=progress and single, resume=resume))
     else:
         workers = min(jobs, len(todo), os.cpu_count() or 1)
-        pool = ProcessPoolExecutor(max_workers=workers)
+        from .sampling import defer_interrupts
+
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=defer_interrupts)
         try:
             futures = {pool.submit(fit_one, path, out_dir, False, resume): position
                        for position, path in todo}

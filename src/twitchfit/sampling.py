@@ -12,7 +12,10 @@ parameter is ``nwalkers * (n_steps - burn) / tau``.
 """
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
+import threading
 from dataclasses import dataclass
 
 import emcee
@@ -98,6 +101,43 @@ class PosteriorResult:
             "tau_history": [{"step": step, "tau": [finite_or_none(t) for t in taus]}
                             for step, taus in self.tau_history],
         }
+
+
+#: Set by a Ctrl-C (or SIGTERM) that arrives while a chain is sampled; checked after every step.
+_STOP = {"requested": False}
+
+
+def _request_stop(_signum, _frame) -> None:
+    _STOP["requested"] = True
+
+
+def defer_interrupts() -> None:
+    """Initializer of batch worker processes: Ctrl-C only asks the sampler to save and stop.
+
+    An idle worker, or one still in least squares, then neither dies with a traceback nor loses work; the
+    sampler stops after its next step, with the chain saved.
+    """
+    signal.signal(signal.SIGINT, _request_stop)
+
+
+@contextlib.contextmanager
+def _stop_on_interrupt():
+    """While sampling in a main thread, turn Ctrl-C and SIGTERM into a request checked between steps.
+
+    A KeyboardInterrupt raised inside the log posterior would pass through emcee, which prints the
+    walkers' positions and a traceback; a request checked between steps stops cleanly after a whole step.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    if signal.getsignal(signal.SIGINT) is not _request_stop:
+        _STOP["requested"] = False
+    previous = {number: signal.signal(number, _request_stop) for number in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
 
 
 def initial_ball(problem: Problem, centre, nwalkers: int, rng) -> tuple[np.ndarray, bool]:
@@ -196,14 +236,17 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     remaining = max(0, settings.max_steps - sampler.iteration)
     show = settings.progress if progress is None else progress
     try:
-        if not (interrupted_check and check(sampler.iteration)):
-            for _ in sampler.sample(initial, iterations=remaining, progress=show):
-                if sampler.iteration % settings.check_every:
-                    continue
-                if check(sampler.iteration):
-                    break
-                if checkpoint is not None:
-                    checkpoint.save(sampler.backend, history, widened)
+        with _stop_on_interrupt():
+            if not (interrupted_check and check(sampler.iteration)):
+                for _ in sampler.sample(initial, iterations=remaining, progress=show):
+                    if _STOP["requested"]:
+                        raise KeyboardInterrupt
+                    if sampler.iteration % settings.check_every:
+                        continue
+                    if check(sampler.iteration):
+                        break
+                    if checkpoint is not None:
+                        checkpoint.save(sampler.backend, history, widened)
     except KeyboardInterrupt:
         if checkpoint is not None:
             checkpoint.save(sampler.backend, history, widened)
