@@ -73,3 +73,73 @@ def features_spec(folder: Path, name: str, t_c, t_c_sd, t_half, t_half_sd, *, ma
     path = Path(folder) / f"{name}.toml"
     path.write_text(text, encoding="utf-8")
     return path
+
+TRACE_SPEC = '''name = "{name}"
+title = "{name}"
+model = "biomimetic"
+
+[[targets]]
+kind = "trace"
+{target}
+[parameters.k1]
+value = 0.2
+min = 0.001
+max = 10.0
+prior = {{ dist = "loguniform", lower = 0.001, upper = 10.0 }}
+
+[parameters.k2]
+value = 0.05
+min = 0.001
+max = 10.0
+
+[parameters.k3]
+value = 0.02
+min = 0.001
+max = 10.0
+
+[parameters.amplitude]
+value = 0.02
+min = 0.0001
+max = 10.0
+
+[parameters.noise_sd]
+value = 0.02
+min = 0.0001
+max = 1.0
+
+[constraints]
+order = ["k1", "k2", "k3"]
+'''
+
+#: The target keys of the shipped CSV trace (data/synthetic_frog_tibialis_10C.csv) and .ddf export.
+CSV_TARGET = {"format": "csv", "time_column": "time_ms", "signal_column": "force",
+              "stimulus_column": "stimulus", "time_unit": "ms", "signal": "force"}
+DDF_TARGET = {"format": "ddf", "signal": "force"}
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(item) for item in value) + "]"
+    return repr(value)
+
+
+def trace_spec(folder: Path, name: str, path, target=None, *, base=None, max_steps=2000,
+               check_every=500, n_starts=2) -> Path:
+    """Write ``folder/name.toml``: one trace target at ``path``, k1, k2, k3, amplitude and noise_sd
+    varied (log-uniform prior on k1, uniform on the others), order k1 >= k2 >= k3, 16 walkers.
+
+    The target's keys are ``base`` (default :data:`CSV_TARGET`) updated with ``target``; a value None in
+    ``target`` drops that key.
+    """
+    keys = {"path": str(path), **(CSV_TARGET if base is None else base), **(target or {})}
+    keys = {key: value for key, value in keys.items() if value is not None}
+    lines = "".join(f"{key} = {_toml_value(value)}\n" for key, value in keys.items())
+    text = TRACE_SPEC.format(name=name, target=lines)
+    text += STAGES.format(n_starts=n_starts, max_steps=max_steps, check_every=check_every)
+    spec = Path(folder) / f"{name}.toml"
+    spec.write_text(text, encoding="utf-8")
+    return spec

@@ -11,7 +11,6 @@ import json
 import math
 import os
 import sys
-from pathlib import Path
 
 from .errors import TwitchfitError
 from .parameters import PAPER_FEATURES, PAPER_PARAMETERS, PARAMETER_NAMES
@@ -104,28 +103,40 @@ def _print_features(payload) -> None:
     print(f"  impulse (force-time integral): {exact['impulse']:.6g} model units x ms")
 
 
+def _check_plot_option(args) -> None:
+    """Refuse a ``--plot`` path that cannot take a figure, before anything is computed or written."""
+    if args.plot:
+        from .plots import check_figure_path
+
+        check_figure_path(args.plot, "--plot")
+
+
 def _command_simulate(args) -> int:
     import numpy as np
 
     from .features import twitch_features
     from .model import simulate
+    from .results import atomic_path, check_output_path
 
+    if args.out:
+        check_output_path(args.out, "--out")
+    _check_plot_option(args)
     parameters = _model_parameters(args)
     time = np.arange(0.0, args.t_max + 0.5 * args.dt, args.dt)
     frame = simulate(time, **parameters)
     payload = _features_payload(parameters)
-    if args.out:
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        temporary = out.with_name(f".{out.name}.partial")
-        frame.to_csv(temporary, index=False, float_format="%.12g")
-        temporary.replace(out)
-        payload["csv"] = str(out)
+    figure = None
     if args.plot:
         from .plots import save_figure, twitch_figure
 
-        paper = payload.get("paper")
-        save_figure(twitch_figure(frame, twitch_features(**parameters), paper), args.plot)
+        figure = twitch_figure(frame, twitch_features(**parameters), payload.get("paper"))
+    # Everything is computed before the first file is written; each file is written atomically.
+    if args.out:
+        with atomic_path(args.out) as temporary:
+            frame.to_csv(temporary, index=False, float_format="%.12g")
+        payload["csv"] = str(args.out)
+    if figure is not None:
+        save_figure(figure, args.plot)
         payload["plot"] = str(args.plot)
     if args.json:
         _print_json(payload)
@@ -152,6 +163,7 @@ def _command_mechanics(args) -> int:
 
     from .mechanics import internal_forces, lead_lag, viscoelastic_constants
 
+    _check_plot_option(args)
     parameters = _model_parameters(args)
     constants = viscoelastic_constants(parameters["k2_star"], parameters["k3"], args.stiffness,
                                        args.dforce_dcalcium)
@@ -191,6 +203,7 @@ def _command_feasibility(args) -> int:
 
     if (args.t_c is None) != (args.t_half is None):
         raise UsageError("twitchfit feasibility: give both --t-c and --t-half, or neither (map only)")
+    _check_plot_option(args)
     payload = {}
     points = []
     if args.t_c is not None:

@@ -11,8 +11,9 @@ EXIT_USAGE = 2
 
 def _command_fit(args) -> int:
     from .batch import run_batch
-    from .results import read_summary
+    from .results import check_output_path, read_summary
 
+    check_output_path(args.out, "--out", folder=True)
     items = run_batch(args.specs, args.out, jobs=args.jobs, dask_scheduler=args.dask_scheduler,
                       progress=not args.no_progress)
     failed = [item for item in items if item.status == "failed"]

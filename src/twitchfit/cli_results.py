@@ -36,7 +36,8 @@ def _result_dirs(paths) -> list[Path]:
 
 
 def _command_report(args) -> int:
-    from .report import write_report, write_reports_and_index
+    from .report import REPORT_FILE, render_report, write_reports_and_index
+    from .results import check_output_path, write_text_atomic
 
     if args.index:
         if len(args.result_dirs) != 1:
@@ -51,15 +52,16 @@ def _command_report(args) -> int:
         return EXIT_FAILED if written.failures else EXIT_OK
     folders = _result_dirs(args.result_dirs)
     if args.out and len(folders) > 1:
-        out_dir = Path(args.out)
-        out_dir.mkdir(parents=True, exist_ok=True)
+        out_dir = check_output_path(args.out, "--out", folder=True)
         targets = [out_dir / f"{folder.name}.html" for folder in folders]
     elif args.out:
-        targets = [Path(args.out)]
+        targets = [check_output_path(args.out, "--out")]
     else:
-        targets = [None] * len(folders)
-    for folder, target in zip(folders, targets):
-        print(f"wrote {write_report(folder, target)}")
+        targets = [folder / REPORT_FILE for folder in folders]
+    # Every report is rendered before the first is written, so a bad folder leaves nothing behind.
+    texts = [render_report(folder) for folder in folders]
+    for target, text in zip(targets, texts):
+        print(f"wrote {write_text_atomic(target, text)}")
     return EXIT_OK
 
 
@@ -70,8 +72,16 @@ def _command_export(args) -> int:
         export_parquet,
         export_results,
         format_export_report,
+        require_pyarrow,
     )
+    from .results import check_output_path
 
+    for option, path, folder in (("--csv", args.csv, True), ("--parquet", args.parquet, True),
+                                 ("--json", args.json_file, False)):
+        if path:
+            check_output_path(path, option, folder=folder)
+    if args.parquet:
+        require_pyarrow()
     folders = _result_dirs(args.result_dirs)
     report = export_results(folders, args.db)
     if args.json_output:

@@ -54,6 +54,7 @@ import hashlib
 import json
 import math
 import os
+from contextlib import ExitStack
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -83,7 +84,7 @@ from sqlalchemy.engine import URL, Engine, make_url
 from sqlalchemy.exc import ArgumentError, NoSuchModuleError, SQLAlchemyError
 
 from .errors import DataError, TwitchfitError
-from .results import SUMMARY_FILE, parse_summary, write_json
+from .results import SUMMARY_FILE, atomic_path, parse_summary, read_summary_bytes, write_json
 
 #: Version of the table layout; a database written by a newer layout is refused.
 SCHEMA_VERSION = 1
@@ -314,6 +315,9 @@ def connect(url=DEFAULT_URL, *, create: bool = False) -> Engine:
     shown = parsed.render_as_string(hide_password=True)
     sqlite_file = _sqlite_file(parsed)
     if sqlite_file is not None:
+        if sqlite_file.is_dir():
+            raise DataError(f"the database {shown!r} is a folder, not a SQLite file", field="url",
+                            value=shown)
         if not create and not sqlite_file.is_file():
             raise DataError(f"no database at {shown!r} (export results into it first)",
                             field="url", value=shown)
@@ -483,11 +487,7 @@ def _load_result(result_dir) -> _LoadedResult:
         needs is missing or of the wrong type (naming the file, the dotted field and the value).
     """
     folder = Path(result_dir)
-    path = folder / SUMMARY_FILE
-    if not path.is_file():
-        raise DataError("not a twitchfit result folder (no summary.json)", file=str(folder),
-                        field=SUMMARY_FILE, value=None)
-    raw = path.read_bytes()
+    raw, path = read_summary_bytes(folder)
     summary = parse_summary(raw, path)
     text = raw.decode("utf-8")
     check = _Checker(str(path))
@@ -1096,6 +1096,20 @@ def _prepare_folder(out_dir) -> Path:
     return out_dir
 
 
+def _write_tables(tables: dict, out_dir, suffix: str, write) -> list[Path]:
+    """Write each table with ``write(frame, path)`` to ``out_dir/<table>.<suffix>``, all or none.
+
+    Every file is first written under a temporary name (:func:`twitchfit.results.atomic_path`); only when
+    all are complete are they renamed into place, so a failure part-way leaves no new file behind.
+    """
+    out_dir = _prepare_folder(out_dir)
+    written = [out_dir / f"{table_name}.{suffix}" for table_name in tables]
+    with ExitStack() as stack:
+        for frame, path in zip(tables.values(), written):
+            write(frame, stack.enter_context(atomic_path(path)))
+    return written
+
+
 def export_csv(url, out_dir, *, include_summary: bool = False) -> list[Path]:
     """Write one CSV per table (``fits.csv``, ``parameters.csv``, ...) into ``out_dir``.
 
@@ -1107,17 +1121,12 @@ def export_csv(url, out_dir, *, include_summary: bool = False) -> list[Path]:
     list of pathlib.Path
         The files written.
     """
-    tables = read_tables(url, include_summary=include_summary)
-    out_dir = _prepare_folder(out_dir)
-    written = []
-    for table_name, frame in tables.items():
-        path = out_dir / f"{table_name}.csv"
-        frame.to_csv(path, index=False)
-        written.append(path)
-    return written
+    return _write_tables(read_tables(url, include_summary=include_summary), out_dir, "csv",
+                         lambda frame, path: frame.to_csv(path, index=False))
 
 
-def _require_pyarrow():
+def require_pyarrow():
+    """Raise :class:`OptionalDependencyError` unless pyarrow (``twitchfit[parquet]``) is installed."""
     try:
         import pyarrow  # noqa: F401
     except ImportError:
@@ -1137,15 +1146,9 @@ def export_parquet(url, out_dir, *, include_summary: bool = False) -> list[Path]
     OptionalDependencyError
         If pyarrow is not installed (an ImportError saying ``pip install "twitchfit[parquet]"``).
     """
-    _require_pyarrow()
-    tables = read_tables(url, include_summary=include_summary)
-    out_dir = _prepare_folder(out_dir)
-    written = []
-    for table_name, frame in tables.items():
-        path = out_dir / f"{table_name}.parquet"
-        frame.to_parquet(path, engine="pyarrow", index=False)
-        written.append(path)
-    return written
+    require_pyarrow()
+    return _write_tables(read_tables(url, include_summary=include_summary), out_dir, "parquet",
+                         lambda frame, path: frame.to_parquet(path, engine="pyarrow", index=False))
 
 
 def _records(frame: pd.DataFrame, drop=()) -> list:

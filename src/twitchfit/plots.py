@@ -5,7 +5,6 @@ written with :func:`save_figure`. Nothing here computes a result that is not als
 """
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -17,13 +16,35 @@ PAPER_STYLE = {"P": ("tab:green", "SR permeability P"), "C": ("tab:blue", "free 
                "F": ("tab:red", "force F")}
 
 
+def check_figure_path(path, field: str = "plot") -> Path:
+    """Check that ``path`` can take a figure: a file (not a folder) with a suffix matplotlib can write.
+
+    Raises
+    ------
+    DataError
+        Naming ``path`` and ``field``, with the formats matplotlib writes.
+    """
+    from .errors import DataError
+    from .results import check_output_path
+
+    path = check_output_path(path, field)
+    formats = Figure().canvas.get_supported_filetypes()
+    suffix = path.suffix.lower().lstrip(".")
+    if suffix not in formats:
+        what = f"unknown figure format {suffix!r}" if suffix else "no suffix to tell the figure format"
+        raise DataError(f"{what}; use one of {', '.join('.' + name for name in sorted(formats))}",
+                        file=str(path), field=field, value=path.suffix)
+    return path
+
+
 def save_figure(figure: Figure, path, dpi: int = 120) -> Path:
     """Write ``figure`` to ``path`` (format from the suffix) atomically and return the path."""
+    from .results import atomic_path
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.partial{path.suffix}")
-    figure.savefig(temporary, dpi=dpi, bbox_inches="tight")
-    os.replace(temporary, path)
+    check_figure_path(path)
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, dpi=dpi, bbox_inches="tight")
     return path
 
 

@@ -29,8 +29,6 @@ import base64
 import html
 import io
 import math
-import os
-import tempfile
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,7 +37,7 @@ from urllib.parse import quote
 import numpy as np
 
 from .errors import DataError, TwitchfitError
-from .results import POSTERIOR_FILE, SUMMARY_FILE, find_result_dirs, read_summary
+from .results import POSTERIOR_FILE, SUMMARY_FILE, find_result_dirs, read_summary, write_text_atomic
 
 #: File name of a fit's report inside its result folder.
 REPORT_FILE = "report.html"
@@ -1091,22 +1089,6 @@ def render_report(result_dir) -> str:
     return _document(title, "\n".join(sections))
 
 
-def _write_atomically(path: Path, text: str) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial")
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write(text)
-        os.replace(temporary, path)
-    except BaseException:
-        try:
-            os.unlink(temporary)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
-
-
 def write_report(result_dir, out_file=None) -> Path:
     """Write the report of one result folder and return its path.
 
@@ -1125,7 +1107,7 @@ def write_report(result_dir, out_file=None) -> Path:
     """
     text = render_report(result_dir)
     path = Path(result_dir) / REPORT_FILE if out_file is None else Path(out_file)
-    return _write_atomically(path, text)
+    return write_text_atomic(path, text)
 
 
 # -- index ---------------------------------------------------------------------------------------------
@@ -1229,7 +1211,7 @@ def write_index(results_dir, out_file=None) -> Path:
     """Write the index of ``results_dir`` (default ``results_dir/index.html``) atomically; return its path."""
     text = render_index(results_dir)
     path = Path(results_dir) / INDEX_FILE if out_file is None else Path(out_file)
-    return _write_atomically(path, text)
+    return write_text_atomic(path, text)
 
 
 @dataclass(frozen=True)

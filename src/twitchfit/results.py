@@ -12,7 +12,9 @@ import json
 import math
 import os
 import shutil
+import uuid
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -54,10 +56,68 @@ def json_ready(value):
     return value
 
 
+@contextmanager
+def atomic_path(path):
+    """Yield a temporary path beside ``path`` to write to; it replaces ``path`` when the block ends.
+
+    The temporary name is hidden (``.NAME.<pid>.<random>.partial.SUFFIX``, keeping the suffix so writers that
+    choose a format by it still work) and in the same folder, so the final rename is atomic: ``path`` is
+    either the old file or the whole new one, never a partial write. If the block raises, the temporary file
+    is removed and ``path`` is left as it was. The parent folder is created if missing.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.partial{path.suffix}")
+    try:
+        yield temporary
+        os.replace(temporary, path)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise
+
+
+def _existing_ancestor(path: Path) -> Path:
+    """The nearest of ``path``'s parents that exists (the working folder at the latest)."""
+    for parent in path.absolute().parents:
+        if parent.exists():
+            return parent
+    return Path.cwd()  # pragma: no cover - the root always exists
+
+
+def check_output_path(path, field: str, *, folder: bool = False) -> Path:
+    """Check, before anything is computed or written, that ``path`` can be an output file (or folder).
+
+    A file may not be an existing folder, a folder may not be an existing file, and the nearest existing
+    parent must be a folder (not a file), so that a long computation does not end in an error at the
+    last step.
+
+    Raises
+    ------
+    DataError
+        Naming ``path`` and ``field`` (the option, e.g. ``--plot``).
+    """
+    path = Path(path)
+    if folder and path.exists() and not path.is_dir():
+        raise DataError("is a file, not a folder", file=str(path), field=field, value=str(path))
+    if not folder and path.is_dir():
+        raise DataError("is a folder; give a file name", file=str(path), field=field, value=str(path))
+    ancestor = _existing_ancestor(path)
+    if not ancestor.is_dir():
+        raise DataError(f"cannot write here: {str(ancestor)!r} is a file, not a folder", file=str(path),
+                        field=field, value=str(path))
+    return path
+
+
+def write_text_atomic(path, text: str) -> Path:
+    """Write UTF-8 text to ``path`` through :func:`atomic_path`; return the path."""
+    with atomic_path(path) as temporary:
+        temporary.write_text(text, encoding="utf-8")
+    return Path(path)
+
+
 def write_json(payload, path) -> None:
-    """Write plain JSON (NaN and inf as null)."""
-    Path(path).write_text(json.dumps(json_ready(payload), indent=2, allow_nan=False) + "\n",
-                          encoding="utf-8")
+    """Write plain JSON (NaN and inf as null), atomically (:func:`atomic_path`)."""
+    write_text_atomic(path, json.dumps(json_ready(payload), indent=2, allow_nan=False) + "\n")
 
 
 def inference_data(result):
@@ -203,6 +263,25 @@ def parse_summary(raw: bytes, path) -> dict:
     return summary
 
 
+def read_summary_bytes(result_dir) -> tuple[bytes, Path]:
+    """The bytes of a result folder's ``summary.json`` and its path.
+
+    Raises
+    ------
+    DataError
+        If the folder has no ``summary.json`` file, or it cannot be read (permissions, I/O error).
+    """
+    path = Path(result_dir) / SUMMARY_FILE
+    if not path.is_file():
+        raise DataError("not a twitchfit result folder (no summary.json)", file=str(result_dir),
+                        field=SUMMARY_FILE, value=None)
+    try:
+        return path.read_bytes(), path
+    except OSError as error:
+        raise DataError(f"cannot read the file ({error.strerror or error})", file=str(path),
+                        field=SUMMARY_FILE, value=None) from None
+
+
 def read_summary(result_dir) -> dict:
     """Read and check ``summary.json`` of a result folder (see :func:`parse_summary`).
 
@@ -211,8 +290,4 @@ def read_summary(result_dir) -> dict:
     DataError
         If the folder or its summary is missing, unreadable, not valid JSON or from a newer version.
     """
-    path = Path(result_dir) / SUMMARY_FILE
-    if not path.is_file():
-        raise DataError("not a twitchfit result folder (no summary.json)", file=str(result_dir),
-                        field=SUMMARY_FILE, value=None)
-    return parse_summary(path.read_bytes(), path)
+    return parse_summary(*read_summary_bytes(result_dir))

@@ -709,6 +709,9 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
     if not path.is_absolute():
         path = base / path
     path = path.resolve()
+    if path == Path(reader.file):
+        reader.fail(f"the trace path {path_text!r} names this spec file itself, not a data file",
+                    reader.key(where, "path"), path_text)
     if not path.is_file():
         state = "is not a file" if path.exists() else "not found"
         reader.fail(f"trace file {state}: {str(path)!r} (written {path_text!r}, relative to the spec "

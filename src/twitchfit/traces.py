@@ -22,6 +22,7 @@ and no plotting.
 """
 from __future__ import annotations
 
+import csv
 import hashlib
 import inspect
 import io
@@ -53,6 +54,12 @@ TRACE_FORMATS = ("csv", "ddf")
 #: How :func:`read_ddf` turns a channel's volts into physical units (recorded in the trace
 #: metadata).
 DDF_CALIBRATION_FORMULA = "(volts - offset) * scale"
+
+#: A trace holds a twitch only if, after the stimulus, the baseline-subtracted signal rises above the
+#: pre-stimulus baseline by more than this many pre-stimulus standard deviations (see :func:`preprocess`).
+#: For Gaussian noise, 5 sd is exceeded by chance about once in 3.5 million samples, so a flat or
+#: pure-noise record is refused rather than fitted; a real twitch is tens to hundreds of sd high.
+TWITCH_MIN_RISE_SD = 5.0
 
 # Times within this many ms of a window edge or of the record's end count as on it (float round-off
 # of s -> ms conversions is far below this; sampling intervals are far above it).
@@ -224,6 +231,10 @@ def _read_text(path) -> tuple[str, str, str]:
         raise DataError(f"cannot read the file: {error}", file=label, field="path",
                         value=label) from None
     digest = hashlib.sha256(data).hexdigest()
+    if b"\x00" in data:
+        offset = data.index(b"\x00")
+        raise DataError(f"binary data, not a text file (a NUL byte at offset {offset})", file=label,
+                        field="path", value=label)
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
@@ -250,8 +261,45 @@ def _check_increasing(time_ms, label, column, row_offset=1, row_name="row"):
     if (steps <= 0).any():
         index = int(np.flatnonzero(steps <= 0)[0]) + 1
         raise DataError(f"times must increase strictly, but {row_name} {index + row_offset} has "
-                        f"{time_ms[index]!r} after {time_ms[index - 1]!r}", file=label,
+                        f"{float(time_ms[index])!r} after {float(time_ms[index - 1])!r}", file=label,
                         field=column, value=float(time_ms[index]))
+
+
+def _check_cell_counts(text, label, delimiter=",", first_line=1, row_name="row"):
+    """Every row must have as many cells as the header: a short row lost a value, a long one has a value
+    without a column (pandas would fill in or silently drop them). One empty cell more than the header
+    is a trailing delimiter and allowed. Blank lines are skipped, as the table reader skips them.
+
+    ``first_line`` is the file line of the header; data rows are numbered from 1 after it.
+    """
+    quoting = csv.QUOTE_MINIMAL if delimiter == "," else csv.QUOTE_NONE
+    rows = csv.reader(io.StringIO(text), delimiter=delimiter, quoting=quoting)
+    try:
+        header = next(rows, [])
+        for row in rows:
+            if not row:
+                continue
+            extra_delimiter = len(row) == len(header) + 1 and not row[-1].strip()
+            if len(row) != len(header) and not extra_delimiter:
+                line = first_line + rows.line_num - 1
+                number = line - first_line
+                more = "more" if len(row) > len(header) else "fewer"
+                raise DataError(f"{row_name} {number} (line {line}) has {len(row)} cells, {more} than "
+                                f"the {len(header)} columns of the header", file=label,
+                                field=f"{row_name} {number}", value=len(row))
+    except csv.Error as error:
+        raise DataError(f"not a well-formed table: {error} (line {first_line + rows.line_num - 1})",
+                        file=label, value=None) from None
+
+
+def _delimiter_hint(columns, delimiter) -> str:
+    """A hint when the header is one column that another delimiter would split."""
+    if len(columns) != 1:
+        return ""
+    for other, name in ((";", "';'"), ("\t", "tabs"), ("|", "'|'"), (",", "','")):
+        if other != delimiter and other in str(columns[0]):
+            return f" (the header is one column: the file looks separated by {name}, not {delimiter!r})"
+    return ""
 
 
 def _rising_edges(marker) -> np.ndarray:
@@ -324,16 +372,22 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
     label, text, digest = _read_text(path)
     if not text.strip():
         raise DataError("the file is empty; expected a CSV header and rows", file=label, value=None)
+    _check_cell_counts(text, label)
     try:
         table = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False, index_col=False)
     except (pd.errors.ParserError, ValueError) as error:
         raise DataError(f"not a well-formed CSV: {error}", file=label, value=None) from None
+    header = next(csv.reader(io.StringIO(text)))
+    repeated = sorted({name for name in header if header.count(name) > 1})
+    if repeated:
+        raise DataError("column name appears more than once in the header, so the column is ambiguous",
+                        file=label, field=repeated[0], value=repeated[0])
     columns = [time_column, signal_column] + ([] if stimulus_column is None else [stimulus_column])
     for role, column in zip(("time_column", "signal_column", "stimulus_column"), columns):
         if column not in table.columns:
             raise DataError(f"no column {column!r} ({role}); the file has columns "
-                            f"{', '.join(map(repr, table.columns))}", file=label, field=role,
-                            value=column)
+                            f"{', '.join(map(repr, table.columns))}{_delimiter_hint(table.columns, ',')}",
+                            file=label, field=role, value=column)
     if len(table) == 0:
         raise DataError("the table has a header but no rows", file=label, value=None)
     # Data rows are numbered from 1; row r is on line r + 1 of the file.
@@ -530,9 +584,13 @@ def read_ddf(path, channel=None, signal="force", stimulus_column="Stim") -> Trac
     lines = text.splitlines()
     header, rows, comments, protocol, data_at = _parse_ddf_sections(lines, label)
     sample_rate = _ddf_sample_rate(header, label)
-    _, names = _calibration_row(rows, "Channel", label)
+    channel_row, names = _calibration_row(rows, "Channel", label)
     while names and not names[-1]:
         names.pop()
+    if not names:
+        raise DataError("the calibration table's Channel row names no channels (DMC files are "
+                        f"tab-separated){_delimiter_hint([channel_row], chr(9))}", file=label,
+                        field="Channel", value=channel_row[:80])
     _, unit_values = _calibration_row(rows, "Units", label)
     units = {name: (unit_values[i] if i < len(unit_values) else "") for i, name in enumerate(names)}
     scale_row, scale_values = _calibration_row(rows, "Scale", label)
@@ -551,6 +609,7 @@ def read_ddf(path, channel=None, signal="force", stimulus_column="Stim") -> Trac
         raise DataError("the test data should start with a header row 'Sample\\tAI0\\t...'",
                         file=label, field="Test Data in Volts", value=found)
     block = "\n".join(lines[header_at:])
+    _check_cell_counts(block, label, delimiter="\t", first_line=header_at + 1, row_name="data row")
     try:
         table = pd.read_csv(io.StringIO(block), sep="\t", dtype=str, keep_default_na=False,
                             index_col=False)
@@ -645,8 +704,23 @@ def _finite_number(value, label, name):
     return number
 
 
+def _check_twitch(trace: Trace, relative, values, baseline_sd: float, min_rise_sd: float) -> None:
+    """The twitch check of :func:`preprocess`: DataError when the record holds no twitch."""
+    after = values[relative >= 0.0]
+    if after.size == 0:
+        raise DataError("no sample at or after the stimulus, so no twitch to fit", file=trace.source,
+                        field="window", value=None)
+    rise = float(after.max())
+    threshold = min_rise_sd * baseline_sd
+    if not rise > threshold:
+        raise DataError(f"no twitch: after the stimulus the signal rises at most {rise:.4g} {trace.unit} "
+                        f"above the pre-stimulus baseline, not more than {min_rise_sd:g} x its noise sd "
+                        f"({baseline_sd:.4g} {trace.unit}); check the stimulus time, the channel and the "
+                        "signal's sign", file=trace.source, field=trace.channel, value=rise)
+
+
 def preprocess(trace: Trace, stimulus_time=None, window=None, baseline="pre_stimulus",
-               downsample=None) -> PreparedTrace:
+               downsample=None, min_rise_sd=TWITCH_MIN_RISE_SD) -> PreparedTrace:
     """Put time zero at the stimulus, subtract the baseline, cut a window and down-sample.
 
     Parameters
@@ -666,6 +740,14 @@ def preprocess(trace: Trace, stimulus_time=None, window=None, baseline="pre_stim
     downsample : int, optional
         Average consecutive blocks of this many samples (after windowing), times and signal alike. A
         remainder of fewer samples at the end is dropped, and the step records how many.
+    min_rise_sd : float or None
+        The twitch check. With a pre-stimulus baseline, the largest baseline-subtracted sample at or after
+        the stimulus (inside the window, before down-sampling) must exceed ``min_rise_sd`` times the
+        baseline's standard deviation (default :data:`TWITCH_MIN_RISE_SD`, 5); otherwise the record holds
+        no twitch (a flat line, pure noise, an inverted signal, or the wrong stimulus time or channel) and
+        fitting it would only fit noise. The check changes no sample. None skips it; it is also skipped
+        when no baseline is estimated (``baseline=None``), since there is then no noise level to compare
+        with.
 
     Returns
     -------
@@ -675,8 +757,9 @@ def preprocess(trace: Trace, stimulus_time=None, window=None, baseline="pre_stim
     ------
     DataError
         If there is no stimulus, the stimulus lies outside the record, the pre-stimulus segment is
-        too short for a baseline, the window is malformed, outside the record or empty, or
-        ``downsample`` is not a positive integer or exceeds the number of samples.
+        too short for a baseline, the window is malformed, outside the record or empty, the record holds
+        no twitch (``min_rise_sd``), or ``downsample`` is not a positive integer or exceeds the number of
+        samples.
     """
     if not isinstance(trace, Trace):
         raise DataError("preprocess takes a Trace (from read_trace)", field="trace",
@@ -696,7 +779,7 @@ def preprocess(trace: Trace, stimulus_time=None, window=None, baseline="pre_stim
                         "(stimulus_time)", file=label, field="stimulus_time", value=None)
     if not (time[0] - _TIME_TOLERANCE_MS <= stimulus <= time[-1] + _TIME_TOLERANCE_MS):
         raise DataError(f"the stimulus at {stimulus!r} ms lies outside the record "
-                        f"[{time[0]!r}, {time[-1]!r}] ms", file=label, field="stimulus_time",
+                        f"[{float(time[0])!r}, {float(time[-1])!r}] ms", file=label, field="stimulus_time",
                         value=stimulus)
     step = {"step": "stimulus", "time_ms": stimulus, "from": origin}
     if origin == "spec" and trace.stimulus_ms is not None:
@@ -749,6 +832,9 @@ def preprocess(trace: Trace, stimulus_time=None, window=None, baseline="pre_stim
         relative, values = relative[keep], values[keep]
         steps.append({"step": "window", "start_ms": start, "end_ms": end,
                       "n_samples": int(keep.sum())})
+
+    if min_rise_sd is not None and baseline_sd is not None:
+        _check_twitch(trace, relative, values, baseline_sd, float(min_rise_sd))
 
     if downsample is not None:
         if (isinstance(downsample, bool) or not isinstance(downsample, (int, np.integer))
