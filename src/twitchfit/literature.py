@@ -24,6 +24,7 @@ import pandas as pd
 
 from .errors import DataError
 from .feasibility import feasibility
+from .tables import check_cell_counts, check_unique_header, delimiter_hint
 
 #: Name of the shipped CSV inside the package ``twitchfit.data``.
 LITERATURE_FILE = "literature_table1.csv"
@@ -78,6 +79,9 @@ def _read_text_table(path) -> tuple[pd.DataFrame, str]:
             raise DataError(f"not UTF-8 text: {error}", file=label, value=label) from None
         except OSError as error:
             raise DataError(f"cannot read the file: {error}", file=label, value=label) from None
+    if text.strip():
+        check_cell_counts(text, label, row_name="data row")
+        check_unique_header(text, label)
     try:
         frame = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
     except pd.errors.EmptyDataError:
@@ -102,15 +106,12 @@ def _check_columns(frame: pd.DataFrame, label: str) -> None:
     missing = [name for name in REQUIRED_COLUMNS if name not in frame.columns]
     if missing:
         raise DataError(f"missing required column(s) {', '.join(missing)}; required are "
-                        f"{', '.join(REQUIRED_COLUMNS)}", file=label, field=missing[0], value=None)
+                        f"{', '.join(REQUIRED_COLUMNS)}{delimiter_hint(frame.columns, ',')}", file=label,
+                        field=missing[0], value=None)
     clashing = [name for name in COMPUTED_COLUMNS if name in frame.columns]
     if clashing:
         raise DataError(f"column {clashing[0]!r} is computed on load and must not be in the input; "
                         "drop it", file=label, field=clashing[0], value=clashing[0])
-    duplicated = frame.columns[frame.columns.duplicated()].tolist()
-    if duplicated:
-        raise DataError("column name appears more than once", file=label, field=duplicated[0],
-                        value=duplicated[0])
     if len(frame) == 0:
         raise DataError("the table has a header but no rows", file=label, value=None)
 
@@ -258,8 +259,9 @@ def load_literature(path=None) -> pd.DataFrame:
     Raises
     ------
     DataError
-        If the file cannot be read or fails the schema check: a required column is missing, a computed
-        column is present, there are no rows, an id is not unique or not file-name safe, a numeric cell
+        If the file cannot be read or fails the schema check: a row has more or fewer cells than the
+        header, a column name repeats, a required column is missing, a computed column is present,
+        there are no rows, an id is not unique or not file-name safe, a numeric cell
         is not a finite number, t_c or t_half is not positive, a spread is negative, a fraction is
         outside [0, 1] or the fractions add to more than 1, only one temperature bound is given or
         temp_min_c > temp_max_c, in_vivo is not true/false, or source_number is not a positive

@@ -22,7 +22,6 @@ and no plotting.
 """
 from __future__ import annotations
 
-import csv
 import hashlib
 import inspect
 import io
@@ -35,6 +34,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import DataError
+from .tables import check_cell_counts, check_unique_header, delimiter_hint
 
 #: Units recognised as force; a ``.ddf`` force channel is found by these (case-sensitive: ``mN`` is
 #: not ``MN``). ``g`` and ``mg`` are gram-force, as many force transducers are calibrated.
@@ -47,6 +47,9 @@ CALCIUM_UNITS = ("nM", "uM", "\u00b5M", "\u03bcM", "mM", "ratio", "F/F0", "dF/F0
 
 #: The kinds of signal a trace can hold.
 SIGNAL_KINDS = ("force", "calcium")
+
+#: The units each kind of signal may be in.
+SIGNAL_UNITS = {"force": FORCE_UNITS, "calcium": CALCIUM_UNITS}
 
 #: The formats :func:`read_trace` dispatches on.
 TRACE_FORMATS = ("csv", "ddf")
@@ -265,43 +268,6 @@ def _check_increasing(time_ms, label, column, row_offset=1, row_name="row"):
                         field=column, value=float(time_ms[index]))
 
 
-def _check_cell_counts(text, label, delimiter=",", first_line=1, row_name="row"):
-    """Every row must have as many cells as the header: a short row lost a value, a long one has a value
-    without a column (pandas would fill in or silently drop them). One empty cell more than the header
-    is a trailing delimiter and allowed. Blank lines are skipped, as the table reader skips them.
-
-    ``first_line`` is the file line of the header; data rows are numbered from 1 after it.
-    """
-    quoting = csv.QUOTE_MINIMAL if delimiter == "," else csv.QUOTE_NONE
-    rows = csv.reader(io.StringIO(text), delimiter=delimiter, quoting=quoting)
-    try:
-        header = next(rows, [])
-        for row in rows:
-            if not row:
-                continue
-            extra_delimiter = len(row) == len(header) + 1 and not row[-1].strip()
-            if len(row) != len(header) and not extra_delimiter:
-                line = first_line + rows.line_num - 1
-                number = line - first_line
-                more = "more" if len(row) > len(header) else "fewer"
-                raise DataError(f"{row_name} {number} (line {line}) has {len(row)} cells, {more} than "
-                                f"the {len(header)} columns of the header", file=label,
-                                field=f"{row_name} {number}", value=len(row))
-    except csv.Error as error:
-        raise DataError(f"not a well-formed table: {error} (line {first_line + rows.line_num - 1})",
-                        file=label, value=None) from None
-
-
-def _delimiter_hint(columns, delimiter) -> str:
-    """A hint when the header is one column that another delimiter would split."""
-    if len(columns) != 1:
-        return ""
-    for other, name in ((";", "';'"), ("\t", "tabs"), ("|", "'|'"), (",", "','")):
-        if other != delimiter and other in str(columns[0]):
-            return f" (the header is one column: the file looks separated by {name}, not {delimiter!r})"
-    return ""
-
-
 def _rising_edges(marker) -> np.ndarray:
     """Indices where a marker becomes nonzero (a nonzero first sample counts as an edge)."""
     on = np.asarray(marker) != 0
@@ -351,7 +317,9 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
         What the signal is.
     unit : str, optional
         Physical unit of the signal. By default it is taken from a ``(unit)`` or ``[unit]`` suffix
-        of the column name (``"force (mN)"``), else ``"unspecified"``.
+        of the column name (``"force (mN)"``), else ``"unspecified"``. A unit that is given must be one
+        of :data:`SIGNAL_UNITS` for ``signal``; a unit suffix of the time column (``"time (s)"``) must
+        agree with ``time_unit``.
 
     Returns
     -------
@@ -360,9 +328,10 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
     Raises
     ------
     DataError
-        If the file is missing or not a CSV, has no rows, lacks a column, holds an empty or
-        non-numeric cell in a column used, has times that do not increase, or has a stimulus column
-        that is zero throughout; or if ``time_unit`` or ``signal`` is not one of the allowed values.
+        If the file is missing, binary or not a CSV, has no rows, lacks a column, names a column twice,
+        has a row with more or fewer cells than the header, holds an empty or non-numeric cell in a
+        column used, has times that do not increase, or has a stimulus column that is zero throughout;
+        or if ``time_unit``, ``signal`` or the unit is not one of the allowed values.
     """
     label = str(path)
     _check_signal_kind(signal, label)
@@ -372,24 +341,24 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
     label, text, digest = _read_text(path)
     if not text.strip():
         raise DataError("the file is empty; expected a CSV header and rows", file=label, value=None)
-    _check_cell_counts(text, label)
+    check_cell_counts(text, label)
     try:
         table = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False, index_col=False)
     except (pd.errors.ParserError, ValueError) as error:
         raise DataError(f"not a well-formed CSV: {error}", file=label, value=None) from None
-    header = next(csv.reader(io.StringIO(text)))
-    repeated = sorted({name for name in header if header.count(name) > 1})
-    if repeated:
-        raise DataError("column name appears more than once in the header, so the column is ambiguous",
-                        file=label, field=repeated[0], value=repeated[0])
+    check_unique_header(text, label)
     columns = [time_column, signal_column] + ([] if stimulus_column is None else [stimulus_column])
     for role, column in zip(("time_column", "signal_column", "stimulus_column"), columns):
         if column not in table.columns:
             raise DataError(f"no column {column!r} ({role}); the file has columns "
-                            f"{', '.join(map(repr, table.columns))}{_delimiter_hint(table.columns, ',')}",
+                            f"{', '.join(map(repr, table.columns))}{delimiter_hint(table.columns, ',')}",
                             file=label, field=role, value=column)
     if len(table) == 0:
         raise DataError("the table has a header but no rows", file=label, value=None)
+    named_unit = _unit_from_column(time_column)
+    if named_unit is not None and named_unit != time_unit:
+        raise DataError(f"the column name gives the time unit {named_unit!r}, but time_unit is "
+                        f"{time_unit!r}", file=label, field=str(time_column), value=named_unit)
     # Data rows are numbered from 1; row r is on line r + 1 of the file.
     time = _numeric(table[time_column], label, time_column)
     if time_unit == "s":
@@ -411,6 +380,9 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
                          "stimulus_times_ms": [float(t) for t in time[edges]]})
     if unit is None:
         unit = _unit_from_column(signal_column) or "unspecified"
+    if unit != "unspecified" and unit not in SIGNAL_UNITS[signal]:
+        raise DataError(f"unknown {signal} unit {unit!r} (known: {', '.join(SIGNAL_UNITS[signal])})",
+                        file=label, field=str(signal_column), value=unit)
     return Trace(time_ms=time, signal=values, unit=str(unit), signal_kind=signal,
                  stimulus_ms=stimulus_ms, sample_rate_hz=_uniform_rate_hz(time), source=label,
                  sha256=digest, channel=str(signal_column), metadata=metadata)
@@ -502,7 +474,7 @@ def _channel_listing(names, units):
 
 
 def _choose_channel(names, units, channel, signal, label):
-    allowed = FORCE_UNITS if signal == "force" else CALCIUM_UNITS
+    allowed = SIGNAL_UNITS[signal]
     if channel is not None:
         if channel not in names:
             raise DataError(f"no channel {channel!r}; the file has "
@@ -589,7 +561,7 @@ def read_ddf(path, channel=None, signal="force", stimulus_column="Stim") -> Trac
         names.pop()
     if not names:
         raise DataError("the calibration table's Channel row names no channels (DMC files are "
-                        f"tab-separated){_delimiter_hint([channel_row], chr(9))}", file=label,
+                        f"tab-separated){delimiter_hint([channel_row], chr(9))}", file=label,
                         field="Channel", value=channel_row[:80])
     _, unit_values = _calibration_row(rows, "Units", label)
     units = {name: (unit_values[i] if i < len(unit_values) else "") for i, name in enumerate(names)}
@@ -609,7 +581,7 @@ def read_ddf(path, channel=None, signal="force", stimulus_column="Stim") -> Trac
         raise DataError("the test data should start with a header row 'Sample\\tAI0\\t...'",
                         file=label, field="Test Data in Volts", value=found)
     block = "\n".join(lines[header_at:])
-    _check_cell_counts(block, label, delimiter="\t", first_line=header_at + 1, row_name="data row")
+    check_cell_counts(block, label, delimiter="\t", first_line=header_at + 1, row_name="data row")
     try:
         table = pd.read_csv(io.StringIO(block), sep="\t", dtype=str, keep_default_na=False,
                             index_col=False)
