@@ -6,6 +6,7 @@ status 2 in :func:`twitchfit.cli.main`.
 """
 from __future__ import annotations
 
+import functools
 import json
 from pathlib import Path
 
@@ -26,13 +27,27 @@ def _result_dirs(paths) -> list[Path]:
             folders.append(path)
             continue
         if not path.is_dir():
-            raise DataError("no such result folder", file=str(path), field="RESULT_DIR", value=str(path))
+            what = "is a file, not a result folder" if path.exists() else "no such result folder"
+            raise DataError(what, file=str(path), field="RESULT_DIR", value=str(path))
         inside = find_result_dirs(path)
         if not inside:
             raise DataError("neither a result folder (no summary.json) nor a folder of result folders",
                             file=str(path), field="RESULT_DIR", value=str(path))
         folders.extend(inside)
     return folders
+
+
+def _naming_db_option(command):
+    """Wrap a command so that errors in the database URL name the option (``--db``), not ``url``."""
+    @functools.wraps(command)
+    def wrapped(args) -> int:
+        try:
+            return command(args)
+        except DataError as error:
+            if error.field != "url":
+                raise
+            raise DataError(error.message, file=error.file, field="--db", value=error.value) from None
+    return wrapped
 
 
 def _command_report(args) -> int:
@@ -65,6 +80,7 @@ def _command_report(args) -> int:
     return EXIT_OK
 
 
+@_naming_db_option
 def _command_export(args) -> int:
     from .database import (
         export_csv,
@@ -99,6 +115,7 @@ def _command_export(args) -> int:
     return EXIT_OK
 
 
+@_naming_db_option
 def _command_db_list(args) -> int:
     from .database import format_fit_list, list_fits
 
@@ -110,6 +127,7 @@ def _command_db_list(args) -> int:
     return EXIT_OK
 
 
+@_naming_db_option
 def _command_db_show(args) -> int:
     from .database import format_fit, get_fit
 

@@ -287,7 +287,7 @@ def _load_summary(result_dir: Path) -> dict:
             raise DataError(f"summary.json has no {key!r}", file=str(summary_path), field=key, value=None)
     status = summary["status"]
     if status not in STATUSES:
-        raise DataError(f"unknown status; one of {', '.join(STATUSES)}", file=str(summary_path),
+        raise DataError(f"unknown status {status!r}; one of {', '.join(STATUSES)}", file=str(summary_path),
                         field="status", value=status)
     if not isinstance(summary["warnings"], list):
         raise DataError("warnings must be a list of strings", file=str(summary_path), field="warnings",

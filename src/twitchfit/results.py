@@ -63,14 +63,19 @@ def atomic_path(path):
     The temporary name is hidden (``.NAME.<pid>.<random>.partial.SUFFIX``, keeping the suffix so writers that
     choose a format by it still work) and in the same folder, so the final rename is atomic: ``path`` is
     either the old file or the whole new one, never a partial write. If the block raises, the temporary file
-    is removed and ``path`` is left as it was. The parent folder is created if missing.
+    is removed and ``path`` is left as it was; an OSError (disk full, no permission) becomes a
+    :class:`~twitchfit.errors.DataError` naming ``path``. The parent folder is created if missing.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.partial{path.suffix}")
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         yield temporary
         os.replace(temporary, path)
+    except OSError as error:
+        temporary.unlink(missing_ok=True)
+        raise DataError(f"cannot write the file ({error.strerror or error})", file=str(path),
+                        value=str(path)) from None
     except BaseException:
         temporary.unlink(missing_ok=True)
         raise

@@ -1,0 +1,590 @@
+"""Hostile input: every file and argument the command line reads, broken the ways files get broken.
+
+Each case runs :func:`twitchfit.cli.main` in this process and requires what the CLI promises for bad input:
+exit status 2; exactly one line on stderr that names the file (or the URL or option) and the key, column
+or row, and says what is wrong; no traceback and no warning; and nothing written: every file and folder
+under the test's folder (the working folder during the call, so default outputs land there too) is the
+same before and after, temporary files included.
+
+The valid bases that are corrupted: the shipped ``data/synthetic_frog_tibialis_10C.csv`` and ``.ddf``, the
+shipped ``data/literature_table1.csv``, small specs written by :mod:`spec_writers`, and one real result
+folder of a small features fit (made once per module, about 4 s). Every case fails in input checking, before
+any fitting.
+
+"Unreadable" cases chmod the file to 000 and, when the tests run as root (who reads it anyway), also make
+``io.open`` / ``builtins.open`` (what ``pathlib`` and pandas open files with) raise PermissionError for that
+one path, so the case is real for root and non-root alike.
+
+Covered elsewhere at the CLI level and not repeated here: negative, zero, NaN, infinite and non-numeric
+rates and ``--jobs`` (``test_cli.test_bad_argument_one_line_exit_2``), a missing spec and an unknown key in
+``[mcmc]`` (``test_cli``), an unknown literature id and ``--t-c`` without ``--t-half`` (``test_cli``).
+
+Accepted on purpose, so not a case: a CSV trace with a further named column (a length channel, say): the
+reader uses only the columns the spec names. A row with a cell beyond the header, a header short of the
+rows, or a repeated column name are refused (cases ``extra-cell-in-a-row``, ``header-short-of-the-rows``,
+``repeated-column-name``).
+"""
+from __future__ import annotations
+
+import builtins
+import errno
+import io
+import json
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from spec_writers import DDF_TARGET, features_spec, trace_spec
+
+from twitchfit.cli import main
+from twitchfit.pipeline import run_fit
+from twitchfit.results import FORMAT_VERSION, SUMMARY_FILE, write_result
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "data"
+CSV_TEXT = (DATA / "synthetic_frog_tibialis_10C.csv").read_text(encoding="utf-8")
+DDF_TEXT = (DATA / "synthetic_frog_tibialis_10C.ddf").read_text(encoding="utf-8")
+LITERATURE_TEXT = (DATA / "literature_table1.csv").read_text(encoding="utf-8")
+#: Bytes no reader should take for text: a PNG signature, NUL bytes, and 0xff (never valid UTF-8).
+GARBAGE = b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe\xfd" * 64
+
+
+# -- running the CLI --------------------------------------------------------------------------------------
+
+def _snapshot(root: Path) -> dict:
+    """Every path under ``root`` (hidden ones too) with its kind, size and modification time."""
+    found = {}
+    for path in sorted(root.rglob("*")):
+        status = path.lstat()
+        found[str(path.relative_to(root))] = (path.is_dir(), status.st_size, status.st_mtime_ns)
+    return found
+
+
+def assert_refused(capsys, folder: Path, argv, *names) -> str:
+    """Run ``twitchfit ARGV``; check exit 2, one stderr line naming ``names``, nothing written."""
+    before = _snapshot(folder)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        status = main([str(arg) for arg in argv])
+    captured = capsys.readouterr()
+    line = captured.err.strip()
+    assert status == 2, captured.err
+    assert "Traceback" not in captured.err
+    assert len(line.splitlines()) == 1, captured.err
+    for name in names:
+        assert str(name) in line, f"{name!r} not in: {line}"
+    shown = [w for w in caught if not issubclass(w.category, (DeprecationWarning, PendingDeprecationWarning))]
+    assert not shown, [str(w.message) for w in shown]
+    assert _snapshot(folder) == before, "files were written or changed"
+    return line
+
+
+@pytest.fixture(autouse=True)
+def _work_in_tmp(tmp_path, monkeypatch):
+    """Run every case in its own folder, so that default outputs (twitch.csv, params.sqlite) land in it."""
+    monkeypatch.chdir(tmp_path)
+
+
+def deny_reading(monkeypatch, path: Path) -> None:
+    """Make ``path`` unreadable: mode 000, and for root (who ignores the mode) PermissionError on open."""
+    path.chmod(0)
+    if os.geteuid() != 0:
+        return
+    target = str(path.resolve())
+    real_open = io.open
+
+    def guarded(file, *args, **kwargs):
+        if isinstance(file, (str, os.PathLike)) and os.path.realpath(file) == target:
+            raise PermissionError(errno.EACCES, "Permission denied", os.fspath(file))
+        return real_open(file, *args, **kwargs)
+
+    monkeypatch.setattr(io, "open", guarded)
+    monkeypatch.setattr(builtins, "open", guarded)
+
+
+@pytest.fixture
+def unreadable(monkeypatch):
+    """``unreadable(path)`` makes the file unreadable for this test; its mode is restored afterwards."""
+    denied = []
+
+    def deny(path: Path) -> Path:
+        deny_reading(monkeypatch, path)
+        denied.append(path)
+        return path
+
+    yield deny
+    for path in denied:
+        path.chmod(0o644)
+
+
+# -- editing text -----------------------------------------------------------------------------------------
+
+def sub(old: str, new: str, count: int = 1):
+    """An edit replacing ``old`` (which must occur) by ``new``."""
+    def edit(text: str) -> str:
+        assert old in text, old
+        return text.replace(old, new, count if count > 0 else -1)
+    return edit
+
+
+def whole(content):
+    """An edit replacing the whole file by ``content`` (text or bytes)."""
+    return lambda _text: content
+
+
+def cut(marker: str, keep: int):
+    """Truncate just after ``keep`` characters past the first ``marker``: a file cut off mid-row."""
+    return lambda text: text[:text.index(marker) + keep]
+
+
+def column(position: int, value, sep: str, first_data_line: int):
+    """Set column ``position`` of every data row (from line ``first_data_line``, 0-based) to ``value``
+    (a string, or a function of the row index giving one)."""
+    def edit(text: str) -> str:
+        lines = text.split("\n")
+        for index in range(first_data_line, len(lines)):
+            if lines[index].strip():
+                cells = lines[index].split(sep)
+                cells[position] = value if isinstance(value, str) else value(index)
+                lines[index] = sep.join(cells)
+        return "\n".join(lines)
+    return edit
+
+
+def _noise(index: int) -> str:
+    return repr(float(np.random.default_rng(index).normal(0.0, 0.01)))
+
+
+def _negated(text: str) -> str:
+    """The shipped CSV with the force upside down (an inverted transducer)."""
+    lines = text.split("\n")
+    for index in range(1, len(lines)):
+        if lines[index]:
+            time, force, stimulus = lines[index].split(",")
+            lines[index] = f"{time},{-float(force)!r},{stimulus}"
+    return "\n".join(lines)
+
+
+def write(path: Path, content) -> Path:
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content, encoding="utf-8")
+    return path
+
+
+# -- spec files: twitchfit fit SPEC ------------------------------------------------------------------------
+# (id, edit of a valid features spec, what the line must name besides the spec file)
+
+SPEC_CASES = [
+    ("empty-file", whole(""), ["name", "missing"]),
+    ("binary-garbage", whole(GARBAGE), ["not UTF-8", "position"]),
+    ("truncated", cut("prior = {", 12), ["TOML syntax error", "end of document"]),
+    ("decimal-comma", sub("t_c = 36.2", "t_c = 36,2"), ["TOML syntax error", "line 7"]),
+    ("colon-not-equals", sub("t_c = 36.2", "t_c: 36.2"), ["TOML syntax error", "line 7"]),
+    ("missing-key", sub("t_half_sd = 0.5\n", ""), ["targets[0].t_half_sd", "missing"]),
+    ("extra-key", sub("[parameters.k1]\n", "[parameters.k1]\nstep = 0.1\n"), ["parameters.k1.step", "unknown"]),
+    ("unknown-model", sub('model = "biomimetic"', 'model = "hill"'), ["model", "'hill'"]),
+    ("text-for-number", sub("t_c = 36.2", 't_c = "36.2"'), ["targets[0].t_c", "must be a number"]),
+    ("nan-target", sub("t_c = 36.2", "t_c = nan"), ["targets[0].t_c", "finite"]),
+    ("infinite-bound", sub("max = 10.0", "max = inf"), ["parameters.k1.max", "finite"]),
+    ("negative-target", sub("t_c = 36.2", "t_c = -36.2"), ["targets[0].t_c", "> 0"]),
+    ("negative-rate", sub("value = 0.1578\nmin = 0.001", "value = -0.1578\nmin = -1.0"),
+     ["parameters.k1.min", "must be > 0"]),
+    ("zero-rate", sub("value = 0.29", "value = 0.0"), ["parameters.k1_star.value", "positive"]),
+    ("start-above-max", sub("value = 0.1578", "value = 20.0"), ["parameters.k1.value", "outside"]),
+    ("start-below-min", sub("value = 0.0172", "value = 0.00005"), ["parameters.k3.value", "outside"]),
+    ("min-above-max", sub("value = 0.0628\nmin = 0.001", "value = 0.0628\nmin = 20.0"),
+     ["parameters.k2.min", "less than max"]),
+    ("prior-excludes-start", sub('dist = "loguniform", lower = 0.0001', 'dist = "loguniform", lower = 0.1'),
+     ["parameters.k3.prior", "zero density"]),
+]
+
+
+@pytest.mark.parametrize("edit, names", [pytest.param(e, n, id=i) for i, e, n in SPEC_CASES])
+def test_broken_spec(capsys, tmp_path, edit, names):
+    spec = features_spec(tmp_path, "broken", 36.2, 0.5, 58.4, 0.5)
+    write(spec, edit(spec.read_text(encoding="utf-8")))
+    assert_refused(capsys, tmp_path, ["fit", spec, "--out", tmp_path / "out", "--no-progress"],
+                   spec, *names)
+
+
+def test_spec_is_a_folder(capsys, tmp_path):
+    folder = tmp_path / "specs"
+    folder.mkdir()
+    assert_refused(capsys, tmp_path, ["fit", folder, "--out", tmp_path / "out", "--no-progress"],
+                   folder, "folder")
+
+
+def test_spec_unreadable(capsys, tmp_path, unreadable):
+    spec = unreadable(features_spec(tmp_path, "locked", 36.2, 0.5, 58.4, 0.5))
+    assert_refused(capsys, tmp_path, ["fit", spec, "--out", tmp_path / "out", "--no-progress"],
+                   spec, "Permission denied")
+
+
+# -- trace files: CSV and .ddf, through twitchfit fit -----------------------------------------------------
+# (id, edit of the shipped file, spec target keys to change, what the line must name, whose file: the
+# trace's ("data") or the spec's ("spec"))
+
+CSV_CASES = [
+    ("empty-file", whole(""), {}, ["empty"], "data"),
+    ("binary-garbage", whole(GARBAGE), {}, ["binary", "NUL byte"], "data"),
+    ("truncated-mid-row", cut("\n200,", 6), {}, ["row 201", "2 cells", "fewer"], "data"),
+    ("semicolon-delimiter", sub(",", ";", 0), {}, ["time_column", "separated by ';'"], "data"),
+    ("tab-delimiter", sub(",", "\t", 0), {}, ["time_column", "separated by tabs"], "data"),
+    ("missing-column", lambda text: "\n".join(line.rsplit(",", 1)[0] for line in text.split("\n")), {}, ["stimulus_column", "no column 'stimulus'"], "data"),
+    ("header-short-of-the-rows", sub("time_ms,force,stimulus", "time_ms,force"), {"stimulus_column": None},
+     ["row 1", "3 cells", "more"], "data"),
+    ("extra-cell-in-a-row", sub("\n25,", "\n25,9,"), {}, ["row 26", "4 cells"], "data"),
+    ("repeated-column-name", sub("time_ms,force,stimulus", "time_ms,force,force"), {},
+     ["force", "more than once"], "data"),
+    ("unknown-force-unit", sub("time_ms,force,", "time_ms,force (kgf),"), {"signal_column": "force (kgf)"},
+     ["force (kgf)", "unknown force unit 'kgf'"], "data"),
+    ("time-unit-contradicts-column", sub("time_ms,", "time (s),"), {"time_column": "time (s)"},
+     ["time (s)", "'s'", "'ms'"], "data"),
+    ("unknown-time-unit", None, {"time_unit": "min"}, ["targets[0].time_unit", "'min'"], "spec"),
+    ("unknown-signal-kind", None, {"signal": "torque"}, ["targets[0].signal", "'torque'"], "spec"),
+    ("nan-cell", sub("\n25,0.1471512509,", "\n25,nan,"), {}, ["force", "row 26", "'nan'"], "data"),
+    ("infinite-cell", sub("\n25,0.1471512509,", "\n25,-inf,"), {}, ["force", "row 26", "'-inf'"], "data"),
+    ("text-cell", sub("\n25,0.1471512509,", "\n25,0.14 mN,"), {}, ["force", "row 26", "'0.14 mN'"], "data"),
+    ("empty-cell", sub("\n25,0.1471512509,", "\n25,,"), {}, ["force", "row 26", "empty cell"], "data"),
+    ("repeated-time", sub("\n26,", "\n25,"), {}, ["time_ms", "row 27", "increase"], "data"),
+    ("time-going-back", sub("\n26,", "\n3,"), {}, ["time_ms", "row 27", "3.0 after 25.0"], "data"),
+    ("stimulus-after-the-record", None, {"stimulus_time": 1000.0},
+     ["stimulus_time", "1000.0", "outside the record [0.0, 420.0]"], "data"),
+    ("stimulus-before-the-record", None, {"stimulus_time": -5.0}, ["stimulus_time", "outside"], "data"),
+    ("stimulus-marker-never-on", column(2, "0", ",", 1), {}, ["stimulus", "zero in every row"], "data"),
+    ("window-outside-the-record", None, {"window": [0.0, 1000.0]}, ["window", "outside"], "data"),
+    ("flat-trace", column(1, "0.0", ",", 1), {}, ["force", "no twitch"], "data"),
+    ("pure-noise", column(1, _noise, ",", 1), {}, ["force", "no twitch", "5 x its noise sd"], "data"),
+    ("inverted-twitch", _negated, {}, ["force", "no twitch"], "data"),
+]
+
+# The .ddf's data block: line 23 (0-based 22) is the header "Sample AI0 AI1 AO0 AO1 Stim"; sample s is on
+# 0-based line 23 + s and is data row s + 1.
+DDF_DATA = 23
+DDF_CASES = [
+    ("empty-file", whole(""), {}, ["line 1", "DMC"], "data"),
+    ("binary-garbage", whole(GARBAGE), {}, ["binary", "NUL byte"], "data"),
+    ("truncated-header", cut("Test Comments", 0), {}, ["Test Data in Volts", "no 'Test Data"], "data"),
+    ("truncated-mid-row", cut("\n200\t", 8), {}, ["data row 201", "fewer"], "data"),
+    ("comma-separated", sub("\t", ",", 0), {}, ["Channel", "separated by ','"], "data"),
+    ("unknown-force-unit", sub("Units\tmm\tmN", "Units\tmm\tkgf"), {}, ["channel", "AI1 [kgf]"], "data"),
+    ("named-channel-not-force", None, {"channel": "AI0"}, ["Units", "'mm'", "not a force unit"], "data"),
+    ("missing-channel", None, {"channel": "AI7"}, ["channel", "no channel 'AI7'"], "data"),
+    ("header-short-of-the-rows", sub("AO1\tStim\n", "AO1\n"), {}, ["data row 1", "more"], "data"),
+    ("extra-cell-in-a-row", sub("\n26\t", "\n26\t0.5\t"), {}, ["data row 27", "7 cells"], "data"),
+    ("nan-volts", column(2, "NaN", "\t", DDF_DATA + 25), {}, ["AI1", "data row 26", "'NaN'"], "data"),
+    ("infinite-volts", column(2, "inf", "\t", DDF_DATA + 25), {}, ["AI1", "data row 26", "'inf'"], "data"),
+    ("repeated-sample", sub("\n26\t", "\n25\t"), {}, ["Sample", "data row 27", "increase"], "data"),
+    ("sample-frequency-zero", sub("(Hz): 1000", "(Hz): 0"), {}, ["Sample Frequency (Hz)", "positive"], "data"),
+    ("sample-frequency-missing", sub("Sample Frequency (Hz): 1000\n", ""), {},
+     ["Sample Frequency (Hz)", "no 'Sample Frequency"], "data"),
+    ("scale-not-a-number", sub("Scale (units/V)\t1.000000\t1.000000", "Scale (units/V)\t1.000000\tNaN"), {},
+     ["Scale (units/V)", "AI1", "'NaN'"], "data"),
+    ("scale-zero", sub("Scale (units/V)\t1.000000\t1.000000", "Scale (units/V)\t1.000000\t0.0"), {},
+     ["Scale (units/V)", "scale is 0"], "data"),
+    ("no-stim-column", sub("\tStim\n", "\n"), {}, ["data row 1", "more"], "data"),
+    ("stimulus-never-on", column(5, "0", "\t", DDF_DATA), {}, ["Stim", "zero in every row"], "data"),
+    ("stimulus-after-the-record", None, {"stimulus_time": 1000.0}, ["stimulus_time", "outside"], "data"),
+    ("flat-trace", column(2, "0.000000", "\t", DDF_DATA), {}, ["AI1", "no twitch"], "data"),
+    ("csv-keys-on-a-ddf", None, {"time_unit": "ms"}, ["targets[0].time_unit", "only for format = 'csv'"],
+     "spec"),
+]
+
+
+def _trace_case_params():
+    for kind, cases in (("csv", CSV_CASES), ("ddf", DDF_CASES)):
+        for case_id, edit, keys, names, whose in cases:
+            yield pytest.param(kind, edit, keys, names, whose, id=f"{kind}-{case_id}")
+
+
+@pytest.mark.parametrize("kind, edit, keys, names, whose", list(_trace_case_params()))
+def test_broken_trace(capsys, tmp_path, kind, edit, keys, names, whose):
+    base_text = CSV_TEXT if kind == "csv" else DDF_TEXT
+    data = write(tmp_path / f"trace.{kind}", base_text if edit is None else edit(base_text))
+    spec = trace_spec(tmp_path, "trace_fit", data, keys, base=None if kind == "csv" else DDF_TARGET)
+    assert_refused(capsys, tmp_path, ["fit", spec, "--out", tmp_path / "out", "--no-progress"],
+                   data if whose == "data" else spec, *names)
+
+
+@pytest.mark.parametrize("kind", ["csv", "ddf"])
+def test_trace_path_is_a_folder_or_the_spec(capsys, tmp_path, kind):
+    base = None if kind == "csv" else DDF_TARGET
+    folder = tmp_path / f"looks_like.{kind}"
+    folder.mkdir()
+    spec = trace_spec(tmp_path, "folder_fit", folder, base=base)
+    assert_refused(capsys, tmp_path, ["fit", spec, "--out", tmp_path / "out", "--no-progress"],
+                   spec, "targets[0].path", "is not a file")
+    spec = trace_spec(tmp_path, "self_fit", tmp_path / "self_fit.toml", base=base)
+    assert_refused(capsys, tmp_path, ["fit", spec, "--out", tmp_path / "out", "--no-progress"],
+                   spec, "targets[0].path", "names this spec file itself")
+
+
+@pytest.mark.parametrize("kind", ["csv", "ddf"])
+def test_trace_unreadable(capsys, tmp_path, unreadable, kind):
+    data = write(tmp_path / f"trace.{kind}", CSV_TEXT if kind == "csv" else DDF_TEXT)
+    spec = trace_spec(tmp_path, "locked_fit", data, base=None if kind == "csv" else DDF_TARGET)
+    unreadable(data)
+    assert_refused(capsys, tmp_path, ["fit", spec, "--out", tmp_path / "out", "--no-progress"],
+                   data, "path", "Permission denied")
+
+
+# -- the literature CSV: twitchfit literature --path FILE --------------------------------------------------
+# (id, edit of the shipped table, what the line must name besides the file)
+
+_LITERATURE_HEADER = LITERATURE_TEXT.split("\n", 1)[0].split(",")
+_T_C = _LITERATURE_HEADER.index("t_c_ms")
+_FIRST_ROW_T_C = "\n" + LITERATURE_TEXT.split("\n")[1].split(",")[0] + ","
+
+
+def _literature_cell(row: int, value: str):
+    """Set t_c_ms of data row ``row`` (1-based) to ``value`` (the cells before it hold no commas)."""
+    def edit(text: str) -> str:
+        lines = text.split("\n")
+        cells = lines[row].split(",", _T_C + 1)
+        cells[_T_C] = value
+        lines[row] = ",".join(cells)
+        return "\n".join(lines)
+    return edit
+
+
+LITERATURE_CASES = [
+    ("empty-file", whole(""), ["empty"]),
+    ("binary-garbage", whole(GARBAGE), ["not UTF-8"]),
+    ("truncated-mid-row", lambda text: text[:len(text) // 2], ["data row", "fewer"]),
+    ("semicolon-delimiter", sub(",", ";", 0), ["id", "separated by ';'"]),
+    ("missing-column", sub(",t_half_ms,", ",t_half,"), ["t_half_ms", "missing required column"]),
+    ("extra-cell-in-a-row", sub(_FIRST_ROW_T_C, _FIRST_ROW_T_C + "x,"), ["data row 1", "more"]),
+    ("repeated-column-name", sub("id,muscle,", "id,id,"), ["id", "more than once"]),
+    ("nan-time", _literature_cell(3, "nan"), ["t_c_ms (line 4", "finite"]),
+    ("infinite-time", _literature_cell(3, "inf"), ["t_c_ms (line 4", "finite"]),
+    ("text-for-number", _literature_cell(3, "about 30"), ["t_c_ms (line 4", "'about 30'"]),
+    ("zero-time", _literature_cell(2, "0"), ["t_c_ms (line 3", "positive"]),
+]
+
+
+@pytest.mark.parametrize("edit, names", [pytest.param(e, n, id=i) for i, e, n in LITERATURE_CASES])
+def test_broken_literature(capsys, tmp_path, edit, names):
+    table = write(tmp_path / "table.csv", edit(LITERATURE_TEXT))
+    assert_refused(capsys, tmp_path, ["literature", "--path", table], table, *names)
+
+
+def test_literature_folder_or_unreadable(capsys, tmp_path, unreadable):
+    assert_refused(capsys, tmp_path, ["literature", "--path", tmp_path], tmp_path, "Is a directory")
+    table = unreadable(write(tmp_path / "table.csv", LITERATURE_TEXT))
+    assert_refused(capsys, tmp_path, ["literature", "--json", "--path", table], table, "Permission denied")
+
+
+# -- result folders: twitchfit report and twitchfit export ------------------------------------------------
+
+@pytest.fixture(scope="module")
+def result_dir(tmp_path_factory) -> Path:
+    """A real result folder: a small features fit (200 steps; convergence does not matter here)."""
+    base = tmp_path_factory.mktemp("hostile_result")
+    spec = features_spec(base, "small_fit", 36.2, 0.5, 58.4, 0.5, max_steps=200, check_every=100,
+                         n_starts=1)
+    return write_result(run_fit(spec, progress=False), base / "out")
+
+
+def _summary_edit(change):
+    """An edit of summary.json: parse, ``change(summary)``, write back."""
+    def edit(raw: bytes) -> bytes:
+        summary = json.loads(raw)
+        change(summary)
+        return json.dumps(summary).encode("utf-8")
+    return edit
+
+
+def _set(key, value):
+    return _summary_edit(lambda summary: summary.__setitem__(key, value))
+
+
+def _drop(key):
+    return _summary_edit(lambda summary: summary.pop(key))
+
+
+# (id, edit of summary.json's bytes, what the line must name besides summary.json's path)
+SUMMARY_CASES = [
+    ("empty-file", lambda raw: b"", ["invalid JSON"]),
+    ("binary-garbage", lambda raw: GARBAGE, ["not UTF-8"]),
+    ("truncated", lambda raw: raw[:len(raw) // 2], ["invalid JSON", "line"]),
+    ("nan-constant", lambda raw: raw.replace(b'"format_version": 1', b'"format_version": NaN', 1),
+     ["NaN is not valid JSON"]),
+    ("not-an-object", lambda raw: b"[1, 2, 3]", ["(top level)", "JSON object"]),
+    ("newer-format", _set("format_version", FORMAT_VERSION + 1),
+     ["format_version", f"result format {FORMAT_VERSION + 1}", "upgrade"]),
+    ("format-version-text", _set("format_version", "1"), ["format_version", "positive integer"]),
+    ("missing-status", _drop("status"), ["status"]),
+    ("unknown-status", _set("status", "great"), ["status", "great"]),
+]
+
+
+@pytest.fixture
+def broken_result(result_dir, tmp_path):
+    """``broken_result(edit)``: a copy of the result folder's summary.json, edited, in tmp_path/results."""
+    def make(edit) -> Path:
+        folder = tmp_path / "results" / result_dir.name
+        folder.mkdir(parents=True)
+        write(folder / SUMMARY_FILE, edit((result_dir / SUMMARY_FILE).read_bytes()))
+        return folder
+    return make
+
+
+def _report(folder, tmp_path):
+    return ["report", folder]
+
+
+def _report_out(folder, tmp_path):
+    return ["report", folder, "--out", tmp_path / "report.html"]
+
+
+def _export(folder, tmp_path):
+    return ["export", folder, "--db", tmp_path / "params.sqlite", "--csv", tmp_path / "tables",
+            "--json", tmp_path / "all.json"]
+
+
+def _export_parent(folder, tmp_path):
+    return ["export", folder.parent]
+
+
+READERS = [pytest.param(_report, id="report"), pytest.param(_report_out, id="report-out"),
+           pytest.param(_export, id="export"), pytest.param(_export_parent, id="export-folder-of-results")]
+
+
+@pytest.mark.parametrize("command", READERS)
+@pytest.mark.parametrize("edit, names", [pytest.param(e, n, id=i) for i, e, n in SUMMARY_CASES])
+def test_broken_result_folder(capsys, tmp_path, broken_result, command, edit, names):
+    folder = broken_result(edit)
+    assert_refused(capsys, tmp_path, command(folder, tmp_path), folder / SUMMARY_FILE, *names)
+
+
+@pytest.mark.parametrize("command", READERS)
+def test_result_folder_unreadable(capsys, tmp_path, broken_result, unreadable, command):
+    folder = broken_result(lambda raw: raw)
+    unreadable(folder / SUMMARY_FILE)
+    assert_refused(capsys, tmp_path, command(folder, tmp_path), folder / SUMMARY_FILE, SUMMARY_FILE,
+                   "Permission denied")
+
+
+@pytest.mark.parametrize("command", ["report", "export"])
+def test_result_dir_is_a_file_or_missing_or_empty(capsys, tmp_path, command):
+    a_file = write(tmp_path / "summary.txt", "{}")
+    assert_refused(capsys, tmp_path, [command, a_file], a_file, "RESULT_DIR", "is a file")
+    assert_refused(capsys, tmp_path, [command, tmp_path / "missing"], tmp_path / "missing", "RESULT_DIR",
+                   "no such result folder")
+    (tmp_path / "empty" / SUMMARY_FILE).mkdir(parents=True)  # summary.json that is a folder
+    assert_refused(capsys, tmp_path, [command, tmp_path / "empty"], tmp_path / "empty", "RESULT_DIR",
+                   "neither a result folder")
+
+
+# -- database URLs: twitchfit export --db URL, twitchfit db list --db URL --------------------------------
+# (id, the URL (a function of the test folder), what the line must name besides --db)
+
+DB_CASES = [
+    ("unknown-dialect", lambda tmp: "notadriver://x", ["notadriver://x"]),
+    ("unknown-driver", lambda tmp: "postgresql+nosuchdriver://h/db", ["postgresql+nosuchdriver://h/db"]),
+    ("port-not-a-number", lambda tmp: "postgresql://user@host:notaport/db", ["notaport"]),
+    ("empty-url", lambda tmp: "", ["empty"]),
+    ("sqlite-folder-missing", lambda tmp: str(tmp / "no" / "such" / "params.sqlite"), ["no/such/params.sqlite"]),
+    ("sqlite-url-folder-missing", lambda tmp: f"sqlite:///{tmp}/nowhere/params.sqlite",
+     ["nowhere/params.sqlite"]),
+    ("path-is-a-folder", lambda tmp: str(tmp), ["is a folder"]),
+    ("not-a-database", lambda tmp: str(write(tmp / "garbage.sqlite", GARBAGE)), ["garbage.sqlite"]),
+]
+
+
+@pytest.mark.parametrize("url, names", [pytest.param(u, n, id=i) for i, u, n in DB_CASES])
+def test_bad_database_url_export(capsys, tmp_path, result_dir, url, names):
+    assert_refused(capsys, tmp_path, ["export", result_dir, "--db", url(tmp_path)], "--db", *names)
+
+
+@pytest.mark.parametrize("url, names", [pytest.param(u, n, id=i) for i, u, n in DB_CASES])
+def test_bad_database_url_list(capsys, tmp_path, url, names):
+    assert_refused(capsys, tmp_path, ["db", "list", "--db", url(tmp_path)], "--db", *names)
+
+
+# -- other command-line arguments, output paths above all ------------------------------------------------
+# (id, the arguments (a function of the test folder), what the line must name)
+
+def _a_file(tmp: Path) -> Path:
+    return write(tmp / "a_file.txt", "not a folder")
+
+
+def _a_folder(tmp: Path) -> Path:
+    (tmp / "a_folder").mkdir(exist_ok=True)
+    return tmp / "a_folder"
+
+
+MECHANICS = ["mechanics", "--stiffness", "1", "--dforce-dcalcium", "2"]
+ARGUMENT_CASES = [
+    ("simulate-out-is-a-folder", lambda tmp: ["simulate", "--out", _a_folder(tmp)], ["--out", "is a folder"]),
+    ("simulate-out-under-a-file", lambda tmp: ["simulate", "--out", _a_file(tmp) / "x.csv"],
+     ["--out", "is a file, not a folder"]),
+    ("simulate-plot-unknown-format", lambda tmp: ["simulate", "--plot", tmp / "fig.xyz"],
+     ["--plot", "fig.xyz", "unknown figure format 'xyz'"]),
+    ("simulate-plot-no-suffix", lambda tmp: ["simulate", "--plot", tmp / "figure"], ["--plot", "no suffix"]),
+    ("simulate-plot-is-a-folder", lambda tmp: ["simulate", "--plot", _a_folder(tmp)], ["--plot", "is a folder"]),
+    ("simulate-t-max-infinite", lambda tmp: ["simulate", "--t-max", "inf"], ["--t-max", "inf"]),
+    ("simulate-dt-zero", lambda tmp: ["simulate", "--dt", "0"], ["--dt", "'0'"]),
+    ("mechanics-plot-unknown-format", lambda tmp: [*MECHANICS, "--plot", tmp / "f.docx"],
+     ["--plot", "'docx'"]),
+    ("mechanics-plot-is-a-folder", lambda tmp: [*MECHANICS, "--plot", _a_folder(tmp)], ["--plot", "is a folder"]),
+    ("mechanics-stiffness-zero", lambda tmp: ["mechanics", "--stiffness", "0", "--dforce-dcalcium", "2"],
+     ["--stiffness", "'0'"]),
+    ("mechanics-no-stiffness", lambda tmp: ["mechanics", "--dforce-dcalcium", "2"], ["--stiffness"]),
+    ("feasibility-plot-is-a-folder", lambda tmp: ["feasibility", "--plot", _a_folder(tmp)],
+     ["--plot", "is a folder"]),
+    ("feasibility-plot-under-a-file", lambda tmp: ["feasibility", "--plot", _a_file(tmp) / "map.png"],
+     ["--plot", "is a file, not a folder"]),
+    ("feasibility-t-half-nan", lambda tmp: ["feasibility", "--t-c", "30", "--t-half", "nan"], ["--t-half", "nan"]),
+    ("fit-out-is-a-file", lambda tmp: ["fit", features_spec(tmp, "s", 36.2, 0.5, 58.4, 0.5), "--out", _a_file(tmp)],
+     ["--out", "a_file.txt", "is a file"]),
+    ("fit-unknown-option", lambda tmp: ["fit", "x.toml", "--walkers", "3"], ["--walkers"]),
+    ("literature-unknown-option", lambda tmp: ["literature", "--file", "x.csv"], ["--file"]),
+]
+
+
+@pytest.mark.parametrize("argv, names", [pytest.param(a, n, id=i) for i, a, n in ARGUMENT_CASES])
+def test_bad_argument(capsys, tmp_path, argv, names):
+    assert_refused(capsys, tmp_path, argv(tmp_path), *names)
+
+
+# Output options of report and export that cannot take what they would write: refused before anything
+# is written (the database included).
+RESULT_OUTPUT_CASES = [
+    ("report-out-is-a-folder", lambda folder, tmp: ["report", folder, "--out", _a_folder(tmp)],
+     ["--out", "is a folder"]),
+    ("report-several-out-is-a-file", lambda folder, tmp: ["report", folder, folder, "--out", _a_file(tmp)],
+     ["--out", "is a file, not a folder"]),
+    ("export-csv-is-a-file", lambda folder, tmp: ["export", folder, "--db", tmp / "p.sqlite", "--csv", _a_file(tmp)],
+     ["--csv", "is a file, not a folder"]),
+    ("export-parquet-under-a-file",
+     lambda folder, tmp: ["export", folder, "--db", tmp / "p.sqlite", "--parquet", _a_file(tmp) / "pq"],
+     ["--parquet", "is a file, not a folder"]),
+    ("export-json-is-a-folder", lambda folder, tmp: ["export", folder, "--db", tmp / "p.sqlite", "--json", _a_folder(tmp)],
+     ["--json", "is a folder"]),
+]
+
+
+@pytest.mark.parametrize("argv, names", [pytest.param(a, n, id=i) for i, a, n in RESULT_OUTPUT_CASES])
+def test_bad_output_of_results(capsys, tmp_path, result_dir, argv, names):
+    assert_refused(capsys, tmp_path, argv(result_dir, tmp_path), *names)
+
+
+# -- the writers are atomic ----------------------------------------------------------------------------------
+
+def test_a_failing_write_leaves_no_partial_file(capsys, tmp_path, monkeypatch):
+    """A CSV writer that dies part-way (disk full) leaves neither the target nor a temporary file."""
+    import pandas as pd
+
+    def half_then_fail(self, path, *args, **kwargs):
+        Path(path).write_text("t,P,C,F\n0,1,", encoding="utf-8")
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(pd.DataFrame, "to_csv", half_then_fail)
+    assert_refused(capsys, tmp_path, ["simulate", "--out", tmp_path / "twitch.csv"], tmp_path / "twitch.csv",
+                   "No space left")
+    assert list(tmp_path.iterdir()) == []
