@@ -39,8 +39,9 @@ import pytest
 from spec_writers import DDF_TARGET, features_spec, trace_spec
 
 from twitchfit.cli import main
-from twitchfit.pipeline import run_fit
+from twitchfit.pipeline import build_problem, run_fit
 from twitchfit.results import FORMAT_VERSION, SUMMARY_FILE, write_result
+from twitchfit.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data"
@@ -173,6 +174,29 @@ def write(path: Path, content) -> Path:
     else:
         path.write_text(content, encoding="utf-8")
     return path
+
+
+# -- the valid bases pass (so each case below fails for its corruption alone) -----------------------------
+
+@pytest.mark.parametrize("kind", ["csv", "ddf"])
+def test_the_uncorrupted_trace_specs_are_valid(tmp_path, kind):
+    data = write(tmp_path / f"trace.{kind}", CSV_TEXT if kind == "csv" else DDF_TEXT)
+    spec = load_spec(trace_spec(tmp_path, "valid", data, base=None if kind == "csv" else DDF_TARGET))
+    assert build_problem(spec).problem.traces[0].time_ms.size > 400
+
+
+def test_the_uncorrupted_inputs_of_the_other_commands_are_accepted(capsys, tmp_path, result_dir):
+    features_spec(tmp_path, "valid", 36.2, 0.5, 58.4, 0.5)
+    load_spec(tmp_path / "valid.toml")
+    for argv in (["literature", "--path", write(tmp_path / "table.csv", LITERATURE_TEXT)],
+                 ["report", result_dir, "--out", tmp_path / "report.html"],
+                 ["export", result_dir, "--db", tmp_path / "params.sqlite", "--csv", tmp_path / "tables",
+                  "--json", tmp_path / "all.json"],
+                 ["db", "list", "--db", tmp_path / "params.sqlite"]):
+        assert main([str(arg) for arg in argv]) == 0, capsys.readouterr().err
+    capsys.readouterr()
+    assert {path.name for path in tmp_path.iterdir()} == {"valid.toml", "table.csv", "report.html",
+                                                          "params.sqlite", "tables", "all.json"}
 
 
 # -- spec files: twitchfit fit SPEC ------------------------------------------------------------------------
