@@ -168,6 +168,10 @@ def _negated(text: str) -> str:
     return "\n".join(lines)
 
 
+def _without_last_column(text: str) -> str:
+    return "\n".join(line.rsplit(",", 1)[0] for line in text.split("\n"))
+
+
 def write(path: Path, content) -> Path:
     if isinstance(content, bytes):
         path.write_bytes(content)
@@ -258,7 +262,7 @@ CSV_CASES = [
     ("truncated-mid-row", cut("\n200,", 6), {}, ["row 201", "2 cells", "fewer"], "data"),
     ("semicolon-delimiter", sub(",", ";", 0), {}, ["time_column", "separated by ';'"], "data"),
     ("tab-delimiter", sub(",", "\t", 0), {}, ["time_column", "separated by tabs"], "data"),
-    ("missing-column", lambda text: "\n".join(line.rsplit(",", 1)[0] for line in text.split("\n")), {}, ["stimulus_column", "no column 'stimulus'"], "data"),
+    ("missing-column", _without_last_column, {}, ["stimulus_column", "no column 'stimulus'"], "data"),
     ("header-short-of-the-rows", sub("time_ms,force,stimulus", "time_ms,force"), {"stimulus_column": None},
      ["row 1", "3 cells", "more"], "data"),
     ("extra-cell-in-a-row", sub("\n25,", "\n25,9,"), {}, ["row 26", "4 cells"], "data"),
@@ -576,6 +580,10 @@ def test_bad_argument(capsys, tmp_path, argv, names):
     assert_refused(capsys, tmp_path, argv(tmp_path), *names)
 
 
+def _export_to(folder: Path, tmp: Path) -> list:
+    return ["export", folder, "--db", tmp / "p.sqlite"]
+
+
 # Output options of report and export that cannot take what they would write: refused before anything
 # is written (the database included).
 RESULT_OUTPUT_CASES = [
@@ -583,12 +591,11 @@ RESULT_OUTPUT_CASES = [
      ["--out", "is a folder"]),
     ("report-several-out-is-a-file", lambda folder, tmp: ["report", folder, folder, "--out", _a_file(tmp)],
      ["--out", "is a file, not a folder"]),
-    ("export-csv-is-a-file", lambda folder, tmp: ["export", folder, "--db", tmp / "p.sqlite", "--csv", _a_file(tmp)],
+    ("export-csv-is-a-file", lambda folder, tmp: [*_export_to(folder, tmp), "--csv", _a_file(tmp)],
      ["--csv", "is a file, not a folder"]),
-    ("export-parquet-under-a-file",
-     lambda folder, tmp: ["export", folder, "--db", tmp / "p.sqlite", "--parquet", _a_file(tmp) / "pq"],
+    ("export-parquet-under-a-file", lambda folder, tmp: [*_export_to(folder, tmp), "--parquet", _a_file(tmp) / "pq"],
      ["--parquet", "is a file, not a folder"]),
-    ("export-json-is-a-folder", lambda folder, tmp: ["export", folder, "--db", tmp / "p.sqlite", "--json", _a_folder(tmp)],
+    ("export-json-is-a-folder", lambda folder, tmp: [*_export_to(folder, tmp), "--json", _a_folder(tmp)],
      ["--json", "is a folder"]),
 ]
 

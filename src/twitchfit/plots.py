@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from .errors import DataError
 from .feasibility import MINIMUM_RATIO
 
 PAPER_STYLE = {"P": ("tab:green", "SR permeability P"), "C": ("tab:blue", "free calcium C"),
@@ -24,7 +25,6 @@ def check_figure_path(path, field: str = "plot") -> Path:
     DataError
         Naming ``path`` and ``field``, with the formats matplotlib writes.
     """
-    from .errors import DataError
     from .results import check_output_path
 
     path = check_output_path(path, field)
