@@ -18,13 +18,13 @@ A checkpoint is removed when its fit's result folder has been written.
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import DataError
+from .results import atomic_path
 
 #: Suffix of a fit's checkpoint next to its result folder: ``OUT/<name>.chain.h5``.
 SUFFIX = ".chain.h5"
@@ -105,31 +105,23 @@ class Checkpoint:
         n = int(backend.iteration)
         if n == 0:
             return
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        temporary = self.path.with_name(f".{self.path.name}.partial-{os.getpid()}")
-        try:
-            with h5py.File(temporary, "w") as handle:
-                group = handle.create_group(GROUP)
-                group.attrs["version"] = "twitchfit"
-                group.attrs["nwalkers"] = backend.nwalkers
-                group.attrs["ndim"] = backend.ndim
-                group.attrs["has_blobs"] = False
-                group.attrs["iteration"] = n
-                group.create_dataset("accepted", data=np.asarray(backend.accepted))
-                group.create_dataset("chain", data=backend.chain[:n], maxshape=(None, backend.nwalkers,
-                                                                                  backend.ndim))
-                group.create_dataset("log_prob", data=backend.log_prob[:n],
-                                     maxshape=(None, backend.nwalkers))
-                for index, value in enumerate(backend.random_state):
-                    group.attrs[f"random_state_{index}"] = value
-                group.attrs[FINGERPRINT_ATTRIBUTE] = json.dumps(self.fingerprint, sort_keys=True)
-                group.attrs[STATE_ATTRIBUTE] = json.dumps(
-                    {"tau_history": [[step, list(taus)] for step, taus in tau_history],
-                     "ball_widened": bool(ball_widened)})
-            os.replace(temporary, self.path)
-        except BaseException:
-            temporary.unlink(missing_ok=True)
-            raise
+        with atomic_path(self.path) as temporary, h5py.File(temporary, "w") as handle:
+            group = handle.create_group(GROUP)
+            group.attrs["version"] = "twitchfit"
+            group.attrs["nwalkers"] = backend.nwalkers
+            group.attrs["ndim"] = backend.ndim
+            group.attrs["has_blobs"] = False
+            group.attrs["iteration"] = n
+            group.create_dataset("accepted", data=np.asarray(backend.accepted))
+            group.create_dataset("chain", data=backend.chain[:n],
+                                 maxshape=(None, backend.nwalkers, backend.ndim))
+            group.create_dataset("log_prob", data=backend.log_prob[:n], maxshape=(None, backend.nwalkers))
+            for index, value in enumerate(backend.random_state):
+                group.attrs[f"random_state_{index}"] = value
+            group.attrs[FINGERPRINT_ATTRIBUTE] = json.dumps(self.fingerprint, sort_keys=True)
+            group.attrs[STATE_ATTRIBUTE] = json.dumps(
+                {"tau_history": [[step, list(taus)] for step, taus in tau_history],
+                 "ball_widened": bool(ball_widened)})
 
     def load(self) -> SavedChain:
         """Read the chain back, after checking that it belongs to this fit.

@@ -18,8 +18,9 @@ def _interrupt(signum, frame):
 
 def _command_fit(args) -> int:
     from .batch import run_batch
-    from .results import read_summary
+    from .results import check_output_path, read_summary
 
+    check_output_path(args.out, "--out", folder=True)
     previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         items = run_batch(args.specs, args.out, jobs=args.jobs, dask_scheduler=args.dask_scheduler,

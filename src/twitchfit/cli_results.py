@@ -6,6 +6,7 @@ status 2 in :func:`twitchfit.cli.main`.
 """
 from __future__ import annotations
 
+import functools
 import json
 from pathlib import Path
 
@@ -26,7 +27,8 @@ def _result_dirs(paths) -> list[Path]:
             folders.append(path)
             continue
         if not path.is_dir():
-            raise DataError("no such result folder", file=str(path), field="RESULT_DIR", value=str(path))
+            what = "is a file, not a result folder" if path.exists() else "no such result folder"
+            raise DataError(what, file=str(path), field="RESULT_DIR", value=str(path))
         inside = find_result_dirs(path)
         if not inside:
             raise DataError("neither a result folder (no summary.json) nor a folder of result folders",
@@ -35,8 +37,22 @@ def _result_dirs(paths) -> list[Path]:
     return folders
 
 
+def _naming_db_option(command):
+    """Wrap a command so that errors in the database URL name the option (``--db``), not ``url``."""
+    @functools.wraps(command)
+    def wrapped(args) -> int:
+        try:
+            return command(args)
+        except DataError as error:
+            if error.field != "url":
+                raise
+            raise DataError(error.message, file=error.file, field="--db", value=error.value) from None
+    return wrapped
+
+
 def _command_report(args) -> int:
-    from .report import write_report, write_reports_and_index
+    from .report import REPORT_FILE, render_report, write_reports_and_index
+    from .results import check_output_path, write_text_atomic
 
     if args.index:
         if len(args.result_dirs) != 1:
@@ -51,18 +67,20 @@ def _command_report(args) -> int:
         return EXIT_FAILED if written.failures else EXIT_OK
     folders = _result_dirs(args.result_dirs)
     if args.out and len(folders) > 1:
-        out_dir = Path(args.out)
-        out_dir.mkdir(parents=True, exist_ok=True)
+        out_dir = check_output_path(args.out, "--out", folder=True)
         targets = [out_dir / f"{folder.name}.html" for folder in folders]
     elif args.out:
-        targets = [Path(args.out)]
+        targets = [check_output_path(args.out, "--out")]
     else:
-        targets = [None] * len(folders)
-    for folder, target in zip(folders, targets):
-        print(f"wrote {write_report(folder, target)}")
+        targets = [folder / REPORT_FILE for folder in folders]
+    # Every report is rendered before the first is written, so a bad folder leaves nothing behind.
+    texts = [render_report(folder) for folder in folders]
+    for target, text in zip(targets, texts):
+        print(f"wrote {write_text_atomic(target, text)}")
     return EXIT_OK
 
 
+@_naming_db_option
 def _command_export(args) -> int:
     from .database import (
         export_csv,
@@ -70,8 +88,16 @@ def _command_export(args) -> int:
         export_parquet,
         export_results,
         format_export_report,
+        require_pyarrow,
     )
+    from .results import check_output_path
 
+    for option, path, folder in (("--csv", args.csv, True), ("--parquet", args.parquet, True),
+                                 ("--json", args.json_file, False)):
+        if path:
+            check_output_path(path, option, folder=folder)
+    if args.parquet:
+        require_pyarrow()
     folders = _result_dirs(args.result_dirs)
     report = export_results(folders, args.db)
     if args.json_output:
@@ -89,6 +115,7 @@ def _command_export(args) -> int:
     return EXIT_OK
 
 
+@_naming_db_option
 def _command_db_list(args) -> int:
     from .database import format_fit_list, list_fits
 
@@ -100,6 +127,7 @@ def _command_db_list(args) -> int:
     return EXIT_OK
 
 
+@_naming_db_option
 def _command_db_show(args) -> int:
     from .database import format_fit, get_fit
 

@@ -60,9 +60,12 @@ def _recovery_text(summary: dict) -> str:
 
 def _command_validate(args) -> int:
     from .calibration import default_truth, recovery_summary, run_study, sbc_summary, write_study
+    from .results import check_output_path
     from .spec import load_spec
 
-    spec = load_spec(args.spec)  # bad specs end here, before any replicate runs
+    if args.out is not None:
+        check_output_path(args.out, "--out", folder=True)
+    spec = load_spec(args.spec)  # bad specs and outputs end here, before any replicate runs
     truth = None
     if args.study == "recovery":
         truth = default_truth(spec.path, dict(args.truth or []))

@@ -34,6 +34,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import DataError
+from .tables import check_cell_counts, check_unique_header, delimiter_hint
 
 #: Units recognised as force; a ``.ddf`` force channel is found by these (case-sensitive: ``mN`` is
 #: not ``MN``). ``g`` and ``mg`` are gram-force, as many force transducers are calibrated.
@@ -47,12 +48,21 @@ CALCIUM_UNITS = ("nM", "uM", "\u00b5M", "\u03bcM", "mM", "ratio", "F/F0", "dF/F0
 #: The kinds of signal a trace can hold.
 SIGNAL_KINDS = ("force", "calcium")
 
+#: The units each kind of signal may be in.
+SIGNAL_UNITS = {"force": FORCE_UNITS, "calcium": CALCIUM_UNITS}
+
 #: The formats :func:`read_trace` dispatches on.
 TRACE_FORMATS = ("csv", "ddf")
 
 #: How :func:`read_ddf` turns a channel's volts into physical units (recorded in the trace
 #: metadata).
 DDF_CALIBRATION_FORMULA = "(volts - offset) * scale"
+
+#: A trace holds a twitch only if, after the stimulus, the baseline-subtracted signal rises above the
+#: pre-stimulus baseline by more than this many pre-stimulus standard deviations (see :func:`preprocess`).
+#: For Gaussian noise, 5 sd is exceeded by chance about once in 3.5 million samples, so a flat or
+#: pure-noise record is refused rather than fitted; a real twitch is tens to hundreds of sd high.
+TWITCH_MIN_RISE_SD = 5.0
 
 # Times within this many ms of a window edge or of the record's end count as on it (float round-off
 # of s -> ms conversions is far below this; sampling intervals are far above it).
@@ -224,6 +234,10 @@ def _read_text(path) -> tuple[str, str, str]:
         raise DataError(f"cannot read the file: {error}", file=label, field="path",
                         value=label) from None
     digest = hashlib.sha256(data).hexdigest()
+    if b"\x00" in data:
+        offset = data.index(b"\x00")
+        raise DataError(f"binary data, not a text file (a NUL byte at offset {offset})", file=label,
+                        field="path", value=label)
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
@@ -250,7 +264,7 @@ def _check_increasing(time_ms, label, column, row_offset=1, row_name="row"):
     if (steps <= 0).any():
         index = int(np.flatnonzero(steps <= 0)[0]) + 1
         raise DataError(f"times must increase strictly, but {row_name} {index + row_offset} has "
-                        f"{time_ms[index]!r} after {time_ms[index - 1]!r}", file=label,
+                        f"{float(time_ms[index])!r} after {float(time_ms[index - 1])!r}", file=label,
                         field=column, value=float(time_ms[index]))
 
 
@@ -303,7 +317,9 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
         What the signal is.
     unit : str, optional
         Physical unit of the signal. By default it is taken from a ``(unit)`` or ``[unit]`` suffix
-        of the column name (``"force (mN)"``), else ``"unspecified"``.
+        of the column name (``"force (mN)"``), else ``"unspecified"``. A unit that is given must be one
+        of :data:`SIGNAL_UNITS` for ``signal``; a unit suffix of the time column (``"time (s)"``) must
+        agree with ``time_unit``.
 
     Returns
     -------
@@ -312,9 +328,10 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
     Raises
     ------
     DataError
-        If the file is missing or not a CSV, has no rows, lacks a column, holds an empty or
-        non-numeric cell in a column used, has times that do not increase, or has a stimulus column
-        that is zero throughout; or if ``time_unit`` or ``signal`` is not one of the allowed values.
+        If the file is missing, binary or not a CSV, has no rows, lacks a column, names a column twice,
+        has a row with more or fewer cells than the header, holds an empty or non-numeric cell in a
+        column used, has times that do not increase, or has a stimulus column that is zero throughout;
+        or if ``time_unit``, ``signal`` or the unit is not one of the allowed values.
     """
     label = str(path)
     _check_signal_kind(signal, label)
@@ -324,18 +341,24 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
     label, text, digest = _read_text(path)
     if not text.strip():
         raise DataError("the file is empty; expected a CSV header and rows", file=label, value=None)
+    check_cell_counts(text, label)
     try:
         table = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False, index_col=False)
     except (pd.errors.ParserError, ValueError) as error:
         raise DataError(f"not a well-formed CSV: {error}", file=label, value=None) from None
+    check_unique_header(text, label)
     columns = [time_column, signal_column] + ([] if stimulus_column is None else [stimulus_column])
     for role, column in zip(("time_column", "signal_column", "stimulus_column"), columns):
         if column not in table.columns:
             raise DataError(f"no column {column!r} ({role}); the file has columns "
-                            f"{', '.join(map(repr, table.columns))}", file=label, field=role,
-                            value=column)
+                            f"{', '.join(map(repr, table.columns))}{delimiter_hint(table.columns, ',')}",
+                            file=label, field=role, value=column)
     if len(table) == 0:
         raise DataError("the table has a header but no rows", file=label, value=None)
+    named_unit = _unit_from_column(time_column)
+    if named_unit is not None and named_unit != time_unit:
+        raise DataError(f"the column name gives the time unit {named_unit!r}, but time_unit is "
+                        f"{time_unit!r}", file=label, field=str(time_column), value=named_unit)
     # Data rows are numbered from 1; row r is on line r + 1 of the file.
     time = _numeric(table[time_column], label, time_column)
     if time_unit == "s":
@@ -357,6 +380,9 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
                          "stimulus_times_ms": [float(t) for t in time[edges]]})
     if unit is None:
         unit = _unit_from_column(signal_column) or "unspecified"
+    if unit != "unspecified" and unit not in SIGNAL_UNITS[signal]:
+        raise DataError(f"unknown {signal} unit {unit!r} (known: {', '.join(SIGNAL_UNITS[signal])})",
+                        file=label, field=str(signal_column), value=unit)
     return Trace(time_ms=time, signal=values, unit=str(unit), signal_kind=signal,
                  stimulus_ms=stimulus_ms, sample_rate_hz=_uniform_rate_hz(time), source=label,
                  sha256=digest, channel=str(signal_column), metadata=metadata)
@@ -448,7 +474,7 @@ def _channel_listing(names, units):
 
 
 def _choose_channel(names, units, channel, signal, label):
-    allowed = FORCE_UNITS if signal == "force" else CALCIUM_UNITS
+    allowed = SIGNAL_UNITS[signal]
     if channel is not None:
         if channel not in names:
             raise DataError(f"no channel {channel!r}; the file has "
@@ -530,9 +556,13 @@ def read_ddf(path, channel=None, signal="force", stimulus_column="Stim") -> Trac
     lines = text.splitlines()
     header, rows, comments, protocol, data_at = _parse_ddf_sections(lines, label)
     sample_rate = _ddf_sample_rate(header, label)
-    _, names = _calibration_row(rows, "Channel", label)
+    channel_row, names = _calibration_row(rows, "Channel", label)
     while names and not names[-1]:
         names.pop()
+    if not names:
+        raise DataError("the calibration table's Channel row names no channels (DMC files are "
+                        f"tab-separated){delimiter_hint([channel_row], chr(9))}", file=label,
+                        field="Channel", value=channel_row[:80])
     _, unit_values = _calibration_row(rows, "Units", label)
     units = {name: (unit_values[i] if i < len(unit_values) else "") for i, name in enumerate(names)}
     scale_row, scale_values = _calibration_row(rows, "Scale", label)
@@ -551,6 +581,7 @@ def read_ddf(path, channel=None, signal="force", stimulus_column="Stim") -> Trac
         raise DataError("the test data should start with a header row 'Sample\\tAI0\\t...'",
                         file=label, field="Test Data in Volts", value=found)
     block = "\n".join(lines[header_at:])
+    check_cell_counts(block, label, delimiter="\t", first_line=header_at + 1, row_name="data row")
     try:
         table = pd.read_csv(io.StringIO(block), sep="\t", dtype=str, keep_default_na=False,
                             index_col=False)
@@ -645,8 +676,23 @@ def _finite_number(value, label, name):
     return number
 
 
+def _check_twitch(trace: Trace, relative, values, baseline_sd: float, min_rise_sd: float) -> None:
+    """The twitch check of :func:`preprocess`: DataError when the record holds no twitch."""
+    after = values[relative >= 0.0]
+    if after.size == 0:
+        raise DataError("no sample at or after the stimulus, so no twitch to fit", file=trace.source,
+                        field="window", value=None)
+    rise = float(after.max())
+    threshold = min_rise_sd * baseline_sd
+    if not rise > threshold:
+        raise DataError(f"no twitch: after the stimulus the signal rises at most {rise:.4g} {trace.unit} "
+                        f"above the pre-stimulus baseline, not more than {min_rise_sd:g} x its noise sd "
+                        f"({baseline_sd:.4g} {trace.unit}); check the stimulus time, the channel and the "
+                        "signal's sign", file=trace.source, field=trace.channel, value=rise)
+
+
 def preprocess(trace: Trace, stimulus_time=None, window=None, baseline="pre_stimulus",
-               downsample=None) -> PreparedTrace:
+               downsample=None, min_rise_sd=TWITCH_MIN_RISE_SD) -> PreparedTrace:
     """Put time zero at the stimulus, subtract the baseline, cut a window and down-sample.
 
     Parameters
@@ -666,6 +712,14 @@ def preprocess(trace: Trace, stimulus_time=None, window=None, baseline="pre_stim
     downsample : int, optional
         Average consecutive blocks of this many samples (after windowing), times and signal alike. A
         remainder of fewer samples at the end is dropped, and the step records how many.
+    min_rise_sd : float or None
+        The twitch check. With a pre-stimulus baseline, the largest baseline-subtracted sample at or after
+        the stimulus (inside the window, before down-sampling) must exceed ``min_rise_sd`` times the
+        baseline's standard deviation (default :data:`TWITCH_MIN_RISE_SD`, 5); otherwise the record holds
+        no twitch (a flat line, pure noise, an inverted signal, or the wrong stimulus time or channel) and
+        fitting it would only fit noise. The check changes no sample. None skips it; it is also skipped
+        when no baseline is estimated (``baseline=None``), since there is then no noise level to compare
+        with.
 
     Returns
     -------
@@ -675,8 +729,9 @@ def preprocess(trace: Trace, stimulus_time=None, window=None, baseline="pre_stim
     ------
     DataError
         If there is no stimulus, the stimulus lies outside the record, the pre-stimulus segment is
-        too short for a baseline, the window is malformed, outside the record or empty, or
-        ``downsample`` is not a positive integer or exceeds the number of samples.
+        too short for a baseline, the window is malformed, outside the record or empty, the record holds
+        no twitch (``min_rise_sd``), or ``downsample`` is not a positive integer or exceeds the number of
+        samples.
     """
     if not isinstance(trace, Trace):
         raise DataError("preprocess takes a Trace (from read_trace)", field="trace",
@@ -696,7 +751,7 @@ def preprocess(trace: Trace, stimulus_time=None, window=None, baseline="pre_stim
                         "(stimulus_time)", file=label, field="stimulus_time", value=None)
     if not (time[0] - _TIME_TOLERANCE_MS <= stimulus <= time[-1] + _TIME_TOLERANCE_MS):
         raise DataError(f"the stimulus at {stimulus!r} ms lies outside the record "
-                        f"[{time[0]!r}, {time[-1]!r}] ms", file=label, field="stimulus_time",
+                        f"[{float(time[0])!r}, {float(time[-1])!r}] ms", file=label, field="stimulus_time",
                         value=stimulus)
     step = {"step": "stimulus", "time_ms": stimulus, "from": origin}
     if origin == "spec" and trace.stimulus_ms is not None:
@@ -749,6 +804,9 @@ def preprocess(trace: Trace, stimulus_time=None, window=None, baseline="pre_stim
         relative, values = relative[keep], values[keep]
         steps.append({"step": "window", "start_ms": start, "end_ms": end,
                       "n_samples": int(keep.sum())})
+
+    if min_rise_sd is not None and baseline_sd is not None:
+        _check_twitch(trace, relative, values, baseline_sd, float(min_rise_sd))
 
     if downsample is not None:
         if (isinstance(downsample, bool) or not isinstance(downsample, (int, np.integer))
