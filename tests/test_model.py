@@ -98,6 +98,20 @@ def test_states_match_tight_solve_ivp(parameters):
         np.testing.assert_allclose(exact[column], numerical[column], rtol=ODE_TOLERANCE, atol=0.0)
 
 
+@pytest.mark.parametrize("method", ["Radau", "BDF", "LSODA", "RK45", "DOP853"])
+def test_reference_solver_every_method(method):
+    """Every solve_ivp method the reference offers runs (the implicit ones with the exact Jacobian) and
+    agrees with the closed form to 1e-6 relative at rtol 1e-9 (error control is local, so the global
+    error can exceed rtol by a few orders), plus 1e-9 of the state's peak where the state has decayed
+    to the solver's absolute tolerance (P falls below 1e-14 of its start by 200 ms)."""
+    times = np.linspace(5.0, 400.0, 30)
+    numerical = solve_ode(times, **PAPER, method=method, rtol=1e-9, atol=1e-14)
+    exact = simulate(times, **PAPER)
+    for column in ("P", "C", "F"):
+        peak = float(np.max(np.abs(exact[column])))
+        np.testing.assert_allclose(numerical[column], exact[column], rtol=1e-6, atol=1e-9 * peak)
+
+
 def test_reference_solver_defaults_are_ode45_like():
     """The default (ode45-like) tolerances give about three digits, which is why they are not a reference."""
     times = np.linspace(1.0, 400.0, 50)

@@ -69,7 +69,9 @@ def _integrate(times, matrix, p0, method, rtol, atol):
     initial = np.array([p0, 0.0, 0.0])
     if t_end == 0.0:
         return np.repeat(initial[:, None], times.shape[0], axis=1)
-    options = {"jac": matrix} if method in _IMPLICIT_METHODS else {}
+    # Radau and BDF take the constant Jacobian as an array; LSODA only as a function.
+    options = {"jac": (lambda _t, _x: matrix) if method == "LSODA" else matrix} \
+        if method in _IMPLICIT_METHODS else {}
     solution = solve_ivp(lambda _t, x: matrix @ x, (0.0, t_end), initial, method=method, t_eval=times,
                          rtol=rtol, atol=atol, **options)
     if not solution.success:
