@@ -299,11 +299,17 @@ def run_study(spec_path, n: int, seed: int, truth=None, jobs: int = 1, progress:
         else:
             from concurrent.futures import ProcessPoolExecutor, as_completed
 
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
+            from .sampling import defer_interrupts
+
+            pool = ProcessPoolExecutor(max_workers=jobs, initializer=defer_interrupts)
+            try:
                 futures = [pool.submit(_job, item) for item in arguments]
                 for future in as_completed(futures):
                     replicates.append(future.result())
                     bar.update(1)
+            finally:
+                # After Ctrl-C: start nothing new; running replicates stop after their next step.
+                pool.shutdown(wait=True, cancel_futures=True)
     finally:
         bar.close()
     return sorted(replicates, key=lambda replicate: replicate.index)
