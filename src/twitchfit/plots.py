@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from .errors import DataError
 from .feasibility import MINIMUM_RATIO
@@ -371,6 +372,8 @@ def recovery_figure(summary: dict) -> Figure:
         ax.set_title(f"{name}: truth {truth:.4g}; 90 % coverage "
                      f"{'-' if coverage is None else f'{100 * coverage:.0f} %'}", fontsize=8)
         ax.set_yticks([])
+        ax.xaxis.set_major_locator(MaxNLocator(4))
+        ax.tick_params(axis="x", labelsize=7)
         ax.set_xlabel("posterior median and 90 % interval (red: misses)", fontsize=8)
     figure.suptitle(f"Recovery: {len(replicates)} replicates at fixed parameters", fontsize=9)
     figure.tight_layout()
