@@ -43,6 +43,22 @@ def frog_fit_seconds() -> tuple[float, object]:
     return time.perf_counter() - start, result
 
 
+def checkpoint_overhead(repeats: int = 3) -> tuple[float, float]:
+    """Best of ``repeats`` frog fits without and with the chain checkpoint, seconds (interleaved runs)."""
+    from twitchfit.pipeline import run_fit
+
+    plain, checkpointed = [], []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        run_fit(FROG, progress=False)
+        plain.append(time.perf_counter() - start)
+        with tempfile.TemporaryDirectory() as folder:
+            start = time.perf_counter()
+            run_fit(FROG, progress=False, checkpoint_dir=folder)
+            checkpointed.append(time.perf_counter() - start)
+    return min(plain), min(checkpointed)
+
+
 def all_specs_seconds(jobs: int) -> tuple[float, list]:
     from twitchfit.batch import run_batch
 
@@ -105,6 +121,9 @@ def main(argv=None) -> int:
     baseline = lmfit_baseline_seconds_per_sample()
     print(f"(c) per posterior sample: twitchfit {ours * 1e6:.1f} us, lmfit Minimizer.emcee + solve_ivp "
           f"{baseline * 1e6:.0f} us; speed-up {baseline / ours:.0f}x; target >= 100x")
+    plain, checkpointed = checkpoint_overhead()
+    print(f"(d) frog fit without / with the chain checkpoint (fit --out): {plain:.2f} s / "
+          f"{checkpointed:.2f} s, ratio {checkpointed / plain:.3f}")
     return 0
 
 
