@@ -145,6 +145,7 @@ def test_cli_sbc_smoke(spec_path, tmp_path, capsys):
     summary = json.loads((out / "sbc.json").read_text(encoding="utf-8"))
     assert sorted(p.name for p in out.iterdir()) == ["report.html", "sbc.json", "sbc_ranks.png"]
     assert summary["n"] == 4 and summary["n_failed"] == 0 and summary["n_ranked"] == 4
+    assert "smoke test" in summary["warnings"][0] and "warning: only 4 ranked" in text
     for entry in summary["parameters"].values():
         assert len(entry["ranks"]) == 4 and all(0 <= r <= RANK_DRAWS for r in entry["ranks"])
         assert sum(entry["histogram"]["counts"]) == 4

@@ -52,6 +52,8 @@ from .spec import FitSpec, load_spec
 RANK_DRAWS = 99
 #: Bins of the rank histogram (RANK_DRAWS + 1 must be a multiple).
 RANK_BINS = 10
+#: Expected count per histogram bin below which the chi-square approximation is rough.
+MIN_EXPECTED_PER_BIN = 5
 #: Central intervals whose coverage is reported.
 INTERVAL_MASSES = (0.5, 0.9)
 #: Attempts per parameter draw before the prior restricted to bounds and constraints is called empty.
@@ -391,6 +393,15 @@ def sbc_summary(replicates, spec_path, seed: int) -> dict:
                             "mean_normalised_rank": float(np.mean(ranks) / RANK_DRAWS) if ranks else None}
     p_values = [entry["histogram"]["p_value"] for entry in parameters.values()
                 if entry["histogram"]["p_value"] is not None]
+    warnings = []
+    if len(ranked) < MIN_EXPECTED_PER_BIN * RANK_BINS:
+        warnings.append(f"only {len(ranked)} ranked replicates: the chi-square test needs about "
+                        f"{MIN_EXPECTED_PER_BIN} per bin ({MIN_EXPECTED_PER_BIN * RANK_BINS} in all), so "
+                        "its p-values are rough; this is a smoke test, not a calibration")
+    failed = _counts(replicates)["n_failed"]
+    if failed:
+        warnings.append(f"{failed} replicates failed (see replicates[].error); SBC is exact only when "
+                        "every replicate has a posterior")
     return {"study": "sbc", "spec": str(spec_path), "seed": seed, "rank_draws": RANK_DRAWS,
             "rank_bins": RANK_BINS, **_counts(replicates), "n_ranked": len(ranked),
             "parameters": parameters,
@@ -398,7 +409,7 @@ def sbc_summary(replicates, spec_path, seed: int) -> dict:
                            "bonferroni_p_value": min(1.0, min(p_values) * len(p_values)) if p_values else None,
                            "rule": "chi-square on the rank histogram per parameter; the smallest p-value "
                                    "times the number of parameters (Bonferroni) is the study's"},
-            "replicates": [r.summary() for r in replicates]}
+            "warnings": warnings, "replicates": [r.summary() for r in replicates]}
 
 
 def recovery_summary(replicates, spec_path, seed: int, truth: dict) -> dict:

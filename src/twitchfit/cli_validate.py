@@ -42,6 +42,7 @@ def _sbc_text(summary: dict) -> str:
                      f"{_coverage_text(entry, '50'):>10s} {_coverage_text(entry, '90'):>10s}")
     lines.append(f"  uniformity: smallest p {_fmt(summary['uniformity']['min_p_value'])}, Bonferroni "
                  f"{_fmt(summary['uniformity']['bonferroni_p_value'])}")
+    lines.extend(f"  warning: {warning}" for warning in summary["warnings"])
     return "\n".join(lines)
 
 

@@ -1321,7 +1321,8 @@ def render_study_report(summary: dict, figure_png: bytes) -> str:
     counts = (f"<p>Spec <code>{_escape(summary['spec'])}</code>, study seed {_value(summary, 'seed')}, "
               f"{_value(summary, 'n')} replicates ({_escape(statuses)}); "
               f"{_value(summary, 'n_with_posterior')} with a posterior.</p>")
-    parts = [f"<h1>{_escape(study)}: {_escape(Path(summary['spec']).name)}</h1>", _study_verdict(summary),
+    notes = "".join(f"<p><strong>warning:</strong> {_escape(text)}</p>" for text in summary.get("warnings", []))
+    parts = [f"<h1>{_escape(study)}: {_escape(Path(summary['spec']).name)}</h1>", notes, _study_verdict(summary),
              counts, _table(header, rows, caption=caption, table_id="study"),
              _figure_html(figure_png, study, figure_caption, "study-figure")]
     if failed:
