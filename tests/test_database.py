@@ -580,3 +580,37 @@ def test_export_to_a_server_database(results, tmp_path):
     stored = db.get_fit(url, name)
     k3 = stored["parameters"].set_index("parameter").loc["k3"]
     assert k3["median"] == _summary(folder)["posterior"]["parameters"]["k3"]["median"]
+
+
+def test_export_waits_for_another_writer_instead_of_failing(results, database, tmp_path):
+    """The lock order that made two exports fail: another connection reads, then starts writing, while the
+    export is under way; it commits only after the export has had the chance to read. A deferred BEGIN
+    lets the export take a read lock and then deadlock against the writer ("database is locked"); BEGIN
+    IMMEDIATE makes the export wait for the write lock and succeed once the other commits."""
+    import threading
+
+    other = sqlite3.connect(database, timeout=30.0, isolation_level=None)
+    other.execute("BEGIN")
+    other.execute("SELECT COUNT(*) FROM fits").fetchone()
+    other.execute("UPDATE fits SET title = title")          # holds the write (RESERVED) lock now
+    renamed = _copy_result(results[FROG], tmp_path / "more", name="frog_again")
+    outcome = {}
+
+    def export():
+        try:
+            outcome["report"] = db.export_results([renamed], database)
+        except Exception as error:  # noqa: BLE001 - the assertion below shows it
+            outcome["error"] = error
+
+    worker = threading.Thread(target=export)
+    worker.start()
+    worker.join(timeout=1.0)
+    assert worker.is_alive(), outcome  # waiting for the lock, neither failed nor done
+    other.execute("COMMIT")  # with a deferred BEGIN the export would hold a read lock: deadlock here
+    worker.join(timeout=60.0)
+    other.close()
+    assert "error" not in outcome, outcome.get("error")
+    assert outcome["report"].inserted == ("frog_again",)
+    with sqlite3.connect(database) as connection:
+        assert connection.execute("PRAGMA integrity_check").fetchone() == ("ok",)
+        assert connection.execute("SELECT COUNT(*) FROM fits").fetchone() == (4,)

@@ -134,7 +134,11 @@ def _fit_cli(spec, out, *extra):
 
 
 def _interrupted_checkpoint(spec, out, capsys) -> Path:
-    """Run the CLI fit until its first checkpoint, then stop it as Ctrl-C would (exit status 130)."""
+    """Run the CLI fit until its first checkpoint, then raise KeyboardInterrupt there (exit status 130).
+
+    This is the path a stop request takes once the sampler sees it; the real signals are sent in
+    ``test_signal_stops_the_batch_cleanly_and_resume_finishes_it``.
+    """
     from twitchfit import checkpoint as module
 
     original = module.Checkpoint.save
@@ -356,3 +360,36 @@ seed = 1234
 check_every = 250
 progress = false
 '''
+
+
+def _spawn_batch(specs, out, *extra):
+    return subprocess.Popen([sys.executable, "-m", "twitchfit", "fit", *map(str, specs), "--out", str(out),
+                             "--no-progress", *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+@pytest.mark.parametrize(("signal_number", "jobs"), [(signal.SIGINT, "1"), (signal.SIGTERM, "2")])
+def test_signal_stops_the_batch_cleanly_and_resume_finishes_it(spec_path, tmp_path, capsys, signal_number,
+                                                              jobs):
+    """Ctrl-C (SIGINT) in one process, and a scheduler's SIGTERM sent to the parent of a --jobs 2 batch:
+    exit status 130, one line and no traceback, every started chain kept; --resume then gives the
+    uninterrupted result."""
+    specs = []
+    for name in ("signal_a", "signal_b"):
+        path = tmp_path / f"{name}.toml"
+        path.write_text(spec_path.read_text(encoding="utf-8").replace('"resume_frog"', f'"{name}"'),
+                        encoding="utf-8")
+        specs.append(path)
+    out = tmp_path / "out"
+    process = _spawn_batch(specs, out, "--jobs", jobs)
+    _wait_for(checkpoint_path(out, "signal_a"), process)
+    process.send_signal(signal_number)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1 and "--resume" in err
+    chains = sorted(p.name for p in out.glob("*.chain.h5"))
+    assert "signal_a.chain.h5" in chains and not (out / "signal_a").exists()
+    assert main(["fit", *map(str, specs), "--out", str(out), "--no-progress", "--resume"]) == 0
+    assert not list(out.glob("*.chain.h5"))
+    assert _fit_cli(specs[0], tmp_path / "whole") == 0
+    _assert_same_folder(tmp_path / "whole" / "signal_a", out / "signal_a")

@@ -188,3 +188,26 @@ def test_cli_bad_arguments_one_line_exit_2(spec_path, tmp_path, capsys, argv, ne
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and needle in err and "Traceback" not in err
     assert not (tmp_path / "x").exists()
+
+
+def test_the_sampler_without_data_draws_the_prior_that_draw_from_prior_draws(prepared):
+    """SBC's premise: the posterior with no data is the prior the truths are drawn from (the same
+    truncation to bounds and order, the log-Jacobian of the fitting coordinates). emcee on the problem
+    without targets, thinned to one draw per autocorrelation time, against draw_from_prior, by KS at
+    KS_ALPHA per marginal."""
+    import dataclasses
+
+    from twitchfit.sampling import sample_posterior
+    from twitchfit.spec import McmcSettings
+
+    problem = dataclasses.replace(prepared.problem, features=())
+    settings = McmcSettings(nwalkers=32, max_steps=30000, seed=7, check_every=1000, progress=False)
+    centre = problem.to_coordinates(np.array([0.1578, 0.0628, 0.0172]))
+    posterior = sample_posterior(problem, centre, settings, progress=False)
+    assert posterior.converged
+    step = int(np.ceil(np.max(posterior.tau)))
+    chain = posterior.full_chain[posterior.burn::step].reshape(-1, 3)
+    rng = np.random.default_rng(SEED)
+    draws = np.array([draw_from_prior(problem, rng) for _ in range(4000)])
+    for j in range(3):
+        assert stats.ks_2samp(chain[:, j], draws[:, j]).pvalue > KS_ALPHA, j

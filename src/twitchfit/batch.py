@@ -67,8 +67,10 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
     from .checkpoint import checkpoint_path
     from .pipeline import build_problem, input_hashes, run_fit
     from .results import write_result
+    from .sampling import clear_stop_request, stop_requested
     from .spec import load_spec
 
+    clear_stop_request()
     start = time.perf_counter()
     name = None
     try:
@@ -84,6 +86,8 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
         result = run_fit(spec, progress=progress, checkpoint_dir=out_dir, resume=resume)
         folder = write_result(result, out_dir)
         checkpoint_path(out_dir, name).unlink(missing_ok=True)
+        if stop_requested():  # an interrupt that came as the chain finished: this fit is done, stop now
+            raise KeyboardInterrupt
         return BatchItem(str(spec_path), name, result.status, str(folder), None, False,
                          time.perf_counter() - start, action)
     except TwitchfitError as error:
@@ -93,6 +97,17 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
         where = traceback.extract_tb(error.__traceback__)[-1]
         text = f"{type(error).__name__}: {error} (at {Path(where.filename).name}:{where.lineno})"
         return BatchItem(str(spec_path), name, "failed", None, text, False, time.perf_counter() - start)
+
+
+def _interrupt_workers(pool) -> None:
+    """Send SIGINT to the pool's worker processes (which defer it to their sampler)."""
+    import signal
+
+    for process in list(getattr(pool, "_processes", {}).values()):  # no public accessor exists
+        try:
+            os.kill(process.pid, signal.SIGINT)
+        except (ProcessLookupError, PermissionError):
+            pass
 
 
 def _up_to_date_status(folder: Path, hashes: dict) -> str | None:
@@ -205,7 +220,9 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
             for future in as_completed(futures):
                 finish(futures[future], future.result())
         except KeyboardInterrupt:
-            # The workers received the same interrupt and saved their chains; start nothing new.
+            # Pass the interrupt on (a Ctrl-C in a terminal reaches the workers anyway, a SIGTERM sent to
+            # this process does not): each saves its chain after its current step. Start nothing new.
+            _interrupt_workers(pool)
             pool.shutdown(wait=True, cancel_futures=True)
             raise
         pool.shutdown(wait=True)

@@ -398,7 +398,15 @@ def sbc_summary(replicates, spec_path, seed: int) -> dict:
         warnings.append(f"only {len(ranked)} ranked replicates: the chi-square test needs about "
                         f"{MIN_EXPECTED_PER_BIN} per bin ({MIN_EXPECTED_PER_BIN * RANK_BINS} in all), so "
                         "its p-values are rough; this is a smoke test, not a calibration")
-    failed = _counts(replicates)["n_failed"]
+    counts = _counts(replicates)
+    left_out = counts["n_with_posterior"] - len(ranked)
+    if left_out:
+        warnings.append(f"{left_out} replicates with a posterior had fewer than {RANK_DRAWS} nearly "
+                        "independent draws and are left out of the histograms (their chains are short "
+                        "against tau); that can bias the ranks")
+    if counts["n_correlated_rank_draws"]:
+        warnings.append(f"{counts['n_correlated_rank_draws']} replicates were ranked among correlated draws")
+    failed = counts["n_failed"]
     if failed:
         warnings.append(f"{failed} replicates failed (see replicates[].error); SBC is exact only when "
                         "every replicate has a posterior")

@@ -144,9 +144,13 @@ class Checkpoint:
                 chain = np.array(group["chain"][:n])
                 log_prob = np.array(group["log_prob"][:n])
                 accepted = np.array(group["accepted"][...])
-                random_state = tuple(value for key, value in sorted(
-                    group.attrs.items(), key=lambda item: item[0]) if key.startswith("random_state_"))
-        except (OSError, KeyError, ValueError) as error:
+                random_state = _random_state(tuple(value for key, value in sorted(
+                    group.attrs.items(), key=lambda item: item[0]) if key.startswith("random_state_")))
+                history = [(int(step), tuple(float(t) for t in taus)) for step, taus in state["tau_history"]]
+                ball_widened = bool(state["ball_widened"])
+                if chain.shape[0] != n or accepted.shape != chain.shape[1:2]:
+                    raise ValueError(f"{chain.shape[0]} steps stored for iteration {n}")
+        except (OSError, KeyError, ValueError, TypeError) as error:
             raise DataError(f"not a readable twitchfit chain checkpoint ({error}); remove it to fit from "
                             "the start", file=str(self.path), field=GROUP, value=None) from None
         changed = sorted(key for key in set(stored) | set(self.fingerprint)
@@ -157,9 +161,7 @@ class Checkpoint:
                             f"{stored.get(key)!r} then, {self.fingerprint.get(key)!r} now); it is not "
                             "continued with different inputs. Fit without --resume to start again",
                             file=str(self.path), field=key, value=self.fingerprint.get(key))
-        history = [(int(step), tuple(float(t) for t in taus)) for step, taus in state["tau_history"]]
-        return SavedChain(chain, log_prob, accepted, _random_state(random_state), history,
-                          bool(state["ball_widened"]))
+        return SavedChain(chain, log_prob, accepted, random_state, history, ball_widened)
 
 
 def _random_state(elements) -> tuple:

@@ -23,6 +23,18 @@ def _truth_item(text: str) -> tuple[str, float]:
     return name, number
 
 
+def _non_negative_int(text: str) -> int:
+    from .cli import UsageError
+
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise UsageError(f"argument --seed: expected a non-negative integer, got {text!r}")
+    return value
+
+
 def _fmt(value, digits: int = 3) -> str:
     return "-" if value is None else f"{value:.{digits}g}"
 
@@ -102,7 +114,7 @@ def add_commands(commands) -> None:
         parser.add_argument("--n", type=_positive_int, default=20, help="replicates (20)")
         parser.add_argument("--out", required=out_required, metavar="DIR",
                             help="study folder: JSON summary, figure and report.html")
-        parser.add_argument("--seed", type=int, default=1, help="study seed (1)")
+        parser.add_argument("--seed", type=_non_negative_int, default=1, help="study seed (1)")
         parser.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (1)")
         parser.add_argument("--no-progress", action="store_true", help="no progress bar")
         parser.add_argument("--json", action="store_true", help="print the summary as plain JSON")

@@ -270,17 +270,20 @@ def _sqlite_file(url: URL) -> Path | None:
 SQLITE_BUSY_TIMEOUT_S = 120.0
 
 
-def _add_sqlite_transactions(engine: Engine, immediate: bool) -> None:
+#: Execution option of a connection whose transactions write (``BEGIN IMMEDIATE`` on SQLite).
+WRITE_OPTION = "twitchfit_write"
+
+
+def _add_sqlite_transactions(engine: Engine) -> None:
     """Make pysqlite honour transactions fully (DDL included) and enforce foreign keys.
 
     The ``sqlite3`` module otherwise commits DDL on its own and begins transactions late; this is the
     recipe from the SQLAlchemy documentation ("Serializable isolation / Savepoints / Transactional DDL").
-    Writers (``immediate``) begin with ``BEGIN IMMEDIATE``, taking the write lock before their first read:
-    two exports into one file then run one after the other (the second waits up to
-    :data:`SQLITE_BUSY_TIMEOUT_S`) instead of both reading and one failing with "database is locked"
-    when it tries to write.
+    A connection with the execution option :data:`WRITE_OPTION` (an export) begins with ``BEGIN
+    IMMEDIATE``, taking the write lock before its first read: two exports into one file then run one
+    after the other (the second waits up to :data:`SQLITE_BUSY_TIMEOUT_S`) instead of both reading and one
+    failing with "database is locked" when it tries to write.
     """
-    begin = "BEGIN IMMEDIATE" if immediate else "BEGIN"
 
     @event.listens_for(engine, "connect")
     def _connect(dbapi_connection, _record):
@@ -291,7 +294,8 @@ def _add_sqlite_transactions(engine: Engine, immediate: bool) -> None:
 
     @event.listens_for(engine, "begin")
     def _begin(connection):
-        connection.exec_driver_sql(begin)
+        write = connection.get_execution_options().get(WRITE_OPTION, False)
+        connection.exec_driver_sql("BEGIN IMMEDIATE" if write else "BEGIN")
 
 
 def connect(url=DEFAULT_URL, *, create: bool = False) -> Engine:
@@ -305,8 +309,7 @@ def connect(url=DEFAULT_URL, *, create: bool = False) -> Engine:
         that lives as long as the returned engine.
     create : bool
         Allow a SQLite file that does not exist yet (it is created on first write). Without it a
-        missing SQLite file is an error, so a typo does not silently query an empty database. A SQLite
-        database opened with ``create`` is opened as a writer (transactions take the write lock first).
+        missing SQLite file is an error, so a typo does not silently query an empty database.
 
     Returns
     -------
@@ -342,7 +345,7 @@ def connect(url=DEFAULT_URL, *, create: bool = False) -> Engine:
         raise DataError(f"cannot open the database URL {shown!r} ({type(error).__name__}: {error})",
                         field="url", value=shown) from None
     if pysqlite:
-        _add_sqlite_transactions(engine, immediate=create)
+        _add_sqlite_transactions(engine)
     try:
         with engine.connect():
             pass
@@ -771,7 +774,8 @@ def _export(loaded: list, url) -> ExportReport:
     created_at = _utc_now()
     with _Database(url, create=True) as database:
         try:
-            with database.engine.begin() as connection:
+            with database.engine.connect().execution_options(**{WRITE_OPTION: True}) as connection, \
+                    connection.begin():
                 _ensure_schema(connection, database.shown)
                 existing = {row.name: (row.fit_id, row.result_hash) for row in connection.execute(
                     select(fits.c.name, fits.c.fit_id, fits.c.result_hash))}

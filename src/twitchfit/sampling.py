@@ -111,6 +111,17 @@ def _request_stop(_signum, _frame) -> None:
     _STOP["requested"] = True
 
 
+def stop_requested() -> bool:
+    """Whether a Ctrl-C or SIGTERM arrived during sampling (also one that came as the chain finished)."""
+    return _STOP["requested"]
+
+
+def clear_stop_request() -> None:
+    """Forget an old stop request, except in a worker that defers Ctrl-C (its request stands)."""
+    if signal.getsignal(signal.SIGINT) is not _request_stop:
+        _STOP["requested"] = False
+
+
 def defer_interrupts() -> None:
     """Initializer of batch worker processes: Ctrl-C only asks the sampler to save and stop.
 
@@ -130,8 +141,7 @@ def _stop_on_interrupt():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    if signal.getsignal(signal.SIGINT) is not _request_stop:
-        _STOP["requested"] = False
+    clear_stop_request()
     previous = {number: signal.signal(number, _request_stop) for number in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
@@ -190,9 +200,9 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
         Where the chain is saved every ``check_every`` steps and when the run is interrupted.
     resume : bool
         Continue the chain saved in ``checkpoint`` (when there is one) instead of starting afresh. The
-        sampler's random state is saved with the chain, so a run continued from a periodic checkpoint is
-        step for step the uninterrupted run; after a Ctrl-C between checkpoints it differs only in where
-        the convergence checks fall.
+        sampler's random state after the last complete step and the convergence-check history are saved
+        with the chain, so the continued run is step for step the uninterrupted one (from a periodic
+        checkpoint after a kill, or from the last complete step after Ctrl-C).
 
     Returns
     -------
@@ -238,7 +248,9 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     try:
         with _stop_on_interrupt():
             if not (interrupted_check and check(sampler.iteration)):
-                for _ in sampler.sample(initial, iterations=remaining, progress=show):
+                # A resumed state was already accepted as a start once: emcee's check is not repeated.
+                for _ in sampler.sample(initial, iterations=remaining, progress=show,
+                                        skip_initial_state_check=saved is not None):
                     if _STOP["requested"]:
                         raise KeyboardInterrupt
                     if sampler.iteration % settings.check_every:
