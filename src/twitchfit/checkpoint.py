@@ -4,8 +4,8 @@ While a fit samples, its chain is checkpointed to ``OUT/<name>.chain.h5`` every 
 when the run is interrupted (Ctrl-C). The file uses the layout of emcee's :class:`emcee.backends.HDFBackend`
 (group ``mcmc``: ``chain``, ``log_prob``, ``accepted`` and the generator state as attributes), so
 ``emcee.backends.HDFBackend(path, read_only=True).get_chain()`` reads it. It is written in one block per
-checkpoint rather than through ``HDFBackend.save_step``, which opens the file at every step and would
-double the cost of a fast fit.
+checkpoint rather than through ``HDFBackend.save_step``, which opens the file at every step (2.9 ms per
+step measured here: about 19 s added to the 4 s frog fit's 6500 steps).
 
 Next to the chain it keeps the fingerprint of what made it: the SHA-256 of the spec and of every data file,
 the twitchfit version, the number of walkers and parameters, and the seed. A resume with any of these
