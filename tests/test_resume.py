@@ -17,7 +17,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from spec_writers import features_spec
+from spec_writers import features_spec, trace_spec
 
 from twitchfit.checkpoint import Checkpoint, checkpoint_path
 from twitchfit.cli import main
@@ -31,11 +31,14 @@ CHECK_EVERY = 250
 MAX_STEPS = 3000
 
 
+def _frog_spec(folder, name):
+    """The paper's twitch times as a small features spec (16 walkers, checks every CHECK_EVERY steps)."""
+    return features_spec(folder, name, 36.2, 0.5, 58.4, 0.5, max_steps=MAX_STEPS, check_every=CHECK_EVERY)
+
+
 @pytest.fixture(scope="module")
 def spec_path(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("resume_spec")
-    return features_spec(folder, "resume_frog", 36.2, 0.5, 58.4, 0.5, max_steps=MAX_STEPS,
-                         check_every=CHECK_EVERY)
+    return _frog_spec(tmp_path_factory.mktemp("resume_spec"), "resume_frog")
 
 
 @pytest.fixture(scope="module")
@@ -69,6 +72,23 @@ class _InterruptAfter:
         return self._problem.log_posterior(u)
 
 
+def _interrupted(prepared, folder, problem=None, progress_callback=None) -> Checkpoint:
+    """Sample ``problem`` (default: the spec's) with a checkpoint in ``folder`` until it is interrupted."""
+    spec, ready, least = prepared
+    checkpoint = Checkpoint(folder / "chain.h5", chain_fingerprint(spec, ready))
+    with pytest.raises(KeyboardInterrupt):
+        sample_posterior(problem or ready.problem, least.coordinates, spec.mcmc, progress=False,
+                         progress_callback=progress_callback, checkpoint=checkpoint)
+    return checkpoint
+
+
+def _resumed(prepared, checkpoint):
+    """Continue the chain in ``checkpoint`` on the spec's problem."""
+    spec, ready, least = prepared
+    return sample_posterior(ready.problem, least.coordinates, spec.mcmc, progress=False,
+                            checkpoint=checkpoint, resume=True)
+
+
 def _assert_same_posterior(first, second):
     np.testing.assert_array_equal(first.full_chain, second.full_chain)
     np.testing.assert_array_equal(first.samples, second.samples)
@@ -82,47 +102,32 @@ def _assert_same_posterior(first, second):
 # walkers), so these interrupt in the middle of a step, between convergence checks, at two points.
 @pytest.mark.parametrize("calls", [2 * 617 + 1, 2 * 1000 + 1])
 def test_interrupted_chain_resumes_to_the_uninterrupted_result(prepared, uninterrupted, tmp_path, calls):
-    spec, ready, least = prepared
-    checkpoint = Checkpoint(tmp_path / "chain.h5", chain_fingerprint(spec, ready))
-    with pytest.raises(KeyboardInterrupt):
-        sample_posterior(_InterruptAfter(ready.problem, calls), least.coordinates, spec.mcmc,
-                         progress=False, checkpoint=checkpoint)
+    ready = prepared[1]
+    checkpoint = _interrupted(prepared, tmp_path, problem=_InterruptAfter(ready.problem, calls))
     saved = checkpoint.load()
     assert 0 < saved.n_steps < calls // 2 and saved.n_steps % CHECK_EVERY
     np.testing.assert_array_equal(ready.problem.to_natural(saved.chain),
                                   uninterrupted.full_chain[:saved.n_steps])
-    resumed = sample_posterior(ready.problem, least.coordinates, spec.mcmc, progress=False,
-                               checkpoint=checkpoint, resume=True)
-    _assert_same_posterior(resumed, uninterrupted)
+    _assert_same_posterior(_resumed(prepared, checkpoint), uninterrupted)
 
 
 def test_interrupt_inside_a_convergence_check_is_checked_on_resume(prepared, uninterrupted, tmp_path):
-    spec, ready, least = prepared
-    checkpoint = Checkpoint(tmp_path / "chain.h5", chain_fingerprint(spec, ready))
-
     def interrupt(step, _max_steps):
         if step == 2 * CHECK_EVERY:
             raise KeyboardInterrupt
 
-    with pytest.raises(KeyboardInterrupt):
-        sample_posterior(ready.problem, least.coordinates, spec.mcmc, progress=False,
-                         progress_callback=interrupt, checkpoint=checkpoint)
+    checkpoint = _interrupted(prepared, tmp_path, progress_callback=interrupt)
     saved = checkpoint.load()
     assert saved.n_steps == 2 * CHECK_EVERY
     assert [step for step, _ in saved.tau_history] == [CHECK_EVERY]
-    resumed = sample_posterior(ready.problem, least.coordinates, spec.mcmc, progress=False,
-                               checkpoint=checkpoint, resume=True)
-    _assert_same_posterior(resumed, uninterrupted)
+    _assert_same_posterior(_resumed(prepared, checkpoint), uninterrupted)
 
 
 def test_checkpoint_is_readable_by_emcee(prepared, uninterrupted, tmp_path):
     import emcee
 
-    spec, ready, least = prepared
-    checkpoint = Checkpoint(tmp_path / "chain.h5", chain_fingerprint(spec, ready))
-    with pytest.raises(KeyboardInterrupt):
-        sample_posterior(_InterruptAfter(ready.problem, 2 * 700 + 1), least.coordinates, spec.mcmc,
-                         progress=False, checkpoint=checkpoint)
+    ready = prepared[1]
+    checkpoint = _interrupted(prepared, tmp_path, problem=_InterruptAfter(ready.problem, 2 * 700 + 1))
     backend = emcee.backends.HDFBackend(str(checkpoint.path), read_only=True)
     assert backend.iteration == checkpoint.load().n_steps > 0
     np.testing.assert_array_equal(ready.problem.to_natural(backend.get_chain()),
@@ -133,7 +138,7 @@ def _fit_cli(spec, out, *extra):
     return main(["fit", str(spec), "--out", str(out), "--no-progress", *extra])
 
 
-def _interrupted_checkpoint(spec, out, capsys) -> Path:
+def _interrupted_checkpoint(spec, out, capsys, monkeypatch) -> Path:
     """Run the CLI fit until its first checkpoint, then raise KeyboardInterrupt there (exit status 130).
 
     This is the path a stop request takes once the sampler sees it; the real signals are sent in
@@ -147,11 +152,9 @@ def _interrupted_checkpoint(spec, out, capsys) -> Path:
         original(self, backend, history, widened)
         raise KeyboardInterrupt
 
-    module.Checkpoint.save = save_then_interrupt
-    try:
-        assert _fit_cli(spec, out) == 130
-    finally:
-        module.Checkpoint.save = original
+    monkeypatch.setattr(module.Checkpoint, "save", save_then_interrupt)
+    assert _fit_cli(spec, out) == 130
+    monkeypatch.undo()
     err = capsys.readouterr().err
     assert "--resume" in err and "Traceback" not in err
     path = checkpoint_path(out, load_spec(spec).name)
@@ -159,9 +162,9 @@ def _interrupted_checkpoint(spec, out, capsys) -> Path:
     return path
 
 
-def test_cli_resume_equals_uninterrupted_and_removes_checkpoint(spec_path, tmp_path, capsys):
+def test_cli_resume_equals_uninterrupted_and_removes_checkpoint(spec_path, tmp_path, capsys, monkeypatch):
     assert _fit_cli(spec_path, tmp_path / "whole") == 0
-    chain = _interrupted_checkpoint(spec_path, tmp_path / "cut", capsys)
+    chain = _interrupted_checkpoint(spec_path, tmp_path / "cut", capsys, monkeypatch)
     assert _fit_cli(spec_path, tmp_path / "cut", "--resume") == 0
     assert "interrupted chain continued" in capsys.readouterr().out
     assert not chain.exists()
@@ -169,10 +172,10 @@ def test_cli_resume_equals_uninterrupted_and_removes_checkpoint(spec_path, tmp_p
     _assert_same_folder(tmp_path / "whole" / name, tmp_path / "cut" / name)
 
 
-def test_resume_refuses_a_chain_from_a_changed_spec(spec_path, tmp_path, capsys):
+def test_resume_refuses_a_chain_from_a_changed_spec(spec_path, tmp_path, capsys, monkeypatch):
     spec = tmp_path / spec_path.name
     shutil.copyfile(spec_path, spec)
-    chain = _interrupted_checkpoint(spec, tmp_path / "out", capsys)
+    chain = _interrupted_checkpoint(spec, tmp_path / "out", capsys, monkeypatch)
     spec.write_text(spec.read_text(encoding="utf-8").replace("t_c_sd = 0.5", "t_c_sd = 0.6"),
                     encoding="utf-8")
     assert _fit_cli(spec, tmp_path / "out", "--resume") == 2
@@ -185,14 +188,13 @@ def test_resume_refuses_a_chain_from_a_changed_spec(spec_path, tmp_path, capsys)
     assert not chain.exists()
 
 
-def test_resume_refuses_a_chain_from_a_changed_data_file(tmp_path, capsys):
+def test_resume_refuses_a_chain_from_a_changed_data_file(tmp_path, capsys, monkeypatch):
     from twitchfit.synthetic import synthetic_twitch, write_trace_csv
 
     data = tmp_path / "trace.csv"
     write_trace_csv(synthetic_twitch(duration_ms=300.0, noise_sd=0.01, seed=3), data)
-    spec = tmp_path / "trace.toml"
-    spec.write_text(_TRACE_SPEC, encoding="utf-8")
-    chain = _interrupted_checkpoint(spec, tmp_path / "out", capsys)
+    spec = trace_spec(tmp_path, "resume_trace", data, check_every=CHECK_EVERY)
+    chain = _interrupted_checkpoint(spec, tmp_path / "out", capsys, monkeypatch)
     write_trace_csv(synthetic_twitch(duration_ms=300.0, noise_sd=0.01, seed=4), data)
     assert _fit_cli(spec, tmp_path / "out", "--resume") == 2
     err = capsys.readouterr().err.strip()
@@ -253,9 +255,14 @@ def test_same_spec_and_seed_give_identical_files(spec_path, tmp_path):
 
 # -- a real kill, and two writers at once -------------------------------------------------------------
 
-def _spawn_fit(spec, out):
-    return subprocess.Popen([sys.executable, "-m", "twitchfit", "fit", str(spec), "--out", str(out),
-                             "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+def _spawn(*arguments):
+    """``twitchfit ARGUMENTS...`` in a new process (output captured)."""
+    return subprocess.Popen([sys.executable, "-m", "twitchfit", *map(str, arguments)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _spawn_fit(specs, out, *extra):
+    return _spawn("fit", *specs, "--out", out, "--no-progress", *extra)
 
 
 def _wait_for(path: Path, process, limit_s=120.0):
@@ -266,14 +273,14 @@ def _wait_for(path: Path, process, limit_s=120.0):
         time.sleep(0.02)
 
 
-def test_killed_fit_resumes_from_its_last_checkpoint(spec_path, tmp_path, capsys):
+def test_killed_fit_resumes_from_its_last_checkpoint(spec_path, tmp_path):
     chain = checkpoint_path(tmp_path / "killed", "resume_frog")
-    process = _spawn_fit(spec_path, tmp_path / "killed")
+    process = _spawn_fit([spec_path], tmp_path / "killed")
     _wait_for(chain, process)
     process.send_signal(signal.SIGKILL)
     process.communicate()
     assert process.returncode == -signal.SIGKILL
-    assert Checkpoint(chain, {}).path.is_file()
+    assert chain.is_file()
     assert _fit_cli(spec_path, tmp_path / "killed", "--resume") == 0
     assert _fit_cli(spec_path, tmp_path / "whole") == 0
     _assert_same_folder(tmp_path / "whole" / "resume_frog", tmp_path / "killed" / "resume_frog")
@@ -281,7 +288,7 @@ def test_killed_fit_resumes_from_its_last_checkpoint(spec_path, tmp_path, capsys
 
 def test_two_batches_into_one_folder_and_database_at_once(spec_path, tmp_path):
     out = tmp_path / "shared"
-    first, second = _spawn_fit(spec_path, out), _spawn_fit(spec_path, out)
+    first, second = _spawn_fit([spec_path], out), _spawn_fit([spec_path], out)
     for process in (first, second):
         _, err = process.communicate(timeout=300)
         assert process.returncode == 0, err
@@ -291,9 +298,7 @@ def test_two_batches_into_one_folder_and_database_at_once(spec_path, tmp_path):
     _assert_same_folder(tmp_path / "alone" / "resume_frog", folder)
 
     database = tmp_path / "params.sqlite"
-    exports = [subprocess.Popen([sys.executable, "-m", "twitchfit", "export", str(out), "--db",
-                                 str(database)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True) for _ in range(4)]
+    exports = [_spawn("export", out, "--db", database) for _ in range(4)]
     outputs = [process.communicate(timeout=300) for process in exports]
     assert all(process.returncode == 0 for process in exports), outputs
     assert sum("1 inserted" in out for out, _ in outputs) == 1
@@ -307,81 +312,15 @@ def test_two_batches_into_one_folder_and_database_at_once(spec_path, tmp_path):
         assert connection.execute("SELECT COUNT(*) FROM parameters").fetchone() == (6,)
 
 
-_TRACE_SPEC = '''name = "resume_trace"
-title = "resume_trace"
-model = "biomimetic"
-
-[[targets]]
-kind = "trace"
-path = "trace.csv"
-format = "csv"
-time_column = "time_ms"
-signal_column = "force"
-stimulus_column = "stimulus"
-time_unit = "ms"
-signal = "force"
-noise_sd = 0.01
-
-[parameters.k1]
-value = 0.15
-min = 0.001
-max = 10.0
-prior = { dist = "loguniform", lower = 0.001, upper = 10.0 }
-
-[parameters.k2]
-value = 0.06
-min = 0.001
-max = 10.0
-prior = { dist = "loguniform", lower = 0.001, upper = 10.0 }
-
-[parameters.k3]
-value = 0.02
-min = 0.001
-max = 10.0
-prior = { dist = "loguniform", lower = 0.001, upper = 10.0 }
-
-[parameters.amplitude]
-value = 0.02
-min = 0.0001
-max = 10.0
-prior = { dist = "loguniform", lower = 0.0001, upper = 10.0 }
-
-[constraints]
-order = ["k1", "k2", "k3"]
-
-[least_squares]
-n_starts = 2
-seed = 1
-
-[mcmc]
-nwalkers = 16
-max_steps = 2000
-seed = 1234
-check_every = 250
-progress = false
-'''
-
-
-def _spawn_batch(specs, out, *extra):
-    return subprocess.Popen([sys.executable, "-m", "twitchfit", "fit", *map(str, specs), "--out", str(out),
-                             "--no-progress", *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-
 
 @pytest.mark.parametrize(("signal_number", "jobs"), [(signal.SIGINT, "1"), (signal.SIGTERM, "2")])
-def test_signal_stops_the_batch_cleanly_and_resume_finishes_it(spec_path, tmp_path, capsys, signal_number,
-                                                              jobs):
+def test_signal_stops_the_batch_cleanly_and_resume_finishes_it(tmp_path, signal_number, jobs):
     """Ctrl-C (SIGINT) in one process, and a scheduler's SIGTERM sent to the parent of a --jobs 2 batch:
     exit status 130, one line and no traceback, every started chain kept; --resume then gives the
     uninterrupted result."""
-    specs = []
-    for name in ("signal_a", "signal_b"):
-        path = tmp_path / f"{name}.toml"
-        path.write_text(spec_path.read_text(encoding="utf-8").replace('"resume_frog"', f'"{name}"'),
-                        encoding="utf-8")
-        specs.append(path)
+    specs = [_frog_spec(tmp_path, name) for name in ("signal_a", "signal_b")]
     out = tmp_path / "out"
-    process = _spawn_batch(specs, out, "--jobs", jobs)
+    process = _spawn_fit(specs, out, "--jobs", jobs)
     _wait_for(checkpoint_path(out, "signal_a"), process)
     process.send_signal(signal_number)
     _, err = process.communicate(timeout=120)

@@ -179,6 +179,7 @@ def test_cli_recovery_with_a_given_truth(spec_path, tmp_path, capsys):
     (["validate", "recovery", "{spec}", "--truth", "k3=20"], "--truth"),   # above its max 10
     (["validate", "recovery", "{spec}", "--truth", "k1=0.001"], "--truth"),  # breaks k1 >= k2
     (["validate", "sbc", "{spec}", "--n", "0", "--out", "{out}"], "--n"),
+    (["validate", "sbc", "{spec}", "--seed", "-1", "--out", "{out}"], "--seed"),
     (["validate", "sbc", "{spec}", "--n", "3"], "--out"),
     (["validate", "sbc", "{missing}", "--n", "3", "--out", "{out}"], "missing.toml"),
 ])

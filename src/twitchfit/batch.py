@@ -65,7 +65,7 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
     refused with one line).
     """
     from .checkpoint import checkpoint_path
-    from .pipeline import build_problem, input_hashes, run_fit
+    from .pipeline import run_fit
     from .results import write_result
     from .sampling import clear_stop_request, stop_requested
     from .spec import load_spec
@@ -76,16 +76,17 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
     try:
         spec = load_spec(spec_path)
         name = spec.name
-        final = Path(out_dir) / name
-        if resume and not checkpoint_path(out_dir, name).exists():
-            status = _up_to_date_status(final, input_hashes(spec, build_problem(spec)))
+        chain = checkpoint_path(out_dir, name)
+        if resume and not chain.exists():
+            final = Path(out_dir) / name
+            status = _up_to_date_status(final, spec)
             if status is not None:
                 return BatchItem(str(spec_path), name, status, str(final), None, False,
                                  time.perf_counter() - start, "up_to_date")
-        action = "resumed" if resume and checkpoint_path(out_dir, name).exists() else "fitted"
+        action = "resumed" if resume and chain.exists() else "fitted"
         result = run_fit(spec, progress=progress, checkpoint_dir=out_dir, resume=resume)
         folder = write_result(result, out_dir)
-        checkpoint_path(out_dir, name).unlink(missing_ok=True)
+        chain.unlink(missing_ok=True)
         if stop_requested():  # an interrupt that came as the chain finished: this fit is done, stop now
             raise KeyboardInterrupt
         return BatchItem(str(spec_path), name, result.status, str(folder), None, False,
@@ -110,14 +111,19 @@ def _interrupt_workers(pool) -> None:
             pass
 
 
-def _up_to_date_status(folder: Path, hashes: dict) -> str | None:
-    """The status of a complete result folder made from exactly these inputs, else None."""
+def _up_to_date_status(folder: Path, spec) -> str | None:
+    """The status of a complete result folder made from exactly the spec's inputs, else None.
+
+    The data files are read and hashed only when there is a result folder to compare with.
+    """
+    from .pipeline import build_problem, input_hashes
     from .results import read_summary
 
     try:
         summary = read_summary(folder)
     except TwitchfitError:
         return None
+    hashes = input_hashes(spec, build_problem(spec))
     provenance = summary.get("provenance") or {}
     made_from = {"spec_sha256": provenance.get("spec_sha256"),
                  "data_sha256": [entry.get("sha256") for entry in provenance.get("data_files") or []],

@@ -46,6 +46,7 @@ from scipy import stats
 from .errors import SpecError, TwitchfitError
 from .objective import FeaturesData, TraceData
 from .pipeline import PreparedProblem, build_problem, fit_prepared
+from .results import finite_or_none
 from .spec import FitSpec, load_spec
 
 #: Posterior draws each true value is ranked among (ranks 0 ... RANK_DRAWS, so 100 possible ranks).
@@ -249,9 +250,9 @@ def run_replicate(spec_path, seed: int, index: int, truth=None) -> Replicate:
     except TwitchfitError as error:
         return Replicate(index, truth_values, "failed", None, 0, False, None, {},
                          time.perf_counter() - start, error.one_line())
-    least = {name: {"value": float(value), "stderr": None if stderr is None else float(stderr)}
+    least = {name: {"value": float(value), "stderr": finite_or_none(stderr)}
              for name, value, stderr in zip(problem.varied_names, result.least_squares.values,
-                                            _stderrs(result.least_squares, problem.varied_names))}
+                                            result.least_squares.stderr)}
     posterior = result.posterior
     ranks = None
     n_rank = 0
@@ -270,11 +271,6 @@ def run_replicate(spec_path, seed: int, index: int, truth=None) -> Replicate:
             marginals[name] = entry
     return Replicate(index, truth_values, result.status, ranks, n_rank, independent, marginals, least,
                      time.perf_counter() - start)
-
-
-def _stderrs(least, names):
-    summary = least.summary().get("parameters", {})
-    return [summary.get(name, {}).get("stderr") for name in names]
 
 
 def _job(arguments):
@@ -411,7 +407,7 @@ def sbc_summary(replicates, spec_path, seed: int) -> dict:
         warnings.append(f"{failed} replicates failed (see replicates[].error); SBC is exact only when "
                         "every replicate has a posterior")
     return {"study": "sbc", "spec": str(spec_path), "seed": seed, "rank_draws": RANK_DRAWS,
-            "rank_bins": RANK_BINS, **_counts(replicates), "n_ranked": len(ranked),
+            "rank_bins": RANK_BINS, **counts, "n_ranked": len(ranked),
             "parameters": parameters,
             "uniformity": {"min_p_value": min(p_values) if p_values else None,
                            "bonferroni_p_value": min(1.0, min(p_values) * len(p_values)) if p_values else None,

@@ -88,12 +88,6 @@ class Checkpoint:
     def exists(self) -> bool:
         return self.path.is_file()
 
-    def remove(self) -> None:
-        try:
-            self.path.unlink()
-        except FileNotFoundError:
-            pass
-
     def save(self, backend, tau_history, ball_widened: bool) -> None:
         """Write the chain held by the in-memory emcee ``backend`` (all its completed steps).
 

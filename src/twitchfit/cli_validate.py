@@ -4,6 +4,7 @@ Registered by :mod:`twitchfit.cli_fit`; the work is :mod:`twitchfit.calibration`
 """
 from __future__ import annotations
 
+import argparse
 import json
 import math
 
@@ -11,28 +12,18 @@ EXIT_OK = 0
 
 
 def _truth_item(text: str) -> tuple[str, float]:
-    from .cli import UsageError
-
     name, _, value = text.partition("=")
     try:
         number = float(value)
     except ValueError:
         number = math.nan
     if not name or not math.isfinite(number):
-        raise UsageError(f"argument --truth: expected NAME=NUMBER, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected NAME=NUMBER, got {text!r}")
     return name, number
 
 
-def _non_negative_int(text: str) -> int:
-    from .cli import UsageError
-
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise UsageError(f"argument --seed: expected a non-negative integer, got {text!r}")
-    return value
+def _statuses_text(summary: dict) -> str:
+    return ", ".join(f"{count} {status}" for status, count in sorted(summary["statuses"].items()))
 
 
 def _fmt(value, digits: int = 3) -> str:
@@ -45,8 +36,8 @@ def _coverage_text(entry: dict, mass: str) -> str:
 
 
 def _sbc_text(summary: dict) -> str:
-    lines = [f"SBC of {summary['spec']}: {summary['n']} replicates, {summary['n_ranked']} ranked; "
-             + ", ".join(f"{count} {status}" for status, count in sorted(summary["statuses"].items())),
+    lines = [(f"SBC of {summary['spec']}: {summary['n']} replicates, {summary['n_ranked']} ranked; "
+             f"{_statuses_text(summary)}"),
              f"  {'parameter':12s} {'chi-square':>10s} {'p':>8s} {'50 % cov.':>10s} {'90 % cov.':>10s}"]
     for name, entry in summary["parameters"].items():
         histogram = entry["histogram"]
@@ -59,8 +50,7 @@ def _sbc_text(summary: dict) -> str:
 
 
 def _recovery_text(summary: dict) -> str:
-    lines = [f"recovery for {summary['spec']}: {summary['n']} replicates; "
-             + ", ".join(f"{count} {status}" for status, count in sorted(summary["statuses"].items())),
+    lines = [f"recovery for {summary['spec']}: {summary['n']} replicates; {_statuses_text(summary)}",
              (f"  {'parameter':12s} {'truth':>10s} {'bias':>10s} {'+- s.e.':>9s} {'rel. bias':>10s} "
              f"{'rmse':>10s} {'50 % cov.':>10s} {'90 % cov.':>10s}")]
     for name, entry in summary["parameters"].items():
@@ -100,7 +90,7 @@ def _command_validate(args) -> int:
 
 def add_commands(commands) -> None:
     """Register ``validate sbc`` and ``validate recovery``."""
-    from .cli import _positive_int
+    from .cli import _non_negative_int, _positive_int
 
     validate = commands.add_parser("validate", help="calibration studies: SBC and parameter recovery")
     studies = validate.add_subparsers(dest="study", metavar="STUDY")

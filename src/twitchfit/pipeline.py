@@ -238,10 +238,10 @@ def input_hashes(spec: FitSpec, prepared: PreparedProblem) -> dict:
 
 
 def chain_fingerprint(spec: FitSpec, prepared: PreparedProblem) -> dict:
-    """The inputs a saved chain belongs to: :func:`input_hashes` and the sampler's dimensions and seed."""
+    """The inputs a saved chain belongs to: :func:`input_hashes`, the varied parameters and the sampler
+    settings (walkers, seed, steps, convergence rule)."""
     settings = {key: value for key, value in spec.mcmc.summary().items() if key != "progress"}
-    return {**input_hashes(spec, prepared), "varied": list(prepared.problem.varied_names),
-            "nwalkers": spec.mcmc.nwalkers, "mcmc_seed": spec.mcmc.seed, "mcmc": settings}
+    return {**input_hashes(spec, prepared), "varied": list(prepared.problem.varied_names), "mcmc": settings}
 
 
 def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progress_callback=None, *,

@@ -225,20 +225,21 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
         initial = _restore(sampler.backend, saved)
         widened = saved.ball_widened
         history = list(saved.tau_history)
-    state = {"previous_tau": np.asarray(history[-1][1]) if history else None, "converged": False}
+    converged = False
 
     def check(step) -> bool:
-        """emcee's convergence rule at ``step``; True when converged."""
+        """emcee's convergence rule at ``step`` against the previous check in ``history``."""
+        nonlocal converged
         if progress_callback is not None:
             progress_callback(step, settings.max_steps)
+        previous = np.asarray(history[-1][1]) if history else None
         tau = sampler.get_autocorr_time(tol=0)
         history.append((step, tuple(float(t) for t in tau)))
-        previous, state["previous_tau"] = state["previous_tau"], tau
         if previous is not None and np.all(np.isfinite(tau)):
             long_enough = np.all(tau * settings.min_tau_multiple < step)
             settled = np.all(np.abs(previous - tau) / tau < settings.tau_rtol)
-            state["converged"] = bool(long_enough and settled)
-        return state["converged"]
+            converged = bool(long_enough and settled)
+        return converged
 
     # A run interrupted during a convergence check saved that step but not its check: do it now.
     interrupted_check = (saved is not None and sampler.iteration % settings.check_every == 0
@@ -263,7 +264,6 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
         if checkpoint is not None:
             checkpoint.save(sampler.backend, history, widened)
         raise
-    converged = state["converged"]
     n_steps = sampler.iteration
     tau = sampler.get_autocorr_time(tol=0)
     tau_max = float(np.max(tau)) if np.all(np.isfinite(tau)) else n_steps / 2.0
