@@ -1,10 +1,10 @@
-"""Benchmark of twitchfit.features.twitch_features against the naive ODE-and-grid baseline.
+"""Benchmark of twitchfit.model.features.twitch_features against the naive ODE-and-grid baseline.
 
 Prints three figures (see benchmarks/README.md):
 
 (a) feature evaluations per second for one batch of ``--n`` parameter sets (default 10^6), best of 3;
 (b) microseconds per call for a batch of 32 parameter sets (an emcee ensemble), median over many calls;
-(c) seconds per parameter set of the baseline ``twitchfit.reference.features_from_grid`` (solve_ivp RK45
+(c) seconds per parameter set of the baseline ``twitchfit.model.reference.features_from_grid`` (solve_ivp RK45
     at ode45's default tolerances, features read on a 0.1 ms grid) on a small sample, and the speed-up.
 
 Rates are log-uniform in [1e-4, 10] 1/ms (seeded); k1_star, k2_star and p0 log-uniform in [0.1, 10].
@@ -30,7 +30,7 @@ import time
 import numpy as np
 
 from twitchfit import PAPER_PARAMETERS, twitch_features
-from twitchfit.reference import features_from_grid, paper_script_features
+from twitchfit.model.reference import features_from_grid, paper_script_features
 
 RATE_RANGE = (1e-4, 10.0)
 AMPLITUDE_RANGE = (0.1, 10.0)

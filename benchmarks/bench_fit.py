@@ -35,7 +35,7 @@ FROG = ROOT / "fits" / "frog_tibialis_10C.toml"
 
 
 def frog_fit_seconds() -> tuple[float, object]:
-    from twitchfit.pipeline import run_fit
+    from twitchfit.fit.pipeline import run_fit
 
     run_fit(FROG, progress=False)  # warm-up: numba JIT caches, imports
     start = time.perf_counter()
@@ -45,7 +45,7 @@ def frog_fit_seconds() -> tuple[float, object]:
 
 def checkpoint_overhead(repeats: int = 3) -> tuple[float, float]:
     """Best of ``repeats`` frog fits without and with the chain checkpoint, seconds (interleaved runs)."""
-    from twitchfit.pipeline import run_fit
+    from twitchfit.fit.pipeline import run_fit
 
     plain, checkpointed = [], []
     for _ in range(repeats):
@@ -60,7 +60,7 @@ def checkpoint_overhead(repeats: int = 3) -> tuple[float, float]:
 
 
 def all_specs_seconds(jobs: int) -> tuple[float, list]:
-    from twitchfit.batch import run_batch
+    from twitchfit.fit.batch import run_batch
 
     specs = sorted(glob.glob(str(ROOT / "fits" / "*.toml")))
     with tempfile.TemporaryDirectory() as out:
@@ -73,8 +73,8 @@ def lmfit_baseline_seconds_per_sample(n_steps: int = 6, nwalkers: int = 32) -> f
     """lmfit Minimizer.emcee with a solve_ivp residual on the frog spec: seconds per posterior sample."""
     import lmfit
 
-    from twitchfit.reference import features_from_grid
-    from twitchfit.spec import load_spec
+    from twitchfit.model.reference import features_from_grid
+    from twitchfit.inputs.spec import load_spec
 
     spec = load_spec(FROG)
     target = spec.features_targets[0]

@@ -22,8 +22,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from twitchfit.literature import load_literature
-from twitchfit.parameters import PAPER_PARAMETERS
+from twitchfit.inputs.literature import load_literature
+from twitchfit.model.parameters import PAPER_PARAMETERS
 
 Q10 = 2.0
 REFERENCE_TEMPERATURE_C = 10.0

@@ -1,4 +1,4 @@
-"""Tests of batch fitting (twitchfit.batch): in this process, in local worker processes and on Dask.
+"""Tests of batch fitting (twitchfit.fit.batch): in this process, in local worker processes and on Dask.
 
 Small features specs (16 walkers, 1000 steps) keep each fit to about a second. Seeds come from the
 specs, so a batch gives the same numbers however it ran; the reference for the parallel and Dask runs is
@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 from spec_writers import features_spec
 
-from twitchfit.batch import BatchItem, fit_one, run_batch
+from twitchfit.fit.batch import BatchItem, fit_one, run_batch
 from twitchfit.cli import main
-from twitchfit.results import read_summary
+from twitchfit.results.folder import read_summary
 
 
 def _reject_constant(name):

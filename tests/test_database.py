@@ -1,4 +1,4 @@
-"""Tests of twitchfit.database: export of real result folders, queries, flat exports, errors.
+"""Tests of twitchfit.results.database: export of real result folders, queries, flat exports, errors.
 
 Three real result folders are made once per module: the shipped frog spec, a copy renamed to a cat
 soleus at 37 °C (``max_steps = 3000`` to keep it fast; not converging is fine here), and an infeasible cat
@@ -23,10 +23,10 @@ import pandas as pd
 import pytest
 from sqlalchemy.exc import OperationalError
 
-from twitchfit import database as db
+from twitchfit.results import database as db
 from twitchfit.errors import DataError
-from twitchfit.pipeline import run_fit
-from twitchfit.results import SUMMARY_FILE, find_result_dirs, write_result
+from twitchfit.fit.pipeline import run_fit
+from twitchfit.results.folder import SUMMARY_FILE, find_result_dirs, write_result
 
 FROG_SPEC = Path(__file__).resolve().parents[1] / "fits" / "frog_tibialis_10C.toml"
 FROG, CAT, INFEASIBLE = "frog_tibialis_10C", "cat_soleus_37C", "cat_tibialis_37C_infeasible"

@@ -1,4 +1,4 @@
-"""The reachable (t_c, t_half) set of the linear cascade (twitchfit.feasibility), checked independently.
+"""The reachable (t_c, t_half) set of the linear cascade (twitchfit.model.feasibility), checked independently.
 
 - ``MINIMUM_RATIO`` against ``mpmath.findroot`` at 30 digits of the equal-rate half-point equation
   (1e-13), and against ``twitch_features`` at three equal rates (1e-13);
@@ -20,7 +20,7 @@ from scipy.optimize import minimize, minimize_scalar
 
 from twitchfit import twitch_features
 from twitchfit.errors import ParameterError
-from twitchfit.feasibility import MINIMUM_RATIO, Feasibility, describe, feasibility
+from twitchfit.model.feasibility import MINIMUM_RATIO, Feasibility, describe, feasibility
 
 
 def _ratio(k1, k2, k3):

@@ -1,4 +1,4 @@
-"""Twitch features (twitchfit.features) against independent references.
+"""Twitch features (twitchfit.model.features) against independent references.
 
 References and tolerances:
 
@@ -13,7 +13,7 @@ References and tolerances:
   ``F_peak = 2 p0 k1_star k2_star exp(-2) / k**2`` (to a few ulps).
 
 The paper (Fig. 5) reports t_c = 36.2 ms and t_half = 58.4 ms; the exact values at its parameters are
-36.429 ms and 58.087 ms. An emulation of its MATLAB procedure (``twitchfit.reference.paper_script_features``:
+36.429 ms and 58.087 ms. An emulation of its MATLAB procedure (``twitchfit.model.reference.paper_script_features``:
 RK45 at ode45's default tolerances, read on a 0.1 ms grid) gives 36.4 and 58.2 ms, each nearer the paper's
 figure than the exact value, but only part of the way: the grid and the integrator explain 0.03 of the
 0.23 ms gap in t_c and 0.11 of the 0.31 ms gap in t_half. The rest is presumably the coarser output
@@ -33,10 +33,10 @@ from scipy.optimize import brentq
 
 from twitchfit import PAPER_FEATURES, PAPER_PARAMETERS, TwitchFeatures, twitch_features
 from twitchfit.errors import ParameterError
-from twitchfit.features import force_shape_factor
-from twitchfit.model import force
-from twitchfit.parameters import PARAMETER_NAMES
-from twitchfit.reference import features_from_grid, paper_script_features
+from twitchfit.model.features import force_shape_factor
+from twitchfit.model.closed_form import force
+from twitchfit.model.parameters import PARAMETER_NAMES
+from twitchfit.model.reference import features_from_grid, paper_script_features
 
 MP_TOLERANCE = 1e-9
 PAPER = PAPER_PARAMETERS.as_dict()

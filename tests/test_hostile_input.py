@@ -39,9 +39,9 @@ import pytest
 from spec_writers import DDF_TARGET, features_spec, trace_spec
 
 from twitchfit.cli import main
-from twitchfit.pipeline import build_problem, run_fit
-from twitchfit.results import FORMAT_VERSION, SUMMARY_FILE, write_result
-from twitchfit.spec import load_spec
+from twitchfit.fit.pipeline import build_problem, run_fit
+from twitchfit.results.folder import FORMAT_VERSION, SUMMARY_FILE, write_result
+from twitchfit.inputs.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data"

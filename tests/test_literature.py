@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from twitchfit.errors import DataError
-from twitchfit.literature import (
+from twitchfit.inputs.literature import (
     COMPUTED_COLUMNS,
     REQUIRED_COLUMNS,
     get_literature_row,

@@ -1,4 +1,4 @@
-"""Tests of the energetic-viscoelastic reading of the force equation (twitchfit.mechanics).
+"""Tests of the energetic-viscoelastic reading of the force equation (twitchfit.model.mechanics).
 
 References are independent of twitchfit: the viscoelastic constants are derived by hand in exact rational
 arithmetic (:class:`fractions.Fraction`) from the paper's eqs. 18-29; the states come from the 40-digit
@@ -15,8 +15,8 @@ import pytest
 
 from twitchfit import PAPER_PARAMETERS
 from twitchfit.errors import ParameterError
-from twitchfit.features import twitch_features
-from twitchfit.mechanics import (
+from twitchfit.model.features import twitch_features
+from twitchfit.model.mechanics import (
     internal_forces,
     lead_lag,
     viscoelastic_constants,

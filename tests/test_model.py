@@ -1,4 +1,4 @@
-"""The exact solution (twitchfit.model) against independent references, and the model's structural facts.
+"""The exact solution (twitchfit.model.closed_form) against independent references, and the model's structural facts.
 
 References and tolerances:
 
@@ -28,9 +28,9 @@ from scipy.optimize import root
 
 from twitchfit import PAPER_PARAMETERS, twitch_features
 from twitchfit.errors import ParameterError
-from twitchfit.model import force, impulse, simulate, states
-from twitchfit.parameters import PARAMETER_NAMES
-from twitchfit.reference import solve_ode
+from twitchfit.model.closed_form import force, impulse, simulate, states
+from twitchfit.model.parameters import PARAMETER_NAMES
+from twitchfit.model.reference import solve_ode
 
 MP_TOLERANCE = 1e-9
 ODE_TOLERANCE = 1e-8

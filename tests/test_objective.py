@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 
 from twitchfit.errors import SpecError
-from twitchfit.features import twitch_features
-from twitchfit.least_squares import _sort_ordered, fit_least_squares
-from twitchfit.model import shape_matrix
-from twitchfit.objective import FeaturesData, ParameterDefinition, Problem, TraceData
-from twitchfit.parameters import PAPER_PARAMETERS as P
-from twitchfit.pipeline import _check_feasibility
-from twitchfit.priors import LogUniformPrior, NormalPrior, UniformPrior
+from twitchfit.model.features import twitch_features
+from twitchfit.fit.least_squares import _sort_ordered, fit_least_squares
+from twitchfit.model.closed_form import shape_matrix
+from twitchfit.fit.problem import FeaturesData, ParameterDefinition, Problem, TraceData
+from twitchfit.model.parameters import PAPER_PARAMETERS as P
+from twitchfit.fit.pipeline import _check_feasibility
+from twitchfit.inputs.priors import LogUniformPrior, NormalPrior, UniformPrior
 
 
 def rate(name, value, prior=None, lower=1e-3, upper=1.0):
@@ -130,7 +130,7 @@ def test_identifiability_measures_linear_parameters_in_prior_sds():
 
 
 def test_a_features_target_the_fit_cannot_meet_is_reported():
-    from twitchfit.pipeline import _features_checks
+    from twitchfit.fit.pipeline import _features_checks
 
     # A clean 10 degree C trace and a features target twice as slow: the trace wins, the target is missed.
     time = np.arange(0.0, 300.0, 1.0)

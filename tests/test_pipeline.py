@@ -26,17 +26,17 @@ from spec_writers import STAGES, features_spec
 
 import twitchfit
 from twitchfit import PAPER_PARAMETERS
-from twitchfit.model import force as model_force
-from twitchfit.pipeline import (
+from twitchfit.model.closed_form import force as model_force
+from twitchfit.fit.pipeline import (
     FEASIBILITY_TOLERANCE_SD,
     FROM_PRIOR_WIDTH_RATIO,
     _check_feasibility,
     build_problem,
     run_fit,
 )
-from twitchfit.results import read_summary, write_result
-from twitchfit.spec import FeaturesTarget, TraceTarget, load_spec
-from twitchfit.synthetic import synthetic_twitch, write_ddf, write_trace_csv
+from twitchfit.results.folder import read_summary, write_result
+from twitchfit.inputs.spec import FeaturesTarget, TraceTarget, load_spec
+from twitchfit.model.synthetic import synthetic_twitch, write_ddf, write_trace_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 FITS = ROOT / "fits"
@@ -626,7 +626,7 @@ def test_table1_spec_matches_literature_row(row):
 
 def test_table1_specs_are_what_the_script_makes():
     """fits/make_table1_specs.py re-makes every committed Table 1 spec byte for byte."""
-    from twitchfit.literature import load_literature
+    from twitchfit.inputs.literature import load_literature
 
     module_spec = importlib.util.spec_from_file_location("make_table1_specs",
                                                          FITS / "make_table1_specs.py")
@@ -638,7 +638,7 @@ def test_table1_specs_are_what_the_script_makes():
 
 
 def test_minimum_ratio_reference():
-    from twitchfit.feasibility import MINIMUM_RATIO as library_value
+    from twitchfit.model.feasibility import MINIMUM_RATIO as library_value
 
     assert MINIMUM_RATIO == pytest.approx(1.07796, abs=1e-5)
     assert library_value == pytest.approx(MINIMUM_RATIO, rel=1e-12)

@@ -1,4 +1,4 @@
-"""Tests of twitchfit.priors against scipy.stats (independent reference implementations).
+"""Tests of twitchfit.inputs.priors against scipy.stats (independent reference implementations).
 
 Tolerances: log densities rtol 1e-12 (both sides are closed forms; the test points avoid log densities
 near zero, where a relative tolerance is meaningless); quantiles and moments rtol 1e-10 (scipy uses other
@@ -15,7 +15,7 @@ import scipy.stats as st
 from scipy.integrate import quad
 
 from twitchfit.errors import ParameterError, SpecError
-from twitchfit.priors import (
+from twitchfit.inputs.priors import (
     PRIOR_TYPES,
     LogNormalPrior,
     LogUniformPrior,

@@ -8,9 +8,9 @@ for the others), which keeps the file near 20 s.
 
 References:
 
-- :func:`twitchfit.reference.solve_ode` with ``method="Radau"`` (implicit, so the stiff cases with rates
+- :func:`twitchfit.model.reference.solve_ode` with ``method="Radau"`` (implicit, so the stiff cases with rates
   five decades apart take few steps), ``rtol`` :data:`ODE_RTOL`, for P, C and F at the sample times;
-- :func:`twitchfit.reference.features_from_grid` with the same integrator, read on grids fine enough for each
+- :func:`twitchfit.model.reference.features_from_grid` with the same integrator, read on grids fine enough for each
   feature, for t_c and t_half (a grid reading: its tolerance is in grid steps, see below);
 - exact invariants: the force is a symmetric function of (k1, k2, k3), and k1_star, k2_star and p0 enter the
   force only through their product (and t_c, t_half not at all).
@@ -24,9 +24,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from twitchfit.features import twitch_features
-from twitchfit.model import force, shape_matrix, states
-from twitchfit.reference import features_from_grid, solve_ode
+from twitchfit.model.features import twitch_features
+from twitchfit.model.closed_form import force, shape_matrix, states
+from twitchfit.model.reference import features_from_grid, solve_ode
 
 #: Range of the rates, 1/ms (log-uniform).
 RATE_RANGE = (1e-4, 10.0)

@@ -1,4 +1,4 @@
-"""Tests of twitchfit.report: self-contained HTML reports and the index of a results folder.
+"""Tests of twitchfit.results.report: self-contained HTML reports and the index of a results folder.
 
 Two real result folders are made once for the module: the frog anterior tibialis fit of
 ``fits/frog_tibialis_10C.toml`` (status ok, a posterior) and an infeasible fit (features target t_c 53 ± 1 ms,
@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 from twitchfit.errors import DataError
-from twitchfit.pipeline import run_fit
-from twitchfit.report import (
+from twitchfit.fit.pipeline import run_fit
+from twitchfit.results.report import (
     INDEX_FILE,
     REPORT_FILE,
     read_posterior_draws,
@@ -30,7 +30,7 @@ from twitchfit.report import (
     write_report,
     write_reports_and_index,
 )
-from twitchfit.results import write_result
+from twitchfit.results.folder import write_result
 
 ROOT = Path(__file__).parents[1]
 FROG_SPEC = ROOT / "fits" / "frog_tibialis_10C.toml"
@@ -398,7 +398,7 @@ def test_not_converged_report_shows_fail(fits, tmp_path):
 
 
 def test_marginals_figure_axes_follow_the_sign_of_the_parameter():
-    from twitchfit.report import marginals_figure
+    from twitchfit.results.report import marginals_figure
 
     rng = np.random.default_rng(5)
     summary = {"parameters": {

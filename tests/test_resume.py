@@ -19,12 +19,12 @@ import numpy as np
 import pytest
 from spec_writers import features_spec, trace_spec
 
-from twitchfit.checkpoint import Checkpoint, checkpoint_path
+from twitchfit.fit.checkpoint import Checkpoint, checkpoint_path
 from twitchfit.cli import main
-from twitchfit.pipeline import build_problem, chain_fingerprint, run_fit
-from twitchfit.results import FIGURES, POSTERIOR_FILE, SUMMARY_FILE
-from twitchfit.sampling import sample_posterior
-from twitchfit.spec import load_spec
+from twitchfit.fit.pipeline import build_problem, chain_fingerprint, run_fit
+from twitchfit.results.folder import FIGURES, POSTERIOR_FILE, SUMMARY_FILE
+from twitchfit.fit.sampling import sample_posterior
+from twitchfit.inputs.spec import load_spec
 
 #: Steps per convergence check in these specs, and the largest number of steps.
 CHECK_EVERY = 250
@@ -144,7 +144,7 @@ def _interrupted_checkpoint(spec, out, capsys, monkeypatch) -> Path:
     This is the path a stop request takes once the sampler sees it; the real signals are sent in
     ``test_signal_stops_the_batch_cleanly_and_resume_finishes_it``.
     """
-    from twitchfit import checkpoint as module
+    from twitchfit.fit import checkpoint as module
 
     original = module.Checkpoint.save
 
@@ -189,7 +189,7 @@ def test_resume_refuses_a_chain_from_a_changed_spec(spec_path, tmp_path, capsys,
 
 
 def test_resume_refuses_a_chain_from_a_changed_data_file(tmp_path, capsys, monkeypatch):
-    from twitchfit.synthetic import synthetic_twitch, write_trace_csv
+    from twitchfit.model.synthetic import synthetic_twitch, write_trace_csv
 
     data = tmp_path / "trace.csv"
     write_trace_csv(synthetic_twitch(duration_ms=300.0, noise_sd=0.01, seed=3), data)

@@ -1,4 +1,4 @@
-"""Simulation-based calibration and recovery studies (twitchfit.calibration, ``twitchfit validate``).
+"""Simulation-based calibration and recovery studies (twitchfit.fit.calibration, ``twitchfit validate``).
 
 The statistics are checked against scipy and against an exactly known posterior (a conjugate normal
 model) where calibrated and miscalibrated rank draws are made on purpose; the prior draws against an
@@ -14,7 +14,7 @@ import pytest
 from scipy import stats
 from spec_writers import features_spec
 
-from twitchfit.calibration import (
+from twitchfit.fit.calibration import (
     RANK_DRAWS,
     coverage,
     draw_from_prior,
@@ -22,8 +22,8 @@ from twitchfit.calibration import (
     simulate_problem,
 )
 from twitchfit.cli import main
-from twitchfit.pipeline import build_problem
-from twitchfit.spec import load_spec
+from twitchfit.fit.pipeline import build_problem
+from twitchfit.inputs.spec import load_spec
 
 SEED = 20261213
 #: Significance level of each goodness-of-fit test of the prior draws.
@@ -198,8 +198,8 @@ def test_the_sampler_without_data_draws_the_prior_that_draw_from_prior_draws(pre
     KS_ALPHA per marginal."""
     import dataclasses
 
-    from twitchfit.sampling import sample_posterior
-    from twitchfit.spec import McmcSettings
+    from twitchfit.fit.sampling import sample_posterior
+    from twitchfit.inputs.spec import McmcSettings
 
     problem = dataclasses.replace(prepared.problem, features=())
     settings = McmcSettings(nwalkers=32, max_steps=30000, seed=7, check_every=1000, progress=False)

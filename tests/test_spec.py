@@ -1,4 +1,4 @@
-"""Tests of twitchfit.spec: a full valid spec round trip and one test per validation rule.
+"""Tests of twitchfit.inputs.spec: a full valid spec round trip and one test per validation rule.
 
 Every error test checks that the :class:`SpecError` names the spec file, the dotted key and the value,
 both as attributes and in its one-line text. Literature targets use the shipped literature table.
@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 
 from twitchfit.errors import SpecError
-from twitchfit.priors import LogNormalPrior, LogUniformPrior, UniformPrior
-from twitchfit.spec import (
+from twitchfit.inputs.priors import LogNormalPrior, LogUniformPrior, UniformPrior
+from twitchfit.inputs.spec import (
     LEAST_SQUARES_METHODS,
     FeaturesTarget,
     FitSpec,
@@ -701,7 +701,7 @@ literature = "{WITH_SPREADS}"
 
 
 def test_literature_target_takes_times_and_spreads_from_the_table(tmp_path):
-    from twitchfit.literature import load_literature
+    from twitchfit.inputs.literature import load_literature
 
     row = load_literature().set_index("id").loc[WITH_SPREADS]
     spec = load_spec(write_spec(tmp_path, FULL, edits=[(FEATURES, FEATURES_FROM_LITERATURE)]))

@@ -1,4 +1,4 @@
-"""Tests of twitchfit.traces (CSV and Aurora .ddf readers, preprocessing) and twitchfit.synthetic.
+"""Tests of twitchfit.inputs.traces (CSV and Aurora .ddf readers, preprocessing) and twitchfit.model.synthetic.
 
 References are independent of the code under test: a hand-written .ddf in the layout of DMC v5.3
 exports (ropensci/workloopR's inst/extdata/twitch.ddf) with calibrated values worked out by hand, an
@@ -18,10 +18,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from twitchfit.errors import DataError, ParameterError
-from twitchfit.features import twitch_features
-from twitchfit.parameters import PAPER_PARAMETERS
-from twitchfit.synthetic import synthetic_twitch, write_ddf, write_trace_csv
-from twitchfit.traces import (
+from twitchfit.model.features import twitch_features
+from twitchfit.model.parameters import PAPER_PARAMETERS
+from twitchfit.model.synthetic import synthetic_twitch, write_ddf, write_trace_csv
+from twitchfit.inputs.traces import (
     FORCE_UNITS,
     PreparedTrace,
     Trace,

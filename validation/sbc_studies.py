@@ -27,7 +27,7 @@ def _percent(entry: dict, mass: str) -> str:
 
 
 def main(argv=None) -> int:
-    from twitchfit.calibration import run_study, sbc_summary, write_study
+    from twitchfit.fit.calibration import run_study, sbc_summary, write_study
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=200, help="replicates per spec (200)")

@@ -24,10 +24,10 @@ SPEC = ROOT / "fits" / "frog_tibialis_10C_trace.toml"
 
 
 def main(argv=None) -> int:
-    from twitchfit.batch import run_batch
-    from twitchfit.features import twitch_features
-    from twitchfit.parameters import PAPER_PARAMETERS as P
-    from twitchfit.synthetic import synthetic_twitch, write_trace_csv
+    from twitchfit.fit.batch import run_batch
+    from twitchfit.model.features import twitch_features
+    from twitchfit.model.parameters import PAPER_PARAMETERS as P
+    from twitchfit.model.synthetic import synthetic_twitch, write_trace_csv
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=20, help="number of seeds (default 20)")

@@ -4,12 +4,12 @@ Time is in ms and rates in 1/ms everywhere. The public functions::
 
     twitchfit.simulate(t, k1=..., k1_star=..., k2=..., k2_star=..., k3=..., p0=1.0)   # DataFrame t,P,C,F
     twitchfit.twitch_features(k1=..., ...)      # t_c, t_half, f_peak, impulse (broadcasting)
-    twitchfit.feasibility(t_c, t_half)          # can the linear cascade reach this twitch?
+    twitchfit.model.feasibility(t_c, t_half)          # can the linear cascade reach this twitch?
     twitchfit.load_literature()                 # the paper's Table 1
     twitchfit.load_spec(path); twitchfit.run_fit(spec)   # the fitting pipeline
 
-Note that ``twitchfit.feasibility`` is the function; the module of the same name is
-``sys.modules["twitchfit.feasibility"]`` (``from twitchfit.feasibility import MINIMUM_RATIO`` works).
+Note that ``twitchfit.model.feasibility`` is the function; the module of the same name is
+``sys.modules["twitchfit.model.feasibility"]`` (``from twitchfit.model.feasibility import MINIMUM_RATIO`` works).
 """
 from importlib.metadata import PackageNotFoundError, version
 
@@ -18,12 +18,12 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
-from .feasibility import MINIMUM_RATIO, Feasibility
-from .feasibility import feasibility as feasibility
-from .features import TwitchFeatures, twitch_features
-from .literature import get_literature_row, load_literature
-from .model import simulate
-from .parameters import (
+from .model.feasibility import MINIMUM_RATIO, Feasibility
+from .model.feasibility import feasibility as feasibility
+from .model.features import TwitchFeatures, twitch_features
+from .inputs.literature import get_literature_row, load_literature
+from .model.closed_form import simulate
+from .model.parameters import (
     PAPER_FEATURES,
     PAPER_PARAMETERS,
     PARAMETER_NAMES,
@@ -32,15 +32,15 @@ from .parameters import (
 
 
 def load_spec(path):
-    """Read and check a fit specification (see :func:`twitchfit.spec.load_spec`)."""
-    from .spec import load_spec as _load_spec
+    """Read and check a fit specification (see :func:`twitchfit.inputs.spec.load_spec`)."""
+    from .inputs.spec import load_spec as _load_spec
 
     return _load_spec(path)
 
 
 def run_fit(spec, progress=None):
-    """Run least squares and the posterior for a spec or spec path (see :func:`twitchfit.pipeline.run_fit`)."""
-    from .pipeline import run_fit as _run_fit
+    """Run least squares and the posterior for a spec or spec path (see :func:`twitchfit.fit.pipeline.run_fit`)."""
+    from .fit.pipeline import run_fit as _run_fit
 
     return _run_fit(spec, progress=progress)
 

@@ -1,6 +1,6 @@
 """``python -m twitchfit``: the same as the ``twitchfit`` command."""
 import sys
 
-from .cli import main
+from .cli.main import main
 
 sys.exit(main())

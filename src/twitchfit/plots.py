@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from .errors import DataError
-from .feasibility import MINIMUM_RATIO
+from .model.feasibility import MINIMUM_RATIO
 
 PAPER_STYLE = {"P": ("tab:green", "SR permeability P"), "C": ("tab:blue", "free calcium C"),
                "F": ("tab:red", "force F")}
@@ -26,7 +26,7 @@ def check_figure_path(path, field: str = "plot") -> Path:
     DataError
         Naming ``path`` and ``field``, with the formats matplotlib writes.
     """
-    from .results import check_output_path
+    from .results.folder import check_output_path
 
     path = check_output_path(path, field)
     formats = Figure().canvas.get_supported_filetypes()
@@ -40,7 +40,7 @@ def check_figure_path(path, field: str = "plot") -> Path:
 
 def save_figure(figure: Figure, path, dpi: int = 120) -> Path:
     """Write ``figure`` to ``path`` (format from the suffix) atomically and return the path."""
-    from .results import atomic_path
+    from .results.folder import atomic_path
 
     path = Path(path)
     check_figure_path(path)
@@ -208,7 +208,7 @@ def fit_figure(problem, prepared_traces, least_values, posterior=None, title="",
 
     Parameters
     ----------
-    problem : twitchfit.objective.Problem
+    problem : twitchfit.fit.problem.Problem
     prepared_traces : sequence of PreparedTrace
         For the data points of trace targets.
     least_values : ndarray, shape (ndim,)
@@ -216,7 +216,7 @@ def fit_figure(problem, prepared_traces, least_values, posterior=None, title="",
     posterior : PosteriorResult, optional
         Without it only the least-squares curve is drawn.
     """
-    from .objective import TraceData
+    from .fit.problem import TraceData
 
     n_panels = max(1, len(problem.traces) + (1 if problem.features else 0))
     figure = Figure(figsize=(7.5, 4.2 * n_panels))
@@ -278,9 +278,9 @@ def internal_forces_figure(frame, lead_lag_result, constants=None) -> Figure:
     Parameters
     ----------
     frame : pandas.DataFrame
-        From :func:`twitchfit.mechanics.internal_forces` (columns ``t, F, F_A, F_C``).
-    lead_lag_result : twitchfit.mechanics.LeadLag
-    constants : twitchfit.mechanics.ViscoelasticConstants, optional
+        From :func:`twitchfit.model.mechanics.internal_forces` (columns ``t, F, F_A, F_C``).
+    lead_lag_result : twitchfit.model.mechanics.LeadLag
+    constants : twitchfit.model.mechanics.ViscoelasticConstants, optional
         Written into the title when given.
     """
     figure = Figure(figsize=(8, 4.5))
@@ -326,7 +326,7 @@ def sbc_rank_figure(summary: dict) -> Figure:
     Parameters
     ----------
     summary : dict
-        :func:`twitchfit.calibration.sbc_summary`.
+        :func:`twitchfit.fit.calibration.sbc_summary`.
     """
     names = list(summary["parameters"])
     figure, axes = _panel_grid(len(names))

@@ -49,7 +49,7 @@ value. The schema, with units (time in ms, rates in 1/ms)::
     min = 0.001                           # required when varied; optional when vary = false
     max = 10.0                            # required when varied; optional when vary = false
     vary = true                           # optional, default true
-    prior = { dist = "lognormal", median = 0.1578, sigma = 0.5 }   # optional, see twitchfit.priors
+    prior = { dist = "lognormal", median = 0.1578, sigma = 0.5 }   # optional, see twitchfit.inputs.priors
 
     [constraints]                         # optional
     order = ["k1", "k2", "k3"]            # k1 >= k2 >= k3; varied rates only, no repeats
@@ -101,8 +101,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
-from .errors import DataError, SpecError
-from .parameters import PARAMETER_NAMES, PARAMETER_UNITS
+from ..errors import DataError, SpecError
+from ..model.parameters import PARAMETER_NAMES, PARAMETER_UNITS
 from .priors import Prior, UniformPrior, make_prior
 
 #: The models a spec may name.
@@ -333,7 +333,7 @@ class ParameterSpec:
 
 @dataclass(frozen=True)
 class Mechanics:
-    """Constants for the viscoelastic reading of the fitted rates (:mod:`twitchfit.mechanics`).
+    """Constants for the viscoelastic reading of the fitted rates (:mod:`twitchfit.model.mechanics`).
 
     Attributes
     ----------

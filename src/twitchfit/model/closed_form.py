@@ -33,7 +33,7 @@ import numba
 import numpy as np
 import pandas as pd
 
-from .errors import ParameterError
+from ..errors import ParameterError
 from .parameters import PARAMETER_NAMES
 
 #: Spread of the points below which e[x1, x2, x3] is summed as a Taylor series.
@@ -259,7 +259,7 @@ def states(t, k1, k1_star, k2, k2_star, k3, p0=1.0):
     t : array_like, ms
         Times after the stimulus; before it (``t < 0``) all three states are zero.
     k1, k1_star, k2, k2_star, k3 : float or array_like, 1/ms
-        Rates (see :class:`twitchfit.parameters.ModelParameters`); broadcast against ``t``.
+        Rates (see :class:`twitchfit.model.parameters.ModelParameters`); broadcast against ``t``.
     p0 : float or array_like
         Initial permeability.
 

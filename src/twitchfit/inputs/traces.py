@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .errors import DataError
+from ..errors import DataError
 from .tables import check_cell_counts, check_unique_header, delimiter_hint
 
 #: Units recognised as force; a ``.ddf`` force channel is found by these (case-sensitive: ``mN`` is

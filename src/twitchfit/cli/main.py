@@ -12,8 +12,8 @@ import math
 import os
 import sys
 
-from .errors import TwitchfitError
-from .parameters import PAPER_FEATURES, PAPER_PARAMETERS, PARAMETER_NAMES
+from ..errors import TwitchfitError
+from ..model.parameters import PAPER_FEATURES, PAPER_PARAMETERS, PARAMETER_NAMES
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -73,15 +73,15 @@ def _model_parameters(args) -> dict[str, float]:
 
 def _print_json(payload) -> None:
     """Print plain JSON: NaN and infinities (e.g. an undefined distance) become null."""
-    from .results import json_ready
+    from ..results.folder import json_ready
 
     print(json.dumps(json_ready(payload), indent=2, allow_nan=False))
 
 
 def _features_payload(parameters) -> dict:
     """Exact features, the ode45-like grid reading, and the paper's numbers at its own parameter set."""
-    from .features import twitch_features
-    from .reference import features_from_grid
+    from ..model.features import twitch_features
+    from ..model.reference import features_from_grid
 
     exact = twitch_features(**parameters)
     grid_t_c, grid_t_half, grid_f_peak = features_from_grid(**parameters)
@@ -114,7 +114,7 @@ def _print_features(payload) -> None:
 def _check_plot_option(args) -> None:
     """Refuse a ``--plot`` path that cannot take a figure, before anything is computed or written."""
     if args.plot:
-        from .plots import check_figure_path
+        from ..plots import check_figure_path
 
         check_figure_path(args.plot, "--plot")
 
@@ -122,9 +122,9 @@ def _check_plot_option(args) -> None:
 def _command_simulate(args) -> int:
     import numpy as np
 
-    from .features import twitch_features
-    from .model import simulate
-    from .results import atomic_path, check_output_path
+    from ..model.features import twitch_features
+    from ..model.closed_form import simulate
+    from ..results.folder import atomic_path, check_output_path
 
     if args.out:
         check_output_path(args.out, "--out")
@@ -135,7 +135,7 @@ def _command_simulate(args) -> int:
     payload = _features_payload(parameters)
     figure = None
     if args.plot:
-        from .plots import save_figure, twitch_figure
+        from ..plots import save_figure, twitch_figure
 
         figure = twitch_figure(frame, twitch_features(**parameters), payload.get("paper"))
     # Everything is computed before the first file is written; each file is written atomically.
@@ -169,7 +169,7 @@ def _command_features(args) -> int:
 def _command_mechanics(args) -> int:
     import numpy as np
 
-    from .mechanics import internal_forces, lead_lag, viscoelastic_constants
+    from ..model.mechanics import internal_forces, lead_lag, viscoelastic_constants
 
     _check_plot_option(args)
     parameters = _model_parameters(args)
@@ -179,7 +179,7 @@ def _command_mechanics(args) -> int:
     payload = {"parameters": parameters, "viscoelastic_constants": constants.summary(),
                "lead_lag": claim.summary()}
     if args.plot:
-        from .plots import internal_forces_figure, save_figure
+        from ..plots import internal_forces_figure, save_figure
 
         time = np.linspace(0.0, args.t_max, 2001)
         frame = internal_forces(time, **parameters, dforce_dcalcium=args.dforce_dcalcium)
@@ -207,7 +207,7 @@ def _command_mechanics(args) -> int:
 
 
 def _command_feasibility(args) -> int:
-    from .feasibility import describe, feasibility
+    from ..model.feasibility import describe, feasibility
 
     if (args.t_c is None) != (args.t_half is None):
         raise UsageError("twitchfit feasibility: give both --t-c and --t-half, or neither (map only)")
@@ -220,8 +220,8 @@ def _command_feasibility(args) -> int:
         payload["description"] = describe(result)
         points.append({"t_c": args.t_c, "t_half": args.t_half, "label": "your twitch"})
     if args.plot:
-        from .literature import load_literature
-        from .plots import feasibility_figure, save_figure
+        from ..inputs.literature import load_literature
+        from ..plots import feasibility_figure, save_figure
 
         save_figure(feasibility_figure(load_literature(), points), args.plot)
         payload["plot"] = str(args.plot)
@@ -231,7 +231,7 @@ def _command_feasibility(args) -> int:
         if "description" in payload:
             print(f"t_c = {args.t_c} ms, t_half = {args.t_half} ms: {payload['description']}")
         else:
-            from .feasibility import MINIMUM_RATIO
+            from ..model.feasibility import MINIMUM_RATIO
 
             print(f"reachable iff t_half / t_c >= {MINIMUM_RATIO:.6f} (three equal rates)")
         if args.plot:
@@ -240,7 +240,7 @@ def _command_feasibility(args) -> int:
 
 
 def _command_literature(args) -> int:
-    from .literature import get_literature_row, load_literature
+    from ..inputs.literature import get_literature_row, load_literature
 
     table = load_literature(args.path)
     if args.id:
@@ -278,7 +278,7 @@ def _plain(value):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``twitchfit`` command."""
-    from . import __version__
+    from .. import __version__
 
     parser = _Parser(prog="twitchfit", description="Parameters of the biomimetic twitch model "
                      "(Neidhard-Doll et al. 2004) from twitch data. Time in ms, rates in 1/ms.")
@@ -333,7 +333,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _add_later_commands(commands) -> None:
     """Sub-commands of the fitting pipeline, reports and database (registered by their modules)."""
     try:
-        from .cli_fit import add_commands
+        from .fit import add_commands
     except ImportError:  # pragma: no cover - during development of the later stages
         return
     add_commands(commands)

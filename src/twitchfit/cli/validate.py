@@ -1,6 +1,6 @@
 """``twitchfit validate sbc`` and ``twitchfit validate recovery``: calibration studies of a spec.
 
-Registered by :mod:`twitchfit.cli_fit`; the work is :mod:`twitchfit.calibration`.
+Registered by :mod:`twitchfit.cli.fit`; the work is :mod:`twitchfit.fit.calibration`.
 """
 from __future__ import annotations
 
@@ -62,9 +62,9 @@ def _recovery_text(summary: dict) -> str:
 
 
 def _command_validate(args) -> int:
-    from .calibration import default_truth, recovery_summary, run_study, sbc_summary, write_study
-    from .results import check_output_path
-    from .spec import load_spec
+    from ..fit.calibration import default_truth, recovery_summary, run_study, sbc_summary, write_study
+    from ..results.folder import check_output_path
+    from ..inputs.spec import load_spec
 
     if args.out is not None:
         check_output_path(args.out, "--out", folder=True)
@@ -90,7 +90,7 @@ def _command_validate(args) -> int:
 
 def add_commands(commands) -> None:
     """Register ``validate sbc`` and ``validate recovery``."""
-    from .cli import _non_negative_int, _positive_int
+    from .main import _non_negative_int, _positive_int
 
     validate = commands.add_parser("validate", help="calibration studies: SBC and parameter recovery")
     studies = validate.add_subparsers(dest="study", metavar="STUDY")

@@ -1,9 +1,9 @@
 """One fit from spec to result: build the problem, check reachability, least squares, posterior.
 
-:func:`build_problem` turns a checked :class:`~twitchfit.spec.FitSpec` into an
-:class:`~twitchfit.objective.Problem` (reading and preprocessing traces, recording provenance);
-:func:`run_fit` runs both stages and returns a :class:`~twitchfit.results.FitResult`. Writing the result
-folder is :func:`twitchfit.results.write_result`.
+:func:`build_problem` turns a checked :class:`~twitchfit.inputs.spec.FitSpec` into an
+:class:`~twitchfit.fit.problem.Problem` (reading and preprocessing traces, recording provenance);
+:func:`run_fit` runs both stages and returns a :class:`~twitchfit.results.folder.FitResult`. Writing the result
+folder is :func:`twitchfit.results.folder.write_result`.
 
 Status. ``infeasible`` when a features target lies outside the reach of the linear cascade
 (``t_half / t_c`` below its minimum): the closest reachable twitch is named in the warnings, and the
@@ -21,14 +21,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import __version__
-from .errors import FitError, SpecError
-from .feasibility import MINIMUM_RATIO, describe, feasibility
+from .. import __version__
+from ..errors import FitError, SpecError
+from ..model.feasibility import MINIMUM_RATIO, describe, feasibility
 from .least_squares import fit_least_squares
-from .objective import FeaturesData, ParameterDefinition, Problem, TraceData, default_log_scale
-from .results import FORMAT_VERSION, finite_or_none
+from .problem import FeaturesData, ParameterDefinition, Problem, TraceData, default_log_scale
+from ..results.folder import FORMAT_VERSION, finite_or_none
 from .sampling import describe_distribution, sample_posterior
-from .spec import FeaturesTarget, FitSpec, load_spec
+from ..inputs.spec import FeaturesTarget, FitSpec, load_spec
 
 #: A features target outside the reachable cone by more than this many spreads makes a fit infeasible.
 FEASIBILITY_TOLERANCE_SD = 2.0
@@ -55,7 +55,7 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
     SpecError
         If the parameters do not make a well-posed model (e.g. amplitude and k1_star both varied).
     """
-    from .traces import preprocess, read_trace
+    from ..inputs.traces import preprocess, read_trace
 
     features = []
     traces = []
@@ -120,7 +120,7 @@ class FitResult:
         ``ok``, ``infeasible`` or ``not_converged``.
     feasible : bool
     feasibility : list of dict
-        Per features target: the :func:`twitchfit.feasibility.feasibility` summary and its description.
+        Per features target: the :func:`twitchfit.model.feasibility.feasibility` summary and its description.
     least_squares : LeastSquaresResult
     posterior : PosteriorResult or None
         None where the posterior was not sampled (infeasible targets).
@@ -190,7 +190,7 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None, checkpoi
         ``callback(step, max_steps)`` during sampling.
     checkpoint_dir : path, optional
         Keep the chain in ``checkpoint_dir/<name>.chain.h5`` while sampling (see
-        :mod:`twitchfit.checkpoint`), so an interrupted run can be continued.
+        :mod:`twitchfit.fit.checkpoint`), so an interrupted run can be continued.
     resume : bool
         Continue the chain found there, after checking that the spec, the data and the version are the
         ones it was made with.
@@ -253,7 +253,7 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
     ----------
     spec : FitSpec
     prepared : PreparedProblem
-        From :func:`build_problem`, or with simulated data (:mod:`twitchfit.calibration`).
+        From :func:`build_problem`, or with simulated data (:mod:`twitchfit.fit.calibration`).
     progress, progress_callback
         As for :func:`run_fit`.
     prepare_s : float
@@ -262,9 +262,9 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
         Sample the posterior even where a features target lies further outside the reachable region
         than :data:`FEASIBILITY_TOLERANCE_SD` spreads (the status stays ``infeasible``). Calibration
         studies need the posterior of every simulated data set; a user's fit does not get one there.
-    checkpoint : twitchfit.checkpoint.Checkpoint, optional
+    checkpoint : twitchfit.fit.checkpoint.Checkpoint, optional
     resume : bool
-        As for :func:`twitchfit.sampling.sample_posterior`.
+        As for :func:`twitchfit.fit.sampling.sample_posterior`.
 
     Returns
     -------
@@ -477,14 +477,14 @@ def build_summary(result: FitResult) -> dict:
 
 
 def _unit(name: str) -> str:
-    from .parameters import PARAMETER_UNITS
+    from ..model.parameters import PARAMETER_UNITS
 
     return PARAMETER_UNITS.get(name, "")
 
 
 def _derived_units(prepared: PreparedProblem) -> dict:
     """Units of the derived quantities: force in the trace's unit where a force trace was fitted."""
-    from .objective import DERIVED_UNITS
+    from .problem import DERIVED_UNITS
 
     units = dict(DERIVED_UNITS)
     trace_units = {ready.trace.unit for ready, trace in zip(prepared.prepared_traces,

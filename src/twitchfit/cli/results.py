@@ -1,7 +1,7 @@
 """Sub-commands on finished fits: ``twitchfit report``, ``twitchfit export`` and ``twitchfit db``.
 
-Registered by :mod:`twitchfit.cli_fit`. Each is a thin layer over :mod:`twitchfit.report` and
-:mod:`twitchfit.database`; errors are :class:`~twitchfit.errors.TwitchfitError` and become one line and exit
+Registered by :mod:`twitchfit.cli.fit`. Each is a thin layer over :mod:`twitchfit.results.report` and
+:mod:`twitchfit.results.database`; errors are :class:`~twitchfit.errors.TwitchfitError` and become one line and exit
 status 2 in :func:`twitchfit.cli.main`.
 """
 from __future__ import annotations
@@ -10,7 +10,7 @@ import functools
 import json
 from pathlib import Path
 
-from .errors import DataError
+from ..errors import DataError
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -18,7 +18,7 @@ EXIT_FAILED = 1
 
 def _result_dirs(paths) -> list[Path]:
     """Result folders named on the command line; a folder of result folders stands for all of them."""
-    from .results import SUMMARY_FILE, find_result_dirs
+    from ..results.folder import SUMMARY_FILE, find_result_dirs
 
     folders = []
     for text in paths:
@@ -51,8 +51,8 @@ def _naming_db_option(command):
 
 
 def _command_report(args) -> int:
-    from .report import REPORT_FILE, render_report, write_reports_and_index
-    from .results import check_output_path, write_text_atomic
+    from ..results.report import REPORT_FILE, render_report, write_reports_and_index
+    from ..results.folder import check_output_path, write_text_atomic
 
     if args.index:
         if len(args.result_dirs) != 1:
@@ -82,7 +82,7 @@ def _command_report(args) -> int:
 
 @_naming_db_option
 def _command_export(args) -> int:
-    from .database import (
+    from ..results.database import (
         export_csv,
         export_json,
         export_parquet,
@@ -90,7 +90,7 @@ def _command_export(args) -> int:
         format_export_report,
         require_pyarrow,
     )
-    from .results import check_output_path
+    from ..results.folder import check_output_path
 
     for option, path, folder in (("--csv", args.csv, True), ("--parquet", args.parquet, True),
                                  ("--json", args.json_file, False)):
@@ -117,7 +117,7 @@ def _command_export(args) -> int:
 
 @_naming_db_option
 def _command_db_list(args) -> int:
-    from .database import format_fit_list, list_fits
+    from ..results.database import format_fit_list, list_fits
 
     frame = list_fits(args.db, species=args.species, muscle=args.muscle, status=args.status)
     if args.json:
@@ -129,7 +129,7 @@ def _command_db_list(args) -> int:
 
 @_naming_db_option
 def _command_db_show(args) -> int:
-    from .database import format_fit, get_fit
+    from ..results.database import format_fit, get_fit
 
     details = get_fit(args.db, args.name)
     if args.json:

@@ -1,10 +1,10 @@
 """Synthetic twitch recordings: model force plus Gaussian noise, written as CSV or Aurora ``.ddf``.
 
-:func:`synthetic_twitch` samples the model twitch (:func:`twitchfit.model.force`) on a regular grid
+:func:`synthetic_twitch` samples the model twitch (:func:`twitchfit.model.closed_form.force`) on a regular grid
 with a pre-stimulus segment, an offset, a scale and seeded Gaussian noise. :func:`write_trace_csv`
 writes such a frame with a fixed number format, so a file is reproduced byte for byte.
 :func:`write_ddf` writes a force record in the text layout of Aurora Scientific's DMC software,
-which :func:`twitchfit.traces.read_ddf` reads back. These helpers make test data and the shipped
+which :func:`twitchfit.inputs.traces.read_ddf` reads back. These helpers make test data and the shipped
 example ``data/synthetic_frog_tibialis_10C.csv``. They are not used to fit anything.
 
 Times are in ms and rates in 1/ms.
@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .errors import ParameterError
-from .model import force as model_force
+from ..errors import ParameterError
+from .closed_form import force as model_force
 from .parameters import PAPER_PARAMETERS, PARAMETER_NAMES, ModelParameters
 
 #: Default seed of :func:`synthetic_twitch` (the year of the paper, 2004-01-01).
@@ -191,7 +191,7 @@ def write_ddf(path, force, stimulus, *, sample_rate_hz, units="mN", scale=500.0,
     commands, written as 0 V, with the same units as the inputs, as DMC does), ``Test Comments:``, a
     ``Protocol Array:`` with one ``Stimulus-Twitch`` line per stimulus, and ``Test Data in Volts:``
     with columns ``Sample AI0 AI1 AO0 AO1 Stim``. Volts are ``physical / scale + offset``, the
-    inverse of :func:`twitchfit.traces.read_ddf`'s ``(volts - offset) * scale``. Sample ``k`` is at
+    inverse of :func:`twitchfit.inputs.traces.read_ddf`'s ``(volts - offset) * scale``. Sample ``k`` is at
     time ``k / sample_rate_hz``.
 
     Parameters

@@ -31,9 +31,9 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import brentq
 
-from .errors import ParameterError
+from ..errors import ParameterError
 from .features import twitch_features
-from .model import states
+from .closed_form import states
 
 
 def _positive_scalar(name, value):

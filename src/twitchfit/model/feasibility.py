@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 
 def _equal_rate_half_point() -> float:

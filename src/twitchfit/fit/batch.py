@@ -15,7 +15,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import FitError, TwitchfitError
+from ..errors import FitError, TwitchfitError
 
 
 @dataclass(frozen=True)
@@ -66,9 +66,9 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
     """
     from .checkpoint import checkpoint_path
     from .pipeline import run_fit
-    from .results import write_result
+    from ..results.folder import write_result
     from .sampling import clear_stop_request, stop_requested
-    from .spec import load_spec
+    from ..inputs.spec import load_spec
 
     clear_stop_request()
     start = time.perf_counter()
@@ -117,7 +117,7 @@ def _up_to_date_status(folder: Path, spec) -> str | None:
     The data files are read and hashed only when there is a result folder to compare with.
     """
     from .pipeline import build_problem, input_hashes
-    from .results import read_summary
+    from ..results.folder import read_summary
 
     try:
         summary = read_summary(folder)
@@ -137,7 +137,7 @@ def _check_unique_names(spec_paths) -> dict[int, BatchItem]:
     Returns the failures keyed by their position in ``spec_paths`` (the same file listed twice is fitted
     once; its later listings fail).
     """
-    from .spec import load_spec
+    from ..inputs.spec import load_spec
 
     seen = {}
     duplicates = {}

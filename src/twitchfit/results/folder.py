@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .errors import DataError
+from .. import __version__
+from ..errors import DataError
 
 SUMMARY_FILE = "summary.json"
 POSTERIOR_FILE = "posterior.nc"
@@ -148,11 +148,11 @@ def write_result(result, out_dir) -> Path:
 
     Parameters
     ----------
-    result : twitchfit.pipeline.FitResult
+    result : twitchfit.fit.pipeline.FitResult
     out_dir : path
         The parent folder (created if missing).
     """
-    from .plots import chains_figure, corner_figure, fit_figure, save_figure
+    from ..plots import chains_figure, corner_figure, fit_figure, save_figure
 
     final = Path(out_dir) / result.spec.name
     partial = partial_folder(final)

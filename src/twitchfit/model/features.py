@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .errors import ParameterError
-from .model import _first_invalid, broadcast_flat, raise_invalid, scaled_dd2, scaled_dd3
+from ..errors import ParameterError
+from .closed_form import _first_invalid, broadcast_flat, raise_invalid, scaled_dd2, scaled_dd3
 from .parameters import PARAMETER_NAMES
 
 _MAX_ITERATIONS = 100

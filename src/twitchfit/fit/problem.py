@@ -21,11 +21,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .errors import SpecError
-from .features import twitch_features
-from .mechanics import viscoelastic_constants_array
-from .model import shape_matrix
-from .parameters import PAPER_PARAMETERS, PARAMETER_NAMES
+from ..errors import SpecError
+from ..model.features import twitch_features
+from ..model.mechanics import viscoelastic_constants_array
+from ..model.closed_form import shape_matrix
+from ..model.parameters import PAPER_PARAMETERS, PARAMETER_NAMES
 
 #: Nuisance parameters a trace may need, with their default (fixed) values.
 NUISANCE_DEFAULTS = {"onset": 0.0, "baseline": 0.0, "scale": 1.0, "noise_sd": None}
@@ -52,7 +52,7 @@ class ParameterDefinition:
         Bounds.
     vary : bool
     prior : object or None
-        A :class:`twitchfit.priors.Prior` (``log_pdf``, ``sample``, ``interval``, ``sd``...) for varied
+        A :class:`twitchfit.inputs.priors.Prior` (``log_pdf``, ``sample``, ``interval``, ``sd``...) for varied
         parameters.
     log_scale : bool
         Whether the parameter is fitted and sampled in its logarithm.

@@ -10,7 +10,7 @@ from __future__ import annotations
 import csv
 import io
 
-from .errors import DataError
+from ..errors import DataError
 
 
 def _reader(text, delimiter):

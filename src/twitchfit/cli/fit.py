@@ -17,8 +17,8 @@ def _interrupt(signum, frame):
 
 
 def _command_fit(args) -> int:
-    from .batch import run_batch
-    from .results import check_output_path, read_summary
+    from ..fit.batch import run_batch
+    from ..results.folder import check_output_path, read_summary
 
     check_output_path(args.out, "--out", folder=True)
     previous = signal.signal(signal.SIGTERM, _interrupt)
@@ -91,7 +91,7 @@ def add_commands(commands) -> None:
     fit = commands.add_parser("fit", help="fit specs: least squares, then the emcee posterior")
     fit.add_argument("specs", nargs="+", metavar="SPEC", help="fit specification(s), fits/*.toml")
     fit.add_argument("--out", default="results", help="parent folder of the result folders (results)")
-    from .cli import _positive_int
+    from .main import _positive_int
 
     fit.add_argument("--jobs", type=_positive_int, default=1, help="local worker processes (1)")
     fit.add_argument("--dask-scheduler", metavar="ADDRESS",
@@ -103,10 +103,10 @@ def add_commands(commands) -> None:
     fit.add_argument("--json", action="store_true", help="print a plain-JSON list of outcomes")
     fit.set_defaults(handler=_command_fit)
     try:
-        from .cli_results import add_commands as add_result_commands
+        from .results import add_commands as add_result_commands
     except ImportError:
         return
     add_result_commands(commands)
-    from .cli_validate import add_commands as add_validate_commands
+    from .validate import add_commands as add_validate_commands
 
     add_validate_commands(commands)

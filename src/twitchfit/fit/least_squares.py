@@ -1,7 +1,7 @@
 """Stage 1: weighted least squares with lmfit, seeded multi-start, and identifiability at the optimum.
 
 The fit minimises the weighted residuals of the targets only (no prior), in the fitting coordinates of
-:mod:`twitchfit.objective` (log for positive parameters). Starts: the spec's values, then ``n_starts - 1``
+:mod:`twitchfit.fit.problem` (log for positive parameters). Starts: the spec's values, then ``n_starts - 1``
 points drawn from the priors with the spec's seed. Among starts that reach the same chi-square (within
 1e-9 relative), the one with the highest prior density is kept: where the data leave a direction
 undetermined, that puts the optimum where the prior says the answer is.
@@ -20,9 +20,9 @@ from dataclasses import dataclass
 import lmfit
 import numpy as np
 
-from .errors import FitError
-from .objective import CALCIUM_SYMMETRIC, FORCE_SYMMETRIC, Problem
-from .results import finite_or_none
+from ..errors import FitError
+from .problem import CALCIUM_SYMMETRIC, FORCE_SYMMETRIC, Problem
+from ..results.folder import finite_or_none
 
 #: 1/s above this (in log units) means the data do not determine a direction.
 UNDETERMINED_SD = 1.0

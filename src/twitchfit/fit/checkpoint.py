@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DataError
-from .results import atomic_path
+from ..errors import DataError
+from ..results.folder import atomic_path
 
 #: Suffix of a fit's checkpoint next to its result folder: ``OUT/<name>.chain.h5``.
 SUFFIX = ".chain.h5"

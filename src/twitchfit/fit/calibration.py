@@ -43,11 +43,11 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from .errors import SpecError, TwitchfitError
-from .objective import FeaturesData, TraceData
+from ..errors import SpecError, TwitchfitError
+from .problem import FeaturesData, TraceData
 from .pipeline import PreparedProblem, build_problem, fit_prepared
-from .results import finite_or_none
-from .spec import FitSpec, load_spec
+from ..results.folder import finite_or_none
+from ..inputs.spec import FitSpec, load_spec
 
 #: Posterior draws each true value is ranked among (ranks 0 ... RANK_DRAWS, so 100 possible ranks).
 RANK_DRAWS = 99
@@ -114,7 +114,7 @@ def draw_from_prior(problem, rng, max_tries: int = MAX_PRIOR_TRIES) -> np.ndarra
 
     Parameters
     ----------
-    problem : twitchfit.objective.Problem
+    problem : twitchfit.fit.problem.Problem
     rng : numpy.random.Generator
     max_tries : int
         Largest number of candidate draws.
@@ -482,9 +482,9 @@ def write_study(summary: dict, out_dir) -> Path:
     Everything is written into a temporary folder next to ``out_dir`` and renamed into place when
     complete; an older folder of that name is replaced.
     """
-    from .plots import recovery_figure, sbc_rank_figure
-    from .report import figure_png, render_study_report
-    from .results import partial_folder, publish_folder, write_json
+    from ..plots import recovery_figure, sbc_rank_figure
+    from ..results.report import figure_png, render_study_report
+    from ..results.folder import partial_folder, publish_folder, write_json
 
     final = Path(out_dir)
     json_name, figure_name = STUDY_FILES[summary["study"]]

@@ -4,7 +4,7 @@ The table is shipped as ``data/literature_table1.csv`` (installed as the package
 ``twitchfit.data/literature_table1.csv``; columns described in ``data/README.md``). :func:`load_literature`
 reads it, or a user's CSV with the same columns, checks the schema (raising :class:`DataError` naming the
 file, column, row and value on the first problem) and adds whether the model can reach each row's
-(t_c, t_half) pair, from :func:`twitchfit.feasibility.feasibility`. :func:`get_literature_row` picks one
+(t_c, t_half) pair, from :func:`twitchfit.model.feasibility.feasibility`. :func:`get_literature_row` picks one
 row by its id.
 
 Times are in ms, temperatures in degrees Celsius. Every reported number is kept exactly as printed in the
@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .errors import DataError
-from .feasibility import feasibility
+from ..errors import DataError
+from ..model.feasibility import feasibility
 from .tables import check_cell_counts, check_unique_header, delimiter_hint
 
 #: Name of the shipped CSV inside the package ``twitchfit.data``.

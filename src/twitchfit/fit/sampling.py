@@ -21,9 +21,9 @@ from dataclasses import dataclass
 import emcee
 import numpy as np
 
-from .errors import FitError
-from .objective import Problem
-from .results import finite_or_none
+from ..errors import FitError
+from .problem import Problem
+from ..results.folder import finite_or_none
 
 #: emcee's affine-invariant stretch move: on the frog spec it needs fewer seconds to convergence than
 #: differential evolution with a snooker share, whose proposals cost more per step.
@@ -190,13 +190,13 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     problem : Problem
     centre : ndarray, shape (ndim,)
         The least-squares optimum in fitting coordinates.
-    settings : twitchfit.spec.McmcSettings
+    settings : twitchfit.inputs.spec.McmcSettings
         ``nwalkers, max_steps, seed, min_tau_multiple, tau_rtol, check_every, progress``.
     progress : bool, optional
         Show emcee's tqdm bar; default ``settings.progress``.
     progress_callback : callable, optional
         Called as ``progress_callback(step, max_steps)`` every ``check_every`` steps (for batch runners).
-    checkpoint : twitchfit.checkpoint.Checkpoint, optional
+    checkpoint : twitchfit.fit.checkpoint.Checkpoint, optional
         Where the chain is saved every ``check_every`` steps and when the run is interrupted.
     resume : bool
         Continue the chain saved in ``checkpoint`` (when there is one) instead of starting afresh. The

@@ -36,8 +36,8 @@ from urllib.parse import quote
 
 import numpy as np
 
-from .errors import DataError, TwitchfitError
-from .results import POSTERIOR_FILE, SUMMARY_FILE, find_result_dirs, read_summary, write_text_atomic
+from ..errors import DataError, TwitchfitError
+from .folder import POSTERIOR_FILE, SUMMARY_FILE, find_result_dirs, read_summary, write_text_atomic
 
 #: File name of a fit's report inside its result folder.
 REPORT_FILE = "report.html"
@@ -680,8 +680,8 @@ def _section_posterior(summary: dict) -> str:
 # -- section: figures ----------------------------------------------------------------------------------
 
 def _prior_from_summary(entry: dict, where: str, file: str):
-    """The :class:`twitchfit.priors.Prior` described by a summary's prior entry."""
-    from .priors import PRIOR_TYPES, make_prior
+    """The :class:`twitchfit.inputs.priors.Prior` described by a summary's prior entry."""
+    from ..inputs.priors import PRIOR_TYPES, make_prior
 
     dist = entry.get("dist")
     if dist not in PRIOR_TYPES:
@@ -812,8 +812,8 @@ def _feature_targets(summary: dict) -> list[tuple[int, dict]]:
 
 
 def _feasibility_png(points: list[dict]) -> bytes:
-    from .literature import load_literature
-    from .plots import feasibility_figure
+    from ..inputs.literature import load_literature
+    from ..plots import feasibility_figure
 
     return figure_png(feasibility_figure(table=load_literature(), points=points))
 
@@ -1064,7 +1064,7 @@ def render_report(result_dir) -> str:
     Parameters
     ----------
     result_dir : path
-        A folder written by :func:`twitchfit.results.write_result` (``summary.json``, figures, and
+        A folder written by :func:`twitchfit.results.folder.write_result` (``summary.json``, figures, and
         ``posterior.nc`` where a posterior was sampled).
 
     Returns
@@ -1306,7 +1306,7 @@ def _study_rows(summary: dict) -> tuple[list[str], list[str]]:
 
 
 def render_study_report(summary: dict, figure_png: bytes) -> str:
-    """The HTML report of a calibration study (:mod:`twitchfit.calibration`), as text."""
+    """The HTML report of a calibration study (:mod:`twitchfit.fit.calibration`), as text."""
     study = "Simulation-based calibration" if summary["study"] == "sbc" else "Parameter recovery"
     statuses = ", ".join(f"{count} {status}" for status, count in sorted(summary["statuses"].items()))
     header, rows = _study_rows(summary)

@@ -3,8 +3,8 @@
 This module deliberately does what the paper did (Neidhard-Doll et al. 2004, section 2.2: MATLAB
 ``ode45`` on ``tspan = [0 400]`` ms, features read off the plotted output): it integrates the three
 differential equations numerically with :func:`scipy.integrate.solve_ivp` and reads the twitch features off
-a sampled time grid. It is *not* how twitchfit computes anything; :mod:`twitchfit.model` and
-:mod:`twitchfit.features` use the exact solution and root finding. It exists for two reasons:
+a sampled time grid. It is *not* how twitchfit computes anything; :mod:`twitchfit.model.closed_form` and
+:mod:`twitchfit.model.features` use the exact solution and root finding. It exists for two reasons:
 
 - as an independent reference for the exact solution (with tight tolerances, e.g. ``method="DOP853"``,
   ``rtol=1e-12``), and
@@ -24,8 +24,8 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
-from .errors import ParameterError
-from .model import validate_parameters
+from ..errors import ParameterError
+from .closed_form import validate_parameters
 from .parameters import PAPER_PARAMETERS, PARAMETER_NAMES
 
 #: Integrators of :func:`scipy.integrate.solve_ivp` that take a Jacobian.
@@ -82,7 +82,7 @@ def _integrate(times, matrix, p0, method, rtol, atol):
 def solve_ode(t, k1, k1_star, k2, k2_star, k3, p0=1.0, method="RK45", rtol=1e-3, atol=1e-6):
     """Integrate the model numerically with :func:`scipy.integrate.solve_ivp`.
 
-    The naive approach, kept as an independent check of :func:`twitchfit.model.simulate`: its accuracy
+    The naive approach, kept as an independent check of :func:`twitchfit.model.closed_form.simulate`: its accuracy
     is whatever the integrator's tolerances give (the defaults are MATLAB ``ode45``'s, so roughly three
     significant digits), not the exact solution's.
 
@@ -150,7 +150,7 @@ def features_from_grid(k1, k1_star, k2, k2_star, k3, p0=1.0, t_max=None, dt=PAPE
     ``t = 0, dt, 2 dt, ...``, take the contraction time as the grid time of the largest sample (argmax)
     and the half-relaxation point as the first grid time after it at which ``F <= F_peak / 2``. Every
     feature is therefore quantised to ``dt`` (0.1 ms by default) on top of the integrator's error; compare
-    :func:`twitchfit.features.twitch_features`, which is exact to double precision.
+    :func:`twitchfit.model.features.twitch_features`, which is exact to double precision.
 
     Parameters
     ----------
@@ -204,7 +204,7 @@ def features_from_grid(k1, k1_star, k2, k2_star, k3, p0=1.0, t_max=None, dt=PAPE
 def paper_script_features():
     """Features the paper's MATLAB script would give, emulated: ``(t_c, t_half, f_peak)``.
 
-    :func:`features_from_grid` at :data:`twitchfit.parameters.PAPER_PARAMETERS` on ``tspan = [0, 400]``
+    :func:`features_from_grid` at :data:`twitchfit.model.parameters.PAPER_PARAMETERS` on ``tspan = [0, 400]``
     ms with ``ode45``-like settings (``RK45``, ``rtol=1e-3``, ``atol=1e-6``) read on a 0.1 ms grid. SciPy's
     step-size control is not MATLAB's, so this is an emulation of the procedure, not a bit-for-bit replay.
 

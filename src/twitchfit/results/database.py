@@ -1,6 +1,6 @@
 """The parameter database: fit results in SQL tables, queried as pandas DataFrames, exported flat.
 
-Result folders (``DIR/<name>/summary.json``, see :mod:`twitchfit.results`) are exported into any database
+Result folders (``DIR/<name>/summary.json``, see :mod:`twitchfit.results.folder`) are exported into any database
 SQLAlchemy can reach; a plain path (no ``://``) means SQLite at that path. The tables:
 
 ``schema_meta``
@@ -83,14 +83,14 @@ from sqlalchemy.dialects.mysql import LONGTEXT
 from sqlalchemy.engine import URL, Engine, make_url
 from sqlalchemy.exc import ArgumentError, NoSuchModuleError, SQLAlchemyError
 
-from .errors import DataError, TwitchfitError
-from .results import SUMMARY_FILE, atomic_path, parse_summary, read_summary_bytes, write_json
+from ..errors import DataError, TwitchfitError
+from .folder import SUMMARY_FILE, atomic_path, parse_summary, read_summary_bytes, write_json
 
 #: Version of the table layout; a database written by a newer layout is refused.
 SCHEMA_VERSION = 1
 #: Where :func:`export_results` writes when no URL is given (SQLite, relative to the working folder).
 DEFAULT_URL = "sqlite:///params.sqlite"
-#: Fit statuses written by :func:`twitchfit.pipeline.run_fit`.
+#: Fit statuses written by :func:`twitchfit.fit.pipeline.run_fit`.
 STATUSES = ("ok", "not_converged", "infeasible")
 #: Columns of the statistics a parameter or derived quantity has.
 STATISTICS = ("ls_value", "ls_stderr", "mean", "sd", "median", "q05", "q95")
@@ -407,7 +407,7 @@ def _check_version(version, shown: str) -> None:
 
 def _ensure_schema(connection, shown: str) -> None:
     """Create missing tables and the schema_meta rows (inside the caller's transaction)."""
-    from . import __version__
+    from .. import __version__
 
     metadata.create_all(connection, checkfirst=True)
     version = connection.execute(select(schema_meta.c.value).where(
@@ -1115,7 +1115,7 @@ def _prepare_folder(out_dir) -> Path:
 def _write_tables(tables: dict, out_dir, suffix: str, write) -> list[Path]:
     """Write each table with ``write(frame, path)`` to ``out_dir/<table>.<suffix>``, all or none.
 
-    Every file is first written under a temporary name (:func:`twitchfit.results.atomic_path`); only when
+    Every file is first written under a temporary name (:func:`twitchfit.results.folder.atomic_path`); only when
     all are complete are they renamed into place, so a failure part-way leaves no new file behind.
     """
     out_dir = _prepare_folder(out_dir)

@@ -1,0 +1,4 @@
+"""The ``twitchfit`` command line: :func:`main` is the entry point."""
+from .main import main
+
+__all__ = ["main"]

@@ -1,0 +1,1 @@
+"""Fitting: the problem, least squares, sampling, checkpoints, the pipeline, batches, calibration."""

@@ -1,0 +1,1 @@
+"""Reading what a fit is made from: specs, priors, the literature table, recordings."""

@@ -1,0 +1,1 @@
+"""The twitch models: vocabulary, exact solutions, features, reachability, mechanics, references."""

@@ -1,0 +1,38 @@
+"""The fit's own vocabulary, shared by every twitch model: nuisance parameters, twitch features, statuses.
+
+A model declares its own parameters (:class:`twitchfit.model.base.ParameterInfo`); what is listed here
+belongs to fitting a trace or to describing any twitch, whatever model produced it.
+"""
+from __future__ import annotations
+
+from .base import ParameterInfo
+
+#: Parameters of a trace fit that are not the model's: where the twitch starts, the passive force, the
+#: calibration and the noise. ``default`` is the fixed value used where a spec does not declare them.
+NUISANCE_PARAMETERS = (
+    ParameterInfo("onset", "ms", "latency from the stimulus to the start of the model twitch",
+                  positive=False, log_scale=False, default=0.0),
+    ParameterInfo("baseline", "signal units", "signal before the twitch (passive force offset)",
+                  positive=False, log_scale=False, default=0.0),
+    ParameterInfo("scale", "signal units per model unit", "calibration from model units to the signal",
+                  default=1.0),
+    ParameterInfo("noise_sd", "signal units", "standard deviation of the measurement noise"),
+)
+NUISANCE_NAMES = tuple(p.name for p in NUISANCE_PARAMETERS)
+
+#: The twitch features every model predicts, with their units and meanings.
+FEATURE_UNITS = {"t_c": "ms", "t_half": "ms", "f_peak": "signal units", "impulse": "signal units x ms"}
+FEATURE_MEANINGS = {
+    "t_c": "contraction time, stimulus to peak force",
+    "t_half": "half-relaxation time, peak to half of the peak on the decay",
+    "f_peak": "peak force",
+    "impulse": "area under the force curve",
+}
+
+#: The statuses of a fit, best first.
+STATUSES = ("ok", "not_converged", "infeasible")
+
+
+def nuisance_info(name: str) -> ParameterInfo | None:
+    """The :class:`ParameterInfo` of a nuisance parameter, or None."""
+    return next((p for p in NUISANCE_PARAMETERS if p.name == name), None)
