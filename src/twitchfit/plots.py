@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from .errors import DataError
-from .model.feasibility import MINIMUM_RATIO
+from .model.registry import get_model
 
 PAPER_STYLE = {"P": ("tab:green", "SR permeability P"), "C": ("tab:blue", "free calcium C"),
                "F": ("tab:red", "force F")}
@@ -97,8 +97,8 @@ def twitch_figure(frame, features, paper_features=None) -> Figure:
     return figure
 
 
-def draw_feasibility_map(ax, table=None, points=None, label_rows=True) -> None:
-    """The reachable region of the linear cascade in the (t_c, t_half) plane, with literature rows.
+def draw_feasibility_map(ax, table=None, points=None, label_rows=True, model=None) -> None:
+    """The reachable region of a twitch model in the (t_c, t_half) plane, with literature rows.
 
     Parameters
     ----------
@@ -108,7 +108,11 @@ def draw_feasibility_map(ax, table=None, points=None, label_rows=True) -> None:
         ``id``; each is drawn with its spread and labelled.
     points : list of dict, optional
         Extra points to highlight, each with ``t_c``, ``t_half``, ``label`` and optional ``marker``.
+    model : TwitchModel, optional
+        Whose reachable region to draw (its :meth:`reachable_boundary`); default the paper's cascade.
     """
+    model = get_model("biomimetic") if model is None else model
+    minimum_ratio = model.reachable_boundary()[0]
     values = []
     if table is not None and len(table):
         values += list(table["t_c_ms"]) + list(table["t_half_ms"])
@@ -117,10 +121,11 @@ def draw_feasibility_map(ax, table=None, points=None, label_rows=True) -> None:
     low = min(values + [10.0]) / 2.0
     high = max(values + [100.0]) * 2.0
     grid = np.geomspace(low, high, 200)
-    ax.fill_between(grid, MINIMUM_RATIO * grid, high * 10, color="tab:green", alpha=0.12,
-                    label="reachable by the linear cascade")
-    ax.plot(grid, MINIMUM_RATIO * grid, color="tab:green", lw=1.2,
-            label=f"boundary t_1/2 = {MINIMUM_RATIO:.4f} t_c (k1 = k2 = k3)")
+    if minimum_ratio is not None:
+        ax.fill_between(grid, minimum_ratio * grid, high * 10, color="tab:green", alpha=0.12,
+                        label=f"reachable by the {model.short_title}")
+        ax.plot(grid, minimum_ratio * grid, color="tab:green", lw=1.2,
+                label=f"boundary t_1/2 = {minimum_ratio:.4f} t_c ({model.boundary_description})")
     ax.plot(grid, grid, color="0.6", lw=0.7, ls=":", label="t_1/2 = t_c")
     if table is not None and len(table):
         feasible = table["feasible"].to_numpy(dtype=bool)

@@ -21,7 +21,7 @@ import lmfit
 import numpy as np
 
 from ..errors import FitError
-from .problem import CALCIUM_SYMMETRIC, FORCE_SYMMETRIC, Problem
+from .problem import Problem
 from ..results.folder import finite_or_none
 
 #: 1/s above this (in log units) means the data do not determine a direction.
@@ -139,15 +139,16 @@ def _start_points(problem: Problem, n_starts: int, seed) -> np.ndarray:
 def _order_is_symmetry(problem: Problem) -> bool:
     """Whether permuting the ordered rates leaves every target's model unchanged.
 
-    The force shape is invariant under permutations of (k1, k2, k3), the calcium shape under
-    permutations of (k1, k2); nothing else in the order constraint is a symmetry.
+    The model declares, per signal, the parameters whose permutations leave its shape unchanged
+    (:attr:`twitchfit.model.base.TwitchModel.symmetric`); the order is a symmetry when every fitted
+    signal is symmetric in all the ordered parameters.
     """
     ordered = set(problem.order)
     if len(ordered) < 2:
         return False
-    if any(trace.kind == "calcium" for trace in problem.traces):
-        return ordered <= CALCIUM_SYMMETRIC
-    return ordered <= FORCE_SYMMETRIC
+    signals = {trace.kind for trace in problem.traces} | ({"force"} if problem.features else set())
+    symmetric = problem.model.symmetric
+    return all(ordered <= symmetric.get(signal, frozenset()) for signal in signals or {"force"})
 
 
 def _sort_ordered(problem: Problem, theta) -> np.ndarray:

@@ -23,8 +23,9 @@ import numpy as np
 
 from .. import __version__
 from ..errors import FitError, SpecError
-from ..model.feasibility import MINIMUM_RATIO, describe, feasibility
 from .least_squares import fit_least_squares
+from ..inputs.spec import parameter_vocabulary
+from ..model.registry import get_model
 from .problem import FeaturesData, ParameterDefinition, Problem, TraceData, default_log_scale
 from ..results.folder import FORMAT_VERSION, finite_or_none
 from .sampling import describe_distribution, sample_posterior
@@ -92,17 +93,19 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
                 {"step": "fit_samples", "rule": "samples at or after the stimulus (no window given)",
                  "n_samples": int(keep.sum())}]
         described.append(entry)
+    model = get_model(spec.model)
+    vocabulary = parameter_vocabulary(model)
     parameters = []
     for name, parameter in spec.parameters.items():
         parameters.append(ParameterDefinition(
             name=name, value=parameter.value, lower=parameter.min, upper=parameter.max,
             vary=parameter.vary, prior=parameter.prior,
-            log_scale=default_log_scale(name, parameter.min)))
+            log_scale=default_log_scale(vocabulary[name], parameter.min)))
     mechanics = None if spec.mechanics is None else {
         "stiffness": spec.mechanics.stiffness, "dforce_dcalcium": spec.mechanics.dforce_dcalcium}
     try:
         problem = Problem(tuple(parameters), tuple(features), tuple(traces), tuple(spec.constraints),
-                          mechanics)
+                          mechanics, model)
     except SpecError as error:
         raise SpecError(error.message, file=str(spec.path), field=error.field, value=error.value) from None
     return PreparedProblem(problem, tuple(described), tuple(prepared))
@@ -145,7 +148,7 @@ class FitResult:
 
 
 def _check_feasibility(problem: Problem):
-    """Reachability of each features target by the cascade (t_c measured from the cascade's start).
+    """Reachability of each features target by the model (t_c measured from the model's start).
 
     A features target's t_c runs from the stimulus; the cascade starts ``onset`` later. With a fixed onset
     the check uses ``t_c - onset``; with a varied one, ``t_c`` minus the onset's upper bound, the most
@@ -158,15 +161,15 @@ def _check_feasibility(problem: Problem):
         cascade_t_c = target.t_c - shift
         if cascade_t_c <= 0.0:
             checks.append({"target": target.label, "feasible": True, "within_tolerance": True,
-                           "ratio": None, "minimum_ratio": MINIMUM_RATIO, "ratio_shortfall": 0.0,
+                           "ratio": None, "minimum_ratio": problem.model.reachable_boundary()[0], "ratio_shortfall": 0.0,
                            "closest_t_c": None, "closest_t_half": None, "closest_rate": None,
                            "distance_sd": 0.0, "onset_ms": shift,
                            "description": f"t_c {target.t_c:g} ms is within the allowed onset latency "
                            f"({shift:g} ms): any twitch shape can be placed there"})
             continue
-        result = feasibility(cascade_t_c, target.t_half, target.t_c_sd, target.t_half_sd)
-        entry = result.summary()
-        entry["description"] = describe(result)
+        result = problem.model.reachability(cascade_t_c, target.t_half, target.t_c_sd, target.t_half_sd)
+        entry = dict(result.summary)
+        entry["description"] = result.description
         entry["target"] = target.label
         entry["onset_ms"] = shift
         distance = result.distance_sd
@@ -304,11 +307,8 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
                         "there the answer comes from the prior")
     warnings.extend(_trace_checks(prepared, least))
     warnings.extend(_features_checks(problem, least))
-    if problem.mechanics and "k2_star" not in problem.varied_names:
-        k2_star = problem.full_parameters(least.values[None, :])["k2_star"]
-        warnings.append(f"the viscoelastic constants use k2_star = {float(np.ravel(k2_star)[0]):.4g} 1/ms, "
-                        "which this spec fixes (the force determines only p0 k1_star k2_star): tau2*, c1 "
-                        "and c2 inherit that assumption")
+    warnings.extend(problem.model.notes(problem.full_parameters(least.values[None, :]),
+                                        problem.varied_names, problem.mechanics))
 
     posterior = None
     status = "ok" if point_feasible else "infeasible"
@@ -432,7 +432,7 @@ def build_summary(result: FitResult) -> dict:
     parameters = {}
     for name, parameter in spec.parameters.items():
         parameters[name] = {"value": parameter.value, "min": parameter.min, "max": parameter.max,
-                            "vary": parameter.vary, "unit": _unit(name), "prior": _prior_entry(parameter)}
+                            "vary": parameter.vary, "unit": _unit(name, problem.model), "prior": _prior_entry(parameter)}
     data_files = []
     preprocessing = []
     for target in result.prepared.targets:
@@ -459,7 +459,7 @@ def build_summary(result: FitResult) -> dict:
         "diagnostics": diagnostics,
         "identifiability": least.identifiability,
         "warnings": list(result.warnings),
-        "units": {"parameters": {name: _unit(name) for name in spec.parameters},
+        "units": {"parameters": {name: _unit(name, problem.model) for name in spec.parameters},
                   "derived": _derived_units(result.prepared)},
         "provenance": {
             "twitchfit_version": __version__,
@@ -476,17 +476,16 @@ def build_summary(result: FitResult) -> dict:
     return summary
 
 
-def _unit(name: str) -> str:
-    from ..model.parameters import PARAMETER_UNITS
-
-    return PARAMETER_UNITS.get(name, "")
+def _unit(name: str, model) -> str:
+    info = parameter_vocabulary(model).get(name)
+    return "" if info is None else info.unit
 
 
 def _derived_units(prepared: PreparedProblem) -> dict:
     """Units of the derived quantities: force in the trace's unit where a force trace was fitted."""
     from .problem import DERIVED_UNITS
 
-    units = dict(DERIVED_UNITS)
+    units = {**DERIVED_UNITS, **prepared.problem.model.derived_units}
     trace_units = {ready.trace.unit for ready, trace in zip(prepared.prepared_traces,
                                                             prepared.problem.traces)
                    if trace.kind == "force"}

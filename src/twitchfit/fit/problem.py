@@ -10,9 +10,10 @@ positive) are sampled and least-squares fitted in their logarithm, ``u = log(the
 baseline) as they are. Priors are stated on ``theta``; the log-posterior in ``u`` adds the log-Jacobian
 ``sum(log theta)`` so that the prior is the one the spec states. Everything reported is in ``theta``.
 
-Model. The force is ``F(t) = amplitude * scale * shape(t - onset) + baseline`` with
-``amplitude = p0 k1_star k2_star`` (or the ``amplitude`` parameter where a spec names it) and
-``shape = F / (p0 k1_star k2_star)``; t_c is reported from the stimulus, i.e. including the onset latency.
+Model. The :class:`~twitchfit.model.base.TwitchModel` named by the spec predicts ``gain * shape(t)``;
+the fitted signal is ``gain * scale * shape(t - onset) + baseline`` (for the paper's cascade the gain of
+the force is ``amplitude = p0 k1_star k2_star``, or the ``amplitude`` parameter where a spec names it).
+t_c is reported from the stimulus, i.e. including the onset latency.
 """
 from __future__ import annotations
 
@@ -22,20 +23,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import SpecError
-from ..model.features import twitch_features
-from ..model.mechanics import viscoelastic_constants_array
-from ..model.closed_form import shape_matrix
-from ..model.parameters import PAPER_PARAMETERS, PARAMETER_NAMES
+from ..model.base import TwitchModel
+from ..model.registry import get_model
+from ..model.vocabulary import FEATURE_UNITS, NUISANCE_PARAMETERS
 
-#: Nuisance parameters a trace may need, with their default (fixed) values.
-NUISANCE_DEFAULTS = {"onset": 0.0, "baseline": 0.0, "scale": 1.0, "noise_sd": None}
-#: Rates whose permutations leave the force shape unchanged.
-FORCE_SYMMETRIC = frozenset({"k1", "k2", "k3"})
-#: Rates whose permutations leave the calcium shape unchanged.
-CALCIUM_SYMMETRIC = frozenset({"k1", "k2"})
-DERIVED_UNITS = {"t_c": "ms", "t_half": "ms", "f_peak": "signal units", "impulse": "signal units x ms",
-                 "tau3": "ms", "tau2_star": "ms", "c1": "force ms/length", "c12": "force ms/length",
-                 "c2": "force ms/length"}
 _LOG_2PI = math.log(2.0 * math.pi)
 
 
@@ -123,6 +114,8 @@ class Problem:
         Rate names that must be non-increasing, e.g. ``("k1", "k2", "k3")`` for k1 >= k2 >= k3.
     mechanics : dict or None
         ``{"stiffness": k, "dforce_dcalcium": dF/dC}`` for the viscoelastic constants.
+    model : TwitchModel or str
+        The twitch model, or its registered name.
     """
 
     parameters: tuple
@@ -130,20 +123,17 @@ class Problem:
     traces: tuple = ()
     order: tuple = ()
     mechanics: dict | None = None
+    model: TwitchModel | str = "biomimetic"
     _index: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         # A prior narrower than [min, max] narrows the bounds: there the posterior is zero.
+        if isinstance(self.model, str):
+            object.__setattr__(self, "model", get_model(self.model))
         object.__setattr__(self, "parameters", tuple(_within_prior(p) for p in self.parameters))
         names = [p.name for p in self.parameters]
         if len(set(names)) != len(names):
             raise SpecError("parameter declared twice", field="parameters", value=names)
-        uses_amplitude = "amplitude" in names
-        for name in ("k1_star", "k2_star", "p0"):
-            if uses_amplitude and any(p.name == name and p.vary for p in self.parameters):
-                raise SpecError("amplitude replaces p0 k1_star k2_star; do not also vary "
-                                f"{name} (the force cannot tell them apart)", field=f"parameters.{name}",
-                                value=True)
         if self.traces and any(t.noise_sd is None for t in self.traces) and "noise_sd" not in names:
             raise SpecError("a trace without noise_sd needs a noise_sd parameter", field="parameters",
                             value=None)
@@ -151,8 +141,8 @@ class Problem:
         if varied and all(p.name == "noise_sd" for p in varied):
             raise SpecError("only noise_sd varies: vary at least one model parameter",
                             field="parameters.noise_sd.vary", value=True)
-        fixed = {name: getattr(PAPER_PARAMETERS, name) for name in PARAMETER_NAMES}
-        fixed.update({name: value for name, value in NUISANCE_DEFAULTS.items() if value is not None})
+        fixed = dict(self.model.defaults())
+        fixed.update({p.name: p.default for p in NUISANCE_PARAMETERS if p.default is not None})
         fixed.update({p.name: p.value for p in self.parameters if not p.vary})
         for p in varied:
             fixed.pop(p.name, None)
@@ -172,7 +162,6 @@ class Problem:
             "log_mask": np.array([p.log_scale for p in varied], dtype=bool),
             "initial": np.array([p.value for p in varied], dtype=float),
             "priors": priors,
-            "amplitude_declared": uses_amplitude,
         })
 
     # -- parameter bookkeeping -------------------------------------------------------------------
@@ -211,16 +200,15 @@ class Problem:
     def full_parameters(self, theta) -> dict:
         """All model and nuisance parameters from natural values (m, ndim).
 
-        Varied parameters are arrays of shape (m,), fixed ones floats; ``amplitude`` is
-        ``p0 k1_star k2_star`` unless the spec declares it.
+        Varied parameters are arrays of shape (m,), fixed ones floats; what the model computes from
+        them (e.g. the cascade's ``amplitude = p0 k1_star k2_star``) is added by
+        :meth:`~twitchfit.model.base.TwitchModel.complete`.
         """
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         values = dict(self._index["fixed"])
         for name, j in self._index["column"].items():
             values[name] = theta[:, j]
-        if not self._index["amplitude_declared"]:
-            values["amplitude"] = values["p0"] * values["k1_star"] * values["k2_star"]
-        return values
+        return self.model.complete(values)
 
     # -- prior --------------------------------------------------------------------------------------
     def inside(self, theta) -> np.ndarray:
@@ -248,21 +236,17 @@ class Problem:
     # -- model predictions -----------------------------------------------------------------------
     def predicted_features(self, full) -> dict[str, np.ndarray]:
         """t_c (from the stimulus, incl. onset), t_half, f_peak (signal units), impulse; arrays (m,)."""
-        shape = twitch_features(full["k1"], 1.0, full["k2"], 1.0, full["k3"], 1.0)
-        gain = full["amplitude"] * full["scale"]
-        return {"t_c": shape.t_c + full["onset"], "t_half": shape.t_half, "f_peak": shape.f_peak * gain,
-                "impulse": shape.impulse * gain}
+        shape = self.model.shape_features(full)
+        gain = self.model.gain(full, "force") * full["scale"]
+        return {"t_c": shape["t_c"] + full["onset"], "t_half": shape["t_half"],
+                "f_peak": shape["f_peak"] * gain, "impulse": shape["impulse"] * gain}
 
     def predicted_trace(self, full, trace: TraceData) -> np.ndarray:
         """Model signal at the trace's times, shape (m, n)."""
         m = _ensemble_size(full)
-        rates = [np.broadcast_to(full[name], (m,)) for name in ("k1", "k2", "k3", "onset")]
-        shape = shape_matrix(trace.time_ms, *rates, signal=trace.kind)
-        if trace.kind == "calcium":
-            gain = full["p0"] * full["k1_star"] * full["scale"]
-        else:
-            gain = full["amplitude"] * full["scale"]
-        gain = np.broadcast_to(gain, (m,))
+        onset = np.broadcast_to(full["onset"], (m,))
+        shape = self.model.shape_matrix(trace.time_ms, full, onset, signal=trace.kind)
+        gain = np.broadcast_to(self.model.gain(full, trace.kind) * full["scale"], (m,))
         baseline = np.broadcast_to(full["baseline"], (m,))
         return gain[:, None] * shape + baseline[:, None]
 
@@ -339,10 +323,7 @@ class Problem:
         full = self.full_parameters(theta)
         m = np.atleast_2d(theta).shape[0]
         out = self.predicted_features(full)
-        if self.mechanics:
-            out.update(viscoelastic_constants_array(full["k2_star"], full["k3"],
-                                                    self.mechanics["stiffness"],
-                                                    self.mechanics["dforce_dcalcium"]))
+        out.update(self.model.derived(full, self.mechanics))
         return {name: np.broadcast_to(np.asarray(values, dtype=float), (m,)).copy()
                 for name, values in out.items()}
 
@@ -366,8 +347,12 @@ def _within_prior(parameter: ParameterDefinition) -> ParameterDefinition:
     return replace(parameter, lower=lower, upper=upper)
 
 
-def default_log_scale(name: str, lower: float) -> bool:
-    """Whether a parameter is fitted in its logarithm: positive-only quantities are."""
-    if name in ("onset", "baseline"):
+def default_log_scale(info, lower: float) -> bool:
+    """Whether a parameter is fitted in its logarithm: those its vocabulary entry (a
+    :class:`~twitchfit.model.base.ParameterInfo`) marks so, and any whose lower bound is positive."""
+    if not info.log_scale:
         return False
-    return lower > 0.0 or name in PARAMETER_NAMES or name in ("amplitude", "scale", "noise_sd")
+    return lower > 0.0 or info.positive
+
+#: Units of the twitch features (force in the trace's unit where one was fitted).
+DERIVED_UNITS = dict(FEATURE_UNITS)

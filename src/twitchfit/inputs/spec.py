@@ -7,7 +7,7 @@ value. The schema, with units (time in ms, rates in 1/ms)::
 
     name = "frog_tibialis_10C"            # required, [A-Za-z0-9_.-]+ (the output folder's name)
     title = "Frog anterior tibialis, 10 C" # required
-    model = "biomimetic"                  # required; the only model for now
+    model = "biomimetic"                  # required; a registered model (twitchfit.model.registry)
     description = "..."                   # optional
 
     [condition]                           # optional, all keys optional
@@ -72,12 +72,14 @@ value. The schema, with units (time in ms, rates in 1/ms)::
     check_every = 500                     # steps between convergence checks, <= max_steps
     progress = true
 
-Parameters (:data:`ALLOWED_PARAMETERS`): the model's ``k1 k1_star k2 k2_star k3`` (1/ms) and ``p0``
+Parameters (:func:`parameter_vocabulary`: the model's, then the nuisance parameters). For the
+``biomimetic`` model: ``k1 k1_star k2 k2_star k3`` (1/ms) and ``p0``
 (dimensionless); ``amplitude = p0 k1_star k2_star`` (1/ms**2 times the unit of p0, the only combination
 of the three that the force identifies); the nuisance parameters ``onset`` (ms), ``baseline``, ``scale``
 and ``noise_sd`` (signal units). Rules checked besides the per-key ones:
 
-- ``k1``, ``k2`` and ``k3`` must be declared; so must ``k1_star``, ``k2_star`` and ``p0`` unless
+- The model's own rules (:meth:`twitchfit.model.base.TwitchModel.check_declared`); for the cascade:
+  ``k1``, ``k2`` and ``k3`` must be declared; so must ``k1_star``, ``k2_star`` and ``p0`` unless
   ``amplitude`` is declared, in which case none of the three may vary (they would be unidentifiable) and
   only a calcium trace target still needs ``p0`` and ``k1_star``.
 - Rates, ``p0``, ``amplitude``, ``scale`` and ``noise_sd`` are positive (the fit works in their
@@ -93,6 +95,7 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import json
 import math
 import numbers
 import re
@@ -102,25 +105,16 @@ from pathlib import Path
 from typing import ClassVar
 
 from ..errors import DataError, SpecError
-from ..model.parameters import PARAMETER_NAMES, PARAMETER_UNITS
+from ..model.base import ModelDefinitionError, ParameterInfo, TwitchModel
+from ..model.registry import get_model, model_names
+from ..model.vocabulary import NUISANCE_PARAMETERS
 from .priors import Prior, UniformPrior, make_prior
 
-#: The models a spec may name.
-MODELS = ("biomimetic",)
 
-#: Rate constants of the model, 1/ms.
-RATE_NAMES = ("k1", "k1_star", "k2", "k2_star", "k3")
+def parameter_vocabulary(model: TwitchModel) -> dict[str, ParameterInfo]:
+    """Every parameter a spec of ``model`` may declare: the model's, then the fit's nuisance parameters."""
+    return {info.name: info for info in (*model.parameters, *NUISANCE_PARAMETERS)}
 
-#: Nuisance parameters of a trace fit.
-NUISANCE_NAMES = ("onset", "baseline", "scale", "noise_sd")
-
-#: Every parameter name a spec may declare.
-ALLOWED_PARAMETERS = (*PARAMETER_NAMES, "amplitude", *NUISANCE_NAMES)
-
-#: Parameters that must be positive (their ``min`` must be > 0).
-POSITIVE_PARAMETERS = (*RATE_NAMES, "p0", "amplitude", "scale", "noise_sd")
-
-#: Units of the parameters; "signal" is the unit of the trace's signal column.
 
 #: lmfit minimisation methods a spec may name (those that need no user-supplied Jacobian or Hessian;
 #: ``emcee`` is excluded, sampling is configured in ``[mcmc]``).
@@ -150,7 +144,6 @@ _TARGET_KINDS = ("features", "trace")
 _TRACE_FORMATS = ("csv", "ddf")
 _TIME_UNITS = ("ms", "s")
 _SIGNALS = ("force", "calcium")
-_AMPLITUDE_FACTORS = ("p0", "k1_star", "k2_star")
 _MISSING = object()
 
 
@@ -299,9 +292,9 @@ class ParameterSpec:
     Attributes
     ----------
     name : str
-        One of :data:`ALLOWED_PARAMETERS`.
+        One of :func:`parameter_vocabulary`.
     value : float
-        Initial value (the fixed value when ``vary`` is False), unit :data:`PARAMETER_UNITS`.
+        Initial value (the fixed value when ``vary`` is False), in ``unit``.
     min, max : float
         Bounds, ``min < max``; ``-inf``/``inf`` for a fixed parameter declared without bounds.
     vary : bool
@@ -766,7 +759,8 @@ def _read_targets(reader: _Reader, data: dict, base: Path) -> tuple:
     return tuple(targets)
 
 
-def _read_parameter(reader: _Reader, name: str, table, where: str) -> ParameterSpec:
+def _read_parameter(reader: _Reader, info: ParameterInfo, table, where: str) -> ParameterSpec:
+    name = info.name
     if not isinstance(table, dict):
         reader.fail(f"must be a table with keys {', '.join(_PARAMETER_KEYS)}, got {table!r} "
                     f"({_type_name(table)})", where, table)
@@ -777,7 +771,7 @@ def _read_parameter(reader: _Reader, name: str, table, where: str) -> ParameterS
     high = reader.number(table, "max", where, required=vary, default=math.inf)
     if not low < high:
         reader.fail(f"min ({low!r}) must be less than max ({high!r})", reader.key(where, "min"), low)
-    if name in POSITIVE_PARAMETERS:
+    if info.positive:
         if math.isfinite(low) and not low > 0.0:
             reader.fail(f"{name} must be positive, so min must be > 0, got {low!r}",
                         reader.key(where, "min"), low)
@@ -806,42 +800,35 @@ def _read_parameter(reader: _Reader, name: str, table, where: str) -> ParameterS
     else:
         prior = None
     return ParameterSpec(name=name, value=value, min=low, max=high, vary=vary, prior=prior,
-                         prior_defaulted=prior_defaulted, unit=PARAMETER_UNITS[name])
+                         prior_defaulted=prior_defaulted, unit=info.unit)
 
 
-def _read_parameters(reader: _Reader, data: dict) -> dict:
+def _read_parameters(reader: _Reader, data: dict, model: TwitchModel) -> dict:
     table = reader.table(data, "parameters", "", required=True)
+    vocabulary = parameter_vocabulary(model)
     parameters = {}
     for name, entry in table.items():
         where = f"parameters.{name}"
-        if name not in ALLOWED_PARAMETERS:
+        if name not in vocabulary:
             reader.fail(f"unknown parameter {name!r} (= {entry!r}); allowed parameters: "
-                        f"{', '.join(ALLOWED_PARAMETERS)}", where, entry)
-        parameters[name] = _read_parameter(reader, name, entry, where)
+                        f"{', '.join(vocabulary)}", where, entry)
+        parameters[name] = _read_parameter(reader, vocabulary[name], entry, where)
     return parameters
 
 
-def _check_parameter_set(reader: _Reader, parameters: dict, targets: tuple) -> None:
+def _check_parameter_set(reader: _Reader, parameters: dict, targets: tuple,
+                         model: TwitchModel) -> None:
     """Rules across parameters and targets (see the module docstring)."""
-    for name in ("k1", "k2", "k3"):
-        if name not in parameters:
-            reader.fail(f"the rate {name} must be declared ([parameters.{name}])",
-                        f"parameters.{name}")
-    calcium = any(isinstance(target, TraceTarget) and target.signal == "calcium" for target in targets)
-    if "amplitude" in parameters:
-        for name in _AMPLITUDE_FACTORS:
-            if name in parameters and parameters[name].vary:
-                reader.fail(f"{name} has vary = True, but it cannot vary when amplitude (= p0 "
-                            "k1_star k2_star) is declared: the force identifies only the product; "
-                            "set vary = false or drop amplitude", f"parameters.{name}.vary", True)
-        needed = ("p0", "k1_star") if calcium else ()
-    else:
-        needed = _AMPLITUDE_FACTORS
-    for name in needed:
-        if name not in parameters:
-            reason = ("a calcium trace target needs it" if "amplitude" in parameters
-                      else "declare it, or declare amplitude instead of p0, k1_star and k2_star")
-            reader.fail(f"parameter {name} must be declared ({reason})", f"parameters.{name}")
+    signals = {target.signal for target in targets if isinstance(target, TraceTarget)}
+    for index, target in enumerate(targets):
+        if isinstance(target, TraceTarget) and target.signal not in model.signals:
+            reader.fail(f"model {model.name!r} predicts {', '.join(model.signals)}, not "
+                        f"{target.signal!r}", f"targets[{index}].signal", target.signal)
+    declared = {name: parameters[name].vary for name in model.parameter_names if name in parameters}
+    try:
+        model.check_declared(declared, signals)
+    except ModelDefinitionError as error:
+        reader.fail(error.message, error.field, error.value)
     if not any(parameter.vary for parameter in parameters.values()):
         reader.fail(f"no parameter varies among {sorted(parameters)!r}; set vary = true on at "
                     "least one", "parameters", sorted(parameters))
@@ -864,7 +851,8 @@ def _check_parameter_set(reader: _Reader, parameters: dict, targets: tuple) -> N
                     "parameters.noise_sd.vary", True)
 
 
-def _read_constraints(reader: _Reader, data: dict, parameters: dict) -> tuple[str, ...]:
+def _read_constraints(reader: _Reader, data: dict, parameters: dict,
+                      model: TwitchModel) -> tuple[str, ...]:
     table = reader.table(data, "constraints", "")
     if table is None:
         return ()
@@ -874,7 +862,8 @@ def _read_constraints(reader: _Reader, data: dict, parameters: dict) -> tuple[st
     order = table["order"]
     key = "constraints.order"
     if not isinstance(order, list) or not all(isinstance(name, str) for name in order):
-        reader.fail(f"must be an array of rate names, e.g. [\"k1\", \"k2\", \"k3\"], got {order!r}",
+        reader.fail(f"must be an array of rate names, e.g. {json.dumps(list(model.default_order))}, "
+                    f"got {order!r}",
                     key, order)
     if len(order) < 2:
         reader.fail(f"an order constraint needs at least two rates, got {order!r}", key, order)
@@ -883,8 +872,8 @@ def _read_constraints(reader: _Reader, data: dict, parameters: dict) -> tuple[st
         if name in seen:
             reader.fail(f"{name!r} appears more than once in {order!r}", key, name)
         seen.add(name)
-        if name not in RATE_NAMES:
-            reader.fail(f"{name!r} is not a rate; allowed: {', '.join(RATE_NAMES)}", key, name)
+        if name not in model.order_names:
+            reader.fail(f"{name!r} is not a rate; allowed: {', '.join(model.order_names)}", key, name)
         if name not in parameters:
             reader.fail(f"{name!r} is not declared in [parameters]", key, name)
         if not parameters[name].vary:
@@ -1004,7 +993,8 @@ def load_spec(path) -> FitSpec:
         reader.fail(f"name must be 1-200 characters from A-Z a-z 0-9 _ . - (and not '.' or '..'), it "
                     f"names the output folder; got {name!r}", "name", name)
     title = reader.string(data, "title", "")
-    model = reader.string(data, "model", "", choices=MODELS)
+    model_name = reader.string(data, "model", "", choices=model_names())
+    model = get_model(model_name)
     description = None
     if "description" in data:
         description = data["description"]
@@ -1013,14 +1003,17 @@ def load_spec(path) -> FitSpec:
                         "description", description)
     condition = _read_condition(reader, data)
     targets = _read_targets(reader, data, path.parent)
-    parameters = _read_parameters(reader, data)
-    _check_parameter_set(reader, parameters, targets)
-    constraints = _read_constraints(reader, data, parameters)
+    parameters = _read_parameters(reader, data, model)
+    _check_parameter_set(reader, parameters, targets, model)
+    constraints = _read_constraints(reader, data, parameters, model)
     mechanics = _read_mechanics(reader, data)
+    if mechanics is not None and not model.mechanics:
+        reader.fail(f"model {model.name!r} has no viscoelastic reading; drop [mechanics]", "mechanics",
+                    data["mechanics"])
     least_squares = _read_least_squares(reader, data)
     varied = tuple(name for name, parameter in parameters.items() if parameter.vary)
     mcmc = _read_mcmc(reader, data, varied)
-    return FitSpec(name=name, title=title, model=model, description=description, condition=condition,
+    return FitSpec(name=name, title=title, model=model_name, description=description, condition=condition,
                    targets=targets, parameters=parameters, constraints=constraints,
                    mechanics=mechanics, least_squares=least_squares, mcmc=mcmc, path=path,
                    sha256=hashlib.sha256(content).hexdigest())

@@ -105,6 +105,10 @@ class TwitchModel:
         Parameters an order constraint may name.
     derived_units : dict
         Units of the model's own derived quantities beyond ``t_c, t_half, f_peak, impulse``.
+    derived_meanings : dict
+        One line for people per derived quantity.
+    mechanics : bool
+        Whether the model has a viscoelastic reading (a spec's ``[mechanics]`` table).
     """
 
     name: str = ""
@@ -116,6 +120,10 @@ class TwitchModel:
     default_order: tuple = ()
     order_names: tuple = ()
     derived_units: dict = {}
+    derived_meanings: dict = {}
+    mechanics: bool = False
+    short_title: str = "model"
+    boundary_description: str = ""
 
     # -- vocabulary ----------------------------------------------------------------------------------
     @property

@@ -46,6 +46,9 @@ class Cascade(TwitchModel):
     order_names = ("k1", "k1_star", "k2", "k2_star", "k3")
     derived_units = {"tau3": "ms", "tau2_star": "ms", "c1": "force ms/length", "c12": "force ms/length",
                      "c2": "force ms/length"}
+    mechanics = True
+    short_title = "linear cascade"
+    boundary_description = "k1 = k2 = k3"
     derived_meanings = {
         "tau3": "relaxation time constant tau3 = 1/k3",
         "tau2_star": "time constant tau2* = (dF/dC)/k2*",

@@ -1,7 +1,9 @@
 """Named parameter sets of the biomimetic twitch model.
 
 Time is in ms and rates in 1/ms throughout twitchfit. The parameter names used in code, files and outputs
-are ``k1, k1_star, k2, k2_star, k3, p0``; this module holds them in one place.
+are ``k1, k1_star, k2, k2_star, k3, p0``; this module holds the paper's values. Their units and meanings,
+for fits, are the cascade's :class:`~twitchfit.model.base.ParameterInfo` entries
+(:mod:`twitchfit.model.cascade`).
 """
 from __future__ import annotations
 
@@ -9,22 +11,6 @@ from dataclasses import asdict, dataclass
 
 #: Names of the model parameters, in the order of the paper's equations.
 PARAMETER_NAMES = ("k1", "k1_star", "k2", "k2_star", "k3", "p0")
-
-#: Units of every parameter a fit can name: the model's (time in ms; P, C and F are dimensionless model
-#: units, so ``amplitude = p0 k1_star k2_star`` is 1/ms^2) and the nuisance parameters of a trace.
-PARAMETER_UNITS = {
-    "k1": "1/ms",
-    "k1_star": "1/ms",
-    "k2": "1/ms",
-    "k2_star": "1/ms",
-    "k3": "1/ms",
-    "p0": "1",
-    "amplitude": "1/ms^2",
-    "onset": "ms",
-    "baseline": "signal units",
-    "scale": "signal units per model unit",
-    "noise_sd": "signal units",
-}
 
 
 @dataclass(frozen=True)
