@@ -14,14 +14,15 @@ from twitchfit.errors import SpecError
 from twitchfit.model.features import twitch_features
 from twitchfit.fit.least_squares import _sort_ordered, fit_least_squares
 from twitchfit.model.closed_form import shape_matrix
-from twitchfit.fit.problem import FeaturesData, ParameterDefinition, Problem, TraceData
+from twitchfit.fit.problem import FeaturesData, Problem, TraceData
+from twitchfit.inputs.spec import ParameterSpec
 from twitchfit.model.parameters import PAPER_PARAMETERS as P
 from twitchfit.fit.pipeline import _check_feasibility
 from twitchfit.inputs.priors import LogUniformPrior, NormalPrior, UniformPrior
 
 
 def rate(name, value, prior=None, lower=1e-3, upper=1.0):
-    return ParameterDefinition(name, value, lower, upper, True,
+    return ParameterSpec(name, value, lower, upper, True,
                                prior if prior is not None else LogUniformPrior(lower, upper))
 
 
@@ -31,7 +32,7 @@ def test_a_prior_narrower_than_the_bounds_narrows_them():
     inside = problem.log_prior(np.array([[0.15, 0.06, 0.02]]))
     outside = problem.log_prior(np.array([[0.5, 0.06, 0.02]]))
     assert math.isfinite(inside[0]) and outside[0] == -math.inf
-    assert problem.varied[0].lower == 0.1 and problem.varied[0].upper == 0.2
+    assert problem.varied[0].min == 0.1 and problem.varied[0].max == 0.2
 
 
 def test_log_posterior_adds_the_log_jacobian_of_log_coordinates():
@@ -56,9 +57,9 @@ def _calcium_problem(order):
     signal = P.p0 * P.k1_star * shape_matrix(time, np.array([truth[0]]), np.array([truth[1]]),
                                              np.array([truth[2]]), np.array([0.0]), "calcium")[0]
     parameters = (rate("k1", truth[0]), rate("k2", truth[1]), rate("k3", truth[2]),
-                  ParameterDefinition("k1_star", P.k1_star, 0.0, math.inf, False),
-                  ParameterDefinition("k2_star", P.k2_star, 0.0, math.inf, False),
-                  ParameterDefinition("p0", 1.0, 0.0, math.inf, False))
+                  ParameterSpec("k1_star", P.k1_star, 0.0, math.inf, False),
+                  ParameterSpec("k2_star", P.k2_star, 0.0, math.inf, False),
+                  ParameterSpec("p0", 1.0, 0.0, math.inf, False))
     trace = TraceData(time, signal, 0.001, kind="calcium")
     return Problem(parameters, traces=(trace,), order=order), np.array(truth)
 
@@ -85,7 +86,7 @@ def test_noise_is_estimated_only_from_the_traces_that_fit_it():
     noisy = clean + rng.normal(0.0, 0.02, time.size)      # noise to be fitted, true sd 0.02
     parameters = (rate("k1", 0.15), rate("k2", 0.06), rate("k3", 0.02),
                   rate("amplitude", 60.0 * P.p0, LogUniformPrior(1.0, 100.0), 1.0, 100.0),
-                  ParameterDefinition("noise_sd", 0.005, 1e-5, 1.0, True, LogUniformPrior(1e-5, 1.0)))
+                  ParameterSpec("noise_sd", 0.005, 1e-5, 1.0, True, LogUniformPrior(1e-5, 1.0)))
     problem = Problem(parameters, traces=(TraceData(time, quiet, 0.001), TraceData(time, noisy, None)),
                       order=("k1", "k2", "k3"))
     fit = fit_least_squares(problem, n_starts=3, seed=1)
@@ -96,7 +97,7 @@ def test_noise_is_estimated_only_from_the_traces_that_fit_it():
 
 def test_only_noise_varied_is_refused():
     with pytest.raises(SpecError) as error:
-        Problem((ParameterDefinition("noise_sd", 0.01, 1e-4, 1.0, True, LogUniformPrior(1e-4, 1.0)),),
+        Problem((ParameterSpec("noise_sd", 0.01, 1e-4, 1.0, True, LogUniformPrior(1e-4, 1.0)),),
                 traces=(TraceData(np.arange(3.0), np.zeros(3), None),))
     assert error.value.field == "parameters.noise_sd.vary"
 
@@ -107,7 +108,7 @@ def test_reachability_accounts_for_a_fixed_onset():
     features = (FeaturesData(44.0, 0.5, 45.0, 0.5),)
     rates = (rate("k1", 0.15), rate("k2", 0.06), rate("k3", 0.02))
     without = _check_feasibility(Problem(rates, features=features))
-    onset = ParameterDefinition("onset", 5.0, 0.0, 10.0, False, None, log_scale=False)
+    onset = ParameterSpec("onset", 5.0, 0.0, 10.0, False, None, log_scale=False)
     with_onset = _check_feasibility(Problem(rates + (onset,), features=features))
     assert not without[0]["feasible"] and with_onset[0]["feasible"]
 
@@ -120,7 +121,7 @@ def test_identifiability_measures_linear_parameters_in_prior_sds():
     signal = amplitude * shape_matrix(time, *k, np.array([0.0]))[0] + rng.normal(0.0, 0.01, time.size)
     parameters = (rate("k1", 0.15), rate("k2", 0.06), rate("k3", 0.02),
                   rate("amplitude", 0.02, LogUniformPrior(1e-4, 1.0), 1e-4, 1.0),
-                  ParameterDefinition("baseline", 0.0, -1.0, 1.0, True, NormalPrior(0.0, 0.02),
+                  ParameterSpec("baseline", 0.0, -1.0, 1.0, True, NormalPrior(0.0, 0.02),
                                       log_scale=False))
     problem = Problem(parameters, traces=(TraceData(time, signal, 0.01),), order=("k1", "k2", "k3"))
     fit = fit_least_squares(problem, n_starts=3, seed=1)

@@ -129,7 +129,7 @@ def _start_points(problem: Problem, n_starts: int, seed) -> np.ndarray:
             elif p.prior is not None:
                 theta[j] = float(p.prior.sample(rng))
             else:
-                theta[j] = rng.uniform(p.lower, p.upper)
+                theta[j] = rng.uniform(p.min, p.max)
         theta = _sort_ordered(problem, theta)
         if problem.inside(theta[None, :])[0]:
             starts.append(problem.to_coordinates(theta))

@@ -26,7 +26,7 @@ from ..errors import FitError, SpecError
 from .least_squares import fit_least_squares
 from ..inputs.spec import parameter_vocabulary
 from ..model.registry import get_model
-from .problem import FeaturesData, ParameterDefinition, Problem, TraceData, default_log_scale
+from .problem import FeaturesData, Problem, TraceData
 from ..results.folder import FORMAT_VERSION, finite_or_none
 from .sampling import describe_distribution, sample_posterior
 from ..inputs.spec import FeaturesTarget, FitSpec, load_spec
@@ -94,13 +94,7 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
                  "n_samples": int(keep.sum())}]
         described.append(entry)
     model = get_model(spec.model)
-    vocabulary = parameter_vocabulary(model)
-    parameters = []
-    for name, parameter in spec.parameters.items():
-        parameters.append(ParameterDefinition(
-            name=name, value=parameter.value, lower=parameter.min, upper=parameter.max,
-            vary=parameter.vary, prior=parameter.prior,
-            log_scale=default_log_scale(vocabulary[name], parameter.min)))
+    parameters = list(spec.parameters.values())
     mechanics = None if spec.mechanics is None else {
         "stiffness": spec.mechanics.stiffness, "dforce_dcalcium": spec.mechanics.dforce_dcalcium}
     try:
@@ -155,7 +149,7 @@ def _check_feasibility(problem: Problem):
     favourable case (so a fit is only called infeasible when no allowed onset could rescue it).
     """
     onset = next((p for p in problem.parameters if p.name == "onset"), None)
-    shift = 0.0 if onset is None else (onset.upper if onset.vary else onset.value)
+    shift = 0.0 if onset is None else (onset.max if onset.vary else onset.value)
     checks = []
     for target in problem.features:
         cascade_t_c = target.t_c - shift

@@ -23,47 +23,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import SpecError
+from ..inputs.spec import ParameterSpec
 from ..model.base import TwitchModel
 from ..model.registry import get_model
 from ..model.vocabulary import FEATURE_UNITS, NUISANCE_PARAMETERS
 
 _LOG_2PI = math.log(2.0 * math.pi)
-
-
-@dataclass(frozen=True)
-class ParameterDefinition:
-    """One parameter of a fit.
-
-    Attributes
-    ----------
-    name : str
-    value : float
-        Initial (and, where ``vary`` is false, fixed) value.
-    lower, upper : float
-        Bounds.
-    vary : bool
-    prior : object or None
-        A :class:`twitchfit.inputs.priors.Prior` (``log_pdf``, ``sample``, ``interval``, ``sd``...) for varied
-        parameters.
-    log_scale : bool
-        Whether the parameter is fitted and sampled in its logarithm.
-    """
-
-    name: str
-    value: float
-    lower: float
-    upper: float
-    vary: bool
-    prior: object = None
-    log_scale: bool = True
-
-    @property
-    def coordinate_bounds(self) -> tuple[float, float]:
-        """Bounds in the fitting coordinate."""
-        if self.log_scale:
-            return (math.log(self.lower) if self.lower > 0 else -math.inf,
-                    math.log(self.upper) if math.isfinite(self.upper) else math.inf)
-        return self.lower, self.upper
 
 
 @dataclass(frozen=True)
@@ -106,7 +71,7 @@ class Problem:
 
     Attributes
     ----------
-    parameters : tuple of ParameterDefinition
+    parameters : tuple of twitchfit.inputs.spec.ParameterSpec
         Every parameter that enters the model, varied or fixed.
     features : tuple of FeaturesData
     traces : tuple of TraceData
@@ -157,8 +122,8 @@ class Problem:
             "features": [(t.values(), t.spreads(), float(np.sum(np.log(t.spreads()))))
                          for t in self.features],
             "fixed": fixed,
-            "lower": np.array([p.lower for p in varied], dtype=float),
-            "upper": np.array([p.upper for p in varied], dtype=float),
+            "lower": np.array([p.min for p in varied], dtype=float),
+            "upper": np.array([p.max for p in varied], dtype=float),
             "log_mask": np.array([p.log_scale for p in varied], dtype=bool),
             "initial": np.array([p.value for p in varied], dtype=float),
             "priors": priors,
@@ -336,23 +301,16 @@ def _ensemble_size(full) -> int:
     return 1
 
 
-def _within_prior(parameter: ParameterDefinition) -> ParameterDefinition:
+def _within_prior(parameter: ParameterSpec) -> ParameterSpec:
     """The parameter with its bounds narrowed to its prior's support (unchanged if already inside)."""
     if parameter.prior is None or not parameter.vary:
         return parameter
     low, high = parameter.prior.support
-    lower, upper = max(parameter.lower, low), min(parameter.upper, high)
-    if (lower, upper) == (parameter.lower, parameter.upper):
+    lower, upper = max(parameter.min, low), min(parameter.max, high)
+    if (lower, upper) == (parameter.min, parameter.max):
         return parameter
-    return replace(parameter, lower=lower, upper=upper)
+    return replace(parameter, min=lower, max=upper)
 
-
-def default_log_scale(info, lower: float) -> bool:
-    """Whether a parameter is fitted in its logarithm: those its vocabulary entry (a
-    :class:`~twitchfit.model.base.ParameterInfo`) marks so, and any whose lower bound is positive."""
-    if not info.log_scale:
-        return False
-    return lower > 0.0 or info.positive
 
 #: Units of the twitch features (force in the trace's unit where one was fitted).
 DERIVED_UNITS = dict(FEATURE_UNITS)

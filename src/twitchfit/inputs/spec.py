@@ -111,6 +111,14 @@ from ..model.vocabulary import NUISANCE_PARAMETERS
 from .priors import Prior, UniformPrior, make_prior
 
 
+def default_log_scale(info: ParameterInfo, lower: float) -> bool:
+    """Whether a parameter is fitted in its logarithm: those its vocabulary entry marks so, and any whose
+    lower bound is positive."""
+    if not info.log_scale:
+        return False
+    return lower > 0.0 or info.positive
+
+
 def parameter_vocabulary(model: TwitchModel) -> dict[str, ParameterInfo]:
     """Every parameter a spec of ``model`` may declare: the model's, then the fit's nuisance parameters."""
     return {info.name: info for info in (*model.parameters, *NUISANCE_PARAMETERS)}
@@ -305,6 +313,8 @@ class ParameterSpec:
         True when no prior was written and the uniform prior over ``[min, max]`` was used.
     unit : str
         The parameter's unit.
+    log_scale : bool
+        Whether the fit works in its logarithm (:func:`default_log_scale`).
     """
 
     name: str
@@ -312,9 +322,18 @@ class ParameterSpec:
     min: float
     max: float
     vary: bool
-    prior: Prior | None
+    prior: Prior | None = None
     prior_defaulted: bool = False
     unit: str = ""
+    log_scale: bool = True
+
+    @property
+    def coordinate_bounds(self) -> tuple[float, float]:
+        """Bounds in the fitting coordinate (``log`` of the bounds where ``log_scale``)."""
+        if self.log_scale:
+            return (math.log(self.min) if self.min > 0 else -math.inf,
+                    math.log(self.max) if math.isfinite(self.max) else math.inf)
+        return self.min, self.max
 
     def summary(self) -> dict:
         """Plain-JSON summary (infinite bounds as None)."""
@@ -800,7 +819,8 @@ def _read_parameter(reader: _Reader, info: ParameterInfo, table, where: str) -> 
     else:
         prior = None
     return ParameterSpec(name=name, value=value, min=low, max=high, vary=vary, prior=prior,
-                         prior_defaulted=prior_defaulted, unit=info.unit)
+                         prior_defaulted=prior_defaulted, unit=info.unit,
+                         log_scale=default_log_scale(info, low))
 
 
 def _read_parameters(reader: _Reader, data: dict, model: TwitchModel) -> dict:
