@@ -41,6 +41,7 @@ from typing import ClassVar
 import numpy as np
 from scipy.special import log_ndtr, ndtr, ndtri
 
+from ..checks import check_number
 from ..errors import ParameterError, SpecError
 
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
@@ -49,13 +50,7 @@ _INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
 
 def _check_argument(name: str, value) -> float:
     """A prior argument as a float; SpecError(field=name) unless it is a finite real number."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise SpecError(f"{name} must be a number, got {value!r} ({type(value).__name__})", field=name,
-                        value=value)
-    number = float(value)
-    if not math.isfinite(number):
-        raise SpecError(f"{name} must be a finite number, got {value!r}", field=name, value=value)
-    return number
+    return check_number(value, name, error=SpecError, name=name)
 
 
 def _check_sigma(sigma: float) -> None:

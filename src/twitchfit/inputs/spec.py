@@ -94,13 +94,13 @@ from __future__ import annotations
 import hashlib
 import itertools
 import math
-import numbers
 import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
+from ..checks import check_integer, check_number
 from ..errors import DataError, SpecError
 from ..model.parameters import PARAMETER_NAMES, PARAMETER_UNITS
 from .priors import Prior, UniformPrior, make_prior
@@ -552,25 +552,15 @@ class _Reader:
         return self.as_number(value, self.key(where, name), positive=positive)
 
     def as_number(self, value, key: str, *, positive: bool = False) -> float:
-        if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            self.fail(f"must be a number, got {value!r} ({_type_name(value)})", key, value)
-        number = float(value)
-        if not math.isfinite(number):
-            self.fail(f"must be a finite number, got {value!r}", key, value)
-        if positive and not number > 0.0:
-            self.fail(f"must be > 0, got {value!r}", key, value)
-        return number
+        """A finite number at ``key`` (:func:`twitchfit.checks.check_number`), as a float."""
+        return check_number(value, key, positive=positive, file=self.file, error=SpecError)
 
     def integer(self, table: dict, name: str, where: str, *, default: int,
                 minimum: int | None = None) -> int:
         """An integer (not bool, not float), optionally at least ``minimum``."""
-        key = self.key(where, name)
         value = self.get(table, name, where, False, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            self.fail(f"must be an integer, got {value!r} ({_type_name(value)})", key, value)
-        if minimum is not None and value < minimum:
-            self.fail(f"must be an integer >= {minimum}, got {value!r}", key, value)
-        return value
+        return check_integer(value, self.key(where, name), minimum=minimum, file=self.file,
+                             error=SpecError)
 
     def boolean(self, table: dict, name: str, where: str, *, default: bool) -> bool:
         key = self.key(where, name)
