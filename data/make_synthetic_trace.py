@@ -22,7 +22,8 @@ from pathlib import Path
 
 from twitchfit.model.features import twitch_features
 from twitchfit.model.parameters import PAPER_PARAMETERS
-from twitchfit.model.synthetic import synthetic_twitch, write_ddf, write_trace_csv
+from twitchfit.inputs.traces import write_ddf, write_trace_csv
+from twitchfit.model.synthetic import synthetic_twitch
 
 NAME = "synthetic_frog_tibialis_10C"
 SEED = 20040101

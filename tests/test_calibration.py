@@ -20,7 +20,8 @@ from twitchfit.fit.least_squares import fit_least_squares
 from twitchfit.model.parameters import PAPER_PARAMETERS as P
 from twitchfit.fit.pipeline import build_problem
 from twitchfit.inputs.spec import load_spec
-from twitchfit.model.synthetic import synthetic_twitch, write_trace_csv
+from twitchfit.inputs.traces import write_trace_csv
+from twitchfit.model.synthetic import synthetic_twitch
 
 SPEC = Path(__file__).resolve().parents[1] / "fits" / "frog_tibialis_10C_trace.toml"
 SEEDS = range(1000, 1040)

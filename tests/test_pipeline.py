@@ -36,7 +36,8 @@ from twitchfit.fit.pipeline import (
 )
 from twitchfit.results.folder import read_summary, write_result
 from twitchfit.inputs.spec import FeaturesTarget, TraceTarget, load_spec
-from twitchfit.model.synthetic import synthetic_twitch, write_ddf, write_trace_csv
+from twitchfit.inputs.traces import write_ddf, write_trace_csv
+from twitchfit.model.synthetic import synthetic_twitch
 
 ROOT = Path(__file__).resolve().parents[1]
 FITS = ROOT / "fits"

@@ -189,7 +189,8 @@ def test_resume_refuses_a_chain_from_a_changed_spec(spec_path, tmp_path, capsys,
 
 
 def test_resume_refuses_a_chain_from_a_changed_data_file(tmp_path, capsys, monkeypatch):
-    from twitchfit.model.synthetic import synthetic_twitch, write_trace_csv
+    from twitchfit.inputs.traces import write_trace_csv
+    from twitchfit.model.synthetic import synthetic_twitch
 
     data = tmp_path / "trace.csv"
     write_trace_csv(synthetic_twitch(duration_ms=300.0, noise_sd=0.01, seed=3), data)

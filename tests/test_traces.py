@@ -20,7 +20,7 @@ from scipy.integrate import solve_ivp
 from twitchfit.errors import DataError, ParameterError
 from twitchfit.model.features import twitch_features
 from twitchfit.model.parameters import PAPER_PARAMETERS
-from twitchfit.model.synthetic import synthetic_twitch, write_ddf, write_trace_csv
+from twitchfit.model.synthetic import synthetic_twitch
 from twitchfit.inputs.traces import (
     FORCE_UNITS,
     PreparedTrace,
@@ -29,6 +29,8 @@ from twitchfit.inputs.traces import (
     read_csv_trace,
     read_ddf,
     read_trace,
+    write_ddf,
+    write_trace_csv,
 )
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -27,7 +27,8 @@ def main(argv=None) -> int:
     from twitchfit.fit.batch import run_batch
     from twitchfit.model.features import twitch_features
     from twitchfit.model.parameters import PAPER_PARAMETERS as P
-    from twitchfit.model.synthetic import synthetic_twitch, write_trace_csv
+    from twitchfit.inputs.traces import write_trace_csv
+    from twitchfit.model.synthetic import synthetic_twitch
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=20, help="number of seeds (default 20)")

@@ -25,8 +25,9 @@ integer too small       ``must be an integer >= 2, got 0``
 ======================  =================================================
 
 An integer's requirement reads ``a positive integer (>= 1)`` (minimum 1), ``a non-negative integer
-(>= 0)`` (minimum 0), ``an integer >= n`` or ``an integer``. Array arguments of the model (the hot paths)
-are checked vectorised by :func:`number_array` and :func:`check_positive_array`, by the same rules.
+(>= 0)`` (minimum 0), ``an integer >= n`` or ``an integer``. Array arguments of the model (the hot
+paths) are checked vectorised by :func:`number_array` and :func:`check_positive_array`, by the same
+rules.
 
 This module depends only on numpy and :mod:`twitchfit.errors`.
 """
@@ -46,7 +47,7 @@ def type_name(value) -> str:
 
 
 def is_number(value) -> bool:
-    """Whether ``value`` is a real number by the rules of this module (finite or not; not a bool)."""
+    """Whether ``value`` is a number by the rules of this module (not a bool; maybe not finite)."""
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
