@@ -47,7 +47,12 @@ def type_name(value) -> str:
 
 
 def is_number(value) -> bool:
-    """Whether ``value`` is a number by the rules of this module (not a bool; maybe not finite)."""
+    """Whether ``value`` is a number by the rules of this module (not a bool; maybe not finite).
+
+    A 0-d numpy array of integers or floats counts as the number it holds.
+    """
+    if isinstance(value, np.ndarray):
+        return value.ndim == 0 and value.dtype.kind in "iuf"
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
@@ -153,6 +158,23 @@ def check_integer(value, field: str | None, *, minimum: int | None = None, file=
     return int(value)
 
 
+def parse_number(text) -> float | None:
+    """The finite number ``text`` spells (white space around it ignored), else None.
+
+    The one rule by which text becomes a number; :func:`number_from_text` adds the error.
+    """
+    number = _float_or_none(text)
+    return number if number is not None and math.isfinite(number) else None
+
+
+def _float_or_none(text) -> float | None:
+    """``float(text)`` (maybe infinite or NaN), or None where the text is not a number."""
+    try:
+        return float(str(text).strip())
+    except ValueError:
+        return None
+
+
 def number_from_text(text, field: str | None, *, positive: bool = False, file=None,
                      error: type[TwitchfitError] = SpecError, what: str = "a number",
                      value=None) -> float:
@@ -184,9 +206,8 @@ def number_from_text(text, field: str | None, *, positive: bool = False, file=No
         above 0. The message shows the text as written.
     """
     shown = text if value is None else value
-    try:
-        number = float(str(text).strip())
-    except ValueError:
+    number = _float_or_none(text)
+    if number is None:
         _fail(error, f"must be {what}, got {text!r}", field, shown, file, None)
     if not math.isfinite(number):
         _fail(error, f"must be a finite number, got {text!r}", field, shown, file, None)

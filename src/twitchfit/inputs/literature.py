@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..checks import number_from_text
 from ..errors import DataError
 from ..model.feasibility import feasibility
 from .tables import check_cell_counts, check_unique_header, delimiter_hint
@@ -135,18 +136,10 @@ def _parse_numbers(frame: pd.DataFrame, label: str) -> dict[str, np.ndarray]:
         values = np.full(len(frame), np.nan)
         for position, (line, row_id, cell) in enumerate(zip(_lines(frame), frame["id"],
                                                             frame[column])):
-            text = cell.strip()
-            if text == "":
+            if cell.strip() == "":
                 continue
-            try:
-                value = float(text)
-            except ValueError:
-                raise DataError(f"must be a number or empty, got {cell!r}", file=label,
-                                field=_where(column, line, row_id), value=cell) from None
-            if not math.isfinite(value):
-                raise DataError(f"must be a finite number, got {cell!r}", file=label,
-                                field=_where(column, line, row_id), value=cell)
-            values[position] = value
+            values[position] = number_from_text(cell, _where(column, line, row_id), file=label,
+                                                error=DataError, what="a number or empty")
         numbers[column] = values
     return numbers
 

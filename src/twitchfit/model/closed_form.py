@@ -33,6 +33,7 @@ import numba
 import numpy as np
 import pandas as pd
 
+from ..checks import check_positive_array, not_positive_message, number_array
 from ..errors import ParameterError
 from .parameters import PARAMETER_NAMES
 
@@ -150,23 +151,6 @@ def _first_invalid(k1, k1_star, k2, k2_star, k3, p0):
     return -1, -1
 
 
-def _as_float_array(name, value):
-    """``value`` as a float64 array; text (even numeric text such as "0.1") and booleans are refused."""
-    kind = np.asarray(value).dtype.kind
-    refused = isinstance(value, (str, bytes, bool)) or kind in "USOb"
-    if refused and not (kind == "O" and _all_numbers(value)):
-        raise ParameterError(f"must be a number, got {value!r}", field=name, value=value)
-    try:
-        return np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ParameterError(f"must be a number, got {value!r}", field=name, value=value) from None
-
-
-def _all_numbers(value) -> bool:
-    return all(isinstance(item, (int, float, np.number)) and not isinstance(item, bool)
-               for item in np.asarray(value, dtype=object).ravel())
-
-
 def broadcast_flat(names, values):
     """Convert to float64, broadcast and flatten; return the broadcast shape and the flat arrays.
 
@@ -175,7 +159,8 @@ def broadcast_flat(names, values):
     ParameterError
         If a value is not a number or the shapes do not broadcast.
     """
-    arrays = [_as_float_array(name, value) for name, value in zip(names, values)]
+    arrays = [number_array(value, name, error=ParameterError)
+              for name, value in zip(names, values)]
     try:
         shape = np.broadcast(*arrays).shape
     except ValueError:
@@ -196,8 +181,7 @@ def broadcast_flat(names, values):
 def raise_invalid(flat_parameters, column, index):
     """Raise the :class:`ParameterError` for the value a kernel's check found invalid."""
     bad = float(flat_parameters[column][index])
-    raise ParameterError(f"must be a finite positive number, got {bad!r}",
-                         field=PARAMETER_NAMES[column], value=bad)
+    raise ParameterError(not_positive_message(bad), field=PARAMETER_NAMES[column], value=bad)
 
 
 def _broadcast_flat(t, k1, k1_star, k2, k2_star, k3, p0):
@@ -241,13 +225,7 @@ def validate_parameters(**parameters) -> dict[str, np.ndarray]:
         if name not in PARAMETER_NAMES:
             raise ParameterError(f"unknown model parameter (expected one of {', '.join(PARAMETER_NAMES)})",
                                  field=name, value=value)
-        array = _as_float_array(name, value)
-        bad = ~(np.isfinite(array) & (array > 0.0))
-        if bad.any():
-            first = float(array[bad].flat[0]) if array.ndim else float(array)
-            raise ParameterError(f"must be a finite positive number, got {first!r}", field=name,
-                                 value=first)
-        arrays[name] = array
+        arrays[name] = check_positive_array(value, name, error=ParameterError)
     return arrays
 
 
@@ -302,7 +280,7 @@ def simulate(t, k1, k1_star, k2, k2_star, k3, p0=1.0) -> pd.DataFrame:
     pandas.DataFrame
         Columns ``t`` (ms), ``P``, ``C``, ``F``, one row per time.
     """
-    time = np.atleast_1d(_as_float_array("t", t))
+    time = np.atleast_1d(number_array(t, "t", error=ParameterError))
     if time.ndim != 1:
         raise ParameterError("times must be one-dimensional", field="t", value=time.shape)
     for name, value in {"k1": k1, "k1_star": k1_star, "k2": k2, "k2_star": k2_star, "k3": k3,

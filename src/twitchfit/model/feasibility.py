@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from ..checks import check_positive_array
 from ..errors import ParameterError
 
 
@@ -85,16 +86,8 @@ class Feasibility:
 
 
 def _positive(name, value):
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ParameterError(f"must be a number, got {value!r}", field=name, value=value) from None
-    bad = ~(np.isfinite(array) & (array > 0.0))
-    if bad.any():
-        first = float(array[bad].flat[0]) if array.ndim else float(array)
-        raise ParameterError(f"must be a finite positive number of ms, got {first!r}", field=name,
-                             value=first)
-    return array
+    """``value`` as a float array of finite positive times (ms); ParameterError naming ``name``."""
+    return check_positive_array(value, name, unit="ms", error=ParameterError)
 
 
 def feasibility(t_c, t_half, t_c_sd=None, t_half_sd=None) -> Feasibility:

@@ -31,19 +31,15 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import brentq
 
+from ..checks import check_number
 from ..errors import ParameterError
-from .features import twitch_features
 from .closed_form import states
+from .features import twitch_features
 
 
 def _positive_scalar(name, value):
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"must be a number, got {value!r}", field=name, value=value) from None
-    if not (math.isfinite(number) and number > 0.0):
-        raise ParameterError(f"must be a finite positive number, got {number!r}", field=name, value=number)
-    return number
+    """``value`` as a finite positive float; ParameterError naming ``name`` otherwise."""
+    return check_number(value, name, positive=True, error=ParameterError)
 
 
 @dataclass(frozen=True)

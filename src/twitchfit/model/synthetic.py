@@ -41,7 +41,8 @@ def _parameter_dict(parameters):
         if unknown:
             raise ParameterError(f"unknown model parameter (expected {', '.join(PARAMETER_NAMES)})",
                                  field=unknown[0], value=parameters[unknown[0]])
-        return {name: float(value) for name, value in parameters.items()}
+        return {name: check_number(value, name, error=ParameterError)
+                for name, value in parameters.items()}
     raise ParameterError("must be a ModelParameters or a mapping of parameter names to values",
                          field="parameters", value=parameters)
 

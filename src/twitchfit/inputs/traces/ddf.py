@@ -15,14 +15,13 @@ file, the field (header line, calibration row or column) and the offending value
 from __future__ import annotations
 
 import io
-import math
 import re
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from ...checks import check_integer, check_number
+from ...checks import check_integer, check_number, parse_number
 from ...errors import DataError, ParameterError
 from ..tables import check_cell_counts, delimiter_hint
 from .text import check_increasing, numeric_column, read_text, rising_edges, uniform_rate_hz
@@ -102,11 +101,8 @@ def _calibration_row(rows, prefix, label):
 def _ddf_sample_rate(header, label):
     for key, value in header.items():
         if key.startswith("Sample Frequency"):
-            try:
-                rate = float(value)
-            except ValueError:
-                rate = math.nan
-            if not (math.isfinite(rate) and rate > 0):
+            rate = parse_number(value)
+            if rate is None or not rate > 0:
                 raise DataError("the sample frequency must be a positive number", file=label,
                                 field=key, value=value)
             return rate
@@ -145,11 +141,8 @@ def _choose_channel(names, units, channel, signal, label):
 
 def _calibration_number(values, index, row_name, channel, label):
     raw = values[index] if index < len(values) else ""
-    try:
-        number = float(raw)
-    except ValueError:
-        number = math.nan
-    if not math.isfinite(number):
+    number = parse_number(raw)
+    if number is None:
         raise DataError(f"calibration of channel {channel}: not a finite number: {raw!r}",
                         file=label, field=row_name, value=raw)
     return number
