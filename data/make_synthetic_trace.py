@@ -20,9 +20,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from twitchfit.inputs.traces import write_ddf, write_trace_csv
 from twitchfit.model.features import twitch_features
 from twitchfit.model.parameters import PAPER_PARAMETERS
-from twitchfit.inputs.traces import write_ddf, write_trace_csv
 from twitchfit.model.synthetic import synthetic_twitch
 
 NAME = "synthetic_frog_tibialis_10C"
