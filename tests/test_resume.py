@@ -146,13 +146,13 @@ def _interrupted_checkpoint(spec, out, capsys, monkeypatch) -> Path:
     """
     from twitchfit.fit import checkpoint as module
 
-    original = module.Checkpoint.save
+    original = module.Checkpoint.flush
 
-    def save_then_interrupt(self, backend, history, widened):
-        original(self, backend, history, widened)
+    def flush_then_interrupt(self, history, widened):
+        original(self, history, widened)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(module.Checkpoint, "save", save_then_interrupt)
+    monkeypatch.setattr(module.Checkpoint, "flush", flush_then_interrupt)
     assert _fit_cli(spec, out) == 130
     monkeypatch.undo()
     err = capsys.readouterr().err

@@ -11,7 +11,6 @@ from __future__ import annotations
 import os
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -67,7 +66,7 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
     from .checkpoint import checkpoint_path
     from .pipeline import run_fit
     from ..results.folder import write_result
-    from .sampling import clear_stop_request, stop_requested
+    from .workers import clear_stop_request, stop_requested
     from ..inputs.spec import load_spec
 
     clear_stop_request()
@@ -98,17 +97,6 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
         where = traceback.extract_tb(error.__traceback__)[-1]
         text = f"{type(error).__name__}: {error} (at {Path(where.filename).name}:{where.lineno})"
         return BatchItem(str(spec_path), name, "failed", None, text, False, time.perf_counter() - start)
-
-
-def _interrupt_workers(pool) -> None:
-    """Send SIGINT to the pool's worker processes (which defer it to their sampler)."""
-    import signal
-
-    for process in list(getattr(pool, "_processes", {}).values()):  # no public accessor exists
-        try:
-            os.kill(process.pid, signal.SIGINT)
-        except (ProcessLookupError, PermissionError):
-            pass
 
 
 def _up_to_date_status(folder: Path, spec) -> str | None:
@@ -216,22 +204,14 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
         for position, path in todo:
             finish(position, fit_one(path, out_dir, progress=progress and single, resume=resume))
     else:
-        workers = min(jobs, len(todo), os.cpu_count() or 1)
-        from .sampling import defer_interrupts
+        from .workers import WorkerPool
 
-        pool = ProcessPoolExecutor(max_workers=workers, initializer=defer_interrupts)
-        try:
-            futures = {pool.submit(fit_one, path, out_dir, False, resume): position
-                       for position, path in todo}
-            for future in as_completed(futures):
-                finish(futures[future], future.result())
-        except KeyboardInterrupt:
-            # Pass the interrupt on (a Ctrl-C in a terminal reaches the workers anyway, a SIGTERM sent to
-            # this process does not): each saves its chain after its current step. Start nothing new.
-            _interrupt_workers(pool)
-            pool.shutdown(wait=True, cancel_futures=True)
-            raise
-        pool.shutdown(wait=True)
+        # A Ctrl-C or SIGTERM stops every running fit after its current step, with its chain saved, and
+        # starts nothing new (see twitchfit.fit.workers).
+        with WorkerPool(min(jobs, len(todo), os.cpu_count() or 1)) as pool:
+            arguments = [(path, out_dir, False, resume) for _, path in todo]
+            for index, item in pool.completed(fit_one, arguments):
+                finish(todo[index][0], item)
     if bar is not None:
         bar.close()
     return [results[position] for position in range(len(spec_paths))]

@@ -44,6 +44,7 @@ import numpy as np
 from scipy import stats
 
 from ..errors import SpecError, TwitchfitError
+from .prior_draws import draw_from_prior
 from .problem import FeaturesData, TraceData
 from .pipeline import PreparedProblem, build_problem, fit_prepared
 from ..results.folder import finite_or_none
@@ -57,8 +58,6 @@ RANK_BINS = 10
 MIN_EXPECTED_PER_BIN = 5
 #: Central intervals whose coverage is reported.
 INTERVAL_MASSES = (0.5, 0.9)
-#: Attempts per parameter draw before the prior restricted to bounds and constraints is called empty.
-MAX_PRIOR_TRIES = 100000
 #: Statistics of each replicate's marginal posterior that are kept.
 _QUANTILES = {"q05": 0.05, "q25": 0.25, "median": 0.5, "q75": 0.75, "q95": 0.95}
 
@@ -104,41 +103,6 @@ class Replicate:
     def summary(self) -> dict:
         """Plain-JSON form."""
         return dataclasses.asdict(self)
-
-
-def draw_from_prior(problem, rng, max_tries: int = MAX_PRIOR_TRIES) -> np.ndarray:
-    """One draw of the varied parameters from the prior the posterior uses.
-
-    Each parameter is drawn from its own prior; draws outside the bounds or the order constraint are
-    rejected, which gives exactly the product prior restricted to the allowed region.
-
-    Parameters
-    ----------
-    problem : twitchfit.fit.problem.Problem
-    rng : numpy.random.Generator
-    max_tries : int
-        Largest number of candidate draws.
-
-    Returns
-    -------
-    ndarray, shape (ndim,)
-        Natural values, in the order of ``problem.varied_names``.
-
-    Raises
-    ------
-    SpecError
-        If no candidate falls in the allowed region (the region has almost no prior mass).
-    """
-    batch = 256
-    for _ in range(max(1, max_tries // batch)):
-        columns = [parameter.prior.sample(rng, size=batch) for parameter in problem.varied]
-        candidates = np.stack(columns, axis=1)
-        good = np.flatnonzero(problem.inside(candidates))
-        if good.size:
-            return candidates[good[0]]
-    raise SpecError(f"no draw from the priors in {max_tries} falls inside the bounds and the order "
-                    "constraint: the prior restricted to them is (nearly) empty", field="parameters",
-                    value=None)
 
 
 def simulate_problem(prepared: PreparedProblem, theta, rng) -> PreparedProblem:
@@ -273,11 +237,6 @@ def run_replicate(spec_path, seed: int, index: int, truth=None) -> Replicate:
                      time.perf_counter() - start)
 
 
-def _job(arguments):
-    """Process-pool entry point: ``run_replicate`` with a tuple of arguments."""
-    return run_replicate(*arguments)
-
-
 def run_study(spec_path, n: int, seed: int, truth=None, jobs: int = 1, progress: bool = True) -> list:
     """Run ``n`` replicates (in ``jobs`` processes) and return them in index order.
 
@@ -292,22 +251,16 @@ def run_study(spec_path, n: int, seed: int, truth=None, jobs: int = 1, progress:
     try:
         if jobs <= 1:
             for item in arguments:
-                replicates.append(_job(item))
+                replicates.append(run_replicate(*item))
                 bar.update(1)
         else:
-            from concurrent.futures import ProcessPoolExecutor, as_completed
+            from .workers import WorkerPool
 
-            from .sampling import defer_interrupts
-
-            pool = ProcessPoolExecutor(max_workers=jobs, initializer=defer_interrupts)
-            try:
-                futures = [pool.submit(_job, item) for item in arguments]
-                for future in as_completed(futures):
-                    replicates.append(future.result())
+            # After Ctrl-C: start nothing new; running replicates stop after their next step.
+            with WorkerPool(jobs) as pool:
+                for _, replicate in pool.completed(run_replicate, arguments):
+                    replicates.append(replicate)
                     bar.update(1)
-            finally:
-                # After Ctrl-C: start nothing new; running replicates stop after their next step.
-                pool.shutdown(wait=True, cancel_futures=True)
     finally:
         bar.close()
     return sorted(replicates, key=lambda replicate: replicate.index)

@@ -1,17 +1,21 @@
 """The chain of an unfinished fit on disk, so an interrupted run can be continued (``fit --resume``).
 
-While a fit samples, its chain is checkpointed to ``OUT/<name>.chain.h5`` every ``check_every`` steps and
-when the run is interrupted (Ctrl-C). The file uses the layout of emcee's :class:`emcee.backends.HDFBackend`
-(group ``mcmc``: ``chain``, ``log_prob``, ``accepted`` and the generator state as attributes), so
-``emcee.backends.HDFBackend(path, read_only=True).get_chain()`` reads it. It is written in one block per
-checkpoint rather than through ``HDFBackend.save_step``, which opens the file at every step (2.9 ms per
-step measured here: about 19 s added to the 4 s frog fit's 6500 steps).
+:class:`Checkpoint` is an emcee backend: the sampler stores its steps in it
+(``emcee.EnsembleSampler(..., backend=checkpoint)``), in memory like emcee's default
+:class:`emcee.backends.Backend`, and :meth:`Checkpoint.flush` writes the whole chain to
+``OUT/<name>.chain.h5`` in one block, every ``check_every`` steps and when the run is interrupted
+(Ctrl-C, SIGTERM). The file has the layout of emcee's :class:`emcee.backends.HDFBackend` (it is made by
+that backend's ``reset`` and read back through its public getters), so
+``emcee.backends.HDFBackend(path, read_only=True).get_chain()`` reads it. Steps are not written through
+``HDFBackend.save_step``, which opens the file at every step (2.9 ms per step measured here: about 19 s
+added to the 4 s frog fit's 6500 steps).
 
-Next to the chain it keeps the fingerprint of what made it: the SHA-256 of the spec and of every data file,
-the twitchfit version, the number of walkers and parameters, and the seed. A resume with any of these
-changed is refused (one line naming the file and what changed), so a chain is never continued with other
-data. It also keeps the convergence-check history and the sampler's random state after the last saved
-step: the continued run is then step for step the run that was never interrupted.
+Next to the chain the file keeps the fingerprint of what made it: the SHA-256 of the spec and of every
+data file, the twitchfit version, the number of walkers and parameters, and the seed. A resume with any of
+these changed is refused (one line naming the file and what changed), so a chain is never continued with
+other data. It also keeps the convergence-check history, and (as emcee's backend does) the sampler's
+random state after the last saved step: a sampler given the restored checkpoint continues from the last
+saved step with that state, step for step the run that was never interrupted.
 
 A checkpoint is removed when its fit's result folder has been written.
 """
@@ -21,6 +25,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+import emcee
 import numpy as np
 
 from ..errors import DataError
@@ -43,7 +48,7 @@ def checkpoint_path(out_dir, name: str) -> Path:
 
 @dataclass(frozen=True)
 class SavedChain:
-    """A chain read back from a checkpoint.
+    """A chain read back from a checkpoint file.
 
     Attributes
     ----------
@@ -55,7 +60,9 @@ class SavedChain:
     random_state : tuple
         ``numpy.random.RandomState.get_state()`` after the last saved step.
     tau_history : list of (int, tuple of float)
+        Step and integrated autocorrelation times (steps) of every convergence check so far.
     ball_widened : bool
+        Whether the ball of walker starts was widened.
     """
 
     chain: np.ndarray
@@ -67,11 +74,12 @@ class SavedChain:
 
     @property
     def n_steps(self) -> int:
+        """Steps saved."""
         return int(self.chain.shape[0])
 
 
-class Checkpoint:
-    """The on-disk chain of one fit.
+class Checkpoint(emcee.backends.Backend):
+    """The chain of one fit: an in-memory emcee backend that is written to a file in blocks.
 
     Parameters
     ----------
@@ -79,46 +87,61 @@ class Checkpoint:
         The ``.chain.h5`` file.
     fingerprint : dict
         Plain-JSON description of what the chain belongs to (hashes, version, sizes, seed).
+
+    Notes
+    -----
+    Give it to ``emcee.EnsembleSampler(..., backend=checkpoint)``. A fresh checkpoint is empty (the
+    sampler resets it); after :meth:`restore` it holds the saved chain, and the sampler continues from
+    its last sample (``sampler.get_last_sample()``, or ``run_mcmc(None, ...)``) with the saved random
+    state.
     """
 
     def __init__(self, path, fingerprint: dict):
+        super().__init__()
         self.path = Path(path)
         self.fingerprint = dict(fingerprint)
 
     def exists(self) -> bool:
+        """Whether the file exists."""
         return self.path.is_file()
 
-    def save(self, backend, tau_history, ball_widened: bool) -> None:
-        """Write the chain held by the in-memory emcee ``backend`` (all its completed steps).
+    def flush(self, tau_history, ball_widened: bool) -> None:
+        """Write every completed step held in memory to the file, with the sampler's random state.
 
+        Parameters
+        ----------
+        tau_history : sequence of (int, sequence of float)
+            The convergence checks so far: step and integrated autocorrelation times (steps).
+        ball_widened : bool
+            Whether the ball of walker starts was widened.
+
+        Notes
+        -----
         Written to a temporary file and renamed, so a kill during the write leaves the previous
-        checkpoint whole.
+        checkpoint whole. Nothing is written before the first step.
         """
-        import h5py
-
-        n = int(backend.iteration)
+        n = int(self.iteration) if self.initialized else 0
         if n == 0:
             return
-        with atomic_path(self.path) as temporary, h5py.File(temporary, "w") as handle:
-            group = handle.create_group(GROUP)
-            group.attrs["version"] = "twitchfit"
-            group.attrs["nwalkers"] = backend.nwalkers
-            group.attrs["ndim"] = backend.ndim
-            group.attrs["has_blobs"] = False
-            group.attrs["iteration"] = n
-            group.create_dataset("accepted", data=np.asarray(backend.accepted))
-            group.create_dataset("chain", data=backend.chain[:n],
-                                 maxshape=(None, backend.nwalkers, backend.ndim))
-            group.create_dataset("log_prob", data=backend.log_prob[:n], maxshape=(None, backend.nwalkers))
-            for index, value in enumerate(backend.random_state):
-                group.attrs[f"random_state_{index}"] = value
-            group.attrs[FINGERPRINT_ATTRIBUTE] = json.dumps(self.fingerprint, sort_keys=True)
-            group.attrs[STATE_ATTRIBUTE] = json.dumps(
-                {"tau_history": [[step, list(taus)] for step, taus in tau_history],
-                 "ball_widened": bool(ball_widened)})
+        with atomic_path(self.path) as temporary:
+            writer = emcee.backends.HDFBackend(str(temporary), name=GROUP)
+            writer.reset(self.nwalkers, self.ndim)
+            with writer.open("a") as handle:
+                group = handle[GROUP]
+                for name, values in (("chain", self.chain[:n]), ("log_prob", self.log_prob[:n])):
+                    group[name].resize(n, axis=0)
+                    group[name][...] = values
+                group["accepted"][...] = self.accepted
+                for index, value in enumerate(self.random_state):
+                    group.attrs[f"random_state_{index}"] = value
+                group.attrs["iteration"] = n
+                group.attrs[FINGERPRINT_ATTRIBUTE] = json.dumps(self.fingerprint, sort_keys=True)
+                group.attrs[STATE_ATTRIBUTE] = json.dumps(
+                    {"tau_history": [[step, list(taus)] for step, taus in tau_history],
+                     "ball_widened": bool(ball_widened)})
 
     def load(self) -> SavedChain:
-        """Read the chain back, after checking that it belongs to this fit.
+        """Read the file back, after checking that it belongs to this fit.
 
         Raises
         ------
@@ -127,24 +150,21 @@ class Checkpoint:
             fit's (a changed spec or data file, another version, other sampler settings): the message
             names what differs.
         """
-        import h5py
-
+        reader = emcee.backends.HDFBackend(str(self.path), name=GROUP, read_only=True)
         try:
-            with h5py.File(self.path, "r") as handle:
-                group = handle[GROUP]
-                stored = json.loads(group.attrs[FINGERPRINT_ATTRIBUTE])
-                state = json.loads(group.attrs[STATE_ATTRIBUTE])
-                n = int(group.attrs["iteration"])
-                chain = np.array(group["chain"][:n])
-                log_prob = np.array(group["log_prob"][:n])
-                accepted = np.array(group["accepted"][...])
-                random_state = _random_state(tuple(value for key, value in sorted(
-                    group.attrs.items(), key=lambda item: item[0]) if key.startswith("random_state_")))
-                history = [(int(step), tuple(float(t) for t in taus)) for step, taus in state["tau_history"]]
-                ball_widened = bool(state["ball_widened"])
-                if chain.shape[0] != n or accepted.shape != chain.shape[1:2]:
-                    raise ValueError(f"{chain.shape[0]} steps stored for iteration {n}")
-        except (OSError, KeyError, ValueError, TypeError) as error:
+            with reader.open() as handle:
+                stored = json.loads(handle[GROUP].attrs[FINGERPRINT_ATTRIBUTE])
+                state = json.loads(handle[GROUP].attrs[STATE_ATTRIBUTE])
+            n = int(reader.iteration)
+            chain = np.asarray(reader.get_chain())
+            log_prob = np.asarray(reader.get_log_prob())
+            accepted = np.asarray(reader.accepted)
+            random_state = _random_state(reader.random_state)
+            history = [(int(step), tuple(float(t) for t in taus)) for step, taus in state["tau_history"]]
+            ball_widened = bool(state["ball_widened"])
+            if chain.shape[0] != n or accepted.shape != chain.shape[1:2]:
+                raise ValueError(f"{chain.shape[0]} steps stored for iteration {n}")
+        except (OSError, KeyError, ValueError, TypeError, AttributeError) as error:
             raise DataError(f"not a readable twitchfit chain checkpoint ({error}); remove it to fit from "
                             "the start", file=str(self.path), field=GROUP, value=None) from None
         changed = sorted(key for key in set(stored) | set(self.fingerprint)
@@ -157,9 +177,30 @@ class Checkpoint:
                             file=str(self.path), field=key, value=self.fingerprint.get(key))
         return SavedChain(chain, log_prob, accepted, random_state, history, ball_widened)
 
+    def restore(self) -> SavedChain:
+        """Load the file (see :meth:`load`) into this backend, so a sampler given it continues the chain.
+
+        Returns
+        -------
+        SavedChain
+            What was loaded (its convergence-check history continues the run's).
+        """
+        saved = self.load()
+        n = saved.n_steps
+        self.reset(saved.chain.shape[1], saved.chain.shape[2])
+        self.grow(n, None)
+        self.chain[:n] = saved.chain
+        self.log_prob[:n] = saved.log_prob
+        self.accepted = saved.accepted.astype(self.dtype)
+        self.iteration = n
+        self.random_state = saved.random_state
+        return saved
+
 
 def _random_state(elements) -> tuple:
     """The ``RandomState.get_state()`` tuple from its stored elements (HDF5 returns NumPy types)."""
+    if elements is None:
+        raise ValueError("no random state stored")
     name, key, position, has_gauss, cached = elements
     name = name.decode() if isinstance(name, bytes) else str(name)
     return (name, np.asarray(key, dtype=np.uint32), int(position), int(has_gauss), float(cached))

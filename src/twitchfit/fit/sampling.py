@@ -12,10 +12,7 @@ parameter is ``nwalkers * (n_steps - burn) / tau``.
 """
 from __future__ import annotations
 
-import contextlib
 import math
-import signal
-import threading
 from dataclasses import dataclass
 
 import emcee
@@ -23,6 +20,7 @@ import numpy as np
 
 from ..errors import FitError
 from .problem import Problem
+from .workers import stop_on_interrupt, stop_requested
 from ..results.folder import finite_or_none
 
 #: emcee's affine-invariant stretch move: on the frog spec it needs fewer seconds to convergence than
@@ -103,53 +101,6 @@ class PosteriorResult:
         }
 
 
-#: Set by a Ctrl-C (or SIGTERM) that arrives while a chain is sampled; checked after every step.
-_STOP = {"requested": False}
-
-
-def _request_stop(_signum, _frame) -> None:
-    _STOP["requested"] = True
-
-
-def stop_requested() -> bool:
-    """Whether a Ctrl-C or SIGTERM arrived during sampling (also one that came as the chain finished)."""
-    return _STOP["requested"]
-
-
-def clear_stop_request() -> None:
-    """Forget an old stop request, except in a worker that defers Ctrl-C (its request stands)."""
-    if signal.getsignal(signal.SIGINT) is not _request_stop:
-        _STOP["requested"] = False
-
-
-def defer_interrupts() -> None:
-    """Initializer of batch worker processes: Ctrl-C only asks the sampler to save and stop.
-
-    An idle worker, or one still in least squares, then neither dies with a traceback nor loses work; the
-    sampler stops after its next step, with the chain saved.
-    """
-    signal.signal(signal.SIGINT, _request_stop)
-
-
-@contextlib.contextmanager
-def _stop_on_interrupt():
-    """While sampling in a main thread, turn Ctrl-C and SIGTERM into a request checked between steps.
-
-    A KeyboardInterrupt raised inside the log posterior would pass through emcee, which prints the
-    walkers' positions and a traceback; a request checked between steps stops cleanly after a whole step.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    clear_stop_request()
-    previous = {number: signal.signal(number, _request_stop) for number in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for number, handler in previous.items():
-            signal.signal(number, handler)
-
-
 def initial_ball(problem: Problem, centre, nwalkers: int, rng) -> tuple[np.ndarray, bool]:
     """Walker starts around ``centre`` (fitting coordinates), all with a finite log posterior.
 
@@ -197,7 +148,8 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     progress_callback : callable, optional
         Called as ``progress_callback(step, max_steps)`` every ``check_every`` steps (for batch runners).
     checkpoint : twitchfit.fit.checkpoint.Checkpoint, optional
-        Where the chain is saved every ``check_every`` steps and when the run is interrupted.
+        The sampler's backend: the chain is written to its file every ``check_every`` steps and when
+        the run is interrupted.
     resume : bool
         Continue the chain saved in ``checkpoint`` (when there is one) instead of starting afresh. The
         sampler's random state after the last complete step and the convergence-check history are saved
@@ -213,16 +165,19 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     KeyboardInterrupt
         After saving the chain so far to ``checkpoint``.
     """
+    saved = checkpoint.restore() if checkpoint is not None and resume and checkpoint.exists() else None
+    # A restored checkpoint holds the chain so far and the random state after its last step: the sampler
+    # continues from there. Otherwise the backend (the checkpoint, or emcee's in-memory default) is reset.
     sampler = emcee.EnsembleSampler(settings.nwalkers, problem.ndim, problem.log_posterior,
-                                    vectorize=True, moves=MOVES())
-    saved = checkpoint.load() if checkpoint is not None and resume and checkpoint.exists() else None
+                                    vectorize=True, moves=MOVES(), backend=checkpoint)
     if saved is None:
+        sampler.reset()  # a checkpoint object that already held steps starts empty too
         rng = np.random.default_rng(settings.seed)
         initial, widened = initial_ball(problem, centre, settings.nwalkers, rng)
         sampler.random_state = np.random.RandomState(settings.seed).get_state()
         history = []
     else:
-        initial = _restore(sampler.backend, saved)
+        initial = sampler.get_last_sample()
         widened = saved.ball_widened
         history = list(saved.tau_history)
     converged = False
@@ -247,22 +202,22 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     remaining = max(0, settings.max_steps - sampler.iteration)
     show = settings.progress if progress is None else progress
     try:
-        with _stop_on_interrupt():
+        with stop_on_interrupt():
             if not (interrupted_check and check(sampler.iteration)):
                 # A resumed state was already accepted as a start once: emcee's check is not repeated.
                 for _ in sampler.sample(initial, iterations=remaining, progress=show,
                                         skip_initial_state_check=saved is not None):
-                    if _STOP["requested"]:
+                    if stop_requested():
                         raise KeyboardInterrupt
                     if sampler.iteration % settings.check_every:
                         continue
                     if check(sampler.iteration):
                         break
                     if checkpoint is not None:
-                        checkpoint.save(sampler.backend, history, widened)
+                        checkpoint.flush(history, widened)
     except KeyboardInterrupt:
         if checkpoint is not None:
-            checkpoint.save(sampler.backend, history, widened)
+            checkpoint.flush(history, widened)
         raise
     n_steps = sampler.iteration
     tau = sampler.get_autocorr_time(tol=0)
@@ -294,18 +249,6 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
         seed=settings.seed,
         ball_widened=widened,
     )
-
-
-def _restore(backend, saved) -> emcee.State:
-    """Load a saved chain into an emcee in-memory ``backend``; return the state to continue from."""
-    n = saved.n_steps
-    backend.grow(n, None)
-    backend.chain[:n] = saved.chain
-    backend.log_prob[:n] = saved.log_prob
-    backend.accepted = saved.accepted.astype(backend.accepted.dtype)
-    backend.iteration = n
-    backend.random_state = saved.random_state
-    return emcee.State(saved.chain[-1], log_prob=saved.log_prob[-1], random_state=saved.random_state)
 
 
 def describe_distribution(values) -> dict:
