@@ -237,7 +237,8 @@ def _assert_same_folder(first: Path, second: Path):
     assert sorted(p.name for p in first.iterdir()) == sorted(p.name for p in second.iterdir())
     for name in (SUMMARY_FILE, *FIGURES):
         assert (first / name).read_bytes() == (second / name).read_bytes(), name
-    for group in ("posterior", "sample_stats"):
+    for group in ("posterior", "prior", "observed_data", "log_likelihood", "posterior_predictive",
+                  "sample_stats"):
         a = xr.open_dataset(first / POSTERIOR_FILE, group=group, engine="h5netcdf").load()
         b = xr.open_dataset(second / POSTERIOR_FILE, group=group, engine="h5netcdf").load()
         for dataset in (a, b):

@@ -346,6 +346,64 @@ class Problem:
         return {name: np.broadcast_to(np.asarray(values, dtype=float), (m,)).copy()
                 for name, values in out.items()}
 
+    # -- pointwise likelihood and predictions ---------------------------------------------------------
+    def _target_keys(self) -> list[str]:
+        """One key per target, in the order of :meth:`_standardised`: the label, made unique."""
+        keys = []
+        for index, target in enumerate((*self.features, *self.traces)):
+            keys.append(target.label if target.label not in keys else f"{target.label}#{index}")
+        return keys
+
+    def pointwise_log_likelihood(self, theta) -> dict[str, np.ndarray]:
+        """The Gaussian log-likelihood of every data point, for natural values (m, ndim).
+
+        Returns
+        -------
+        dict of str to ndarray, each shape (m, n_k)
+            Per target (keyed by its label: features targets first, then traces): the log density of
+            each of its ``n_k`` data points (a features target's t_c, t_half[, f_peak]; a trace's
+            samples). They sum to :meth:`log_likelihood`.
+        """
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        n_features = len(self.features)
+        out = {}
+        parts = self._standardised(theta)
+        for index, (key, (z, log_sigma)) in enumerate(zip(self._target_keys(), parts)):
+            if index < n_features:
+                log_sigma_points = np.log(self._index["features"][index][1])[None, :]
+            else:
+                log_sigma_points = (log_sigma / z.shape[1])[:, None]
+            out[key] = -0.5 * z * z - log_sigma_points - 0.5 * _LOG_2PI
+        return out
+
+    def predictions(self, theta) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """The model's prediction of every data point and the noise sd around it (natural values (m, ndim)).
+
+        Returns
+        -------
+        dict of str to (ndarray, ndarray), each shape (m, n_k)
+            Keyed like :meth:`pointwise_log_likelihood`: the predicted values (features: t_c and t_half
+            in ms, f_peak in signal units; traces: the signal) and the standard deviation of the
+            likelihood's Gaussian noise at each point (the target's spreads, or the trace's noise sd).
+        """
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        full = self.full_parameters(theta)
+        m = theta.shape[0]
+        keys = iter(self._target_keys())
+        out = {}
+        if self.features:
+            predicted = self.predicted_features(full)
+            for target in self.features:
+                names = ["t_c", "t_half"] + (["f_peak"] if target.f_peak is not None else [])
+                mean = np.stack([np.broadcast_to(predicted[name], (m,)) for name in names], axis=1)
+                out[next(keys)] = (mean, np.broadcast_to(target.spreads(), mean.shape))
+        for trace in self.traces:
+            mean = self.predicted_trace(full, trace)
+            sigma = (np.full(m, trace.noise_sd) if trace.noise_sd is not None
+                     else np.broadcast_to(full["noise_sd"], (m,)))
+            out[next(keys)] = (mean, np.broadcast_to(sigma[:, None], mean.shape))
+        return out
+
 
 def _ensemble_size(full) -> int:
     """Number of parameter sets in a ``full_parameters`` dict (the length of its array entries)."""

@@ -1,8 +1,8 @@
 """Result folders: writing a fit's outputs atomically and reading them back.
 
 ``DIR/<name>/`` holds ``summary.json`` (plain JSON, the single source for reports and the database),
-``posterior.nc`` (ArviZ InferenceData in NetCDF: the posterior draws per walker in natural units,
-derived quantities alongside, the log posterior in ``sample_stats``), and the figures ``fit.png``,
+``posterior.nc`` (ArviZ InferenceData in NetCDF, see :mod:`twitchfit.results.posterior`: posterior, prior,
+observed data, pointwise log-likelihood, posterior predictive and sample stats), and the figures ``fit.png``,
 ``corner.png`` and ``chains.png``. Everything is written into a temporary folder that is renamed into place
 when complete, so a result folder that exists is always whole.
 """
@@ -13,7 +13,6 @@ import math
 import os
 import shutil
 import uuid
-import warnings
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -21,6 +20,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import DataError
+from .posterior import inference_data
 
 SUMMARY_FILE = "summary.json"
 POSTERIOR_FILE = "posterior.nc"
@@ -125,24 +125,6 @@ def write_json(payload, path) -> None:
     write_text_atomic(path, json.dumps(json_ready(payload), indent=2, allow_nan=False) + "\n")
 
 
-def inference_data(result):
-    """The posterior as ArviZ InferenceData (chains = walkers), or None without a posterior."""
-    post = result.posterior
-    if post is None:
-        return None
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", FutureWarning)
-        import arviz as az
-    posterior = {name: np.swapaxes(post.samples[..., j], 0, 1) for j, name in enumerate(post.names)}
-    for name, values in post.derived.items():
-        posterior[name] = np.swapaxes(values, 0, 1)
-    attrs = {"twitchfit_fit": result.spec.name, "burn": post.burn, "thin": post.thin,
-             "seed": post.seed, "converged": int(post.converged), "spec_sha256": result.spec.sha256,
-             "note": "chains are emcee walkers; values in natural units (rates 1/ms, times ms)"}
-    return az.from_dict(posterior=posterior, sample_stats={"lp": np.swapaxes(post.log_prob, 0, 1)},
-                        attrs=attrs)
-
-
 def write_result(result, out_dir) -> Path:
     """Write ``out_dir/<name>/`` atomically and return its path.
 
@@ -169,7 +151,7 @@ def write_result(result, out_dir) -> Path:
             save_figure(corner_figure(result.posterior, least.values, units), partial / "corner.png")
             save_figure(chains_figure(result.posterior, units), partial / "chains.png")
             summary["files"]["figures"].update({"corner": "corner.png", "chains": "chains.png"})
-            inference_data(result).to_netcdf(str(partial / POSTERIOR_FILE))
+            inference_data(result, summary["units"]).to_netcdf(str(partial / POSTERIOR_FILE))
             summary["files"]["posterior"] = POSTERIOR_FILE
         write_json(summary, partial / SUMMARY_FILE)
         publish_folder(partial, final)
