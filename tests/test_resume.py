@@ -146,13 +146,13 @@ def _interrupted_checkpoint(spec, out, capsys, monkeypatch) -> Path:
     """
     from twitchfit.fit import checkpoint as module
 
-    original = module.Checkpoint.save
+    original = module.Checkpoint.flush
 
-    def save_then_interrupt(self, backend, history, widened):
-        original(self, backend, history, widened)
+    def flush_then_interrupt(self, history, widened):
+        original(self, history, widened)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(module.Checkpoint, "save", save_then_interrupt)
+    monkeypatch.setattr(module.Checkpoint, "flush", flush_then_interrupt)
     assert _fit_cli(spec, out) == 130
     monkeypatch.undo()
     err = capsys.readouterr().err
@@ -238,7 +238,8 @@ def _assert_same_folder(first: Path, second: Path):
     assert sorted(p.name for p in first.iterdir()) == sorted(p.name for p in second.iterdir())
     for name in (SUMMARY_FILE, *FIGURES):
         assert (first / name).read_bytes() == (second / name).read_bytes(), name
-    for group in ("posterior", "sample_stats"):
+    for group in ("posterior", "prior", "observed_data", "log_likelihood", "posterior_predictive",
+                  "sample_stats"):
         a = xr.open_dataset(first / POSTERIOR_FILE, group=group, engine="h5netcdf").load()
         b = xr.open_dataset(second / POSTERIOR_FILE, group=group, engine="h5netcdf").load()
         for dataset in (a, b):
