@@ -1,0 +1,1 @@
+"""Result folders, their summary, HTML reports and the parameter database."""
