@@ -14,7 +14,7 @@ from spec_writers import features_spec
 
 from twitchfit.fit.batch import BatchItem, fit_one, run_batch
 from twitchfit.cli import main
-from twitchfit.results.folder import read_summary
+from twitchfit.results.folder import read_summary_json as read_summary
 
 
 def _reject_constant(name):

@@ -150,7 +150,7 @@ def test_values_equal_summary(results, database):
         assert fit["spec_sha256"] == provenance["spec_sha256"]
         assert fit["spec_path"] == provenance["spec_path"]
         assert fit["twitchfit_version"] == provenance["twitchfit_version"]
-        assert fit["seed"] == provenance["seed"]
+        assert fit["seed"] == provenance["mcmc_seed"]
         assert fit["result_hash"] == hashlib.sha256(raw).hexdigest()
         assert fit["summary_json"] == raw.decode("utf-8")
         assert fit["ls_chisqr"] == summary["least_squares"]["chisqr"]
@@ -162,7 +162,7 @@ def test_values_equal_summary(results, database):
         for parameter, entry in summary["parameters"].items():
             row = frame.loc[parameter]
             assert row["unit"] == entry["unit"] and bool(row["vary"]) == entry["vary"]
-            assert row["initial"] == entry["value"] and row["prior"] == entry["prior"]["describe"]
+            assert row["initial"] == entry["value"] and row["prior"] == entry["prior"]["description"]
             least = summary["least_squares"]["parameters"][parameter]
             assert row["ls_value"] == least["value"]
             assert _equal_or_both_missing(row["ls_stderr"], least["stderr"])
@@ -250,7 +250,9 @@ def test_failure_during_write_rolls_back(results, database, tmp_path, monkeypatc
     """A database error after two fits were written leaves the database as it was."""
     before = _dump(database)
     folders = [_copy_result(results[FROG], tmp_path / str(i), name=f"copy_{i}") for i in range(3)]
-    real = db._insert_children
+    from twitchfit.results.database import export as export_module
+
+    real = export_module._insert_children
     calls = []
 
     def failing(connection, fit_id, item):
@@ -259,7 +261,7 @@ def test_failure_during_write_rolls_back(results, database, tmp_path, monkeypatc
             raise OperationalError("INSERT", {}, Exception("disk I/O error (simulated)"))
         real(connection, fit_id, item)
 
-    monkeypatch.setattr(db, "_insert_children", failing)
+    monkeypatch.setattr(export_module, "_insert_children", failing)
     with pytest.raises(DataError, match="nothing was written"):
         db.export_results(folders, database)
     assert calls == ["copy_0", "copy_1", "copy_2"]

@@ -34,7 +34,7 @@ from twitchfit.fit.pipeline import (
     build_problem,
     run_fit,
 )
-from twitchfit.results.folder import read_summary, write_result
+from twitchfit.results.folder import read_summary_json as read_summary, write_result
 from twitchfit.inputs.spec import FeaturesTarget, TraceTarget, load_spec
 from twitchfit.model.synthetic import synthetic_twitch, write_ddf, write_trace_csv
 

@@ -141,7 +141,7 @@ def test_describe_and_summary():
         assert summary["dist"] == prior.dist
         for name in prior.arguments:
             assert summary[name] == getattr(prior, name)
-        assert summary["interval_90"] == list(prior.interval(0.9))
+        assert [summary["q05"], summary["q95"]] == list(prior.interval(0.9))
 
 
 def test_make_prior_builds_each_distribution():

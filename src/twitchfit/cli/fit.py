@@ -18,7 +18,8 @@ def _interrupt(signum, frame):
 
 def _command_fit(args) -> int:
     from ..fit.batch import run_batch
-    from ..results.folder import check_output_path, read_summary
+    from ..results.folder import check_output_path
+    from ..results.summary import read_summary
 
     check_output_path(args.out, "--out", folder=True)
     previous = signal.signal(signal.SIGTERM, _interrupt)
@@ -57,13 +58,15 @@ def _fmt(value, digits=4):
 
 
 def _one_fit_text(summary, item) -> str:
+    """The lines printed for one fit: status, warnings, parameters and sampler (from its
+    :class:`~twitchfit.results.summary.Summary`)."""
     done = {"fitted": "", "resumed": ", interrupted chain continued",
             "up_to_date": ", up to date: kept (same spec, data and version)"}[item.action]
-    lines = [f"{summary['name']}: {summary['status']}  ({item.seconds:.1f} s{done}) -> {item.result_dir}"]
-    for warning in summary["warnings"]:
+    lines = [f"{summary.name}: {summary.status}  ({item.seconds:.1f} s{done}) -> {item.result_dir}"]
+    for warning in summary.warnings:
         lines.append(f"  warning: {warning}")
-    least = summary["least_squares"]["parameters"]
-    posterior = (summary.get("posterior") or {}).get("parameters", {})
+    least = summary.least_squares["parameters"]
+    posterior = (summary.posterior or {}).get("parameters", {})
     lines.append(f"  {'parameter':12s} {'least sq.':>11s} {'stderr':>10s} {'post. median':>13s} "
                  f"{'90 % interval':>25s}")
     for name, entry in least.items():
@@ -71,13 +74,14 @@ def _one_fit_text(summary, item) -> str:
         interval = "" if not post else f"[{_fmt(post['q05'])}, {_fmt(post['q95'])}]"
         lines.append(f"  {name:12s} {_fmt(entry['value']):>11s} {_fmt(entry['stderr']):>10s} "
                      f"{_fmt(post['median']) if post else '-':>13s} {interval:>25s}")
-    derived = (summary.get("posterior") or {}).get("derived", {})
+    derived = (summary.posterior or {}).get("derived", {})
     for name in ("t_c", "t_half", "f_peak"):
         if name in derived:
             d = derived[name]
-            lines.append(f"  {name:12s} {_fmt(summary['least_squares_derived'][name]):>11s} {'':>10s} "
-                         f"{_fmt(d['median']):>13s} {'[' + _fmt(d['q05']) + ', ' + _fmt(d['q95']) + ']':>25s}")
-    diagnostics = summary.get("diagnostics")
+            interval = "[" + _fmt(d["q05"]) + ", " + _fmt(d["q95"]) + "]"
+            lines.append(f"  {name:12s} {_fmt(summary.least_squares_derived.get(name)):>11s} "
+                         f"{'':>10s} {_fmt(d['median']):>13s} {interval:>25s}")
+    diagnostics = summary.diagnostics
     if diagnostics:
         taus = [t for t in diagnostics["tau"].values() if t is not None]
         lines.append(f"  sampler: {diagnostics['n_steps']} steps, {diagnostics['chain_length_in_tau']:.0f} "

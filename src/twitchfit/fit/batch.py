@@ -111,24 +111,51 @@ def _interrupt_workers(pool) -> None:
             pass
 
 
+def spec_data_items(spec) -> list[str]:
+    """The data items of a spec's targets (:func:`twitchfit.results.summary.target_data_items`), read
+    from the files themselves: a trace's file is hashed, not read as a trace or preprocessed.
+
+    Raises
+    ------
+    DataError
+        If a trace's file cannot be read.
+    """
+    import hashlib
+
+    from ..errors import DataError
+    from ..inputs.spec import FeaturesTarget
+
+    items = []
+    for target in spec.targets:
+        if isinstance(target, FeaturesTarget):
+            if target.literature is not None:
+                items.append(f"literature:{target.literature}")
+            continue
+        try:
+            items.append(hashlib.sha256(Path(target.path).read_bytes()).hexdigest())
+        except OSError as error:
+            raise DataError(f"cannot read the file ({error.strerror or error})", file=str(target.path),
+                            value=str(target.path)) from None
+    return items
+
+
 def _up_to_date_status(folder: Path, spec) -> str | None:
     """The status of a complete result folder made from exactly the spec's inputs, else None.
 
-    The data files are read and hashed only when there is a result folder to compare with.
+    The data files are hashed only when there is a result folder to compare with. A summary of an
+    older format (twitchfit 0.1) is never up to date: the fit is made again.
     """
-    from .pipeline import build_problem, input_hashes
-    from ..results.folder import read_summary
+    from .. import __version__
+    from ..results.summary import inputs_fingerprint, read_summary
 
     try:
         summary = read_summary(folder)
     except TwitchfitError:
         return None
-    hashes = input_hashes(spec, build_problem(spec))
-    provenance = summary.get("provenance") or {}
-    made_from = {"spec_sha256": provenance.get("spec_sha256"),
-                 "data_sha256": [entry.get("sha256") for entry in provenance.get("data_files") or []],
-                 "twitchfit_version": provenance.get("twitchfit_version")}
-    return summary.get("status") if made_from == hashes else None
+    if summary.read_format != summary.format_version:
+        return None
+    wanted = inputs_fingerprint(spec.sha256, spec_data_items(spec), __version__)
+    return summary.status if summary.inputs_fingerprint() == wanted else None
 
 
 def _check_unique_names(spec_paths) -> dict[int, BatchItem]:

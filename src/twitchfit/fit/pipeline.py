@@ -26,14 +26,13 @@ from ..errors import FitError, SpecError
 from ..model.feasibility import MINIMUM_RATIO, describe, feasibility
 from .least_squares import fit_least_squares
 from .problem import FeaturesData, ParameterDefinition, Problem, TraceData, default_log_scale
-from ..results.folder import FORMAT_VERSION, finite_or_none
-from .sampling import describe_distribution, sample_posterior
+from ..results.summary import FROM_PRIOR_WIDTH_RATIO, build_summary, inputs_fingerprint  # noqa: F401
+from ..results.summary import target_data_items
+from .sampling import sample_posterior
 from ..inputs.spec import FeaturesTarget, FitSpec, load_spec
 
 #: A features target outside the reachable cone by more than this many spreads makes a fit infeasible.
 FEASIBILITY_TOLERANCE_SD = 2.0
-#: A posterior 90 % interval wider than this fraction of the prior's says the answer came from the prior.
-FROM_PRIOR_WIDTH_RATIO = 0.5
 
 
 @dataclass(frozen=True)
@@ -140,8 +139,9 @@ class FitResult:
     timings: dict
 
     def summary(self) -> dict:
-        """The plain-JSON summary written as ``summary.json``."""
-        return build_summary(self)
+        """The plain-JSON summary written as ``summary.json``
+        (:func:`twitchfit.results.summary.build_summary`)."""
+        return build_summary(self).to_json()
 
 
 def _check_feasibility(problem: Problem):
@@ -231,10 +231,9 @@ def _run_fit(spec: FitSpec, progress, progress_callback, checkpoint_dir, resume)
 
 
 def input_hashes(spec: FitSpec, prepared: PreparedProblem) -> dict:
-    """What a fit was made from: the spec's and every data file's SHA-256, and the twitchfit version."""
-    return {"spec_sha256": spec.sha256,
-            "data_sha256": [target["data"]["sha256"] for target in prepared.targets if "data" in target],
-            "twitchfit_version": __version__}
+    """What a fit was made from (:func:`twitchfit.results.summary.inputs_fingerprint` of the spec, its
+    prepared targets' data and this twitchfit version)."""
+    return inputs_fingerprint(spec.sha256, target_data_items(prepared.targets), __version__)
 
 
 def chain_fingerprint(spec: FitSpec, prepared: PreparedProblem) -> dict:
@@ -387,110 +386,3 @@ def _trace_checks(prepared: PreparedProblem, least) -> list[str]:
             out.append(f"{trace.label}: rms residual {rms:.3g} is {rms / reference:.1f} x the pre-stimulus "
                        f"noise {reference:.3g}: there is structure the model does not describe")
     return out
-
-
-# -- summary -------------------------------------------------------------------------------------------
-
-def _prior_entry(parameter) -> dict | None:
-    prior = parameter.prior
-    if prior is None:
-        return None
-    low, high = prior.interval(0.9)
-    entry = prior.summary()
-    entry.update({"describe": prior.describe(), "sd": finite_or_none(prior.sd), "q05": finite_or_none(low),
-                  "q95": finite_or_none(high), "defaulted": bool(getattr(parameter, "prior_defaulted", False))})
-    return entry
-
-
-def build_summary(result: FitResult) -> dict:
-    """Assemble the plain-JSON summary of a fit (the single source for reports and the database)."""
-    spec = result.spec
-    problem = result.prepared.problem
-    least = result.least_squares
-    theta = least.values
-    ls_derived = {name: float(np.asarray(values)[0])
-                  for name, values in problem.derived(theta[None, :]).items()}
-    posterior_block = None
-    diagnostics = None
-    widths = {}
-    if result.posterior is not None:
-        post = result.posterior
-        posterior_block = {"parameters": {}, "derived": {}}
-        for j, name in enumerate(post.names):
-            stats = describe_distribution(post.samples[..., j])
-            posterior_block["parameters"][name] = stats
-            prior = _prior_entry(spec.parameters[name])
-            if prior and prior["q05"] is not None and prior["q95"] is not None and stats["q95"] is not None:
-                ratio = (stats["q95"] - stats["q05"]) / (prior["q95"] - prior["q05"])
-                widths[name] = {"prior_q05": prior["q05"], "prior_q95": prior["q95"],
-                                "prior_sd": prior["sd"], "posterior_q05": stats["q05"],
-                                "posterior_q95": stats["q95"], "posterior_sd": stats["sd"],
-                                "width_ratio": ratio, "from_prior": bool(ratio > FROM_PRIOR_WIDTH_RATIO)}
-        for name, values in post.derived.items():
-            posterior_block["derived"][name] = describe_distribution(values)
-        diagnostics = post.diagnostics()
-    parameters = {}
-    for name, parameter in spec.parameters.items():
-        parameters[name] = {"value": parameter.value, "min": parameter.min, "max": parameter.max,
-                            "vary": parameter.vary, "unit": _unit(name), "prior": _prior_entry(parameter)}
-    data_files = []
-    preprocessing = []
-    for target in result.prepared.targets:
-        if "data" in target:
-            data_files.append({"path": target["data"]["source"], "sha256": target["data"]["sha256"]})
-            preprocessing.append({"target": target.get("path", ""), "steps": target["data"]["steps"]})
-    summary = {
-        "format_version": FORMAT_VERSION,
-        "name": spec.name,
-        "title": spec.title,
-        "description": spec.description,
-        "model": spec.model,
-        "status": result.status,
-        "feasible": result.feasible,
-        "feasibility": result.feasibility,
-        "condition": spec.condition.summary(),
-        "targets": list(result.prepared.targets),
-        "parameters": parameters,
-        "constraints": {"order": list(spec.constraints)},
-        "least_squares": least.summary(),
-        "least_squares_derived": ls_derived,
-        "posterior": posterior_block,
-        "prior_vs_posterior": widths,
-        "diagnostics": diagnostics,
-        "identifiability": least.identifiability,
-        "warnings": list(result.warnings),
-        "units": {"parameters": {name: _unit(name) for name in spec.parameters},
-                  "derived": _derived_units(result.prepared)},
-        "provenance": {
-            "twitchfit_version": __version__,
-            "spec_path": str(spec.path),
-            "spec_sha256": spec.sha256,
-            "data_files": data_files,
-            "preprocessing": preprocessing,
-            "least_squares_seed": spec.least_squares.seed,
-            "mcmc_seed": spec.mcmc.seed,
-            "seed": spec.mcmc.seed,
-            "spec": spec.summary(),
-        },
-    }
-    return summary
-
-
-def _unit(name: str) -> str:
-    from ..model.parameters import PARAMETER_UNITS
-
-    return PARAMETER_UNITS.get(name, "")
-
-
-def _derived_units(prepared: PreparedProblem) -> dict:
-    """Units of the derived quantities: force in the trace's unit where a force trace was fitted."""
-    from .problem import DERIVED_UNITS
-
-    units = dict(DERIVED_UNITS)
-    trace_units = {ready.trace.unit for ready, trace in zip(prepared.prepared_traces,
-                                                            prepared.problem.traces)
-                   if trace.kind == "force"}
-    force_unit = trace_units.pop() if len(trace_units) == 1 else "model force units"
-    units["f_peak"] = force_unit
-    units["impulse"] = f"{force_unit} x ms"
-    return units

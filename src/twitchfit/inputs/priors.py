@@ -47,6 +47,12 @@ _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 _INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
 
 
+def _finite_or_none(value) -> float | None:
+    """``float(value)``, or None where it is not finite (JSON has no infinity)."""
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
 def _check_argument(name: str, value) -> float:
     """A prior argument as a float; SpecError(field=name) unless it is a finite real number."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
@@ -221,10 +227,12 @@ class Prior:
         return {name: float(getattr(self, name)) for name in self.arguments}
 
     def summary(self) -> dict:
-        """Plain-JSON summary: ``dist``, the arguments, mean, sd, central 90 % interval, description."""
+        """Plain-JSON summary: ``dist``, the arguments, mean, sd, the central 90 % interval as its 5th and
+        95th percentiles ``q05`` and ``q95`` (None where not finite), and the description."""
         low, high = self.interval(0.9)
         return {"dist": self.dist, **self.parameters(), "mean": float(self.mean),
-                "sd": float(self.sd), "interval_90": [low, high], "description": self.describe()}
+                "sd": _finite_or_none(self.sd), "q05": _finite_or_none(low),
+                "q95": _finite_or_none(high), "description": self.describe()}
 
 
 @dataclass(frozen=True)

@@ -49,6 +49,9 @@ class Cascade(TwitchModel):
     derived_meanings = {
         "tau3": "relaxation time constant tau3 = 1/k3",
         "tau2_star": "time constant tau2* = (dF/dC)/k2*",
+        "c1": "active dashpot c1",
+        "c12": "series combination c12 of the dashpots",
+        "c2": "passive dashpot c2",
     }
 
     def check_declared(self, declared: dict, signals: set) -> None:

@@ -23,10 +23,10 @@ NUISANCE_NAMES = tuple(p.name for p in NUISANCE_PARAMETERS)
 #: The twitch features every model predicts, with their units and meanings.
 FEATURE_UNITS = {"t_c": "ms", "t_half": "ms", "f_peak": "signal units", "impulse": "signal units x ms"}
 FEATURE_MEANINGS = {
-    "t_c": "contraction time, stimulus to peak force",
-    "t_half": "half-relaxation time, peak to half of the peak on the decay",
+    "t_c": "contraction time t_c (stimulus to peak force)",
+    "t_half": "half-relaxation time t_1/2 (peak to half peak)",
     "f_peak": "peak force",
-    "impulse": "area under the force curve",
+    "impulse": "impulse (area under the force curve)",
 }
 
 #: The statuses of a fit, best first.

@@ -1,6 +1,7 @@
 """Result folders: writing a fit's outputs atomically and reading them back.
 
-``DIR/<name>/`` holds ``summary.json`` (plain JSON, the single source for reports and the database),
+``DIR/<name>/`` holds ``summary.json`` (plain JSON, the single source for reports and the database; its
+contents are :class:`twitchfit.results.summary.Summary`),
 ``posterior.nc`` (ArviZ InferenceData in NetCDF: the posterior draws per walker in natural units,
 derived quantities alongside, the log posterior in ``sample_stats``), and the figures ``fit.png``,
 ``corner.png`` and ``chains.png``. Everything is written into a temporary folder that is renamed into place
@@ -26,7 +27,7 @@ SUMMARY_FILE = "summary.json"
 POSTERIOR_FILE = "posterior.nc"
 FIGURES = ("fit.png", "corner.png", "chains.png")
 #: Version of the result-folder format (``format_version`` in summary.json). Readers refuse newer ones.
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 def finite_or_none(value):
@@ -153,25 +154,26 @@ def write_result(result, out_dir) -> Path:
         The parent folder (created if missing).
     """
     from ..plots import chains_figure, corner_figure, fit_figure, save_figure
+    from .summary import build_summary
 
     final = Path(out_dir) / result.spec.name
     partial = partial_folder(final)
     try:
-        summary = result.summary()
-        summary["files"] = {"summary": SUMMARY_FILE, "posterior": None, "figures": {}}
-        units = summary["units"]["parameters"]
+        summary = build_summary(result)
+        files = {"summary": SUMMARY_FILE, "posterior": None, "figures": {}}
+        units = summary.units["parameters"]
         problem = result.prepared.problem
         least = result.least_squares
         save_figure(fit_figure(problem, result.prepared.prepared_traces, least.values, result.posterior,
                                title=f"{result.spec.title} [{result.status}]"), partial / "fit.png")
-        summary["files"]["figures"]["fit"] = "fit.png"
+        files["figures"]["fit"] = "fit.png"
         if result.posterior is not None:
             save_figure(corner_figure(result.posterior, least.values, units), partial / "corner.png")
             save_figure(chains_figure(result.posterior, units), partial / "chains.png")
-            summary["files"]["figures"].update({"corner": "corner.png", "chains": "chains.png"})
+            files["figures"].update({"corner": "corner.png", "chains": "chains.png"})
             inference_data(result).to_netcdf(str(partial / POSTERIOR_FILE))
-            summary["files"]["posterior"] = POSTERIOR_FILE
-        write_json(summary, partial / SUMMARY_FILE)
+            files["posterior"] = POSTERIOR_FILE
+        write_json(summary.with_files(files).to_json(), partial / SUMMARY_FILE)
         publish_folder(partial, final)
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)
@@ -302,8 +304,11 @@ def read_summary_bytes(result_dir) -> tuple[bytes, Path]:
                         field=SUMMARY_FILE, value=None) from None
 
 
-def read_summary(result_dir) -> dict:
-    """Read and check ``summary.json`` of a result folder (see :func:`parse_summary`).
+def read_summary_json(result_dir) -> dict:
+    """Read ``summary.json`` of a result folder as parsed JSON, its format checked (:func:`parse_summary`).
+
+    Readers of a summary's contents use :func:`twitchfit.results.summary.read_summary`, which checks
+    every field and migrates older formats.
 
     Raises
     ------

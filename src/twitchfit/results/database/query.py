@@ -1,0 +1,290 @@
+"""Queries of the parameter database, as pandas DataFrames: the fits, one fit, statistics tables.
+
+Each takes a URL, a path, or an engine from :func:`twitchfit.results.database.connect` (needed for an
+in-memory ``sqlite://`` database, which lives only as long as its engine).
+"""
+from __future__ import annotations
+
+import difflib
+
+import pandas as pd
+from sqlalchemy import Boolean, Float, Integer, select
+from sqlalchemy.exc import SQLAlchemyError
+
+from ...errors import DataError
+from ...model.vocabulary import STATUSES
+from .connect import DEFAULT_URL, _Database, _error_text, _short
+from .rows import derived_order, ordered, parameter_order
+from .schema import STATISTICS, _check_schema, derived, fits, parameters, targets
+
+#: Fit columns shown with each row of a parameters or derived table.
+_FIT_COLUMNS = ("name", "species", "muscle", "temperature_c", "status")
+
+
+
+def _dtype(column) -> str | None:
+    kind = column.type
+    if isinstance(kind, Boolean):
+        return "boolean"
+    if isinstance(kind, Integer):
+        return "Int64"
+    if isinstance(kind, Float):
+        return "float64"
+    return None
+
+
+def _frame(connection, statement) -> pd.DataFrame:
+    """Run a select and return a DataFrame with dtypes from the column types (nullable ints, bools)."""
+    columns = list(statement.selected_columns)
+    rows = connection.execute(statement).all()
+    frame = pd.DataFrame([tuple(row) for row in rows], columns=[c.key for c in columns], dtype=object)
+    for column in columns:
+        dtype = _dtype(column)
+        if dtype is not None:
+            frame[column.key] = frame[column.key].astype(dtype)
+        else:  # text: pandas' default string dtype where it has one (pandas 3), else object
+            frame[column.key] = frame[column.key].infer_objects()
+    return frame
+
+
+def _read(url, reader):
+    with _Database(url, create=False) as database:
+        try:
+            with database.engine.begin() as connection:
+                _check_schema(connection, database.shown)
+                return reader(connection, database.shown)
+        except SQLAlchemyError as error:
+            raise DataError(f"cannot read the database {database.shown!r} ({_error_text(error)})",
+                            field="url",
+                            value=database.shown) from None
+
+
+def _fit_columns(include_summary: bool):
+    return [c for c in fits.c if include_summary or c.key != "summary_json"]
+
+
+def _matches_text(series: pd.Series, text: str) -> pd.Series:
+    wanted = str(text).casefold()
+    return series.map(lambda value: isinstance(value, str) and wanted in value.casefold()).astype(bool)
+
+
+def _as_list(value, field: str) -> list:
+    if isinstance(value, str):
+        return [value]
+    try:
+        return list(value)
+    except TypeError:
+        raise DataError(f"must be text or a list of text (got {_short(value)})", field=field,
+                        value=value) from None
+
+
+def _filter_fits(frame: pd.DataFrame, *, name=None, species=None, muscle=None, status=None,
+                 model=None, feasible=None, temperature_c=None) -> pd.DataFrame:
+    keep = pd.Series(True, index=frame.index)
+    if name is not None:
+        keep &= frame["name"].isin(_as_list(name, "name"))
+    if species is not None:
+        keep &= _matches_text(frame["species"], species)
+    if muscle is not None:
+        keep &= _matches_text(frame["muscle"], muscle)
+    if status is not None:
+        wanted = _as_list(status, "status")
+        for value in wanted:
+            if value not in STATUSES:
+                raise DataError(f"must be one of {', '.join(STATUSES)} (got {_short(value)})",
+                                field="status", value=value)
+        keep &= frame["status"].isin(wanted)
+    if model is not None:
+        keep &= frame["model"].isin(_as_list(model, "model"))
+    if feasible is not None:
+        if not isinstance(feasible, bool):
+            raise DataError(f"must be true or false (got {_short(feasible)})", field="feasible",
+                            value=feasible)
+        keep &= frame["feasible"].fillna(not feasible).astype(bool) == feasible
+    if temperature_c is not None:
+        temperature = frame["temperature_c"].astype(float)
+        if isinstance(temperature_c, (tuple, list)):
+            if len(temperature_c) != 2:
+                raise DataError(f"must be a temperature or a (low, high) pair, degrees C (got "
+                                f"{_short(temperature_c)})",
+                                field="temperature_c", value=temperature_c)
+            low, high = (float(v) for v in temperature_c)
+            keep &= (temperature >= low) & (temperature <= high)
+        else:
+            keep &= (temperature - float(temperature_c)).abs() <= 1e-9
+    return frame[keep.to_numpy()].reset_index(drop=True)
+
+
+def list_fits(url=DEFAULT_URL, *, name=None, species=None, muscle=None, status=None, model=None,
+              feasible=None, temperature_c=None) -> pd.DataFrame:
+    """The fits in the database (one row each, without ``summary_json``), sorted by name.
+
+    Parameters
+    ----------
+    url : str, path, URL or Engine
+    name : str or list of str, optional
+        Exact fit names.
+    species, muscle : str, optional
+        Case-insensitive substring (``"cat"`` matches ``"Cat"``; ``"frog"`` matches
+        ``"Frog (Rana temporaria)"``).
+    status : str or list of str, optional
+        ``ok``, ``not_converged``, ``infeasible``.
+    model : str or list of str, optional
+    feasible : bool, optional
+    temperature_c : float or (float, float), optional
+        The temperature, degrees C (equal to within 1e-9), or an inclusive range.
+
+    Raises
+    ------
+    DataError
+        If the database does not exist or is not a twitchfit database, or a filter value is invalid.
+    """
+    filters = {"name": name, "species": species, "muscle": muscle, "status": status,
+               "model": model, "feasible": feasible, "temperature_c": temperature_c}
+
+    def reader(connection, _shown):
+        frame = _frame(connection, select(*_fit_columns(False)).order_by(fits.c.name))
+        return _filter_fits(frame, **filters)
+
+    return _read(url, reader)
+
+
+def _child_frame(connection, table, fit_ids=None, *, with_name: bool = True) -> pd.DataFrame:
+    own = [c for c in table.c]
+    columns = own[:2] + ([fits.c.name] if with_name else []) + own[2:]
+    statement = select(*columns).join(fits, fits.c.fit_id == table.c.fit_id)
+    if fit_ids is not None:
+        statement = statement.where(table.c.fit_id.in_(list(fit_ids)))
+    order = [fits.c.name] + ([table.c.target_index] if table is targets else [])
+    return _frame(connection, statement.order_by(*order, own[0]))
+
+
+def get_fit(url, name: str) -> dict:
+    """One fit's rows: ``{"fit", "parameters", "derived", "targets"}`` as DataFrames.
+
+    ``fit`` has one row, including ``summary_json``; ``parameters`` and ``derived`` are in display
+    display order (the model's parameters, then the nuisance parameters; the twitch features, then the
+    model's derived quantities); ``targets`` in spec order.
+
+    Raises
+    ------
+    DataError
+        If no fit has this name (close names are suggested), or the database cannot be read.
+    """
+
+    def reader(connection, shown):
+        fit = _frame(connection, select(*_fit_columns(True)).where(fits.c.name == name))
+        if fit.empty:
+            known = list(connection.execute(select(fits.c.name)).scalars())
+            close = difflib.get_close_matches(str(name), known, n=3)
+            hint = f"; did you mean {', '.join(map(repr, close))}?" if close else (
+                f"; the database has {len(known)} fits" + (" (see list_fits)" if known else ""))
+            raise DataError(f"no fit named {name!r}{hint}", file=shown, field="name", value=name)
+        fit_id = int(fit["fit_id"].iloc[0])
+        out = {"fit": fit}
+        models = fit["model"].tolist()
+        for table, key, order in ((parameters, "parameter", parameter_order(models)),
+                                  (derived, "quantity", derived_order(models))):
+            frame = _child_frame(connection, table, [fit_id])
+            out[table.name] = _sort_by_name_order(frame, key, order)
+        out["targets"] = _child_frame(connection, targets, [fit_id])
+        return out
+
+    return _read(url, reader)
+
+
+def _sort_by_name_order(frame: pd.DataFrame, key: str, order) -> pd.DataFrame:
+    if frame.empty:
+        return frame
+    rank = {name: i for i, name in enumerate(ordered(frame[key].unique(), order))}
+    sort_key = frame[key].map(rank)
+    return (frame.assign(_rank=sort_key).sort_values(["name", "_rank"], kind="stable")
+            .drop(columns="_rank").reset_index(drop=True))
+
+
+def _statistics_table(url, table, key: str, order_of, *, statistic, wide, filters) -> pd.DataFrame:
+    """Long or wide statistics of ``table``; ``order_of(model_names)`` gives the display order."""
+    allowed = [c for c in STATISTICS if c in table.c]
+    if statistic is None and wide:
+        statistic = "median"
+    if statistic is not None and statistic not in allowed:
+        raise DataError(f"must be one of {', '.join(allowed)} (got {_short(statistic)})",
+                        field="statistic", value=statistic)
+
+    def reader(connection, _shown):
+        fit_frame = _filter_fits(_frame(connection, select(*_fit_columns(False))), **filters)
+        rows = _child_frame(connection, table, fit_frame["fit_id"].tolist(), with_name=False)
+        return fit_frame, rows
+
+    fit_frame, rows = _read(url, reader)
+    order = order_of(fit_frame["model"].unique().tolist())
+    info = fit_frame[["fit_id", *_FIT_COLUMNS]]
+    long = info.merge(rows, on="fit_id", how="inner")
+    long = _sort_by_name_order(long, key, order)
+    units = dict(zip(long[key], long["unit"])) if not long.empty else {}
+    long = long.drop(columns=["fit_id", table.c[0].key])
+    if not wide:
+        if statistic is not None:
+            long = long[[*_FIT_COLUMNS, key, "unit", statistic]]
+        long.attrs["statistic"] = statistic
+        return long
+    names = ordered(long[key].unique(), order)
+    pivot = long.pivot(index="name", columns=key, values=statistic)
+    out = fit_frame[list(_FIT_COLUMNS)].sort_values("name").merge(
+        pivot.reset_index(), on="name", how="left")
+    out = out[[*_FIT_COLUMNS, *names]]
+    for column in names:
+        out[column] = out[column].astype(float)
+    out.columns.name = None
+    out.attrs["statistic"] = statistic
+    out.attrs["units"] = {name: units.get(name) for name in names}
+    return out.reset_index(drop=True)
+
+
+def parameters_table(url=DEFAULT_URL, species=None, muscle=None, status=None, statistic=None,
+                     wide=False, *, name=None, model=None, feasible=None,
+                     temperature_c=None) -> pd.DataFrame:
+    """Parameter statistics of many fits at once.
+
+    ``parameters_table(db, species="cat", wide=True, statistic="median")`` gives one row per cat fit and
+    one column per parameter holding its posterior median.
+
+    Parameters
+    ----------
+    url : str, path, URL or Engine
+    species, muscle, status, name, model, feasible, temperature_c : optional
+        Filters on the fits, as in :func:`list_fits` (species and muscle: case-insensitive substring).
+    statistic : str, optional
+        One of ``ls_value``, ``ls_stderr``, ``mean``, ``sd``, ``median``, ``q05``, ``q95``. Long form:
+        keep only that statistic (default: all of them). Wide form: the statistic in the cells
+        (default ``median``).
+    wide : bool
+        False: one row per fit and parameter (columns name, species, muscle, temperature_c, status,
+        parameter, unit, vary, initial, lower, upper, the statistics, n_draws, n_non_finite, prior,
+        prior_dist, from_prior). True: one row per fit, one column per parameter; the units are in
+        ``frame.attrs["units"]``. Parameters a fit lacks, and posterior statistics of fits without a
+        posterior (infeasible) or of fixed parameters, are NaN.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Values in each parameter's unit (the ``unit`` column; rates in 1/ms).
+    """
+    filters = {"name": name, "species": species, "muscle": muscle, "status": status,
+               "model": model, "feasible": feasible, "temperature_c": temperature_c}
+    return _statistics_table(url, parameters, "parameter", parameter_order, statistic=statistic,
+                             wide=wide, filters=filters)
+
+
+def derived_table(url=DEFAULT_URL, species=None, muscle=None, status=None, statistic=None,
+                  wide=False, *, name=None, model=None, feasible=None,
+                  temperature_c=None) -> pd.DataFrame:
+    """Derived-quantity statistics (t_c, t_half in ms, f_peak, impulse, ...) of many fits at once.
+
+    As :func:`parameters_table`, with a ``quantity`` column instead of ``parameter`` (no ``ls_stderr``).
+    """
+    filters = {"name": name, "species": species, "muscle": muscle, "status": status,
+               "model": model, "feasible": feasible, "temperature_c": temperature_c}
+    return _statistics_table(url, derived, "quantity", derived_order, statistic=statistic,
+                             wide=wide, filters=filters)
+

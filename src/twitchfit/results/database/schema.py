@@ -1,0 +1,240 @@
+"""The tables of the parameter database and their layout version, with the upgrade from older layouts.
+
+``schema_meta`` holds ``schema_version`` (:data:`SCHEMA_VERSION`) and the twitchfit version that created
+the database. A database of a newer layout is refused; an older one (twitchfit 0.1 wrote layout 1) is
+upgraded in place by :func:`upgrade_schema`, keeping its rows, when it is next exported into or read.
+"""
+from __future__ import annotations
+
+import json
+
+from sqlalchemy import (
+    Boolean,
+    Column,
+    Float,
+    ForeignKey,
+    Integer,
+    MetaData,
+    String,
+    Table,
+    Text,
+    UniqueConstraint,
+    insert,
+    inspect,
+    select,
+    text,
+    update,
+)
+from sqlalchemy.dialects.mysql import LONGTEXT
+
+from ...errors import DataError
+from .connect import _short
+
+#: Version of the table layout; a database written by a newer layout is refused, an older one upgraded
+#: (:func:`upgrade_schema`). 1: twitchfit 0.1. 2: ``fits.least_squares_seed`` and ``fits.summary_format``
+#: (the ``format_version`` of the summary a row was made from).
+SCHEMA_VERSION = 2
+#: Columns of the statistics a parameter or derived quantity has.
+STATISTICS = ("ls_value", "ls_stderr", "mean", "sd", "median", "q05", "q95")
+_LONG_TEXT = Text().with_variant(LONGTEXT(), "mysql")
+
+metadata = MetaData()
+
+schema_meta = Table(
+    "schema_meta", metadata,
+    Column("key", String(64), primary_key=True),
+    Column("value", String(255), nullable=False),
+)
+
+fits = Table(
+    "fits", metadata,
+    Column("fit_id", Integer, primary_key=True, autoincrement=True),
+    Column("name", String(255), nullable=False, unique=True),
+    Column("title", Text),
+    Column("muscle", String(255)),
+    Column("species", String(255)),
+    Column("temperature_c", Float),
+    Column("literature", String(255)),
+    Column("model", String(64), nullable=False),
+    Column("status", String(32), nullable=False),
+    Column("feasible", Boolean, nullable=False),
+    Column("converged", Boolean),
+    Column("n_draws", Integer),
+    Column("ls_chisqr", Float),
+    Column("ls_redchi", Float),
+    Column("ls_aic", Float),
+    Column("ls_bic", Float),
+    Column("ls_n_data", Integer),
+    Column("ls_success", Boolean),
+    Column("spec_path", Text),
+    Column("spec_sha256", String(64)),
+    Column("data_sha256", Text),
+    Column("twitchfit_version", String(64)),
+    Column("seed", Integer),
+    Column("least_squares_seed", Integer),
+    Column("summary_format", Integer),
+    Column("created_at", String(40), nullable=False),
+    Column("result_hash", String(64), nullable=False),
+    Column("summary_json", _LONG_TEXT, nullable=False),
+)
+
+
+def _statistics_columns():
+    return [Column(name, Float) for name in STATISTICS] + [
+        Column("n_draws", Integer), Column("n_non_finite", Integer)]
+
+
+parameters = Table(
+    "parameters", metadata,
+    Column("parameter_id", Integer, primary_key=True, autoincrement=True),
+    Column("fit_id", Integer, ForeignKey("fits.fit_id", ondelete="CASCADE"), nullable=False),
+    Column("parameter", String(64), nullable=False),
+    Column("unit", String(64)),
+    Column("vary", Boolean, nullable=False),
+    Column("initial", Float),
+    Column("lower", Float),
+    Column("upper", Float),
+    *_statistics_columns(),
+    Column("prior", Text),
+    Column("prior_dist", String(64)),
+    Column("from_prior", Boolean),
+    UniqueConstraint("fit_id", "parameter", name="uq_parameters_fit_parameter"),
+)
+
+derived = Table(
+    "derived", metadata,
+    Column("derived_id", Integer, primary_key=True, autoincrement=True),
+    Column("fit_id", Integer, ForeignKey("fits.fit_id", ondelete="CASCADE"), nullable=False),
+    Column("quantity", String(64), nullable=False),
+    Column("unit", String(64)),
+    *[column for column in _statistics_columns() if column.name != "ls_stderr"],
+    UniqueConstraint("fit_id", "quantity", name="uq_derived_fit_quantity"),
+)
+
+targets = Table(
+    "targets", metadata,
+    Column("target_id", Integer, primary_key=True, autoincrement=True),
+    Column("fit_id", Integer, ForeignKey("fits.fit_id", ondelete="CASCADE"), nullable=False),
+    Column("target_index", Integer, nullable=False),
+    Column("kind", String(32), nullable=False),
+    Column("quantity", String(32), nullable=False),
+    Column("value", Float),
+    Column("sd", Float),
+    Column("sd_origin", String(32)),
+    Column("unit", String(64)),
+    Column("signal", String(32)),
+    Column("literature", String(255)),
+    Column("source", Text),
+    Column("path", Text),
+    Column("sha256", String(64)),
+    UniqueConstraint("fit_id", "target_index", "quantity", name="uq_targets_fit_index_quantity"),
+)
+
+#: The tables in dependency order (parents first).
+TABLES = (schema_meta, fits, parameters, derived, targets)
+_CHILD_TABLES = (parameters, derived, targets)
+
+
+def _stored_version(connection):
+    """The ``schema_version`` row of ``schema_meta`` (text), or None."""
+    return connection.execute(select(schema_meta.c.value).where(
+        schema_meta.c.key == "schema_version")).scalar_one_or_none()
+
+
+def _check_schema(connection, shown: str) -> None:
+    """Refuse a database that is not a twitchfit database of a known layout; upgrade an older layout
+    (inside the caller's transaction, so a reader of a 0.1 database sees the current columns)."""
+    names = set(inspect(connection).get_table_names())
+    missing = [table.name for table in TABLES if table.name not in names]
+    if missing:
+        raise DataError(f"{shown!r} is not a twitchfit parameter database (no table "
+                        f"{missing[0]!r})",
+                        field="url", value=shown)
+    if _check_version(_stored_version(connection), shown) < SCHEMA_VERSION:
+        upgrade_schema(connection, shown)
+
+
+def _check_version(version, shown: str) -> int:
+    """The layout version as a number; refuse a missing, malformed or newer one."""
+    try:
+        number = int(version)
+    except (TypeError, ValueError):
+        raise DataError(f"no valid schema_version (got {_short(version)})",
+                        field="schema_meta.schema_version",
+                        value=version, file=shown) from None
+    if number > SCHEMA_VERSION:
+        raise DataError(f"the database has table layout {number}, newer than this twitchfit's "
+                        f"{SCHEMA_VERSION}; upgrade twitchfit", field="schema_meta.schema_version",
+                        value=number, file=shown)
+    return number
+
+
+def _ensure_schema(connection, shown: str) -> None:
+    """Create missing tables and the schema_meta rows, or upgrade an older layout (inside the caller's
+    transaction)."""
+    from ... import __version__
+
+    metadata.create_all(connection, checkfirst=True)
+    version = _stored_version(connection)
+    if version is None:
+        connection.execute(insert(schema_meta), [
+            {"key": "schema_version", "value": str(SCHEMA_VERSION)},
+            {"key": "created_by", "value": f"twitchfit {__version__}"}])
+    elif _check_version(version, shown) < SCHEMA_VERSION:
+        upgrade_schema(connection, shown)
+
+
+def _upgrade_1_to_2(connection) -> None:
+    """Layout 1 (twitchfit 0.1) to 2: add ``fits.least_squares_seed`` and ``fits.summary_format``, filled
+    from each row's stored ``summary_json`` (every row of a layout-1 database came from a format-1
+    summary)."""
+    connection.execute(text("ALTER TABLE fits ADD COLUMN least_squares_seed INTEGER"))
+    connection.execute(text("ALTER TABLE fits ADD COLUMN summary_format INTEGER"))
+    rows = connection.execute(select(fits.c.fit_id, fits.c.summary_json)).all()
+    for fit_id, summary_json in rows:
+        try:
+            summary = json.loads(summary_json)
+        except (TypeError, ValueError):
+            summary = {}
+        provenance = summary.get("provenance") if isinstance(summary, dict) else None
+        seed = provenance.get("least_squares_seed") if isinstance(provenance, dict) else None
+        version = summary.get("format_version", 1) if isinstance(summary, dict) else 1
+        connection.execute(update(fits).where(fits.c.fit_id == fit_id).values(
+            least_squares_seed=seed if isinstance(seed, int) and not isinstance(seed, bool) else None,
+            summary_format=version if isinstance(version, int) else 1))
+
+
+#: The upgrade from each layout to the next.
+_UPGRADES = {1: _upgrade_1_to_2}
+
+
+def upgrade_schema(connection, shown: str = "database") -> int:
+    """Upgrade the tables of an older layout to :data:`SCHEMA_VERSION`, keeping every row.
+
+    Runs inside the caller's transaction (on SQLite, DDL is transactional here too), so a failure
+    leaves the database as it was.
+
+    Parameters
+    ----------
+    connection : sqlalchemy.engine.Connection
+        In a transaction.
+    shown : str
+        The database URL for messages.
+
+    Returns
+    -------
+    int
+        The layout version before the upgrade.
+
+    Raises
+    ------
+    DataError
+        If the stored version is missing, malformed or newer than this twitchfit's.
+    """
+    start = _check_version(_stored_version(connection), shown)
+    for version in range(start, SCHEMA_VERSION):
+        _UPGRADES[version](connection)
+    if start < SCHEMA_VERSION:
+        connection.execute(update(schema_meta).where(schema_meta.c.key == "schema_version").values(
+            value=str(SCHEMA_VERSION)))
+    return start

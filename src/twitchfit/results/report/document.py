@@ -1,0 +1,71 @@
+"""The report of one result folder: its sections in order, as one self-contained HTML document."""
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+from ..folder import write_text_atomic
+from ..summary import read_summary
+from .diagnostics import _section_diagnostics, _section_provenance
+from .estimates import _section_least_squares, _section_posterior
+from .figures import _section_figures
+from .fitted import _section_fitted, _section_warnings
+from .html import _document
+
+#: File name of a fit's report inside its result folder.
+REPORT_FILE = "report.html"
+
+
+def render_report(result_dir) -> str:
+    """The HTML report of one result folder, as text.
+
+    Parameters
+    ----------
+    result_dir : path
+        A folder written by :func:`twitchfit.results.folder.write_result` (``summary.json``, figures, and
+        ``posterior.nc`` where a posterior was sampled).
+
+    Returns
+    -------
+    str
+        A complete, self-contained HTML document.
+
+    Raises
+    ------
+    DataError
+        If the folder has no ``summary.json`` (``field="summary.json"``), or it is not valid JSON, lacks a
+        required key or has an ill-typed one (:func:`twitchfit.results.summary.read_summary`), or states
+        a prior that cannot be rebuilt. A summary written by twitchfit 0.1 (format 1) is read too.
+    """
+    folder = Path(result_dir)
+    summary = read_summary(folder)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        sections = [_section_warnings(summary), _section_fitted(summary), _section_least_squares(summary),
+                    _section_posterior(summary), _section_figures(summary, folder),
+                    _section_diagnostics(summary), _section_provenance(summary)]
+    title = f"twitchfit report: {summary.title or summary.name} [{summary.status}]"
+    return _document(title, "\n".join(sections))
+
+
+def write_report(result_dir, out_file=None) -> Path:
+    """Write the report of one result folder and return its path.
+
+    Parameters
+    ----------
+    result_dir : path
+        The result folder.
+    out_file : path, optional
+        Where to write; default ``result_dir/report.html``. Written to a temporary file in the same folder
+        and renamed into place, so a report that exists is always whole.
+
+    Raises
+    ------
+    DataError
+        As :func:`render_report`.
+    """
+    text = render_report(result_dir)
+    path = Path(result_dir) / REPORT_FILE if out_file is None else Path(out_file)
+    return write_text_atomic(path, text)
+
+

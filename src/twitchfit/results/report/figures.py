@@ -1,0 +1,254 @@
+"""The figures of a fit's report: the figures written with the fit, the prior-versus-posterior
+marginals drawn from ``posterior.nc``, and the feasibility map."""
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import DataError
+from ..folder import POSTERIOR_FILE, SUMMARY_FILE
+from ..summary import Summary, prior_entry
+from .html import _escape, _figure_html, _get, _is_number, figure_png
+
+
+def read_posterior_draws(result_dir, names) -> dict[str, np.ndarray]:
+    """The posterior draws of ``names`` from ``posterior.nc``, flattened over walkers and steps.
+
+    Parameters
+    ----------
+    result_dir : path
+        A result folder.
+    names : iterable of str
+        Variables of the posterior group (natural units: rates 1/ms, times ms).
+
+    Returns
+    -------
+    dict of str to ndarray
+        One 1-d array per name found in the file (names absent from the file are left out).
+
+    Raises
+    ------
+    DataError
+        If ``posterior.nc`` is missing or cannot be read.
+    """
+    path = Path(result_dir) / POSTERIOR_FILE
+    if not path.is_file():
+        raise DataError("no posterior draws (posterior.nc missing)", file=str(Path(result_dir)),
+                        field=POSTERIOR_FILE, value=None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        import arviz as az
+
+        try:
+            data = az.from_netcdf(str(path))
+            posterior = data.posterior
+            return {name: np.asarray(posterior[name].values, dtype=float).ravel()
+                    for name in names if name in posterior.data_vars}
+        except (OSError, ValueError, KeyError) as error:
+            raise DataError(f"cannot read the posterior draws: {error}", file=str(path),
+                            field=POSTERIOR_FILE, value=None) from None
+
+
+# -- the prior-versus-posterior marginals ---------------------------------------------------------
+
+def _log_ticks(ax, decades: float) -> None:
+    """Readable ticks on a logarithmic x axis: decades when wide, 1-2-5 steps when narrow."""
+    from matplotlib import ticker
+
+    subs = (1.0,) if decades > 2.5 else (1.0, 2.0, 5.0)
+    ax.xaxis.set_major_locator(ticker.LogLocator(base=10.0, subs=subs))
+    ax.xaxis.set_major_formatter(ticker.FuncFormatter(lambda x, _: f"{x:.3g}"))
+    ax.xaxis.set_minor_formatter(ticker.NullFormatter())
+
+
+def _unit_of(summary, name: str) -> str:
+    if isinstance(summary, Summary):
+        return summary.unit(name)
+    return _get(summary, f"units.parameters.{name}") or _get(summary, f"parameters.{name}.unit") or ""
+
+
+def marginals_figure(summary, draws: dict, file: str = "summary.json"):
+    """Prior density and posterior histogram of every varied parameter, one panel each.
+
+    Positive parameters are drawn on a logarithmic axis, with both densities per unit of ``ln x`` (the
+    prior density times ``x``), so the areas compare; others on a linear axis.
+
+    Parameters
+    ----------
+    summary : Summary or dict
+        The fit's summary (priors, bounds, least-squares values, prior-versus-posterior widths), or
+        the part of its plain JSON holding them (at least ``parameters``).
+    draws : dict of str to ndarray
+        Posterior draws per parameter (natural units).
+    file : str
+        For error messages.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.figure import Figure
+
+    declared = _get(summary, "parameters") or {}
+    names = [name for name in draws if name in declared]
+    columns = min(3, max(1, len(names)))
+    rows = max(1, math.ceil(len(names) / columns))
+    figure = Figure(figsize=(4.3 * columns, 3.3 * rows))
+    axes = figure.subplots(rows, columns, squeeze=False).ravel()
+    for ax in axes[len(names):]:
+        ax.set_visible(False)
+    for ax, name in zip(axes, names):
+        values = draws[name][np.isfinite(draws[name])]
+        parameter = declared[name]
+        where = f"parameters.{name}.prior"
+        entry = parameter.get("prior")
+        prior = prior_entry(entry, where, file).make(where, file) if entry else None
+        positive = values.size > 0 and bool(np.all(values > 0)) and (
+            prior is None or prior.support[0] >= 0.0)
+        transform = np.log if positive else (lambda x: np.asarray(x, dtype=float))
+        inverse = np.exp if positive else (lambda u: u)
+        low, high = (np.quantile(transform(values), [0.001, 0.999]) if values.size
+                     else (np.nan, np.nan))
+        span_low, span_high = low, high
+        if prior is not None:
+            prior_low, prior_high = transform(np.asarray(prior.ppf([0.005, 0.995])))
+            span_low, span_high = np.nanmin([low, prior_low]), np.nanmax([high, prior_high])
+        width = span_high - span_low if span_high > span_low else 1.0
+        span_low, span_high = span_low - 0.05 * width, span_high + 0.05 * width
+        for bound, side in ((parameter.get("min"), "low"), (parameter.get("max"), "high")):
+            if bound is None or (positive and bound <= 0):
+                continue
+            if side == "low":
+                span_low = max(span_low, float(transform(bound)))
+            else:
+                span_high = min(span_high, float(transform(bound)))
+        if values.size:
+            edges = np.linspace(low, high, 41) if high > low else np.linspace(low - 0.5, low + 0.5, 41)
+            density, edges = np.histogram(transform(values), bins=edges, density=True)
+            ax.stairs(density, inverse(edges), fill=True, color="tab:red", alpha=0.35,
+                      label="posterior draws")
+        if prior is not None:
+            grid_u = np.linspace(span_low, span_high, 600)
+            grid = inverse(grid_u)
+            prior_density = np.exp(prior.log_pdf(grid))
+            if positive:
+                prior_density = prior_density * grid
+            ax.plot(grid, prior_density, color="tab:green", lw=2.0, label="prior")
+        if positive:
+            ax.set_xscale("log")
+            _log_ticks(ax, (span_high - span_low) / math.log(10.0))
+        ax.set_xlim(inverse(span_low), inverse(span_high))
+        least = _get(summary, f"least_squares.parameters.{name}.value")
+        if _is_number(least):
+            ax.axvline(least, color="tab:blue", ls="--", lw=1.0, label="least squares")
+        median = _get(summary, f"posterior.parameters.{name}.median")
+        if _is_number(median):
+            ax.axvline(median, color="tab:red", lw=1.0, label="posterior median")
+        ratio = _get(summary, f"prior_vs_posterior.{name}.width_ratio")
+        unit = _unit_of(summary, name)
+        title = f"{name} ({unit})" if unit else name
+        if _is_number(ratio):
+            title += f"\n90 % width posterior/prior = {ratio:.3g}"
+        ax.set_title(title, fontsize=9)
+        ax.set_ylabel("density per unit ln x" if positive else "density", fontsize=8)
+        ax.set_ylim(bottom=0.0)
+        ax.tick_params(labelsize=7)
+    if names:
+        axes[0].legend(fontsize=7, frameon=False)
+    figure.tight_layout()
+    return figure
+
+
+def _prediction(summary: Summary, quantity: str):
+    """Posterior median of a derived quantity, or the least-squares value without a posterior."""
+    median = _get(summary, f"posterior.derived.{quantity}.median")
+    if _is_number(median):
+        return float(median), "posterior median"
+    value = _get(summary, f"least_squares_derived.{quantity}")
+    if _is_number(value):
+        return float(value), "least squares"
+    return None, ""
+
+
+def _feature_targets(summary: Summary) -> list[tuple[int, dict]]:
+    return [(index, target) for index, target in enumerate(summary.targets)
+            if isinstance(target, dict) and target.get("kind") != "trace"
+            and _is_number(target.get("t_c")) and _is_number(target.get("t_half"))]
+
+
+def _feasibility_png(points: list[dict]) -> bytes:
+    from ...inputs.literature import load_literature
+    from ...plots import feasibility_figure
+
+    return figure_png(feasibility_figure(table=load_literature(), points=points))
+
+
+def _section_figures(summary: Summary, folder: Path) -> str:
+    parts = ['<section id="figures">', "<h2>Figures</h2>"]
+    captions = {
+        "fit": "The twitch: the posterior predictive band (5&ndash;95 % of the model twitches drawn from the "
+               "posterior, red) and its median, the least-squares twitch (dashed blue), and the targets "
+               "(feature times with their spreads) or the data points.",
+        "corner": "Corner plot: the posterior of each varied parameter (diagonal, with its 5 %, 50 % and "
+                  "95 % quantiles) and of each pair (off-diagonal); the least-squares optimum is marked in "
+                  "red. Narrow ridges show combinations the data fix while the single parameters vary.",
+        "chains": "Chains: every walker of the sampler over the steps, per parameter; the shaded start is "
+                  "discarded as burn-in. Well-mixed chains look like stationary noise.",
+    }
+    listed = _get(summary, "files.figures") or {}
+    for key in ("fit", "corner", "chains"):
+        name = listed.get(key) or (f"{key}.png" if key == "fit" else None)
+        if name is None:
+            continue
+        path = folder / name
+        if not path.is_file():
+            parts.append(f"<p class=\"note\">Figure <code>{_escape(name)}</code> is missing from the result "
+                         "folder.</p>")
+            continue
+        caption = captions[key]
+        if key == "fit" and summary.posterior is None:
+            caption = ("The twitch of the least-squares fit (dashed blue) with the targets (feature times "
+                       "with their spreads) or the data points. No posterior was sampled, so there is no "
+                       "posterior band.")
+        parts.append(_figure_html(path.read_bytes(), f"{key} figure", caption, f"figure-{key}"))
+
+    posterior = summary.posterior
+    varied = [name for name in (posterior or {}).get("parameters") or {}]
+    if posterior is not None and varied:
+        try:
+            draws = read_posterior_draws(folder, varied)
+        except DataError as error:
+            parts.append(f"<p class=\"note\">Prior-versus-posterior figure not drawn: "
+                         f"{_escape(error.one_line())}</p>")
+        else:
+            png = figure_png(marginals_figure(summary, draws, file=str(folder / SUMMARY_FILE)))
+            parts.append(_figure_html(
+                png, "prior versus posterior marginals",
+                "Prior versus posterior, per varied parameter: the prior density (green) and a histogram "
+                "of the posterior draws (red), with the least-squares value (dashed blue) and the posterior "
+                "median (red line). A posterior much narrower than its prior was determined by the data; "
+                "one that follows its prior was not. Positive parameters on a log axis, both densities per "
+                "unit of ln x.", "figure-marginals"))
+
+    points = []
+    t_c, source = _prediction(summary, "t_c")
+    t_half, _ = _prediction(summary, "t_half")
+    if t_c is not None and t_half is not None and t_c > 0 and t_half > 0:
+        points.append({"t_c": t_c, "t_half": t_half, "label": f"this fit's prediction ({source})",
+                       "marker": "o", "color": "tab:orange"})
+    for index, target in _feature_targets(summary):  # drawn last: on top of a coinciding prediction
+        points.append({"t_c": float(target["t_c"]), "t_half": float(target["t_half"]),
+                       "label": f"target {index} of this fit", "marker": "*", "color": "black"})
+    if points:
+        parts.append(_figure_html(
+            _feasibility_png(points), "feasibility map",
+            "Where this fit lies on the map of what the linear cascade can reach (green), next to the rows "
+            "of the paper's Table 1 (blue reachable, red not). Black star: the fit's target; orange disc: "
+            "the fit's predicted t_c and t_1/2.", "figure-feasibility"))
+    parts.append("</section>")
+    return "".join(parts)
+
+

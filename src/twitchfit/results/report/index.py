@@ -1,0 +1,169 @@
+"""The index of a results folder (one row per fit, and the feasibility map of them all), and writing
+every fit's report together with the index."""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from urllib.parse import quote
+
+from ...errors import DataError, TwitchfitError
+from ..folder import SUMMARY_FILE, find_result_dirs, write_text_atomic
+from ..summary import Summary, read_summary
+from .document import REPORT_FILE, write_report
+from .figures import _feasibility_png, _feature_targets, _prediction
+from .html import _badge, _document, _escape, _figure_html, _text_cell, _value
+
+#: File name of the index of a results folder.
+INDEX_FILE = "index.html"
+
+
+def _index_entry(folder: Path) -> dict:
+    """One row of the index: the summary's key facts, or why the folder is unreadable."""
+    entry = {"name": folder.name, "folder": folder, "summary": None, "error": None}
+    try:
+        entry["summary"] = read_summary(folder)
+    except TwitchfitError as error:
+        entry["error"] = error.one_line()
+    return entry
+
+
+def _times_cell(summary: Summary, quantity: str) -> str:
+    predicted, source = _prediction(summary, quantity)
+    key = (f"posterior.derived.{quantity}.median" if source == "posterior median"
+           else f"least_squares_derived.{quantity}")
+    text = _value(summary, key) if predicted is not None else "\u2014"
+    if source == "least squares":
+        text += " <span class=\"note\">(LS)</span>"
+    targets = [f"{_value(summary, f'targets.{index}.{quantity}')}" for index, _ in _feature_targets(summary)]
+    text += " vs " + (", ".join(targets) if targets else "\u2014")
+    return f'<td class="num">{text}</td>'
+
+
+def render_index(results_dir) -> str:
+    """An HTML index of every fit in the sub-folders of ``results_dir``, as text.
+
+    One row per sub-folder holding a ``summary.json``, sorted by folder name: the name (linking to the
+    fit's ``report.html``, or to its ``summary.json`` where no report has been written yet), muscle,
+    species, temperature, status, warnings count and t_c, t_half predicted (posterior median, or the
+    least-squares value without a posterior) versus target. A summary that cannot be read gets a row marked
+    ``unreadable`` with the reason. Below the table, the feasibility map with every fit's targets.
+
+    Raises
+    ------
+    DataError
+        If ``results_dir`` is not a folder.
+    """
+    root = Path(results_dir)
+    entries = [_index_entry(folder) for folder in find_result_dirs(root, field="results_dir")]
+    rows = []
+    points = []
+    markers = ("*", "P", "X", "D", "o", "s", "^", "v", "h", "p")
+    colours = ("black", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan",
+               "tab:gray", "tab:blue", "tab:red")
+    for number, entry in enumerate(entries):
+        name = entry["name"]
+        summary = entry["summary"]
+        if summary is None:
+            link = f'<a href="{_escape(quote(name))}/{SUMMARY_FILE}">{_escape(name)}</a>'
+            rows.append(f'<tr data-fit="{_escape(name)}" class="unreadable"><td>{link}</td>'
+                        f'<td colspan="4">{_escape(entry["error"])}</td>'
+                        f'<td>{_badge("unreadable")}</td><td colspan="3"></td></tr>')
+            continue
+        target_file = REPORT_FILE if (entry["folder"] / REPORT_FILE).is_file() else SUMMARY_FILE
+        link = f'<a href="{_escape(quote(name))}/{target_file}">{_escape(name)}</a>'
+        if target_file != REPORT_FILE:
+            link += ' <span class="note">(no report yet)</span>'
+        condition = summary.condition
+        temperature = _value(summary, "condition.temperature_c", tag="td")
+        rows.append(f'<tr data-fit="{_escape(name)}"><td>{link}<br><span class="note">'
+                    f'{_escape(summary.title or "")}</span></td>'
+                    f'{_text_cell(condition.muscle or "")}{_text_cell(condition.species or "")}'
+                    f'{temperature}<td class="num">{len(summary.warnings)}</td>'
+                    f'<td>{_badge(summary.status)}</td>'
+                    f'{_times_cell(summary, "t_c")}{_times_cell(summary, "t_half")}</tr>')
+        style = {"marker": markers[number % len(markers)], "color": colours[number % len(colours)]}
+        targets = _feature_targets(summary)
+        for index, target in targets:
+            points.append({"t_c": float(target["t_c"]), "t_half": float(target["t_half"]),
+                           "label": name if len(targets) == 1 else f"{name} (target {index})", **style})
+        if not targets:
+            t_c, _ = _prediction(summary, "t_c")
+            t_half, _ = _prediction(summary, "t_half")
+            if t_c and t_half and t_c > 0 and t_half > 0:
+                points.append({"t_c": t_c, "t_half": t_half, "label": f"{name} (predicted)", **style})
+    header = "".join(f"<th>{_escape(text)}</th>" for text in (
+        "fit", "muscle", "species", "temperature (\u00b0C)", "warnings", "status",
+        "t_c (ms): predicted vs target", "t_1/2 (ms): predicted vs target"))
+    parts = ['<section id="fits">', f"<h1>twitchfit results: {_escape(root.name)}</h1>",
+             (f"<p class=\"lead\">{len(entries)} fit(s). Predicted times are posterior medians, or the "
+             "least-squares values (LS) where no posterior was sampled.</p>"),
+             f'<table id="fits-table"><thead><tr>{header}</tr></thead><tbody>{"".join(rows)}</tbody></table>',
+             "</section>"]
+    if points:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FutureWarning)
+            png = _feasibility_png(points)
+        parts.append('<section id="feasibility-map"><h2>The fits on the feasibility map</h2>'
+                     + _figure_html(png, "feasibility map of all fits",
+                                    "Every fit's target t_c and t_1/2 (or its prediction, for fits to "
+                                    "traces) on the map of what the linear cascade can reach (green), with "
+                                    "the rows of the paper's Table 1.", "figure-feasibility")
+                     + "</section>")
+    return _document(f"twitchfit results: {root.name}", "\n".join(parts))
+
+
+def write_index(results_dir, out_file=None) -> Path:
+    """Write the index of ``results_dir`` (default ``results_dir/index.html``) atomically; return its path."""
+    text = render_index(results_dir)
+    path = Path(results_dir) / INDEX_FILE if out_file is None else Path(out_file)
+    return write_text_atomic(path, text)
+
+
+@dataclass(frozen=True)
+class ReportsWritten:
+    """What :func:`write_reports_and_index` wrote.
+
+    Attributes
+    ----------
+    reports : tuple of Path
+        The reports written, sorted by folder name.
+    index : Path
+        The index.
+    failures : tuple of (Path, str)
+        Result folders whose report could not be made, with the one-line reason (the index marks folders
+        with an unreadable summary).
+    """
+
+    reports: tuple
+    index: Path
+    failures: tuple
+
+    def summary(self) -> dict:
+        """Plain-JSON summary (paths as strings)."""
+        return {"reports": [str(path) for path in self.reports], "index": str(self.index),
+                "failures": [{"folder": str(folder), "error": error} for folder, error in self.failures]}
+
+
+def write_reports_and_index(results_dir) -> ReportsWritten:
+    """Write ``report.html`` in every result folder of ``results_dir``, then the index.
+
+    A folder whose report cannot be made (unreadable summary, broken prior) is listed in ``failures``
+    and skipped; the others are still written.
+
+    Raises
+    ------
+    DataError
+        If ``results_dir`` is not a folder.
+    """
+    root = Path(results_dir)
+    reports = []
+    failures = []
+    for folder in find_result_dirs(root, field="results_dir"):
+        try:
+            reports.append(write_report(folder))
+        except DataError as error:
+            failures.append((folder, error.one_line()))
+    return ReportsWritten(tuple(reports), write_index(root), tuple(failures))
+
+
