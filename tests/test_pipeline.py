@@ -321,7 +321,7 @@ def test_summary_json_is_plain_and_complete(frog_folder, frog_result):
     assert isinstance(summary["warnings"], list)
     provenance = summary["provenance"]
     assert provenance["twitchfit_version"] == twitchfit.__version__
-    assert provenance["seed"] == 1234
+    assert provenance["mcmc_seed"] == 1234
     assert provenance["spec_sha256"] == hashlib.sha256(FROG_SPEC.read_bytes()).hexdigest()
     assert provenance["data_files"] == []  # a features spec reads no data file
     assert provenance["preprocessing"] == []

@@ -219,8 +219,9 @@ def test_combined_data_sha256_rule():
 def test_resume_refits_a_format1_result(tmp_path):
     """A 0.1 result folder made from the same spec is not up to date: its format is older."""
     from twitchfit import __version__
-    from twitchfit.fit.batch import _up_to_date_status, spec_data_items
+    from twitchfit.fit.batch import _up_to_date_status
     from twitchfit.inputs.spec import load_spec
+    from twitchfit.results.fingerprint import spec_data_items
 
     spec = load_spec(ROOT / "fits" / f"{FROG}.toml")
     folder = tmp_path / FROG

@@ -111,34 +111,6 @@ def _interrupt_workers(pool) -> None:
             pass
 
 
-def spec_data_items(spec) -> list[str]:
-    """The data items of a spec's targets (:func:`twitchfit.results.summary.target_data_items`), read
-    from the files themselves: a trace's file is hashed, not read as a trace or preprocessed.
-
-    Raises
-    ------
-    DataError
-        If a trace's file cannot be read.
-    """
-    import hashlib
-
-    from ..errors import DataError
-    from ..inputs.spec import FeaturesTarget
-
-    items = []
-    for target in spec.targets:
-        if isinstance(target, FeaturesTarget):
-            if target.literature is not None:
-                items.append(f"literature:{target.literature}")
-            continue
-        try:
-            items.append(hashlib.sha256(Path(target.path).read_bytes()).hexdigest())
-        except OSError as error:
-            raise DataError(f"cannot read the file ({error.strerror or error})", file=str(target.path),
-                            value=str(target.path)) from None
-    return items
-
-
 def _up_to_date_status(folder: Path, spec) -> str | None:
     """The status of a complete result folder made from exactly the spec's inputs, else None.
 
@@ -146,6 +118,7 @@ def _up_to_date_status(folder: Path, spec) -> str | None:
     older format (twitchfit 0.1) is never up to date: the fit is made again.
     """
     from .. import __version__
+    from ..results.fingerprint import spec_data_items
     from ..results.summary import inputs_fingerprint, read_summary
 
     try:

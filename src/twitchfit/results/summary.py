@@ -15,19 +15,24 @@ migrated on read (:func:`migrate_format1`); :attr:`Summary.read_format` says whi
 Units: times in ms, rates in 1/ms, as everywhere in twitchfit; every parameter's unit is in
 :attr:`Summary.units`.
 
-"Which data made this fit" is one rule, :func:`inputs_fingerprint`: the spec's SHA-256, the combined
-data hash (:func:`combined_data_sha256`) and the twitchfit version.
+"Which data made this fit" is one rule, :func:`twitchfit.results.fingerprint.inputs_fingerprint`
+(re-exported here): the spec's SHA-256, the combined data hash and the twitchfit version.
 """
 from __future__ import annotations
 
-import hashlib
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
 from ..errors import DataError, TwitchfitError
 from ..model.vocabulary import STATUSES
+from .fingerprint import combined_data_sha256, inputs_fingerprint, target_data_items
 from .folder import FORMAT_VERSION, SUMMARY_FILE, parse_summary, read_summary_bytes
+
+__all__ = ["FROM_PRIOR_WIDTH_RATIO", "TARGET_QUANTITIES", "Condition", "ParameterEntry", "PriorEntry",
+           "Provenance", "Summary", "build_summary", "combined_data_sha256", "inputs_fingerprint",
+           "lookup", "migrate_format1", "parse_summary_file", "prior_entry", "read_summary",
+           "target_data_items"]
 
 #: Keys of a prior entry besides the prior's own arguments.
 _PRIOR_FIXED_KEYS = ("dist", "mean", "sd", "q05", "q95", "description", "defaulted")
@@ -39,59 +44,6 @@ TARGET_QUANTITIES = ("t_c", "t_half", "f_peak")
 _NO_VALUE = object()
 _KIND_TEXT = {"number": "a number", "int": "a whole number", "str": "text", "bool": "true or false",
               "dict": "an object", "list": "a list"}
-
-
-# -- the inputs fingerprint ----------------------------------------------------------------------------
-
-def combined_data_sha256(items) -> str | None:
-    """One hash for a fit's data items (trace file SHA-256s and ``literature:<row id>``, spec order).
-
-    No items: None. One item: that item itself (so a single trace's value is ``sha256sum`` of its file).
-    Several: the SHA-256 hex of the items, each followed by a newline, in order.
-    """
-    items = [str(item) for item in items]
-    if not items:
-        return None
-    if len(items) == 1:
-        return items[0]
-    return hashlib.sha256("".join(item + "\n" for item in items).encode("utf-8")).hexdigest()
-
-
-def target_data_items(targets) -> list[str]:
-    """The data items of a fit's targets (plain-JSON target entries, spec order).
-
-    A trace contributes its file's SHA-256 (``data.sha256``), a features target taken from the
-    literature table ``literature:<row id>``; features typed into the spec contribute nothing (the spec
-    hash covers them).
-    """
-    items = []
-    for target in targets:
-        if target.get("kind") == "trace":
-            items.append((target.get("data") or {}).get("sha256"))
-        elif target.get("literature") is not None:
-            items.append(f"literature:{target['literature']}")
-    return items
-
-
-def inputs_fingerprint(spec_sha256: str, data_items, version: str) -> dict:
-    """What a fit was made from: the only definition used to compare fits with their inputs.
-
-    Parameters
-    ----------
-    spec_sha256 : str
-        SHA-256 hex of the spec file's bytes.
-    data_items : iterable of str
-        The data items in spec order (see :func:`target_data_items`).
-    version : str
-        The twitchfit version.
-
-    Returns
-    -------
-    dict
-        ``spec_sha256``, ``data_sha256`` (:func:`combined_data_sha256`) and ``twitchfit_version``.
-    """
-    return {"spec_sha256": spec_sha256, "data_sha256": combined_data_sha256(data_items),
-            "twitchfit_version": version}
 
 
 # -- checking ------------------------------------------------------------------------------------------
