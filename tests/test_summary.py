@@ -233,3 +233,19 @@ def test_resume_refits_a_format1_result(tmp_path):
     # with the same inputs, a format-2 copy of the same summary is up to date
     (folder / SUMMARY_FILE).write_text(json.dumps(summary.to_json()), encoding="utf-8")
     assert (_up_to_date_status(folder, spec) == "ok") == same_inputs
+
+
+def test_a_summary_of_an_unknown_model_renders_with_its_own_names(tmp_path):
+    raw = _raw(FROG)
+    raw["model"] = "not_registered"
+    folder = tmp_path / FROG
+    folder.mkdir()
+    (folder / SUMMARY_FILE).write_text(json.dumps(raw), encoding="utf-8")
+    text = render_report(folder)
+    names = list(raw["parameters"])
+    positions = [text.index(f"<th>{name}</th>") for name in names]
+    assert positions == sorted(positions)  # summary order
+    assert "not_registered" in text
+    database = tmp_path / "x.sqlite"
+    db.export_results([folder], database)
+    assert set(db.get_fit(database, FROG)["parameters"]["parameter"]) == set(names)

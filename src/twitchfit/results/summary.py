@@ -411,6 +411,10 @@ class Summary:
         if not isinstance(data, dict):
             check.fail("must be a JSON object", "(top level)", type(data).__name__)
         read_format = data.get("format_version", 1)
+        if isinstance(read_format, bool) or not isinstance(read_format, int) or not (
+                1 <= read_format <= FORMAT_VERSION):
+            check.fail(f"must be a whole number from 1 to {FORMAT_VERSION}", "format_version",
+                       read_format)
         if read_format == 1:
             data = migrate_format1(data)
         return _from_checked(check, data, read_format, None if path is None else str(path))
