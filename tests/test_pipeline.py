@@ -34,7 +34,7 @@ from twitchfit.fit.pipeline import (
     build_problem,
     run_fit,
 )
-from twitchfit.results.folder import read_summary, write_result
+from twitchfit.results.folder import read_summary_json as read_summary, write_result
 from twitchfit.inputs.spec import FeaturesTarget, TraceTarget, load_spec
 from twitchfit.inputs.traces import write_ddf, write_trace_csv
 from twitchfit.model.synthetic import synthetic_twitch
@@ -322,7 +322,7 @@ def test_summary_json_is_plain_and_complete(frog_folder, frog_result):
     assert isinstance(summary["warnings"], list)
     provenance = summary["provenance"]
     assert provenance["twitchfit_version"] == twitchfit.__version__
-    assert provenance["seed"] == 1234
+    assert provenance["mcmc_seed"] == 1234
     assert provenance["spec_sha256"] == hashlib.sha256(FROG_SPEC.read_bytes()).hexdigest()
     assert provenance["data_files"] == []  # a features spec reads no data file
     assert provenance["preprocessing"] == []

@@ -102,21 +102,21 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
 def _up_to_date_status(folder: Path, spec) -> str | None:
     """The status of a complete result folder made from exactly the spec's inputs, else None.
 
-    The data files are read and hashed only when there is a result folder to compare with.
+    The data files are hashed only when there is a result folder to compare with. A summary of an
+    older format (twitchfit 0.1) is never up to date: the fit is made again.
     """
-    from .pipeline import build_problem, input_hashes
-    from ..results.folder import read_summary
+    from .. import __version__
+    from ..results.fingerprint import spec_data_items
+    from ..results.summary import inputs_fingerprint, read_summary
 
     try:
         summary = read_summary(folder)
     except TwitchfitError:
         return None
-    hashes = input_hashes(spec, build_problem(spec))
-    provenance = summary.get("provenance") or {}
-    made_from = {"spec_sha256": provenance.get("spec_sha256"),
-                 "data_sha256": [entry.get("sha256") for entry in provenance.get("data_files") or []],
-                 "twitchfit_version": provenance.get("twitchfit_version")}
-    return summary.get("status") if made_from == hashes else None
+    if summary.read_format != summary.format_version:
+        return None
+    wanted = inputs_fingerprint(spec.sha256, spec_data_items(spec), __version__)
+    return summary.status if summary.inputs_fingerprint() == wanted else None
 
 
 def _check_unique_names(spec_paths) -> dict[int, BatchItem]:
