@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -178,7 +179,8 @@ def test_a_model_defined_here_is_fitted_reported_and_exported(fuglevand, tmp_pat
     assert main(["report", str(folder)]) == 0
     html = (folder / "report.html").read_text()
     assert "contraction_time" in html and "time from the start of the twitch to its peak" in html
-    assert "k1" not in html.replace("k1_", "")  # nothing of the cascade leaks into this report
+    text = re.sub(r"data:image/png;base64,[A-Za-z0-9+/=]+", "", html)  # the figures' bytes aside
+    assert not re.search(r"\bk[123]\b", text)  # nothing of the cascade leaks into this report
 
     database = tmp_path / "params.sqlite"
     assert main(["export", str(out), "--db", str(database)]) == 0
