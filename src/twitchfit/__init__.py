@@ -1,64 +1,85 @@
 """twitchfit: parameters of the biomimetic twitch model (Neidhard-Doll et al. 2004) from twitch data.
 
-Time is in ms and rates in 1/ms everywhere. The public functions::
+Time is in ms and rates in 1/ms everywhere. The Python interface does what the command line does::
 
-    twitchfit.simulate(t, k1=..., k1_star=..., k2=..., k2_star=..., k3=..., p0=1.0)   # DataFrame t,P,C,F
-    twitchfit.twitch_features(k1=..., ...)      # t_c, t_half, f_peak, impulse (broadcasting)
-    twitchfit.model.feasibility(t_c, t_half)          # can the linear cascade reach this twitch?
-    twitchfit.load_literature()                 # the paper's Table 1
-    twitchfit.load_spec(path); twitchfit.run_fit(spec)   # the fitting pipeline
+    import twitchfit
 
-Note that ``twitchfit.model.feasibility`` is the function; the module of the same name is
-``sys.modules["twitchfit.model.feasibility"]`` (``from twitchfit.model.feasibility import MINIMUM_RATIO`` works).
+    twitchfit.simulate()                         # the paper's twitch, 0-300 ms at 0.1 ms: t, P, C, F
+    twitchfit.simulate(t, k3=0.03)               # ... with one rate changed, at the times t (ms)
+    twitchfit.twitch_features()                  # t_c, t_half (ms), f_peak, impulse of the paper's twitch
+    twitchfit.twitch_features(parameters)        # a dict, ModelParameters, Series or DataFrame
+    twitchfit.twitch_features().to_frame()       # one row per parameter set, parameters and features
+    twitchfit.feasibility(t_c, t_half)           # can the linear cascade reach this twitch?
+    twitchfit.load_literature()                  # the paper's Table 1
+
+    result = twitchfit.run_fit("fits/paper.toml")    # least squares, then the emcee posterior
+    result.summary()                             # what summary.json holds
+    result.idata                                 # the posterior as ArviZ InferenceData
+    result.plot()                                # the fit figure (fit.png) as a matplotlib Figure
+    result.write("results")                      # the result folder results/<name>/
+
+Errors a user can cause are :class:`TwitchfitError` subclasses (:class:`SpecError`,
+:class:`DataError`, :class:`FitError`, :class:`ParameterError`, ...), each naming the file, field and
+value at fault.
+
+``twitchfit.feasibility`` is the function; its module is :mod:`twitchfit.model.feasibility` (which also
+holds :data:`MINIMUM_RATIO` and :class:`Feasibility`). The model, fitting and results code is imported on
+first use (PEP 562): ``import twitchfit`` loads neither lmfit, emcee, ArviZ, matplotlib nor SQLAlchemy.
 """
+from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
+
+from .errors import DataError, FitError, ParameterError, SpecError, TwitchfitError
+from .model.parameters import PAPER_FEATURES, PAPER_PARAMETERS, PARAMETER_NAMES, ModelParameters
 
 try:
     __version__ = version("twitchfit")
 except PackageNotFoundError:  # pragma: no cover - running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
-from .model.feasibility import MINIMUM_RATIO, Feasibility
-from .model.feasibility import feasibility as feasibility
-from .model.features import TwitchFeatures, twitch_features
-from .inputs.literature import get_literature_row, load_literature
-from .model.closed_form import simulate
-from .model.parameters import (
-    PAPER_FEATURES,
-    PAPER_PARAMETERS,
-    PARAMETER_NAMES,
-    ModelParameters,
-)
+#: Public names imported on first use: name -> module that defines it.
+_LAZY = {
+    "MINIMUM_RATIO": ".model.feasibility",
+    "Feasibility": ".model.feasibility",
+    "feasibility": ".model.feasibility",
+    "TwitchFeatures": ".model.features",
+    "twitch_features": ".model.features",
+    "simulate": ".model.closed_form",
+    "get_literature_row": ".inputs.literature",
+    "load_literature": ".inputs.literature",
+    "load_spec": ".inputs.spec",
+    "run_fit": ".fit.pipeline",
+    "FitResult": ".fit.pipeline",
+    "write_result": ".results.folder",
+    "OptionalDependencyError": ".results.database",
+}
 
 
-def load_spec(path):
-    """Read and check a fit specification (see :func:`twitchfit.inputs.spec.load_spec`)."""
-    from .inputs.spec import load_spec as _load_spec
+def __getattr__(name):
+    """Import a public name's module on first use (PEP 562) and keep the name."""
+    try:
+        module = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'twitchfit' has no attribute {name!r}") from None
+    value = getattr(import_module(module, __name__), name)
+    globals()[name] = value
+    return value
 
-    return _load_spec(path)
 
-
-def run_fit(spec, progress=None):
-    """Run least squares and the posterior for a spec or spec path (see :func:`twitchfit.fit.pipeline.run_fit`)."""
-    from .fit.pipeline import run_fit as _run_fit
-
-    return _run_fit(spec, progress=progress)
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
 
 
 __all__ = [
-    "MINIMUM_RATIO",
     "PAPER_FEATURES",
     "PAPER_PARAMETERS",
     "PARAMETER_NAMES",
-    "Feasibility",
+    "DataError",
+    "FitError",
     "ModelParameters",
-    "TwitchFeatures",
+    "ParameterError",
+    "SpecError",
+    "TwitchfitError",
     "__version__",
-    "feasibility",
-    "get_literature_row",
-    "load_literature",
-    "load_spec",
-    "run_fit",
-    "simulate",
-    "twitch_features",
+    *_LAZY,
 ]

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -110,7 +111,10 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
 
 @dataclass(frozen=True)
 class FitResult:
-    """Everything a fit produced.
+    """Everything a fit produced, as returned by :func:`run_fit`.
+
+    ``summary()`` is the plain-JSON summary, ``idata`` the posterior as ArviZ InferenceData, ``plot()``
+    the fit figure and ``write(out_dir)`` writes the result folder.
 
     Attributes
     ----------
@@ -142,6 +146,54 @@ class FitResult:
     def summary(self) -> dict:
         """The plain-JSON summary written as ``summary.json``."""
         return build_summary(self)
+
+    def write(self, out_dir) -> Path:
+        """Write the result folder ``out_dir/<name>/`` (see :func:`twitchfit.results.folder.write_result`).
+
+        Parameters
+        ----------
+        out_dir : path
+            The parent folder, created if missing.
+
+        Returns
+        -------
+        pathlib.Path
+            The result folder: ``summary.json``, ``posterior.nc`` and the figures.
+        """
+        from ..results.folder import write_result
+
+        return write_result(self, out_dir)
+
+    @property
+    def idata(self):
+        """The posterior as ArviZ InferenceData (chains are emcee walkers; rates in 1/ms, times in ms).
+
+        None where no posterior was sampled (an infeasible target). Built on each access.
+        """
+        from ..results.folder import inference_data
+
+        return inference_data(self)
+
+    def plot(self, n_draws: int = 200, seed: int = 0):
+        """The fit figure written as ``fit.png``: data or targets with the posterior predictive band.
+
+        Parameters
+        ----------
+        n_draws : int
+            Posterior draws behind the 5-95 % band.
+        seed : int
+            Seed of the choice of draws.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            Not attached to pyplot; show it in a notebook or save it with ``figure.savefig(path)``.
+        """
+        from ..plots import fit_figure
+
+        return fit_figure(self.prepared.problem, self.prepared.prepared_traces, self.least_squares.values,
+                          self.posterior, title=f"{self.spec.title} [{self.status}]", n_draws=n_draws,
+                          seed=seed)
 
 
 def _check_feasibility(problem: Problem):
@@ -198,6 +250,8 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None, checkpoi
     Returns
     -------
     FitResult
+        ``.summary()``, ``.idata`` (ArviZ), ``.plot()`` (the fit figure) and ``.write(out_dir)`` (the
+        result folder).
 
     Raises
     ------

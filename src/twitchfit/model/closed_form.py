@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ParameterError
-from .parameters import PARAMETER_NAMES
+from .parameters import PARAMETER_NAMES, resolve_parameters
 
 #: Spread of the points below which e[x1, x2, x3] is summed as a Taylor series.
 _SERIES_SPREAD = 1.0
@@ -185,7 +185,9 @@ def broadcast_flat(names, values):
     flat = []
     for array in arrays:
         if array.shape == shape:
-            flat.append(np.ascontiguousarray(array).ravel())
+            # A read-only array (pandas' copy-on-write columns) is a different numba type: copy it.
+            contiguous = np.ascontiguousarray(array)
+            flat.append((contiguous if contiguous.flags.writeable else contiguous.copy()).ravel())
         elif array.ndim == 0:
             flat.append(np.full(shape, array).ravel())
         else:
@@ -285,31 +287,61 @@ def force(t, k1, k1_star, k2, k2_star, k3, p0=1.0):
     return out.reshape(shape)
 
 
-def simulate(t, k1, k1_star, k2, k2_star, k3, p0=1.0) -> pd.DataFrame:
+#: End of the default time grid of :func:`simulate`, ms: by then the paper's twitch has decayed to
+#: 1.5 % of its peak force.
+DEFAULT_T_MAX_MS = 300.0
+#: Step of the default time grid of :func:`simulate`, ms (the paper's figures' resolution).
+DEFAULT_DT_MS = 0.1
+
+
+def default_time_grid() -> np.ndarray:
+    """The default times of :func:`simulate`: 0 to 300 ms in steps of 0.1 ms (3001 points), ms."""
+    n_steps = round(DEFAULT_T_MAX_MS / DEFAULT_DT_MS)
+    return np.linspace(0.0, DEFAULT_T_MAX_MS, n_steps + 1)
+
+
+def simulate(t=None, parameters=None, *rates, **overrides) -> pd.DataFrame:
     """Simulate one twitch at the times ``t``.
+
+    Called without arguments it simulates the paper's twitch (:data:`PAPER_PARAMETERS`) from 0 to
+    300 ms in steps of 0.1 ms. The parameters start from the paper's and are replaced by those given::
+
+        simulate()                                    # the paper's twitch on the default grid
+        simulate(t, k3=0.03)                          # the paper's, with one rate changed
+        simulate(t, {"k1": 0.2}) or simulate(parameters=ModelParameters(...))
+        simulate(t, k1, k1_star, k2, k2_star, k3, p0) # positional, in the paper's order
 
     Parameters
     ----------
-    t : array_like, shape (n,), ms
-        Times after the stimulus.
-    k1, k1_star, k2, k2_star, k3 : float, 1/ms
-        Rates of the model.
-    p0 : float
-        Initial permeability.
+    t : array_like, shape (n,), ms, optional
+        Times after the stimulus; default :func:`default_time_grid` (0 to 300 ms, step 0.1 ms).
+    parameters : ModelParameters, mapping or pandas.Series, or float, optional
+        One parameter set by name (rates ``k1, k1_star, k2, k2_star, k3`` in 1/ms, ``p0``
+        dimensionless), or, as a number, ``k1`` of the positional form.
+    *rates : float
+        ``k1_star, k2, k2_star, k3, p0`` after a positional ``k1``.
+    **overrides : float
+        Parameters by name; they replace those of ``parameters``.
 
     Returns
     -------
     pandas.DataFrame
-        Columns ``t`` (ms), ``P``, ``C``, ``F``, one row per time.
+        Columns ``t`` (ms), ``P``, ``C``, ``F`` (model units), one row per time.
+
+    Raises
+    ------
+    ParameterError
+        If a parameter is not one finite positive number, a name is not a model parameter, or the
+        times are not a one-dimensional array of finite numbers.
     """
-    time = np.atleast_1d(_as_float_array("t", t))
+    values = resolve_parameters(parameters, rates, overrides)
+    time = default_time_grid() if t is None else np.atleast_1d(_as_float_array("t", t))
     if time.ndim != 1:
         raise ParameterError("times must be one-dimensional", field="t", value=time.shape)
-    for name, value in {"k1": k1, "k1_star": k1_star, "k2": k2, "k2_star": k2_star, "k3": k3,
-                        "p0": p0}.items():
+    for name, value in values.items():
         if np.ndim(value) != 0:
             raise ParameterError("simulate takes one parameter set (scalars)", field=name, value=value)
-    permeability, calcium, force_values = states(time, k1, k1_star, k2, k2_star, k3, p0)
+    permeability, calcium, force_values = states(time, *values.values())
     return pd.DataFrame({"t": time, "P": permeability, "C": calcium, "F": force_values})
 
 

@@ -15,14 +15,14 @@ concave function approach the root monotonically from the right.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
 
 from ..errors import ParameterError
 from .closed_form import _first_invalid, broadcast_flat, raise_invalid, scaled_dd2, scaled_dd3
-from .parameters import PARAMETER_NAMES
+from .parameters import PARAMETER_NAMES, PARAMETER_UNITS, resolve_parameters
 
 _MAX_ITERATIONS = 100
 _RELATIVE_TOLERANCE = 4e-16
@@ -140,6 +140,12 @@ def _features_kernel(k1, k1_star, k2, k2_star, k3, p0, t_c, t_half, f_peak, impu
     return -1, -1
 
 
+#: Units of the feature columns of :meth:`TwitchFeatures.to_frame`.
+FEATURE_UNITS = {"t_c": "ms", "t_half": "ms", "f_peak": "model force units",
+                 "impulse": "model force units x ms"}
+FEATURE_NAMES = tuple(FEATURE_UNITS)
+
+
 @dataclass(frozen=True)
 class TwitchFeatures:
     """Features of a model twitch; every field has the broadcast shape of the parameters.
@@ -154,48 +160,102 @@ class TwitchFeatures:
         Peak force.
     impulse : float or ndarray, model force units times ms
         Force-time integral over the whole twitch, ``p0 k1_star k2_star / (k1 k2 k3)``.
+    parameters : dict of str to ndarray, optional
+        The parameter sets the features belong to (rates in 1/ms, ``p0`` dimensionless), broadcast to
+        the features' shape; set by :func:`twitch_features`, not compared or shown.
     """
 
     t_c: np.ndarray
     t_half: np.ndarray
     f_peak: np.ndarray
     impulse: np.ndarray
+    parameters: dict | None = field(default=None, compare=False, repr=False)
+
+    def as_dict(self) -> dict:
+        """The four features by name: ``{"t_c": ..., "t_half": ..., "f_peak": ..., "impulse": ...}``.
+
+        Returns
+        -------
+        dict of str to float or ndarray
+            ``t_c`` and ``t_half`` in ms, ``f_peak`` in model force units, ``impulse`` in model force
+            units times ms; floats for one parameter set, else arrays of the broadcast shape.
+        """
+        return {name: getattr(self, name) for name in FEATURE_NAMES}
 
     def summary(self) -> dict:
         """Plain-JSON form: floats, or nested lists for arrays."""
-        return {name: np.asarray(getattr(self, name)).tolist()
-                for name in ("t_c", "t_half", "f_peak", "impulse")}
+        return {name: np.asarray(getattr(self, name)).tolist() for name in FEATURE_NAMES}
+
+    def to_frame(self):
+        """The features as a table, one row per parameter set.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``k1, k1_star, k2, k2_star, k3`` (1/ms) and ``p0`` (dimensionless) where the
+            parameters are known (always, from :func:`twitch_features`), then ``t_c`` (ms), ``t_half``
+            (ms), ``f_peak`` (model force units) and ``impulse`` (model force units times ms). Arrays of
+            several dimensions are flattened in C order; one parameter set gives one row. The units are
+            also in ``frame.attrs["units"]``.
+        """
+        import pandas as pd
+
+        columns = {}
+        if self.parameters is not None:
+            columns.update({name: np.ravel(self.parameters[name]) for name in PARAMETER_NAMES})
+        columns.update({name: np.ravel(getattr(self, name)) for name in FEATURE_NAMES})
+        frame = pd.DataFrame(columns)
+        frame.attrs["units"] = {name: unit for name, unit in {**PARAMETER_UNITS, **FEATURE_UNITS}.items()
+                                if name in frame.columns}
+        return frame
 
 
-def twitch_features(k1, k1_star, k2, k2_star, k3, p0=1.0) -> TwitchFeatures:
+def twitch_features(parameters=None, *rates, **overrides) -> TwitchFeatures:
     """Contraction time, half-relaxation time, peak force and impulse of the model twitch.
+
+    Called without arguments it describes the paper's twitch (:data:`PAPER_PARAMETERS`). Each of the
+    forms below starts from those values and replaces the ones given::
+
+        twitch_features()                                   # the paper's parameter set
+        twitch_features(k3=0.03)                            # the paper's, with one rate changed
+        twitch_features({"k1": 0.2, "k2": 0.05})            # a mapping, ModelParameters or Series
+        twitch_features(frame)                              # a DataFrame: one parameter set per row
+        twitch_features(k1, k1_star, k2, k2_star, k3, p0)   # positional, in the paper's order
 
     Parameters
     ----------
-    k1, k1_star, k2, k2_star, k3 : float or array_like, 1/ms
-        Rates of the model; arrays broadcast against each other.
-    p0 : float or array_like
-        Initial permeability.
+    parameters : ModelParameters, mapping, pandas.Series or pandas.DataFrame, or float, optional
+        A parameter set by name (rates ``k1, k1_star, k2, k2_star, k3`` in 1/ms, ``p0``
+        dimensionless), or, as a number or array, ``k1`` of the positional form.
+    *rates : float or array_like
+        ``k1_star, k2, k2_star, k3, p0`` after a positional ``k1``.
+    **overrides : float or array_like
+        Parameters by name; they replace those of ``parameters``. Arrays broadcast against each other.
 
     Returns
     -------
     TwitchFeatures
-        Scalars (0-d) where all parameters are scalars, else arrays of the broadcast shape.
+        Scalars (floats) where all parameters are scalars, else arrays of the broadcast shape; ``t_c``
+        and ``t_half`` in ms, ``f_peak`` in model force units, ``impulse`` in model force units times ms.
+        ``.as_dict()`` and ``.to_frame()`` give them by name and as a table.
 
     Raises
     ------
     ParameterError
-        If a parameter is not a finite positive number.
+        If a parameter is not a finite positive number, or a name is not a model parameter.
     """
-    shape, flat = broadcast_flat(PARAMETER_NAMES, (k1, k1_star, k2, k2_star, k3, p0))
+    values = resolve_parameters(parameters, rates, overrides)
+    shape, flat = broadcast_flat(PARAMETER_NAMES, tuple(values.values()))
     n = flat[0].shape[0]
     out = [np.empty(n) for _ in range(4)]
     column, index = _features_kernel(*flat, *out)
     if column >= 0:
         raise_invalid(flat, column, index)
     if shape == ():
-        return TwitchFeatures(*(float(a[0]) for a in out))
-    return TwitchFeatures(*(a.reshape(shape) for a in out))
+        used = {name: float(array[0]) for name, array in zip(PARAMETER_NAMES, flat)}
+        return TwitchFeatures(*(float(a[0]) for a in out), parameters=used)
+    used = {name: array.reshape(shape).copy() for name, array in zip(PARAMETER_NAMES, flat)}
+    return TwitchFeatures(*(a.reshape(shape) for a in out), parameters=used)
 
 
 def force_shape_factor(k1, k2, k3):
@@ -204,4 +264,5 @@ def force_shape_factor(k1, k2, k3):
     return features.f_peak
 
 
-__all__ = ["ParameterError", "TwitchFeatures", "force_shape_factor", "twitch_features"]
+__all__ = ["FEATURE_NAMES", "FEATURE_UNITS", "ParameterError", "TwitchFeatures", "force_shape_factor",
+           "twitch_features"]

@@ -5,6 +5,7 @@ are ``k1, k1_star, k2, k2_star, k3, p0``; this module holds them in one place.
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 
 #: Names of the model parameters, in the order of the paper's equations.
@@ -65,3 +66,73 @@ PAPER_PARAMETERS = ModelParameters(k1=0.1578, k1_star=0.29, k2=0.0628, k2_star=0
 
 #: The twitch features the paper reports for its parameter set (its Fig. 5), read off MATLAB ode45 output.
 PAPER_FEATURES = {"t_c": 36.2, "t_half": 58.4}
+
+
+def _is_parameter_set(value) -> bool:
+    """Whether ``value`` is a named parameter set (ModelParameters, mapping, pandas Series/DataFrame)."""
+    return isinstance(value, (ModelParameters, Mapping)) or (
+        hasattr(value, "keys") and hasattr(value, "__getitem__") and not isinstance(value, type))
+
+
+def resolve_parameters(parameters=None, positional=(), overrides=None) -> dict:
+    """One complete set of model parameters from the forms the public functions accept.
+
+    The result starts from :data:`PAPER_PARAMETERS`; then the entries of ``parameters`` (or the
+    positional rates, in the order of :data:`PARAMETER_NAMES`) replace the paper's values; then the
+    keyword ``overrides`` replace those. Values are passed through unchanged (scalars or arrays), to be
+    checked by the model functions.
+
+    Parameters
+    ----------
+    parameters : ModelParameters, mapping, pandas.Series or pandas.DataFrame, or a number, optional
+        A parameter set keyed by name (rates in 1/ms, ``p0`` dimensionless; a DataFrame's columns give
+        one parameter set per row). A number (or array) instead is ``k1`` of the positional form
+        ``(k1, k1_star, k2, k2_star, k3, p0)``, the rest following in ``positional``.
+    positional : sequence
+        The positional values after ``k1`` (``k1_star, k2, k2_star, k3, p0``).
+    overrides : dict, optional
+        Parameters given by keyword.
+
+    Returns
+    -------
+    dict of str to object
+        One value for each of :data:`PARAMETER_NAMES`, in that order.
+
+    Raises
+    ------
+    ParameterError
+        If a name is not a model parameter, a parameter is given twice (by position and by keyword),
+        or there are more than six positional values.
+    """
+    from ..errors import ParameterError
+
+    values = dict(PAPER_PARAMETERS.as_dict())
+    given = {}
+    if parameters is not None and _is_parameter_set(parameters):
+        if positional:
+            raise ParameterError("give a parameter set or positional rates, not both",
+                                 field="parameters", value=tuple(positional))
+        if isinstance(parameters, ModelParameters):
+            given = {name: getattr(parameters, name) for name in PARAMETER_NAMES}
+        else:
+            given = {str(name): parameters[name] for name in parameters.keys()}
+            if hasattr(parameters, "columns"):  # a DataFrame: one parameter set per row
+                given = {name: column.to_numpy() for name, column in given.items()}
+    elif parameters is not None:
+        positional = (parameters, *positional)
+        if len(positional) > len(PARAMETER_NAMES):
+            raise ParameterError(f"at most {len(PARAMETER_NAMES)} positional parameters "
+                                 f"({', '.join(PARAMETER_NAMES)}), got {len(positional)}",
+                                 field="parameters", value=len(positional))
+        given = dict(zip(PARAMETER_NAMES, positional))
+    for name in (*given, *(overrides or {})):
+        if name not in PARAMETER_NAMES:
+            raise ParameterError(f"unknown model parameter (expected one of {', '.join(PARAMETER_NAMES)})",
+                                 field=name, value=given.get(name, (overrides or {}).get(name)))
+    for name in overrides or {}:
+        if name in given and not _is_parameter_set(parameters):
+            raise ParameterError("given both by position and by keyword", field=name,
+                                 value=overrides[name])
+    values.update(given)
+    values.update(overrides or {})
+    return values
