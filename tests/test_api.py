@@ -1,5 +1,5 @@
-"""Tests of the Python interface in :mod:`twitchfit`: defaults, parameter-set forms, tables, lazy imports
-and the fit result's methods.
+"""Tests of the Python interface in :mod:`twitchfit`: defaults, parameter-set forms, tables, lazy
+imports and the fit result's methods.
 
 References: the positional form of :func:`twitchfit.twitch_features` and :func:`twitchfit.simulate`
 (checked against the high-precision reference in ``test_features.py`` and ``test_model.py``); every
@@ -14,13 +14,19 @@ import sys
 import numpy as np
 import pandas as pd
 import pytest
-from spec_writers import features_spec
 
 import twitchfit
+from spec_writers import features_spec
 from twitchfit import PAPER_PARAMETERS, ModelParameters, simulate, twitch_features
 
 PAPER = PAPER_PARAMETERS.as_dict()
 HEAVY = ("lmfit", "emcee", "arviz", "matplotlib", "sqlalchemy")
+
+
+def _run(code: str) -> str:
+    """Standard output of ``python -c code`` in a fresh interpreter."""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return done.stdout.strip()
 
 
 def _positional(parameters: dict):
@@ -30,16 +36,15 @@ def _positional(parameters: dict):
 def test_import_loads_no_heavy_dependency():
     code = ("import sys, twitchfit; twitchfit.PAPER_PARAMETERS; "
             f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))")
-    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert loaded.stdout.strip() == ""
+    assert _run(code) == ""
 
 
+@pytest.mark.slow
 def test_model_functions_load_no_fitting_dependency():
     code = ("import sys, twitchfit; twitchfit.simulate(); twitchfit.twitch_features(); "
             "twitchfit.feasibility(36.0, 58.0); "
             f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))")
-    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert loaded.stdout.strip() == ""
+    assert _run(code) == ""
 
 
 def test_public_names_resolve_and_unknown_names_raise():

@@ -16,6 +16,9 @@ from twitchfit.fit.batch import BatchItem, fit_one, run_batch
 from twitchfit.cli import main
 from twitchfit.results.folder import read_summary
 
+#: Every test here runs fits or subprocesses (minutes in all): ``-m "not slow"`` skips them.
+pytestmark = pytest.mark.slow
+
 
 def _reject_constant(name):
     raise ValueError(f"not plain JSON: {name}")

@@ -52,11 +52,13 @@ def z_scores(tmp_path_factory):
     return np.array(rows)
 
 
+@pytest.mark.slow
 def test_laplace_intervals_cover_the_truth_about_90_percent(z_scores):
     hits = np.sum(np.abs(z_scores) < 1.645, axis=0)
     assert np.all(hits >= MINIMUM_HITS), hits
 
 
+@pytest.mark.slow
 def test_standard_errors_match_the_scatter_of_the_estimates(z_scores):
     # With 40 draws the sd of a unit-variance sample is 1 +- 0.11; 0.7-1.3 is about 3 standard errors.
     spread = np.std(z_scores, axis=0, ddof=1)

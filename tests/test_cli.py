@@ -250,6 +250,7 @@ def test_no_command_prints_help(capsys):
     assert "usage" in out.lower()
 
 
+@pytest.mark.slow
 def test_module_help_subprocess():
     completed = subprocess.run([sys.executable, "-m", "twitchfit", "--help"], capture_output=True,
                                text=True, timeout=60, check=False)
@@ -261,6 +262,7 @@ def test_module_help_subprocess():
 
 # -- fit -------------------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_fit_frog_spec(capsys, tmp_path):
     out = tmp_path / "results"
     status, stdout, err = run(capsys, "fit", FROG_SPEC, "--out", out, "--no-progress")
@@ -293,3 +295,24 @@ def test_mechanics_constants_lead_lag_and_plot(capsys, tmp_path):
 def test_mechanics_negative_dashpot_is_reported(capsys):
     status, out, _ = run(capsys, "mechanics", "--stiffness", 1, "--dforce-dcalcium", 0.5)
     assert status == 0 and "negative or infinite" in out
+
+
+def test_command_table_matches_the_command_modules():
+    """Every sub-command is in the one table of :mod:`twitchfit.cli.main`, in the order of --help,
+    and no sub-command module imports another or the main module (no import cycles)."""
+    import ast
+    import importlib
+    from pathlib import Path
+
+    from twitchfit.cli.main import COMMANDS
+
+    modules = {module for _, module in COMMANDS}
+    defined = [(name, module) for module in sorted(modules)
+               for name in importlib.import_module(f"twitchfit.cli.{module}").PARSERS]
+    assert sorted(defined) == sorted(COMMANDS)
+    folder = Path(importlib.import_module("twitchfit.cli").__file__).parent
+    for module in modules | {"arguments"}:
+        tree = ast.parse((folder / f"{module}.py").read_text(encoding="utf-8"))
+        siblings = {node.module for node in ast.walk(tree)
+                    if isinstance(node, ast.ImportFrom) and node.level == 1}
+        assert siblings <= {"arguments"}, (module, siblings)

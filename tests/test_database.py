@@ -116,6 +116,7 @@ def _equal_or_both_missing(a, b) -> bool:
 
 
 # -- the fixtures are what the test needs -------------------------------------------------------------
+@pytest.mark.slow
 def test_fixture_statuses(results):
     assert _summary(results[FROG])["status"] == "ok"
     assert _summary(results[CAT])["status"] in ("ok", "not_converged")
@@ -124,6 +125,7 @@ def test_fixture_statuses(results):
 
 
 # -- export -------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_row_counts(results, database):
     dump = _dump(database)
     summaries = [_summary(folder) for folder in results.values()]
@@ -136,6 +138,7 @@ def test_row_counts(results, database):
     assert dict(dump["schema_meta"])["schema_version"] == str(db.SCHEMA_VERSION)
 
 
+@pytest.mark.slow
 def test_values_equal_summary(results, database):
     for name, folder in results.items():
         raw = (Path(folder) / SUMMARY_FILE).read_bytes()
@@ -186,12 +189,14 @@ def test_values_equal_summary(results, database):
             assert _equal_or_both_missing(frame.loc[quantity, "literature"], target["literature"])
 
 
+@pytest.mark.slow
 def test_infeasible_has_literature_data_hash(database):
     fit = db.get_fit(database, INFEASIBLE)["fit"].iloc[0]
     assert fit["data_sha256"] == f"literature:{LITERATURE_ID}"
     assert pd.isna(db.get_fit(database, FROG)["fit"].iloc[0]["data_sha256"])
 
 
+@pytest.mark.slow
 def test_reexport_changes_nothing(results, database):
     before = _dump(database)
     report = db.export_results(list(results.values()), database)
@@ -201,6 +206,7 @@ def test_reexport_changes_nothing(results, database):
     assert db.format_export_report(report).splitlines()[1] == f"  unchanged: {FROG}, {CAT}, {INFEASIBLE}"
 
 
+@pytest.mark.slow
 def test_refit_replaces_rows(results, database, tmp_path):
     before = _dump(database)
     old = db.get_fit(database, CAT)
@@ -228,6 +234,7 @@ def test_refit_replaces_rows(results, database, tmp_path):
         r for r in before["parameters"] if r[1] == frog_id]
 
 
+@pytest.mark.slow
 def test_invalid_third_summary_leaves_database_unchanged(results, database, tmp_path):
     before = _dump(database)
     refit = _copy_result(results[CAT], tmp_path / "a", lambda s: s.update(title="refit"))
@@ -246,6 +253,7 @@ def test_invalid_third_summary_leaves_database_unchanged(results, database, tmp_
     assert _dump(database) == before
 
 
+@pytest.mark.slow
 def test_failure_during_write_rolls_back(results, database, tmp_path, monkeypatch):
     """A database error after two fits were written leaves the database as it was."""
     before = _dump(database)
@@ -271,6 +279,7 @@ def test_failure_during_write_rolls_back(results, database, tmp_path, monkeypatc
     assert not fresh.exists()  # no empty file is left behind
 
 
+@pytest.mark.slow
 def test_duplicate_names_in_one_export(results, tmp_path):
     copy = _copy_result(results[FROG], tmp_path / "copy")
     with pytest.raises(DataError) as info:
@@ -279,6 +288,7 @@ def test_duplicate_names_in_one_export(results, tmp_path):
     assert not (tmp_path / "x.sqlite").exists()
 
 
+@pytest.mark.slow
 def test_trace_target_and_fixed_parameter(results, tmp_path):
     """A summary with a trace target and a fixed parameter (hand-edited from a real one)."""
     digest = hashlib.sha256(b"a trace file").hexdigest()
@@ -320,6 +330,7 @@ def test_data_sha256_rule():
 
 
 # -- queries ------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_list_fits_filters(database):
     everything = db.list_fits(database)
     assert list(everything["name"]) == sorted([FROG, CAT, INFEASIBLE])
@@ -338,6 +349,7 @@ def test_list_fits_filters(database):
     assert info.value.field == "status" and "'okay'" in info.value.one_line()
 
 
+@pytest.mark.slow
 def test_parameters_table_long_and_wide(results, database):
     long = db.parameters_table(database, species="cat")
     assert set(long["name"]) == {CAT, INFEASIBLE} and len(long) == 8
@@ -365,6 +377,7 @@ def test_parameters_table_long_and_wide(results, database):
     assert info.value.field == "statistic"
 
 
+@pytest.mark.slow
 def test_derived_table(results, database):
     wide = db.derived_table(database, wide=True, statistic="ls_value")
     assert list(wide.columns[5:]) == ["t_c", "t_half", "f_peak", "impulse"]
@@ -383,6 +396,7 @@ def _assert_frames_equal(read: pd.DataFrame, expected: pd.DataFrame):
             assert str(a) == str(b), (column, a, b)  # CSV booleans read back as text or bool
 
 
+@pytest.mark.slow
 def test_csv_export(database, tmp_path):
     tables = db.read_tables(database)
     paths = db.export_csv(database, tmp_path / "csv")
@@ -392,6 +406,7 @@ def test_csv_export(database, tmp_path):
     assert "summary_json" not in pd.read_csv(tmp_path / "csv" / "fits.csv").columns
 
 
+@pytest.mark.slow
 def test_parquet_export(database, tmp_path):
     pytest.importorskip("pyarrow")
     tables = db.read_tables(database, include_summary=True)
@@ -400,6 +415,7 @@ def test_parquet_export(database, tmp_path):
         pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "pq" / f"{name}.parquet"), frame)
 
 
+@pytest.mark.slow
 def test_parquet_without_pyarrow(database, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "pyarrow", None)  # import pyarrow now raises ImportError
     with pytest.raises(ImportError, match=re.escape('pip install "twitchfit[parquet]"')):
@@ -407,6 +423,7 @@ def test_parquet_without_pyarrow(database, tmp_path, monkeypatch):
     assert not (tmp_path / "pq").exists()
 
 
+@pytest.mark.slow
 def test_json_export(results, database, tmp_path):
     path = db.export_json(database, tmp_path / "params.json")
     payload = json.loads(path.read_text(encoding="utf-8"))
@@ -431,6 +448,7 @@ def test_json_export(results, database, tmp_path):
 
 
 # -- URLs ---------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_plain_path_and_default_url_are_sqlite(results, tmp_path, monkeypatch):
     path = tmp_path / "plain.sqlite"
     db.export_results([results[FROG]], str(path))
@@ -441,6 +459,7 @@ def test_plain_path_and_default_url_are_sqlite(results, tmp_path, monkeypatch):
     assert list(db.list_fits()["name"]) == [FROG]
 
 
+@pytest.mark.slow
 def test_url_forms(results, database):
     url = f"sqlite:///{database}"
     assert list(db.list_fits(url)["name"]) == list(db.list_fits(database)["name"])
@@ -476,6 +495,7 @@ def test_malformed_summary_text(tmp_path, text, field):
     assert info.value.file == str(folder / SUMMARY_FILE) and info.value.field == field
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("edit, field, value", [
     (lambda s: s.pop("provenance"), "provenance", None),
     (lambda s: s.update(status="done"), "status", "done"),
@@ -493,6 +513,7 @@ def test_malformed_summary_fields(results, tmp_path, edit, field, value):
     assert field in info.value.one_line()
 
 
+@pytest.mark.slow
 def test_unknown_fit_name(database):
     with pytest.raises(DataError) as info:
         db.get_fit(database, "frog_tibialis_10c")
@@ -523,6 +544,7 @@ def test_missing_or_foreign_database(tmp_path):
         db.list_fits(foreign)
 
 
+@pytest.mark.slow
 def test_export_into_missing_folder(results, tmp_path):
     with pytest.raises(DataError) as info:
         db.export_results([results[FROG]], tmp_path / "no" / "such" / "x.sqlite")
@@ -530,6 +552,7 @@ def test_export_into_missing_folder(results, tmp_path):
 
 
 # -- text ---------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_format_helpers(database):
     listing = db.format_fit_list(db.list_fits(database))
     for name in (FROG, CAT, INFEASIBLE):
@@ -542,6 +565,7 @@ def test_format_helpers(database):
         assert re.search(rf"^\s+{parameter}\s", text, flags=re.MULTILINE), parameter
 
 
+@pytest.mark.slow
 def test_find_result_dirs(results, tmp_path):
     parent = Path(results[FROG]).parent
     assert find_result_dirs(parent) == sorted(Path(p) for p in results.values())
@@ -550,6 +574,7 @@ def test_find_result_dirs(results, tmp_path):
     assert find_result_dirs(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_infeasible_fit_with_a_posterior_is_exported(results, tmp_path):
     # A target just outside the reachable region, within the tolerance: status infeasible, and the
     # posterior of the closest reachable twitches is sampled. Its statistics are stored like any other.
@@ -567,6 +592,7 @@ def test_infeasible_fit_with_a_posterior_is_exported(results, tmp_path):
     assert k3["median"] == _summary(folder)["posterior"]["parameters"]["k3"]["median"]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not os.environ.get("TWITCHFIT_TEST_DATABASE_URL"),
                     reason="set TWITCHFIT_TEST_DATABASE_URL (e.g. postgresql+psycopg://user@host/db) to test "
                            "a server database")
@@ -582,6 +608,7 @@ def test_export_to_a_server_database(results, tmp_path):
     assert k3["median"] == _summary(folder)["posterior"]["parameters"]["k3"]["median"]
 
 
+@pytest.mark.slow
 def test_export_waits_for_another_writer_instead_of_failing(results, database, tmp_path):
     """The lock order that made two exports fail: another connection reads, then starts writing, while the
     export is under way; it commits only after the export has had the chance to read. A deferred BEGIN

@@ -42,6 +42,7 @@ MP_TOLERANCE = 1e-9
 PAPER = PAPER_PARAMETERS.as_dict()
 
 
+@pytest.mark.slow
 def test_features_match_mpmath_root_finding(rate_triple, mp_reference):
     k1, k2, k3 = rate_triple
     a = mp_reference.amplitudes

@@ -189,6 +189,7 @@ def test_the_uncorrupted_trace_specs_are_valid(tmp_path, kind):
     assert build_problem(spec).problem.traces[0].time_ms.size > 400
 
 
+@pytest.mark.slow
 def test_the_uncorrupted_inputs_of_the_other_commands_are_accepted(capsys, tmp_path, result_dir):
     features_spec(tmp_path, "valid", 36.2, 0.5, 58.4, 0.5)
     load_spec(tmp_path / "valid.toml")

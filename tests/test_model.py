@@ -54,6 +54,7 @@ def _moderate_parameter_sets():
 
 # --- against the 40-digit reference -------------------------------------------------------------
 
+@pytest.mark.slow
 def test_states_match_mpmath_reference(rate_triple, mp_reference):
     k1, k2, k3 = rate_triple
     a = mp_reference.amplitudes

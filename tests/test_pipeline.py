@@ -223,6 +223,7 @@ noise_sd = 0.05'''
 
 # -- the paper's frog spec -----------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_frog_status_and_convergence(frog_result):
     assert frog_result.status == "ok"
     assert frog_result.feasible is True
@@ -232,6 +233,7 @@ def test_frog_status_and_convergence(frog_result):
     assert 0.1 <= summary["diagnostics"]["acceptance_fraction"] <= 0.9
 
 
+@pytest.mark.slow
 def test_frog_posterior_recovers_paper_k3(frog_result):
     """The paper's k3 = 0.0172 lies inside the 90 % interval and the median is within 10 % of it."""
     k3 = frog_result.summary()["posterior"]["parameters"]["k3"]
@@ -239,6 +241,7 @@ def test_frog_posterior_recovers_paper_k3(frog_result):
     assert abs(k3["median"] / PAPER_K3 - 1.0) < 0.10
 
 
+@pytest.mark.slow
 def test_frog_posterior_times_match_targets(frog_result):
     """Posterior medians of t_c and t_half within 0.3 ms of the targets 36.2 and 58.4 ms."""
     derived = frog_result.summary()["posterior"]["derived"]
@@ -246,6 +249,7 @@ def test_frog_posterior_times_match_targets(frog_result):
     assert abs(derived["t_half"]["median"] - PAPER_T_HALF) < 0.3
 
 
+@pytest.mark.slow
 def test_frog_prior_versus_posterior(frog_result):
     """k3 comes from the data (width ratio small); k1 and k2 largely from their priors (ratio > 0.5)."""
     summary = frog_result.summary()
@@ -270,6 +274,7 @@ def test_frog_prior_versus_posterior(frog_result):
         assert widths[name]["width_ratio"] == pytest.approx(ratio, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_frog_identifiability_flags_undetermined_direction(frog_result):
     """Three observations (t_c, t_half, f_peak), four varied parameters: rank <= 3, a null direction."""
     summary = frog_result.summary()
@@ -282,6 +287,7 @@ def test_frog_identifiability_flags_undetermined_direction(frog_result):
     assert any("comes from the prior" in warning for warning in summary["warnings"])
 
 
+@pytest.mark.slow
 def test_determinism_same_spec_same_numbers(frog_result):
     """The same spec and seeds twice give identical summaries and identical posterior draws."""
     again = run_fit(FROG_SPEC, progress=False)
@@ -292,6 +298,7 @@ def test_determinism_same_spec_same_numbers(frog_result):
 
 # -- the result folder ---------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_summary_json_is_plain_and_complete(frog_folder, frog_result):
     text = (frog_folder / "summary.json").read_text(encoding="utf-8")
     summary = _plain_json(text)
@@ -328,6 +335,7 @@ def test_summary_json_is_plain_and_complete(frog_folder, frog_result):
     assert summary["files"]["posterior"] == "posterior.nc"
 
 
+@pytest.mark.slow
 def test_posterior_netcdf_opens_with_arviz(frog_folder, frog_result):
     az = pytest.importorskip("arviz")
     data = az.from_netcdf(str(frog_folder / "posterior.nc"))
@@ -344,6 +352,7 @@ def test_posterior_netcdf_opens_with_arviz(frog_folder, frog_result):
     assert int(data.attrs["seed"]) == 1234
 
 
+@pytest.mark.slow
 def test_figures_are_png(frog_folder):
     for name in ("fit.png", "corner.png", "chains.png"):
         path = frog_folder / name
@@ -351,6 +360,7 @@ def test_figures_are_png(frog_folder):
         assert path.read_bytes()[:8] == PNG_MAGIC
 
 
+@pytest.mark.slow
 def test_rewriting_replaces_the_folder_whole(frog_result, far_result, tmp_path):
     """A second write replaces the folder: no stale files, no posterior left from the earlier result,
     no partial or old folders beside it."""
@@ -367,6 +377,7 @@ def test_rewriting_replaces_the_folder_whole(frog_result, far_result, tmp_path):
     assert summary["files"]["posterior"] is None
 
 
+@pytest.mark.slow
 def test_failed_write_leaves_the_old_folder_intact(frog_result, monkeypatch, tmp_path):
     """If writing fails half-way, the existing folder is untouched and no partial folder remains."""
     import twitchfit.plots
@@ -386,6 +397,7 @@ def test_failed_write_leaves_the_old_folder_intact(frog_result, monkeypatch, tmp
 
 # -- recovery from synthetic traces ----------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_recovery_from_synthetic_csv_trace(csv_case):
     """Posterior medians within 3 posterior sd of the truth; order constraint respected by every draw."""
     result, truth = csv_case["result"], csv_case["truth"]
@@ -400,6 +412,7 @@ def test_recovery_from_synthetic_csv_trace(csv_case):
     assert np.all(k1 >= k2) and np.all(k2 >= k3)
 
 
+@pytest.mark.slow
 def test_least_squares_chisqr_consistent_with_truth(csv_case):
     """chi2(truth) - chi2(optimum) in [0, 20) for 4 fitted parameters; chi2 at the optimum near n.
 
@@ -419,6 +432,7 @@ def test_least_squares_chisqr_consistent_with_truth(csv_case):
     assert abs(least.chisqr - (n - 4)) < 4.0 * math.sqrt(2.0 * n)
 
 
+@pytest.mark.slow
 def test_csv_trace_provenance(csv_case):
     summary = csv_case["result"].summary()
     files = summary["provenance"]["data_files"]
@@ -428,6 +442,7 @@ def test_csv_trace_provenance(csv_case):
         csv_case["spec"].read_bytes()).hexdigest()
 
 
+@pytest.mark.slow
 def test_ddf_trace_fits_and_records_preprocessing(ddf_case):
     """A .ddf trace (calibration 2.5 mN/V, offset 0.1 V) fits, and provenance records stimulus (from
     the Stim column), baseline and window; the baseline in mN shows the calibration was applied."""
@@ -457,6 +472,7 @@ def test_ddf_trace_fits_and_records_preprocessing(ddf_case):
     assert target["data"]["unit"] == "mN"
 
 
+@pytest.mark.slow
 def test_ddf_summary_json_records_data_hash(ddf_case, tmp_path):
     folder = write_result(ddf_case["result"], tmp_path)
     written = _plain_json((folder / "summary.json").read_text(encoding="utf-8"))
@@ -479,6 +495,7 @@ def _closest_on_boundary(t_c, t_half, t_c_sd, t_half_sd):
     return s, MINIMUM_RATIO * s, distance
 
 
+@pytest.mark.slow
 def test_far_infeasible_target(far_result):
     """t_c 53 +- 1, t_half 52 +- 1 (ratio 0.98, 3.5 spreads outside): infeasible, no posterior."""
     closest_t_c, closest_t_half, distance = _closest_on_boundary(53, 52, 1, 1)
@@ -505,6 +522,7 @@ def test_far_infeasible_target(far_result):
     assert derived["t_half"] == pytest.approx(closest_t_half, abs=0.05)
 
 
+@pytest.mark.slow
 def test_near_infeasible_target_samples_closest_twitches(near_result):
     """Spreads 5/5 (0.7 spreads outside): still infeasible, but the posterior is sampled and the
     warnings say it describes the closest reachable twitches; every draw is reachable."""
@@ -520,6 +538,7 @@ def test_near_infeasible_target_samples_closest_twitches(near_result):
     assert np.all(ratio >= MINIMUM_RATIO * (1 - 1e-9))
 
 
+@pytest.mark.slow
 def test_reachable_target_is_never_infeasible(short_result, tmp_path):
     assert short_result.feasible is True
     assert short_result.status != "infeasible"
@@ -529,6 +548,7 @@ def test_reachable_target_is_never_infeasible(short_result, tmp_path):
     assert checks[0]["feasible"] is True and checks[0]["within_tolerance"] is True
 
 
+@pytest.mark.slow
 def test_not_converged_status(short_result):
     """max_steps 600 with check_every 200: status not_converged, a warning, the posterior flagged."""
     assert short_result.status == "not_converged"
@@ -539,6 +559,7 @@ def test_not_converged_status(short_result):
     assert any(w.startswith("not converged") for w in summary["warnings"])
 
 
+@pytest.mark.slow
 def test_infeasible_summaries_are_plain_json(far_result, near_result, short_result, tmp_path):
     for result in (far_result, near_result, short_result):
         folder = write_result(result, tmp_path)

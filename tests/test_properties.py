@@ -21,6 +21,7 @@ import itertools
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -110,6 +111,7 @@ def _calcium_peak_time(k1, k2) -> float:
     return 1.0 / k1 if k1 == k2 else math.log1p((k1 - k2) / k2) / (k1 - k2)
 
 
+@pytest.mark.slow
 @settings(max_examples=ODE_EXAMPLES, **SETTINGS)
 @given(rate_triples, amplitudes)
 def test_states_agree_with_the_ode_reference(rates, factors):
@@ -129,6 +131,7 @@ def test_states_agree_with_the_ode_reference(rates, factors):
     assert abs(exact["F"][3] / features.f_peak - 1) <= STATE_RTOL  # F(t_c) is the peak force
 
 
+@pytest.mark.slow
 @settings(max_examples=ODE_EXAMPLES, **SETTINGS)
 @given(rate_triples, amplitudes)
 def test_features_agree_with_the_grid_reference(rates, factors):
@@ -147,6 +150,7 @@ def test_features_agree_with_the_grid_reference(rates, factors):
     assert abs(grid_t_half - t_half) <= T_HALF_GRID_STEPS * step
 
 
+@pytest.mark.slow
 @settings(max_examples=INVARIANT_EXAMPLES, **SETTINGS)
 @given(rate_triples, amplitudes, st.lists(st.floats(0.0, 3.0), min_size=1, max_size=6))
 def test_force_is_symmetric_in_the_rates(rates, factors, fractions):
@@ -165,6 +169,7 @@ def test_force_is_symmetric_in_the_rates(rates, factors, fractions):
             assert abs(getattr(features, name) / getattr(base, name) - 1) <= FEATURE_SYMMETRY_RTOL, name
 
 
+@pytest.mark.slow
 @settings(max_examples=INVARIANT_EXAMPLES, **SETTINGS)
 @given(rate_triples, amplitudes, _log_uniform(1e-3, 1e3), st.lists(st.floats(0.0, 3.0), min_size=1,
                                                                     max_size=6))

@@ -134,6 +134,7 @@ def fit(request, fits):
     return fits[request.param]
 
 
+@pytest.mark.slow
 def test_sections_present_in_order_with_warnings_first(fit):
     page = fit["page"]
     sections = [element["attrs"].get("id") for element in page.find("section")]
@@ -143,6 +144,7 @@ def test_sections_present_in_order_with_warnings_first(fit):
     assert (first["tag"], first["attrs"].get("id")) == ("section", "warnings")
 
 
+@pytest.mark.slow
 def test_status_badge_and_every_warning(fit):
     page, summary = fit["page"], fit["summary"]
     (badge_holder,) = page.find(id="status-badge")
@@ -157,6 +159,7 @@ def test_status_badge_and_every_warning(fit):
         assert " ".join(warning.split()) in items
 
 
+@pytest.mark.slow
 def test_images_are_embedded_pngs(fit):
     page = fit["page"]
     images = page.find("img")
@@ -173,6 +176,7 @@ def test_images_are_embedded_pngs(fit):
     assert base64.b64decode(source.split(",", 1)[1]) == (fit["folder"] / "fit.png").read_bytes()
 
 
+@pytest.mark.slow
 def test_no_external_resources_or_scripts(fit):
     page = fit["page"]
     assert not page.find("script") and not page.find("link") and not page.find("iframe")
@@ -187,6 +191,7 @@ def test_no_external_resources_or_scripts(fit):
     assert "@media print" in css and "page-break-inside: avoid" in css
 
 
+@pytest.mark.slow
 def test_every_traced_number_equals_the_summary_exactly(fit):
     page, summary = fit["page"], fit["summary"]
     traced = page.find()
@@ -206,6 +211,7 @@ def test_every_traced_number_equals_the_summary_exactly(fit):
         assert text.split()[0] == expected, (key, text)
 
 
+@pytest.mark.slow
 def test_key_numbers_are_traced(fits):
     summary, page = fits["ok"]["summary"], fits["ok"]["page"]
     keys = {element["attrs"]["data-key"] for element in page.elements if "data-key" in element["attrs"]}
@@ -226,6 +232,7 @@ def test_key_numbers_are_traced(fits):
     assert required <= keys, sorted(required - keys)
 
 
+@pytest.mark.slow
 def test_convergence_verdict_and_identifiability_words(fits):
     page, summary = fits["ok"]["page"], fits["ok"]["summary"]
     assert summary["diagnostics"]["converged"] is True
@@ -249,6 +256,7 @@ def test_convergence_verdict_and_identifiability_words(fits):
     assert "not determined by the data at all" in text  # the zero singular value of 4 rates from 3 data
 
 
+@pytest.mark.slow
 def test_fitted_section_describes_spec_targets_and_priors(fits):
     page, summary = fits["ok"]["page"], fits["ok"]["summary"]
     text = page.section_text("fitted")
@@ -263,6 +271,7 @@ def test_fitted_section_describes_spec_targets_and_priors(fits):
     assert summary["provenance"]["twitchfit_version"] in provenance
 
 
+@pytest.mark.slow
 def test_posterior_draws_agree_with_the_summary(fits):
     summary, folder = fits["ok"]["summary"], fits["ok"]["folder"]
     names = list(summary["posterior"]["parameters"])
@@ -277,6 +286,7 @@ def test_posterior_draws_agree_with_the_summary(fits):
                                rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_infeasible_report_says_why_and_has_no_posterior(fits):
     page, summary = fits["infeasible"]["page"], fits["infeasible"]["summary"]
     assert summary["status"] == "infeasible" and summary["posterior"] is None
@@ -294,6 +304,7 @@ def test_infeasible_report_says_why_and_has_no_posterior(fits):
     assert "least_squares_derived.t_c" in keys
 
 
+@pytest.mark.slow
 def test_text_is_escaped(fits, tmp_path):
     folder = tmp_path / "escaped"
     shutil.copytree(fits["infeasible"]["folder"], folder)
@@ -324,6 +335,7 @@ def test_missing_or_malformed_summary_is_a_data_error(tmp_path):
     assert caught.value.field == "warnings"
 
 
+@pytest.mark.slow
 def test_write_report_default_and_explicit_path(fits, tmp_path):
     folder = tmp_path / "cat_infeasible"
     shutil.copytree(fits["infeasible"]["folder"], folder)
@@ -335,6 +347,7 @@ def test_write_report_default_and_explicit_path(fits, tmp_path):
     assert sorted(p.name for p in folder.iterdir() if p.name.startswith(".")) == []
 
 
+@pytest.mark.slow
 def test_index_links_rows_and_unreadable(fits, tmp_path):
     root = tmp_path / "results"
     for key in ("ok", "infeasible"):
@@ -366,6 +379,7 @@ def test_index_links_rows_and_unreadable(fits, tmp_path):
     assert len(images) == 1 and images[0]["attrs"]["src"].startswith("data:image/png;base64,")
 
 
+@pytest.mark.slow
 def test_write_reports_and_index(fits, tmp_path):
     root = tmp_path / "results"
     shutil.copytree(fits["infeasible"]["folder"], root / "cat_infeasible")
@@ -381,6 +395,7 @@ def test_write_reports_and_index(fits, tmp_path):
     assert links == ["broken/summary.json", "cat_infeasible/report.html"]
 
 
+@pytest.mark.slow
 def test_not_converged_report_shows_fail(fits, tmp_path):
     folder = tmp_path / "unconverged"
     shutil.copytree(fits["ok"]["folder"], folder)
@@ -414,6 +429,7 @@ def test_marginals_figure_axes_follow_the_sign_of_the_parameter():
     assert 1e-4 * (1 - 1e-12) <= low < 2e-4 and 5.0 < high <= 10.0 * (1 + 1e-12)
 
 
+@pytest.mark.slow
 def test_infeasible_report_with_a_posterior_says_what_the_posterior_describes(fits, tmp_path):
     # A target within the tolerance of the reachable region: status infeasible, posterior sampled.
     folder = tmp_path / "near_boundary"

@@ -26,6 +26,9 @@ from twitchfit.results.folder import FIGURES, POSTERIOR_FILE, SUMMARY_FILE
 from twitchfit.fit.sampling import sample_posterior
 from twitchfit.inputs.spec import load_spec
 
+#: Every test here runs fits or subprocesses (minutes in all): ``-m "not slow"`` skips them.
+pytestmark = pytest.mark.slow
+
 #: Steps per convergence check in these specs, and the largest number of steps.
 CHECK_EVERY = 250
 MAX_STEPS = 3000

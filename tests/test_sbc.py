@@ -25,6 +25,9 @@ from twitchfit.cli import main
 from twitchfit.fit.pipeline import build_problem
 from twitchfit.inputs.spec import load_spec
 
+#: Every test here runs fits or subprocesses (minutes in all): ``-m "not slow"`` skips them.
+pytestmark = pytest.mark.slow
+
 SEED = 20261213
 #: Significance level of each goodness-of-fit test of the prior draws.
 KS_ALPHA = 1e-3

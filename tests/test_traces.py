@@ -517,6 +517,7 @@ def test_synthetic_noise_is_seeded():
 # The shipped synthetic trace
 
 
+@pytest.mark.slow
 def test_shipped_csv_is_what_the_script_writes(tmp_path):
     subprocess.run([sys.executable, str(SCRIPT), "--output-dir", str(tmp_path)], check=True,
                    capture_output=True, cwd=tmp_path)

@@ -55,3 +55,15 @@ class SpecError(TwitchfitError, ValueError):
 
 class FitError(TwitchfitError, RuntimeError):
     """A fit could not be carried out (no optimiser start succeeded, no valid walker start)."""
+
+
+#: Exit statuses of the ``twitchfit`` command (one place for all sub-commands).
+#: Success.
+EXIT_OK = 0
+#: The work ran and failed (a fit that could not be carried out, a report that could not be
+#: written).
+EXIT_FAILED = 1
+#: Bad input: an argument, spec, data file or output path (any :class:`TwitchfitError`).
+EXIT_USAGE = 2
+#: Stopped by Ctrl-C or SIGTERM (128 + SIGINT), after saving what can be continued.
+EXIT_INTERRUPTED = 130

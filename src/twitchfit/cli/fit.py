@@ -1,14 +1,18 @@
-"""Sub-commands of the fitting pipeline (``twitchfit fit``), registered by :mod:`twitchfit.cli`."""
+"""``twitchfit fit``: the fitting pipeline on specs (see :data:`twitchfit.cli.main.COMMANDS`)."""
 from __future__ import annotations
 
 import json
 import signal
 import sys
 
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_USAGE = 2
-EXIT_INTERRUPTED = 130
+from .arguments import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_USAGE,
+    output_folder,
+    positive_int,
+)
 
 
 def _interrupt(signum, frame):
@@ -18,16 +22,17 @@ def _interrupt(signum, frame):
 
 def _command_fit(args) -> int:
     from ..fit.batch import run_batch
-    from ..results.folder import check_output_path, read_summary
+    from ..results.folder import read_summary
 
-    check_output_path(args.out, "--out", folder=True)
+    output_folder(args.out, "--out")
     previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         items = run_batch(args.specs, args.out, jobs=args.jobs, dask_scheduler=args.dask_scheduler,
                           progress=not args.no_progress, resume=args.resume)
     except KeyboardInterrupt:
-        print(f"twitchfit: interrupted; the chains sampled so far are kept in {args.out}/*.chain.h5: "
-              "run the same command with --resume to continue them", file=sys.stderr)
+        print(f"twitchfit: interrupted; the chains sampled so far are kept in "
+              f"{args.out}/*.chain.h5: run the same command with --resume to continue them",
+              file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
         signal.signal(signal.SIGTERM, previous)
@@ -59,7 +64,8 @@ def _fmt(value, digits=4):
 def _one_fit_text(summary, item) -> str:
     done = {"fitted": "", "resumed": ", interrupted chain continued",
             "up_to_date": ", up to date: kept (same spec, data and version)"}[item.action]
-    lines = [f"{summary['name']}: {summary['status']}  ({item.seconds:.1f} s{done}) -> {item.result_dir}"]
+    lines = [f"{summary['name']}: {summary['status']}  ({item.seconds:.1f} s{done}) "
+             f"-> {item.result_dir}"]
     for warning in summary["warnings"]:
         lines.append(f"  warning: {warning}")
     least = summary["least_squares"]["parameters"]
@@ -75,38 +81,35 @@ def _one_fit_text(summary, item) -> str:
     for name in ("t_c", "t_half", "f_peak"):
         if name in derived:
             d = derived[name]
-            lines.append(f"  {name:12s} {_fmt(summary['least_squares_derived'][name]):>11s} {'':>10s} "
-                         f"{_fmt(d['median']):>13s} {'[' + _fmt(d['q05']) + ', ' + _fmt(d['q95']) + ']':>25s}")
+            least_value = _fmt(summary["least_squares_derived"][name])
+            interval = f"[{_fmt(d['q05'])}, {_fmt(d['q95'])}]"
+            lines.append(f"  {name:12s} {least_value:>11s} {'':>10s} "
+                         f"{_fmt(d['median']):>13s} {interval:>25s}")
     diagnostics = summary.get("diagnostics")
     if diagnostics:
         taus = [t for t in diagnostics["tau"].values() if t is not None]
-        lines.append(f"  sampler: {diagnostics['n_steps']} steps, {diagnostics['chain_length_in_tau']:.0f} "
-                     f"x max tau ({max(taus):.0f}), acceptance {diagnostics['acceptance_fraction']:.2f}, "
+        lines.append(f"  sampler: {diagnostics['n_steps']} steps, "
+                     f"{diagnostics['chain_length_in_tau']:.0f} x max tau ({max(taus):.0f}), "
+                     f"acceptance {diagnostics['acceptance_fraction']:.2f}, "
                      f"converged {diagnostics['converged']}")
     return "\n".join(lines)
 
 
-def add_commands(commands) -> None:
-    """Register ``fit`` (and later stages) on the CLI's sub-parser collection."""
+def _add_fit(commands) -> None:
     fit = commands.add_parser("fit", help="fit specs: least squares, then the emcee posterior")
     fit.add_argument("specs", nargs="+", metavar="SPEC", help="fit specification(s), fits/*.toml")
-    fit.add_argument("--out", default="results", help="parent folder of the result folders (results)")
-    from .main import _positive_int
-
-    fit.add_argument("--jobs", type=_positive_int, default=1, help="local worker processes (1)")
+    fit.add_argument("--out", default="results",
+                     help="parent folder of the result folders (results)")
+    fit.add_argument("--jobs", type=positive_int, default=1, help="local worker processes (1)")
     fit.add_argument("--dask-scheduler", metavar="ADDRESS",
                      help="run the batch on an existing Dask distributed scheduler")
     fit.add_argument("--no-progress", action="store_true", help="no progress bars")
     fit.add_argument("--resume", action="store_true",
-                     help="continue interrupted chains (OUT/<name>.chain.h5) and keep result folders that "
-                     "are up to date with their spec and data")
+                     help="continue interrupted chains (OUT/<name>.chain.h5) and keep result "
+                     "folders that are up to date with their spec and data")
     fit.add_argument("--json", action="store_true", help="print a plain-JSON list of outcomes")
     fit.set_defaults(handler=_command_fit)
-    try:
-        from .results import add_commands as add_result_commands
-    except ImportError:
-        return
-    add_result_commands(commands)
-    from .validate import add_commands as add_validate_commands
 
-    add_validate_commands(commands)
+
+#: The sub-commands of this module: name -> function adding its parser to the sub-parser collection.
+PARSERS = {"fit": _add_fit}

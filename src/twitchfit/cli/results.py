@@ -1,8 +1,9 @@
 """Sub-commands on finished fits: ``twitchfit report``, ``twitchfit export`` and ``twitchfit db``.
 
-Registered by :mod:`twitchfit.cli.fit`. Each is a thin layer over :mod:`twitchfit.results.report` and
-:mod:`twitchfit.results.database`; errors are :class:`~twitchfit.errors.TwitchfitError` and become one line and exit
-status 2 in :func:`twitchfit.cli.main`.
+Registered by :data:`twitchfit.cli.main.COMMANDS`. Each is a thin layer over
+:mod:`twitchfit.results.report` and :mod:`twitchfit.results.database`; errors are
+:class:`~twitchfit.errors.TwitchfitError` and become one line and exit status 2 in
+:func:`twitchfit.cli.main`.
 """
 from __future__ import annotations
 
@@ -11,13 +12,11 @@ import json
 from pathlib import Path
 
 from ..errors import DataError
-
-EXIT_OK = 0
-EXIT_FAILED = 1
+from .arguments import EXIT_FAILED, EXIT_OK, output_file, output_folder
 
 
 def _result_dirs(paths) -> list[Path]:
-    """Result folders named on the command line; a folder of result folders stands for all of them."""
+    """Result folders named on the command line; a folder of result folders gives those in it."""
     from ..results.folder import SUMMARY_FILE, find_result_dirs
 
     folders = []
@@ -31,7 +30,8 @@ def _result_dirs(paths) -> list[Path]:
             raise DataError(what, file=str(path), field="RESULT_DIR", value=str(path))
         inside = find_result_dirs(path)
         if not inside:
-            raise DataError("neither a result folder (no summary.json) nor a folder of result folders",
+            raise DataError("neither a result folder (no summary.json) nor a folder of result "
+                            "folders",
                             file=str(path), field="RESULT_DIR", value=str(path))
         folders.extend(inside)
     return folders
@@ -46,13 +46,14 @@ def _naming_db_option(command):
         except DataError as error:
             if error.field != "url":
                 raise
-            raise DataError(error.message, file=error.file, field="--db", value=error.value) from None
+            raise DataError(error.message, file=error.file, field="--db",
+                            value=error.value) from None
     return wrapped
 
 
 def _command_report(args) -> int:
+    from ..results.folder import write_text_atomic
     from ..results.report import REPORT_FILE, render_report, write_reports_and_index
-    from ..results.folder import check_output_path, write_text_atomic
 
     if args.index:
         if len(args.result_dirs) != 1:
@@ -67,10 +68,10 @@ def _command_report(args) -> int:
         return EXIT_FAILED if written.failures else EXIT_OK
     folders = _result_dirs(args.result_dirs)
     if args.out and len(folders) > 1:
-        out_dir = check_output_path(args.out, "--out", folder=True)
+        out_dir = output_folder(args.out, "--out")
         targets = [out_dir / f"{folder.name}.html" for folder in folders]
     elif args.out:
-        targets = [check_output_path(args.out, "--out")]
+        targets = [output_file(args.out, "--out")]
     else:
         targets = [folder / REPORT_FILE for folder in folders]
     # Every report is rendered before the first is written, so a bad folder leaves nothing behind.
@@ -90,12 +91,12 @@ def _command_export(args) -> int:
         format_export_report,
         require_pyarrow,
     )
-    from ..results.folder import check_output_path
 
-    for option, path, folder in (("--csv", args.csv, True), ("--parquet", args.parquet, True),
-                                 ("--json", args.json_file, False)):
+    for option, path, check in (("--csv", args.csv, output_folder),
+                                ("--parquet", args.parquet, output_folder),
+                                ("--json", args.json_file, output_file)):
         if path:
-            check_output_path(path, option, folder=folder)
+            check(path, option)
     if args.parquet:
         require_pyarrow()
     folders = _result_dirs(args.result_dirs)
@@ -133,37 +134,44 @@ def _command_db_show(args) -> int:
 
     details = get_fit(args.db, args.name)
     if args.json:
-        print(json.dumps({key: json.loads(frame.to_json(orient="records")) for key, frame in details.items()},
-                         indent=2))
+        records = {key: json.loads(frame.to_json(orient="records"))
+                   for key, frame in details.items()}
+        print(json.dumps(records, indent=2))
     else:
         print(format_fit(details))
     return EXIT_OK
 
 
-def add_commands(commands) -> None:
-    """Register ``report``, ``export`` and ``db`` on the CLI's sub-parser collection."""
+def _add_report(commands) -> None:
     report = commands.add_parser("report", help="self-contained HTML reports of finished fits")
     report.add_argument("result_dirs", nargs="+", metavar="RESULT_DIR",
                         help="result folder(s) DIR/<name>, or the folder holding them")
     report.add_argument("--out", metavar="FILE",
-                        help="output file (one fit) or folder (several); default RESULT_DIR/report.html")
+                        help="output file (one fit) or folder (several); "
+                        "default RESULT_DIR/report.html")
     report.add_argument("--index", action="store_true",
-                        help="RESULT_DIR is a results folder: write every fit's report and index.html")
+                        help="RESULT_DIR is a results folder: write every fit's report and "
+                        "index.html")
     report.set_defaults(handler=_command_report)
 
+
+def _add_export(commands) -> None:
     export = commands.add_parser("export", help="put finished fits into the parameter database")
     export.add_argument("result_dirs", nargs="+", metavar="RESULT_DIR",
                         help="result folder(s) DIR/<name>, or the folder holding them")
     export.add_argument("--db", default="params.sqlite",
                         help="SQLite file or any SQLAlchemy URL (default params.sqlite)")
     export.add_argument("--csv", metavar="DIR", help="also write every table as CSV into DIR")
-    export.add_argument("--parquet", metavar="DIR", help="also write every table as Parquet into DIR")
+    export.add_argument("--parquet", metavar="DIR",
+                        help="also write every table as Parquet into DIR")
     export.add_argument("--json", dest="json_file", metavar="FILE",
                         help="also write the whole database as one plain-JSON file")
     export.add_argument("--print-json", dest="json_output", action="store_true",
                         help="print what was exported as JSON")
     export.set_defaults(handler=_command_export)
 
+
+def _add_db(commands) -> None:
     database = commands.add_parser("db", help="what the parameter database holds")
     sub = database.add_subparsers(dest="db_command", metavar="ACTION", required=True)
     listing = sub.add_parser("list", help="one line per stored fit")
@@ -178,3 +186,7 @@ def add_commands(commands) -> None:
     show.add_argument("--db", default="params.sqlite", help="SQLite file or SQLAlchemy URL")
     show.add_argument("--json", action="store_true", help="print plain JSON")
     show.set_defaults(handler=_command_db_show)
+
+
+#: The sub-commands of this module: name -> function adding its parser to the sub-parser collection.
+PARSERS = {"report": _add_report, "export": _add_export, "db": _add_db}

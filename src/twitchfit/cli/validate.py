@@ -1,6 +1,6 @@
 """``twitchfit validate sbc`` and ``twitchfit validate recovery``: calibration studies of a spec.
 
-Registered by :mod:`twitchfit.cli.fit`; the work is :mod:`twitchfit.fit.calibration`.
+Registered by :data:`twitchfit.cli.main.COMMANDS`; the work is :mod:`twitchfit.fit.calibration`.
 """
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import argparse
 import json
 import math
 
-EXIT_OK = 0
+from .arguments import EXIT_OK, non_negative_int, output_folder, positive_int
 
 
 def _truth_item(text: str) -> tuple[str, float]:
@@ -38,36 +38,47 @@ def _coverage_text(entry: dict, mass: str) -> str:
 def _sbc_text(summary: dict) -> str:
     lines = [(f"SBC of {summary['spec']}: {summary['n']} replicates, {summary['n_ranked']} ranked; "
              f"{_statuses_text(summary)}"),
-             f"  {'parameter':12s} {'chi-square':>10s} {'p':>8s} {'50 % cov.':>10s} {'90 % cov.':>10s}"]
+             f"  {'parameter':12s} {'chi-square':>10s} {'p':>8s} {'50 % cov.':>10s} "
+             f"{'90 % cov.':>10s}"]
     for name, entry in summary["parameters"].items():
         histogram = entry["histogram"]
-        lines.append(f"  {name:12s} {_fmt(histogram['chi_square'], 4):>10s} {_fmt(histogram['p_value']):>8s} "
+        lines.append(f"  {name:12s} {_fmt(histogram['chi_square'], 4):>10s} "
+                     f"{_fmt(histogram['p_value']):>8s} "
                      f"{_coverage_text(entry, '50'):>10s} {_coverage_text(entry, '90'):>10s}")
-    lines.append(f"  uniformity: smallest p {_fmt(summary['uniformity']['min_p_value'])}, Bonferroni "
-                 f"{_fmt(summary['uniformity']['bonferroni_p_value'])}")
+    uniformity = summary["uniformity"]
+    lines.append(f"  uniformity: smallest p {_fmt(uniformity['min_p_value'])}, Bonferroni "
+                 f"{_fmt(uniformity['bonferroni_p_value'])}")
     lines.extend(f"  warning: {warning}" for warning in summary["warnings"])
     return "\n".join(lines)
 
 
 def _recovery_text(summary: dict) -> str:
-    lines = [f"recovery for {summary['spec']}: {summary['n']} replicates; {_statuses_text(summary)}",
-             (f"  {'parameter':12s} {'truth':>10s} {'bias':>10s} {'+- s.e.':>9s} {'rel. bias':>10s} "
+    lines = [f"recovery for {summary['spec']}: {summary['n']} replicates; "
+             f"{_statuses_text(summary)}",
+             (f"  {'parameter':12s} {'truth':>10s} {'bias':>10s} {'+- s.e.':>9s} "
+              f"{'rel. bias':>10s} "
              f"{'rmse':>10s} {'50 % cov.':>10s} {'90 % cov.':>10s}")]
     for name, entry in summary["parameters"].items():
         lines.append(f"  {name:12s} {_fmt(entry['truth'], 4):>10s} {_fmt(entry.get('bias')):>10s} "
-                     f"{_fmt(entry.get('bias_se'), 2):>9s} {_fmt(entry.get('relative_bias'), 2):>10s} "
+                     f"{_fmt(entry.get('bias_se'), 2):>9s} "
+                     f"{_fmt(entry.get('relative_bias'), 2):>10s} "
                      f"{_fmt(entry.get('rmse')):>10s} {_coverage_text(entry, '50'):>10s} "
                      f"{_coverage_text(entry, '90'):>10s}")
     return "\n".join(lines)
 
 
 def _command_validate(args) -> int:
-    from ..fit.calibration import default_truth, recovery_summary, run_study, sbc_summary, write_study
-    from ..results.folder import check_output_path
+    from ..fit.calibration import (
+        default_truth,
+        recovery_summary,
+        run_study,
+        sbc_summary,
+        write_study,
+    )
     from ..inputs.spec import load_spec
 
     if args.out is not None:
-        check_output_path(args.out, "--out", folder=True)
+        output_folder(args.out, "--out")
     spec = load_spec(args.spec)  # bad specs and outputs end here, before any replicate runs
     truth = None
     if args.study == "recovery":
@@ -80,7 +91,8 @@ def _command_validate(args) -> int:
         summary = recovery_summary(replicates, spec.path, args.seed, truth)
     folder = None if args.out is None else write_study(summary, args.out)
     if args.json:
-        print(json.dumps({key: value for key, value in summary.items() if key != "replicates"}, indent=2))
+        shown = {key: value for key, value in summary.items() if key != "replicates"}
+        print(json.dumps(shown, indent=2))
     else:
         print(_sbc_text(summary) if args.study == "sbc" else _recovery_text(summary))
         if folder is not None:
@@ -88,26 +100,28 @@ def _command_validate(args) -> int:
     return EXIT_OK
 
 
-def add_commands(commands) -> None:
-    """Register ``validate sbc`` and ``validate recovery``."""
-    from .main import _non_negative_int, _positive_int
-
-    validate = commands.add_parser("validate", help="calibration studies: SBC and parameter recovery")
+def _add_validate(commands) -> None:
+    validate = commands.add_parser("validate",
+                                   help="calibration studies: SBC and parameter recovery")
     studies = validate.add_subparsers(dest="study", metavar="STUDY")
     studies.required = True
-    sbc = studies.add_parser("sbc", help="simulation-based calibration: truths from the prior, rank "
-                             "histograms and interval coverage")
-    recovery = studies.add_parser("recovery", help="fit synthetic data from known parameters: bias and "
-                                  "interval coverage")
+    sbc = studies.add_parser("sbc", help="simulation-based calibration: truths from the prior, "
+                             "rank histograms and interval coverage")
+    recovery = studies.add_parser("recovery", help="fit synthetic data from known parameters: "
+                                  "bias and interval coverage")
     for parser, out_required in ((sbc, True), (recovery, False)):
         parser.add_argument("spec", metavar="SPEC", help="fit specification, fits/*.toml")
-        parser.add_argument("--n", type=_positive_int, default=20, help="replicates (20)")
+        parser.add_argument("--n", type=positive_int, default=20, help="replicates (20)")
         parser.add_argument("--out", required=out_required, metavar="DIR",
                             help="study folder: JSON summary, figure and report.html")
-        parser.add_argument("--seed", type=_non_negative_int, default=1, help="study seed (1)")
-        parser.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (1)")
+        parser.add_argument("--seed", type=non_negative_int, default=1, help="study seed (1)")
+        parser.add_argument("--jobs", type=positive_int, default=1, help="worker processes (1)")
         parser.add_argument("--no-progress", action="store_true", help="no progress bar")
         parser.add_argument("--json", action="store_true", help="print the summary as plain JSON")
         parser.set_defaults(handler=_command_validate)
     recovery.add_argument("--truth", type=_truth_item, action="append", metavar="NAME=VALUE",
                           help="true value of a varied parameter (default: the spec's values)")
+
+
+#: The sub-commands of this module: name -> function adding its parser to the sub-parser collection.
+PARSERS = {"validate": _add_validate}

@@ -13,17 +13,17 @@ is solved exactly with divided differences of the exponential function, evaluate
     C(t) = p0 k1_star t e[x1, x2]
     F(t) = p0 k1_star k2_star t**2 e[x1, x2, x3]
 
-Written as a sum of exponentials over products of rate differences, the same solution divides by zero
-where two rates are equal and loses all its digits where they nearly are. Here ``e[x1, x2]`` is
+Written as a sum of exponentials over products of rate differences, the same solution divides by
+zero where two rates are equal and loses all its digits where they nearly are. Here ``e[x1, x2]`` is
 ``exp(max) * phi1(difference)`` with ``phi1(z) = expm1(z) / z``, and ``e[x1, x2, x3]`` is either the
-divided-difference recurrence (when the points spread by at least one unit, where it loses at most a few
-ulps) or a Taylor series about the points' mean in complete homogeneous symmetric polynomials (McCurdy,
-Ng & Parlett, Math. Comp. 43, 1984), which is exact at coinciding rates. The relative error of P, C and F is
-a few 1e-16 times ``max(1, k t)``.
+divided-difference recurrence (when the points spread by at least one unit, where it loses at most a
+few ulps) or a Taylor series about the points' mean in complete homogeneous symmetric polynomials
+(McCurdy, Ng & Parlett, Math. Comp. 43, 1984), which is exact at coinciding rates. The relative
+error of P, C and F is a few 1e-16 times ``max(1, k t)``.
 
-The scalar kernels are compiled with numba: a batch of 32 parameter sets (an emcee ensemble) is evaluated in
-microseconds, which NumPy's per-call overhead cannot reach. This module holds only mathematics: no fitting,
-no I/O, no plotting.
+The scalar kernels are compiled with numba: a batch of 32 parameter sets (an emcee ensemble) is
+evaluated in microseconds, which NumPy's per-call overhead cannot reach. This module holds only
+mathematics: no fitting, no I/O, no plotting.
 """
 from __future__ import annotations
 
@@ -139,7 +139,7 @@ def _force_kernel(t, k1, k1_star, k2, k2_star, k3, p0, force):
 
 @numba.njit(cache=True)
 def _first_invalid(k1, k1_star, k2, k2_star, k3, p0):
-    """Index ``(parameter, element)`` of the first value that is not finite and positive, or (-1, -1)."""
+    """Index ``(parameter, element)`` of the first value not finite and positive, or (-1, -1)."""
     columns = (k1, k1_star, k2, k2_star, k3, p0)
     for j in range(6):
         column = columns[j]
@@ -151,7 +151,7 @@ def _first_invalid(k1, k1_star, k2, k2_star, k3, p0):
 
 
 def _as_float_array(name, value):
-    """``value`` as a float64 array; text (even numeric text such as "0.1") and booleans are refused."""
+    """``value`` as a float64 array; text (even numeric text, "0.1") and booleans are refused."""
     kind = np.asarray(value).dtype.kind
     refused = isinstance(value, (str, bytes, bool)) or kind in "USOb"
     if refused and not (kind == "O" and _all_numbers(value)):
@@ -241,8 +241,8 @@ def validate_parameters(**parameters) -> dict[str, np.ndarray]:
     arrays = {}
     for name, value in parameters.items():
         if name not in PARAMETER_NAMES:
-            raise ParameterError(f"unknown model parameter (expected one of {', '.join(PARAMETER_NAMES)})",
-                                 field=name, value=value)
+            raise ParameterError("unknown model parameter (expected one of "
+                                 f"{', '.join(PARAMETER_NAMES)})", field=name, value=value)
         array = _as_float_array(name, value)
         bad = ~(np.isfinite(array) & (array > 0.0))
         if bad.any():
@@ -304,7 +304,8 @@ def simulate(t=None, parameters=None, *rates, **overrides) -> pd.DataFrame:
     """Simulate one twitch at the times ``t``.
 
     Called without arguments it simulates the paper's twitch (:data:`PAPER_PARAMETERS`) from 0 to
-    300 ms in steps of 0.1 ms. The parameters start from the paper's and are replaced by those given::
+    300 ms in steps of 0.1 ms. The parameters start from the paper's and are replaced by those
+    given::
 
         simulate()                                    # the paper's twitch on the default grid
         simulate(t, k3=0.03)                          # the paper's, with one rate changed
@@ -340,13 +341,14 @@ def simulate(t=None, parameters=None, *rates, **overrides) -> pd.DataFrame:
         raise ParameterError("times must be one-dimensional", field="t", value=time.shape)
     for name, value in values.items():
         if np.ndim(value) != 0:
-            raise ParameterError("simulate takes one parameter set (scalars)", field=name, value=value)
+            raise ParameterError("simulate takes one parameter set (scalars)", field=name,
+                                 value=value)
     permeability, calcium, force_values = states(time, *values.values())
     return pd.DataFrame({"t": time, "P": permeability, "C": calcium, "F": force_values})
 
 
 def impulse(k1, k1_star, k2, k2_star, k3, p0=1.0):
-    """Force-time integral of the twitch, ``p0 k1_star k2_star / (k1 k2 k3)`` (model units times ms)."""
+    """Force-time integral of the twitch, ``p0 k1_star k2_star / (k1 k2 k3)`` (model units x ms)."""
     params = validate_parameters(k1=k1, k1_star=k1_star, k2=k2, k2_star=k2_star, k3=k3, p0=p0)
     return (params["p0"] * params["k1_star"] * params["k2_star"]
             / (params["k1"] * params["k2"] * params["k3"]))

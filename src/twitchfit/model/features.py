@@ -1,16 +1,18 @@
 """Twitch features by root finding on the exact solution: t_c, t_half, f_peak and the impulse.
 
-The force ``F`` is the convolution of three exponential densities, hence log-concave and unimodal. So
+The force ``F`` is the convolution of three exponential densities, hence log-concave and
+unimodal. So
 
-- the contraction time ``t_c`` is the single root of ``F'/F = k2_star C / F - k3`` (decreasing in t), and
+- the contraction time ``t_c`` is the single root of ``F'/F = k2_star C / F - k3`` (decreasing in
+  t), and
 - the half-relaxation point ``t_c + t_half`` is the single root after the peak of
   ``log F(t) - log(F_peak / 2)``, a concave decreasing function there.
 
-Both are solved with Newton's method on scale-free ratios of the exact solution (``k1_star P / C`` and
-``k2_star C / F``, which never overflow or underflow), kept inside a bracket with bisection as a fall-back,
-to full double precision. Nothing is read off a sampled grid. For the half-relaxation root, log-concavity
-gives a start on the left of the root (``t_c + ln 2 / k_slowest``), after which Newton's iterates on a
-concave function approach the root monotonically from the right.
+Both are solved with Newton's method on scale-free ratios of the exact solution (``k1_star P / C``
+and ``k2_star C / F``, which never overflow or underflow), kept inside a bracket with bisection as a
+fall-back, to full double precision. Nothing is read off a sampled grid. For the half-relaxation
+root, log-concavity gives a start on the left of the root (``t_c + ln 2 / k_slowest``), after which
+Newton's iterates on a concave function approach the root monotonically from the right.
 """
 from __future__ import annotations
 
@@ -35,8 +37,9 @@ _LN2 = math.log(2.0)
 def _ratios(t, k1, k2, k3):
     """Return ``(Q, R, log_shape)`` at ``t > 0``.
 
-    ``Q = k1_star P / C``, ``R = k2_star C / F`` (both 1/ms), and ``log_shape = log(F / (A t**2))`` plus
-    the slowest rate times t, where ``A = p0 k1_star k2_star``; all independent of k1_star, k2_star, p0.
+    ``Q = k1_star P / C``, ``R = k2_star C / F`` (both 1/ms), and ``log_shape = log(F / (A t**2))``
+    plus the slowest rate times t, where ``A = p0 k1_star k2_star``; all independent of k1_star,
+    k2_star, p0.
     """
     slow12 = min(k1, k2)
     slowest = min(slow12, k3)
@@ -58,9 +61,10 @@ def _log_force_shape(t, k1, k2, k3):
 def contraction_time_scalar(k1, k2, k3):
     """Time to peak force, ms, for one set of rates (1/ms).
 
-    Halley's method on ``g(t) = log(k2_star C / (k3 F))`` (decreasing, single root at the peak), started at
-    the mode of the gamma density with the same mean and variance as the three-stage cascade (exact at
-    equal rates) and kept inside a bracket, with bisection where a step would leave it.
+    Halley's method on ``g(t) = log(k2_star C / (k3 F))`` (decreasing, single root at the peak),
+    started at the mode of the gamma density with the same mean and variance as the three-stage
+    cascade (exact at equal rates) and kept inside a bracket, with bisection where a step would
+    leave it.
     """
     mean = 1.0 / k1 + 1.0 / k2 + 1.0 / k3
     variance = 1.0 / (k1 * k1) + 1.0 / (k2 * k2) + 1.0 / (k3 * k3)
@@ -94,8 +98,8 @@ def contraction_time_scalar(k1, k2, k3):
 def half_relaxation_point_scalar(t_peak, k1, k2, k3):
     """Time (ms after the stimulus) at which the force has fallen to half its peak.
 
-    Halley's method on ``h(t) = log F(t) - log(F_peak / 2)``, concave and decreasing after the peak, from
-    ``t_peak + ln 2 / k_slowest`` (left of the root by log-concavity), kept inside a bracket.
+    Halley's method on ``h(t) = log F(t) - log(F_peak / 2)``, concave and decreasing after the peak,
+    from ``t_peak + ln 2 / k_slowest`` (left of the root by log-concavity), kept inside a bracket.
     """
     slowest = min(k1, k2, k3)
     target = _log_force_shape(t_peak, k1, k2, k3) - _LN2
@@ -161,8 +165,8 @@ class TwitchFeatures:
     impulse : float or ndarray, model force units times ms
         Force-time integral over the whole twitch, ``p0 k1_star k2_star / (k1 k2 k3)``.
     parameters : dict of str to ndarray, optional
-        The parameter sets the features belong to (rates in 1/ms, ``p0`` dimensionless), broadcast to
-        the features' shape; set by :func:`twitch_features`, not compared or shown.
+        The parameter sets the features belong to (rates in 1/ms, ``p0`` dimensionless), broadcast
+        to the features' shape; set by :func:`twitch_features`, not compared or shown.
     """
 
     t_c: np.ndarray
@@ -172,13 +176,13 @@ class TwitchFeatures:
     parameters: dict | None = field(default=None, compare=False, repr=False)
 
     def as_dict(self) -> dict:
-        """The four features by name: ``{"t_c": ..., "t_half": ..., "f_peak": ..., "impulse": ...}``.
+        """The four features by name: ``t_c``, ``t_half``, ``f_peak`` and ``impulse``.
 
         Returns
         -------
         dict of str to float or ndarray
-            ``t_c`` and ``t_half`` in ms, ``f_peak`` in model force units, ``impulse`` in model force
-            units times ms; floats for one parameter set, else arrays of the broadcast shape.
+            ``t_c`` and ``t_half`` in ms, ``f_peak`` in model force units, ``impulse`` in model
+            force units times ms; floats for one parameter set, else arrays of the broadcast shape.
         """
         return {name: getattr(self, name) for name in FEATURE_NAMES}
 
@@ -193,10 +197,10 @@ class TwitchFeatures:
         -------
         pandas.DataFrame
             Columns ``k1, k1_star, k2, k2_star, k3`` (1/ms) and ``p0`` (dimensionless) where the
-            parameters are known (always, from :func:`twitch_features`), then ``t_c`` (ms), ``t_half``
-            (ms), ``f_peak`` (model force units) and ``impulse`` (model force units times ms). Arrays of
-            several dimensions are flattened in C order; one parameter set gives one row. The units are
-            also in ``frame.attrs["units"]``.
+            parameters are known (always, from :func:`twitch_features`), then ``t_c`` (ms),
+            ``t_half`` (ms), ``f_peak`` (model force units) and ``impulse`` (model force units times
+            ms). Arrays of several dimensions are flattened in C order; one parameter set gives one
+            row. The units are also in ``frame.attrs["units"]``.
         """
         import pandas as pd
 
@@ -205,8 +209,8 @@ class TwitchFeatures:
             columns.update({name: np.ravel(self.parameters[name]) for name in PARAMETER_NAMES})
         columns.update({name: np.ravel(getattr(self, name)) for name in FEATURE_NAMES})
         frame = pd.DataFrame(columns)
-        frame.attrs["units"] = {name: unit for name, unit in {**PARAMETER_UNITS, **FEATURE_UNITS}.items()
-                                if name in frame.columns}
+        units = {**PARAMETER_UNITS, **FEATURE_UNITS}
+        frame.attrs["units"] = {name: units[name] for name in frame.columns}
         return frame
 
 
@@ -230,14 +234,15 @@ def twitch_features(parameters=None, *rates, **overrides) -> TwitchFeatures:
     *rates : float or array_like
         ``k1_star, k2, k2_star, k3, p0`` after a positional ``k1``.
     **overrides : float or array_like
-        Parameters by name; they replace those of ``parameters``. Arrays broadcast against each other.
+        Parameters by name; they replace those of ``parameters``. Arrays broadcast against each
+        other.
 
     Returns
     -------
     TwitchFeatures
-        Scalars (floats) where all parameters are scalars, else arrays of the broadcast shape; ``t_c``
-        and ``t_half`` in ms, ``f_peak`` in model force units, ``impulse`` in model force units times ms.
-        ``.as_dict()`` and ``.to_frame()`` give them by name and as a table.
+        Scalars (floats) where all parameters are scalars, else arrays of the broadcast shape;
+        ``t_c`` and ``t_half`` in ms, ``f_peak`` in model force units, ``impulse`` in model force
+        units times ms. ``.as_dict()`` and ``.to_frame()`` give them by name and as a table.
 
     Raises
     ------
@@ -259,10 +264,10 @@ def twitch_features(parameters=None, *rates, **overrides) -> TwitchFeatures:
 
 
 def force_shape_factor(k1, k2, k3):
-    """Return ``F_peak / (p0 k1_star k2_star)`` for rates in 1/ms (a convenience for normalising)."""
+    """Return ``F_peak / (p0 k1_star k2_star)`` for rates in 1/ms (for normalising)."""
     features = twitch_features(k1, 1.0, k2, 1.0, k3, 1.0)
     return features.f_peak
 
 
-__all__ = ["FEATURE_NAMES", "FEATURE_UNITS", "ParameterError", "TwitchFeatures", "force_shape_factor",
-           "twitch_features"]
+__all__ = ["FEATURE_NAMES", "FEATURE_UNITS", "ParameterError", "TwitchFeatures",
+           "force_shape_factor", "twitch_features"]

@@ -1,7 +1,7 @@
 """Named parameter sets of the biomimetic twitch model.
 
-Time is in ms and rates in 1/ms throughout twitchfit. The parameter names used in code, files and outputs
-are ``k1, k1_star, k2, k2_star, k3, p0``; this module holds them in one place.
+Time is in ms and rates in 1/ms throughout twitchfit. The parameter names used in code, files and
+outputs are ``k1, k1_star, k2, k2_star, k3, p0``; this module holds them in one place.
 """
 from __future__ import annotations
 
@@ -11,8 +11,9 @@ from dataclasses import asdict, dataclass
 #: Names of the model parameters, in the order of the paper's equations.
 PARAMETER_NAMES = ("k1", "k1_star", "k2", "k2_star", "k3", "p0")
 
-#: Units of every parameter a fit can name: the model's (time in ms; P, C and F are dimensionless model
-#: units, so ``amplitude = p0 k1_star k2_star`` is 1/ms^2) and the nuisance parameters of a trace.
+#: Units of every parameter a fit can name: the model's (time in ms; P, C and F are dimensionless
+#: model units, so ``amplitude = p0 k1_star k2_star`` is 1/ms^2) and the nuisance parameters of a
+#: trace.
 PARAMETER_UNITS = {
     "k1": "1/ms",
     "k1_star": "1/ms",
@@ -60,16 +61,18 @@ class ModelParameters:
         return {name: float(value) for name, value in asdict(self).items()}
 
 
-#: The paper's parameter set (Neidhard-Doll et al. 2004, MATLAB listing in section 2.2): the frog anterior
-#: tibialis at about 10 degrees C.
-PAPER_PARAMETERS = ModelParameters(k1=0.1578, k1_star=0.29, k2=0.0628, k2_star=0.0572, k3=0.0172, p0=1.0)
+#: The paper's parameter set (Neidhard-Doll et al. 2004, MATLAB listing in section 2.2): the frog
+#: anterior tibialis at about 10 degrees C.
+PAPER_PARAMETERS = ModelParameters(k1=0.1578, k1_star=0.29, k2=0.0628, k2_star=0.0572, k3=0.0172,
+                                   p0=1.0)
 
-#: The twitch features the paper reports for its parameter set (its Fig. 5), read off MATLAB ode45 output.
+#: The twitch features the paper reports for its parameter set (its Fig. 5), read off MATLAB ode45
+#: output.
 PAPER_FEATURES = {"t_c": 36.2, "t_half": 58.4}
 
 
 def _is_parameter_set(value) -> bool:
-    """Whether ``value`` is a named parameter set (ModelParameters, mapping, pandas Series/DataFrame)."""
+    """Whether ``value`` is a named parameter set (ModelParameters, mapping, Series, DataFrame)."""
     return isinstance(value, (ModelParameters, Mapping)) or (
         hasattr(value, "keys") and hasattr(value, "__getitem__") and not isinstance(value, type))
 
@@ -79,15 +82,15 @@ def resolve_parameters(parameters=None, positional=(), overrides=None) -> dict:
 
     The result starts from :data:`PAPER_PARAMETERS`; then the entries of ``parameters`` (or the
     positional rates, in the order of :data:`PARAMETER_NAMES`) replace the paper's values; then the
-    keyword ``overrides`` replace those. Values are passed through unchanged (scalars or arrays), to be
-    checked by the model functions.
+    keyword ``overrides`` replace those. Values are passed through unchanged (scalars or arrays), to
+    be checked by the model functions.
 
     Parameters
     ----------
     parameters : ModelParameters, mapping, pandas.Series or pandas.DataFrame, or a number, optional
-        A parameter set keyed by name (rates in 1/ms, ``p0`` dimensionless; a DataFrame's columns give
-        one parameter set per row). A number (or array) instead is ``k1`` of the positional form
-        ``(k1, k1_star, k2, k2_star, k3, p0)``, the rest following in ``positional``.
+        A parameter set keyed by name (rates in 1/ms, ``p0`` dimensionless; a DataFrame's columns
+        give one parameter set per row). A number (or array) instead is ``k1`` of the positional
+        form ``(k1, k1_star, k2, k2_star, k3, p0)``, the rest following in ``positional``.
     positional : sequence
         The positional values after ``k1`` (``k1_star, k2, k2_star, k3, p0``).
     overrides : dict, optional
@@ -127,8 +130,9 @@ def resolve_parameters(parameters=None, positional=(), overrides=None) -> dict:
         given = dict(zip(PARAMETER_NAMES, positional))
     for name in (*given, *(overrides or {})):
         if name not in PARAMETER_NAMES:
-            raise ParameterError(f"unknown model parameter (expected one of {', '.join(PARAMETER_NAMES)})",
-                                 field=name, value=given.get(name, (overrides or {}).get(name)))
+            raise ParameterError("unknown model parameter (expected one of "
+                                 f"{', '.join(PARAMETER_NAMES)})", field=name,
+                                 value=given.get(name, (overrides or {}).get(name)))
     for name in overrides or {}:
         if name in given and not _is_parameter_set(parameters):
             raise ParameterError("given both by position and by keyword", field=name,

@@ -1,0 +1,95 @@
+"""What the sub-commands share: the parser class, argument types, output-path checks, JSON printing.
+
+Exit statuses are :data:`twitchfit.errors.EXIT_OK` and its siblings, re-exported here. Nothing in
+this module imports another sub-command module, so every ``twitchfit.cli.*`` module can import it.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+from ..errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
+
+__all__ = [
+    "EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_OK", "EXIT_USAGE", "Parser", "UsageError",
+    "check_plot_option", "finite_positive", "non_negative_int", "output_file", "output_folder",
+    "positive_int", "print_json",
+]
+
+
+class UsageError(Exception):
+    """A command-line argument is invalid (reported in one line, exit status 2)."""
+
+
+class Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line and an exception, not usage text and sys.exit."""
+
+    def error(self, message):
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def finite_positive(text: str) -> float:
+    """Argument type: a finite number above zero (a rate in 1/ms, a time in ms, ...)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"must be a finite positive number, got {text!r}")
+    return value
+
+
+def _int_at_least(text: str, minimum: int) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f"must be at least {minimum}, got {text!r}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """Argument type: a whole number of at least 1 (worker processes, replicates)."""
+    return _int_at_least(text, 1)
+
+
+def non_negative_int(text: str) -> int:
+    """Argument type: a whole number of at least 0 (a seed)."""
+    return _int_at_least(text, 0)
+
+
+def output_file(path, option: str):
+    """Check an output file option (e.g. ``--out``) before anything is computed; return the Path.
+
+    Raises
+    ------
+    DataError
+        Naming the option and the path (see :func:`twitchfit.results.folder.check_output_path`).
+    """
+    from ..results.folder import check_output_path
+
+    return check_output_path(path, option)
+
+
+def output_folder(path, option: str):
+    """Check an output folder option before anything is computed; return the Path."""
+    from ..results.folder import check_output_path
+
+    return check_output_path(path, option, folder=True)
+
+
+def check_plot_option(args) -> None:
+    """Refuse a ``--plot`` path that cannot take a figure, before anything is computed."""
+    if args.plot:
+        from ..plots import check_figure_path
+
+        check_figure_path(args.plot, "--plot")
+
+
+def print_json(payload) -> None:
+    """Print plain JSON: NaN and infinities (e.g. an undefined distance) become null."""
+    from ..results.folder import json_ready
+
+    print(json.dumps(json_ready(payload), indent=2, allow_nan=False))
