@@ -79,6 +79,9 @@ def test_run_fit_is_the_pipeline_function_with_its_signature():
     assert list(inspect.signature(twitchfit.run_fit).parameters) == [
         "spec", "progress", "progress_callback", "checkpoint_dir", "resume"]
     assert twitchfit.FitResult is pipeline.FitResult
+    from twitchfit.inputs import spec
+
+    assert twitchfit.load_spec is spec.load_spec
 
 
 def test_features_default_to_the_paper_parameters():
@@ -102,6 +105,9 @@ def test_features_overrides_replace_the_parameter_set():
 
 
 def test_features_positional_forms_are_kept():
+    k1 = pd.Series([0.2, 0.3])
+    np.testing.assert_array_equal(twitch_features(k1, 0.29, 0.06, 0.0572, 0.02).t_c,
+                                  twitch_features(k1.to_numpy(), 0.29, 0.06, 0.0572, 0.02).t_c)
     five = twitch_features(0.2, 0.29, 0.06, 0.0572, 0.02)  # p0 defaults to 1
     assert five == twitch_features(0.2, 0.29, 0.06, 0.0572, 0.02, 1.0)
     assert twitch_features(0.2, 0.29, 0.06, 0.0572, 0.02, p0=2.0).f_peak == pytest.approx(
@@ -121,7 +127,7 @@ def test_features_of_a_data_frame_give_one_row_per_parameter_set():
     (lambda: twitch_features({"amplitude": 1.0}), "amplitude"),
     (lambda: twitch_features(0.2, 0.29, 0.06, 0.0572, 0.02, 1.0, 7.0), "parameters"),
     (lambda: twitch_features(0.2, k1=0.3), "k1"),
-    (lambda: twitch_features({"k1": 0.2}, 0.29), "parameters"),
+    (lambda: twitch_features({"k1": 0.2}, 0.29), "k1"),
     (lambda: twitch_features(k1=-1.0), "k1"),
     (lambda: twitch_features({"k2": "fast"}), "k2"),
     (lambda: simulate(k3=0.0), "k3"),

@@ -104,24 +104,22 @@ def resolve_parameters(parameters=None, positional=(), overrides=None) -> dict:
     Raises
     ------
     ParameterError
-        If a name is not a model parameter, a parameter is given twice (by position and by keyword),
-        or there are more than six positional values.
+        If a name is not a model parameter, a parameter is given twice (by position and by
+        keyword), or there are more than six positional values.
     """
     from ..errors import ParameterError
 
     values = dict(PAPER_PARAMETERS.as_dict())
     given = {}
-    if parameters is not None and _is_parameter_set(parameters):
-        if positional:
-            raise ParameterError("give a parameter set or positional rates, not both",
-                                 field="parameters", value=tuple(positional))
+    named = parameters is not None and not positional and _is_parameter_set(parameters)
+    if named:
         if isinstance(parameters, ModelParameters):
             given = {name: getattr(parameters, name) for name in PARAMETER_NAMES}
         else:
             given = {str(name): parameters[name] for name in parameters.keys()}
             if hasattr(parameters, "columns"):  # a DataFrame: one parameter set per row
                 given = {name: column.to_numpy() for name, column in given.items()}
-    elif parameters is not None:
+    elif parameters is not None or positional:
         positional = (parameters, *positional)
         if len(positional) > len(PARAMETER_NAMES):
             raise ParameterError(f"at most {len(PARAMETER_NAMES)} positional parameters "
@@ -134,7 +132,7 @@ def resolve_parameters(parameters=None, positional=(), overrides=None) -> dict:
                                  f"{', '.join(PARAMETER_NAMES)})", field=name,
                                  value=given.get(name, (overrides or {}).get(name)))
     for name in overrides or {}:
-        if name in given and not _is_parameter_set(parameters):
+        if name in given and not named:
             raise ParameterError("given both by position and by keyword", field=name,
                                  value=overrides[name])
     values.update(given)
