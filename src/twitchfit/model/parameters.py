@@ -8,6 +8,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 
+from ..errors import ParameterError
+
 #: Names of the model parameters, in the order of the paper's equations.
 PARAMETER_NAMES = ("k1", "k1_star", "k2", "k2_star", "k3", "p0")
 
@@ -107,8 +109,6 @@ def resolve_parameters(parameters=None, positional=(), overrides=None) -> dict:
         If a name is not a model parameter, a parameter is given twice (by position and by
         keyword), or there are more than six positional values.
     """
-    from ..errors import ParameterError
-
     values = dict(PAPER_PARAMETERS.as_dict())
     given = {}
     named = parameters is not None and not positional and _is_parameter_set(parameters)
