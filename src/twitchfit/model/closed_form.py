@@ -13,17 +13,17 @@ is solved exactly with divided differences of the exponential function, evaluate
     C(t) = p0 k1_star t e[x1, x2]
     F(t) = p0 k1_star k2_star t**2 e[x1, x2, x3]
 
-Written as a sum of exponentials over products of rate differences, the same solution divides by zero
-where two rates are equal and loses all its digits where they nearly are. Here ``e[x1, x2]`` is
+Written as a sum of exponentials over products of rate differences, the same solution divides by
+zero where two rates are equal and loses all its digits where they nearly are. Here ``e[x1, x2]`` is
 ``exp(max) * phi1(difference)`` with ``phi1(z) = expm1(z) / z``, and ``e[x1, x2, x3]`` is either the
-divided-difference recurrence (when the points spread by at least one unit, where it loses at most a few
-ulps) or a Taylor series about the points' mean in complete homogeneous symmetric polynomials (McCurdy,
-Ng & Parlett, Math. Comp. 43, 1984), which is exact at coinciding rates. The relative error of P, C and F is
-a few 1e-16 times ``max(1, k t)``.
+divided-difference recurrence (when the points spread by at least one unit, where it loses at most a
+few ulps) or a Taylor series about the points' mean in complete homogeneous symmetric polynomials
+(McCurdy, Ng & Parlett, Math. Comp. 43, 1984), which is exact at coinciding rates. The relative
+error of P, C and F is a few 1e-16 times ``max(1, k t)``.
 
-The scalar kernels are compiled with numba: a batch of 32 parameter sets (an emcee ensemble) is evaluated in
-microseconds, which NumPy's per-call overhead cannot reach. This module holds only mathematics: no fitting,
-no I/O, no plotting.
+The scalar kernels are compiled with numba: a batch of 32 parameter sets (an emcee ensemble) is
+evaluated in microseconds, which NumPy's per-call overhead cannot reach. This module holds only
+mathematics: no fitting, no I/O, no plotting.
 """
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ import pandas as pd
 
 from ..checks import check_positive_array, not_positive_message, number_array
 from ..errors import ParameterError
-from .parameters import PARAMETER_NAMES
+from .parameters import PARAMETER_NAMES, resolve_parameters
 
 #: Spread of the points below which e[x1, x2, x3] is summed as a Taylor series.
 _SERIES_SPREAD = 1.0
@@ -140,7 +140,7 @@ def _force_kernel(t, k1, k1_star, k2, k2_star, k3, p0, force):
 
 @numba.njit(cache=True)
 def _first_invalid(k1, k1_star, k2, k2_star, k3, p0):
-    """Index ``(parameter, element)`` of the first value that is not finite and positive, or (-1, -1)."""
+    """Index ``(parameter, element)`` of the first value not finite and positive, or (-1, -1)."""
     columns = (k1, k1_star, k2, k2_star, k3, p0)
     for j in range(6):
         column = columns[j]
@@ -170,7 +170,9 @@ def broadcast_flat(names, values):
     flat = []
     for array in arrays:
         if array.shape == shape:
-            flat.append(np.ascontiguousarray(array).ravel())
+            # A read-only array (pandas' copy-on-write columns) is a different numba type: copy it.
+            contiguous = np.ascontiguousarray(array)
+            flat.append((contiguous if contiguous.flags.writeable else contiguous.copy()).ravel())
         elif array.ndim == 0:
             flat.append(np.full(shape, array).ravel())
         else:
@@ -263,36 +265,68 @@ def force(t, k1, k1_star, k2, k2_star, k3, p0=1.0):
     return out.reshape(shape)
 
 
-def simulate(t, k1, k1_star, k2, k2_star, k3, p0=1.0) -> pd.DataFrame:
+#: End of the default time grid of :func:`simulate`, ms: by then the paper's twitch has decayed to
+#: 1.5 % of its peak force.
+DEFAULT_T_MAX_MS = 300.0
+#: Step of the default time grid of :func:`simulate`, ms (the paper's figures' resolution).
+DEFAULT_DT_MS = 0.1
+
+
+def default_time_grid() -> np.ndarray:
+    """The default times of :func:`simulate`: 0 to 300 ms in steps of 0.1 ms (3001 points), ms."""
+    n_steps = round(DEFAULT_T_MAX_MS / DEFAULT_DT_MS)
+    return np.linspace(0.0, DEFAULT_T_MAX_MS, n_steps + 1)
+
+
+def simulate(t=None, parameters=None, *rates, **overrides) -> pd.DataFrame:
     """Simulate one twitch at the times ``t``.
+
+    Called without arguments it simulates the paper's twitch (:data:`PAPER_PARAMETERS`) from 0 to
+    300 ms in steps of 0.1 ms. The parameters start from the paper's and are replaced by those
+    given::
+
+        simulate()                                    # the paper's twitch on the default grid
+        simulate(t, k3=0.03)                          # the paper's, with one rate changed
+        simulate(t, {"k1": 0.2}) or simulate(parameters=ModelParameters(...))
+        simulate(t, k1, k1_star, k2, k2_star, k3, p0) # positional, in the paper's order
 
     Parameters
     ----------
-    t : array_like, shape (n,), ms
-        Times after the stimulus.
-    k1, k1_star, k2, k2_star, k3 : float, 1/ms
-        Rates of the model.
-    p0 : float
-        Initial permeability.
+    t : array_like, shape (n,), ms, optional
+        Times after the stimulus; default :func:`default_time_grid` (0 to 300 ms, step 0.1 ms).
+    parameters : ModelParameters, mapping or pandas.Series, or float, optional
+        One parameter set by name (rates ``k1, k1_star, k2, k2_star, k3`` in 1/ms, ``p0``
+        dimensionless), or, as a number, ``k1`` of the positional form.
+    *rates : float
+        ``k1_star, k2, k2_star, k3, p0`` after a positional ``k1``.
+    **overrides : float
+        Parameters by name; they replace those of ``parameters``.
 
     Returns
     -------
     pandas.DataFrame
-        Columns ``t`` (ms), ``P``, ``C``, ``F``, one row per time.
+        Columns ``t`` (ms), ``P``, ``C``, ``F`` (model units), one row per time.
+
+    Raises
+    ------
+    ParameterError
+        If a parameter is not one finite positive number, a name is not a model parameter, or the
+        times are not a one-dimensional array of finite numbers.
     """
-    time = np.atleast_1d(number_array(t, "t", error=ParameterError))
+    values = resolve_parameters(parameters, rates, overrides)
+    time = default_time_grid() if t is None else np.atleast_1d(number_array(t, "t", error=ParameterError))
     if time.ndim != 1:
         raise ParameterError("times must be one-dimensional", field="t", value=time.shape)
-    for name, value in {"k1": k1, "k1_star": k1_star, "k2": k2, "k2_star": k2_star, "k3": k3,
-                        "p0": p0}.items():
+    for name, value in values.items():
         if np.ndim(value) != 0:
-            raise ParameterError("simulate takes one parameter set (scalars)", field=name, value=value)
-    permeability, calcium, force_values = states(time, k1, k1_star, k2, k2_star, k3, p0)
+            raise ParameterError("simulate takes one parameter set (scalars)", field=name,
+                                 value=value)
+    permeability, calcium, force_values = states(time, *values.values())
     return pd.DataFrame({"t": time, "P": permeability, "C": calcium, "F": force_values})
 
 
 def impulse(k1, k1_star, k2, k2_star, k3, p0=1.0):
-    """Force-time integral of the twitch, ``p0 k1_star k2_star / (k1 k2 k3)`` (model units times ms)."""
+    """Force-time integral of the twitch, ``p0 k1_star k2_star / (k1 k2 k3)`` (model units x ms)."""
     params = validate_parameters(k1=k1, k1_star=k1_star, k2=k2, k2_star=k2_star, k3=k3, p0=p0)
     return (params["p0"] * params["k1_star"] * params["k2_star"]
             / (params["k1"] * params["k2"] * params["k3"]))
