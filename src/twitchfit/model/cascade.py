@@ -15,7 +15,7 @@ from .closed_form import shape_matrix
 from .feasibility import MINIMUM_RATIO, describe, feasibility
 from .features import twitch_features
 from .mechanics import viscoelastic_constants_array
-from .parameters import PAPER_PARAMETERS
+from .parameters import PAPER_PARAMETERS, PARAMETER_UNITS
 
 #: Factors of the cascade's force amplitude.
 AMPLITUDE_FACTORS = ("p0", "k1_star", "k2_star")
@@ -28,15 +28,15 @@ class Cascade(TwitchModel):
     title = "linear three-stage cascade (Neidhard-Doll et al. 2004)"
     equations = "P' = -k1 P, P(0) = p0; C' = k1* P - k2 C; F' = k2* C - k3 F; time in ms"
     parameters = (
-        ParameterInfo("k1", "1/ms", "decay rate of the SR calcium permeability P (how fast release "
+        ParameterInfo("k1", PARAMETER_UNITS["k1"], "decay rate of the SR calcium permeability P (how fast release "
                       "stops)"),
-        ParameterInfo("k1_star", "1/ms", "calcium release per unit SR permeability",
+        ParameterInfo("k1_star", PARAMETER_UNITS["k1_star"], "calcium release per unit SR permeability",
                       default=PAPER_PARAMETERS.k1_star),
-        ParameterInfo("k2", "1/ms", "calcium removal rate (re-uptake and binding of free calcium C)"),
-        ParameterInfo("k2_star", "1/ms", "force generation per unit free calcium",
+        ParameterInfo("k2", PARAMETER_UNITS["k2"], "calcium removal rate (re-uptake and binding of free calcium C)"),
+        ParameterInfo("k2_star", PARAMETER_UNITS["k2_star"], "force generation per unit free calcium",
                       default=PAPER_PARAMETERS.k2_star),
-        ParameterInfo("k3", "1/ms", "force relaxation rate"),
-        ParameterInfo("p0", "1", "initial SR calcium permeability after one action potential",
+        ParameterInfo("k3", PARAMETER_UNITS["k3"], "force relaxation rate"),
+        ParameterInfo("p0", PARAMETER_UNITS["p0"], "initial SR calcium permeability after one action potential",
                       default=PAPER_PARAMETERS.p0),
         ParameterInfo("amplitude", "1/ms^2", "overall force scale (stands for p0 k1* k2*)"),
     )

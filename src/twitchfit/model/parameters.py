@@ -15,6 +15,10 @@ from ..errors import ParameterError
 #: Names of the model parameters, in the order of the paper's equations.
 PARAMETER_NAMES = ("k1", "k1_star", "k2", "k2_star", "k3", "p0")
 
+#: Units of the model parameters (time in ms; P, C and F are dimensionless model units).
+PARAMETER_UNITS = {"k1": "1/ms", "k1_star": "1/ms", "k2": "1/ms", "k2_star": "1/ms", "k3": "1/ms",
+                   "p0": "1"}
+
 
 @dataclass(frozen=True)
 class ModelParameters:
