@@ -1,1 +1,2 @@
-"""Fitting: the problem, least squares, sampling, checkpoints, the pipeline, batches, calibration."""
+"""Fitting: the problem, least squares, sampling, checkpoints, the pipeline, batches,
+calibration."""

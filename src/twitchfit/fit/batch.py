@@ -1,10 +1,10 @@
 """Fitting many specs: in this process, in local worker processes, or on a Dask cluster.
 
-Each spec is fitted by :func:`fit_one`, which never raises: it returns a plain :class:`BatchItem` saying
-what happened, so one failure does not stop the others. Seeds come from the specs, so results are
-identical whichever way the batch ran. Local parallelism uses :mod:`concurrent.futures` processes; a lab
-that outgrows one machine passes the address of an existing Dask distributed scheduler (no home-made
-scheduler here).
+Each spec is fitted by :func:`fit_one`, which never raises: it returns a plain :class:`BatchItem`
+saying what happened, so one failure does not stop the others. Seeds come from the specs, so results
+are identical whichever way the batch ran. Local parallelism uses :mod:`concurrent.futures`
+processes; a lab that outgrows one machine passes the address of an existing Dask distributed
+scheduler (no home-made scheduler here).
 """
 from __future__ import annotations
 
@@ -35,9 +35,9 @@ class BatchItem:
         True when the failure was bad input (an invalid spec or data file).
     seconds : float
     action : str
-        ``fitted`` (from the start), ``resumed`` (an interrupted chain was continued) or ``up_to_date``
-        (with ``resume``: the result folder was already complete and made from the same spec, data and
-        version, so nothing was done).
+        ``fitted`` (from the start), ``resumed`` (an interrupted chain was continued) or
+        ``up_to_date`` (with ``resume``: the result folder was already complete and made from the
+        same spec, data and version, so nothing was done).
     """
 
     spec_path: str
@@ -57,17 +57,17 @@ class BatchItem:
 def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) -> BatchItem:
     """Load, fit and write one spec; report failures instead of raising.
 
-    The chain is checkpointed next to the result folder while sampling (``out_dir/<name>.chain.h5``) and
-    removed once the folder is written. With ``resume``, an interrupted chain is continued, and a result
-    folder that is complete and was made from the same spec, data files and twitchfit version is kept as
-    it is. A changed input is never mixed with old results: it is fitted afresh (or, for a saved chain,
-    refused with one line).
+    The chain is checkpointed next to the result folder while sampling (``out_dir/<name>.chain.h5``)
+    and removed once the folder is written. With ``resume``, an interrupted chain is continued, and
+    a result folder that is complete and was made from the same spec, data files and twitchfit
+    version is kept as it is. A changed input is never mixed with old results: it is fitted afresh
+    (or, for a saved chain, refused with one line).
     """
+    from ..inputs.spec import load_spec
+    from ..results.folder import write_result
     from .checkpoint import checkpoint_path
     from .pipeline import run_fit
-    from ..results.folder import write_result
     from .workers import clear_stop_request, stop_requested
-    from ..inputs.spec import load_spec
 
     clear_stop_request()
     start = time.perf_counter()
@@ -86,7 +86,8 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
         result = run_fit(spec, progress=progress, checkpoint_dir=out_dir, resume=resume)
         folder = write_result(result, out_dir)
         chain.unlink(missing_ok=True)
-        if stop_requested():  # an interrupt that came as the chain finished: this fit is done, stop now
+        # an interrupt that came as the chain finished: this fit is done, stop now
+        if stop_requested():
             raise KeyboardInterrupt
         return BatchItem(str(spec_path), name, result.status, str(folder), None, False,
                          time.perf_counter() - start, action)
@@ -96,7 +97,8 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
     except Exception as error:  # noqa: BLE001 - a batch reports every failure and goes on
         where = traceback.extract_tb(error.__traceback__)[-1]
         text = f"{type(error).__name__}: {error} (at {Path(where.filename).name}:{where.lineno})"
-        return BatchItem(str(spec_path), name, "failed", None, text, False, time.perf_counter() - start)
+        return BatchItem(str(spec_path), name, "failed", None, text, False,
+                         time.perf_counter() - start)
 
 
 def _up_to_date_status(folder: Path, spec) -> str | None:
@@ -122,8 +124,8 @@ def _up_to_date_status(folder: Path, spec) -> str | None:
 def _check_unique_names(spec_paths) -> dict[int, BatchItem]:
     """Specs that share a name would overwrite each other's folder: fail the later ones up front.
 
-    Returns the failures keyed by their position in ``spec_paths`` (the same file listed twice is fitted
-    once; its later listings fail).
+    Returns the failures keyed by their position in ``spec_paths`` (the same file listed twice is
+    fitted once; its later listings fail).
     """
     from ..inputs.spec import load_spec
 
@@ -137,8 +139,8 @@ def _check_unique_names(spec_paths) -> dict[int, BatchItem]:
         if name in seen:
             duplicates[position] = BatchItem(
                 str(path), name, "failed", None,
-                f"{path}: name: {name!r} is also the name of {seen[name]}; each spec needs its own name "
-                "(its output folder), and each is fitted once", True, 0.0)
+                f"{path}: name: {name!r} is also the name of {seen[name]}; each spec needs its own "
+                "name (its output folder), and each is fitted once", True, 0.0)
         else:
             seen[name] = str(path)
     return duplicates
@@ -156,7 +158,8 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
         Local worker processes (1: in this process, with the sampler's own progress bar for a single
         spec).
     dask_scheduler : str, optional
-        Address of a running Dask distributed scheduler, e.g. ``tcp://10.0.0.5:8786``; overrides ``jobs``.
+        Address of a running Dask distributed scheduler, e.g. ``tcp://10.0.0.5:8786``; overrides
+        ``jobs``.
     progress : bool
         Show progress: the sampler's bar for a single spec, one overall bar for a batch.
     on_done : callable, optional
@@ -169,12 +172,13 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
     list of BatchItem
         In the order of ``spec_paths``.
     """
-    # Absolute paths, so that workers (local processes or Dask workers in other folders) read and write
-    # where the batch was submitted.
+    # Absolute paths, so that workers (local processes or Dask workers in other folders) read and
+    # write where the batch was submitted.
     spec_paths = [str(Path(p).resolve()) if Path(p).exists() else str(p) for p in spec_paths]
     out_dir = str(Path(out_dir).resolve())
     duplicates = _check_unique_names(spec_paths)
-    todo = [(position, path) for position, path in enumerate(spec_paths) if position not in duplicates]
+    todo = [(position, path) for position, path in enumerate(spec_paths)
+            if position not in duplicates]
     results = dict(duplicates)
     single = len(todo) == 1 and dask_scheduler is None
     bar = None
@@ -206,8 +210,8 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
     else:
         from .workers import WorkerPool
 
-        # A Ctrl-C or SIGTERM stops every running fit after its current step, with its chain saved, and
-        # starts nothing new (see twitchfit.fit.workers).
+        # A Ctrl-C or SIGTERM stops every running fit after its current step, with its chain saved,
+        # and starts nothing new (see twitchfit.fit.workers).
         with WorkerPool(min(jobs, len(todo), os.cpu_count() or 1)) as pool:
             arguments = [(path, out_dir, False, resume) for _, path in todo]
             for index, item in pool.completed(fit_one, arguments):

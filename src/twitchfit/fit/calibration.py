@@ -1,34 +1,36 @@
 """Does the fit mean what it says? Simulation-based calibration and parameter recovery.
 
 Both studies simulate data sets from a spec's own generative model, fit each with the full pipeline
-(reachability check, multi-start least squares, emcee run to convergence) and compare the answers with the
-values that made the data.
+(reachability check, multi-start least squares, emcee run to convergence) and compare the answers
+with the values that made the data.
 
 - **Simulation-based calibration** (SBC; Talts, Betancourt, Simpson, Vehtari & Gelman 2018,
   arXiv:1804.06788). Each replicate draws the parameters from the spec's prior (the product of the
-  parameters' priors restricted to the bounds and the order constraint, by rejection: exactly the prior the
-  posterior uses), simulates the targets, and records the rank of each true value among ``L`` posterior
-  draws thinned to be nearly independent (one draw per ``ceil(max tau)`` steps of each walker after
-  burn-in, then ``L`` of those at random). If the posterior is the exact Bayesian posterior, every rank is
-  uniform on ``0 ... L`` and every central interval covers the truth with its nominal probability,
-  averaged over the prior. Departures show as a U (intervals too narrow), a hump (too wide) or a slope
-  (bias). Reported per parameter: the rank histogram with its 99 % band, a chi-square test of uniformity
-  on the histogram, and the coverage of the 50 % and 90 % intervals with binomial p-values.
+  parameters' priors restricted to the bounds and the order constraint, by rejection: exactly the
+  prior the posterior uses), simulates the targets, and records the rank of each true value among
+  ``L`` posterior draws thinned to be nearly independent (one draw per ``ceil(max tau)`` steps of
+  each walker after burn-in, then ``L`` of those at random). If the posterior is the exact Bayesian
+  posterior, every rank is uniform on ``0 ... L`` and every central interval covers the truth with
+  its nominal probability, averaged over the prior. Departures show as a U (intervals too narrow), a
+  hump (too wide) or a slope (bias). Reported per parameter: the rank histogram with its 99 % band,
+  a chi-square test of uniformity on the histogram, and the coverage of the 50 % and 90 % intervals
+  with binomial p-values.
 - **Recovery.** Every replicate uses the same known parameters (the spec's ``value`` entries unless
-  others are given) and fresh noise. Reported: bias of the posterior median, its standard error, the root
-  mean square error, and the interval coverage. With an informative prior the coverage at one fixed truth
-  need not be nominal (the prior pulls the answer towards its centre); SBC is the exact check, recovery the
-  one that speaks to a particular muscle.
+  others are given) and fresh noise. Reported: bias of the posterior median, its standard error, the
+  root mean square error, and the interval coverage. With an informative prior the coverage at one
+  fixed truth need not be nominal (the prior pulls the answer towards its centre); SBC is the exact
+  check, recovery the one that speaks to a particular muscle.
 
-What is simulated. A features target gets the exact features of the drawn parameters plus Gaussian noise
-with the target's stated spreads; a trace target gets the exact model signal on the prepared trace's time
-grid (after the stimulus, inside the window) plus Gaussian noise with the trace's noise level (the stated
-``noise_sd`` of the target, or the drawn ``noise_sd`` parameter). This is the likelihood's own model: the
-preprocessing of the real recording (stimulus alignment, baseline subtraction) is not re-simulated.
+What is simulated. A features target gets the exact features of the drawn parameters plus Gaussian
+noise with the target's stated spreads; a trace target gets the exact model signal on the prepared
+trace's time grid (after the stimulus, inside the window) plus Gaussian noise with the trace's noise
+level (the stated ``noise_sd`` of the target, or the drawn ``noise_sd`` parameter). This is the
+likelihood's own model: the preprocessing of the real recording (stimulus alignment, baseline
+subtraction) is not re-simulated.
 
-A features replicate outside the cone's tolerance is still sampled (``sample_outside_tolerance``): SBC
-needs the posterior of every data set the prior can produce, and leaving such replicates out would bias the
-ranks. Replicates whose fit fails are counted and reported, never dropped silently.
+A features replicate outside the cone's tolerance is still sampled (``sample_outside_tolerance``):
+SBC needs the posterior of every data set the prior can produce, and leaving such replicates out
+would bias the ranks. Replicates whose fit fails are counted and reported, never dropped silently.
 """
 from __future__ import annotations
 
@@ -44,11 +46,11 @@ import numpy as np
 from scipy import stats
 
 from ..errors import SpecError, TwitchfitError
+from ..inputs.spec import FitSpec, load_spec
+from ..results.folder import finite_or_none
+from .pipeline import PreparedProblem, build_problem, fit_prepared
 from .prior_draws import draw_from_prior
 from .problem import FeaturesData, TraceData
-from .pipeline import PreparedProblem, build_problem, fit_prepared
-from ..results.folder import finite_or_none
-from ..inputs.spec import FitSpec, load_spec
 
 #: Posterior draws each true value is ranked among (ranks 0 ... RANK_DRAWS, so 100 possible ranks).
 RANK_DRAWS = 99
@@ -75,10 +77,12 @@ class Replicate:
     status : str
         The fit's status (``ok``, ``infeasible``, ``not_converged``) or ``failed``.
     ranks : dict of str to int, or None
-        Rank of each true value among ``n_rank_draws`` posterior draws (SBC); None without a posterior.
+        Rank of each true value among ``n_rank_draws`` posterior draws (SBC); None without a
+        posterior.
     n_rank_draws : int
         Draws ranked among; fewer than :data:`RANK_DRAWS` only when the chain had too few nearly
-        independent draws (then the correlated kept draws were used and ``independent_draws`` is False).
+        independent draws (then the correlated kept draws were used and ``independent_draws`` is
+        False).
     independent_draws : bool
     posterior : dict of str to dict, or None
         Per parameter: ``mean, sd, q05, q25, median, q75, q95`` of the posterior.
@@ -106,7 +110,8 @@ class Replicate:
 
 
 def simulate_problem(prepared: PreparedProblem, theta, rng) -> PreparedProblem:
-    """The prepared problem with its data replaced by a simulation at ``theta`` (see module docstring).
+    """The prepared problem with its data replaced by a simulation at ``theta`` (see module
+    docstring).
 
     Parameters
     ----------
@@ -128,14 +133,18 @@ def simulate_problem(prepared: PreparedProblem, theta, rng) -> PreparedProblem:
             t_half = float(predicted["t_half"][0]) + target.t_half_sd * rng.standard_normal()
             f_peak = None
             if target.f_peak is not None:
-                f_peak = float(np.ravel(predicted["f_peak"])[0]) + target.f_peak_sd * rng.standard_normal()
+                f_peak = (float(np.ravel(predicted["f_peak"])[0])
+                          + target.f_peak_sd * rng.standard_normal())
             features.append(FeaturesData(t_c, target.t_c_sd, t_half, target.t_half_sd, f_peak,
                                          target.f_peak_sd, label=target.label))
     traces = []
     for trace in problem.traces:
-        sigma = trace.noise_sd if trace.noise_sd is not None else float(np.ravel(full["noise_sd"])[0])
-        signal = problem.predicted_trace(full, trace)[0] + sigma * rng.standard_normal(trace.time_ms.size)
-        traces.append(TraceData(trace.time_ms, signal, trace.noise_sd, kind=trace.kind, label=trace.label))
+        sigma = (trace.noise_sd if trace.noise_sd is not None
+                 else float(np.ravel(full["noise_sd"])[0]))
+        signal = (problem.predicted_trace(full, trace)[0]
+                  + sigma * rng.standard_normal(trace.time_ms.size))
+        traces.append(TraceData(trace.time_ms, signal, trace.noise_sd, kind=trace.kind,
+                                label=trace.label))
     simulated = dataclasses.replace(problem, features=tuple(features), traces=tuple(traces))
     return dataclasses.replace(prepared, problem=simulated)
 
@@ -143,9 +152,9 @@ def simulate_problem(prepared: PreparedProblem, theta, rng) -> PreparedProblem:
 def rank_draws(posterior, rng, n_draws: int = RANK_DRAWS) -> tuple[np.ndarray, bool]:
     """Nearly independent posterior draws (natural values) to rank the truth among.
 
-    One draw per ``ceil(max tau)`` steps of every walker after burn-in; ``n_draws`` of them at random.
-    Where the chain holds fewer, the kept (burned-in, thinned) draws are used instead and the second value
-    returned is False.
+    One draw per ``ceil(max tau)`` steps of every walker after burn-in; ``n_draws`` of them at
+    random. Where the chain holds fewer, the kept (burned-in, thinned) draws are used instead and
+    the second value returned is False.
 
     Returns
     -------
@@ -154,7 +163,8 @@ def rank_draws(posterior, rng, n_draws: int = RANK_DRAWS) -> tuple[np.ndarray, b
     """
     tau = np.asarray(posterior.tau, dtype=float)
     step = math.ceil(np.max(tau)) if np.all(np.isfinite(tau)) else posterior.n_steps
-    pool = posterior.full_chain[posterior.burn::max(1, step)].reshape(-1, posterior.full_chain.shape[-1])
+    pool = (posterior.full_chain[posterior.burn::max(1, step)]
+            .reshape(-1, posterior.full_chain.shape[-1]))
     independent = pool.shape[0] >= n_draws
     if not independent:
         pool = posterior.flat_samples()
@@ -163,7 +173,8 @@ def rank_draws(posterior, rng, n_draws: int = RANK_DRAWS) -> tuple[np.ndarray, b
 
 
 def _replicate_seeds(seed: int, index: int):
-    """Independent generators and integer seeds of one replicate, from the study seed and its index."""
+    """Independent generators and integer seeds of one replicate, from the study seed and its
+    index."""
     sequence = np.random.SeedSequence([int(seed), int(index)])
     draw, noise, ranks = (np.random.default_rng(child) for child in sequence.spawn(3))
     least_squares_seed, mcmc_seed = (int(v) for v in sequence.generate_state(2) % (2**31 - 1))
@@ -210,7 +221,8 @@ def run_replicate(spec_path, seed: int, index: int, truth=None) -> Replicate:
         spec, least_squares=dataclasses.replace(spec.least_squares, seed=least_squares_seed),
         mcmc=dataclasses.replace(spec.mcmc, seed=mcmc_seed, progress=False))
     try:
-        result = fit_prepared(replicate_spec, simulated, progress=False, sample_outside_tolerance=True)
+        result = fit_prepared(replicate_spec, simulated, progress=False,
+                              sample_outside_tolerance=True)
     except TwitchfitError as error:
         return Replicate(index, truth_values, "failed", None, 0, False, None, {},
                          time.perf_counter() - start, error.one_line())
@@ -225,7 +237,8 @@ def run_replicate(spec_path, seed: int, index: int, truth=None) -> Replicate:
     if posterior is not None:
         draws, independent = rank_draws(posterior, rng_ranks)
         n_rank = int(draws.shape[0])
-        ranks = {name: int(np.sum(draws[:, j] < theta[j])) for j, name in enumerate(problem.varied_names)}
+        ranks = {name: int(np.sum(draws[:, j] < theta[j]))
+                 for j, name in enumerate(problem.varied_names)}
         flat = posterior.flat_samples()
         marginals = {}
         for j, name in enumerate(problem.varied_names):
@@ -233,14 +246,16 @@ def run_replicate(spec_path, seed: int, index: int, truth=None) -> Replicate:
             entry = {"mean": float(np.mean(values)), "sd": float(np.std(values, ddof=1))}
             entry.update({key: float(np.quantile(values, q)) for key, q in _QUANTILES.items()})
             marginals[name] = entry
-    return Replicate(index, truth_values, result.status, ranks, n_rank, independent, marginals, least,
-                     time.perf_counter() - start)
+    return Replicate(index, truth_values, result.status, ranks, n_rank, independent, marginals,
+                     least, time.perf_counter() - start)
 
 
-def run_study(spec_path, n: int, seed: int, truth=None, jobs: int = 1, progress: bool = True) -> list:
+def run_study(spec_path, n: int, seed: int, truth=None, jobs: int = 1,
+              progress: bool = True) -> list:
     """Run ``n`` replicates (in ``jobs`` processes) and return them in index order.
 
-    The numbers do not depend on ``jobs``: every replicate's random numbers come from ``(seed, index)``.
+    The numbers do not depend on ``jobs``: every replicate's random numbers come from
+    ``(seed, index)``.
     """
     from tqdm.auto import tqdm
 
@@ -266,7 +281,7 @@ def run_study(spec_path, n: int, seed: int, truth=None, jobs: int = 1, progress:
     return sorted(replicates, key=lambda replicate: replicate.index)
 
 
-# -- statistics ----------------------------------------------------------------------------------------
+# -- statistics ------------------------------------------------------------------------------------
 
 def _counts(replicates) -> dict:
     statuses = {}
@@ -338,34 +353,39 @@ def sbc_summary(replicates, spec_path, seed: int) -> dict:
     for name in names:
         ranks = [r.ranks[name] for r in ranked]
         histogram = rank_histogram(ranks)
-        parameters[name] = {"ranks": ranks, "histogram": histogram, "coverage": _coverages(replicates, name),
-                            "mean_normalised_rank": float(np.mean(ranks) / RANK_DRAWS) if ranks else None}
+        parameters[name] = {"ranks": ranks, "histogram": histogram,
+                            "coverage": _coverages(replicates, name),
+                            "mean_normalised_rank": (float(np.mean(ranks) / RANK_DRAWS) if ranks
+                                                     else None)}
     p_values = [entry["histogram"]["p_value"] for entry in parameters.values()
                 if entry["histogram"]["p_value"] is not None]
     warnings = []
     if len(ranked) < MIN_EXPECTED_PER_BIN * RANK_BINS:
         warnings.append(f"only {len(ranked)} ranked replicates: the chi-square test needs about "
-                        f"{MIN_EXPECTED_PER_BIN} per bin ({MIN_EXPECTED_PER_BIN * RANK_BINS} in all), so "
-                        "its p-values are rough; this is a smoke test, not a calibration")
+                        f"{MIN_EXPECTED_PER_BIN} per bin ({MIN_EXPECTED_PER_BIN * RANK_BINS} in "
+                        "all), so its p-values are rough; this is a smoke test, not a calibration")
     counts = _counts(replicates)
     left_out = counts["n_with_posterior"] - len(ranked)
     if left_out:
-        warnings.append(f"{left_out} replicates with a posterior had fewer than {RANK_DRAWS} nearly "
-                        "independent draws and are left out of the histograms (their chains are short "
-                        "against tau); that can bias the ranks")
+        warnings.append(f"{left_out} replicates with a posterior had fewer than {RANK_DRAWS} "
+                        "nearly independent draws and are left out of the histograms (their chains "
+                        "are short against tau); that can bias the ranks")
     if counts["n_correlated_rank_draws"]:
-        warnings.append(f"{counts['n_correlated_rank_draws']} replicates were ranked among correlated draws")
+        warnings.append(f"{counts['n_correlated_rank_draws']} replicates were ranked among "
+                        "correlated draws")
     failed = counts["n_failed"]
     if failed:
-        warnings.append(f"{failed} replicates failed (see replicates[].error); SBC is exact only when "
-                        "every replicate has a posterior")
+        warnings.append(f"{failed} replicates failed (see replicates[].error); SBC is exact only "
+                        "when every replicate has a posterior")
     return {"study": "sbc", "spec": str(spec_path), "seed": seed, "rank_draws": RANK_DRAWS,
             "rank_bins": RANK_BINS, **counts, "n_ranked": len(ranked),
             "parameters": parameters,
             "uniformity": {"min_p_value": min(p_values) if p_values else None,
-                           "bonferroni_p_value": min(1.0, min(p_values) * len(p_values)) if p_values else None,
-                           "rule": "chi-square on the rank histogram per parameter; the smallest p-value "
-                                   "times the number of parameters (Bonferroni) is the study's"},
+                           "bonferroni_p_value": (min(1.0, min(p_values) * len(p_values))
+                                                  if p_values else None),
+                           "rule": "chi-square on the rank histogram per parameter; the smallest "
+                                   "p-value times the number of parameters (Bonferroni) is the "
+                                   "study's"},
             "warnings": warnings, "replicates": [r.summary() for r in replicates]}
 
 
@@ -398,13 +418,14 @@ def recovery_summary(replicates, spec_path, seed: int, truth: dict) -> dict:
 
 
 def default_truth(spec_path, overrides=None) -> dict:
-    """The truth of a recovery study: the spec's ``value`` of every varied parameter, with overrides.
+    """The truth of a recovery study: the spec's ``value`` of every varied parameter, with
+    overrides.
 
     Raises
     ------
     SpecError
-        If an override names a parameter the spec does not vary, or puts it outside its bounds or the
-        order constraint.
+        If an override names a parameter the spec does not vary, or puts it outside its bounds or
+        the order constraint.
     """
     spec, prepared = _prepared(str(spec_path))
     problem = prepared.problem
@@ -421,7 +442,7 @@ def default_truth(spec_path, overrides=None) -> dict:
     return truth
 
 
-# -- output --------------------------------------------------------------------------------------------
+# -- output ----------------------------------------------------------------------------------------
 
 #: File names of a study folder, per study.
 STUDY_FILES = {"sbc": ("sbc.json", "sbc_ranks.png"), "recovery": ("recovery.json", "recovery.png")}
@@ -436,8 +457,8 @@ def write_study(summary: dict, out_dir) -> Path:
     complete; an older folder of that name is replaced.
     """
     from ..plots import recovery_figure, sbc_rank_figure
-    from ..results.report import figure_png, render_study_report
     from ..results.folder import partial_folder, publish_folder, write_json
+    from ..results.report import figure_png, render_study_report
 
     final = Path(out_dir)
     json_name, figure_name = STUDY_FILES[summary["study"]]

@@ -1,21 +1,23 @@
-"""The chain of an unfinished fit on disk, so an interrupted run can be continued (``fit --resume``).
+"""The chain of an unfinished fit on disk, so an interrupted run can be continued
+(``fit --resume``).
 
 :class:`Checkpoint` is an emcee backend: the sampler stores its steps in it
 (``emcee.EnsembleSampler(..., backend=checkpoint)``), in memory like emcee's default
 :class:`emcee.backends.Backend`, and :meth:`Checkpoint.flush` writes the whole chain to
 ``OUT/<name>.chain.h5`` in one block, every ``check_every`` steps and when the run is interrupted
-(Ctrl-C, SIGTERM). The file has the layout of emcee's :class:`emcee.backends.HDFBackend` (it is made by
-that backend's ``reset`` and read back through its public getters), so
-``emcee.backends.HDFBackend(path, read_only=True).get_chain()`` reads it. Steps are not written through
-``HDFBackend.save_step``, which opens the file at every step (2.9 ms per step measured here: about 19 s
-added to the 4 s frog fit's 6500 steps).
+(Ctrl-C, SIGTERM). The file has the layout of emcee's :class:`emcee.backends.HDFBackend` (it is made
+by that backend's ``reset`` and read back through its public getters), so
+``emcee.backends.HDFBackend(path, read_only=True).get_chain()`` reads it. Steps are not written
+through ``HDFBackend.save_step``, which opens the file at every step (2.9 ms per step measured here:
+about 19 s added to the 4 s frog fit's 6500 steps).
 
-Next to the chain the file keeps the fingerprint of what made it: the SHA-256 of the spec and of every
-data file, the twitchfit version, the number of walkers and parameters, and the seed. A resume with any of
-these changed is refused (one line naming the file and what changed), so a chain is never continued with
-other data. It also keeps the convergence-check history, and (as emcee's backend does) the sampler's
-random state after the last saved step: a sampler given the restored checkpoint continues from the last
-saved step with that state, step for step the run that was never interrupted.
+Next to the chain the file keeps the fingerprint of what made it: the SHA-256 of the spec and of
+every data file, the twitchfit version, the number of walkers and parameters, and the seed. A resume
+with any of these changed is refused (one line naming the file and what changed), so a chain is
+never continued with other data. It also keeps the convergence-check history, and (as emcee's
+backend does) the sampler's random state after the last saved step: a sampler given the restored
+checkpoint continues from the last saved step with that state, step for step the run that was never
+interrupted.
 
 A checkpoint is removed when its fit's result folder has been written.
 """
@@ -91,9 +93,9 @@ class Checkpoint(emcee.backends.Backend):
     Notes
     -----
     Give it to ``emcee.EnsembleSampler(..., backend=checkpoint)``. A fresh checkpoint is empty (the
-    sampler resets it); after :meth:`restore` it holds the saved chain, and the sampler continues from
-    its last sample (``sampler.get_last_sample()``, or ``run_mcmc(None, ...)``) with the saved random
-    state.
+    sampler resets it); after :meth:`restore` it holds the saved chain, and the sampler continues
+    from its last sample (``sampler.get_last_sample()``, or ``run_mcmc(None, ...)``) with the saved
+    random state.
     """
 
     def __init__(self, path, fingerprint: dict):
@@ -146,9 +148,9 @@ class Checkpoint(emcee.backends.Backend):
         Raises
         ------
         DataError
-            If the file cannot be read as a twitchfit checkpoint, or its fingerprint differs from this
-            fit's (a changed spec or data file, another version, other sampler settings): the message
-            names what differs.
+            If the file cannot be read as a twitchfit checkpoint, or its fingerprint differs from
+            this fit's (a changed spec or data file, another version, other sampler settings): the
+            message names what differs.
         """
         reader = emcee.backends.HDFBackend(str(self.path), name=GROUP, read_only=True)
         try:
@@ -160,25 +162,29 @@ class Checkpoint(emcee.backends.Backend):
             log_prob = np.asarray(reader.get_log_prob())
             accepted = np.asarray(reader.accepted)
             random_state = _random_state(reader.random_state)
-            history = [(int(step), tuple(float(t) for t in taus)) for step, taus in state["tau_history"]]
+            history = [(int(step), tuple(float(t) for t in taus))
+                       for step, taus in state["tau_history"]]
             ball_widened = bool(state["ball_widened"])
             if chain.shape[0] != n or accepted.shape != chain.shape[1:2]:
                 raise ValueError(f"{chain.shape[0]} steps stored for iteration {n}")
         except (OSError, KeyError, ValueError, TypeError, AttributeError) as error:
-            raise DataError(f"not a readable twitchfit chain checkpoint ({error}); remove it to fit from "
-                            "the start", file=str(self.path), field=GROUP, value=None) from None
+            raise DataError(f"not a readable twitchfit chain checkpoint ({error}); remove it to "
+                            "fit from the start", file=str(self.path), field=GROUP,
+                            value=None) from None
         changed = sorted(key for key in set(stored) | set(self.fingerprint)
                          if stored.get(key) != self.fingerprint.get(key))
         if changed:
             key = changed[0]
             raise DataError(f"the chain was made from other inputs ({', '.join(changed)} changed: "
-                            f"{stored.get(key)!r} then, {self.fingerprint.get(key)!r} now); it is not "
-                            "continued with different inputs. Fit without --resume to start again",
+                            f"{stored.get(key)!r} then, {self.fingerprint.get(key)!r} now); it is "
+                            "not continued with different inputs. Fit without --resume to start "
+                            "again",
                             file=str(self.path), field=key, value=self.fingerprint.get(key))
         return SavedChain(chain, log_prob, accepted, random_state, history, ball_widened)
 
     def restore(self) -> SavedChain:
-        """Load the file (see :meth:`load`) into this backend, so a sampler given it continues the chain.
+        """Load the file (see :meth:`load`) into this backend, so a sampler given it continues the
+        chain.
 
         Returns
         -------

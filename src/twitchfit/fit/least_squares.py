@@ -1,15 +1,16 @@
-"""Stage 1: weighted least squares with lmfit, seeded multi-start, and identifiability at the optimum.
+"""Stage 1: weighted least squares with lmfit, seeded multi-start, and identifiability at the
+optimum.
 
-The fit minimises the weighted residuals of the targets only (no prior), in the fitting coordinates of
-:mod:`twitchfit.fit.problem` (log for positive parameters). Starts: the spec's values, then ``n_starts - 1``
-points drawn from the priors with the spec's seed. Among starts that reach the same chi-square (within
-1e-9 relative), the one with the highest prior density is kept: where the data leave a direction
-undetermined, that puts the optimum where the prior says the answer is.
+The fit minimises the weighted residuals of the targets only (no prior), in the fitting coordinates
+of :mod:`twitchfit.fit.problem` (log for positive parameters). Starts: the spec's values, then
+``n_starts - 1`` points drawn from the priors with the spec's seed. Among starts that reach the same
+chi-square (within 1e-9 relative), the one with the highest prior density is kept: where the data
+leave a direction undetermined, that puts the optimum where the prior says the answer is.
 
-Identifiability: the singular values ``s`` of the weighted Jacobian ``d residuals / d u`` at the optimum.
-A direction with ``1/s > 1`` is one the data constrain to worse than a factor e (one unit of log): it is
-reported as not determined by the data, with its weights on the parameters. Where there are fewer
-residuals than varied parameters, the missing singular values are zero.
+Identifiability: the singular values ``s`` of the weighted Jacobian ``d residuals / d u`` at the
+optimum. A direction with ``1/s > 1`` is one the data constrain to worse than a factor e (one unit
+of log): it is reported as not determined by the data, with its weights on the parameters. Where
+there are fewer residuals than varied parameters, the missing singular values are zero.
 """
 from __future__ import annotations
 
@@ -21,8 +22,8 @@ import lmfit
 import numpy as np
 
 from ..errors import FitError
-from .problem import Problem
 from ..results.folder import finite_or_none
+from .problem import Problem
 
 #: 1/s above this (in log units) means the data do not determine a direction.
 UNDETERMINED_SD = 1.0
@@ -44,18 +45,19 @@ class LeastSquaresResult:
     values : ndarray, shape (ndim,)
         Best-fit natural values.
     stderr : ndarray, shape (ndim,)
-        Standard errors in natural units from the covariance ``(J^T J)^-1`` of the weighted residuals
-        at the optimum (delta method from the fitting coordinate); NaN where the Jacobian is singular
-        (a direction the data do not determine). The noise level's is ``sigma / sqrt(2 n)``.
+        Standard errors in natural units from the covariance ``(J^T J)^-1`` of the weighted
+        residuals at the optimum (delta method from the fitting coordinate); NaN where the Jacobian
+        is singular (a direction the data do not determine). The noise level's is
+        ``sigma / sqrt(2 n)``.
     coordinates : ndarray, shape (ndim,)
         Best fit in fitting coordinates.
     correlations : ndarray, shape (ndim, ndim)
         Correlations of the fitting coordinates (NaN if not estimated).
     chisqr, redchi, aic, bic : float
         Of the weighted residuals at the optimum, with lmfit's definitions
-        (``aic = n log(chisqr/n) + 2 k``, ``bic = n log(chisqr/n) + log(n) k``, k the fitted parameters);
-        ``redchi`` is NaN where there are no degrees of freedom. Where the noise level is fitted, it is
-        the rms of the trace residuals and these statistics use it.
+        (``aic = n log(chisqr/n) + 2 k``, ``bic = n log(chisqr/n) + log(n) k``, k the fitted
+        parameters); ``redchi`` is NaN where there are no degrees of freedom. Where the noise level
+        is fitted, it is the rms of the trace residuals and these statistics use it.
     n_data, n_varied : int
     n_starts : int
     start_chisqr : tuple of float
@@ -93,11 +95,14 @@ class LeastSquaresResult:
         return {
             "parameters": {name: {"value": finite_or_none(v), "stderr": finite_or_none(s)}
                            for name, v, s in zip(self.names, self.values, self.stderr)},
-            "correlations": {a: {b: finite_or_none(self.correlations[i, j]) for j, b in enumerate(self.names)}
+            "correlations": {a: {b: finite_or_none(self.correlations[i, j])
+                                 for j, b in enumerate(self.names)}
                              for i, a in enumerate(self.names)},
-            "chisqr": finite_or_none(self.chisqr), "redchi": finite_or_none(self.redchi), "aic": finite_or_none(self.aic),
+            "chisqr": finite_or_none(self.chisqr), "redchi": finite_or_none(self.redchi),
+            "aic": finite_or_none(self.aic),
             "bic": finite_or_none(self.bic), "n_data": self.n_data, "n_varied": self.n_varied,
-            "n_starts": self.n_starts, "start_chisqr": [finite_or_none(c) for c in self.start_chisqr],
+            "n_starts": self.n_starts,
+            "start_chisqr": [finite_or_none(c) for c in self.start_chisqr],
             "success": self.success, "message": self.message, "method": self.method,
         }
 
@@ -154,8 +159,8 @@ def _order_is_symmetry(problem: Problem) -> bool:
 def _sort_ordered(problem: Problem, theta) -> np.ndarray:
     """Rearrange the ordered rates into the constraint's order where that is an exact symmetry.
 
-    The rearranged point fits exactly as well (see :func:`_order_is_symmetry`); it is kept only if it
-    also lies inside every parameter's own bounds. Otherwise ``theta`` is returned unchanged.
+    The rearranged point fits exactly as well (see :func:`_order_is_symmetry`); it is kept only if
+    it also lies inside every parameter's own bounds. Otherwise ``theta`` is returned unchanged.
     """
     theta = np.array(theta, dtype=float)
     if not _order_is_symmetry(problem):
@@ -177,8 +182,8 @@ def _fitted_columns(problem: Problem) -> list[int]:
 def _jacobian(problem: Problem, coordinates, noise_sd) -> np.ndarray:
     """Central-difference Jacobian of the weighted residuals in fitting coordinates.
 
-    Columns are the parameters least squares fits (:func:`_fitted_columns`); the noise level does not
-    change the weighted residuals' shape and is estimated from their rms instead.
+    Columns are the parameters least squares fits (:func:`_fitted_columns`); the noise level does
+    not change the weighted residuals' shape and is estimated from their rms instead.
     """
     columns = []
     for j in _fitted_columns(problem):
@@ -194,7 +199,8 @@ def _jacobian(problem: Problem, coordinates, noise_sd) -> np.ndarray:
 
 
 def _prior_scale(parameter) -> float:
-    """The prior sd of a parameter fitted on its natural scale (1 where there is none or it is infinite)."""
+    """The prior sd of a parameter fitted on its natural scale (1 where there is none or it is
+    infinite)."""
     sd = getattr(parameter.prior, "sd", None) if parameter.prior is not None else None
     return float(sd) if sd is not None and math.isfinite(sd) and sd > 0 else 1.0
 
@@ -209,15 +215,15 @@ def identifiability(problem: Problem, coordinates, noise_sd=None, jacobian=None)
         ``determined_sd`` (1/s, the log-unit spread each direction is determined to),
         ``directions`` (each with its singular value, ``sd_log`` and parameter ``weights``),
         ``undetermined`` (the directions with ``sd_log > 1``), ``rank`` and per-parameter
-        ``parameters[name] = {"determined_by_data": bool, "undetermined_weight": w}`` where ``w`` is the
-        squared length of the parameter's axis projected on the undetermined subspace (0 = fully
+        ``parameters[name] = {"determined_by_data": bool, "undetermined_weight": w}`` where ``w`` is
+        the squared length of the parameter's axis projected on the undetermined subspace (0 = fully
         determined, 1 = fully undetermined).
     """
     names = tuple(problem.varied_names[j] for j in _fitted_columns(problem))
     if jacobian is None:
         jacobian = _jacobian(problem, np.asarray(coordinates, dtype=float), noise_sd)
-    # Parameters fitted as they are (onset, baseline) are measured in their prior sd, so that "1" means
-    # the same for every direction: no better determined than the prior's own spread.
+    # Parameters fitted as they are (onset, baseline) are measured in their prior sd, so that "1"
+    # means the same for every direction: no better determined than the prior's own spread.
     units = np.array([1.0 if problem.varied[j].log_scale else _prior_scale(problem.varied[j])
                       for j in _fitted_columns(problem)])
     jacobian = jacobian * units
@@ -249,17 +255,19 @@ def identifiability(problem: Problem, coordinates, noise_sd=None, jacobian=None)
         "directions": directions,
         "undetermined": [d for d, bad in zip(directions, undetermined_mask) if bad],
         "parameters": per_parameter,
-        "explanation": ("directions in log-parameter space (onset and baseline in units of their prior "
-                        "sd) that the data determine to within sd_log = 1/s; sd_log > 1 (a factor e, or "
-                        "one prior sd) means the data leave that direction to the prior"),
+        "explanation": ("directions in log-parameter space (onset and baseline in units of their "
+                        "prior sd) that the data determine to within sd_log = 1/s; sd_log > 1 (a "
+                        "factor e, or one prior sd) means the data leave that direction to the "
+                        "prior"),
     }
 
 
 def _covariance(problem: Problem, theta, jacobian):
     """Standard errors (natural units) and correlations (fitting coordinates) from the Jacobian.
 
-    ``cov(u) = (J^T J)^-1`` for residuals weighted by their spreads; NaN everywhere when ``J^T J`` is
-    singular (a direction the data do not determine), as lmfit does. The noise level gets NaN here.
+    ``cov(u) = (J^T J)^-1`` for residuals weighted by their spreads; NaN everywhere when ``J^T J``
+    is singular (a direction the data do not determine), as lmfit does. The noise level gets NaN
+    here.
     """
     columns = _fitted_columns(problem)
     n = problem.ndim
@@ -293,8 +301,8 @@ def _best_start(problem: Problem, starts, noise_sd, method):
     for start in starts:
         try:
             with warnings.catch_warnings(), np.errstate(invalid="ignore"):
-                # lmfit warns when the covariance of an undetermined direction is negative or singular;
-                # the identifiability analysis reports that properly.
+                # lmfit warns when the covariance of an undetermined direction is negative or
+                # singular; the identifiability analysis reports that properly.
                 warnings.simplefilter("ignore", RuntimeWarning)
                 result = lmfit.minimize(residual, _lmfit_parameters(problem, start), method=method,
                                         scale_covar=False)
@@ -303,7 +311,8 @@ def _best_start(problem: Problem, starts, noise_sd, method):
             continue
         chisqr = float(np.sum(residual(result.params) ** 2))
         start_chisqr.append(chisqr)
-        theta = _sort_ordered(problem, problem.to_natural(_coordinates(result.params, problem.ndim)))
+        theta = _sort_ordered(problem,
+                              problem.to_natural(_coordinates(result.params, problem.ndim)))
         prior = float(problem.log_prior(theta[None, :])[0])
         if best is None:
             best = (chisqr, prior, result)
@@ -312,7 +321,8 @@ def _best_start(problem: Problem, starts, noise_sd, method):
         if (not tie and chisqr < best[0]) or (tie and prior > best[1]):
             best = (chisqr, prior, result)
     if best is None:
-        raise FitError(f"no least-squares start succeeded ({len(start_chisqr)} tried with {method})",
+        raise FitError(f"no least-squares start succeeded ({len(start_chisqr)} tried with "
+                       f"{method})",
                        field="least_squares.method", value=method)
     return best[2], tuple(start_chisqr)
 
@@ -345,21 +355,24 @@ def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts:
     """
     if problem.ndim == 0:
         raise FitError("nothing to fit: no parameter varies", field="parameters", value=None)
-    noise_index = problem.varied_names.index("noise_sd") if "noise_sd" in problem.varied_names else None
+    noise_index = (problem.varied_names.index("noise_sd") if "noise_sd" in problem.varied_names
+                   else None)
     noise_sd = float(problem.varied[noise_index].value) if noise_index is not None else None
-    result, start_chisqr = _best_start(problem, _start_points(problem, n_starts, seed), noise_sd, method)
+    result, start_chisqr = _best_start(problem, _start_points(problem, n_starts, seed), noise_sd,
+                                       method)
     theta = problem.to_natural(_coordinates(result.params, problem.ndim))
     if noise_index is not None:
-        # Least squares holds the noise level fixed; it is re-estimated as the rms residual of the traces
-        # that fit it, and the fit repeated until the estimate settles (it matters where other targets
-        # with stated spreads share the fit).
+        # Least squares holds the noise level fixed; it is re-estimated as the rms residual of the
+        # traces that fit it, and the fit repeated until the estimate settles (it matters where
+        # other targets with stated spreads share the fit).
         for _ in range(_NOISE_ITERATIONS):
             estimate = _noise_estimate(problem, theta)
             settled = abs(estimate - noise_sd) <= 1e-3 * noise_sd
             noise_sd = estimate
             if settled:
                 break
-            result, _ = _best_start(problem, problem.to_coordinates(theta)[None, :], noise_sd, method)
+            result, _ = _best_start(problem, problem.to_coordinates(theta)[None, :], noise_sd,
+                                    method)
             theta = problem.to_natural(_coordinates(result.params, problem.ndim))
         theta[noise_index] = noise_sd
     # Rearrange the ordered rates into the constraint's order where that is an exact symmetry.

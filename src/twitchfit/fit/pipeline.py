@@ -2,16 +2,17 @@
 
 :func:`build_problem` turns a checked :class:`~twitchfit.inputs.spec.FitSpec` into an
 :class:`~twitchfit.fit.problem.Problem` (reading and preprocessing traces, recording provenance);
-:func:`run_fit` runs both stages and returns a :class:`~twitchfit.results.folder.FitResult`. Writing the result
-folder is :func:`twitchfit.results.folder.write_result`.
+:func:`run_fit` runs both stages and returns a :class:`~twitchfit.results.folder.FitResult`. Writing
+the result folder is :func:`twitchfit.results.folder.write_result`.
 
 Status. ``infeasible`` when a features target lies outside the reach of the linear cascade
 (``t_half / t_c`` below its minimum): the closest reachable twitch is named in the warnings, and the
 least-squares fit is reported as the closest the model gets. Where the target is within
-:data:`FEASIBILITY_TOLERANCE_SD` reported spreads of the reachable region, the posterior is still sampled
-(it then describes the reachable twitches the spreads allow, pressed against the boundary), with the
-status still ``infeasible``; further out no posterior is sampled. ``not_converged`` when the chain reached ``max_steps`` before emcee's convergence rule was
-met (the posterior is reported, flagged). ``ok`` otherwise.
+:data:`FEASIBILITY_TOLERANCE_SD` reported spreads of the reachable region, the posterior is still
+sampled (it then describes the reachable twitches the spreads allow, pressed against the boundary),
+with the status still ``infeasible``; further out no posterior is sampled. ``not_converged`` when
+the chain reached ``max_steps`` before emcee's convergence rule was met (the posterior is reported,
+flagged). ``ok`` otherwise.
 """
 from __future__ import annotations
 
@@ -24,16 +25,25 @@ import numpy as np
 
 from .. import __version__
 from ..errors import FitError, SpecError
-from .least_squares import fit_least_squares
-from ..inputs.spec import parameter_vocabulary  # noqa: F401
+from ..inputs.spec import (
+    FeaturesTarget,
+    FitSpec,
+    load_spec,
+    parameter_vocabulary,  # noqa: F401
+)
 from ..model.registry import get_model
+from ..results.summary import (  # noqa: F401
+    FROM_PRIOR_WIDTH_RATIO,
+    build_summary,
+    inputs_fingerprint,
+    target_data_items,
+)
+from .least_squares import fit_least_squares
 from .problem import FeaturesData, Problem, TraceData
-from ..results.summary import FROM_PRIOR_WIDTH_RATIO, build_summary, inputs_fingerprint  # noqa: F401
-from ..results.summary import target_data_items
 from .sampling import sample_posterior
-from ..inputs.spec import FeaturesTarget, FitSpec, load_spec
 
-#: A features target outside the reachable cone by more than this many spreads makes a fit infeasible.
+#: A features target outside the reachable cone by more than this many spreads makes a fit
+#: infeasible.
 FEASIBILITY_TOLERANCE_SD = 2.0
 
 
@@ -42,7 +52,8 @@ class PreparedProblem:
     """A problem with what was done to get it: provenance of each target."""
 
     problem: Problem
-    targets: tuple  # plain-JSON description of each target, incl. data file hashes and preprocessing
+    targets: tuple  # plain-JSON description of each target, incl. data file hashes and
+                    # preprocessing
     prepared_traces: tuple  # PreparedTrace objects, for figures
 
 
@@ -65,7 +76,8 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
     for index, target in enumerate(spec.targets):
         if isinstance(target, FeaturesTarget):
             features.append(FeaturesData(target.t_c, target.t_c_sd, target.t_half, target.t_half_sd,
-                                         target.f_peak, target.f_peak_sd, label=f"targets[{index}]"))
+                                         target.f_peak, target.f_peak_sd,
+                                         label=f"targets[{index}]"))
             described.append(target.summary())
             continue
         options = {"signal": target.signal}
@@ -77,7 +89,8 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
         trace = read_trace(target.path, target.format, **options)
         ready = preprocess(trace, stimulus_time=target.stimulus_time, window=target.window,
                            downsample=target.downsample if target.downsample > 1 else None)
-        keep = ready.time_ms >= 0.0 if target.window is None else np.ones(ready.n_samples, dtype=bool)
+        keep = (ready.time_ms >= 0.0 if target.window is None
+                else np.ones(ready.n_samples, dtype=bool))
         traces.append(TraceData(ready.time_ms[keep], ready.signal[keep], target.noise_sd,
                                 kind=target.signal, label=f"targets[{index}]"))
         prepared.append(ready)
@@ -90,7 +103,8 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
                 "offset_volts": trace.metadata.get("offset_volts"), "unit": trace.unit}
         if target.window is None:
             entry["data"]["steps"] = list(entry["data"]["steps"]) + [
-                {"step": "fit_samples", "rule": "samples at or after the stimulus (no window given)",
+                {"step": "fit_samples",
+                 "rule": "samples at or after the stimulus (no window given)",
                  "n_samples": int(keep.sum())}]
         described.append(entry)
     model = get_model(spec.model)
@@ -98,10 +112,11 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
     mechanics = None if spec.mechanics is None else {
         "stiffness": spec.mechanics.stiffness, "dforce_dcalcium": spec.mechanics.dforce_dcalcium}
     try:
-        problem = Problem(tuple(parameters), tuple(features), tuple(traces), tuple(spec.constraints),
-                          mechanics, model)
+        problem = Problem(tuple(parameters), tuple(features), tuple(traces),
+                          tuple(spec.constraints), mechanics, model)
     except SpecError as error:
-        raise SpecError(error.message, file=str(spec.path), field=error.field, value=error.value) from None
+        raise SpecError(error.message, file=str(spec.path), field=error.field,
+                        value=error.value) from None
     return PreparedProblem(problem, tuple(described), tuple(prepared))
 
 
@@ -109,8 +124,8 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
 class FitResult:
     """Everything a fit produced, as returned by :func:`run_fit`.
 
-    ``summary()`` is the plain-JSON summary, ``idata`` the posterior as ArviZ InferenceData, ``plot()``
-    the fit figure and ``write(out_dir)`` writes the result folder.
+    ``summary()`` is the plain-JSON summary, ``idata`` the posterior as ArviZ InferenceData,
+    ``plot()`` the fit figure and ``write(out_dir)`` writes the result folder.
 
     Attributes
     ----------
@@ -120,7 +135,8 @@ class FitResult:
         ``ok``, ``infeasible`` or ``not_converged``.
     feasible : bool
     feasibility : list of dict
-        Per features target: the :func:`twitchfit.model.feasibility.feasibility` summary and its description.
+        Per features target: the :func:`twitchfit.model.feasibility.feasibility` summary and its
+        description.
     least_squares : LeastSquaresResult
     posterior : PosteriorResult or None
         None where the posterior was not sampled (infeasible targets).
@@ -145,7 +161,8 @@ class FitResult:
         return build_summary(self).to_json()
 
     def write(self, out_dir) -> Path:
-        """Write the result folder ``out_dir/<name>/`` (see :func:`twitchfit.results.folder.write_result`).
+        """Write the result folder ``out_dir/<name>/`` (see
+        :func:`twitchfit.results.folder.write_result`).
 
         Parameters
         ----------
@@ -163,7 +180,8 @@ class FitResult:
 
     @property
     def idata(self):
-        """The posterior as ArviZ InferenceData (chains are emcee walkers; rates in 1/ms, times in ms).
+        """The posterior as ArviZ InferenceData (chains are emcee walkers; rates in 1/ms, times in
+        ms).
 
         None where no posterior was sampled (an infeasible target). Built on each access.
         """
@@ -172,7 +190,8 @@ class FitResult:
         return inference_data(self)
 
     def plot(self, n_draws: int = 200, seed: int = 0):
-        """The fit figure written as ``fit.png``: data or targets with the posterior predictive band.
+        """The fit figure written as ``fit.png``: data or targets with the posterior predictive
+        band.
 
         Parameters
         ----------
@@ -188,17 +207,19 @@ class FitResult:
         """
         from ..plots import fit_figure
 
-        return fit_figure(self.prepared.problem, self.prepared.prepared_traces, self.least_squares.values,
-                          self.posterior, title=f"{self.spec.title} [{self.status}]", n_draws=n_draws,
-                          seed=seed)
+        return fit_figure(self.prepared.problem, self.prepared.prepared_traces,
+                          self.least_squares.values,
+                          self.posterior, title=f"{self.spec.title} [{self.status}]",
+                          n_draws=n_draws, seed=seed)
 
 
 def _check_feasibility(problem: Problem):
     """Reachability of each features target by the model (t_c measured from the model's start).
 
-    A features target's t_c runs from the stimulus; the cascade starts ``onset`` later. With a fixed onset
-    the check uses ``t_c - onset``; with a varied one, ``t_c`` minus the onset's upper bound, the most
-    favourable case (so a fit is only called infeasible when no allowed onset could rescue it).
+    A features target's t_c runs from the stimulus; the cascade starts ``onset`` later. With a fixed
+    onset the check uses ``t_c - onset``; with a varied one, ``t_c`` minus the onset's upper bound,
+    the most favourable case (so a fit is only called infeasible when no allowed onset could rescue
+    it).
     """
     onset = next((p for p in problem.parameters if p.name == "onset"), None)
     shift = 0.0 if onset is None else (onset.max if onset.vary else onset.value)
@@ -207,13 +228,15 @@ def _check_feasibility(problem: Problem):
         cascade_t_c = target.t_c - shift
         if cascade_t_c <= 0.0:
             checks.append({"target": target.label, "feasible": True, "within_tolerance": True,
-                           "ratio": None, "minimum_ratio": problem.model.reachable_boundary()[0], "ratio_shortfall": 0.0,
+                           "ratio": None, "minimum_ratio": problem.model.reachable_boundary()[0],
+                           "ratio_shortfall": 0.0,
                            "closest_t_c": None, "closest_t_half": None, "closest_rate": None,
                            "distance_sd": 0.0, "onset_ms": shift,
-                           "description": f"t_c {target.t_c:g} ms is within the allowed onset latency "
-                           f"({shift:g} ms): any twitch shape can be placed there"})
+                           "description": f"t_c {target.t_c:g} ms is within the allowed onset "
+                           f"latency ({shift:g} ms): any twitch shape can be placed there"})
             continue
-        result = problem.model.reachability(cascade_t_c, target.t_half, target.t_c_sd, target.t_half_sd)
+        result = problem.model.reachability(cascade_t_c, target.t_half, target.t_c_sd,
+                                            target.t_half_sd)
         entry = dict(result.summary)
         entry["description"] = result.description
         entry["target"] = target.label
@@ -241,14 +264,14 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None, checkpoi
         Keep the chain in ``checkpoint_dir/<name>.chain.h5`` while sampling (see
         :mod:`twitchfit.fit.checkpoint`), so an interrupted run can be continued.
     resume : bool
-        Continue the chain found there, after checking that the spec, the data and the version are the
-        ones it was made with.
+        Continue the chain found there, after checking that the spec, the data and the version are
+        the ones it was made with.
 
     Returns
     -------
     FitResult
-        ``.summary()``, ``.idata`` (ArviZ), ``.plot()`` (the fit figure) and ``.write(out_dir)`` (the
-        result folder).
+        ``.summary()``, ``.idata`` (ArviZ), ``.plot()`` (the fit figure) and ``.write(out_dir)``
+        (the result folder).
 
     Raises
     ------
@@ -266,7 +289,8 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None, checkpoi
     except FitError as error:
         if error.file is not None:
             raise
-        raise FitError(error.message, file=str(spec.path), field=error.field, value=error.value) from None
+        raise FitError(error.message, file=str(spec.path), field=error.field,
+                       value=error.value) from None
 
 
 def _run_fit(spec: FitSpec, progress, progress_callback, checkpoint_dir, resume) -> FitResult:
@@ -282,16 +306,17 @@ def _run_fit(spec: FitSpec, progress, progress_callback, checkpoint_dir, resume)
 
 
 def input_hashes(spec: FitSpec, prepared: PreparedProblem) -> dict:
-    """What a fit was made from (:func:`twitchfit.results.summary.inputs_fingerprint` of the spec, its
-    prepared targets' data and this twitchfit version)."""
+    """What a fit was made from (:func:`twitchfit.results.summary.inputs_fingerprint` of the spec,
+    its prepared targets' data and this twitchfit version)."""
     return inputs_fingerprint(spec.sha256, target_data_items(prepared.targets), __version__)
 
 
 def chain_fingerprint(spec: FitSpec, prepared: PreparedProblem) -> dict:
-    """The inputs a saved chain belongs to: :func:`input_hashes`, the varied parameters and the sampler
-    settings (walkers, seed, steps, convergence rule)."""
+    """The inputs a saved chain belongs to: :func:`input_hashes`, the varied parameters and the
+    sampler settings (walkers, seed, steps, convergence rule)."""
     settings = {key: value for key, value in spec.mcmc.summary().items() if key != "progress"}
-    return {**input_hashes(spec, prepared), "varied": list(prepared.problem.varied_names), "mcmc": settings}
+    return {**input_hashes(spec, prepared), "varied": list(prepared.problem.varied_names),
+            "mcmc": settings}
 
 
 def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progress_callback=None, *,
@@ -334,8 +359,8 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
         pulses = ready.trace.metadata.get("stimulus_times_ms") or []
         if len(pulses) > 1:
             warnings.append(f"{trace.label}: the record has {len(pulses)} stimulus pulses (at "
-                            f"{', '.join(f'{p:g}' for p in pulses[:5])} ms); the first is time zero, but "
-                            "the model describes a single twitch")
+                            f"{', '.join(f'{p:g}' for p in pulses[:5])} ms); the first is time "
+                            "zero, but the model describes a single twitch")
     timings["prepare_s"] = prepare_s + time.perf_counter() - start
 
     start = time.perf_counter()
@@ -349,7 +374,8 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
         weights = ", ".join(f"{w:+.2f} log {name}" for name, w in direction["weights"].items()
                             if abs(w) >= 0.1)
         sd = direction["sd_log"]
-        sd_text = "not at all" if sd is None else f"only to +-{sd:.3g} (log units; prior sds for onset and baseline)"
+        sd_text = ("not at all" if sd is None
+                   else f"only to +-{sd:.3g} (log units; prior sds for onset and baseline)")
         warnings.append(f"the data determine the direction ({weights}) {sd_text}: "
                         "there the answer comes from the prior")
     warnings.extend(_trace_checks(prepared, least))
@@ -360,15 +386,15 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
     posterior = None
     status = "ok" if point_feasible else "infeasible"
     if not within and not sample_outside_tolerance:
-        warnings.insert(0, "infeasible: the targets lie outside what the linear cascade can produce, by "
-                        f"more than {FEASIBILITY_TOLERANCE_SD:g} reported spreads; the least-squares "
-                        "result is the closest it gets, and no posterior was sampled")
+        warnings.insert(0, "infeasible: the targets lie outside what the linear cascade can "
+                        f"produce, by more than {FEASIBILITY_TOLERANCE_SD:g} reported spreads; the "
+                        "least-squares result is the closest it gets, and no posterior was sampled")
     else:
         if not point_feasible:
-            warnings.insert(0, "infeasible: the reported values lie outside what the linear cascade can "
-                            f"produce, but within {FEASIBILITY_TOLERANCE_SD:g} reported spreads; the "
-                            "posterior describes the reachable twitches closest to them, not the reported "
-                            "values")
+            warnings.insert(0, "infeasible: the reported values lie outside what the linear "
+                            f"cascade can produce, but within {FEASIBILITY_TOLERANCE_SD:g} "
+                            "reported spreads; the posterior describes the reachable twitches "
+                            "closest to them, not the reported values")
         mcmc = spec.mcmc
         start = time.perf_counter()
         posterior = sample_posterior(problem, least.coordinates, mcmc, progress, progress_callback,
@@ -376,12 +402,14 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
         timings["sampling_s"] = time.perf_counter() - start
         if not posterior.converged:
             status = "not_converged" if status == "ok" else status
-            warnings.insert(0, f"not converged: after {posterior.n_steps} steps (max_steps) the chain "
-                            f"is {posterior.n_steps / float(np.max(posterior.tau)):.1f} autocorrelation "
-                            f"times long; {mcmc.min_tau_multiple:g} and a settled estimate are required")
+            warnings.insert(0, f"not converged: after {posterior.n_steps} steps (max_steps) the "
+                            f"chain is {posterior.n_steps / float(np.max(posterior.tau)):.1f} "
+                            f"autocorrelation times long; {mcmc.min_tau_multiple:g} and a settled "
+                            "estimate are required")
         if posterior.ball_widened:
-            warnings.append("some walkers could not start near the least-squares optimum (it lies where "
-                            "the posterior is zero or at a constraint); the start ball was widened")
+            warnings.append("some walkers could not start near the least-squares optimum (it lies "
+                            "where the posterior is zero or at a constraint); the start ball was "
+                            "widened")
         acceptance = float(np.mean(posterior.acceptance_fraction))
         if not 0.1 <= acceptance <= 0.9:
             warnings.append(f"mean acceptance fraction {acceptance:.2f} is outside 0.1-0.9")
@@ -394,13 +422,15 @@ MISFIT_SD = 3.0
 
 
 def _features_checks(problem: Problem, least) -> list[str]:
-    """Warnings where the least-squares fit misses a features target by more than MISFIT_SD spreads."""
+    """Warnings where the least-squares fit misses a features target by more than MISFIT_SD
+    spreads."""
     if not problem.features:
         return []
     predicted = problem.predicted_features(problem.full_parameters(least.values[None, :]))
     out = []
     for target in problem.features:
-        quantities = [("t_c", target.t_c, target.t_c_sd), ("t_half", target.t_half, target.t_half_sd)]
+        quantities = [("t_c", target.t_c, target.t_c_sd),
+                      ("t_half", target.t_half, target.t_half_sd)]
         if target.f_peak is not None:
             quantities.append(("f_peak", target.f_peak, target.f_peak_sd))
         for name, value, spread in quantities:
@@ -428,9 +458,11 @@ def _trace_checks(prepared: PreparedProblem, least) -> list[str]:
         reference = None if ready.baseline_sd is None else (
             ready.baseline_sd / math.sqrt(ready.downsample_factor))
         if trace.noise_sd is not None and rms > 1.5 * noise:
-            out.append(f"{trace.label}: rms residual {rms:.3g} is {rms / noise:.1f} x the stated noise_sd "
-                       f"{noise:.3g}: the model does not describe this trace to within its noise")
+            out.append(f"{trace.label}: rms residual {rms:.3g} is {rms / noise:.1f} x the stated "
+                       f"noise_sd {noise:.3g}: the model does not describe this trace to within "
+                       "its noise")
         elif reference and rms > 1.5 * reference:
-            out.append(f"{trace.label}: rms residual {rms:.3g} is {rms / reference:.1f} x the pre-stimulus "
-                       f"noise {reference:.3g}: there is structure the model does not describe")
+            out.append(f"{trace.label}: rms residual {rms:.3g} is {rms / reference:.1f} x the "
+                       f"pre-stimulus noise {reference:.3g}: there is structure the model does not "
+                       "describe")
     return out

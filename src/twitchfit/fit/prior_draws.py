@@ -1,10 +1,10 @@
-"""Draws from the prior a fit's posterior uses: the product of the parameters' priors restricted to the
-bounds and the order constraint.
+"""Draws from the prior a fit's posterior uses: the product of the parameters' priors restricted to
+the bounds and the order constraint.
 
-Each parameter is drawn from its own prior; candidates outside the bounds or the order constraint are
-rejected, which gives exactly the product prior restricted to the allowed region. Used by simulation-based
-calibration (:mod:`twitchfit.fit.calibration`) and for the ``prior`` group of ``posterior.nc``
-(:mod:`twitchfit.results.posterior`).
+Each parameter is drawn from its own prior; candidates outside the bounds or the order constraint
+are rejected, which gives exactly the product prior restricted to the allowed region. Used by
+simulation-based calibration (:mod:`twitchfit.fit.calibration`) and for the ``prior`` group of
+``posterior.nc`` (:mod:`twitchfit.results.posterior`).
 """
 from __future__ import annotations
 
@@ -12,7 +12,8 @@ import numpy as np
 
 from ..errors import SpecError
 
-#: Attempts per parameter draw before the prior restricted to bounds and constraints is called empty.
+#: Attempts per parameter draw before the prior restricted to bounds and constraints is called
+#: empty.
 MAX_PRIOR_TRIES = 100000
 #: Candidates drawn at once.
 _BATCH = 256
@@ -82,10 +83,11 @@ def draws_from_prior(problem, rng, n: int, max_tries: int = MAX_PRIOR_TRIES) -> 
 
 def _candidates(problem, rng) -> np.ndarray:
     """A batch of candidates, each parameter from its own prior, shape (_BATCH, ndim)."""
-    return np.stack([parameter.prior.sample(rng, size=_BATCH) for parameter in problem.varied], axis=1)
+    return np.stack([parameter.prior.sample(rng, size=_BATCH) for parameter in problem.varied],
+                    axis=1)
 
 
 def _empty(max_tries: int) -> SpecError:
-    return SpecError(f"no draw from the priors in {max_tries} falls inside the bounds and the order "
-                     "constraint: the prior restricted to them is (nearly) empty", field="parameters",
-                     value=None)
+    return SpecError(f"no draw from the priors in {max_tries} falls inside the bounds and the "
+                     "order constraint: the prior restricted to them is (nearly) empty",
+                     field="parameters", value=None)

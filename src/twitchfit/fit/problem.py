@@ -1,19 +1,21 @@
 """Residuals, log-likelihood and the vectorised log-posterior of one fit.
 
-A :class:`Problem` holds what a fit needs, already checked: the parameters (value, bounds, vary, prior),
-the targets (feature times with spreads; prepared traces), the order constraint and the mechanics
-constants. It evaluates everything for many parameter sets at once (an emcee ensemble), with the exact
-model.
+A :class:`Problem` holds what a fit needs, already checked: the parameters (value, bounds, vary,
+prior), the targets (feature times with spreads; prepared traces), the order constraint and the
+mechanics constants. It evaluates everything for many parameter sets at once (an emcee ensemble),
+with the exact model.
 
-Coordinates. Positive parameters (rates, amplitude, scale, noise_sd, and any parameter whose lower bound is
-positive) are sampled and least-squares fitted in their logarithm, ``u = log(theta)``; the others (onset,
-baseline) as they are. Priors are stated on ``theta``; the log-posterior in ``u`` adds the log-Jacobian
-``sum(log theta)`` so that the prior is the one the spec states. Everything reported is in ``theta``.
+Coordinates. Positive parameters (rates, amplitude, scale, noise_sd, and any parameter whose lower
+bound is positive) are sampled and least-squares fitted in their logarithm, ``u = log(theta)``; the
+others (onset, baseline) as they are. Priors are stated on ``theta``; the log-posterior in ``u``
+adds the log-Jacobian ``sum(log theta)`` so that the prior is the one the spec states. Everything
+reported is in ``theta``.
 
-Model. The :class:`~twitchfit.model.base.TwitchModel` named by the spec predicts ``gain * shape(t)``;
-the fitted signal is ``gain * scale * shape(t - onset) + baseline`` (for the paper's cascade the gain of
-the force is ``amplitude = p0 k1_star k2_star``, or the ``amplitude`` parameter where a spec names it).
-t_c is reported from the stimulus, i.e. including the onset latency.
+Model. The :class:`~twitchfit.model.base.TwitchModel` named by the spec predicts
+``gain * shape(t)``; the fitted signal is ``gain * scale * shape(t - onset) + baseline`` (for the
+paper's cascade the gain of the force is ``amplitude = p0 k1_star k2_star``, or the ``amplitude``
+parameter where a spec names it). t_c is reported from the stimulus, i.e. including the onset
+latency.
 """
 from __future__ import annotations
 
@@ -100,8 +102,8 @@ class Problem:
         if len(set(names)) != len(names):
             raise SpecError("parameter declared twice", field="parameters", value=names)
         if self.traces and any(t.noise_sd is None for t in self.traces) and "noise_sd" not in names:
-            raise SpecError("a trace without noise_sd needs a noise_sd parameter", field="parameters",
-                            value=None)
+            raise SpecError("a trace without noise_sd needs a noise_sd parameter",
+                            field="parameters", value=None)
         varied = [p for p in self.parameters if p.vary]
         if varied and all(p.name == "noise_sd" for p in varied):
             raise SpecError("only noise_sd varies: vary at least one model parameter",
@@ -117,7 +119,8 @@ class Problem:
         pairs = list(zip(self.order[:-1], self.order[1:]))
         self._index.update({
             "column": column,
-            "order_columns": [(column[a], column[b]) for a, b in pairs if a in column and b in column],
+            "order_columns": [(column[a], column[b]) for a, b in pairs
+                              if a in column and b in column],
             "order_fixed": [(a, b) for a, b in pairs if a not in column or b not in column],
             "features": [(t.values(), t.spreads(), float(np.sum(np.log(t.spreads()))))
                          for t in self.features],
@@ -175,7 +178,7 @@ class Problem:
             values[name] = theta[:, j]
         return self.model.complete(values)
 
-    # -- prior --------------------------------------------------------------------------------------
+    # -- prior -------------------------------------------------------------------------------------
     def inside(self, theta) -> np.ndarray:
         """Boolean (m,): inside the bounds and satisfying the order constraint."""
         theta = np.atleast_2d(theta)
@@ -200,7 +203,8 @@ class Problem:
 
     # -- model predictions -----------------------------------------------------------------------
     def predicted_features(self, full) -> dict[str, np.ndarray]:
-        """t_c (from the stimulus, incl. onset), t_half, f_peak (signal units), impulse; arrays (m,)."""
+        """t_c (from the stimulus, incl. onset), t_half, f_peak (signal units), impulse; arrays
+        (m,)."""
         shape = self.model.shape_features(full)
         gain = self.model.gain(full, "force") * full["scale"]
         return {"t_c": shape["t_c"] + full["onset"], "t_half": shape["t_half"],
@@ -215,13 +219,14 @@ class Problem:
         baseline = np.broadcast_to(full["baseline"], (m,))
         return gain[:, None] * shape + baseline[:, None]
 
-    # -- residuals and likelihood --------------------------------------------------------------------
+    # -- residuals and likelihood ------------------------------------------------------------------
     def _standardised(self, theta, noise_sd=None):
-        """Standardised residuals ``(model - data) / sigma`` of every target, for natural values (m, ndim).
+        """Standardised residuals ``(model - data) / sigma`` of every target, for natural values
+        (m, ndim).
 
-        Returns a list of ``(z, log_sigma)`` with ``z`` of shape (m, n_k) and ``log_sigma`` the sum of
-        ``log sigma`` over the target's points, shape (m,). ``noise_sd`` overrides the fitted noise level
-        of traces that fit it (least squares holds it fixed).
+        Returns a list of ``(z, log_sigma)`` with ``z`` of shape (m, n_k) and ``log_sigma`` the sum
+        of ``log sigma`` over the target's points, shape (m,). ``noise_sd`` overrides the fitted
+        noise level of traces that fit it (least squares holds it fixed).
         """
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         full = self.full_parameters(theta)
@@ -247,7 +252,8 @@ class Problem:
         return parts
 
     def residuals(self, theta, noise_sd=None) -> np.ndarray:
-        """Weighted residuals ``(model - data) / spread`` for one parameter set (natural values, ndim)."""
+        """Weighted residuals ``(model - data) / spread`` for one parameter set (natural values,
+        ndim)."""
         parts = self._standardised(np.asarray(theta, dtype=float)[None, :], noise_sd)
         return np.concatenate([z[0] for z, _ in parts]) if parts else np.zeros(0)
 
@@ -266,8 +272,9 @@ class Problem:
     def log_posterior(self, u) -> np.ndarray:
         """Log posterior in fitting coordinates ``u`` (m, ndim), for emcee with ``vectorize=True``.
 
-        Includes the log-Jacobian of the log transform, so the prior is the one stated on the natural
-        values. Returns -inf outside bounds and constraints without evaluating the model there.
+        Includes the log-Jacobian of the log transform, so the prior is the one stated on the
+        natural values. Returns -inf outside bounds and constraints without evaluating the model
+        there.
         """
         u = np.atleast_2d(np.asarray(u, dtype=float))
         theta = self.to_natural(u)
@@ -292,7 +299,7 @@ class Problem:
         return {name: np.broadcast_to(np.asarray(values, dtype=float), (m,)).copy()
                 for name, values in out.items()}
 
-    # -- pointwise likelihood and predictions ---------------------------------------------------------
+    # -- pointwise likelihood and predictions ------------------------------------------------------
     def _target_keys(self) -> list[str]:
         """One key per target, in the order of :meth:`_standardised`: the label, made unique."""
         keys = []
@@ -323,14 +330,16 @@ class Problem:
         return out
 
     def predictions(self, theta) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """The model's prediction of every data point and the noise sd around it (natural values (m, ndim)).
+        """The model's prediction of every data point and the noise sd around it (natural values
+        (m, ndim)).
 
         Returns
         -------
         dict of str to (ndarray, ndarray), each shape (m, n_k)
-            Keyed like :meth:`pointwise_log_likelihood`: the predicted values (features: t_c and t_half
-            in ms, f_peak in signal units; traces: the signal) and the standard deviation of the
-            likelihood's Gaussian noise at each point (the target's spreads, or the trace's noise sd).
+            Keyed like :meth:`pointwise_log_likelihood`: the predicted values (features: t_c and
+            t_half in ms, f_peak in signal units; traces: the signal) and the standard deviation of
+            the likelihood's Gaussian noise at each point (the target's spreads, or the trace's
+            noise sd).
         """
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         full = self.full_parameters(theta)
@@ -360,7 +369,8 @@ def _ensemble_size(full) -> int:
 
 
 def _within_prior(parameter: ParameterSpec) -> ParameterSpec:
-    """The parameter with its bounds narrowed to its prior's support (unchanged if already inside)."""
+    """The parameter with its bounds narrowed to its prior's support (unchanged if already
+    inside)."""
     if parameter.prior is None or not parameter.vary:
         return parameter
     low, high = parameter.prior.support

@@ -1,11 +1,12 @@
 """Stage 2: the Bayesian posterior with emcee, run until converged by emcee's own rule.
 
-The ensemble is evaluated all at once (``vectorize=True``) with the exact model. Walkers start in a small
-ball around the least-squares optimum, inside the bounds and constraints. Every ``check_every`` steps the
-integrated autocorrelation time ``tau`` is estimated; the run is converged when the chain is longer than
-``min_tau_multiple * tau`` for every parameter and the estimate changed by less than ``tau_rtol`` since
-the previous check (the rule of emcee's documentation, "Saving & monitoring progress"). Otherwise it stops
-at ``max_steps`` and is flagged as not converged.
+The ensemble is evaluated all at once (``vectorize=True``) with the exact model. Walkers start in a
+small ball around the least-squares optimum, inside the bounds and constraints. Every
+``check_every`` steps the integrated autocorrelation time ``tau`` is estimated; the run is converged
+when the chain is longer than ``min_tau_multiple * tau`` for every parameter and the estimate
+changed by less than ``tau_rtol`` since the previous check (the rule of emcee's documentation,
+"Saving & monitoring progress"). Otherwise it stops at ``max_steps`` and is flagged as not
+converged.
 
 Burn-in is ``2 max(tau)`` and thinning ``max(1, min(tau) / 2)``; the effective sample size of each
 parameter is ``nwalkers * (n_steps - burn) / tau``.
@@ -19,12 +20,12 @@ import emcee
 import numpy as np
 
 from ..errors import FitError
+from ..results.folder import finite_or_none
 from .problem import Problem
 from .workers import stop_on_interrupt, stop_requested
-from ..results.folder import finite_or_none
 
-#: emcee's affine-invariant stretch move: on the frog spec it needs fewer seconds to convergence than
-#: differential evolution with a snooker share, whose proposals cost more per step.
+#: emcee's affine-invariant stretch move: on the frog spec it needs fewer seconds to convergence
+#: than differential evolution with a snooker share, whose proposals cost more per step.
 MOVES = emcee.moves.StretchMove
 #: Relative size of the ball of walker starts around the optimum.
 BALL_SCALE = 1e-3
@@ -57,7 +58,8 @@ class PosteriorResult:
         Steps and tau at each check.
     seed : int
     ball_widened : bool
-        True when the ball of walker starts had to be widened to find starts with a finite posterior.
+        True when the ball of walker starts had to be widened to find starts with a finite
+        posterior.
     """
 
     names: tuple
@@ -104,10 +106,10 @@ class PosteriorResult:
 def initial_ball(problem: Problem, centre, nwalkers: int, rng) -> tuple[np.ndarray, bool]:
     """Walker starts around ``centre`` (fitting coordinates), all with a finite log posterior.
 
-    Each coordinate is perturbed by :data:`BALL_SCALE` times ``max(1, |centre|)``; points outside the
-    bounds or the order constraint (an optimum on a constraint boundary puts half of them there) are drawn
-    again. After every 100 rejections in a row the ball is widened by 2; the second value returned says
-    whether that happened.
+    Each coordinate is perturbed by :data:`BALL_SCALE` times ``max(1, |centre|)``; points outside
+    the bounds or the order constraint (an optimum on a constraint boundary puts half of them there)
+    are drawn again. After every 100 rejections in a row the ball is widened by 2; the second value
+    returned says whether that happened.
     """
     centre = np.asarray(centre, dtype=float)
     width = BALL_SCALE * np.maximum(1.0, np.abs(centre))
@@ -118,8 +120,8 @@ def initial_ball(problem: Problem, centre, nwalkers: int, rng) -> tuple[np.ndarr
     while len(starts) < nwalkers:
         attempts += 1
         if attempts > 10000 * nwalkers:
-            raise FitError("could not place walkers with a finite posterior around the least-squares "
-                           "optimum", field="mcmc", value=None)
+            raise FitError("could not place walkers with a finite posterior around the "
+                           "least-squares optimum", field="mcmc", value=None)
         candidate = centre + width * rng.standard_normal(centre.size)
         if np.isfinite(problem.log_posterior(candidate[None, :])[0]):
             starts.append(candidate)
@@ -133,8 +135,10 @@ def initial_ball(problem: Problem, centre, nwalkers: int, rng) -> tuple[np.ndarr
 
 
 def sample_posterior(problem: Problem, centre, settings, progress=None,
-                     progress_callback=None, checkpoint=None, resume: bool = False) -> PosteriorResult:
-    """Run emcee from a ball around ``centre`` (fitting coordinates) until converged or ``max_steps``.
+                     progress_callback=None, checkpoint=None,
+                     resume: bool = False) -> PosteriorResult:
+    """Run emcee from a ball around ``centre`` (fitting coordinates) until converged or
+    ``max_steps``.
 
     Parameters
     ----------
@@ -146,15 +150,16 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     progress : bool, optional
         Show emcee's tqdm bar; default ``settings.progress``.
     progress_callback : callable, optional
-        Called as ``progress_callback(step, max_steps)`` every ``check_every`` steps (for batch runners).
+        Called as ``progress_callback(step, max_steps)`` every ``check_every`` steps (for batch
+        runners).
     checkpoint : twitchfit.fit.checkpoint.Checkpoint, optional
         The sampler's backend: the chain is written to its file every ``check_every`` steps and when
         the run is interrupted.
     resume : bool
-        Continue the chain saved in ``checkpoint`` (when there is one) instead of starting afresh. The
-        sampler's random state after the last complete step and the convergence-check history are saved
-        with the chain, so the continued run is step for step the uninterrupted one (from a periodic
-        checkpoint after a kill, or from the last complete step after Ctrl-C).
+        Continue the chain saved in ``checkpoint`` (when there is one) instead of starting afresh.
+        The sampler's random state after the last complete step and the convergence-check history
+        are saved with the chain, so the continued run is step for step the uninterrupted one (from
+        a periodic checkpoint after a kill, or from the last complete step after Ctrl-C).
 
     Returns
     -------
@@ -165,9 +170,11 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     KeyboardInterrupt
         After saving the chain so far to ``checkpoint``.
     """
-    saved = checkpoint.restore() if checkpoint is not None and resume and checkpoint.exists() else None
-    # A restored checkpoint holds the chain so far and the random state after its last step: the sampler
-    # continues from there. Otherwise the backend (the checkpoint, or emcee's in-memory default) is reset.
+    saved = (checkpoint.restore() if checkpoint is not None and resume and checkpoint.exists()
+             else None)
+    # A restored checkpoint holds the chain so far and the random state after its last step: the
+    # sampler continues from there. Otherwise the backend (the checkpoint, or emcee's in-memory
+    # default) is reset.
     sampler = emcee.EnsembleSampler(settings.nwalkers, problem.ndim, problem.log_posterior,
                                     vectorize=True, moves=MOVES(), backend=checkpoint)
     if saved is None:
@@ -204,7 +211,8 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     try:
         with stop_on_interrupt():
             if not (interrupted_check and check(sampler.iteration)):
-                # A resumed state was already accepted as a start once: emcee's check is not repeated.
+                # A resumed state was already accepted as a start once: emcee's check is not
+                # repeated.
                 for _ in sampler.sample(initial, iterations=remaining, progress=show,
                                         skip_initial_state_check=saved is not None):
                     if stop_requested():
@@ -230,7 +238,8 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     samples = problem.to_natural(chain_u)
     flat = samples.reshape(-1, problem.ndim)
     derived_flat = problem.derived(flat)
-    derived = {name: np.asarray(values).reshape(samples.shape[:2]) for name, values in derived_flat.items()}
+    derived = {name: np.asarray(values).reshape(samples.shape[:2])
+               for name, values in derived_flat.items()}
     ess = settings.nwalkers * (n_steps - burn) / np.asarray(tau, dtype=float)
     return PosteriorResult(
         names=problem.varied_names,
@@ -252,13 +261,15 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
 
 
 def describe_distribution(values) -> dict:
-    """Mean, sd, median, 5 % and 95 % quantiles of a sample (plain JSON; non-finite values dropped)."""
+    """Mean, sd, median, 5 % and 95 % quantiles of a sample (plain JSON; non-finite values
+    dropped)."""
     values = np.asarray(values, dtype=float).ravel()
     finite = values[np.isfinite(values)]
     if finite.size == 0:
         return {"mean": None, "sd": None, "median": None, "q05": None, "q95": None, "n": 0,
                 "n_non_finite": int(values.size)}
     q05, median, q95 = np.quantile(finite, [0.05, 0.5, 0.95])
-    return {"mean": float(np.mean(finite)), "sd": float(np.std(finite, ddof=1)) if finite.size > 1 else 0.0,
+    return {"mean": float(np.mean(finite)),
+            "sd": float(np.std(finite, ddof=1)) if finite.size > 1 else 0.0,
             "median": float(median), "q05": float(q05), "q95": float(q95), "n": int(finite.size),
             "n_non_finite": int(values.size - finite.size)}

@@ -1,15 +1,15 @@
 """Worker processes and interrupts: one place for the process pool and the Ctrl-C / SIGTERM rules.
 
 A fit stops cleanly only between sampler steps. While a chain is sampled in the main thread,
-:func:`stop_on_interrupt` turns Ctrl-C (SIGINT) and SIGTERM into a request that the sampler checks after
-every step (:func:`stop_requested`); it then saves its chain and raises :class:`KeyboardInterrupt`.
-Worker processes of a :class:`WorkerPool` defer Ctrl-C the same way from the moment they start
-(:func:`defer_interrupts`), so an idle worker, or one still in least squares, neither dies with a
-traceback nor loses work.
+:func:`stop_on_interrupt` turns Ctrl-C (SIGINT) and SIGTERM into a request that the sampler checks
+after every step (:func:`stop_requested`); it then saves its chain and raises
+:class:`KeyboardInterrupt`. Worker processes of a :class:`WorkerPool` defer Ctrl-C the same way from
+the moment they start (:func:`defer_interrupts`), so an idle worker, or one still in least squares,
+neither dies with a traceback nor loses work.
 
-The parent of a pool passes an interrupt on: a Ctrl-C in a terminal reaches every process of the group
-anyway, a SIGTERM sent to the parent alone does not, so on :class:`KeyboardInterrupt` the pool sends
-SIGINT to its workers, starts nothing new and waits for the running tasks to save and stop.
+The parent of a pool passes an interrupt on: a Ctrl-C in a terminal reaches every process of the
+group anyway, a SIGTERM sent to the parent alone does not, so on :class:`KeyboardInterrupt` the pool
+sends SIGINT to its workers, starts nothing new and waits for the running tasks to save and stop.
 """
 from __future__ import annotations
 
@@ -29,7 +29,8 @@ def _request_stop(_signum, _frame) -> None:
 
 
 def stop_requested() -> bool:
-    """Whether a Ctrl-C or SIGTERM arrived during sampling (also one that came as the chain finished)."""
+    """Whether a Ctrl-C or SIGTERM arrived during sampling (also one that came as the chain
+    finished)."""
     return _STOP["requested"]
 
 
@@ -46,17 +47,19 @@ def defer_interrupts() -> None:
 
 @contextlib.contextmanager
 def stop_on_interrupt():
-    """While sampling in a main thread, turn Ctrl-C and SIGTERM into a request checked between steps.
+    """While sampling in a main thread, turn Ctrl-C and SIGTERM into a request checked between
+    steps.
 
     A KeyboardInterrupt raised inside the log posterior would pass through emcee, which prints the
-    walkers' positions and a traceback; a request checked between steps stops cleanly after a whole step.
-    Outside the main thread (where signals cannot be handled) nothing changes.
+    walkers' positions and a traceback; a request checked between steps stops cleanly after a whole
+    step. Outside the main thread (where signals cannot be handled) nothing changes.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     clear_stop_request()
-    previous = {number: signal.signal(number, _request_stop) for number in (signal.SIGINT, signal.SIGTERM)}
+    previous = {number: signal.signal(number, _request_stop)
+                for number in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
@@ -65,7 +68,8 @@ def stop_on_interrupt():
 
 
 class WorkerPool:
-    """Local worker processes that defer Ctrl-C to their sampler and are told of the parent's interrupts.
+    """Local worker processes that defer Ctrl-C to their sampler and are told of the parent's
+    interrupts.
 
     Parameters
     ----------
@@ -80,10 +84,10 @@ class WorkerPool:
 
     Notes
     -----
-    Leaving the ``with`` block normally waits for the workers. Leaving it with an exception cancels the
-    tasks not yet started and waits for the running ones; with :class:`KeyboardInterrupt` (Ctrl-C, or a
-    SIGTERM the caller turned into one) the workers are first sent SIGINT, so each saves its chain after
-    its current step.
+    Leaving the ``with`` block normally waits for the workers. Leaving it with an exception cancels
+    the tasks not yet started and waits for the running ones; with :class:`KeyboardInterrupt`
+    (Ctrl-C, or a SIGTERM the caller turned into one) the workers are first sent SIGINT, so each
+    saves its chain after its current step.
     """
 
     def __init__(self, jobs: int):
@@ -109,7 +113,8 @@ class WorkerPool:
                 pass
 
     def completed(self, function, argument_tuples):
-        """Run ``function(*arguments)`` for every tuple in the workers; yield results as they finish.
+        """Run ``function(*arguments)`` for every tuple in the workers; yield results as they
+        finish.
 
         Parameters
         ----------

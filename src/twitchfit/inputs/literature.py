@@ -1,14 +1,14 @@
 """The literature twitch times of Table 1 of Neidhard-Doll et al. (2004), checked and annotated.
 
 The table is shipped as ``data/literature_table1.csv`` (installed as the package data file
-``twitchfit.data/literature_table1.csv``; columns described in ``data/README.md``). :func:`load_literature`
-reads it, or a user's CSV with the same columns, checks the schema (raising :class:`DataError` naming the
-file, column, row and value on the first problem) and adds whether the model can reach each row's
-(t_c, t_half) pair, from :func:`twitchfit.model.feasibility.feasibility`. :func:`get_literature_row` picks one
-row by its id.
+``twitchfit.data/literature_table1.csv``; columns described in ``data/README.md``).
+:func:`load_literature` reads it, or a user's CSV with the same columns, checks the schema (raising
+:class:`DataError` naming the file, column, row and value on the first problem) and adds whether the
+model can reach each row's (t_c, t_half) pair, from :func:`twitchfit.model.feasibility.feasibility`.
+:func:`get_literature_row` picks one row by its id.
 
-Times are in ms, temperatures in degrees Celsius. Every reported number is kept exactly as printed in the
-paper; nothing is inferred that the table does not state.
+Times are in ms, temperatures in degrees Celsius. Every reported number is kept exactly as printed
+in the paper; nothing is inferred that the table does not state.
 """
 from __future__ import annotations
 
@@ -107,8 +107,8 @@ def _check_columns(frame: pd.DataFrame, label: str) -> None:
     missing = [name for name in REQUIRED_COLUMNS if name not in frame.columns]
     if missing:
         raise DataError(f"missing required column(s) {', '.join(missing)}; required are "
-                        f"{', '.join(REQUIRED_COLUMNS)}{delimiter_hint(frame.columns, ',')}", file=label,
-                        field=missing[0], value=None)
+                        f"{', '.join(REQUIRED_COLUMNS)}{delimiter_hint(frame.columns, ',')}",
+                        file=label, field=missing[0], value=None)
     clashing = [name for name in COMPUTED_COLUMNS if name in frame.columns]
     if clashing:
         raise DataError(f"column {clashing[0]!r} is computed on load and must not be in the input; "
@@ -121,12 +121,12 @@ def _check_ids(frame: pd.DataFrame, label: str) -> None:
     first_line: dict[str, int] = {}
     for line, row_id in zip(_lines(frame), frame["id"]):
         if not ID_PATTERN.fullmatch(row_id):
-            raise DataError(f"id must be 1-100 lowercase letters, digits, '_' or '-', starting with a "
-                            f"letter or digit, got {row_id!r}", file=label,
+            raise DataError("id must be 1-100 lowercase letters, digits, '_' or '-', starting "
+                            f"with a letter or digit, got {row_id!r}", file=label,
                             field=f"id (line {line})", value=row_id)
         if row_id in first_line:
-            raise DataError(f"duplicate id {row_id!r} (also on line {first_line[row_id]}); ids must "
-                            "be unique", file=label, field=f"id (line {line})", value=row_id)
+            raise DataError(f"duplicate id {row_id!r} (also on line {first_line[row_id]}); ids "
+                            "must be unique", file=label, field=f"id (line {line})", value=row_id)
         first_line[row_id] = line
 
 
@@ -229,18 +229,19 @@ def load_literature(path=None) -> pd.DataFrame:
     Parameters
     ----------
     path : str or path-like, optional
-        A UTF-8 CSV with at least :data:`REQUIRED_COLUMNS` (extra columns are kept as text). Default:
-        the shipped Table 1 of the paper (``twitchfit.data/literature_table1.csv``).
+        A UTF-8 CSV with at least :data:`REQUIRED_COLUMNS` (extra columns are kept as text).
+        Default: the shipped Table 1 of the paper (``twitchfit.data/literature_table1.csv``).
 
     Returns
     -------
     pandas.DataFrame
-        One row per muscle/species/condition, in file order, with the file's columns (numeric columns
-        as float with NaN for empty cells, ``in_vivo`` as bool, ``source_number`` as nullable Int64,
-        text columns as str with ``""`` for empty cells) plus the computed columns
+        One row per muscle/species/condition, in file order, with the file's columns (numeric
+        columns as float with NaN for empty cells, ``in_vivo`` as bool, ``source_number`` as
+        nullable Int64, text columns as str with ``""`` for empty cells) plus the computed columns
 
         - ``ratio``: t_half / t_c;
-        - ``feasible``: whether the linear cascade can produce the pair (``ratio >= MINIMUM_RATIO``);
+        - ``feasible``: whether the linear cascade can produce the pair
+          (``ratio >= MINIMUM_RATIO``);
         - ``distance_sd``: distance to the closest reachable pair in reported spreads (0 where
           feasible; NaN where unreachable and either spread is missing or zero);
         - ``closest_t_c_ms``, ``closest_t_half_ms``: the closest reachable pair, ms (the pair itself

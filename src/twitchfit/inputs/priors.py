@@ -1,11 +1,11 @@
 """Prior distributions of fit parameters, as written in a fit specification.
 
-A prior is written in the spec as an inline TOML table, e.g. ``prior = { dist = "lognormal", median =
-0.1578, sigma = 0.5 }``; :func:`make_prior` checks it and builds one of the frozen dataclasses below. Each
-offers
+A prior is written in the spec as an inline TOML table, e.g.
+``prior = { dist = "lognormal", median = 0.1578, sigma = 0.5 }``; :func:`make_prior` checks it and
+builds one of the frozen dataclasses below. Each offers
 
-- ``log_pdf(x)``: the log of the *normalised* density, plain numpy (it is called at every MCMC step), with
-  ``-inf`` outside the support (and for NaN);
+- ``log_pdf(x)``: the log of the *normalised* density, plain numpy (it is called at every MCMC
+  step), with ``-inf`` outside the support (and for NaN);
 - ``sample(rng, size)``, ``ppf(q)``, ``interval(mass)``: draws, quantiles and central intervals;
 - ``mean``, ``sd``: for "prior width versus posterior width" reports;
 - ``describe()``: plain words, e.g. ``"log-normal, median 0.158, sigma(log) 0.5"``;
@@ -23,13 +23,15 @@ lognormal      median, sigma (sigma of log)    ``log x`` Gaussian, mean ``log me
 truncnormal    mu, sigma, lower, upper         Gaussian(mu, sigma) restricted to ``[lower, upper]``
 =============  ==============================  ====================================================
 
-All arguments are required except that ``uniform`` takes the parameter's ``min``/``max`` for an omitted
-``lower``/``upper`` (passed to :func:`make_prior` as ``default_lower``/``default_upper``). Arguments must be
-finite numbers, ``sigma > 0``, ``lower < upper`` and, for ``loguniform``, ``lower > 0``. The parameter's own
-bounds are applied by the fit on top of the prior; a prior's support may be wider than them.
+All arguments are required except that ``uniform`` takes the parameter's ``min``/``max`` for an
+omitted ``lower``/``upper`` (passed to :func:`make_prior` as ``default_lower``/``default_upper``).
+Arguments must be finite numbers, ``sigma > 0``, ``lower < upper`` and, for ``loguniform``,
+``lower > 0``. The parameter's own bounds are applied by the fit on top of the prior; a prior's
+support may be wider than them.
 
 The units of a prior's arguments are those of its parameter (1/ms for rates, ms for ``onset``, the
-signal's unit for ``baseline``, ``scale`` and ``noise_sd``); ``sigma`` of ``lognormal`` is dimensionless.
+signal's unit for ``baseline``, ``scale`` and ``noise_sd``); ``sigma`` of ``lognormal`` is
+dimensionless.
 """
 from __future__ import annotations
 
@@ -142,8 +144,8 @@ class Prior:
         Returns
         -------
         float or ndarray
-            ``log p(x)``; ``-inf`` outside the support and for NaN. A float for scalar input, else an
-            array of the input's shape.
+            ``log p(x)``; ``-inf`` outside the support and for NaN. A float for scalar input, else
+            an array of the input's shape.
         """
         if isinstance(x, numbers.Real) and not isinstance(x, np.ndarray):
             value = float(x)
@@ -222,8 +224,9 @@ class Prior:
         return {name: float(getattr(self, name)) for name in self.arguments}
 
     def summary(self) -> dict:
-        """Plain-JSON summary: ``dist``, the arguments, mean, sd, the central 90 % interval as its 5th and
-        95th percentiles ``q05`` and ``q95`` (None where not finite), and the description."""
+        """Plain-JSON summary: ``dist``, the arguments, mean, sd, the central 90 % interval as its
+        5th and 95th percentiles ``q05`` and ``q95`` (None where not finite), and the
+        description."""
         low, high = self.interval(0.9)
         return {"dist": self.dist, **self.parameters(), "mean": float(self.mean),
                 "sd": _finite_or_none(self.sd), "q05": _finite_or_none(low),
@@ -273,7 +276,8 @@ class UniformPrior(Prior):
 
 @dataclass(frozen=True)
 class LogUniformPrior(Prior):
-    """Log-uniform (reciprocal) density ``1/(x log(upper/lower))`` on ``[lower, upper]``, ``lower > 0``."""
+    """Log-uniform (reciprocal) density ``1/(x log(upper/lower))`` on ``[lower, upper]``,
+    ``lower > 0``."""
 
     lower: float
     upper: float
@@ -419,7 +423,8 @@ class LogNormalPrior(Prior):
         return self.mean * math.sqrt(math.expm1(self.sigma ** 2))
 
     def describe(self):
-        return f"log-normal, median {_number_text(self.median)}, sigma(log) {_number_text(self.sigma)}"
+        return (f"log-normal, median {_number_text(self.median)}, "
+                f"sigma(log) {_number_text(self.sigma)}")
 
 
 @dataclass(frozen=True)
@@ -450,8 +455,9 @@ class TruncNormalPrior(Prior):
         tail = float(ndtr(-abs(alpha) if alpha > 0.0 or beta < 0.0 else 0.0))
         if not (math.isfinite(log_mass) and log_mass > -690.0 and tail > 1e-300):
             raise SpecError(f"[lower, upper] = [{self.lower!r}, {self.upper!r}] holds too little "
-                            f"probability of normal(mu={self.mu!r}, sigma={self.sigma!r}) to compute "
-                            f"with (log probability {log_mass:.4g}); move the bounds towards mu",
+                            f"probability of normal(mu={self.mu!r}, sigma={self.sigma!r}) to "
+                            f"compute with (log probability {log_mass:.4g}); move the bounds "
+                            "towards mu",
                             field="lower", value=self.lower)
         object.__setattr__(self, "_alpha", alpha)
         object.__setattr__(self, "_beta", beta)
@@ -494,7 +500,8 @@ class TruncNormalPrior(Prior):
 
     def _pdf_difference(self) -> float:
         """``phi(alpha) - phi(beta)`` for the standard normal density ``phi``."""
-        return _INV_SQRT_2PI * (math.exp(-0.5 * self._alpha ** 2) - math.exp(-0.5 * self._beta ** 2))
+        return _INV_SQRT_2PI * (math.exp(-0.5 * self._alpha ** 2)
+                                - math.exp(-0.5 * self._beta ** 2))
 
     @property
     def sd(self):
@@ -518,7 +525,8 @@ PRIOR_TYPES: dict[str, type[Prior]] = {
 
 def make_prior(table, where: str, *, file=None, default_lower: float | None = None,
                default_upper: float | None = None) -> Prior:
-    """Build a prior from its spec table, e.g. ``{"dist": "lognormal", "median": 0.16, "sigma": 0.5}``.
+    """Build a prior from its spec table, e.g.
+    ``{"dist": "lognormal", "median": 0.16, "sigma": 0.5}``.
 
     Parameters
     ----------
@@ -530,8 +538,8 @@ def make_prior(table, where: str, *, file=None, default_lower: float | None = No
     file : str or path-like, optional
         The spec file, for error messages.
     default_lower, default_upper : float, optional
-        The parameter's ``min`` and ``max``, used for an omitted ``lower``/``upper`` of a ``uniform``
-        prior.
+        The parameter's ``min`` and ``max``, used for an omitted ``lower``/``upper`` of a
+        ``uniform`` prior.
 
     Returns
     -------
@@ -542,13 +550,13 @@ def make_prior(table, where: str, *, file=None, default_lower: float | None = No
     SpecError
         If the table is not a table, ``dist`` is missing or unknown, a key is not an argument of the
         distribution, a required argument is missing, an argument is not a finite number, or the
-        arguments are invalid (``sigma <= 0``, ``lower >= upper``, log-uniform ``lower <= 0``, log-normal
-        ``median <= 0``). The error names the file, the key and the value.
+        arguments are invalid (``sigma <= 0``, ``lower >= upper``, log-uniform ``lower <= 0``,
+        log-normal ``median <= 0``). The error names the file, the key and the value.
     """
     file = None if file is None else str(file)
     if not isinstance(table, dict):
-        raise SpecError(f"a prior must be a table like {{ dist = \"lognormal\", median = 0.1, sigma = "
-                        f"0.5 }}, got {table!r}", file=file, field=where, value=table)
+        raise SpecError(f"a prior must be a table like {{ dist = \"lognormal\", median = 0.1, "
+                        f"sigma = 0.5 }}, got {table!r}", file=file, field=where, value=table)
     if "dist" not in table:
         raise SpecError(f"missing required key 'dist'; one of {', '.join(PRIOR_TYPES)}", file=file,
                         field=f"{where}.dist", value=None)

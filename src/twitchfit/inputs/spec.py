@@ -1,9 +1,9 @@
 """Fit specifications: one TOML file per fit, read and checked into frozen dataclasses.
 
-:func:`load_spec` reads a spec file, checks every part of it and returns a :class:`FitSpec`. Nothing is
-repaired or guessed: unknown keys, wrong types, missing required keys and inconsistent values raise
-:class:`~twitchfit.errors.SpecError` naming the spec file, the key (e.g. ``parameters.k1.min``) and the
-value. The schema, with units (time in ms, rates in 1/ms)::
+:func:`load_spec` reads a spec file, checks every part of it and returns a :class:`FitSpec`. Nothing
+is repaired or guessed: unknown keys, wrong types, missing required keys and inconsistent values
+raise :class:`~twitchfit.errors.SpecError` naming the spec file, the key (e.g.
+``parameters.k1.min``) and the value. The schema, with units (time in ms, rates in 1/ms)::
 
     name = "frog_tibialis_10C"            # required, [A-Za-z0-9_.-]+ (the output folder's name)
     title = "Frog anterior tibialis, 10 C" # required
@@ -35,8 +35,8 @@ value. The schema, with units (time in ms, rates in 1/ms)::
     signal_column = "force"               # csv: required; not allowed for ddf
     stimulus_column = "stimulus"          # csv: optional; not allowed for ddf
     channel = "AI1"                       # ddf: optional; not allowed for csv
-    time_unit = "ms"                      # csv: required, "ms" or "s"; not allowed for ddf (its header
-                                          # Sample Frequency sets the clock)
+    time_unit = "ms"                      # csv: required, "ms" or "s"; not allowed for ddf (its
+                                          # header Sample Frequency sets the clock)
     signal = "force"                      # required: "force" or "calcium"
     stimulus_time = 20.0                  # optional, ms on the record's clock
     window = [0.0, 400.0]                 # optional, ms after the stimulus, start < end
@@ -49,7 +49,8 @@ value. The schema, with units (time in ms, rates in 1/ms)::
     min = 0.001                           # required when varied; optional when vary = false
     max = 10.0                            # required when varied; optional when vary = false
     vary = true                           # optional, default true
-    prior = { dist = "lognormal", median = 0.1578, sigma = 0.5 }   # optional, see twitchfit.inputs.priors
+    prior = { dist = "lognormal", median = 0.1578, sigma = 0.5 }   # optional, see
+                                                                   # twitchfit.inputs.priors
 
     [constraints]                         # optional
     order = ["k1", "k2", "k3"]            # k1 >= k2 >= k3; varied rates only, no repeats
@@ -74,14 +75,14 @@ value. The schema, with units (time in ms, rates in 1/ms)::
 
 Parameters (:func:`parameter_vocabulary`: the model's, then the nuisance parameters). For the
 ``biomimetic`` model: ``k1 k1_star k2 k2_star k3`` (1/ms) and ``p0``
-(dimensionless); ``amplitude = p0 k1_star k2_star`` (1/ms**2 times the unit of p0, the only combination
-of the three that the force identifies); the nuisance parameters ``onset`` (ms), ``baseline``, ``scale``
-and ``noise_sd`` (signal units). Rules checked besides the per-key ones:
+(dimensionless); ``amplitude = p0 k1_star k2_star`` (1/ms**2 times the unit of p0, the only
+combination of the three that the force identifies); the nuisance parameters ``onset`` (ms),
+``baseline``, ``scale`` and ``noise_sd`` (signal units). Rules checked besides the per-key ones:
 
 - The model's own rules (:meth:`twitchfit.model.base.TwitchModel.check_declared`); for the cascade:
   ``k1``, ``k2`` and ``k3`` must be declared; so must ``k1_star``, ``k2_star`` and ``p0`` unless
-  ``amplitude`` is declared, in which case none of the three may vary (they would be unidentifiable) and
-  only a calcium trace target still needs ``p0`` and ``k1_star``.
+  ``amplitude`` is declared, in which case none of the three may vary (they would be unidentifiable)
+  and only a calcium trace target still needs ``p0`` and ``k1_star``.
 - Rates, ``p0``, ``amplitude``, ``scale`` and ``noise_sd`` are positive (the fit works in their
   logarithm): their ``min`` (or, for a fixed parameter without bounds, their value) must be > 0.
   ``min < max`` and ``min <= value <= max``.
@@ -119,15 +120,17 @@ from .spec_types import (
     parameter_vocabulary,
 )
 
-__all__ = ["Condition", "FeaturesTarget", "FitSpec", "LeastSquaresSettings", "McmcSettings", "Mechanics",
-           "ParameterSpec", "TraceTarget", "default_log_scale", "load_spec", "parameter_vocabulary"]
+__all__ = ["Condition", "FeaturesTarget", "FitSpec", "LeastSquaresSettings", "McmcSettings",
+           "Mechanics", "ParameterSpec", "TraceTarget", "default_log_scale", "load_spec",
+           "parameter_vocabulary"]
 
 
 #: lmfit minimisation methods a spec may name (those that need no user-supplied Jacobian or Hessian;
 #: ``emcee`` is excluded, sampling is configured in ``[mcmc]``).
 LEAST_SQUARES_METHODS = (
-    "least_squares", "leastsq", "nelder", "powell", "lbfgsb", "cg", "bfgs", "tnc", "cobyla", "slsqp",
-    "trust-constr", "differential_evolution", "basinhopping", "ampgo", "shgo", "dual_annealing",
+    "least_squares", "leastsq", "nelder", "powell", "lbfgsb", "cg", "bfgs", "tnc", "cobyla",
+    "slsqp", "trust-constr", "differential_evolution", "basinhopping", "ampgo", "shgo",
+    "dual_annealing",
 )
 
 #: Allowed spec file name / output folder name characters.
@@ -136,9 +139,11 @@ NAME_PATTERN = re.compile(r"[A-Za-z0-9_.-]+")
 _TOP_KEYS = ("name", "title", "model", "description", "condition", "targets", "parameters",
              "constraints", "mechanics", "least_squares", "mcmc")
 _CONDITION_KEYS = ("muscle", "species", "temperature_c", "literature")
-_FEATURES_KEYS = ("kind", "t_c", "t_c_sd", "t_half", "t_half_sd", "f_peak", "f_peak_sd", "literature")
-_TRACE_KEYS = ("kind", "path", "format", "time_column", "signal_column", "stimulus_column", "channel",
-               "time_unit", "signal", "stimulus_time", "window", "downsample", "noise_sd")
+_FEATURES_KEYS = ("kind", "t_c", "t_c_sd", "t_half", "t_half_sd", "f_peak", "f_peak_sd",
+                  "literature")
+_TRACE_KEYS = ("kind", "path", "format", "time_column", "signal_column", "stimulus_column",
+               "channel", "time_unit", "signal", "stimulus_time", "window", "downsample",
+               "noise_sd")
 _CSV_ONLY_KEYS = ("time_column", "signal_column", "stimulus_column", "time_unit")
 _DDF_ONLY_KEYS = ("channel",)
 _PARAMETER_KEYS = ("value", "min", "max", "vary", "prior")
@@ -256,7 +261,8 @@ def _literature_row(reader: _Reader, row_id, where: str):
     from .literature import get_literature_row, load_literature  # lazy: pandas only when needed
 
     if not isinstance(row_id, str):
-        reader.fail(f"must be a literature row id (a string), got {row_id!r} ({_type_name(row_id)})",
+        reader.fail(f"must be a literature row id (a string), got {row_id!r} "
+                    f"({_type_name(row_id)})",
                     where, row_id)
     try:
         if reader.literature is None:  # read the table once per spec
@@ -319,7 +325,8 @@ def _read_features(reader: _Reader, table: dict, where: str) -> FeaturesTarget:
     for name in ("t_c", "t_half"):
         if name in table:
             reader.fail(f"give either literature = {row_id!r} or the numbers t_c and t_half, not "
-                        f"both (got {name} = {table[name]!r})", reader.key(where, name), table[name])
+                        f"both (got {name} = {table[name]!r})", reader.key(where, name),
+                        table[name])
     row = _literature_row(reader, row_id, literature_key)
     values = {}
     origins = {}
@@ -366,16 +373,16 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
                     reader.key(where, "path"), path_text)
     if not path.is_file():
         state = "is not a file" if path.exists() else "not found"
-        reader.fail(f"trace file {state}: {str(path)!r} (written {path_text!r}, relative to the spec "
-                    "file's folder)", reader.key(where, "path"), path_text)
+        reader.fail(f"trace file {state}: {str(path)!r} (written {path_text!r}, relative to the "
+                    "spec file's folder)", reader.key(where, "path"), path_text)
     csv = file_format == "csv"
     window = None
     if "window" in table:
         key = reader.key(where, "window")
         raw = table["window"]
         if not isinstance(raw, list) or len(raw) != 2:
-            reader.fail(f"must be an array [start, end] of two numbers (ms after the stimulus), got "
-                        f"{raw!r}", key, raw)
+            reader.fail("must be an array [start, end] of two numbers (ms after the stimulus), "
+                        f"got {raw!r}", key, raw)
         start, end = (reader.as_number(item, key) for item in raw)
         if not start < end:
             reader.fail(f"window = {raw!r}: start must be less than end", key, raw)
@@ -401,7 +408,8 @@ def _read_targets(reader: _Reader, data: dict, base: Path) -> tuple:
         reader.fail("missing required [[targets]]; give at least one target", "targets")
     raw = data["targets"]
     if not isinstance(raw, list):
-        reader.fail(f"must be an array of tables (write [[targets]]), got {_type_name(raw)} {raw!r}",
+        reader.fail(f"must be an array of tables (write [[targets]]), got {_type_name(raw)} "
+                    f"{raw!r}",
                     "targets", raw)
     if not raw:
         reader.fail(f"targets = {raw!r}: give at least one target", "targets", raw)
@@ -429,7 +437,8 @@ def _read_parameter(reader: _Reader, info: ParameterInfo, table, where: str) -> 
     low = reader.number(table, "min", where, required=vary, default=-math.inf)
     high = reader.number(table, "max", where, required=vary, default=math.inf)
     if not low < high:
-        reader.fail(f"min ({low!r}) must be less than max ({high!r})", reader.key(where, "min"), low)
+        reader.fail(f"min ({low!r}) must be less than max ({high!r})", reader.key(where, "min"),
+                    low)
     if info.positive:
         if math.isfinite(low) and not low > 0.0:
             reader.fail(f"{name} must be positive, so min must be > 0, got {low!r}",
@@ -522,8 +531,8 @@ def _read_constraints(reader: _Reader, data: dict, parameters: dict,
     order = table["order"]
     key = "constraints.order"
     if not isinstance(order, list) or not all(isinstance(name, str) for name in order):
-        reader.fail(f"must be an array of rate names, e.g. {json.dumps(list(model.default_order))}, "
-                    f"got {order!r}",
+        reader.fail("must be an array of rate names, e.g. "
+                    f"{json.dumps(list(model.default_order))}, got {order!r}",
                     key, order)
     if len(order) < 2:
         reader.fail(f"an order constraint needs at least two rates, got {order!r}", key, order)
@@ -533,12 +542,13 @@ def _read_constraints(reader: _Reader, data: dict, parameters: dict,
             reader.fail(f"{name!r} appears more than once in {order!r}", key, name)
         seen.add(name)
         if name not in model.order_names:
-            reader.fail(f"{name!r} is not a rate; allowed: {', '.join(model.order_names)}", key, name)
+            reader.fail(f"{name!r} is not a rate; allowed: {', '.join(model.order_names)}", key,
+                        name)
         if name not in parameters:
             reader.fail(f"{name!r} is not declared in [parameters]", key, name)
         if not parameters[name].vary:
-            reader.fail(f"{name!r} is fixed (vary = false); order constraints apply to varied rates "
-                        "only (bound it with min/max instead)", key, name)
+            reader.fail(f"{name!r} is fixed (vary = false); order constraints apply to varied "
+                        "rates only (bound it with min/max instead)", key, name)
     for first, second in itertools.pairwise(order):
         a, b = parameters[first].value, parameters[second].value
         if not a >= b:
@@ -650,8 +660,8 @@ def load_spec(path) -> FitSpec:
     reader.check_keys(data, _TOP_KEYS, "", "the spec's top level")
     name = reader.string(data, "name", "")
     if not NAME_PATTERN.fullmatch(name) or name in (".", "..") or len(name) > 200:
-        reader.fail(f"name must be 1-200 characters from A-Z a-z 0-9 _ . - (and not '.' or '..'), it "
-                    f"names the output folder; got {name!r}", "name", name)
+        reader.fail("name must be 1-200 characters from A-Z a-z 0-9 _ . - (and not '.' or '..'), "
+                    f"it names the output folder; got {name!r}", "name", name)
     title = reader.string(data, "title", "")
     model_name = reader.string(data, "model", "", choices=model_names())
     model = get_model(model_name)
@@ -668,12 +678,13 @@ def load_spec(path) -> FitSpec:
     constraints = _read_constraints(reader, data, parameters, model)
     mechanics = _read_mechanics(reader, data)
     if mechanics is not None and not model.mechanics:
-        reader.fail(f"model {model.name!r} has no viscoelastic reading; drop [mechanics]", "mechanics",
-                    data["mechanics"])
+        reader.fail(f"model {model.name!r} has no viscoelastic reading; drop [mechanics]",
+                    "mechanics", data["mechanics"])
     least_squares = _read_least_squares(reader, data)
     varied = tuple(name for name, parameter in parameters.items() if parameter.vary)
     mcmc = _read_mcmc(reader, data, varied)
-    return FitSpec(name=name, title=title, model=model_name, description=description, condition=condition,
+    return FitSpec(name=name, title=title, model=model_name, description=description,
+                   condition=condition,
                    targets=targets, parameters=parameters, constraints=constraints,
                    mechanics=mechanics, least_squares=least_squares, mcmc=mcmc, path=path,
                    sha256=hashlib.sha256(content).hexdigest())

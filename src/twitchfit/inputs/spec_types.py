@@ -16,15 +16,16 @@ from .priors import Prior
 
 
 def default_log_scale(info: ParameterInfo, lower: float) -> bool:
-    """Whether a parameter is fitted in its logarithm: those its vocabulary entry marks so, and any whose
-    lower bound is positive."""
+    """Whether a parameter is fitted in its logarithm: those its vocabulary entry marks so, and any
+    whose lower bound is positive."""
     if not info.log_scale:
         return False
     return lower > 0.0 or info.positive
 
 
 def parameter_vocabulary(model: TwitchModel) -> dict[str, ParameterInfo]:
-    """Every parameter a spec of ``model`` may declare: the model's, then the fit's nuisance parameters."""
+    """Every parameter a spec of ``model`` may declare: the model's, then the fit's nuisance
+    parameters."""
     return {info.name: info for info in (*model.parameters, *NUISANCE_PARAMETERS)}
 
 
@@ -81,7 +82,8 @@ class FeaturesTarget:
     source : str or None
         That row's reference text.
     t_c_sd_origin, t_half_sd_origin : str
-        ``"spec"`` when the spread was written in the spec, ``"literature"`` when it came from the table.
+        ``"spec"`` when the spread was written in the spec, ``"literature"`` when it came from the
+        table.
     """
 
     t_c: float
@@ -219,7 +221,8 @@ class ParameterSpec:
 
 @dataclass(frozen=True)
 class Mechanics:
-    """Constants for the viscoelastic reading of the fitted rates (:mod:`twitchfit.model.mechanics`).
+    """Constants for the viscoelastic reading of the fitted rates
+    (:mod:`twitchfit.model.mechanics`).
 
     Attributes
     ----------
@@ -370,7 +373,8 @@ class FitSpec:
             "name": self.name, "title": self.title, "model": self.model,
             "description": self.description, "condition": self.condition.summary(),
             "targets": [target.summary() for target in self.targets],
-            "parameters": {name: parameter.summary() for name, parameter in self.parameters.items()},
+            "parameters": {name: parameter.summary()
+                           for name, parameter in self.parameters.items()},
             "varied": list(self.varied), "constraints": {"order": list(self.constraints)},
             "mechanics": None if self.mechanics is None else self.mechanics.summary(),
             "least_squares": self.least_squares.summary(), "mcmc": self.mcmc.summary(),

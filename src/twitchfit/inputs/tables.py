@@ -1,8 +1,9 @@
-"""Checks shared by the readers of delimited text tables (CSV traces, the .ddf data block, literature CSVs).
+"""Checks shared by the readers of delimited text tables (CSV traces, the .ddf data block,
+literature CSVs).
 
-pandas fills a short row with empty cells, drops the values of a long one (with ``index_col=False``) or shifts
-it into the index, and renames a repeated column name (``force``, ``force.1``). Each of these would repair a
-broken file silently, so the readers check the text first and raise
+pandas fills a short row with empty cells, drops the values of a long one (with ``index_col=False``)
+or shifts it into the index, and renames a repeated column name (``force``, ``force.1``). Each of
+these would repair a broken file silently, so the readers check the text first and raise
 :class:`~twitchfit.errors.DataError` naming the file, the row and what is wrong.
 """
 from __future__ import annotations
@@ -14,15 +15,17 @@ from ..errors import DataError
 
 
 def _reader(text, delimiter):
-    """A :func:`csv.reader` over ``text``: quoted fields for commas, none for tab-separated blocks."""
+    """A :func:`csv.reader` over ``text``: quoted fields for commas, none for tab-separated
+    blocks."""
     quoting = csv.QUOTE_MINIMAL if delimiter == "," else csv.QUOTE_NONE
     return csv.reader(io.StringIO(text), delimiter=delimiter, quoting=quoting)
 
 
 def check_cell_counts(text, label, delimiter=",", first_line=1, row_name="row"):
-    """Every row must have as many cells as the header: a short row lost a value, a long one has a value
-    without a column (pandas would fill in or silently drop them). One empty cell more than the header
-    is a trailing delimiter and allowed. Blank lines are skipped, as the table reader skips them.
+    """Every row must have as many cells as the header: a short row lost a value, a long one has a
+    value without a column (pandas would fill in or silently drop them). One empty cell more than
+    the header is a trailing delimiter and allowed. Blank lines are skipped, as the table reader
+    skips them.
 
     ``first_line`` is the file line of the header; data rows are numbered from 1 after it.
     """
@@ -37,8 +40,8 @@ def check_cell_counts(text, label, delimiter=",", first_line=1, row_name="row"):
                 line = first_line + rows.line_num - 1
                 number = line - first_line
                 more = "more" if len(row) > len(header) else "fewer"
-                raise DataError(f"has {len(row)} cells (line {line}), {more} than the {len(header)} "
-                                "columns of the header", file=label,
+                raise DataError(f"has {len(row)} cells (line {line}), {more} than the "
+                                f"{len(header)} columns of the header", file=label,
                                 field=f"{row_name} {number}", value=len(row))
     except csv.Error as error:
         raise DataError(f"not a well-formed table: {error} (line {first_line + rows.line_num - 1})",
@@ -51,14 +54,17 @@ def delimiter_hint(columns, delimiter) -> str:
         return ""
     for other, name in ((";", "';'"), ("\t", "tabs"), ("|", "'|'"), (",", "','")):
         if other != delimiter and other in str(columns[0]):
-            return f" (the header is one column: the file looks separated by {name}, not {delimiter!r})"
+            return (f" (the header is one column: the file looks separated by {name}, not "
+                    f"{delimiter!r})")
     return ""
 
 
 def check_unique_header(text, label, delimiter=","):
-    """Raise DataError if a column name appears more than once in the header (first line) of ``text``."""
+    """Raise DataError if a column name appears more than once in the header (first line) of
+    ``text``."""
     header = next(_reader(text, delimiter), [])
     repeated = sorted({name for name in header if header.count(name) > 1})
     if repeated:
-        raise DataError("column name appears more than once in the header, so the column is ambiguous",
+        raise DataError("column name appears more than once in the header, so the column is "
+                        "ambiguous",
                         file=label, field=repeated[0], value=repeated[0])

@@ -1,15 +1,15 @@
 """What a twitch model is to the rest of twitchfit: one object with a fixed interface.
 
-Everything outside :mod:`twitchfit.model` (the spec reader, the objective, the pipeline, the plots, the
-report and the database) asks the model object named by the spec's ``model = "..."`` for its parameter
-vocabulary, its symmetries, its predictions and its reachable region, and names no parameter of its own.
-A new model is a subclass of :class:`TwitchModel` registered with
+Everything outside :mod:`twitchfit.model` (the spec reader, the objective, the pipeline, the plots,
+the report and the database) asks the model object named by the spec's ``model = "..."`` for its
+parameter vocabulary, its symmetries, its predictions and its reachable region, and names no
+parameter of its own. A new model is a subclass of :class:`TwitchModel` registered with
 :func:`twitchfit.model.registry.register_model`.
 
-Conventions. Time in ms. A model's force is ``gain * shape(t)`` with ``shape`` the force per unit gain,
-so that the fit's nuisance parameters apply the same way to every model: the fitted signal is
-``scale * gain * shape(t - onset) + baseline``. Parameter values are passed as a mapping from name to a
-float or an array of shape (m,) (an ensemble of m parameter sets, e.g. emcee's walkers).
+Conventions. Time in ms. A model's force is ``gain * shape(t)`` with ``shape`` the force per unit
+gain, so that the fit's nuisance parameters apply the same way to every model: the fitted signal is
+``scale * gain * shape(t - onset) + baseline``. Parameter values are passed as a mapping from name
+to a float or an array of shape (m,) (an ensemble of m parameter sets, e.g. emcee's walkers).
 """
 from __future__ import annotations
 
@@ -80,8 +80,8 @@ class ModelDefinitionError(Exception):
 
 
 class TwitchModel:
-    """Interface of a twitch model (see the module docstring). Subclasses set the class attributes and
-    implement :meth:`shape_matrix` and :meth:`shape_features`; the rest has defaults.
+    """Interface of a twitch model (see the module docstring). Subclasses set the class attributes
+    and implement :meth:`shape_matrix` and :meth:`shape_features`; the rest has defaults.
 
     Attributes
     ----------
@@ -97,8 +97,8 @@ class TwitchModel:
     signals : tuple of str
         The signals it predicts (``"force"``, and ``"calcium"`` where it has one).
     symmetric : dict
-        For each signal, the set of parameters whose permutations leave its shape unchanged (an order
-        constraint on them is then a choice of copy, not information).
+        For each signal, the set of parameters whose permutations leave its shape unchanged (an
+        order constraint on them is then a choice of copy, not information).
     default_order : tuple of str
         The order constraint a spec usually imposes (larger first).
     order_names : tuple of str
@@ -125,7 +125,7 @@ class TwitchModel:
     short_title: str = "model"
     boundary_description: str = ""
 
-    # -- vocabulary ----------------------------------------------------------------------------------
+    # -- vocabulary --------------------------------------------------------------------------------
     @property
     def parameter_names(self) -> tuple[str, ...]:
         """Names of the model parameters, in display order."""
@@ -167,7 +167,7 @@ class TwitchModel:
         """Values of the parameters with a default, for those a spec does not declare."""
         return {p.name: p.default for p in self.parameters if p.default is not None}
 
-    # -- predictions ---------------------------------------------------------------------------------
+    # -- predictions -------------------------------------------------------------------------------
     def gain(self, values: dict, signal: str = "force"):
         """The factor multiplying the shape of ``signal`` (model units), float or array (m,)."""
         raise NotImplementedError
@@ -212,7 +212,8 @@ class TwitchModel:
     def reachability(self, t_c: float, t_half: float, t_c_sd=None, t_half_sd=None) -> Reachability:
         """Whether the model can produce a twitch with these times (t_c from the model's start).
 
-        The default says yes with an unknown distance; models with a bounded reachable region override.
+        The default says yes with an unknown distance; models with a bounded reachable region
+        override.
         """
         return Reachability(True, {"feasible": True, "ratio": t_half / t_c if t_c > 0 else None},
                             f"{self.name} can produce t_c {t_c:g} ms and t_1/2 {t_half:g} ms", 0.0)
@@ -227,5 +228,6 @@ class TwitchModel:
         return {}
 
     def notes(self, values: dict, varied: tuple, mechanics: dict | None = None) -> list[str]:
-        """Warnings about what a fit of this model can and cannot tell (e.g. an assumed fixed value)."""
+        """Warnings about what a fit of this model can and cannot tell (e.g. an assumed fixed
+        value)."""
         return []

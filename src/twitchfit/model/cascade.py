@@ -1,9 +1,9 @@
 """The paper's linear three-stage cascade (Neidhard-Doll et al. 2004) as a :class:`TwitchModel`.
 
-``P' = -k1 P, P(0) = p0; C' = k1_star P - k2 C; F' = k2_star C - k3 F``. The force shape depends on the
-three rates only and is symmetric in them; ``k1_star``, ``k2_star`` and ``p0`` enter the force only as the
-product ``amplitude = p0 k1_star k2_star``, which a spec may declare instead. The numerics live in
-:mod:`twitchfit.model.closed_form`, :mod:`twitchfit.model.features` and
+``P' = -k1 P, P(0) = p0; C' = k1_star P - k2 C; F' = k2_star C - k3 F``. The force shape depends on
+the three rates only and is symmetric in them; ``k1_star``, ``k2_star`` and ``p0`` enter the force
+only as the product ``amplitude = p0 k1_star k2_star``, which a spec may declare instead. The
+numerics live in :mod:`twitchfit.model.closed_form`, :mod:`twitchfit.model.features` and
 :mod:`twitchfit.model.feasibility`; this module only says what they mean to a fit.
 """
 from __future__ import annotations
@@ -28,15 +28,18 @@ class Cascade(TwitchModel):
     title = "linear three-stage cascade (Neidhard-Doll et al. 2004)"
     equations = "P' = -k1 P, P(0) = p0; C' = k1* P - k2 C; F' = k2* C - k3 F; time in ms"
     parameters = (
-        ParameterInfo("k1", PARAMETER_UNITS["k1"], "decay rate of the SR calcium permeability P (how fast release "
+        ParameterInfo("k1", PARAMETER_UNITS["k1"],
+                      "decay rate of the SR calcium permeability P (how fast release "
                       "stops)"),
-        ParameterInfo("k1_star", PARAMETER_UNITS["k1_star"], "calcium release per unit SR permeability",
-                      default=PAPER_PARAMETERS.k1_star),
-        ParameterInfo("k2", PARAMETER_UNITS["k2"], "calcium removal rate (re-uptake and binding of free calcium C)"),
-        ParameterInfo("k2_star", PARAMETER_UNITS["k2_star"], "force generation per unit free calcium",
-                      default=PAPER_PARAMETERS.k2_star),
+        ParameterInfo("k1_star", PARAMETER_UNITS["k1_star"],
+                      "calcium release per unit SR permeability", default=PAPER_PARAMETERS.k1_star),
+        ParameterInfo("k2", PARAMETER_UNITS["k2"],
+                      "calcium removal rate (re-uptake and binding of free calcium C)"),
+        ParameterInfo("k2_star", PARAMETER_UNITS["k2_star"],
+                      "force generation per unit free calcium", default=PAPER_PARAMETERS.k2_star),
         ParameterInfo("k3", PARAMETER_UNITS["k3"], "force relaxation rate"),
-        ParameterInfo("p0", PARAMETER_UNITS["p0"], "initial SR calcium permeability after one action potential",
+        ParameterInfo("p0", PARAMETER_UNITS["p0"],
+                      "initial SR calcium permeability after one action potential",
                       default=PAPER_PARAMETERS.p0),
         ParameterInfo("amplitude", "1/ms^2", "overall force scale (stands for p0 k1* k2*)"),
     )
@@ -44,8 +47,8 @@ class Cascade(TwitchModel):
     symmetric = {"force": frozenset({"k1", "k2", "k3"}), "calcium": frozenset({"k1", "k2"})}
     default_order = ("k1", "k2", "k3")
     order_names = ("k1", "k1_star", "k2", "k2_star", "k3")
-    derived_units = {"tau3": "ms", "tau2_star": "ms", "c1": "force ms/length", "c12": "force ms/length",
-                     "c2": "force ms/length"}
+    derived_units = {"tau3": "ms", "tau2_star": "ms", "c1": "force ms/length",
+                     "c12": "force ms/length", "c2": "force ms/length"}
     mechanics = True
     short_title = "linear cascade"
     boundary_description = "k1 = k2 = k3"
@@ -58,26 +61,28 @@ class Cascade(TwitchModel):
     }
 
     def check_declared(self, declared: dict, signals: set) -> None:
-        """k1, k2, k3 always; p0, k1_star, k2_star unless ``amplitude`` stands for them (then none of
-        them may vary, and a calcium trace still needs p0 and k1_star)."""
+        """k1, k2, k3 always; p0, k1_star, k2_star unless ``amplitude`` stands for them (then none
+        of them may vary, and a calcium trace still needs p0 and k1_star)."""
         for name in ("k1", "k2", "k3"):
             if name not in declared:
-                raise ModelDefinitionError(f"the rate {name} must be declared ([parameters.{name}])",
+                raise ModelDefinitionError(f"the rate {name} must be declared "
+                                           f"([parameters.{name}])",
                                            f"parameters.{name}")
         if "amplitude" in declared:
             for name in AMPLITUDE_FACTORS:
                 if declared.get(name):
                     raise ModelDefinitionError(
                         f"{name} has vary = True, but it cannot vary when amplitude (= p0 k1_star "
-                        "k2_star) is declared: the force identifies only the product; set vary = false "
-                        "or drop amplitude", f"parameters.{name}.vary", True)
+                        "k2_star) is declared: the force identifies only the product; set vary = "
+                        "false or drop amplitude", f"parameters.{name}.vary", True)
             needed = ("p0", "k1_star") if "calcium" in signals else ()
         else:
             needed = AMPLITUDE_FACTORS
         for name in needed:
             if name not in declared:
                 reason = ("a calcium trace target needs it" if "amplitude" in declared
-                          else "declare it, or declare amplitude instead of p0, k1_star and k2_star")
+                          else "declare it, or declare amplitude instead of p0, k1_star and "
+                               "k2_star")
                 raise ModelDefinitionError(f"parameter {name} must be declared ({reason})",
                                            f"parameters.{name}")
 
@@ -127,7 +132,7 @@ class Cascade(TwitchModel):
     def notes(self, values: dict, varied: tuple, mechanics: dict | None = None) -> list[str]:
         if mechanics and "k2_star" not in varied:
             k2_star = float(np.ravel(values["k2_star"])[0])
-            return [f"the viscoelastic constants use k2_star = {k2_star:.4g} 1/ms, which this spec fixes "
-                    "(the force determines only p0 k1_star k2_star): tau2*, c1 and c2 inherit that "
-                    "assumption"]
+            return [f"the viscoelastic constants use k2_star = {k2_star:.4g} 1/ms, which this spec "
+                    "fixes (the force determines only p0 k1_star k2_star): tau2*, c1 and c2 "
+                    "inherit that assumption"]
         return []

@@ -225,7 +225,8 @@ def validate_parameters(**parameters) -> dict[str, np.ndarray]:
     arrays = {}
     for name, value in parameters.items():
         if name not in PARAMETER_NAMES:
-            raise ParameterError(f"unknown model parameter (expected one of {', '.join(PARAMETER_NAMES)})",
+            raise ParameterError("unknown model parameter (expected one of "
+                                 f"{', '.join(PARAMETER_NAMES)})",
                                  field=name, value=value)
         arrays[name] = check_positive_array(value, name, error=ParameterError)
     return arrays
@@ -314,7 +315,8 @@ def simulate(t=None, parameters=None, *rates, **overrides) -> pd.DataFrame:
         times are not a one-dimensional array of finite numbers.
     """
     values = resolve_parameters(parameters, rates, overrides)
-    time = default_time_grid() if t is None else np.atleast_1d(number_array(t, "t", error=ParameterError))
+    time = (default_time_grid() if t is None
+            else np.atleast_1d(number_array(t, "t", error=ParameterError)))
     if time.ndim != 1:
         raise ParameterError("times must be one-dimensional", field="t", value=time.shape)
     for name, value in values.items():

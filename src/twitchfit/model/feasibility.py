@@ -1,22 +1,24 @@
-"""Which (t_c, t_half) pairs the linear three-stage cascade can produce, and how far off the others are.
+"""Which (t_c, t_half) pairs the linear three-stage cascade can produce, and how far off the others
+are.
 
 Derivation (tested in ``tests/test_feasibility.py``):
 
-1. Scaling all three rates by ``s`` scales time by ``1/s``: the reachable set in the (t_c, t_half) plane is
-   a cone, described completely by the ratio ``t_half / t_c``. (k1_star, k2_star and p0 only scale force.)
+1. Scaling all three rates by ``s`` scales time by ``1/s``: the reachable set in the (t_c, t_half)
+   plane is a cone, described completely by the ratio ``t_half / t_c``. (k1_star, k2_star and p0
+   only scale force.)
 2. The force shape is the density of a sum of three exponential waiting times (a hypoexponential
-   density). Spreading the rates apart makes the shape more skewed (longer tail relative to the rise);
-   the most symmetric twitch, and so the smallest ratio, is reached when all three rates are equal. Then
-   ``F ~ t**2 exp(-k t)``: the peak is at ``tau = k t = 2`` and the half point on the decay at the root
-   ``tau_h > 2`` of ``2 log(tau / 2) - (tau - 2) = -log 2``, so the minimum ratio is
-   ``(tau_h - 2) / 2 = 1.07796...``, whatever the rate.
-3. The ratio is unbounded above (a slow third rate gives an arbitrarily long decay) and, the features
-   being continuous in the rates, every ratio above the minimum is reached.
+   density). Spreading the rates apart makes the shape more skewed (longer tail relative to the
+   rise); the most symmetric twitch, and so the smallest ratio, is reached when all three rates are
+   equal. Then ``F ~ t**2 exp(-k t)``: the peak is at ``tau = k t = 2`` and the half point on the
+   decay at the root ``tau_h > 2`` of ``2 log(tau / 2) - (tau - 2) = -log 2``, so the minimum ratio
+   is ``(tau_h - 2) / 2 = 1.07796...``, whatever the rate.
+3. The ratio is unbounded above (a slow third rate gives an arbitrarily long decay) and, the
+   features being continuous in the rates, every ratio above the minimum is reached.
 
-So a pair is reachable exactly when ``t_half / t_c >= MINIMUM_RATIO``. The closest reachable twitch to an
-unreachable pair lies on the boundary ray ``t_half = MINIMUM_RATIO * t_c`` (three equal rates
-``k = 2 / t_c``): the orthogonal projection in units of the reported spreads when they are given, else the
-point that moves both times by the same factor.
+So a pair is reachable exactly when ``t_half / t_c >= MINIMUM_RATIO``. The closest reachable twitch
+to an unreachable pair lies on the boundary ray ``t_half = MINIMUM_RATIO * t_c`` (three equal rates
+``k = 2 / t_c``): the orthogonal projection in units of the reported spreads when they are given,
+else the point that moves both times by the same factor.
 """
 from __future__ import annotations
 
@@ -31,7 +33,8 @@ from ..errors import ParameterError
 
 
 def _equal_rate_half_point() -> float:
-    """Root ``tau_h > 2`` of ``2 log(tau/2) - (tau - 2) + log 2 = 0`` (peak of t**2 exp(-t) at 2)."""
+    """Root ``tau_h > 2`` of ``2 log(tau/2) - (tau - 2) + log 2 = 0`` (peak of t**2 exp(-t) at
+    2)."""
     return brentq(lambda tau: 2.0 * math.log(tau / 2.0) - (tau - 2.0) + math.log(2.0), 2.0 + 1e-9,
                   20.0, xtol=1e-15, rtol=1e-15)
 
@@ -57,11 +60,11 @@ class Feasibility:
     closest_t_c, closest_t_half : float or ndarray, ms
         The closest reachable pair (the pair itself where feasible).
     closest_rate : float or ndarray, 1/ms
-        For an unreachable pair, the common rate ``2 / closest_t_c`` of the three-equal-rates twitch that
-        reaches the closest pair; NaN where feasible (many rate sets reach a feasible pair).
+        For an unreachable pair, the common rate ``2 / closest_t_c`` of the three-equal-rates twitch
+        that reaches the closest pair; NaN where feasible (many rate sets reach a feasible pair).
     distance_sd : float or ndarray
-        Distance to the closest reachable pair in units of the spreads, where spreads were given; NaN
-        otherwise. 0 where feasible.
+        Distance to the closest reachable pair in units of the spreads, where spreads were given;
+        NaN otherwise. 0 where feasible.
     """
 
     feasible: np.ndarray
@@ -82,7 +85,8 @@ class Feasibility:
                 return None
             return value
 
-        return {name: plain(np.asarray(getattr(self, name)).tolist()) for name in self.__dataclass_fields__}
+        return {name: plain(np.asarray(getattr(self, name)).tolist())
+                for name in self.__dataclass_fields__}
 
 
 def _positive(name, value):
@@ -124,7 +128,8 @@ def feasibility(t_c, t_half, t_c_sd=None, t_half_sd=None) -> Feasibility:
     ratio = half / contraction
     feasible = ratio >= MINIMUM_RATIO
     if with_spread:
-        # Orthogonal projection onto the line v = m u in spread units (u = t_c/sd_c, v = t_half/sd_h).
+        # Orthogonal projection onto the line v = m u in spread units (u = t_c/sd_c, v =
+        # t_half/sd_h).
         u, v = contraction / sd_c, half / sd_h
         slope = MINIMUM_RATIO * sd_c / sd_h
         s = (u + slope * v) / (1.0 + slope * slope)
@@ -153,18 +158,20 @@ def feasibility(t_c, t_half, t_c_sd=None, t_half_sd=None) -> Feasibility:
 
 
 def describe(result: Feasibility, index=()) -> str:
-    """One sentence saying whether the pair at ``index`` is reachable and, if not, how far off it is."""
+    """One sentence saying whether the pair at ``index`` is reachable and, if not, how far off it
+    is."""
     def pick(name):
         return float(np.asarray(getattr(result, name))[index])
 
     if bool(np.asarray(result.feasible)[index]):
-        return (f"reachable: t_half/t_c = {pick('ratio'):.4g} >= {result.minimum_ratio:.4f}, the minimum "
-                "of the linear cascade")
-    text = (f"not reachable by the linear cascade: t_half/t_c = {pick('ratio'):.4g} is below its minimum "
-            f"{result.minimum_ratio:.4f} (three equal rates; {1 + pick('ratio_shortfall'):.3g} times this "
-            "ratio); "
+        return (f"reachable: t_half/t_c = {pick('ratio'):.4g} >= {result.minimum_ratio:.4f}, the "
+                "minimum of the linear cascade")
+    text = (f"not reachable by the linear cascade: t_half/t_c = {pick('ratio'):.4g} is below its "
+            f"minimum {result.minimum_ratio:.4f} (three equal rates; "
+            f"{1 + pick('ratio_shortfall'):.3g} times this ratio); "
             f"closest reachable twitch t_c = {pick('closest_t_c'):.4g} ms, "
-            f"t_half = {pick('closest_t_half'):.4g} ms (k1 = k2 = k3 = {pick('closest_rate'):.4g} 1/ms)")
+            f"t_half = {pick('closest_t_half'):.4g} ms (k1 = k2 = k3 = {pick('closest_rate'):.4g} "
+            "1/ms)")
     distance = pick("distance_sd")
     if math.isfinite(distance):
         text += f", {distance:.2f} reported spreads away"

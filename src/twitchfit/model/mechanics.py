@@ -1,7 +1,7 @@
 """The energetic-viscoelastic reading of the force equation (the paper's eqs. 9-29).
 
-The paper derives ``F' = (1/tau2*) F_A - (1/tau3) F`` from a series spring ``k``, an active dashpot ``c1``
-in the contractile element and a passive dashpot ``c2`` in series with the spring, with
+The paper derives ``F' = (1/tau2*) F_A - (1/tau3) F`` from a series spring ``k``, an active dashpot
+``c1`` in the contractile element and a passive dashpot ``c2`` in series with the spring, with
 
     tau2* = c1 / k                  (eq. 21)
     tau3  = c12 / k,  1/c12 = 1/c1 + 1/c2   (eqs. 18, 22)
@@ -9,18 +9,19 @@ in the contractile element and a passive dashpot ``c2`` in series with the sprin
     k2*   = (dF/dC) / tau2*,  k3 = 1/tau3   (eqs. 28, 29)
     F_C   = F_A - F                 (eq. 15, the force absorbed by the active dashpot c1)
 
-Given the series stiffness ``k`` and ``dF/dC``, the fitted rates ``k2_star`` and ``k3`` therefore fix
-``tau3 = 1/k3``, ``tau2* = (dF/dC)/k2_star``, ``c1 = k tau2*``, ``c12 = k tau3`` and
-``c2 = c1 c12 / (c1 - c12)``. A positive passive dashpot needs ``c1 > c12``, i.e. ``dF/dC > k2_star/k3``;
-otherwise the numbers imply a negative (or infinite) dashpot, which is reported, not hidden.
+Given the series stiffness ``k`` and ``dF/dC``, the fitted rates ``k2_star`` and ``k3`` therefore
+fix ``tau3 = 1/k3``, ``tau2* = (dF/dC)/k2_star``, ``c1 = k tau2*``, ``c12 = k tau3`` and
+``c2 = c1 c12 / (c1 - c12)``. A positive passive dashpot needs ``c1 > c12``, i.e.
+``dF/dC > k2_star/k3``; otherwise the numbers imply a negative (or infinite) dashpot, which is
+reported, not hidden.
 
-The paper's claim that the internal force leads the external force during the rise and lags it during
-relaxation follows: while ``F' > 0``, ``F_A > (tau2*/tau3) F > F`` (when ``tau2* > tau3``); ``F_A = F`` can
-only happen where ``F' = (1/tau2* - 1/tau3) F < 0``, i.e. after the peak; and after that crossing
-``F_A < F``. :func:`lead_lag` computes this on the exact solution.
+The paper's claim that the internal force leads the external force during the rise and lags it
+during relaxation follows: while ``F' > 0``, ``F_A > (tau2*/tau3) F > F`` (when ``tau2* > tau3``);
+``F_A = F`` can only happen where ``F' = (1/tau2* - 1/tau3) F < 0``, i.e. after the peak; and after
+that crossing ``F_A < F``. :func:`lead_lag` computes this on the exact solution.
 
-Units: time ms, force in the user's force unit, stiffness in force per length, dashpots in force times ms
-per length, dF/dC in force per calcium unit.
+Units: time ms, force in the user's force unit, stiffness in force per length, dashpots in force
+times ms per length, dF/dC in force per calcium unit.
 """
 from __future__ import annotations
 
@@ -44,7 +45,8 @@ def _positive_scalar(name, value):
 
 @dataclass(frozen=True)
 class ViscoelasticConstants:
-    """Constants of the energetic-viscoelastic model implied by ``k2_star``, ``k3``, ``k`` and ``dF/dC``.
+    """Constants of the energetic-viscoelastic model implied by ``k2_star``, ``k3``, ``k`` and
+    ``dF/dC``.
 
     Attributes
     ----------
@@ -80,8 +82,9 @@ class ViscoelasticConstants:
         """A sentence explaining a non-physical result, or None."""
         if self.positive_dashpot:
             return None
-        return (f"c1 = {self.c1:.4g} <= c12 = {self.c12:.4g}: the given dF/dC = {self.dforce_dcalcium:.4g} "
-                "is not above k2*/k3, so the implied passive dashpot c2 is negative or infinite")
+        return (f"c1 = {self.c1:.4g} <= c12 = {self.c12:.4g}: the given dF/dC = "
+                f"{self.dforce_dcalcium:.4g} is not above k2*/k3, so the implied passive dashpot "
+                "c2 is negative or infinite")
 
     def summary(self) -> dict:
         """Plain-JSON form (infinite c2 as None)."""
@@ -141,7 +144,8 @@ def viscoelastic_constants_array(k2_star, k3, stiffness, dforce_dcalcium) -> dic
 
 
 def internal_forces(t, k1, k1_star, k2, k2_star, k3, p0=1.0, dforce_dcalcium=1.0) -> pd.DataFrame:
-    """Internal force time courses ``F_A = (dF/dC) C`` and ``F_C = F_A - F`` next to the external ``F``.
+    """Internal force time courses ``F_A = (dF/dC) C`` and ``F_C = F_A - F`` next to the external
+    ``F``.
 
     Parameters
     ----------
@@ -179,7 +183,8 @@ class LeadLag:
     leads_during_rise : bool
         ``F_A > F`` at every time before the force peak.
     lags_during_relaxation : bool
-        ``F_A < F`` at every time after the crossing (checked until the force has decayed to 1e-6 of peak).
+        ``F_A < F`` at every time after the crossing (checked until the force has decayed to 1e-6 of
+        peak).
     """
 
     crossing_time: float | None
@@ -196,8 +201,9 @@ class LeadLag:
 def lead_lag(k1, k1_star, k2, k2_star, k3, p0=1.0, dforce_dcalcium=1.0, n_points=20001) -> LeadLag:
     """Check the paper's claim: F_A leads F during the rise and lags it during relaxation.
 
-    The sign of ``F_C = F_A - F`` is examined on a dense grid of the exact solution up to the time at which
-    the force has decayed to 1e-6 of its peak, and the single crossing located by Brent's method.
+    The sign of ``F_C = F_A - F`` is examined on a dense grid of the exact solution up to the time
+    at which the force has decayed to 1e-6 of its peak, and the single crossing located by Brent's
+    method.
     """
     features = twitch_features(k1, k1_star, k2, k2_star, k3, p0)
     slowest = min(k1, k2, k3)

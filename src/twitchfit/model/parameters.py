@@ -1,8 +1,8 @@
 """Named parameter sets of the biomimetic twitch model.
 
-Time is in ms and rates in 1/ms throughout twitchfit. The parameter names used in code, files and outputs
-are ``k1, k1_star, k2, k2_star, k3, p0``; this module holds the paper's values. Their units and meanings,
-for fits, are the cascade's :class:`~twitchfit.model.base.ParameterInfo` entries
+Time is in ms and rates in 1/ms throughout twitchfit. The parameter names used in code, files and
+outputs are ``k1, k1_star, k2, k2_star, k3, p0``; this module holds the paper's values. Their units
+and meanings, for fits, are the cascade's :class:`~twitchfit.model.base.ParameterInfo` entries
 (:mod:`twitchfit.model.cascade`).
 """
 from __future__ import annotations

@@ -1,27 +1,30 @@
-"""The fit's own vocabulary, shared by every twitch model: nuisance parameters, twitch features, statuses.
+"""The fit's own vocabulary, shared by every twitch model: nuisance parameters, twitch features,
+statuses.
 
-A model declares its own parameters (:class:`twitchfit.model.base.ParameterInfo`); what is listed here
-belongs to fitting a trace or to describing any twitch, whatever model produced it.
+A model declares its own parameters (:class:`twitchfit.model.base.ParameterInfo`); what is listed
+here belongs to fitting a trace or to describing any twitch, whatever model produced it.
 """
 from __future__ import annotations
 
 from .base import ParameterInfo
 
-#: Parameters of a trace fit that are not the model's: where the twitch starts, the passive force, the
-#: calibration and the noise. ``default`` is the fixed value used where a spec does not declare them.
+#: Parameters of a trace fit that are not the model's: where the twitch starts, the passive force,
+#: the calibration and the noise. ``default`` is the fixed value used where a spec does not declare
+#: them.
 NUISANCE_PARAMETERS = (
     ParameterInfo("onset", "ms", "latency from the stimulus to the start of the model twitch",
                   positive=False, log_scale=False, default=0.0),
     ParameterInfo("baseline", "signal units", "signal before the twitch (passive force offset)",
                   positive=False, log_scale=False, default=0.0),
-    ParameterInfo("scale", "signal units per model unit", "calibration from model units to the signal",
-                  default=1.0),
+    ParameterInfo("scale", "signal units per model unit",
+                  "calibration from model units to the signal", default=1.0),
     ParameterInfo("noise_sd", "signal units", "standard deviation of the measurement noise"),
 )
 NUISANCE_NAMES = tuple(p.name for p in NUISANCE_PARAMETERS)
 
 #: The twitch features every model predicts, with their units and meanings.
-FEATURE_UNITS = {"t_c": "ms", "t_half": "ms", "f_peak": "signal units", "impulse": "signal units x ms"}
+FEATURE_UNITS = {"t_c": "ms", "t_half": "ms", "f_peak": "signal units",
+                 "impulse": "signal units x ms"}
 FEATURE_MEANINGS = {
     "t_c": "contraction time t_c (stimulus to peak force)",
     "t_half": "half-relaxation time t_1/2 (peak to half peak)",
