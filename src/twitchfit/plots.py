@@ -1,7 +1,8 @@
 """Figures: the paper's twitch figures, the feasibility map, and the fit figures.
 
-Figures are built on :class:`matplotlib.figure.Figure` directly (no pyplot state, no display needed) and
-written with :func:`save_figure`. Nothing here computes a result that is not also available as numbers.
+Figures are built on :class:`matplotlib.figure.Figure` directly (no pyplot state, no display needed)
+and written with :func:`save_figure`. Nothing here computes a result that is not also available as
+numbers.
 """
 from __future__ import annotations
 
@@ -19,7 +20,8 @@ PAPER_STYLE = {"P": ("tab:green", "SR permeability P"), "C": ("tab:blue", "free 
 
 
 def check_figure_path(path, field: str = "plot") -> Path:
-    """Check that ``path`` can take a figure: a file (not a folder) with a suffix matplotlib can write.
+    """Check that ``path`` can take a figure: a file (not a folder) with a suffix matplotlib can
+    write.
 
     Raises
     ------
@@ -32,7 +34,8 @@ def check_figure_path(path, field: str = "plot") -> Path:
     formats = Figure().canvas.get_supported_filetypes()
     suffix = path.suffix.lower().lstrip(".")
     if suffix not in formats:
-        what = f"unknown figure format {suffix!r}" if suffix else "no suffix to tell the figure format"
+        what = (f"unknown figure format {suffix!r}" if suffix
+                else "no suffix to tell the figure format")
         raise DataError(f"{what}; use one of {', '.join('.' + name for name in sorted(formats))}",
                         file=str(path), field=field, value=path.suffix)
     return path
@@ -80,8 +83,8 @@ def draw_twitch(ax, frame, features, paper_features=None) -> None:
             fontsize=9, bbox={"facecolor": "white", "edgecolor": "none", "pad": 1})
     if paper_features is not None:
         ax.text(0.98, 0.95, f"paper (ode45): t_c {paper_features['t_c']} ms, "
-                f"t_1/2 {paper_features['t_half']} ms", transform=ax.transAxes, ha="right", va="top",
-                fontsize=8, color="0.3")
+                f"t_1/2 {paper_features['t_half']} ms", transform=ax.transAxes, ha="right",
+                va="top", fontsize=8, color="0.3")
     ax.set_xlabel("time after stimulus (ms)")
     ax.set_ylabel("force (model units)")
     ax.set_title("Isometric twitch (cf. paper Fig. 5)")
@@ -104,12 +107,13 @@ def draw_feasibility_map(ax, table=None, points=None, label_rows=True, model=Non
     ----------
     ax : matplotlib Axes
     table : pandas.DataFrame, optional
-        Literature rows with ``t_c_ms, t_half_ms`` (optional ``t_c_sd_ms, t_half_sd_ms``), ``feasible`` and
-        ``id``; each is drawn with its spread and labelled.
+        Literature rows with ``t_c_ms, t_half_ms`` (optional ``t_c_sd_ms, t_half_sd_ms``),
+        ``feasible`` and ``id``; each is drawn with its spread and labelled.
     points : list of dict, optional
         Extra points to highlight, each with ``t_c``, ``t_half``, ``label`` and optional ``marker``.
     model : TwitchModel, optional
-        Whose reachable region to draw (its :meth:`reachable_boundary`); default the paper's cascade.
+        Whose reachable region to draw (its :meth:`reachable_boundary`); default the paper's
+        cascade.
     """
     model = get_model("biomimetic") if model is None else model
     minimum_ratio = model.reachable_boundary()[0]
@@ -166,11 +170,12 @@ def feasibility_figure(table=None, points=None) -> Figure:
         for number, (_, row) in enumerate(table.iterrows(), start=1):
             mark = "" if bool(row["feasible"]) else "  (not reachable)"
             lines.append(f"{number:2d}  {row['id']}{mark}")
-        figure.text(0.64, 0.94, "\n".join(lines), va="top", ha="left", fontsize=7.5, family="monospace")
+        figure.text(0.64, 0.94, "\n".join(lines), va="top", ha="left", fontsize=7.5,
+                    family="monospace")
     return figure
 
 
-# -- fit figures ---------------------------------------------------------------------------------------
+# -- fit figures -----------------------------------------------------------------------------------
 
 def _labels(names, units) -> list[str]:
     return [f"{name} ({units.get(name, '')})" if units.get(name) else name for name in names]
@@ -202,13 +207,15 @@ def chains_figure(posterior, units=None):
         ax.axvspan(0, posterior.burn, color="tab:orange", alpha=0.15)
         ax.set_ylabel(labels[j], fontsize=8)
     axes[0].set_title(f"{chain.shape[1]} walkers, {chain.shape[0]} steps; burn-in {posterior.burn} "
-                      f"(shaded), thin {posterior.thin}; converged: {posterior.converged}", fontsize=9)
+                      f"(shaded), thin {posterior.thin}; converged: {posterior.converged}",
+                      fontsize=9)
     axes[-1].set_xlabel("step")
     figure.tight_layout()
     return figure
 
 
-def fit_figure(problem, prepared_traces, least_values, posterior=None, title="", n_draws=200, seed=0):
+def fit_figure(problem, prepared_traces, least_values, posterior=None, title="", n_draws=200,
+               seed=0):
     """Posterior predictive twitch band (5-95 %) and median, with the targets or traces drawn on it.
 
     Parameters
@@ -244,19 +251,21 @@ def fit_figure(problem, prepared_traces, least_values, posterior=None, title="",
         _draw_band(ax, problem, probe, least_values, draws)
         for target in problem.features:
             peak = target.f_peak if target.f_peak is not None else float(
-                np.max(problem.predicted_trace(problem.full_parameters(least_values[None, :]), probe)))
+                np.max(problem.predicted_trace(problem.full_parameters(least_values[None, :]),
+                                               probe)))
             ax.errorbar([target.t_c], [peak], xerr=[target.t_c_sd],
                         yerr=None if target.f_peak_sd is None else [target.f_peak_sd], fmt="o",
                         color="black", capsize=3, label="target t_c (and f_peak)")
-            ax.errorbar([target.t_c + target.t_half], [peak / 2.0], xerr=[target.t_half_sd], fmt="s",
-                        color="black", capsize=3, label="target t_c + t_1/2 at half peak")
+            ax.errorbar([target.t_c + target.t_half], [peak / 2.0], xerr=[target.t_half_sd],
+                        fmt="s", color="black", capsize=3, label="target t_c + t_1/2 at half peak")
         ax.set_xlabel("time after stimulus (ms)")
         ax.set_ylabel("force (model units)")
         ax.legend(fontsize=7, frameon=False)
     for trace, ready in zip(problem.traces, prepared_traces):
         ax = axes[panel]
         panel += 1
-        ax.plot(ready.time_ms, ready.signal, ".", ms=2, color="0.5", label="data (baseline subtracted)")
+        ax.plot(ready.time_ms, ready.signal, ".", ms=2, color="0.5",
+                label="data (baseline subtracted)")
         _draw_band(ax, problem, trace, least_values, draws)
         ax.set_xlabel("time after stimulus (ms)")
         ax.set_ylabel(f"{trace.kind} ({ready.trace.unit})")
@@ -291,8 +300,10 @@ def internal_forces_figure(frame, lead_lag_result, constants=None) -> Figure:
     figure = Figure(figsize=(8, 4.5))
     ax = figure.subplots()
     ax.plot(frame["t"], frame["F"], color="tab:red", label="external force F")
-    ax.plot(frame["t"], frame["F_A"], color="tab:purple", label="active-state force F_A = (dF/dC) C")
-    ax.plot(frame["t"], frame["F_C"], color="0.4", ls="--", label="F_C = F_A - F (active dashpot c1)")
+    ax.plot(frame["t"], frame["F_A"], color="tab:purple",
+            label="active-state force F_A = (dF/dC) C")
+    ax.plot(frame["t"], frame["F_C"], color="0.4", ls="--",
+            label="F_C = F_A - F (active dashpot c1)")
     ax.axhline(0.0, color="0.7", lw=0.6)
     ax.axvline(lead_lag_result.force_peak_time, color="tab:red", lw=0.7, ls=":",
                label=f"F peak, t_c = {lead_lag_result.force_peak_time:.3g} ms")
@@ -326,7 +337,8 @@ def _panel_grid(n: int, width: float = 3.2, height: float = 2.6):
 
 
 def sbc_rank_figure(summary: dict) -> Figure:
-    """Rank histograms of a simulation-based calibration study, 99 % band of a uniform histogram shaded.
+    """Rank histograms of a simulation-based calibration study, 99 % band of a uniform histogram
+    shaded.
 
     Parameters
     ----------
@@ -343,17 +355,18 @@ def sbc_rank_figure(summary: dict) -> Figure:
         low, high = histogram["band_99"]
         ax.axhspan(low, high, color="0.85", zorder=0)
         ax.axhline(histogram["expected"], color="0.5", lw=0.8, zorder=1)
-        ax.bar(edges[:-1], histogram["counts"], width=np.diff(edges), align="edge", color="tab:blue",
-               edgecolor="white", zorder=2)
+        ax.bar(edges[:-1], histogram["counts"], width=np.diff(edges), align="edge",
+               color="tab:blue", edgecolor="white", zorder=2)
         p_value = histogram["p_value"]
         covered = entry["coverage"]["90"]["observed"]
         ax.set_title(f"{name}: chi-square p = {p_value:.2g}\n90 % interval coverage "
-                     f"{100 * covered:.0f} %" if p_value is not None and covered is not None else name,
+                     f"{100 * covered:.0f} %" if p_value is not None and covered is not None
+                     else name,
                      fontsize=8)
         ax.set_xlabel(f"rank of the truth among {summary['rank_draws']} draws", fontsize=8)
         ax.set_xlim(0, summary["rank_draws"] + 1)
-    figure.suptitle(f"Simulation-based calibration: {summary['n_ranked']} replicates; grey: 99 % band of "
-                    "a uniform histogram", fontsize=9)
+    figure.suptitle(f"Simulation-based calibration: {summary['n_ranked']} replicates; grey: 99 % "
+                    "band of a uniform histogram", fontsize=9)
     figure.tight_layout()
     return figure
 

@@ -1,8 +1,9 @@
-"""Which inputs made a fit: one definition, used by the summary, the database, the up-to-date check of
-``twitchfit fit --resume`` and the checkpoint of a chain.
+"""Which inputs made a fit: one definition, used by the summary, the database, the up-to-date check
+of ``twitchfit fit --resume`` and the checkpoint of a chain.
 
-The fingerprint is the spec file's SHA-256, one combined hash of the data (:func:`combined_data_sha256`
-of the data items, :func:`target_data_items`) and the twitchfit version.
+The fingerprint is the spec file's SHA-256, one combined hash of the data
+(:func:`combined_data_sha256` of the data items, :func:`target_data_items`) and the twitchfit
+version.
 """
 from __future__ import annotations
 
@@ -13,10 +14,11 @@ from ..errors import DataError
 
 
 def combined_data_sha256(items) -> str | None:
-    """One hash for a fit's data items (trace file SHA-256s and ``literature:<row id>``, spec order).
+    """One hash for a fit's data items (trace file SHA-256s and ``literature:<row id>``, spec
+    order).
 
-    No items: None. One item: that item itself (so a single trace's value is ``sha256sum`` of its file).
-    Several: the SHA-256 hex of the items, each followed by a newline, in order.
+    No items: None. One item: that item itself (so a single trace's value is ``sha256sum`` of its
+    file). Several: the SHA-256 hex of the items, each followed by a newline, in order.
     """
     items = [str(item) for item in items]
     if not items:
@@ -30,8 +32,8 @@ def target_data_items(targets) -> list[str]:
     """The data items of a fit's targets (plain-JSON target entries, spec order).
 
     A trace contributes its file's SHA-256 (``data.sha256``), a features target taken from the
-    literature table ``literature:<row id>``; features typed into the spec contribute nothing (the spec
-    hash covers them).
+    literature table ``literature:<row id>``; features typed into the spec contribute nothing (the
+    spec hash covers them).
     """
     items = []
     for target in targets:
@@ -83,6 +85,6 @@ def spec_data_items(spec) -> list[str]:
         try:
             items.append(hashlib.sha256(Path(target.path).read_bytes()).hexdigest())
         except OSError as error:
-            raise DataError(f"cannot read the file ({error.strerror or error})", file=str(target.path),
-                            value=str(target.path)) from None
+            raise DataError(f"cannot read the file ({error.strerror or error})",
+                            file=str(target.path), value=str(target.path)) from None
     return items

@@ -1,11 +1,11 @@
 """Result folders: writing a fit's outputs atomically and reading them back.
 
-``DIR/<name>/`` holds ``summary.json`` (plain JSON, the single source for reports and the database; its
-contents are :class:`twitchfit.results.summary.Summary`),
-``posterior.nc`` (ArviZ InferenceData in NetCDF, see :mod:`twitchfit.results.posterior`: posterior, prior,
-observed data, pointwise log-likelihood, posterior predictive and sample stats), and the figures ``fit.png``,
-``corner.png`` and ``chains.png``. Everything is written into a temporary folder that is renamed into place
-when complete, so a result folder that exists is always whole.
+``DIR/<name>/`` holds ``summary.json`` (plain JSON, the single source for reports and the database;
+its contents are :class:`twitchfit.results.summary.Summary`),
+``posterior.nc`` (ArviZ InferenceData in NetCDF, see :mod:`twitchfit.results.posterior`: posterior,
+prior, observed data, pointwise log-likelihood, posterior predictive and sample stats), and the
+figures ``fit.png``, ``corner.png`` and ``chains.png``. Everything is written into a temporary
+folder that is renamed into place when complete, so a result folder that exists is always whole.
 """
 from __future__ import annotations
 
@@ -26,7 +26,8 @@ from .posterior import inference_data
 SUMMARY_FILE = "summary.json"
 POSTERIOR_FILE = "posterior.nc"
 FIGURES = ("fit.png", "corner.png", "chains.png")
-#: Version of the result-folder format (``format_version`` in summary.json). Readers refuse newer ones.
+#: Version of the result-folder format (``format_version`` in summary.json). Readers refuse newer
+#: ones.
 FORMAT_VERSION = 2
 
 
@@ -40,7 +41,8 @@ def finite_or_none(value):
 
 
 def json_ready(value):
-    """Replace non-finite floats by None and NumPy scalars and arrays by plain types, recursively."""
+    """Replace non-finite floats by None and NumPy scalars and arrays by plain types,
+    recursively."""
     if isinstance(value, dict):
         return {str(k): json_ready(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -61,14 +63,16 @@ def json_ready(value):
 def atomic_path(path):
     """Yield a temporary path beside ``path`` to write to; it replaces ``path`` when the block ends.
 
-    The temporary name is hidden (``.NAME.<pid>.<random>.partial.SUFFIX``, keeping the suffix so writers that
-    choose a format by it still work) and in the same folder, so the final rename is atomic: ``path`` is
-    either the old file or the whole new one, never a partial write. If the block raises, the temporary file
-    is removed and ``path`` is left as it was; an OSError (disk full, no permission) becomes a
-    :class:`~twitchfit.errors.DataError` naming ``path``. The parent folder is created if missing.
+    The temporary name is hidden (``.NAME.<pid>.<random>.partial.SUFFIX``, keeping the suffix so
+    writers that choose a format by it still work) and in the same folder, so the final rename is
+    atomic: ``path`` is either the old file or the whole new one, never a partial write. If the
+    block raises, the temporary file is removed and ``path`` is left as it was; an OSError (disk
+    full, no permission) becomes a :class:`~twitchfit.errors.DataError` naming ``path``. The parent
+    folder is created if missing.
     """
     path = Path(path)
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.partial{path.suffix}")
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}"
+                               f".partial{path.suffix}")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         yield temporary
@@ -91,11 +95,12 @@ def _existing_ancestor(path: Path) -> Path:
 
 
 def check_output_path(path, field: str, *, folder: bool = False) -> Path:
-    """Check, before anything is computed or written, that ``path`` can be an output file (or folder).
+    """Check, before anything is computed or written, that ``path`` can be an output file (or
+    folder).
 
-    A file may not be an existing folder, a folder may not be an existing file, and the nearest existing
-    parent must be a folder (not a file), so that a long computation does not end in an error at the
-    last step.
+    A file may not be an existing folder, a folder may not be an existing file, and the nearest
+    existing parent must be a folder (not a file), so that a long computation does not end in an
+    error at the last step.
 
     Raises
     ------
@@ -106,11 +111,12 @@ def check_output_path(path, field: str, *, folder: bool = False) -> Path:
     if folder and path.exists() and not path.is_dir():
         raise DataError("is a file, not a folder", file=str(path), field=field, value=str(path))
     if not folder and path.is_dir():
-        raise DataError("is a folder; give a file name", file=str(path), field=field, value=str(path))
+        raise DataError("is a folder; give a file name", file=str(path), field=field,
+                        value=str(path))
     ancestor = _existing_ancestor(path)
     if not ancestor.is_dir():
-        raise DataError(f"cannot write here: {str(ancestor)!r} is a file, not a folder", file=str(path),
-                        field=field, value=str(path))
+        raise DataError(f"cannot write here: {str(ancestor)!r} is a file, not a folder",
+                        file=str(path), field=field, value=str(path))
     return path
 
 
@@ -146,11 +152,13 @@ def write_result(result, out_dir) -> Path:
         units = summary.units["parameters"]
         problem = result.prepared.problem
         least = result.least_squares
-        save_figure(fit_figure(problem, result.prepared.prepared_traces, least.values, result.posterior,
-                               title=f"{result.spec.title} [{result.status}]"), partial / "fit.png")
+        save_figure(fit_figure(problem, result.prepared.prepared_traces, least.values,
+                               result.posterior, title=f"{result.spec.title} [{result.status}]"),
+                    partial / "fit.png")
         files["figures"]["fit"] = "fit.png"
         if result.posterior is not None:
-            save_figure(corner_figure(result.posterior, least.values, units), partial / "corner.png")
+            save_figure(corner_figure(result.posterior, least.values, units),
+                        partial / "corner.png")
             save_figure(chains_figure(result.posterior, units), partial / "chains.png")
             files["figures"].update({"corner": "corner.png", "chains": "chains.png"})
             inference_data(result, summary.units).to_netcdf(str(partial / POSTERIOR_FILE))
@@ -164,7 +172,8 @@ def write_result(result, out_dir) -> Path:
 
 
 def partial_folder(final) -> Path:
-    """A fresh temporary folder next to ``final`` (``.name.partial-PID``), for :func:`publish_folder`."""
+    """A fresh temporary folder next to ``final`` (``.name.partial-PID``), for
+    :func:`publish_folder`."""
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
     _remove_stale(final.parent, final.name)
@@ -178,8 +187,8 @@ def partial_folder(final) -> Path:
 def publish_folder(partial, final) -> None:
     """Move the complete folder ``partial`` to ``final``, replacing an older ``final``.
 
-    Two renames: the old folder is moved aside, then the new one into place, so ``final`` is at every
-    moment either the old or the new folder, never a mixture.
+    Two renames: the old folder is moved aside, then the new one into place, so ``final`` is at
+    every moment either the old or the new folder, never a mixture.
     """
     partial, final = Path(partial), Path(final)
     if final.exists():
@@ -213,7 +222,8 @@ def _running(pid: int) -> bool:
 def find_result_dirs(parent, field: str = "result folder") -> list[Path]:
     """The result folders directly inside ``parent`` (subfolders holding a ``summary.json``).
 
-    Hidden folders (the ``.name.partial-*`` folders of writes in progress) are skipped. Sorted by name.
+    Hidden folders (the ``.name.partial-*`` folders of writes in progress) are skipped. Sorted by
+    name.
 
     Raises
     ------
@@ -238,9 +248,9 @@ def parse_summary(raw: bytes, path) -> dict:
     Raises
     ------
     DataError
-        If the bytes are not UTF-8 JSON (NaN and Infinity are not JSON), the top level is not an object,
-        or ``format_version`` is missing from a summary that names a version this twitchfit does not know
-        (a result folder written by a newer version).
+        If the bytes are not UTF-8 JSON (NaN and Infinity are not JSON), the top level is not an
+        object, or ``format_version`` is missing from a summary that names a version this twitchfit
+        does not know (a result folder written by a newer version).
     """
     try:
         summary = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant)
@@ -262,7 +272,8 @@ def parse_summary(raw: bytes, path) -> dict:
                         value=version)
     if version > FORMAT_VERSION:
         raise DataError(f"written by a newer twitchfit (result format {version}; this version "
-                        f"{__version__} reads up to {FORMAT_VERSION}): upgrade twitchfit to read it",
+                        f"{__version__} reads up to {FORMAT_VERSION}): upgrade twitchfit to read "
+                        "it",
                         file=str(path), field="format_version", value=version)
     return summary
 
@@ -287,7 +298,8 @@ def read_summary_bytes(result_dir) -> tuple[bytes, Path]:
 
 
 def read_summary_json(result_dir) -> dict:
-    """Read ``summary.json`` of a result folder as parsed JSON, its format checked (:func:`parse_summary`).
+    """Read ``summary.json`` of a result folder as parsed JSON, its format checked
+    (:func:`parse_summary`).
 
     Readers of a summary's contents use :func:`twitchfit.results.summary.read_summary`, which checks
     every field and migrates older formats.

@@ -3,27 +3,29 @@
 Groups (chains are emcee walkers; values in natural units, each variable's ``units`` attribute says
 which: rates 1/ms, times ms, signals in the trace's unit):
 
-- ``posterior``: the varied parameters and the derived quantities (t_c, t_half, f_peak, ...) of every
-  kept draw (after burn-in and thinning).
-- ``prior``: draws from the prior the posterior uses, the product of the parameters' priors restricted
-  to the bounds and the order constraint (:func:`twitchfit.fit.prior_draws.draws_from_prior`), with
-  their derived quantities; :data:`PRIOR_DRAWS` draws in one chain.
+- ``posterior``: the varied parameters and the derived quantities (t_c, t_half, f_peak, ...) of
+  every kept draw (after burn-in and thinning).
+- ``prior``: draws from the prior the posterior uses, the product of the parameters' priors
+  restricted to the bounds and the order constraint
+  (:func:`twitchfit.fit.prior_draws.draws_from_prior`), with their derived quantities;
+  :data:`PRIOR_DRAWS` draws in one chain.
 - ``observed_data``: every data point. A trace target is one variable (its signal, coordinate
   ``time_ms``); a features target is one variable along a ``feature`` dimension (``t_c``, ``t_half``
-  and ``f_peak`` where given). Named ``features``, ``force``, ``calcium``, with the target's position
-  appended (``force_1``) when a spec has several of a kind.
+  and ``f_peak`` where given). Named ``features``, ``force``, ``calcium``, with the target's
+  position appended (``force_1``) when a spec has several of a kind.
 - ``log_likelihood``: the pointwise log-likelihood of every data point
-  (:meth:`twitchfit.fit.problem.Problem.pointwise_log_likelihood`, the independent Gaussian noise model
-  the fit used), same names and shapes as ``observed_data``. ``arviz.loo`` needs one variable (or
-  ``var_name``): a spec with one target has one.
-- ``posterior_predictive``: the model's prediction plus simulated Gaussian noise, same names and shapes.
+  (:meth:`twitchfit.fit.problem.Problem.pointwise_log_likelihood`, the independent Gaussian noise
+  model the fit used), same names and shapes as ``observed_data``. ``arviz.loo`` needs one variable
+  (or ``var_name``): a spec with one target has one.
+- ``posterior_predictive``: the model's prediction plus simulated Gaussian noise, same names and
+  shapes.
 - ``sample_stats``: ``lp`` (log posterior in the fitting coordinates, per kept draw) and the
   ``acceptance_fraction`` of each walker.
 
-``log_likelihood`` and ``posterior_predictive`` use every ``thin``-th draw of the posterior group, at
-most :data:`MAX_POINTWISE_DRAWS` draws in all (attributes ``thin_in_draws``, ``thin_in_steps``; their
-``draw`` coordinate is the posterior's). Prior and predictive noise come from fixed seeds derived from the
-spec's mcmc seed, so the same fit writes the same file.
+``log_likelihood`` and ``posterior_predictive`` use every ``thin``-th draw of the posterior group,
+at most :data:`MAX_POINTWISE_DRAWS` draws in all (attributes ``thin_in_draws``, ``thin_in_steps``;
+their ``draw`` coordinate is the posterior's). Prior and predictive noise come from fixed seeds
+derived from the spec's mcmc seed, so the same fit writes the same file.
 """
 from __future__ import annotations
 
@@ -36,7 +38,8 @@ from ..fit.prior_draws import draws_from_prior
 
 #: Draws of the prior group (one chain).
 PRIOR_DRAWS = 1000
-#: Largest number of draws (walkers times draws) in the log_likelihood and posterior_predictive groups.
+#: Largest number of draws (walkers times draws) in the log_likelihood and posterior_predictive
+#: groups.
 MAX_POINTWISE_DRAWS = 1000
 #: Streams of the seed sequence ``[mcmc seed, stream]`` for the prior and the predictive noise.
 PRIOR_STREAM = 1
@@ -60,8 +63,8 @@ def inference_data(result, units=None):
     ----------
     result : twitchfit.fit.pipeline.FitResult
     units : dict, optional
-        The ``units`` entry of the fit's summary (``{"parameters": {...}, "derived": {...}}``); computed
-        from ``result`` when not given.
+        The ``units`` entry of the fit's summary (``{"parameters": {...}, "derived": {...}}``);
+        computed from ``result`` when not given.
 
     Returns
     -------
@@ -77,7 +80,8 @@ def inference_data(result, units=None):
     problem = result.prepared.problem
     seed = int(post.seed)
     n_draws, nwalkers, ndim = post.samples.shape
-    base_attrs = {"twitchfit_fit": result.spec.name, "spec_sha256": result.spec.sha256, "seed": seed}
+    base_attrs = {"twitchfit_fit": result.spec.name, "spec_sha256": result.spec.sha256,
+                  "seed": seed}
     chains = np.arange(nwalkers)
 
     posterior = {name: np.swapaxes(post.samples[..., j], 0, 1) for j, name in enumerate(post.names)}
@@ -127,11 +131,13 @@ def inference_data(result, units=None):
         **base_attrs, "note": "lp: log posterior in the fitting coordinates (log of positive "
                               "parameters); acceptance_fraction: per walker over the whole chain"},
         coords={"chain": chains})
-    sample_stats["acceptance_fraction"] = ("chain", np.asarray(post.acceptance_fraction, dtype=float))
+    sample_stats["acceptance_fraction"] = ("chain", np.asarray(post.acceptance_fraction,
+                                                               dtype=float))
     groups["sample_stats"] = sample_stats
-    file_attrs = {**base_attrs, "burn": post.burn, "thin": post.thin, "converged": int(post.converged),
-                  **thinning, "note": "chains are emcee walkers; values in natural units (rates 1/ms, "
-                                      "times ms); see each variable's units attribute"}
+    file_attrs = {**base_attrs, "burn": post.burn, "thin": post.thin,
+                  "converged": int(post.converged), **thinning,
+                  "note": "chains are emcee walkers; values in natural units (rates 1/ms, times "
+                          "ms); see each variable's units attribute"}
     return az.InferenceData(attrs=file_attrs, **groups)
 
 

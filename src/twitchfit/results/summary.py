@@ -1,16 +1,18 @@
-"""The result summary (``summary.json``, format 2): written, read, checked and migrated in one place.
+"""The result summary (``summary.json``, format 2): written, read, checked and migrated in one
+place.
 
 A fit's summary is the single source of numbers and words for its report, the parameter database,
 the up-to-date check of ``twitchfit fit --resume`` and the command line. It is held as a frozen
-:class:`Summary`; :meth:`Summary.to_json` gives the plain-JSON object written as ``summary.json`` and
-:meth:`Summary.from_json` (or :func:`read_summary` for a result folder) reads one back, checking every
-field the readers rely on, so that a malformed file is refused once, here, with one
+:class:`Summary`; :meth:`Summary.to_json` gives the plain-JSON object written as ``summary.json``
+and :meth:`Summary.from_json` (or :func:`read_summary` for a result folder) reads one back, checking
+every field the readers rely on, so that a malformed file is refused once, here, with one
 :class:`~twitchfit.errors.DataError` naming the file, the dotted field and the value.
 
-Format 2 (this version) differs from format 1 (twitchfit 0.1) by dropping duplicate keys: a prior entry
-has ``description`` (not also ``describe``) and ``q05``/``q95`` (not also ``interval_90``), and the
-provenance names ``least_squares_seed`` and ``mcmc_seed`` (not also ``seed``). A format-1 summary is
-migrated on read (:func:`migrate_format1`); :attr:`Summary.read_format` says which format the file had.
+Format 2 (this version) differs from format 1 (twitchfit 0.1) by dropping duplicate keys: a prior
+entry has ``description`` (not also ``describe``) and ``q05``/``q95`` (not also ``interval_90``),
+and the provenance names ``least_squares_seed`` and ``mcmc_seed`` (not also ``seed``). A format-1
+summary is migrated on read (:func:`migrate_format1`); :attr:`Summary.read_format` says which format
+the file had.
 
 Units: times in ms, rates in 1/ms, as everywhere in twitchfit; every parameter's unit is in
 :attr:`Summary.units`.
@@ -29,10 +31,10 @@ from ..model.vocabulary import STATUSES
 from .fingerprint import combined_data_sha256, inputs_fingerprint, target_data_items
 from .folder import FORMAT_VERSION, SUMMARY_FILE, parse_summary, read_summary_bytes
 
-__all__ = ["FROM_PRIOR_WIDTH_RATIO", "TARGET_QUANTITIES", "Condition", "ParameterEntry", "PriorEntry",
-           "Provenance", "Summary", "build_summary", "combined_data_sha256", "inputs_fingerprint",
-           "lookup", "migrate_format1", "parse_summary_file", "prior_entry", "read_summary",
-           "target_data_items"]
+__all__ = ["FROM_PRIOR_WIDTH_RATIO", "TARGET_QUANTITIES", "Condition", "ParameterEntry",
+           "PriorEntry", "Provenance", "Summary", "build_summary", "combined_data_sha256",
+           "inputs_fingerprint", "lookup", "migrate_format1", "parse_summary_file", "prior_entry",
+           "read_summary", "target_data_items"]
 
 #: Keys of a prior entry besides the prior's own arguments.
 _PRIOR_FIXED_KEYS = ("dist", "mean", "sd", "q05", "q95", "description", "defaulted")
@@ -46,7 +48,7 @@ _KIND_TEXT = {"number": "a number", "int": "a whole number", "str": "text", "boo
               "dict": "an object", "list": "a list"}
 
 
-# -- checking ------------------------------------------------------------------------------------------
+# -- checking --------------------------------------------------------------------------------------
 
 def _short(value, limit: int = 80) -> str:
     """``repr`` of a value, cut to ``limit`` characters for messages."""
@@ -55,7 +57,8 @@ def _short(value, limit: int = 80) -> str:
 
 
 class _Checker:
-    """Typed access to a summary's fields; failures name the file, the dotted field and the value."""
+    """Typed access to a summary's fields; failures name the file, the dotted field and the
+    value."""
 
     def __init__(self, file: str):
         self.file = file
@@ -97,7 +100,7 @@ class _Checker:
         return value
 
 
-# -- the parts of a summary ----------------------------------------------------------------------------
+# -- the parts of a summary ------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class PriorEntry:
@@ -108,7 +111,8 @@ class PriorEntry:
     dist : str or None
         Distribution name (a key of :data:`twitchfit.inputs.priors.PRIOR_TYPES`).
     arguments : dict
-        The spec's arguments of the distribution (e.g. ``median``, ``sigma``), in the parameter's unit.
+        The spec's arguments of the distribution (e.g. ``median``, ``sigma``), in the parameter's
+        unit.
     mean, sd : float or None
         Mean and standard deviation of the prior, parameter unit.
     q05, q95 : float or None
@@ -153,7 +157,8 @@ class PriorEntry:
         try:
             return make_prior(table, where, file=file)
         except TwitchfitError as error:
-            raise DataError(error.message, file=file, field=error.field, value=error.value) from None
+            raise DataError(error.message, file=file, field=error.field,
+                            value=error.value) from None
 
     def to_json(self) -> dict:
         """Plain-JSON form (the arguments beside ``dist``)."""
@@ -165,7 +170,8 @@ class PriorEntry:
     def from_json(cls, entry: dict, where: str, check: _Checker) -> PriorEntry:
         """Read a checked prior entry (format 2)."""
         arguments = {key: value for key, value in entry.items() if key not in _PRIOR_FIXED_KEYS}
-        return cls(dist=check.get(entry, "dist", where, "str?", required=False), arguments=arguments,
+        return cls(dist=check.get(entry, "dist", where, "str?", required=False),
+                   arguments=arguments,
                    mean=check.get(entry, "mean", where, "number?", required=False),
                    sd=check.get(entry, "sd", where, "number?", required=False),
                    q05=check.get(entry, "q05", where, "number?", required=False),
@@ -274,10 +280,10 @@ class Summary:
         ``ratio``, ``minimum_ratio``, ``description``, ...).
     condition : Condition
     targets : tuple of dict
-        Per target, spec order: ``kind`` (``features`` or ``trace``) and its fields (features: ``t_c``,
-        ``t_half`` in ms, ``f_peak``, their ``*_sd`` and ``*_sd_origin``, ``literature``, ``source``;
-        traces: ``path``, ``format``, ``signal``, ``noise_sd`` and ``data`` with ``sha256``, ``source``,
-        ``unit``, ``steps``).
+        Per target, spec order: ``kind`` (``features`` or ``trace``) and its fields (features:
+        ``t_c``, ``t_half`` in ms, ``f_peak``, their ``*_sd`` and ``*_sd_origin``, ``literature``,
+        ``source``; traces: ``path``, ``format``, ``signal``, ``noise_sd`` and ``data`` with
+        ``sha256``, ``source``, ``unit``, ``steps``).
     parameters : dict of str to ParameterEntry
         The declared parameters, in spec order.
     constraints : dict
@@ -335,7 +341,7 @@ class Summary:
     read_format: int = field(default=FORMAT_VERSION, compare=False)
     path: str | None = field(default=None, compare=False)
 
-    # -- reading -------------------------------------------------------------------------------------
+    # -- reading -----------------------------------------------------------------------------------
     def to_json(self) -> dict:
         """The plain-JSON object written as ``summary.json`` (format 2)."""
         out = {
@@ -368,7 +374,7 @@ class Summary:
         """The summary's file for messages (``summary.json`` for one made in memory)."""
         return self.path or SUMMARY_FILE
 
-    # -- what it says --------------------------------------------------------------------------------
+    # -- what it says ------------------------------------------------------------------------------
     def with_files(self, files: dict) -> Summary:
         """A copy naming the result folder's files."""
         from dataclasses import replace
@@ -376,7 +382,8 @@ class Summary:
         return replace(self, files=files)
 
     def inputs_fingerprint(self) -> dict:
-        """What this fit was made from (:func:`inputs_fingerprint` of its spec, data and version)."""
+        """What this fit was made from (:func:`inputs_fingerprint` of its spec, data and
+        version)."""
         return inputs_fingerprint(self.provenance.spec_sha256, target_data_items(self.targets),
                                   self.provenance.twitchfit_version)
 
@@ -404,7 +411,8 @@ class Summary:
         Raises
         ------
         DataError
-            At the first missing or ill-typed field, naming the file, the dotted field and the value.
+            At the first missing or ill-typed field, naming the file, the dotted field and the
+            value.
         """
         file = str(path) if path is not None else SUMMARY_FILE
         check = _Checker(file)
@@ -438,7 +446,7 @@ def lookup(data, key: str, default=None):
     return node
 
 
-# -- migration -----------------------------------------------------------------------------------------
+# -- migration -------------------------------------------------------------------------------------
 
 def _migrate_prior(prior):
     if not isinstance(prior, dict):
@@ -484,7 +492,7 @@ def migrate_format1(data: dict) -> dict:
     return data
 
 
-# -- checking a whole summary --------------------------------------------------------------------------
+# -- checking a whole summary ----------------------------------------------------------------------
 
 def _check_statistics(check: _Checker, block: dict, where: str) -> None:
     for name, entry in block.items():
@@ -543,12 +551,14 @@ def _parameters(check: _Checker, declared: dict, least: dict, posterior: dict) -
                        f"least_squares.parameters.{name}")
     for name in posterior:
         if name not in declared:
-            check.fail("posterior of a parameter that is not declared", f"posterior.parameters.{name}")
+            check.fail("posterior of a parameter that is not declared",
+                       f"posterior.parameters.{name}")
     return out
 
 
 def _from_checked(check: _Checker, data: dict, read_format: int, path: str | None) -> Summary:
-    """Check every field the readers use, in the order a person would fix them (name, status first)."""
+    """Check every field the readers use, in the order a person would fix them (name, status
+    first)."""
     name = check.get(data, "name", "", "str")
     if not name.strip():
         check.fail("must not be empty", "name", name)
@@ -643,9 +653,10 @@ def read_summary(result_dir) -> Summary:
     return parse_summary_file(*read_summary_bytes(result_dir))
 
 
-# -- building the summary of a fit ---------------------------------------------------------------------
+# -- building the summary of a fit -----------------------------------------------------------------
 
-#: A posterior 90 % interval wider than this fraction of the prior's says the answer came from the prior.
+#: A posterior 90 % interval wider than this fraction of the prior's says the answer came from the
+#: prior.
 FROM_PRIOR_WIDTH_RATIO = 0.5
 
 
@@ -681,8 +692,8 @@ def build_summary(result) -> Summary:
     Returns
     -------
     Summary
-        Equal to the summary read back from the ``summary.json`` it is written as (non-finite numbers
-        are None, as JSON has them).
+        Equal to the summary read back from the ``summary.json`` it is written as (non-finite
+        numbers are None, as JSON has them).
     """
     import numpy as np
 
@@ -706,12 +717,14 @@ def build_summary(result) -> Summary:
             stats = describe_distribution(post.samples[..., j])
             posterior_block["parameters"][name] = stats
             prior = _prior_entry(spec.parameters[name])
-            if prior and prior["q05"] is not None and prior["q95"] is not None and stats["q95"] is not None:
+            if (prior and prior["q05"] is not None and prior["q95"] is not None
+                    and stats["q95"] is not None):
                 ratio = (stats["q95"] - stats["q05"]) / (prior["q95"] - prior["q05"])
                 widths[name] = {"prior_q05": prior["q05"], "prior_q95": prior["q95"],
                                 "prior_sd": prior["sd"], "posterior_q05": stats["q05"],
                                 "posterior_q95": stats["q95"], "posterior_sd": stats["sd"],
-                                "width_ratio": ratio, "from_prior": bool(ratio > FROM_PRIOR_WIDTH_RATIO)}
+                                "width_ratio": ratio,
+                                "from_prior": bool(ratio > FROM_PRIOR_WIDTH_RATIO)}
         for name, values in post.derived.items():
             posterior_block["derived"][name] = describe_distribution(values)
         diagnostics = post.diagnostics()
@@ -724,8 +737,10 @@ def build_summary(result) -> Summary:
     preprocessing = []
     for target in result.prepared.targets:
         if "data" in target:
-            data_files.append({"path": target["data"]["source"], "sha256": target["data"]["sha256"]})
-            preprocessing.append({"target": target.get("path", ""), "steps": target["data"]["steps"]})
+            data_files.append({"path": target["data"]["source"],
+                               "sha256": target["data"]["sha256"]})
+            preprocessing.append({"target": target.get("path", ""),
+                                  "steps": target["data"]["steps"]})
     data = {
         "format_version": FORMAT_VERSION,
         "name": spec.name,
@@ -746,7 +761,8 @@ def build_summary(result) -> Summary:
         "diagnostics": diagnostics,
         "identifiability": least.identifiability,
         "warnings": list(result.warnings),
-        "units": {"parameters": {name: parameter.unit for name, parameter in spec.parameters.items()},
+        "units": {"parameters": {name: parameter.unit
+                                 for name, parameter in spec.parameters.items()},
                   "derived": _derived_units(result.prepared)},
         "provenance": {
             "twitchfit_version": __version__,
@@ -763,7 +779,8 @@ def build_summary(result) -> Summary:
 
 
 def prior_entry(entry: dict, where: str, file: str = SUMMARY_FILE) -> PriorEntry:
-    """A :class:`PriorEntry` from a plain-JSON prior entry (for figures drawn from a partial summary).
+    """A :class:`PriorEntry` from a plain-JSON prior entry (for figures drawn from a partial
+    summary).
 
     Raises
     ------

@@ -1,55 +1,56 @@
 """The parameter database: fit results in SQL tables, queried as pandas DataFrames, exported flat.
 
-Result folders (``DIR/<name>/summary.json``, see :mod:`twitchfit.results.folder`) are exported into any database
-SQLAlchemy can reach; a plain path (no ``://``) means SQLite at that path. The tables:
+Result folders (``DIR/<name>/summary.json``, see :mod:`twitchfit.results.folder`) are exported into
+any database SQLAlchemy can reach; a plain path (no ``://``) means SQLite at that path. The tables:
 
 ``schema_meta``
     ``key``, ``value``: ``schema_version`` (:data:`SCHEMA_VERSION`) and the twitchfit version that
-    created the database. A database of an older layout (twitchfit 0.1) is upgraded in place, keeping
-    its rows (:func:`upgrade_schema`); a newer one is refused.
+    created the database. A database of an older layout (twitchfit 0.1) is upgraded in place,
+    keeping its rows (:func:`upgrade_schema`); a newer one is refused.
 ``fits``
     One row per fit, ``name`` unique: the title, the condition (``muscle``, ``species``,
-    ``temperature_c`` in degrees C, ``literature``), ``model``, ``status`` (``ok``, ``not_converged``,
-    ``infeasible``), ``feasible``, ``converged``, the least-squares goodness of fit (``ls_chisqr``,
-    ``ls_redchi``, ``ls_aic``, ``ls_bic``, ``ls_n_data``, ``ls_success``), ``n_draws`` of the posterior,
-    provenance (``spec_path``, ``spec_sha256``, ``data_sha256``, ``twitchfit_version``, ``seed`` (the
-    sampler's), ``least_squares_seed``), ``summary_format`` (the ``format_version`` of the summary file),
-    ``created_at`` (UTC ISO 8601 time of the export that wrote the row), ``result_hash`` (SHA-256 hex of
-    the ``summary.json`` bytes) and ``summary_json`` (the whole summary text, so nothing is lost).
+    ``temperature_c`` in degrees C, ``literature``), ``model``, ``status`` (``ok``,
+    ``not_converged``, ``infeasible``), ``feasible``, ``converged``, the least-squares goodness of
+    fit (``ls_chisqr``, ``ls_redchi``, ``ls_aic``, ``ls_bic``, ``ls_n_data``, ``ls_success``),
+    ``n_draws`` of the posterior, provenance (``spec_path``, ``spec_sha256``, ``data_sha256``,
+    ``twitchfit_version``, ``seed`` (the sampler's), ``least_squares_seed``), ``summary_format``
+    (the ``format_version`` of the summary file), ``created_at`` (UTC ISO 8601 time of the export
+    that wrote the row), ``result_hash`` (SHA-256 hex of the ``summary.json`` bytes) and
+    ``summary_json`` (the whole summary text, so nothing is lost).
 ``parameters``
-    One row per fit and declared parameter: ``unit``, ``vary``, the spec's ``initial``, ``lower`` and
-    ``upper``, the least-squares ``ls_value`` and ``ls_stderr``, the posterior ``mean``, ``sd``,
-    ``median``, ``q05``, ``q95`` (5 and 95 % quantiles), ``n_draws``, ``n_non_finite``, the ``prior`` in
-    words and its ``prior_dist``, and ``from_prior`` (the posterior 90 % interval is wider than half the
-    prior's). A fixed parameter (``vary`` false) has its fixed value as ``ls_value`` and no posterior
-    statistics. Infeasible fits have no posterior statistics at all.
+    One row per fit and declared parameter: ``unit``, ``vary``, the spec's ``initial``, ``lower``
+    and ``upper``, the least-squares ``ls_value`` and ``ls_stderr``, the posterior ``mean``, ``sd``,
+    ``median``, ``q05``, ``q95`` (5 and 95 % quantiles), ``n_draws``, ``n_non_finite``, the
+    ``prior`` in words and its ``prior_dist``, and ``from_prior`` (the posterior 90 % interval is
+    wider than half the prior's). A fixed parameter (``vary`` false) has its fixed value as
+    ``ls_value`` and no posterior statistics. Infeasible fits have no posterior statistics at all.
 ``derived``
-    The same statistics for derived quantities (``t_c``, ``t_half``, ``f_peak``, ``impulse`` and, with
-    mechanics constants, the viscoelastic constants), with ``ls_value`` the quantity at the least-squares
-    parameters.
+    The same statistics for derived quantities (``t_c``, ``t_half``, ``f_peak``, ``impulse`` and,
+    with mechanics constants, the viscoelastic constants), with ``ls_value`` the quantity at the
+    least-squares parameters.
 ``targets``
     One row per fitted quantity: ``target_index`` (position in the spec), ``kind`` (``features`` or
-    ``trace``), ``quantity`` (``t_c``, ``t_half``, ``f_peak`` or ``trace``), ``value`` and ``sd`` (for a
-    trace: no value, ``sd`` the stated noise sd or none where it was fitted), ``sd_origin``, ``unit``,
-    ``signal`` (traces), ``literature`` and ``source`` (literature targets), ``path`` and ``sha256`` of
-    the data file (traces).
+    ``trace``), ``quantity`` (``t_c``, ``t_half``, ``f_peak`` or ``trace``), ``value`` and ``sd``
+    (for a trace: no value, ``sd`` the stated noise sd or none where it was fitted), ``sd_origin``,
+    ``unit``, ``signal`` (traces), ``literature`` and ``source`` (literature targets), ``path`` and
+    ``sha256`` of the data file (traces).
 
 ``data_sha256`` rule (:func:`twitchfit.results.summary.inputs_fingerprint`, the one definition of
-"which data made this fit"). Each target contributes one item, in spec order: a trace its file's SHA-256
-hex, a literature features target ``literature:<row id>``; features typed into the spec contribute
-nothing (the spec hash covers them). No items: null. One item: that item itself (so a single trace's
-``data_sha256`` is ``sha256sum`` of its file). Several: the SHA-256 hex of the items, each followed by a
-newline, in order.
+"which data made this fit"). Each target contributes one item, in spec order: a trace its file's
+SHA-256 hex, a literature features target ``literature:<row id>``; features typed into the spec
+contribute nothing (the spec hash covers them). No items: null. One item: that item itself (so a
+single trace's ``data_sha256`` is ``sha256sum`` of its file). Several: the SHA-256 hex of the items,
+each followed by a newline, in order.
 
-Export semantics (:func:`export_results`): every summary is read and checked before anything is written,
-and the whole export is one transaction, so a failure leaves the database exactly as it was. A fit whose
-name and ``result_hash`` are already present is left alone (``created_at`` kept); the same name with a
-different hash (a refit) has its rows replaced, keeping its ``fit_id``.
+Export semantics (:func:`export_results`): every summary is read and checked before anything is
+written, and the whole export is one transaction, so a failure leaves the database exactly as it
+was. A fit whose name and ``result_hash`` are already present is left alone (``created_at`` kept);
+the same name with a different hash (a refit) has its rows replaced, keeping its ``fit_id``.
 
-Queries (:func:`list_fits`, :func:`get_fit`, :func:`parameters_table`, :func:`derived_table`) take a URL,
-a path, or an engine from :func:`connect` (needed for an in-memory ``sqlite://`` database, which lives only
-as long as its engine). Flat copies for people without SQL: :func:`export_csv`, :func:`export_parquet`
-(needs ``pip install "twitchfit[parquet]"``) and :func:`export_json`.
+Queries (:func:`list_fits`, :func:`get_fit`, :func:`parameters_table`, :func:`derived_table`) take a
+URL, a path, or an engine from :func:`connect` (needed for an in-memory ``sqlite://`` database,
+which lives only as long as its engine). Flat copies for people without SQL: :func:`export_csv`,
+:func:`export_parquet` (needs ``pip install "twitchfit[parquet]"``) and :func:`export_json`.
 
 Modules: :mod:`.connect` (URLs and engines), :mod:`.schema` (tables, layout version, upgrades),
 :mod:`.rows` (a summary as rows, display order), :mod:`.export`, :mod:`.query`, :mod:`.flat` (CSV,
@@ -84,10 +85,11 @@ from .schema import (
 from .text import format_export_report, format_fit, format_fit_list
 
 __all__ = [
-    "DEFAULT_URL", "POSTERIOR_KEYS", "SCHEMA_VERSION", "SQLITE_BUSY_TIMEOUT_S", "STATISTICS", "TABLES",
-    "WRITE_OPTION", "ExportReport", "OptionalDependencyError", "connect",
+    "DEFAULT_URL", "POSTERIOR_KEYS", "SCHEMA_VERSION", "SQLITE_BUSY_TIMEOUT_S", "STATISTICS",
+    "TABLES", "WRITE_OPTION", "ExportReport", "OptionalDependencyError", "connect",
     "data_sha256", "derived", "derived_order", "derived_table", "export_csv", "export_json",
     "export_parquet", "export_results", "fits", "format_export_report", "format_fit",
     "format_fit_list", "get_fit", "list_fits", "metadata", "parameter_order", "parameters",
-    "parameters_table", "read_tables", "require_pyarrow", "schema_meta", "targets", "upgrade_schema",
+    "parameters_table", "read_tables", "require_pyarrow", "schema_meta", "targets",
+    "upgrade_schema",
 ]

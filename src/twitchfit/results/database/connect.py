@@ -1,8 +1,8 @@
 """Connecting to the parameter database: any SQLAlchemy URL, or a plain path meaning SQLite.
 
 On SQLite (pysqlite) transactions are made whole (DDL included) and foreign keys enforced; an export
-takes the write lock first (:data:`WRITE_OPTION`), so concurrent exports into one file run one after the
-other.
+takes the write lock first (:data:`WRITE_OPTION`), so concurrent exports into one file run one after
+the other.
 """
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ from sqlalchemy.exc import ArgumentError, NoSuchModuleError, SQLAlchemyError
 
 from ...errors import DataError
 
-#: Where :func:`twitchfit.results.database.export_results` writes when no URL is given (SQLite, relative
-#: to the working folder).
+#: Where :func:`twitchfit.results.database.export_results` writes when no URL is given (SQLite,
+#: relative to the working folder).
 DEFAULT_URL = "sqlite:///params.sqlite"
 
 
@@ -72,12 +72,12 @@ WRITE_OPTION = "twitchfit_write"
 def _add_sqlite_transactions(engine: Engine) -> None:
     """Make pysqlite honour transactions fully (DDL included) and enforce foreign keys.
 
-    The ``sqlite3`` module otherwise commits DDL on its own and begins transactions late; this is the
-    recipe from the SQLAlchemy documentation ("Serializable isolation / Savepoints / Transactional DDL").
-    A connection with the execution option :data:`WRITE_OPTION` (an export) begins with ``BEGIN
-    IMMEDIATE``, taking the write lock before its first read: two exports into one file then run one
-    after the other (the second waits up to :data:`SQLITE_BUSY_TIMEOUT_S`) instead of both reading and one
-    failing with "database is locked" when it tries to write.
+    The ``sqlite3`` module otherwise commits DDL on its own and begins transactions late; this is
+    the recipe from the SQLAlchemy documentation ("Serializable isolation / Savepoints /
+    Transactional DDL"). A connection with the execution option :data:`WRITE_OPTION` (an export)
+    begins with ``BEGIN IMMEDIATE``, taking the write lock before its first read: two exports into
+    one file then run one after the other (the second waits up to :data:`SQLITE_BUSY_TIMEOUT_S`)
+    instead of both reading and one failing with "database is locked" when it tries to write.
     """
 
     @event.listens_for(engine, "connect")
@@ -99,9 +99,9 @@ def connect(url=DEFAULT_URL, *, create: bool = False) -> Engine:
     Parameters
     ----------
     url : str, path or sqlalchemy.engine.URL
-        Any SQLAlchemy URL (``sqlite:///params.sqlite``, ``postgresql+psycopg://user@host/db``, ...);
-        a plain path (no ``://``) means SQLite at that path. ``sqlite://`` is an in-memory database
-        that lives as long as the returned engine.
+        Any SQLAlchemy URL (``sqlite:///params.sqlite``, ``postgresql+psycopg://user@host/db``,
+        ...); a plain path (no ``://``) means SQLite at that path. ``sqlite://`` is an in-memory
+        database that lives as long as the returned engine.
     create : bool
         Allow a SQLite file that does not exist yet (it is created on first write). Without it a
         missing SQLite file is an error, so a typo does not silently query an empty database.
@@ -130,9 +130,10 @@ def connect(url=DEFAULT_URL, *, create: bool = False) -> Engine:
             raise DataError(f"no database at {shown!r} (export results into it first)",
                             field="url", value=shown)
         if create and not sqlite_file.parent.is_dir():
-            raise DataError(f"the folder {str(sqlite_file.parent)!r} of the database {shown!r} does "
-                            "not exist", field="url", value=shown)
-    pysqlite = parsed.get_backend_name() == "sqlite" and parsed.get_driver_name() in ("pysqlite", "")
+            raise DataError(f"the folder {str(sqlite_file.parent)!r} of the database {shown!r} "
+                            "does not exist", field="url", value=shown)
+    pysqlite = (parsed.get_backend_name() == "sqlite"
+                and parsed.get_driver_name() in ("pysqlite", ""))
     try:
         engine = create_engine(parsed, **({"connect_args": {"timeout": SQLITE_BUSY_TIMEOUT_S}}
                                           if pysqlite else {}))

@@ -1,9 +1,9 @@
 """Writing result folders into the parameter database, all in one transaction.
 
-Every summary is read and checked before anything is written, and the whole export is one transaction,
-so a failure leaves the database exactly as it was. A fit whose name and ``result_hash`` are already
-present is left alone (``created_at`` kept); the same name with a different hash (a refit) has its rows
-replaced, keeping its ``fit_id``.
+Every summary is read and checked before anything is written, and the whole export is one
+transaction, so a failure leaves the database exactly as it was. A fit whose name and
+``result_hash`` are already present is left alone (``created_at`` kept); the same name with a
+different hash (a refit) has its rows replaced, keeping its ``fit_id``.
 """
 from __future__ import annotations
 
@@ -67,8 +67,8 @@ def export_results(result_dirs, url=DEFAULT_URL) -> ExportReport:
     ExportReport
         Fit names inserted, replaced (same name, different ``result_hash``) and unchanged.
 
-    A database written by an older twitchfit (layout 1, twitchfit 0.1) is upgraded first, keeping its
-    rows, in the same transaction; summaries written by twitchfit 0.1 (format 1) are read too.
+    A database written by an older twitchfit (layout 1, twitchfit 0.1) is upgraded first, keeping
+    its rows, in the same transaction; summaries written by twitchfit 0.1 (format 1) are read too.
 
     Raises
     ------
@@ -83,8 +83,9 @@ def export_results(result_dirs, url=DEFAULT_URL) -> ExportReport:
     seen = {}
     for item in loaded:
         if item.name in seen:
-            raise DataError(f"fit name {item.name!r} is also in {seen[item.name]}; export one of them",
-                            file=str(Path(item.folder) / SUMMARY_FILE), field="name", value=item.name)
+            raise DataError(f"fit name {item.name!r} is also in {seen[item.name]}; export one of "
+                            "them", file=str(Path(item.folder) / SUMMARY_FILE), field="name",
+                            value=item.name)
         seen[item.name] = str(Path(item.folder) / SUMMARY_FILE)
     new_file = None if isinstance(url, Engine) else _sqlite_file(_parse_url(url))
     if new_file is not None and new_file.exists():
@@ -103,8 +104,8 @@ def _export(loaded: list, url) -> ExportReport:
     created_at = _utc_now()
     with _Database(url, create=True) as database:
         try:
-            with database.engine.connect().execution_options(**{WRITE_OPTION: True}) as connection, \
-                    connection.begin():
+            with database.engine.connect().execution_options(**{WRITE_OPTION: True}) \
+                    as connection, connection.begin():
                 _ensure_schema(connection, database.shown)
                 existing = {row.name: (row.fit_id, row.result_hash) for row in connection.execute(
                     select(fits.c.name, fits.c.fit_id, fits.c.result_hash))}

@@ -16,7 +16,8 @@ from .schema import _CHILD_TABLES, fits, schema_meta
 
 
 def read_tables(url=DEFAULT_URL, *, include_summary: bool = False) -> dict:
-    """All tables as DataFrames: ``schema_meta``, ``fits``, ``parameters``, ``derived``, ``targets``.
+    """All tables as DataFrames: ``schema_meta``, ``fits``, ``parameters``, ``derived``,
+    ``targets``.
 
     The child tables carry the fit ``name`` next to ``fit_id``. ``fits.summary_json`` (the whole
     summary text) is left out unless ``include_summary``.
@@ -46,8 +47,9 @@ def _prepare_folder(out_dir) -> Path:
 def _write_tables(tables: dict, out_dir, suffix: str, write) -> list[Path]:
     """Write each table with ``write(frame, path)`` to ``out_dir/<table>.<suffix>``, all or none.
 
-    Every file is first written under a temporary name (:func:`twitchfit.results.folder.atomic_path`); only when
-    all are complete are they renamed into place, so a failure part-way leaves no new file behind.
+    Every file is first written under a temporary name
+    (:func:`twitchfit.results.folder.atomic_path`); only when all are complete are they renamed into
+    place, so a failure part-way leaves no new file behind.
     """
     out_dir = _prepare_folder(out_dir)
     written = [out_dir / f"{table_name}.{suffix}" for table_name in tables]
@@ -61,7 +63,8 @@ def export_csv(url, out_dir, *, include_summary: bool = False) -> list[Path]:
     """Write one CSV per table (``fits.csv``, ``parameters.csv``, ...) into ``out_dir``.
 
     Floats are written with full precision (they read back exactly); empty cells are nulls. The
-    ``summary_json`` column is left out unless ``include_summary`` (it exceeds spreadsheet cell limits).
+    ``summary_json`` column is left out unless ``include_summary`` (it exceeds spreadsheet cell
+    limits).
 
     Returns
     -------
@@ -77,7 +80,8 @@ class OptionalDependencyError(TwitchfitError, ImportError):
 
 
 def require_pyarrow():
-    """Raise :class:`OptionalDependencyError` unless pyarrow (``twitchfit[parquet]``) is installed."""
+    """Raise :class:`OptionalDependencyError` unless pyarrow (``twitchfit[parquet]``) is
+    installed."""
     try:
         import pyarrow  # noqa: F401
     except ImportError:

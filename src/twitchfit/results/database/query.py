@@ -1,7 +1,7 @@
 """Queries of the parameter database, as pandas DataFrames: the fits, one fit, statistics tables.
 
-Each takes a URL, a path, or an engine from :func:`twitchfit.results.database.connect` (needed for an
-in-memory ``sqlite://`` database, which lives only as long as its engine).
+Each takes a URL, a path, or an engine from :func:`twitchfit.results.database.connect` (needed for
+an in-memory ``sqlite://`` database, which lives only as long as its engine).
 """
 from __future__ import annotations
 
@@ -34,10 +34,12 @@ def _dtype(column) -> str | None:
 
 
 def _frame(connection, statement) -> pd.DataFrame:
-    """Run a select and return a DataFrame with dtypes from the column types (nullable ints, bools)."""
+    """Run a select and return a DataFrame with dtypes from the column types (nullable ints,
+    bools)."""
     columns = list(statement.selected_columns)
     rows = connection.execute(statement).all()
-    frame = pd.DataFrame([tuple(row) for row in rows], columns=[c.key for c in columns], dtype=object)
+    frame = pd.DataFrame([tuple(row) for row in rows], columns=[c.key for c in columns],
+                         dtype=object)
     for column in columns:
         dtype = _dtype(column)
         if dtype is not None:
@@ -65,7 +67,8 @@ def _fit_columns(include_summary: bool):
 
 def _matches_text(series: pd.Series, text: str) -> pd.Series:
     wanted = str(text).casefold()
-    return series.map(lambda value: isinstance(value, str) and wanted in value.casefold()).astype(bool)
+    return series.map(lambda value: isinstance(value, str)
+                      and wanted in value.casefold()).astype(bool)
 
 
 def _as_list(value, field: str) -> list:
@@ -163,8 +166,8 @@ def get_fit(url, name: str) -> dict:
     """One fit's rows: ``{"fit", "parameters", "derived", "targets"}`` as DataFrames.
 
     ``fit`` has one row, including ``summary_json``; ``parameters`` and ``derived`` are in display
-    display order (the model's parameters, then the nuisance parameters; the twitch features, then the
-    model's derived quantities); ``targets`` in spec order.
+    display order (the model's parameters, then the nuisance parameters; the twitch features, then
+    the model's derived quantities); ``targets`` in spec order.
 
     Raises
     ------
@@ -246,17 +249,18 @@ def parameters_table(url=DEFAULT_URL, species=None, muscle=None, status=None, st
                      temperature_c=None) -> pd.DataFrame:
     """Parameter statistics of many fits at once.
 
-    ``parameters_table(db, species="cat", wide=True, statistic="median")`` gives one row per cat fit and
-    one column per parameter holding its posterior median.
+    ``parameters_table(db, species="cat", wide=True, statistic="median")`` gives one row per cat fit
+    and one column per parameter holding its posterior median.
 
     Parameters
     ----------
     url : str, path, URL or Engine
     species, muscle, status, name, model, feasible, temperature_c : optional
-        Filters on the fits, as in :func:`list_fits` (species and muscle: case-insensitive substring).
+        Filters on the fits, as in :func:`list_fits` (species and muscle: case-insensitive
+        substring).
     statistic : str, optional
-        One of ``ls_value``, ``ls_stderr``, ``mean``, ``sd``, ``median``, ``q05``, ``q95``. Long form:
-        keep only that statistic (default: all of them). Wide form: the statistic in the cells
+        One of ``ls_value``, ``ls_stderr``, ``mean``, ``sd``, ``median``, ``q05``, ``q95``. Long
+        form: keep only that statistic (default: all of them). Wide form: the statistic in the cells
         (default ``median``).
     wide : bool
         False: one row per fit and parameter (columns name, species, muscle, temperature_c, status,
@@ -281,7 +285,8 @@ def derived_table(url=DEFAULT_URL, species=None, muscle=None, status=None, stati
                   temperature_c=None) -> pd.DataFrame:
     """Derived-quantity statistics (t_c, t_half in ms, f_peak, impulse, ...) of many fits at once.
 
-    As :func:`parameters_table`, with a ``quantity`` column instead of ``parameter`` (no ``ls_stderr``).
+    As :func:`parameters_table`, with a ``quantity`` column instead of ``parameter`` (no
+    ``ls_stderr``).
     """
     filters = {"name": name, "species": species, "muscle": muscle, "status": status,
                "model": model, "feasible": feasible, "temperature_c": temperature_c}

@@ -1,10 +1,10 @@
 """A result folder's summary as database rows, and the display order of parameters and quantities.
 
-The summary is read and checked once, by :func:`twitchfit.results.summary.read_summary` (a 0.1 summary
-is migrated on read); the rows are built from the checked :class:`~twitchfit.results.summary.Summary`.
-Parameter and derived-quantity order comes from the fits' models
-(:func:`twitchfit.model.registry.get_model`), the fit's nuisance parameters following; names no model
-declares come last, alphabetically.
+The summary is read and checked once, by :func:`twitchfit.results.summary.read_summary` (a 0.1
+summary is migrated on read); the rows are built from the checked
+:class:`~twitchfit.results.summary.Summary`. Parameter and derived-quantity order comes from the
+fits' models (:func:`twitchfit.model.registry.get_model`), the fit's nuisance parameters following;
+names no model declares come last, alphabetically.
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ from ..summary import (
 POSTERIOR_KEYS = ("mean", "sd", "median", "q05", "q95")
 
 
-# -- display order -------------------------------------------------------------------------------------
+# -- display order ---------------------------------------------------------------------------------
 
 def _models(model_names):
     from ...model.registry import get_model
@@ -41,7 +41,8 @@ def _models(model_names):
 
 
 def parameter_order(model_names) -> tuple[str, ...]:
-    """Display order of parameters: each model's own (in model order), then the nuisance parameters."""
+    """Display order of parameters: each model's own (in model order), then the nuisance
+    parameters."""
     names = []
     for model in _models(model_names):
         names += [name for name in model.parameter_names if name not in names]
@@ -62,11 +63,11 @@ def ordered(names, order) -> list:
     return sorted(names, key=lambda name: (rank.get(name, len(rank)), name))
 
 
-# -- rows ----------------------------------------------------------------------------------------------
+# -- rows ------------------------------------------------------------------------------------------
 
 def data_sha256(summary) -> str | None:
-    """The combined data hash of a summary (:func:`twitchfit.results.summary.combined_data_sha256` of
-    its targets' data items).
+    """The combined data hash of a summary (:func:`twitchfit.results.summary.combined_data_sha256`
+    of its targets' data items).
 
     Parameters
     ----------
@@ -76,8 +77,8 @@ def data_sha256(summary) -> str | None:
     Returns
     -------
     str or None
-        A SHA-256 hex digest, ``literature:<row id>``, or None when no target comes from a file or the
-        literature table.
+        A SHA-256 hex digest, ``literature:<row id>``, or None when no target comes from a file or
+        the literature table.
     """
     targets = summary.targets if isinstance(summary, Summary) else summary["targets"]
     return combined_data_sha256(target_data_items(targets))
@@ -102,8 +103,8 @@ def load_result(result_dir) -> LoadedResult:
     Raises
     ------
     DataError
-        If the folder has no ``summary.json``, it is not valid UTF-8 JSON, or a field is missing or of
-        the wrong type (naming the file, the dotted field and the value).
+        If the folder has no ``summary.json``, it is not valid UTF-8 JSON, or a field is missing or
+        of the wrong type (naming the file, the dotted field and the value).
     """
     folder = Path(result_dir)
     raw, path = read_summary_bytes(folder)
@@ -125,8 +126,8 @@ def _fit_row(summary: Summary, text: str, result_hash: str) -> dict:
         "literature": condition.literature, "model": summary.model, "status": summary.status,
         "feasible": summary.feasible, "converged": diagnostics.get("converged"),
         "n_draws": diagnostics.get("n_draws"),
-        "ls_chisqr": least.get("chisqr"), "ls_redchi": least.get("redchi"), "ls_aic": least.get("aic"),
-        "ls_bic": least.get("bic"), "ls_n_data": least.get("n_data"),
+        "ls_chisqr": least.get("chisqr"), "ls_redchi": least.get("redchi"),
+        "ls_aic": least.get("aic"), "ls_bic": least.get("bic"), "ls_n_data": least.get("n_data"),
         "ls_success": least.get("success"),
         "spec_path": provenance.spec_path, "spec_sha256": provenance.spec_sha256,
         "data_sha256": summary.inputs_fingerprint()["data_sha256"],

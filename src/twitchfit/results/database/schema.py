@@ -1,8 +1,10 @@
-"""The tables of the parameter database and their layout version, with the upgrade from older layouts.
+"""The tables of the parameter database and their layout version, with the upgrade from older
+layouts.
 
-``schema_meta`` holds ``schema_version`` (:data:`SCHEMA_VERSION`) and the twitchfit version that created
-the database. A database of a newer layout is refused; an older one (twitchfit 0.1 wrote layout 1) is
-upgraded in place by :func:`upgrade_schema`, keeping its rows, when it is next exported into or read.
+``schema_meta`` holds ``schema_version`` (:data:`SCHEMA_VERSION`) and the twitchfit version that
+created the database. A database of a newer layout is refused; an older one (twitchfit 0.1 wrote
+layout 1) is upgraded in place by :func:`upgrade_schema`, keeping its rows, when it is next exported
+into or read.
 """
 from __future__ import annotations
 
@@ -30,9 +32,9 @@ from sqlalchemy.dialects.mysql import LONGTEXT
 from ...errors import DataError
 from .connect import _short
 
-#: Version of the table layout; a database written by a newer layout is refused, an older one upgraded
-#: (:func:`upgrade_schema`). 1: twitchfit 0.1. 2: ``fits.least_squares_seed`` and ``fits.summary_format``
-#: (the ``format_version`` of the summary a row was made from).
+#: Version of the table layout; a database written by a newer layout is refused, an older one
+#: upgraded (:func:`upgrade_schema`). 1: twitchfit 0.1. 2: ``fits.least_squares_seed`` and
+#: ``fits.summary_format`` (the ``format_version`` of the summary a row was made from).
 SCHEMA_VERSION = 2
 #: Columns of the statistics a parameter or derived quantity has.
 STATISTICS = ("ls_value", "ls_stderr", "mean", "sd", "median", "q05", "q95")
@@ -170,8 +172,8 @@ def _check_version(version, shown: str) -> int:
 
 
 def _ensure_schema(connection, shown: str) -> None:
-    """Create missing tables and the schema_meta rows, or upgrade an older layout (inside the caller's
-    transaction)."""
+    """Create missing tables and the schema_meta rows, or upgrade an older layout (inside the
+    caller's transaction)."""
     from ... import __version__
 
     metadata.create_all(connection, checkfirst=True)
@@ -185,9 +187,9 @@ def _ensure_schema(connection, shown: str) -> None:
 
 
 def _upgrade_1_to_2(connection) -> None:
-    """Layout 1 (twitchfit 0.1) to 2: add ``fits.least_squares_seed`` and ``fits.summary_format``, filled
-    from each row's stored ``summary_json`` (every row of a layout-1 database came from a format-1
-    summary)."""
+    """Layout 1 (twitchfit 0.1) to 2: add ``fits.least_squares_seed`` and ``fits.summary_format``,
+    filled from each row's stored ``summary_json`` (every row of a layout-1 database came from a
+    format-1 summary)."""
     connection.execute(text("ALTER TABLE fits ADD COLUMN least_squares_seed INTEGER"))
     connection.execute(text("ALTER TABLE fits ADD COLUMN summary_format INTEGER"))
     rows = connection.execute(select(fits.c.fit_id, fits.c.summary_json)).all()
@@ -200,7 +202,8 @@ def _upgrade_1_to_2(connection) -> None:
         seed = provenance.get("least_squares_seed") if isinstance(provenance, dict) else None
         version = summary.get("format_version", 1) if isinstance(summary, dict) else 1
         connection.execute(update(fits).where(fits.c.fit_id == fit_id).values(
-            least_squares_seed=seed if isinstance(seed, int) and not isinstance(seed, bool) else None,
+            least_squares_seed=(seed if isinstance(seed, int) and not isinstance(seed, bool)
+                                else None),
             summary_format=version if isinstance(version, int) else 1))
 
 

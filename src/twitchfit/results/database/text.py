@@ -1,4 +1,5 @@
-"""The parameter database as text for the command line (``twitchfit export`` and ``twitchfit db``)."""
+"""The parameter database as text for the command line (``twitchfit export`` and
+``twitchfit db``)."""
 from __future__ import annotations
 
 import pandas as pd
@@ -39,7 +40,8 @@ def format_export_report(report: ExportReport) -> str:
 
 
 def format_fit_list(frame: pd.DataFrame) -> str:
-    """The fits of :func:`list_fits` as a text table (name, species, muscle, °C, status, exported)."""
+    """The fits of :func:`list_fits` as a text table (name, species, muscle, °C, status,
+    exported)."""
     if frame.empty:
         return "no fits"
     rows = []
@@ -82,8 +84,8 @@ def format_fit(details: dict) -> str:
             interval = "-" if _is_missing(row.q05) else f"[{_number(row.q05)}, {_number(row.q95)}]"
             rows.append([row.quantity, _text(row.unit), _number(row.ls_value), _number(row.median),
                          interval])
-        lines += _table_text(["derived", "unit", "least sq.", "post. median", "90 % interval"], rows,
-                             "  ")
+        lines += _table_text(["derived", "unit", "least sq.", "post. median", "90 % interval"],
+                             rows, "  ")
     if not details["targets"].empty:
         lines += ["", "  targets:"]
         for row in details["targets"].itertuples(index=False):

@@ -1,5 +1,6 @@
-"""The closing sections of a fit's report: ``diagnostics`` (convergence of the sampler; what the data
-determined and what came from the prior) and ``provenance`` (what is needed to reproduce the fit)."""
+"""The closing sections of a fit's report: ``diagnostics`` (convergence of the sampler; what the
+data determined and what came from the prior) and ``provenance`` (what is needed to reproduce the
+fit)."""
 from __future__ import annotations
 
 import math
@@ -17,7 +18,7 @@ from .html import (
     format_number,
 )
 
-# -- section: diagnostics ------------------------------------------------------------------------------
+# -- section: diagnostics --------------------------------------------------------------------------
 
 def _verdict(parameter: str, identifiability: dict, comparison: dict | None) -> str:
     local = (identifiability.get("parameters") or {}).get(parameter) or {}
@@ -34,15 +35,16 @@ def _verdict(parameter: str, identifiability: dict, comparison: dict | None) -> 
     if from_prior is None:
         return "determined by the data" if determined else "comes from the prior"
     if determined:
-        return ("partly determined: the data constrain it, but its posterior is still more than half as "
-                "wide as its prior")
-    return ("partly determined: it lies in a direction the data leave open, but its posterior is much "
-            "narrower than its prior (the prior and the constraints do the rest)")
+        return ("partly determined: the data constrain it, but its posterior is still more than "
+                "half as wide as its prior")
+    return ("partly determined: it lies in a direction the data leave open, but its posterior is "
+            "much narrower than its prior (the prior and the constraints do the rest)")
 
 
 def _section_diagnostics(summary: Summary) -> str:
     diagnostics = summary.diagnostics
-    parts = ['<section id="diagnostics">', "<h2>Diagnostics</h2>", "<h3>Convergence of the sampler</h3>"]
+    parts = ['<section id="diagnostics">', "<h2>Diagnostics</h2>",
+             "<h3>Convergence of the sampler</h3>"]
     if diagnostics is None:
         parts.append("<p>No posterior was sampled, so there is nothing to check.</p>")
     else:
@@ -51,22 +53,26 @@ def _section_diagnostics(summary: Summary) -> str:
         rule = ""
         if mcmc.get("min_tau_multiple") is not None:
             multiple = _value(summary, "provenance.spec.mcmc.min_tau_multiple")
-            rule = (f" The rule: the chain is at least {multiple} times the longest autocorrelation "
-                    "time, and that estimate changed by less than "
-                    f"{_value(summary, 'provenance.spec.mcmc.tau_rtol')} (relative) since the last check.")
+            rule = (f" The rule: the chain is at least {multiple} times the longest "
+                    "autocorrelation time, and that estimate changed by less than "
+                    f"{_value(summary, 'provenance.spec.mcmc.tau_rtol')} (relative) since the last "
+                    "check.")
         verdict = ("PASS: the sampler met its convergence rule." if converged else
-                   "FAIL: the sampler did not meet its convergence rule; the posterior is not reliable.")
-        parts.append(f'<p><span id="convergence-verdict" class="verdict {"pass" if converged else "fail"}">'
+                   "FAIL: the sampler did not meet its convergence rule; the posterior is not "
+                   "reliable.")
+        parts.append('<p><span id="convergence-verdict" class="verdict '
+                     f'{"pass" if converged else "fail"}">'
                      f"{_escape(verdict)}</span></p><p class=\"note\">The chain is "
-                     f"{_value(summary, 'diagnostics.chain_length_in_tau')} autocorrelation times long."
-                     f"{rule} The autocorrelation time tau is the number of steps after which a walker has "
-                     "forgotten where it was; the effective sample size (ESS) is the number of independent "
-                     "draws the chain is worth.</p>")
+                     f"{_value(summary, 'diagnostics.chain_length_in_tau')} autocorrelation times "
+                     f"long.{rule} The autocorrelation time tau is the number of steps after which "
+                     "a walker has forgotten where it was; the effective sample size (ESS) is the "
+                     "number of independent draws the chain is worth.</p>")
         rows = []
         for name in diagnostics.get("tau") or {}:
             rows.append(f"<th>{_escape(name)}</th>{_cell(summary, f'diagnostics.tau.{name}')}"
                         f"{_cell(summary, f'diagnostics.ess.{name}')}")
-        parts.append(_table(["parameter", "autocorrelation time tau (steps)", "effective sample size"],
+        parts.append(_table(["parameter", "autocorrelation time tau (steps)",
+                             "effective sample size"],
                             rows, table_id="convergence-parameters"))
         settings = [
             ("n_steps", "steps per walker"), ("nwalkers", "walkers"),
@@ -85,12 +91,13 @@ def _section_diagnostics(summary: Summary) -> str:
     identifiability = summary.identifiability
     comparisons = summary.prior_vs_posterior
     parts.append("<h3>What the data determined, and what came from the prior</h3>")
-    parts.append("<p class=\"note\">Two checks. (1) Local: at the least-squares optimum, the data fix some "
-                 "combinations (directions) of the log parameters tightly and others not at all; a "
-                 "direction counts as determined when the data fix it to better than "
+    parts.append("<p class=\"note\">Two checks. (1) Local: at the least-squares optimum, the data "
+                 "fix some combinations (directions) of the log parameters tightly and others not "
+                 "at all; a direction counts as determined when the data fix it to better than "
                  f"{_escape(format_number(identifiability.get('threshold_sd_log')))} in log units "
-                 "(a factor e). (2) Global: the posterior 90 % interval compared with the prior's; a "
-                 "posterior wider than half its prior means the answer came mostly from the prior.</p>")
+                 "(a factor e). (2) Global: the posterior 90 % interval compared with the prior's; "
+                 "a posterior wider than half its prior means the answer came mostly from the "
+                 "prior.</p>")
     directions = identifiability.get("directions") or []
     undetermined = identifiability.get("undetermined") or []
     if directions:
@@ -103,14 +110,15 @@ def _section_diagnostics(summary: Summary) -> str:
                 _is_number(threshold) and sd_log > threshold)
             singular = _value(summary, f"identifiability.directions.{index}.singular_value")
             if sd_log is None:
-                how = (f"<strong>not determined by the data at all</strong> (singular value {singular}): "
-                       "here the answer comes from the prior")
+                how = ("<strong>not determined by the data at all</strong> (singular value "
+                       f"{singular}): here the answer comes from the prior")
             else:
                 factor = f", a factor {math.exp(sd_log):.4g}" if sd_log < 20 else ""
-                spread = (f"&plusmn;{_value(summary, f'identifiability.directions.{index}.sd_log')} in log "
-                          f"units{factor}; singular value {singular}")
-                how = (f"<strong>barely determined by the data</strong> (only to {spread}): here the answer "
-                       "comes from the prior" if free else f"determined by the data, to {spread}")
+                spread = (f"&plusmn;{_value(summary, f'identifiability.directions.{index}.sd_log')}"
+                          f" in log units{factor}; singular value {singular}")
+                how = (f"<strong>barely determined by the data</strong> (only to {spread}): here "
+                       "the answer comes from the prior"
+                       if free else f"determined by the data, to {spread}")
             items.append(f"<li>Direction <code>{_escape(weights)}</code>: {how}.</li>")
         parts.append("<ul>" + "".join(items) + "</ul>")
     rows = []
@@ -130,7 +138,8 @@ def _section_diagnostics(summary: Summary) -> str:
     if rows:
         parts.append(_table(["parameter", "determined locally by the data?",
                              "weight in undetermined directions", "posterior / prior 90 % width",
-                             "answer mostly from the prior?", "verdict"], rows, table_id="identifiability"))
+                             "answer mostly from the prior?", "verdict"], rows,
+                            table_id="identifiability"))
     if identifiability.get("explanation"):
         explanation = str(identifiability["explanation"])
         parts.append(f"<p class=\"note\">Note: {_escape(explanation.rstrip('.'))}.</p>")
@@ -138,14 +147,15 @@ def _section_diagnostics(summary: Summary) -> str:
     return "".join(parts)
 
 
-# -- section: provenance -------------------------------------------------------------------------------
+# -- section: provenance ---------------------------------------------------------------------------
 
 def _section_provenance(summary: Summary) -> str:
     provenance = summary.provenance
     spec = provenance.spec or {}
     parts = ['<section id="provenance">', "<h2>Provenance</h2>",
-             ("<p class=\"lead\">What is needed to reproduce this fit. The report itself is made from "
-             "<code>summary.json</code> (and the figures and draws) in the result folder.</p>")]
+             ("<p class=\"lead\">What is needed to reproduce this fit. The report itself is made "
+             "from <code>summary.json</code> (and the figures and draws) in the result "
+             "folder.</p>")]
     facts = [("twitchfit version", _escape(provenance.twitchfit_version or "unknown")),
              ("Spec file", f"<code>{_escape(provenance.spec_path or '')}</code>"),
              ("Spec SHA-256", f"<code>{_escape(provenance.spec_sha256 or '')}</code>"),
@@ -159,26 +169,30 @@ def _section_provenance(summary: Summary) -> str:
     mcmc = spec.get("mcmc") or {}
     if mcmc:
         facts.append(("Sampler settings",
-                      (f"emcee, {_value(summary, 'provenance.spec.mcmc.nwalkers')} walkers, at most "
-                      f"{_value(summary, 'provenance.spec.mcmc.max_steps')} steps, convergence checked every "
+                      (f"emcee, {_value(summary, 'provenance.spec.mcmc.nwalkers')} walkers, at "
+                      f"most {_value(summary, 'provenance.spec.mcmc.max_steps')} steps, "
+                      "convergence checked every "
                       f"{_value(summary, 'provenance.spec.mcmc.check_every')} steps")))
-    parts.append('<dl class="facts">' + "".join(f"<dt>{name}</dt><dd>{value}</dd>" for name, value in facts)
+    parts.append('<dl class="facts">'
+                 + "".join(f"<dt>{name}</dt><dd>{value}</dd>" for name, value in facts)
                  + "</dl>")
     files = provenance.data_files
     if files:
         rows = [f"<td><code>{_escape(entry.get('path'))}</code></td>"
                 f"<td><code>{_escape(entry.get('sha256'))}</code></td>" for entry in files]
-        parts.append("<h3>Data files</h3>" + _table(["file", "SHA-256"], rows, table_id="data-files"))
+        parts.append("<h3>Data files</h3>" + _table(["file", "SHA-256"], rows,
+                                                    table_id="data-files"))
         preprocessing = provenance.preprocessing
         for index, entry in enumerate(preprocessing):
             steps = entry.get("steps") or []
-            items = "".join(f"<li>{_step_html(summary, f'provenance.preprocessing.{index}.steps.{j}', step)}"
-                            "</li>" for j, step in enumerate(steps))
+            items = "".join(
+                f"<li>{_step_html(summary, f'provenance.preprocessing.{index}.steps.{j}', step)}"
+                "</li>" for j, step in enumerate(steps))
             parts.append(f"<p>Preprocessing of <code>{_escape(entry.get('target'))}</code>:</p>"
                          f"<ol class=\"steps\">{items}</ol>")
     else:
-        parts.append("<p>No data files: the targets are numbers written in the spec or taken from the "
-                     "literature table shipped with twitchfit.</p>")
+        parts.append("<p>No data files: the targets are numbers written in the spec or taken from "
+                     "the literature table shipped with twitchfit.</p>")
     parts.append("</section>")
     return "".join(parts)
 

@@ -22,8 +22,8 @@ def render_report(result_dir) -> str:
     Parameters
     ----------
     result_dir : path
-        A folder written by :func:`twitchfit.results.folder.write_result` (``summary.json``, figures, and
-        ``posterior.nc`` where a posterior was sampled).
+        A folder written by :func:`twitchfit.results.folder.write_result` (``summary.json``,
+        figures, and ``posterior.nc`` where a posterior was sampled).
 
     Returns
     -------
@@ -33,15 +33,17 @@ def render_report(result_dir) -> str:
     Raises
     ------
     DataError
-        If the folder has no ``summary.json`` (``field="summary.json"``), or it is not valid JSON, lacks a
-        required key or has an ill-typed one (:func:`twitchfit.results.summary.read_summary`), or states
-        a prior that cannot be rebuilt. A summary written by twitchfit 0.1 (format 1) is read too.
+        If the folder has no ``summary.json`` (``field="summary.json"``), or it is not valid JSON,
+        lacks a required key or has an ill-typed one
+        (:func:`twitchfit.results.summary.read_summary`), or states a prior that cannot be rebuilt.
+        A summary written by twitchfit 0.1 (format 1) is read too.
     """
     folder = Path(result_dir)
     summary = read_summary(folder)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FutureWarning)
-        sections = [_section_warnings(summary), _section_fitted(summary), _section_least_squares(summary),
+        sections = [_section_warnings(summary), _section_fitted(summary),
+                    _section_least_squares(summary),
                     _section_posterior(summary), _section_figures(summary, folder),
                     _section_diagnostics(summary), _section_provenance(summary)]
     title = f"twitchfit report: {summary.title or summary.name} [{summary.status}]"
@@ -56,8 +58,8 @@ def write_report(result_dir, out_file=None) -> Path:
     result_dir : path
         The result folder.
     out_file : path, optional
-        Where to write; default ``result_dir/report.html``. Written to a temporary file in the same folder
-        and renamed into place, so a report that exists is always whole.
+        Where to write; default ``result_dir/report.html``. Written to a temporary file in the same
+        folder and renamed into place, so a report that exists is always whole.
 
     Raises
     ------

@@ -67,14 +67,15 @@ def _log_ticks(ax, decades: float) -> None:
 def _unit_of(summary, name: str) -> str:
     if isinstance(summary, Summary):
         return summary.unit(name)
-    return _get(summary, f"units.parameters.{name}") or _get(summary, f"parameters.{name}.unit") or ""
+    return (_get(summary, f"units.parameters.{name}") or _get(summary, f"parameters.{name}.unit")
+            or "")
 
 
 def marginals_figure(summary, draws: dict, file: str = "summary.json"):
     """Prior density and posterior histogram of every varied parameter, one panel each.
 
-    Positive parameters are drawn on a logarithmic axis, with both densities per unit of ``ln x`` (the
-    prior density times ``x``), so the areas compare; others on a linear axis.
+    Positive parameters are drawn on a logarithmic axis, with both densities per unit of ``ln x``
+    (the prior density times ``x``), so the areas compare; others on a linear axis.
 
     Parameters
     ----------
@@ -126,7 +127,8 @@ def marginals_figure(summary, draws: dict, file: str = "summary.json"):
             else:
                 span_high = min(span_high, float(transform(bound)))
         if values.size:
-            edges = np.linspace(low, high, 41) if high > low else np.linspace(low - 0.5, low + 0.5, 41)
+            edges = (np.linspace(low, high, 41) if high > low
+                     else np.linspace(low - 0.5, low + 0.5, 41))
             density, edges = np.histogram(transform(values), bins=edges, density=True)
             ax.stairs(density, inverse(edges), fill=True, color="tab:red", alpha=0.35,
                       label="posterior draws")
@@ -189,14 +191,15 @@ def _feasibility_png(points: list[dict]) -> bytes:
 def _section_figures(summary: Summary, folder: Path) -> str:
     parts = ['<section id="figures">', "<h2>Figures</h2>"]
     captions = {
-        "fit": "The twitch: the posterior predictive band (5&ndash;95 % of the model twitches drawn from the "
-               "posterior, red) and its median, the least-squares twitch (dashed blue), and the targets "
-               "(feature times with their spreads) or the data points.",
-        "corner": "Corner plot: the posterior of each varied parameter (diagonal, with its 5 %, 50 % and "
-                  "95 % quantiles) and of each pair (off-diagonal); the least-squares optimum is marked in "
-                  "red. Narrow ridges show combinations the data fix while the single parameters vary.",
-        "chains": "Chains: every walker of the sampler over the steps, per parameter; the shaded start is "
-                  "discarded as burn-in. Well-mixed chains look like stationary noise.",
+        "fit": "The twitch: the posterior predictive band (5&ndash;95 % of the model twitches "
+               "drawn from the posterior, red) and its median, the least-squares twitch (dashed "
+               "blue), and the targets (feature times with their spreads) or the data points.",
+        "corner": "Corner plot: the posterior of each varied parameter (diagonal, with its 5 %, "
+                  "50 % and 95 % quantiles) and of each pair (off-diagonal); the least-squares "
+                  "optimum is marked in red. Narrow ridges show combinations the data fix while "
+                  "the single parameters vary.",
+        "chains": "Chains: every walker of the sampler over the steps, per parameter; the shaded "
+                  "start is discarded as burn-in. Well-mixed chains look like stationary noise.",
     }
     listed = _get(summary, "files.figures") or {}
     for key in ("fit", "corner", "chains"):
@@ -205,14 +208,14 @@ def _section_figures(summary: Summary, folder: Path) -> str:
             continue
         path = folder / name
         if not path.is_file():
-            parts.append(f"<p class=\"note\">Figure <code>{_escape(name)}</code> is missing from the result "
-                         "folder.</p>")
+            parts.append(f"<p class=\"note\">Figure <code>{_escape(name)}</code> is missing from "
+                         "the result folder.</p>")
             continue
         caption = captions[key]
         if key == "fit" and summary.posterior is None:
-            caption = ("The twitch of the least-squares fit (dashed blue) with the targets (feature times "
-                       "with their spreads) or the data points. No posterior was sampled, so there is no "
-                       "posterior band.")
+            caption = ("The twitch of the least-squares fit (dashed blue) with the targets "
+                       "(feature times with their spreads) or the data points. No posterior was "
+                       "sampled, so there is no posterior band.")
         parts.append(_figure_html(path.read_bytes(), f"{key} figure", caption, f"figure-{key}"))
 
     posterior = summary.posterior
@@ -227,11 +230,11 @@ def _section_figures(summary: Summary, folder: Path) -> str:
             png = figure_png(marginals_figure(summary, draws, file=str(folder / SUMMARY_FILE)))
             parts.append(_figure_html(
                 png, "prior versus posterior marginals",
-                "Prior versus posterior, per varied parameter: the prior density (green) and a histogram "
-                "of the posterior draws (red), with the least-squares value (dashed blue) and the posterior "
-                "median (red line). A posterior much narrower than its prior was determined by the data; "
-                "one that follows its prior was not. Positive parameters on a log axis, both densities per "
-                "unit of ln x.", "figure-marginals"))
+                "Prior versus posterior, per varied parameter: the prior density (green) and a "
+                "histogram of the posterior draws (red), with the least-squares value (dashed "
+                "blue) and the posterior median (red line). A posterior much narrower than its "
+                "prior was determined by the data; one that follows its prior was not. Positive "
+                "parameters on a log axis, both densities per unit of ln x.", "figure-marginals"))
 
     points = []
     t_c, source = _prediction(summary, "t_c")
@@ -245,9 +248,9 @@ def _section_figures(summary: Summary, folder: Path) -> str:
     if points:
         parts.append(_figure_html(
             _feasibility_png(points), "feasibility map",
-            "Where this fit lies on the map of what the linear cascade can reach (green), next to the rows "
-            "of the paper's Table 1 (blue reachable, red not). Black star: the fit's target; orange disc: "
-            "the fit's predicted t_c and t_1/2.", "figure-feasibility"))
+            "Where this fit lies on the map of what the linear cascade can reach (green), next to "
+            "the rows of the paper's Table 1 (blue reachable, red not). Black star: the fit's "
+            "target; orange disc: the fit's predicted t_c and t_1/2.", "figure-feasibility"))
     parts.append("</section>")
     return "".join(parts)
 

@@ -16,12 +16,13 @@ from .html import (
 )
 from .words import SPREAD_ORIGIN, STATUS_TEXT, derived_meaning, model_description, parameter_meaning
 
-# -- section: warnings ---------------------------------------------------------------------------------
+# -- section: warnings -----------------------------------------------------------------------------
 
 def _why_infeasible(summary: Summary) -> list[str]:
     reasons = []
     for entry in summary.feasibility or []:
-        if isinstance(entry, dict) and not entry.get("within_tolerance", entry.get("feasible", True)):
+        if isinstance(entry, dict) and not entry.get("within_tolerance",
+                                                     entry.get("feasible", True)):
             reasons.append(f"{entry.get('target', 'target')}: {entry.get('description', '')}")
     return reasons
 
@@ -40,7 +41,8 @@ def _section_warnings(summary: Summary) -> str:
     parts = [f'<section id="warnings" class="status-{_escape(status)}">',
              f"<h1>{_escape(title)}</h1>",
              (f'<p class="status">Fit <code>{_escape(summary.name)}</code> &mdash; status '
-             f'<span id="status-badge">{_badge(status)}</span>. {_escape(_status_text(summary))}</p>')]
+             f'<span id="status-badge">{_badge(status)}</span>. '
+             f'{_escape(_status_text(summary))}</p>')]
     if status == "infeasible":
         reasons = _why_infeasible(summary)
         if reasons:
@@ -49,15 +51,15 @@ def _section_warnings(summary: Summary) -> str:
     items = summary.warnings
     parts.append(f"<h2>Warnings ({len(items)})</h2>")
     if items:
-        parts.append('<ul class="warnings">' + "".join(f"<li>{_escape(item)}</li>" for item in items)
-                     + "</ul>")
+        parts.append('<ul class="warnings">'
+                     + "".join(f"<li>{_escape(item)}</li>" for item in items) + "</ul>")
     else:
         parts.append("<p>No warnings.</p>")
     parts.append("</section>")
     return "".join(parts)
 
 
-# -- section: what was fitted --------------------------------------------------------------------------
+# -- section: what was fitted ----------------------------------------------------------------------
 
 def _features_target_html(summary: Summary, index: int, target: dict) -> str:
     base = f"targets.{index}"
@@ -66,7 +68,8 @@ def _features_target_html(summary: Summary, index: int, target: dict) -> str:
         if target.get(quantity) is None:
             continue
         unit = summary.unit(quantity, "derived") if quantity != "f_peak" else "model force units"
-        text = f"{_escape(derived_meaning(summary, quantity))} {_value(summary, f'{base}.{quantity}')}"
+        text = (f"{_escape(derived_meaning(summary, quantity))} "
+                f"{_value(summary, f'{base}.{quantity}')}")
         if target.get(f"{quantity}_sd") is not None:
             text += f" &plusmn; {_value(summary, f'{base}.{quantity}_sd')}"
         text += f" {_escape(unit)}"
@@ -85,7 +88,8 @@ def _features_target_html(summary: Summary, index: int, target: dict) -> str:
     elif target.get("source"):
         html_text += f"<br>Source: {_escape(str(target['source']).rstrip('.'))}."
     else:
-        html_text += " <span class=\"note\">(numbers written in the spec; no literature row given)</span>"
+        html_text += (" <span class=\"note\">(numbers written in the spec; no literature row "
+                      "given)</span>")
     return html_text
 
 
@@ -106,24 +110,26 @@ def _step_html(summary: Summary, key: str, step: dict) -> str:
         return text + "."
     if kind == "baseline":
         if step.get("method") == "pre-stimulus mean":
-            return (f"Baseline subtracted: the mean of the {value('n_samples')} samples before the stimulus "
-                    f"({_value(summary, f'{key}.segment_ms.0')} to "
+            return (f"Baseline subtracted: the mean of the {value('n_samples')} samples before the "
+                    f"stimulus ({_value(summary, f'{key}.segment_ms.0')} to "
                     f"{_value(summary, f'{key}.segment_ms.1', unit='ms')}), "
-                    f"{value('value')} (their standard deviation {value('sd')} is the noise estimate).")
+                    f"{value('value')} (their standard deviation {value('sd')} is the noise "
+                    "estimate).")
         return "No baseline subtracted."
     if kind == "window":
-        return (f"Kept the samples from {value('start_ms')} to {value('end_ms', 'ms')} after the stimulus "
-                f"({value('n_samples')} samples).")
+        return (f"Kept the samples from {value('start_ms')} to {value('end_ms', 'ms')} after the "
+                f"stimulus ({value('n_samples')} samples).")
     if kind == "downsample":
-        text = (f"Averaged blocks of {value('factor')} consecutive samples ({_escape(step.get('method', ''))}"
-                f"), leaving {value('n_samples')} samples")
+        text = (f"Averaged blocks of {value('factor')} consecutive samples "
+                f"({_escape(step.get('method', ''))}), leaving {value('n_samples')} samples")
         if step.get("dropped_samples"):
             text += f"; {value('dropped_samples')} left-over samples at the end were dropped"
         return text + "."
     if kind == "fit_samples":
         return (f"Fitted the {value('n_samples')} samples at or after the stimulus "
                 f"({_escape(step.get('rule', ''))}).")
-    described = ", ".join(f"{_escape(name)} = {_escape(step[name])}" for name in step if name != "step")
+    described = ", ".join(f"{_escape(name)} = {_escape(step[name])}" for name in step
+                          if name != "step")
     return f"{_escape(kind)}: {described}."
 
 
@@ -143,7 +149,8 @@ def _trace_target_html(summary: Summary, index: int, target: dict) -> str:
     text += (f"), unit {_escape(data.get('unit', 'unspecified'))}.<br>SHA-256 "
              f"<code>{_escape(data.get('sha256'))}</code>.")
     if target.get("noise_sd") is not None:
-        text += f" Noise standard deviation stated in the spec: {_value(summary, f'{base}.noise_sd')}."
+        text += (" Noise standard deviation stated in the spec: "
+                 f"{_value(summary, f'{base}.noise_sd')}.")
     else:
         text += " Noise standard deviation: fitted (parameter noise_sd)."
     steps = data.get("steps") or []
@@ -174,7 +181,8 @@ def _section_fitted(summary: Summary) -> str:
     order = summary.lookup("constraints.order") or []
     if order:
         facts.append(("Constraint", _escape(" \u2265 ".join(order)) + " (rates in this order)"))
-    parts.append('<dl class="facts">' + "".join(f"<dt>{name}</dt><dd>{value}</dd>" for name, value in facts)
+    parts.append('<dl class="facts">'
+                 + "".join(f"<dt>{name}</dt><dd>{value}</dd>" for name, value in facts)
                  + "</dl>")
 
     parts.append("<h3>Targets: the data</h3><ul class=\"targets\">")
@@ -191,8 +199,9 @@ def _section_fitted(summary: Summary) -> str:
     if checks:
         minimum = next((entry["minimum_ratio"] for entry in checks
                         if _is_number(entry.get("minimum_ratio"))), None)
-        limit = ("" if minimum is None else "The model can only make twitches whose half-relaxation "
-                 f"time is at least about {format_number(minimum)} times the contraction time.")
+        limit = ("" if minimum is None else "The model can only make twitches whose "
+                 f"half-relaxation time is at least about {format_number(minimum)} times the "
+                 "contraction time.")
         parts.append("<h3>Can the model reach the targets?</h3>"
                      f"<p class=\"note\">{_escape(limit)}</p><ul>")
         for index, entry in enumerate(checks):
@@ -229,8 +238,9 @@ def _section_fitted(summary: Summary) -> str:
                     f"{_cell(summary, f'{base}.value')}{_text_cell(varied)}")
     parts.append("<div class=\"block\"><h3>Parameters and priors</h3><p class=\"note\">The prior "
                  "says what was assumed about a parameter before seeing the data; the 90 % prior "
-                 "interval runs from its 5th to its 95th percentile. The fit never leaves the bounds. "
-                 "The start value is where least squares starts (for a fixed parameter: the value used).</p>")
+                 "interval runs from its 5th to its 95th percentile. The fit never leaves the "
+                 "bounds. The start value is where least squares starts (for a fixed parameter: "
+                 "the value used).</p>")
     parts.append(_table(["parameter", "meaning", "unit", "prior", "90 % prior interval", "bounds",
                          "start / fixed value", "varied?"], rows, table_id="priors") + "</div>")
     parts.append("</section>")

@@ -1,8 +1,9 @@
-"""The HTML pieces every report is made of: numbers with their summary keys, tables, figures, the page.
+"""The HTML pieces every report is made of: numbers with their summary keys, tables, figures, the
+page.
 
 Numbers are shown to :data:`DIGITS` significant digits; :func:`_value` writes an element carrying
-``data-key`` (the dotted path in ``summary.json``) and ``data-value`` (the full-precision value), so that
-every number shown can be traced to the summary. The page's CSS is inline (:data:`_CSS`), with
+``data-key`` (the dotted path in ``summary.json``) and ``data-value`` (the full-precision value), so
+that every number shown can be traced to the summary. The page's CSS is inline (:data:`_CSS`), with
 ``@media print`` rules that keep figures and tables whole.
 """
 from __future__ import annotations
@@ -102,18 +103,19 @@ _MISSING = object()
 
 
 def _get(summary, key: str, default=None):
-    """The value at dotted path ``key`` of a :class:`~twitchfit.results.summary.Summary` or of plain JSON
-    (a calibration study's summary), or ``default``."""
+    """The value at dotted path ``key`` of a :class:`~twitchfit.results.summary.Summary` or of plain
+    JSON (a calibration study's summary), or ``default``."""
     if isinstance(summary, dict):
         return lookup(summary, key, default)
     return summary.lookup(key, default)
 
 
 def _value(summary, key: str, tag: str = "span", unit: str | None = None, classes: str = "") -> str:
-    """An element showing the number at ``key`` with its ``data-key`` and full-precision ``data-value``.
+    """An element showing the number at ``key`` with its ``data-key`` and full-precision
+    ``data-value``.
 
-    A key absent from the summary is shown as a dash without ``data-key``; a ``None`` value (JSON null)
-    as a dash with ``data-key`` but no ``data-value``.
+    A key absent from the summary is shown as a dash without ``data-key``; a ``None`` value (JSON
+    null) as a dash with ``data-key`` but no ``data-value``.
     """
     value = _get(summary, key, _MISSING)
     attributes = "" if value is _MISSING else f' data-key="{_escape(key)}"'
@@ -141,7 +143,8 @@ def _text_cell(text, classes: str = "") -> str:
     return f'<td class="{classes}">{_escape(text)}</td>' if classes else f"<td>{_escape(text)}</td>"
 
 
-def _table(header: list[str], rows: list[str], caption: str | None = None, table_id: str = "") -> str:
+def _table(header: list[str], rows: list[str], caption: str | None = None,
+           table_id: str = "") -> str:
     head = "".join(f"<th>{_escape(name)}</th>" for name in header)
     body = "".join(f"<tr>{row}</tr>" for row in rows)
     identifier = f' id="{_escape(table_id)}"' if table_id else ""
@@ -165,7 +168,8 @@ def figure_png(figure) -> bytes:
 
 
 def _figure_html(data: bytes, alt: str, caption: str, figure_id: str) -> str:
-    return (f'<figure id="{_escape(figure_id)}"><img src="{_png_data_uri(data)}" alt="{_escape(alt)}">'
+    return (f'<figure id="{_escape(figure_id)}"><img src="{_png_data_uri(data)}" '
+            f'alt="{_escape(alt)}">'
             f"<figcaption>{caption}</figcaption></figure>")
 
 

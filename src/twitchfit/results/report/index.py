@@ -35,7 +35,8 @@ def _times_cell(summary: Summary, quantity: str) -> str:
     text = _value(summary, key) if predicted is not None else "\u2014"
     if source == "least squares":
         text += " <span class=\"note\">(LS)</span>"
-    targets = [f"{_value(summary, f'targets.{index}.{quantity}')}" for index, _ in _feature_targets(summary)]
+    targets = [f"{_value(summary, f'targets.{index}.{quantity}')}"
+               for index, _ in _feature_targets(summary)]
     text += " vs " + (", ".join(targets) if targets else "\u2014")
     return f'<td class="num">{text}</td>'
 
@@ -43,11 +44,12 @@ def _times_cell(summary: Summary, quantity: str) -> str:
 def render_index(results_dir) -> str:
     """An HTML index of every fit in the sub-folders of ``results_dir``, as text.
 
-    One row per sub-folder holding a ``summary.json``, sorted by folder name: the name (linking to the
-    fit's ``report.html``, or to its ``summary.json`` where no report has been written yet), muscle,
-    species, temperature, status, warnings count and t_c, t_half predicted (posterior median, or the
-    least-squares value without a posterior) versus target. A summary that cannot be read gets a row marked
-    ``unreadable`` with the reason. Below the table, the feasibility map with every fit's targets.
+    One row per sub-folder holding a ``summary.json``, sorted by folder name: the name (linking to
+    the fit's ``report.html``, or to its ``summary.json`` where no report has been written yet),
+    muscle, species, temperature, status, warnings count and t_c, t_half predicted (posterior
+    median, or the least-squares value without a posterior) versus target. A summary that cannot be
+    read gets a row marked ``unreadable`` with the reason. Below the table, the feasibility map with
+    every fit's targets.
 
     Raises
     ------
@@ -59,8 +61,8 @@ def render_index(results_dir) -> str:
     rows = []
     points = []
     markers = ("*", "P", "X", "D", "o", "s", "^", "v", "h", "p")
-    colours = ("black", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan",
-               "tab:gray", "tab:blue", "tab:red")
+    colours = ("black", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive",
+               "tab:cyan", "tab:gray", "tab:blue", "tab:red")
     for number, entry in enumerate(entries):
         name = entry["name"]
         summary = entry["summary"]
@@ -86,19 +88,22 @@ def render_index(results_dir) -> str:
         targets = _feature_targets(summary)
         for index, target in targets:
             points.append({"t_c": float(target["t_c"]), "t_half": float(target["t_half"]),
-                           "label": name if len(targets) == 1 else f"{name} (target {index})", **style})
+                           "label": name if len(targets) == 1 else f"{name} (target {index})",
+                           **style})
         if not targets:
             t_c, _ = _prediction(summary, "t_c")
             t_half, _ = _prediction(summary, "t_half")
             if t_c and t_half and t_c > 0 and t_half > 0:
-                points.append({"t_c": t_c, "t_half": t_half, "label": f"{name} (predicted)", **style})
+                points.append({"t_c": t_c, "t_half": t_half, "label": f"{name} (predicted)",
+                               **style})
     header = "".join(f"<th>{_escape(text)}</th>" for text in (
         "fit", "muscle", "species", "temperature (\u00b0C)", "warnings", "status",
         "t_c (ms): predicted vs target", "t_1/2 (ms): predicted vs target"))
     parts = ['<section id="fits">', f"<h1>twitchfit results: {_escape(root.name)}</h1>",
-             (f"<p class=\"lead\">{len(entries)} fit(s). Predicted times are posterior medians, or the "
-             "least-squares values (LS) where no posterior was sampled.</p>"),
-             f'<table id="fits-table"><thead><tr>{header}</tr></thead><tbody>{"".join(rows)}</tbody></table>',
+             (f"<p class=\"lead\">{len(entries)} fit(s). Predicted times are posterior medians, or "
+             "the least-squares values (LS) where no posterior was sampled.</p>"),
+             f'<table id="fits-table"><thead><tr>{header}</tr></thead>'
+             f'<tbody>{"".join(rows)}</tbody></table>',
              "</section>"]
     if points:
         with warnings.catch_warnings():
@@ -106,15 +111,17 @@ def render_index(results_dir) -> str:
             png = _feasibility_png(points)
         parts.append('<section id="feasibility-map"><h2>The fits on the feasibility map</h2>'
                      + _figure_html(png, "feasibility map of all fits",
-                                    "Every fit's target t_c and t_1/2 (or its prediction, for fits to "
-                                    "traces) on the map of what the linear cascade can reach (green), with "
-                                    "the rows of the paper's Table 1.", "figure-feasibility")
+                                    "Every fit's target t_c and t_1/2 (or its prediction, for fits "
+                                    "to traces) on the map of what the linear cascade can reach "
+                                    "(green), with the rows of the paper's Table 1.",
+                                    "figure-feasibility")
                      + "</section>")
     return _document(f"twitchfit results: {root.name}", "\n".join(parts))
 
 
 def write_index(results_dir, out_file=None) -> Path:
-    """Write the index of ``results_dir`` (default ``results_dir/index.html``) atomically; return its path."""
+    """Write the index of ``results_dir`` (default ``results_dir/index.html``) atomically; return
+    its path."""
     text = render_index(results_dir)
     path = Path(results_dir) / INDEX_FILE if out_file is None else Path(out_file)
     return write_text_atomic(path, text)
@@ -131,8 +138,8 @@ class ReportsWritten:
     index : Path
         The index.
     failures : tuple of (Path, str)
-        Result folders whose report could not be made, with the one-line reason (the index marks folders
-        with an unreadable summary).
+        Result folders whose report could not be made, with the one-line reason (the index marks
+        folders with an unreadable summary).
     """
 
     reports: tuple
@@ -142,14 +149,15 @@ class ReportsWritten:
     def summary(self) -> dict:
         """Plain-JSON summary (paths as strings)."""
         return {"reports": [str(path) for path in self.reports], "index": str(self.index),
-                "failures": [{"folder": str(folder), "error": error} for folder, error in self.failures]}
+                "failures": [{"folder": str(folder), "error": error}
+                             for folder, error in self.failures]}
 
 
 def write_reports_and_index(results_dir) -> ReportsWritten:
     """Write ``report.html`` in every result folder of ``results_dir``, then the index.
 
-    A folder whose report cannot be made (unreadable summary, broken prior) is listed in ``failures``
-    and skipped; the others are still written.
+    A folder whose report cannot be made (unreadable summary, broken prior) is listed in
+    ``failures`` and skipped; the others are still written.
 
     Raises
     ------

@@ -16,27 +16,34 @@ def _study_verdict(summary: dict) -> str:
         if p_value is None:
             return "<p><strong>No replicate produced a posterior: nothing to judge.</strong></p>"
         ok = p_value >= STUDY_ALARM_P
-        text = ("the ranks are consistent with uniform: the posterior is calibrated on this spec's prior"
+        text = ("the ranks are consistent with uniform: the posterior is calibrated on this spec's "
+                "prior"
                 if ok else "the ranks are not uniform: the intervals do not mean what they say")
         badge = '<span class="badge badge-ok">pass</span>' if ok else \
             '<span class="badge badge-infeasible">FAIL</span>'
         return (f"<p>{badge} {text} "
                 f"(smallest chi-square p-value x {len(summary['parameters'])} parameters = "
-                f"{_value(summary, 'uniformity.bonferroni_p_value')}; alarm below {STUDY_ALARM_P:g}).</p>")
-    return ("<p class=\"note\">Recovery at one fixed truth: with an informative prior the coverage need not be "
-            "nominal (the prior pulls the answer); simulation-based calibration is the exact check.</p>")
+                f"{_value(summary, 'uniformity.bonferroni_p_value')}; alarm below "
+                f"{STUDY_ALARM_P:g}).</p>")
+    return ("<p class=\"note\">Recovery at one fixed truth: with an informative prior the coverage "
+            "need not be nominal (the prior pulls the answer); simulation-based calibration is the "
+            "exact check.</p>")
 
 
 def _study_rows(summary: dict) -> tuple[list[str], list[str]]:
     rows = []
     if summary["study"] == "sbc":
-        header = ["parameter", "chi-square", "dof", "p-value", "50 % coverage", "p", "90 % coverage", "p"]
+        header = ["parameter", "chi-square", "dof", "p-value", "50 % coverage", "p",
+                  "90 % coverage", "p"]
         for name in summary["parameters"]:
             key = f"parameters.{name}"
             rows.append(_text_cell(name) + _cell(summary, f"{key}.histogram.chi_square")
-                        + _cell(summary, f"{key}.histogram.dof") + _cell(summary, f"{key}.histogram.p_value")
-                        + _cell(summary, f"{key}.coverage.50.observed") + _cell(summary, f"{key}.coverage.50.p_value")
-                        + _cell(summary, f"{key}.coverage.90.observed") + _cell(summary, f"{key}.coverage.90.p_value"))
+                        + _cell(summary, f"{key}.histogram.dof")
+                        + _cell(summary, f"{key}.histogram.p_value")
+                        + _cell(summary, f"{key}.coverage.50.observed")
+                        + _cell(summary, f"{key}.coverage.50.p_value")
+                        + _cell(summary, f"{key}.coverage.90.observed")
+                        + _cell(summary, f"{key}.coverage.90.p_value"))
         return header, rows
     header = ["parameter", "truth", "mean median", "bias", "bias s.e.", "relative bias", "rmse",
               "mean posterior sd", "50 % coverage", "90 % coverage", "p"]
@@ -51,21 +58,24 @@ def _study_rows(summary: dict) -> tuple[list[str], list[str]]:
 def render_study_report(summary: dict, figure_png: bytes) -> str:
     """The HTML report of a calibration study (:mod:`twitchfit.fit.calibration`), as text."""
     study = "Simulation-based calibration" if summary["study"] == "sbc" else "Parameter recovery"
-    statuses = ", ".join(f"{count} {status}" for status, count in sorted(summary["statuses"].items()))
+    statuses = ", ".join(f"{count} {status}"
+                         for status, count in sorted(summary["statuses"].items()))
     header, rows = _study_rows(summary)
     failed = [r for r in summary["replicates"] if r["status"] == "failed"]
     sbc = summary["study"] == "sbc"
-    caption = ("p-values: chi-square test of a uniform rank histogram; binomial test of the coverage "
-               "against its nominal value") if sbc else (
-        "bias = mean of (posterior median - truth); coverage: fraction of replicates whose interval "
-        "holds the truth")
+    caption = ("p-values: chi-square test of a uniform rank histogram; binomial test of the "
+               "coverage against its nominal value") if sbc else (
+        "bias = mean of (posterior median - truth); coverage: fraction of replicates whose "
+        "interval holds the truth")
     figure_caption = ("Rank histograms (grey: 99 % band of a uniform histogram)" if sbc
                       else "Posterior medians and 90 % intervals, sorted")
-    counts = (f"<p>Spec <code>{_escape(summary['spec'])}</code>, study seed {_value(summary, 'seed')}, "
-              f"{_value(summary, 'n')} replicates ({_escape(statuses)}); "
-              f"{_value(summary, 'n_with_posterior')} with a posterior.</p>")
-    notes = "".join(f"<p><strong>warning:</strong> {_escape(text)}</p>" for text in summary.get("warnings", []))
-    parts = [f"<h1>{_escape(study)}: {_escape(Path(summary['spec']).name)}</h1>", notes, _study_verdict(summary),
+    counts = (f"<p>Spec <code>{_escape(summary['spec'])}</code>, study seed "
+              f"{_value(summary, 'seed')}, {_value(summary, 'n')} replicates "
+              f"({_escape(statuses)}); {_value(summary, 'n_with_posterior')} with a posterior.</p>")
+    notes = "".join(f"<p><strong>warning:</strong> {_escape(text)}</p>"
+                    for text in summary.get("warnings", []))
+    parts = [f"<h1>{_escape(study)}: {_escape(Path(summary['spec']).name)}</h1>", notes,
+             _study_verdict(summary),
              counts, _table(header, rows, caption=caption, table_id="study"),
              _figure_html(figure_png, study, figure_caption, "study-figure")]
     if failed:

@@ -11,19 +11,20 @@ from ...model.vocabulary import FEATURE_MEANINGS, nuisance_info
 
 #: The statuses a fit can have, with the words the report shows beside the badge.
 STATUS_TEXT = {
-    "ok": "The fit ran to completion: least squares, then a posterior sample that met the convergence "
-          "rule.",
-    "infeasible": "The targets lie outside what the model can produce. The least-squares result below is "
-                  "the closest twitch the model can make; no posterior was sampled.",
-    "infeasible_with_posterior": "The targets lie outside what the model can produce, but within the "
-                                 "tolerance of their stated spreads. The least-squares result and the "
-                                 "posterior below describe the closest twitches the model can make, not "
-                                 "the reported values.",
-    "not_converged": "The sampler stopped at its step limit before its convergence rule was met. The "
-                     "posterior numbers below are shown but are not reliable.",
+    "ok": "The fit ran to completion: least squares, then a posterior sample that met the "
+          "convergence rule.",
+    "infeasible": "The targets lie outside what the model can produce. The least-squares result "
+                  "below is the closest twitch the model can make; no posterior was sampled.",
+    "infeasible_with_posterior": "The targets lie outside what the model can produce, but within "
+                                 "the tolerance of their stated spreads. The least-squares result "
+                                 "and the posterior below describe the closest twitches the model "
+                                 "can make, not the reported values.",
+    "not_converged": "The sampler stopped at its step limit before its convergence rule was met. "
+                     "The posterior numbers below are shown but are not reliable.",
 }
 #: Where a target's spread came from, in words.
-SPREAD_ORIGIN = {"spec": "spread written in the spec", "literature": "spread from the literature table"}
+SPREAD_ORIGIN = {"spec": "spread written in the spec",
+                 "literature": "spread from the literature table"}
 
 
 def model_of(summary):
@@ -53,7 +54,8 @@ def derived_meaning(summary, name: str) -> str:
 
 
 def model_description(summary) -> str:
-    """The model's title and equations (plain text), or its name alone where it is not registered."""
+    """The model's title and equations (plain text), or its name alone where it is not
+    registered."""
     model = model_of(summary)
     if model is None:
         return summary.model
