@@ -28,15 +28,10 @@ imported on first use (PEP 562): ``import twitchfit`` loads neither lmfit, emcee
 nor SQLAlchemy.
 """
 from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version
 
 from .errors import DataError, FitError, ParameterError, SpecError, TwitchfitError
 from .model.parameters import PAPER_FEATURES, PAPER_PARAMETERS, PARAMETER_NAMES, ModelParameters
-
-try:
-    __version__ = version("twitchfit")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree that is not installed
-    __version__ = "0.0.0+unknown"
+from .version import __version__
 
 #: Public names imported on first use: name -> module that defines it.
 _LAZY = {

@@ -28,7 +28,7 @@ def check_figure_path(path, field: str = "plot") -> Path:
     DataError
         Naming ``path`` and ``field``, with the formats matplotlib writes.
     """
-    from .results.folder import check_output_path
+    from .files import check_output_path
 
     path = check_output_path(path, field)
     formats = Figure().canvas.get_supported_filetypes()
@@ -43,7 +43,7 @@ def check_figure_path(path, field: str = "plot") -> Path:
 
 def save_figure(figure: Figure, path, dpi: int = 120) -> Path:
     """Write ``figure`` to ``path`` (format from the suffix) atomically and return the path."""
-    from .results.folder import atomic_path
+    from .files import atomic_path
 
     path = Path(path)
     check_figure_path(path)

@@ -68,14 +68,14 @@ def output_file(path, option: str):
     DataError
         Naming the option and the path (see :func:`twitchfit.results.folder.check_output_path`).
     """
-    from ..results.folder import check_output_path
+    from ..files import check_output_path
 
     return check_output_path(path, option)
 
 
 def output_folder(path, option: str):
     """Check an output folder option before anything is computed; return the Path."""
-    from ..results.folder import check_output_path
+    from ..files import check_output_path
 
     return check_output_path(path, option, folder=True)
 
@@ -90,6 +90,6 @@ def check_plot_option(args) -> None:
 
 def print_json(payload) -> None:
     """Print plain JSON: NaN and infinities (e.g. an undefined distance) become null."""
-    from ..results.folder import json_ready
+    from ..files import json_ready
 
     print(json.dumps(json_ready(payload), indent=2, allow_nan=False))

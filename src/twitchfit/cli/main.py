@@ -37,7 +37,7 @@ COMMANDS = (
 
 def build_parser() -> Parser:
     """The parser of the ``twitchfit`` command, with every sub-command of :data:`COMMANDS`."""
-    from .. import __version__
+    from ..version import __version__
 
     parser = Parser(prog="twitchfit", description="Parameters of the biomimetic twitch model "
                     "(Neidhard-Doll et al. 2004) from twitch data. Time in ms, rates in 1/ms.")

@@ -69,9 +69,9 @@ def _print_features(payload) -> None:
 def _command_simulate(args) -> int:
     import numpy as np
 
+    from ..files import atomic_path
     from ..model.closed_form import simulate
     from ..model.features import twitch_features
-    from ..results.folder import atomic_path
 
     if args.out:
         output_file(args.out, "--out")

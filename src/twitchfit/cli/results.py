@@ -17,7 +17,8 @@ from .arguments import EXIT_FAILED, EXIT_OK, output_file, output_folder
 
 def _result_dirs(paths) -> list[Path]:
     """Result folders named on the command line; a folder of result folders gives those in it."""
-    from ..results.folder import SUMMARY_FILE, find_result_dirs
+    from ..results.folder import find_result_dirs
+    from ..results.summary_file import SUMMARY_FILE
 
     folders = []
     for text in paths:
@@ -52,7 +53,7 @@ def _naming_db_option(command):
 
 
 def _command_report(args) -> int:
-    from ..results.folder import write_text_atomic
+    from ..files import write_text_atomic
     from ..results.report import REPORT_FILE, render_report, write_reports_and_index
 
     if args.index:

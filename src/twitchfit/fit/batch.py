@@ -107,9 +107,9 @@ def _up_to_date_status(folder: Path, spec) -> str | None:
     The data files are hashed only when there is a result folder to compare with. A summary of an
     older format (twitchfit 0.1) is never up to date: the fit is made again.
     """
-    from .. import __version__
     from ..results.fingerprint import spec_data_items
     from ..results.summary import inputs_fingerprint, read_summary
+    from ..version import __version__
 
     try:
         summary = read_summary(folder)

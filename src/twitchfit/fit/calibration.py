@@ -46,8 +46,8 @@ import numpy as np
 from scipy import stats
 
 from ..errors import SpecError, TwitchfitError
+from ..files import finite_or_none
 from ..inputs.spec import FitSpec, load_spec
-from ..results.folder import finite_or_none
 from .pipeline import PreparedProblem, build_problem, fit_prepared
 from .prior_draws import draw_from_prior
 from .problem import FeaturesData, TraceData
@@ -456,8 +456,8 @@ def write_study(summary: dict, out_dir) -> Path:
     Everything is written into a temporary folder next to ``out_dir`` and renamed into place when
     complete; an older folder of that name is replaced.
     """
+    from ..files import partial_folder, publish_folder, write_json
     from ..plots import recovery_figure, sbc_rank_figure
-    from ..results.folder import partial_folder, publish_folder, write_json
     from ..results.report import figure_png, render_study_report
 
     final = Path(out_dir)

@@ -31,7 +31,7 @@ import emcee
 import numpy as np
 
 from ..errors import DataError
-from ..results.folder import atomic_path
+from ..files import atomic_path
 
 #: Suffix of a fit's checkpoint next to its result folder: ``OUT/<name>.chain.h5``.
 SUFFIX = ".chain.h5"

@@ -22,7 +22,7 @@ import lmfit
 import numpy as np
 
 from ..errors import FitError
-from ..results.folder import finite_or_none
+from ..files import finite_or_none
 from .problem import Problem
 
 #: 1/s above this (in log units) means the data do not determine a direction.

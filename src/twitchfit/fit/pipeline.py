@@ -23,7 +23,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
 from ..errors import FitError, SpecError
 from ..inputs.spec import (
     FeaturesTarget,
@@ -38,6 +37,7 @@ from ..results.summary import (  # noqa: F401
     inputs_fingerprint,
     target_data_items,
 )
+from ..version import __version__
 from .least_squares import fit_least_squares
 from .problem import FeaturesData, Problem, TraceData
 from .sampling import sample_posterior
@@ -185,7 +185,7 @@ class FitResult:
 
         None where no posterior was sampled (an infeasible target). Built on each access.
         """
-        from ..results.folder import inference_data
+        from ..results.posterior import inference_data
 
         return inference_data(self)
 

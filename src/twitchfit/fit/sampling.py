@@ -20,7 +20,7 @@ import emcee
 import numpy as np
 
 from ..errors import FitError
-from ..results.folder import finite_or_none
+from ..files import finite_or_none
 from .problem import Problem
 from .workers import stop_on_interrupt, stop_requested
 

@@ -25,8 +25,10 @@ class Cascade(TwitchModel):
     """The biomimetic model: a linear cascade of SR permeability, free calcium and force."""
 
     name = "biomimetic"
-    title = "linear three-stage cascade (Neidhard-Doll et al. 2004)"
-    equations = "P' = -k1 P, P(0) = p0; C' = k1* P - k2 C; F' = k2* C - k3 F; time in ms"
+    title = ("the biomimetic twitch model of Neidhard-Doll et al. (2004): SR calcium permeability "
+             "P, free calcium C and force F in a linear cascade")
+    equations = ("P\u2032 = \u2212k1 P, C\u2032 = k1* P \u2212 k2 C, F\u2032 = k2* C \u2212 k3 F, "
+                 "P(0) = p0, time in ms")
     parameters = (
         ParameterInfo("k1", PARAMETER_UNITS["k1"],
                       "decay rate of the SR calcium permeability P (how fast release "

@@ -29,7 +29,7 @@ from functools import cached_property
 from ..errors import DataError, TwitchfitError
 from ..model.vocabulary import STATUSES
 from .fingerprint import combined_data_sha256, inputs_fingerprint, target_data_items
-from .folder import FORMAT_VERSION, SUMMARY_FILE, parse_summary, read_summary_bytes
+from .summary_file import FORMAT_VERSION, SUMMARY_FILE, parse_summary, read_summary_bytes
 
 __all__ = ["FROM_PRIOR_WIDTH_RATIO", "TARGET_QUANTITIES", "Condition", "ParameterEntry",
            "PriorEntry", "Provenance", "Summary", "build_summary", "combined_data_sha256",
@@ -697,9 +697,9 @@ def build_summary(result) -> Summary:
     """
     import numpy as np
 
-    from .. import __version__
+    from ..files import json_ready
     from ..fit.sampling import describe_distribution
-    from .folder import json_ready
+    from ..version import __version__
 
     spec = result.spec
     problem = result.prepared.problem

@@ -9,7 +9,7 @@ import pandas as pd
 from sqlalchemy import select
 
 from ...errors import DataError, TwitchfitError
-from ..folder import atomic_path, write_json
+from ...files import atomic_path, write_json
 from .connect import DEFAULT_URL
 from .query import _child_frame, _fit_columns, _frame, _read
 from .schema import _CHILD_TABLES, fits, schema_meta

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ...model.vocabulary import FEATURE_UNITS, NUISANCE_NAMES
-from ..folder import read_summary_bytes
 from ..summary import (
     TARGET_QUANTITIES,
     Summary,
@@ -21,6 +20,7 @@ from ..summary import (
     parse_summary_file,
     target_data_items,
 )
+from ..summary_file import read_summary_bytes
 
 #: Summary-statistic keys of a posterior entry.
 POSTERIOR_KEYS = ("mean", "sd", "median", "q05", "q95")

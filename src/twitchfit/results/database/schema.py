@@ -174,7 +174,7 @@ def _check_version(version, shown: str) -> int:
 def _ensure_schema(connection, shown: str) -> None:
     """Create missing tables and the schema_meta rows, or upgrade an older layout (inside the
     caller's transaction)."""
-    from ... import __version__
+    from ...version import __version__
 
     metadata.create_all(connection, checkfirst=True)
     version = _stored_version(connection)

@@ -128,12 +128,14 @@ def _section_diagnostics(summary: Summary) -> str:
         local = (identifiability.get("parameters") or {}).get(name) or {}
         comparison = comparisons.get(name)
         determined = local.get("determined_by_data")
+        from_prior = ("—" if comparison is None
+                      else ("yes" if comparison.get("from_prior") else "no"))
         rows.append(
             f"<th>{_escape(name)}</th>"
             f"{_text_cell('—' if determined is None else ('yes' if determined else 'no'))}"
             f"{_cell(summary, f'identifiability.parameters.{name}.undetermined_weight')}"
             f"{_cell(summary, f'prior_vs_posterior.{name}.width_ratio')}"
-            f"{_text_cell('—' if comparison is None else ('yes' if comparison.get('from_prior') else 'no'))}"
+            f"{_text_cell(from_prior)}"
             f"<td><strong>{_escape(_verdict(name, identifiability, comparison))}</strong></td>")
     if rows:
         parts.append(_table(["parameter", "determined locally by the data?",

@@ -4,7 +4,7 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from ..folder import write_text_atomic
+from ...files import write_text_atomic
 from ..summary import read_summary
 from .diagnostics import _section_diagnostics, _section_provenance
 from .estimates import _section_least_squares, _section_posterior

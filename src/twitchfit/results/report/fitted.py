@@ -14,7 +14,14 @@ from .html import (
     _value,
     format_number,
 )
-from .words import SPREAD_ORIGIN, STATUS_TEXT, derived_meaning, model_description, parameter_meaning
+from .words import (
+    SPREAD_ORIGIN,
+    STATUS_TEXT,
+    derived_meaning,
+    model_description,
+    model_of,
+    parameter_meaning,
+)
 
 # -- section: warnings -----------------------------------------------------------------------------
 
@@ -199,9 +206,13 @@ def _section_fitted(summary: Summary) -> str:
     if checks:
         minimum = next((entry["minimum_ratio"] for entry in checks
                         if _is_number(entry.get("minimum_ratio"))), None)
-        limit = ("" if minimum is None else "The model can only make twitches whose "
+        model = model_of(summary)
+        where = f" (reached when {model.boundary_description})" if (
+            model is not None and model.boundary_description) else ""
+        name = f"The {model.short_title}" if model is not None else "The model"
+        limit = ("" if minimum is None else f"{name} can only make twitches whose "
                  f"half-relaxation time is at least about {format_number(minimum)} times the "
-                 "contraction time.")
+                 f"contraction time{where}.")
         parts.append("<h3>Can the model reach the targets?</h3>"
                      f"<p class=\"note\">{_escape(limit)}</p><ul>")
         for index, entry in enumerate(checks):

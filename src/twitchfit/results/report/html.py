@@ -68,7 +68,7 @@ ol.steps li, ul.targets li { margin: 0.2em 0; }
   * { -webkit-print-color-adjust: exact; print-color-adjust: exact; }
   a { color: inherit; text-decoration: none; }
 }
-"""
+"""  # noqa: E501 (CSS rules kept one per line)
 
 
 

@@ -8,8 +8,10 @@ from pathlib import Path
 from urllib.parse import quote
 
 from ...errors import DataError, TwitchfitError
-from ..folder import SUMMARY_FILE, find_result_dirs, write_text_atomic
+from ...files import write_text_atomic
+from ..folder import find_result_dirs
 from ..summary import Summary, read_summary
+from ..summary_file import SUMMARY_FILE
 from .document import REPORT_FILE, write_report
 from .figures import _feasibility_png, _feature_targets, _prediction
 from .html import _badge, _document, _escape, _figure_html, _text_cell, _value

@@ -1,0 +1,91 @@
+"""``summary.json`` on disk: its name, its format version, and its bytes read and parsed as JSON.
+
+The contents are checked and migrated by :mod:`twitchfit.results.summary`; this module only reads
+the file and refuses one written by a newer twitchfit.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ..errors import DataError
+from ..version import __version__
+
+SUMMARY_FILE = "summary.json"
+#: Version of the result-folder format (``format_version`` in summary.json). Readers refuse newer
+#: ones.
+FORMAT_VERSION = 2
+
+
+def _reject_constant(name):
+    raise ValueError(f"{name} is not valid JSON")
+
+
+def parse_summary(raw: bytes, path) -> dict:
+    """Parse the bytes of a ``summary.json`` and check that this version can read it.
+
+    Raises
+    ------
+    DataError
+        If the bytes are not UTF-8 JSON (NaN and Infinity are not JSON), the top level is not an
+        object, or ``format_version`` is missing from a summary that names a version this twitchfit
+        does not know (a result folder written by a newer version).
+    """
+    try:
+        summary = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant)
+    except UnicodeDecodeError as error:
+        raise DataError(f"not UTF-8 text ({error.reason} at byte {error.start})", file=str(path),
+                        field=SUMMARY_FILE, value=None) from None
+    except json.JSONDecodeError as error:
+        raise DataError(f"invalid JSON: {error.msg} at line {error.lineno}", file=str(path),
+                        field=SUMMARY_FILE, value=None) from None
+    except ValueError as error:
+        raise DataError(f"invalid JSON: {error}", file=str(path), field=SUMMARY_FILE,
+                        value=None) from None
+    if not isinstance(summary, dict):
+        raise DataError("must be a JSON object", file=str(path), field="(top level)",
+                        value=type(summary).__name__)
+    version = summary.get("format_version", 1)
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise DataError("must be a positive integer", file=str(path), field="format_version",
+                        value=version)
+    if version > FORMAT_VERSION:
+        raise DataError(f"written by a newer twitchfit (result format {version}; this version "
+                        f"{__version__} reads up to {FORMAT_VERSION}): upgrade twitchfit to read "
+                        "it",
+                        file=str(path), field="format_version", value=version)
+    return summary
+
+
+def read_summary_bytes(result_dir) -> tuple[bytes, Path]:
+    """The bytes of a result folder's ``summary.json`` and its path.
+
+    Raises
+    ------
+    DataError
+        If the folder has no ``summary.json`` file, or it cannot be read (permissions, I/O error).
+    """
+    path = Path(result_dir) / SUMMARY_FILE
+    if not path.is_file():
+        raise DataError("not a twitchfit result folder (no summary.json)", file=str(result_dir),
+                        field=SUMMARY_FILE, value=None)
+    try:
+        return path.read_bytes(), path
+    except OSError as error:
+        raise DataError(f"cannot read the file ({error.strerror or error})", file=str(path),
+                        field=SUMMARY_FILE, value=None) from None
+
+
+def read_summary_json(result_dir) -> dict:
+    """Read ``summary.json`` of a result folder as parsed JSON, its format checked
+    (:func:`parse_summary`).
+
+    Readers of a summary's contents use :func:`twitchfit.results.summary.read_summary`, which checks
+    every field and migrates older formats.
+
+    Raises
+    ------
+    DataError
+        If the folder or its summary is missing, unreadable, not valid JSON or from a newer version.
+    """
+    return parse_summary(*read_summary_bytes(result_dir))
