@@ -2,10 +2,13 @@
 
 Prints three figures (see benchmarks/README.md):
 
-(a) feature evaluations per second for one batch of ``--n`` parameter sets (default 10^6), best of 3;
-(b) microseconds per call for a batch of 32 parameter sets (an emcee ensemble), median over many calls;
-(c) seconds per parameter set of the baseline ``twitchfit.model.reference.features_from_grid`` (solve_ivp RK45
-    at ode45's default tolerances, features read on a 0.1 ms grid) on a small sample, and the speed-up.
+(a) feature evaluations per second for one batch of ``--n`` parameter sets (default 10^6), best of
+    3;
+(b) microseconds per call for a batch of 32 parameter sets (an emcee ensemble), median over many
+    calls;
+(c) seconds per parameter set of the baseline ``twitchfit.model.reference.features_from_grid``
+    (solve_ivp RK45 at ode45's default tolerances, features read on a 0.1 ms grid) on a small
+    sample, and the speed-up.
 
 Rates are log-uniform in [1e-4, 10] 1/ms (seeded); k1_star, k2_star and p0 log-uniform in [0.1, 10].
 The numba kernels are serial (``njit`` without ``parallel``), so NUMBA_NUM_THREADS plays no part; on
@@ -68,7 +71,8 @@ def large_batch_rate(parameters, repeats):
 
 
 def small_batch_times(rng, calls, size=32, distinct=64):
-    """Per-call times (s) of twitch_features on batches of ``size``, cycling ``distinct`` batches."""
+    """Per-call times (s) of twitch_features on batches of ``size``, cycling ``distinct``
+    batches."""
     batches = [parameter_sets(size, rng) for _ in range(distinct)]
     for batch in batches:  # warm caches
         twitch_features(*batch)
@@ -82,7 +86,8 @@ def small_batch_times(rng, calls, size=32, distinct=64):
 
 
 def baseline_times(parameters, count):
-    """Per-set times (s) and worst relative feature errors of features_from_grid on ``count`` sets."""
+    """Per-set times (s) and worst relative feature errors of features_from_grid on ``count``
+    sets."""
     times, error_t_c, error_t_half = [], 0.0, 0.0
     exact = twitch_features(*(p[:count] for p in parameters))
     for i in range(count):
@@ -98,10 +103,12 @@ def baseline_times(parameters, count):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=None,
-                        help="parameter sets in the large batch (default 1000000; 100000 with --quick)")
+                        help="parameter sets in the large batch (default 1000000; 100000 with "
+                             "--quick)")
     parser.add_argument("--quick", action="store_true", help="small sizes for a fast smoke run")
     parser.add_argument("--calls", type=int, default=None,
-                        help="calls timed for the 32-batch figure (default 20000; 2000 with --quick)")
+                        help="calls timed for the 32-batch figure (default 20000; 2000 with "
+                             "--quick)")
     parser.add_argument("--baseline-n", type=int, default=None,
                         help="parameter sets timed for the baseline (default 20; 5 with --quick)")
     parser.add_argument("--seed", type=int, default=12345, help="random seed (default 12345)")
@@ -130,8 +137,8 @@ def main(argv=None):
 
     per_second, seconds = large_batch_rate(parameters, repeats)
     verdict = "meets" if per_second >= TARGET_PER_SECOND else "MISSES"
-    print(f"(a) batch of {n:,}: {per_second:,.0f} evaluations/s (best of {repeats}: {seconds:.3f} s); "
-          f"target >= {TARGET_PER_SECOND:,}/s: {verdict}")
+    print(f"(a) batch of {n:,}: {per_second:,.0f} evaluations/s (best of {repeats}: {seconds:.3f} "
+          f"s); target >= {TARGET_PER_SECOND:,}/s: {verdict}")
 
     small = small_batch_times(rng, calls)
     median_us = statistics.median(small) * 1e6
@@ -143,10 +150,11 @@ def main(argv=None):
     base, error_t_c, error_t_half = baseline_times(parameters, baseline_n)
     mean_base = statistics.fmean(base)
     exact_per_set = 1.0 / per_second
-    print(f"(c) baseline features_from_grid (RK45 rtol 1e-3 atol 1e-6, 0.1 ms grid), {baseline_n} sets "
-          f"of the same sample: {mean_base * 1e3:.1f} ms per set on average (median "
+    print(f"(c) baseline features_from_grid (RK45 rtol 1e-3 atol 1e-6, 0.1 ms grid), {baseline_n} "
+          f"sets of the same sample: {mean_base * 1e3:.1f} ms per set on average (median "
           f"{statistics.median(base) * 1e3:.1f} ms, max {max(base) * 1e3:.1f} ms)")
-    print(f"    its worst relative errors on these sets: t_c {error_t_c:.2g}, t_half {error_t_half:.2g}")
+    print(f"    its worst relative errors on these sets: t_c {error_t_c:.2g}, t_half "
+          f"{error_t_half:.2g}")
     print(f"    speed-up of twitch_features (large batch) over the baseline: "
           f"{mean_base / exact_per_set:,.0f}x")
 
@@ -161,9 +169,10 @@ def main(argv=None):
         start = time.perf_counter_ns()
         twitch_features(p.k1, p.k1_star, p.k2, p.k2_star, p.k3, p.p0)
         paper_exact.append((time.perf_counter_ns() - start) * 1e-9)
-    print(f"    at the paper's parameters (tspan [0, 400] ms): baseline {min(paper_base) * 1e3:.2f} ms, "
-          f"one scalar twitch_features call {statistics.median(paper_exact) * 1e6:.1f} us "
-          f"(speed-up {min(paper_base) / statistics.median(paper_exact):,.0f}x, call overhead included)")
+    print("    at the paper's parameters (tspan [0, 400] ms): baseline "
+          f"{min(paper_base) * 1e3:.2f} ms, one scalar twitch_features call "
+          f"{statistics.median(paper_exact) * 1e6:.1f} us (speed-up "
+          f"{min(paper_base) / statistics.median(paper_exact):,.0f}x, call overhead included)")
     return 0
 
 

@@ -7,14 +7,14 @@ Usage (from the repository root)::
 
 Figures, all measured in this run:
 
-(a) the frog 10 °C fit (fits/frog_tibialis_10C.toml): least squares and a converged posterior together,
-    seconds (target: under 10 s on a 2-core machine). Numba's JIT is warmed up first.
-(b) every spec in fits/ fitted and written (figures, NetCDF) with ``--jobs 2``, seconds (target: under
-    3 minutes).
-(c) cost per posterior sample of twitchfit's sampler against lmfit's built-in ``Minimizer.emcee`` driving
-    a ``solve_ivp`` residual on the same spec (RK45 at ode45's default tolerances, features read off a
-    0.1 ms grid: what a port of the paper's MATLAB script would do), extrapolated from a short run of the
-    baseline; and the ratio (target: at least 100x).
+(a) the frog 10 °C fit (fits/frog_tibialis_10C.toml): least squares and a converged posterior
+    together, seconds (target: under 10 s on a 2-core machine). Numba's JIT is warmed up first.
+(b) every spec in fits/ fitted and written (figures, NetCDF) with ``--jobs 2``, seconds (target:
+    under 3 minutes).
+(c) cost per posterior sample of twitchfit's sampler against lmfit's built-in ``Minimizer.emcee``
+    driving a ``solve_ivp`` residual on the same spec (RK45 at ode45's default tolerances, features
+    read off a 0.1 ms grid: what a port of the paper's MATLAB script would do), extrapolated from a
+    short run of the baseline; and the ratio (target: at least 100x).
 """
 from __future__ import annotations
 
@@ -44,7 +44,8 @@ def frog_fit_seconds() -> tuple[float, object]:
 
 
 def checkpoint_overhead(repeats: int = 3) -> tuple[float, float]:
-    """Best of ``repeats`` frog fits without and with the chain checkpoint, seconds (interleaved runs)."""
+    """Best of ``repeats`` frog fits without and with the chain checkpoint, seconds (interleaved
+    runs)."""
     from twitchfit.fit.pipeline import run_fit
 
     plain, checkpointed = [], []
@@ -70,11 +71,12 @@ def all_specs_seconds(jobs: int) -> tuple[float, list]:
 
 
 def lmfit_baseline_seconds_per_sample(n_steps: int = 6, nwalkers: int = 32) -> float:
-    """lmfit Minimizer.emcee with a solve_ivp residual on the frog spec: seconds per posterior sample."""
+    """lmfit Minimizer.emcee with a solve_ivp residual on the frog spec: seconds per posterior
+    sample."""
     import lmfit
 
-    from twitchfit.model.reference import features_from_grid
     from twitchfit.inputs.spec import load_spec
+    from twitchfit.model.reference import features_from_grid
 
     spec = load_spec(FROG)
     target = spec.features_targets[0]
@@ -87,13 +89,15 @@ def lmfit_baseline_seconds_per_sample(n_steps: int = 6, nwalkers: int = 32) -> f
 
     def residual(values):
         v = values.valuesdict()
-        t_c, t_half, f_peak = features_from_grid(v["k1"], v["amplitude"], v["k2"], 1.0, v["k3"], 1.0)
+        t_c, t_half, f_peak = features_from_grid(v["k1"], v["amplitude"], v["k2"], 1.0, v["k3"],
+                                                 1.0)
         return (np.array([t_c, t_half, f_peak]) - data) / spread
 
     minimizer = lmfit.Minimizer(residual, params)
     start = time.perf_counter()
     with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
-        warnings.simplefilter("ignore")  # lmfit warns (and prints) that a 6-step chain is short: it is
+        # lmfit warns (and prints) that a 6-step chain is short: it is
+        warnings.simplefilter("ignore")
         minimizer.emcee(steps=n_steps, nwalkers=nwalkers, burn=0, thin=1, progress=False, seed=1234)
     return (time.perf_counter() - start) / (n_steps * nwalkers)
 
@@ -108,9 +112,10 @@ def main(argv=None) -> int:
     post = result.posterior
     n_samples = post.n_steps * post.samples.shape[1]
     ours = result.timings["sampling_s"] / n_samples
-    print(f"(a) frog 10 C fit: {seconds:.2f} s (least squares {result.timings['least_squares_s']:.2f} s, "
-          f"posterior {result.timings['sampling_s']:.2f} s, {post.n_steps} steps, "
-          f"converged {post.converged}); target < 10 s")
+    print(f"(a) frog 10 C fit: {seconds:.2f} s (least squares "
+          f"{result.timings['least_squares_s']:.2f} s, posterior "
+          f"{result.timings['sampling_s']:.2f} s, {post.n_steps} steps, converged "
+          f"{post.converged}); target < 10 s")
     if not args.quick:
         batch_seconds, items = all_specs_seconds(args.jobs)
         statuses = {}
@@ -119,8 +124,8 @@ def main(argv=None) -> int:
         print(f"(b) all {len(items)} specs in fits/, --jobs {args.jobs}: {batch_seconds:.1f} s "
               f"({statuses}); target < 180 s")
     baseline = lmfit_baseline_seconds_per_sample()
-    print(f"(c) per posterior sample: twitchfit {ours * 1e6:.1f} us, lmfit Minimizer.emcee + solve_ivp "
-          f"{baseline * 1e6:.0f} us; speed-up {baseline / ours:.0f}x; target >= 100x")
+    print(f"(c) per posterior sample: twitchfit {ours * 1e6:.1f} us, lmfit Minimizer.emcee + "
+          f"solve_ivp {baseline * 1e6:.0f} us; speed-up {baseline / ours:.0f}x; target >= 100x")
     plain, checkpointed = checkpoint_overhead()
     print(f"(d) frog fit without / with the chain checkpoint (fit --out): {plain:.2f} s / "
           f"{checkpointed:.2f} s, ratio {checkpointed / plain:.3f}")

@@ -5,17 +5,18 @@ committed; this script only documents how they were made and re-makes them ident
 
 What each spec assumes (written into its description):
 
-- Targets: the row's t_c and t_half with their reported spreads. Where the paper gives no spread, 10 % of
-  the value is assumed, and the spec says so.
-- Priors: the paper's rates (frog anterior tibialis, 10 degrees C) scaled to the row's mid temperature
-  with Q10 = 2.0 for every rate, k(T) = k(10 C) * 2.0 ** ((T - 10) / 10). Q10 = 2.0 is the seed paper's own
-  figure (its Fig. 6, after Carlson & Wilkie 1974: cooling frog sartorius from 10 to 0 C doubles the twitch
-  time course) and the review value of Bennett (1985, J Exp Biol 115:333; 2.0-2.5 in Bennett 1984,
-  Am J Physiol 247:R217). Species and muscle differ from the frog, so k1 and k2 get a wide log-normal
-  spread, sigma(log) = 0.7 (a factor of 2 at one sd); k3 a log-uniform prior over four decades, so that its
-  posterior is the data's answer given the calcium kinetics.
-- Peak force is not fitted (Table 1 gives it in incomparable units), so k1_star, k2_star and p0 are fixed
-  at the paper's values; the times do not depend on them.
+- Targets: the row's t_c and t_half with their reported spreads. Where the paper gives no spread, 10
+  % of the value is assumed, and the spec says so.
+- Priors: the paper's rates (frog anterior tibialis, 10 degrees C) scaled to the row's mid
+  temperature with Q10 = 2.0 for every rate, k(T) = k(10 C) * 2.0 ** ((T - 10) / 10). Q10 = 2.0 is
+  the seed paper's own figure (its Fig. 6, after Carlson & Wilkie 1974: cooling frog sartorius from
+  10 to 0 C doubles the twitch time course) and the review value of Bennett (1985, J Exp Biol
+  115:333; 2.0-2.5 in Bennett 1984, Am J Physiol 247:R217). Species and muscle differ from the frog,
+  so k1 and k2 get a wide log-normal spread, sigma(log) = 0.7 (a factor of 2 at one sd); k3 a
+  log-uniform prior over four decades, so that its posterior is the data's answer given the calcium
+  kinetics.
+- Peak force is not fitted (Table 1 gives it in incomparable units), so k1_star, k2_star and p0 are
+  fixed at the paper's values; the times do not depend on them.
 """
 from __future__ import annotations
 
@@ -48,7 +49,8 @@ def spec_text(row) -> str:
         sd = row[f"{quantity}_sd_ms"]
         if sd is None or (isinstance(sd, float) and (math.isnan(sd) or sd <= 0)):
             sd = ASSUMED_RELATIVE_SPREAD * float(row[f"{quantity}_ms"])
-            spreads.append(f"{quantity} spread assumed {ASSUMED_RELATIVE_SPREAD:.0%} (none reported)")
+            spreads.append(f"{quantity} spread assumed {ASSUMED_RELATIVE_SPREAD:.0%} (none "
+                           "reported)")
             lines_sd.append(f"{quantity}_sd = {_number(sd)}")
     spread_text = "; ".join(spreads) if spreads else "spreads as reported in Table 1"
     reach = "reachable" if bool(row["feasible"]) else "NOT reachable"
@@ -58,16 +60,22 @@ def spec_text(row) -> str:
     title = f"{row['muscle']}, {row['species']}, {temperatures} °C (Table 1)"
     prior_k1 = f'{{ dist = "lognormal", median = {_number(k1)}, sigma = {PRIOR_SIGMA_LOG} }}'
     prior_k2 = f'{{ dist = "lognormal", median = {_number(k2)}, sigma = {PRIOR_SIGMA_LOG} }}'
-    text = f'''# Made by fits/make_table1_specs.py from data/literature_table1.csv; edit that script, not this file.
+    text = f'''# Made by fits/make_table1_specs.py from data/literature_table1.csv; edit that \
+script, not this file.
 name = "{name}"
 title = "{title}"
 model = "biomimetic"
 description = """
-Table 1 row {row['id']} (source [{int(row['source_number'])}]): t_c {row['t_c_ms']:g} ms, t_half {row['t_half_ms']:g} ms,
-t_half/t_c = {row['ratio']:.4f}: {reach} by the linear cascade (minimum 1.0780). {spread_text}.
-Priors: the paper's rates scaled from 10 to {temperature:g} °C with Q10 = {Q10} (seed paper Fig. 6; Bennett 1985),
-factor {factor:.4g}; k1, k2 log-normal with sigma(log) {PRIOR_SIGMA_LOG}; k3 log-uniform 1e-4..50 1/ms.
-Peak force not fitted; k1_star, k2_star, p0 fixed at the paper's values (times do not depend on them).
+Table 1 row {row['id']} (source [{int(row['source_number'])}]): t_c {row['t_c_ms']:g} ms, \
+t_half {row['t_half_ms']:g} ms,
+t_half/t_c = {row['ratio']:.4f}: {reach} by the linear cascade (minimum 1.0780). \
+{spread_text}.
+Priors: the paper's rates scaled from 10 to {temperature:g} °C with Q10 = {Q10} \
+(seed paper Fig. 6; Bennett 1985),
+factor {factor:.4g}; k1, k2 log-normal with sigma(log) {PRIOR_SIGMA_LOG}; k3 log-uniform \
+1e-4..50 1/ms.
+Peak force not fitted; k1_star, k2_star, p0 fixed at the paper's values \
+(times do not depend on them).
 """
 
 [condition]

@@ -1,15 +1,16 @@
-"""Shared fixtures: a high-precision reference solution and the matrix of rate triples it is checked on.
+"""Shared fixtures: a high-precision reference solution and the matrix of rate triples it is checked
+on.
 
 The reference is independent of twitchfit: the states are the first column of the matrix exponential
-``expm(A t)`` of the 3x3 system matrix, evaluated by :func:`mpmath.expm` (Taylor series with scaling and
-squaring, no eigen-decomposition, so coinciding rates need no special case) at 40 significant digits. The
-system matrix is Metzler, so every squaring adds non-negative terms and loses no relative precision: the
-reference is good to about 1e-40 relative (checked against the sum-of-exponentials formula at 200 digits
-in ``test_model.py``).
+``expm(A t)`` of the 3x3 system matrix, evaluated by :func:`mpmath.expm` (Taylor series with scaling
+and squaring, no eigen-decomposition, so coinciding rates need no special case) at 40 significant
+digits. The system matrix is Metzler, so every squaring adds non-negative terms and loses no
+relative precision: the reference is good to about 1e-40 relative (checked against the
+sum-of-exponentials formula at 200 digits in ``test_model.py``).
 
-Any test that takes a ``rate_triple`` argument is run once per rate triple ``(k1, k2, k3)`` (1/ms) of
-:data:`RATE_TRIPLES`: rates log-uniform in [1e-4, 10] (seeded), and rates that coincide exactly or up to
-relative differences 1e-15 ... 1e-3.
+Any test that takes a ``rate_triple`` argument is run once per rate triple ``(k1, k2, k3)`` (1/ms)
+of :data:`RATE_TRIPLES`: rates log-uniform in [1e-4, 10] (seeded), and rates that coincide exactly
+or up to relative differences 1e-15 ... 1e-3.
 """
 from __future__ import annotations
 
@@ -85,10 +86,10 @@ def _mp_states(t, k1, k1_star, k2, k2_star, k3, p0=1.0):
 def _mp_features(k1, k1_star, k2, k2_star, k3, p0, t_c_guess, t_half_guess):
     """``(t_c, t_half, f_peak)`` from the reference by bracketing root finding (mpf numbers).
 
-    ``t_c`` is the root of ``k2_star C / F - k3`` (the scale-free form of ``F' = k2_star C - k3 F``) and
-    the half-relaxation point the root of ``log(F / (F_peak / 2))`` after the peak. The guesses only set
-    the brackets (+-10 %): a sign change is required in them, so a wrong guess fails the test rather
-    than steering the answer.
+    ``t_c`` is the root of ``k2_star C / F - k3`` (the scale-free form of ``F' = k2_star C - k3 F``)
+    and the half-relaxation point the root of ``log(F / (F_peak / 2))`` after the peak. The guesses
+    only set the brackets (+-10 %): a sign change is required in them, so a wrong guess fails the
+    test rather than steering the answer.
     """
     with mpmath.workdps(REFERENCE_DIGITS):
         def slope_ratio(t):

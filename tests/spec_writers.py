@@ -9,8 +9,8 @@ ORDER = '''
 order = ["k1", "k2", "k3"]
 '''
 
-#: The shape rates of every small spec: k1, k2 and k3 varied (log-normal priors on k1 and k2 at the paper's
-#: values, log-uniform on k3).
+#: The shape rates of every small spec: k1, k2 and k3 varied (log-normal priors on k1 and k2 at the
+#: paper's values, log-uniform on k3).
 RATES = '''
 [parameters.k1]
 value = 0.1578
@@ -72,11 +72,12 @@ progress = false
 
 def features_spec(folder: Path, name: str, t_c, t_c_sd, t_half, t_half_sd, *, max_steps=2000,
                   check_every=500, n_starts=4, extra="") -> Path:
-    """Write ``folder/name.toml``: a features target, k1, k2, k3 varied (log-normal priors on k1 and k2
-    at the paper's values, log-uniform on k3), order k1 >= k2 >= k3, 16 walkers."""
+    """Write ``folder/name.toml``: a features target, k1, k2, k3 varied (log-normal priors on k1 and
+    k2 at the paper's values, log-uniform on k3), order k1 >= k2 >= k3, 16 walkers."""
     text = FEATURES_SPEC.format(name=name, extra=extra, t_c=t_c, t_c_sd=t_c_sd, t_half=t_half,
                                 t_half_sd=t_half_sd)
-    return _write_spec(folder, name, text, n_starts=n_starts, max_steps=max_steps, check_every=check_every)
+    return _write_spec(folder, name, text, n_starts=n_starts, max_steps=max_steps,
+                       check_every=check_every)
 
 
 def _write_spec(folder: Path, name: str, text: str, **stages) -> Path:
@@ -122,11 +123,11 @@ def _toml_value(value) -> str:
 
 def trace_spec(folder: Path, name: str, path, target=None, *, base=None, max_steps=2000,
                check_every=500, n_starts=2) -> Path:
-    """Write ``folder/name.toml``: one trace target at ``path``, the rates of :data:`RATES`, amplitude and
-    noise_sd varied (uniform priors), order k1 >= k2 >= k3, 16 walkers.
+    """Write ``folder/name.toml``: one trace target at ``path``, the rates of :data:`RATES`,
+    amplitude and noise_sd varied (uniform priors), order k1 >= k2 >= k3, 16 walkers.
 
-    The target's keys are ``base`` (default :data:`CSV_TARGET`) updated with ``target``; a value None in
-    ``target`` drops that key.
+    The target's keys are ``base`` (default :data:`CSV_TARGET`) updated with ``target``; a value
+    None in ``target`` drops that key.
     """
     keys = {"path": str(path), **(CSV_TARGET if base is None else base), **(target or {})}
     keys = {key: value for key, value in keys.items() if value is not None}

@@ -1,8 +1,9 @@
-"""Tests of batch fitting (twitchfit.fit.batch): in this process, in local worker processes and on Dask.
+"""Tests of batch fitting (twitchfit.fit.batch): in this process, in local worker processes and on
+Dask.
 
 Small features specs (16 walkers, 1000 steps) keep each fit to about a second. Seeds come from the
-specs, so a batch gives the same numbers however it ran; the reference for the parallel and Dask runs is
-the serial run.
+specs, so a batch gives the same numbers however it ran; the reference for the parallel and Dask
+runs is the serial run.
 """
 from __future__ import annotations
 
@@ -10,10 +11,10 @@ import json
 from pathlib import Path
 
 import pytest
-from spec_writers import features_spec
 
-from twitchfit.fit.batch import BatchItem, fit_one, run_batch
+from spec_writers import features_spec
 from twitchfit.cli import main
+from twitchfit.fit.batch import BatchItem, fit_one, run_batch
 from twitchfit.results.folder import read_summary_json as read_summary
 
 #: Every test here runs fits or subprocesses (minutes in all): ``-m "not slow"`` skips them.
@@ -151,7 +152,8 @@ def dask_cluster():
 
 
 def test_dask_batch_identical_to_local(serial, specs, tmp_path, dask_cluster):
-    items = run_batch(specs, tmp_path, dask_scheduler=dask_cluster.scheduler_address, progress=False)
+    items = run_batch(specs, tmp_path, dask_scheduler=dask_cluster.scheduler_address,
+                      progress=False)
     assert [item.spec_path for item in items] == [item.spec_path for item in serial]
     assert [item.status for item in items] == [item.status for item in serial]
     for a, b in zip(serial, items):
@@ -175,8 +177,8 @@ def test_dask_batch_with_relative_paths(tmp_path, monkeypatch, dask_cluster):
         previous = client.run(os.getcwd)
         client.run(os.chdir, str(worker_folder))
         try:
-            (item,) = run_batch(["relative.toml"], "out", dask_scheduler=dask_cluster.scheduler_address,
-                                progress=False)
+            (item,) = run_batch(["relative.toml"], "out",
+                                dask_scheduler=dask_cluster.scheduler_address, progress=False)
         finally:
             for address, folder in previous.items():
                 client.run(os.chdir, folder, workers=[address])

@@ -43,7 +43,7 @@ def run_json(capsys, *argv):
     return json.loads(out, parse_constant=_reject_constant)
 
 
-# -- simulate --------------------------------------------------------------------------------------------
+# -- simulate --------------------------------------------------------------------------------------
 
 def test_simulate_writes_csv_equal_to_library(capsys, tmp_path):
     out = tmp_path / "sub" / "twitch.csv"
@@ -79,7 +79,7 @@ def test_simulate_json(capsys, tmp_path):
     assert payload["exact"]["t_c"] == pytest.approx(float(twitch_features(**PAPER).t_c), rel=1e-12)
 
 
-# -- features --------------------------------------------------------------------------------------------
+# -- features --------------------------------------------------------------------------------------
 
 def test_features_json_at_paper_parameters(capsys):
     payload = run_json(capsys, "features", "--json")
@@ -107,7 +107,7 @@ def test_features_other_parameters_have_no_paper_row(capsys):
     assert "paper" not in payload
 
 
-# -- feasibility -----------------------------------------------------------------------------------------
+# -- feasibility -----------------------------------------------------------------------------------
 
 def test_feasibility_says_not_reachable(capsys):
     status, out, _ = run(capsys, "feasibility", "--t-c", 53, "--t-half", 52)
@@ -155,7 +155,7 @@ def test_feasibility_needs_both_times(capsys):
     assert len(err.strip().splitlines()) == 1 and "--t-half" in err
 
 
-# -- literature ------------------------------------------------------------------------------------------
+# -- literature ------------------------------------------------------------------------------------
 
 def _literature_ids():
     with LITERATURE_CSV.open(encoding="utf-8", newline="") as handle:
@@ -194,7 +194,7 @@ def test_literature_unknown_id(capsys):
     assert "Traceback" not in err
 
 
-# -- bad input -------------------------------------------------------------------------------------------
+# -- bad input -------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("argv,argument,value", [
     (["features", "--k1", "-1"], "--k1", "-1"),
@@ -260,7 +260,7 @@ def test_module_help_subprocess():
     assert completed.stderr == ""
 
 
-# -- fit -------------------------------------------------------------------------------------------------
+# -- fit -------------------------------------------------------------------------------------------
 
 @pytest.mark.slow
 def test_fit_frog_spec(capsys, tmp_path):
@@ -281,14 +281,15 @@ def test_mechanics_constants_lead_lag_and_plot(capsys, tmp_path):
     # Hand-derived at the paper's k2* = 0.0572 and k3 = 0.0172 with k = 1, dF/dC = 10:
     # tau3 = 1/k3, tau2* = 10/k2*, c1 = k tau2*, c12 = k tau3, c2 = c1 c12 / (c1 - c12).
     plot = tmp_path / "internal.png"
-    payload = run_json(capsys, "mechanics", "--stiffness", 1, "--dforce-dcalcium", 10, "--plot", plot,
-                       "--json")
+    payload = run_json(capsys, "mechanics", "--stiffness", 1, "--dforce-dcalcium", 10, "--plot",
+                       plot, "--json")
     constants = payload["viscoelastic_constants"]
     tau3, tau2 = 1 / 0.0172, 10 / 0.0572
     assert constants["tau3"] == pytest.approx(tau3, rel=1e-12)
     assert constants["tau2_star"] == pytest.approx(tau2, rel=1e-12)
     assert constants["c2"] == pytest.approx(tau2 * tau3 / (tau2 - tau3), rel=1e-12)
-    assert payload["lead_lag"]["leads_during_rise"] and payload["lead_lag"]["lags_during_relaxation"]
+    assert (payload["lead_lag"]["leads_during_rise"]
+            and payload["lead_lag"]["lags_during_relaxation"])
     assert plot.read_bytes()[:8] == PNG_MAGIC
 
 

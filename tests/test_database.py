@@ -1,11 +1,13 @@
-"""Tests of twitchfit.results.database: export of real result folders, queries, flat exports, errors.
+"""Tests of twitchfit.results.database: export of real result folders, queries, flat exports,
+errors.
 
 Three real result folders are made once per module: the shipped frog spec, a copy renamed to a cat
-soleus at 37 °C (``max_steps = 3000`` to keep it fast; not converging is fine here), and an infeasible cat
-fit whose literature target (t_c 53 ms, t_half 52 ms, spreads 1 ms) lies outside the reach of the cascade
-(posterior null). Values in the database are compared with ``summary.json`` read by ``json`` directly, and
-database contents with a dump made by the standard ``sqlite3`` module (independent of SQLAlchemy).
-Floats are stored as IEEE doubles, so they are compared exactly (tolerance 0).
+soleus at 37 °C (``max_steps = 3000`` to keep it fast; not converging is fine here), and an
+infeasible cat fit whose literature target (t_c 53 ms, t_half 52 ms, spreads 1 ms) lies outside the
+reach of the cascade (posterior null). Values in the database are compared with ``summary.json``
+read by ``json`` directly, and database contents with a dump made by the standard ``sqlite3`` module
+(independent of SQLAlchemy). Floats are stored as IEEE doubles, so they are compared exactly
+(tolerance 0).
 """
 from __future__ import annotations
 
@@ -23,9 +25,9 @@ import pandas as pd
 import pytest
 from sqlalchemy.exc import OperationalError
 
-from twitchfit.results import database as db
 from twitchfit.errors import DataError
 from twitchfit.fit.pipeline import run_fit
+from twitchfit.results import database as db
 from twitchfit.results.folder import SUMMARY_FILE, find_result_dirs, write_result
 
 FROG_SPEC = Path(__file__).resolve().parents[1] / "fits" / "frog_tibialis_10C.toml"
@@ -115,7 +117,7 @@ def _equal_or_both_missing(a, b) -> bool:
     return missing_a and missing_b or (not missing_a and not missing_b and a == b)
 
 
-# -- the fixtures are what the test needs -------------------------------------------------------------
+# -- the fixtures are what the test needs ----------------------------------------------------------
 @pytest.mark.slow
 def test_fixture_statuses(results):
     assert _summary(results[FROG])["status"] == "ok"
@@ -124,7 +126,7 @@ def test_fixture_statuses(results):
     assert infeasible["status"] == "infeasible" and infeasible["posterior"] is None
 
 
-# -- export -------------------------------------------------------------------------------------------
+# -- export ----------------------------------------------------------------------------------------
 @pytest.mark.slow
 def test_row_counts(results, database):
     dump = _dump(database)
@@ -165,13 +167,16 @@ def test_values_equal_summary(results, database):
         for parameter, entry in summary["parameters"].items():
             row = frame.loc[parameter]
             assert row["unit"] == entry["unit"] and bool(row["vary"]) == entry["vary"]
-            assert row["initial"] == entry["value"] and row["prior"] == entry["prior"]["description"]
+            assert (row["initial"] == entry["value"]
+                    and row["prior"] == entry["prior"]["description"])
             least = summary["least_squares"]["parameters"][parameter]
             assert row["ls_value"] == least["value"]
             assert _equal_or_both_missing(row["ls_stderr"], least["stderr"])
             for statistic in ("mean", "sd", "median", "q05", "q95"):
-                expected = None if posterior is None else posterior["parameters"][parameter][statistic]
-                assert _equal_or_both_missing(row[statistic], expected), (name, parameter, statistic)
+                expected = (None if posterior is None
+                            else posterior["parameters"][parameter][statistic])
+                assert _equal_or_both_missing(row[statistic], expected), (name, parameter,
+                                                                          statistic)
 
         frame = details["derived"].set_index("quantity")
         for quantity, value in summary["least_squares_derived"].items():
@@ -203,7 +208,8 @@ def test_reexport_changes_nothing(results, database):
     assert report.unchanged == (FROG, CAT, INFEASIBLE)
     assert report.inserted == () and report.replaced == ()
     assert _dump(database) == before  # row counts, ids and created_at all kept
-    assert db.format_export_report(report).splitlines()[1] == f"  unchanged: {FROG}, {CAT}, {INFEASIBLE}"
+    assert db.format_export_report(report).splitlines()[1] == (f"  unchanged: {FROG}, {CAT}, "
+                                                               f"{INFEASIBLE}")
 
 
 @pytest.mark.slow
@@ -331,7 +337,7 @@ def test_data_sha256_rule():
     assert db.data_sha256({"targets": [trace(files[0]), trace(files[1]), literature]}) == combined
 
 
-# -- queries ------------------------------------------------------------------------------------------
+# -- queries ---------------------------------------------------------------------------------------
 @pytest.mark.slow
 def test_list_fits_filters(database):
     everything = db.list_fits(database)
@@ -387,7 +393,7 @@ def test_derived_table(results, database):
     assert frog["t_c"] == _summary(results[FROG])["least_squares_derived"]["t_c"]
 
 
-# -- flat exports -------------------------------------------------------------------------------------
+# -- flat exports ----------------------------------------------------------------------------------
 def _assert_frames_equal(read: pd.DataFrame, expected: pd.DataFrame):
     assert list(read.columns) == list(expected.columns)
     assert len(read) == len(expected)
@@ -441,15 +447,17 @@ def test_json_export(results, database, tmp_path):
             if summary["posterior"] is None:
                 assert row["median"] is None
             else:
-                assert row["median"] == summary["posterior"]["parameters"][row["parameter"]]["median"]
-        assert len(fit["targets"]) == 3 and len(fit["derived"]) == len(summary["least_squares_derived"])
+                assert (row["median"]
+                        == summary["posterior"]["parameters"][row["parameter"]]["median"])
+        assert (len(fit["targets"]) == 3
+                and len(fit["derived"]) == len(summary["least_squares_derived"]))
     assert sum(len(f["parameters"]) for f in payload) == len(tables["parameters"])
     with_summary = json.loads(db.export_json(database, tmp_path / "full.json",
                                              include_summary=True).read_text(encoding="utf-8"))
     assert with_summary[0]["summary"] == _summary(results[with_summary[0]["name"]])
 
 
-# -- URLs ---------------------------------------------------------------------------------------------
+# -- URLs ------------------------------------------------------------------------------------------
 @pytest.mark.slow
 def test_plain_path_and_default_url_are_sqlite(results, tmp_path, monkeypatch):
     path = tmp_path / "plain.sqlite"
@@ -476,7 +484,7 @@ def test_url_forms(results, database):
         engine.dispose()
 
 
-# -- errors -------------------------------------------------------------------------------------------
+# -- errors ----------------------------------------------------------------------------------------
 def test_folder_without_summary(tmp_path):
     with pytest.raises(DataError) as info:
         db.export_results([tmp_path], tmp_path / "x.sqlite")
@@ -553,7 +561,7 @@ def test_export_into_missing_folder(results, tmp_path):
     assert info.value.field == "url"
 
 
-# -- text ---------------------------------------------------------------------------------------------
+# -- text ------------------------------------------------------------------------------------------
 @pytest.mark.slow
 def test_format_helpers(database):
     listing = db.format_fit_list(db.list_fits(database))
@@ -579,7 +587,8 @@ def test_find_result_dirs(results, tmp_path):
 @pytest.mark.slow
 def test_infeasible_fit_with_a_posterior_is_exported(results, tmp_path):
     # A target just outside the reachable region, within the tolerance: status infeasible, and the
-    # posterior of the closest reachable twitches is sampled. Its statistics are stored like any other.
+    # posterior of the closest reachable twitches is sampled. Its statistics are stored like any
+    # other.
     def make_infeasible(summary):
         summary["status"] = "infeasible"
         summary["feasible"] = False
@@ -596,8 +605,8 @@ def test_infeasible_fit_with_a_posterior_is_exported(results, tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.skipif(not os.environ.get("TWITCHFIT_TEST_DATABASE_URL"),
-                    reason="set TWITCHFIT_TEST_DATABASE_URL (e.g. postgresql+psycopg://user@host/db) to test "
-                           "a server database")
+                    reason="set TWITCHFIT_TEST_DATABASE_URL (e.g. "
+                           "postgresql+psycopg://user@host/db) to test a server database")
 def test_export_to_a_server_database(results, tmp_path):
     url = os.environ["TWITCHFIT_TEST_DATABASE_URL"]
     name = f"server_check_{os.getpid()}"
@@ -612,10 +621,11 @@ def test_export_to_a_server_database(results, tmp_path):
 
 @pytest.mark.slow
 def test_export_waits_for_another_writer_instead_of_failing(results, database, tmp_path):
-    """The lock order that made two exports fail: another connection reads, then starts writing, while the
-    export is under way; it commits only after the export has had the chance to read. A deferred BEGIN
-    lets the export take a read lock and then deadlock against the writer ("database is locked"); BEGIN
-    IMMEDIATE makes the export wait for the write lock and succeed once the other commits."""
+    """The lock order that made two exports fail: another connection reads, then starts writing,
+    while the export is under way; it commits only after the export has had the chance to read. A
+    deferred BEGIN lets the export take a read lock and then deadlock against the writer ("database
+    is locked"); BEGIN IMMEDIATE makes the export wait for the write lock and succeed once the other
+    commits."""
     import threading
 
     other = sqlite3.connect(database, timeout=30.0, isolation_level=None)
@@ -635,7 +645,8 @@ def test_export_waits_for_another_writer_instead_of_failing(results, database, t
     worker.start()
     worker.join(timeout=1.0)
     assert worker.is_alive(), outcome  # waiting for the lock, neither failed nor done
-    other.execute("COMMIT")  # with a deferred BEGIN the export would hold a read lock: deadlock here
+    # with a deferred BEGIN the export would hold a read lock: deadlock here
+    other.execute("COMMIT")
     worker.join(timeout=60.0)
     other.close()
     assert "error" not in outcome, outcome.get("error")

@@ -1,12 +1,15 @@
-"""The reachable (t_c, t_half) set of the linear cascade (twitchfit.model.feasibility), checked independently.
+"""The reachable (t_c, t_half) set of the linear cascade (twitchfit.model.feasibility), checked
+independently.
 
 - ``MINIMUM_RATIO`` against ``mpmath.findroot`` at 30 digits of the equal-rate half-point equation
   (1e-13), and against ``twitch_features`` at three equal rates (1e-13);
-- that it *is* the minimum: no ratio below ``MINIMUM_RATIO (1 - 1e-12)`` in a seeded sample of 10^5 rate
-  triples log-uniform in [1e-4, 10] 1/ms, and Nelder-Mead from seeded starts ends at equal rates;
+- that it *is* the minimum: no ratio below ``MINIMUM_RATIO (1 - 1e-12)`` in a seeded sample of 10^5
+  rate triples log-uniform in [1e-4, 10] 1/ms, and Nelder-Mead from seeded starts ends at equal
+  rates;
 - scale invariance (rates times s gives times over s, 1e-12);
-- ``feasibility()``: closest points on the boundary and reachable (1e-9), the projection in spread units
-  checked on a hand-built example and by direct minimisation, feasible pairs returned unchanged, errors.
+- ``feasibility()``: closest points on the boundary and reachable (1e-9), the projection in spread
+  units checked on a hand-built example and by direct minimisation, feasible pairs returned
+  unchanged, errors.
 """
 from __future__ import annotations
 
@@ -35,7 +38,8 @@ def test_minimum_ratio_matches_mpmath_root():
         def half_point_equation(tau):
             return 2 * mpmath.log(tau / 2) - (tau - 2) + mpmath.log(2)
 
-        tau_h = mpmath.findroot(half_point_equation, (mpmath.mpf(3), mpmath.mpf(6)), solver="anderson")
+        tau_h = mpmath.findroot(half_point_equation, (mpmath.mpf(3), mpmath.mpf(6)),
+                                solver="anderson")
         assert tau_h > 2
         expected = float((tau_h - 2) / 2)
     assert MINIMUM_RATIO == pytest.approx(expected, rel=1e-13, abs=0.0)
@@ -56,7 +60,8 @@ def test_no_sampled_rate_triple_goes_below_the_minimum():
 
 
 def test_local_minimisation_ends_at_equal_rates():
-    """Minimise t_half / t_c over log(k2 / k1), log(k3 / k1) (the ratio does not depend on the scale)."""
+    """Minimise t_half / t_c over log(k2 / k1), log(k3 / k1) (the ratio does not depend on the
+    scale)."""
     rng = np.random.default_rng(3)
     for _ in range(5):
         k1 = math.exp(rng.uniform(math.log(1e-3), math.log(1.0)))
@@ -111,7 +116,8 @@ def test_unreachable_pair_without_spreads(t_c, t_half):
 
 
 def test_projection_in_spread_units_hand_built_example():
-    """Start on the boundary, step D spreads along the normal to the infeasible side, project back."""
+    """Start on the boundary, step D spreads along the normal to the infeasible side, project
+    back."""
     sd_c, sd_h, t_c0, steps = 2.0, 4.0, 30.0, 3.0
     slope = MINIMUM_RATIO * sd_c / sd_h  # the boundary t_half = M t_c in spread units: v = slope u
     norm = math.sqrt(1.0 + slope * slope)
@@ -136,7 +142,8 @@ def test_projection_is_the_nearest_boundary_point(t_c, t_half, sd_c, sd_h):
     result = feasibility(t_c, t_half, sd_c, sd_h)
 
     def distance(boundary_t_c):
-        return math.hypot((t_c - boundary_t_c) / sd_c, (t_half - MINIMUM_RATIO * boundary_t_c) / sd_h)
+        return math.hypot((t_c - boundary_t_c) / sd_c,
+                          (t_half - MINIMUM_RATIO * boundary_t_c) / sd_h)
 
     nearest = minimize_scalar(distance, bracket=(0.1 * t_c, 2.0 * t_c), tol=1e-12)
     assert result.closest_t_c == pytest.approx(nearest.x, rel=1e-7)

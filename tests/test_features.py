@@ -2,23 +2,25 @@
 
 References and tolerances:
 
-- 40-digit root finding with ``mpmath.findroot`` (bracketing, Anderson-Bjoerck) on the ``mpmath.expm``
-  solution of ``conftest.py``: ``t_c`` is the root of ``F' = k2_star C - k3 F`` (solved in the scale-free
-  form ``k2_star C / F - k3``), the half-relaxation point the root of ``F - F_peak / 2`` after the peak
-  (as ``log(2 F / F_peak)``). Relative error <= 1e-9 for t_c, t_half and f_peak (the code achieves about
-  1e-13) over the rate matrix of ``conftest.py`` (random, coinciding and nearly coinciding rates);
+- 40-digit root finding with ``mpmath.findroot`` (bracketing, Anderson-Bjoerck) on the
+  ``mpmath.expm`` solution of ``conftest.py``: ``t_c`` is the root of ``F' = k2_star C - k3 F``
+  (solved in the scale-free form ``k2_star C / F - k3``), the half-relaxation point the root of ``F
+  - F_peak / 2`` after the peak (as ``log(2 F / F_peak)``). Relative error <= 1e-9 for t_c, t_half
+  and f_peak (the code achieves about 1e-13) over the rate matrix of ``conftest.py`` (random,
+  coinciding and nearly coinciding rates);
 - root finding (``scipy.optimize.brentq``) on the dense output of a tight ``solve_ivp`` (DOP853,
   rtol 1e-13) at the paper's parameters: relative 1e-8 (see ``test_model.py`` for why not tighter);
 - closed forms at three equal rates: ``F ~ t**2 exp(-k t)``, so ``t_c = 2 / k`` and
   ``F_peak = 2 p0 k1_star k2_star exp(-2) / k**2`` (to a few ulps).
 
-The paper (Fig. 5) reports t_c = 36.2 ms and t_half = 58.4 ms; the exact values at its parameters are
-36.429 ms and 58.087 ms. An emulation of its MATLAB procedure (``twitchfit.model.reference.paper_script_features``:
-RK45 at ode45's default tolerances, read on a 0.1 ms grid) gives 36.4 and 58.2 ms, each nearer the paper's
-figure than the exact value, but only part of the way: the grid and the integrator explain 0.03 of the
-0.23 ms gap in t_c and 0.11 of the 0.31 ms gap in t_half. The rest is presumably the coarser output
-MATLAB's ``ode45`` actually returns on ``tspan = [0 400]`` (its natural steps, a few ms apart near the
-peak, refined 4-fold) and reading the figure by eye; either way the gaps are below 0.5 ms.
+The paper (Fig. 5) reports t_c = 36.2 ms and t_half = 58.4 ms; the exact values at its parameters
+are 36.429 ms and 58.087 ms. An emulation of its MATLAB procedure
+(``twitchfit.model.reference.paper_script_features``: RK45 at ode45's default tolerances, read on a
+0.1 ms grid) gives 36.4 and 58.2 ms, each nearer the paper's figure than the exact value, but only
+part of the way: the grid and the integrator explain 0.03 of the 0.23 ms gap in t_c and 0.11 of the
+0.31 ms gap in t_half. The rest is presumably the coarser output MATLAB's ``ode45`` actually returns
+on ``tspan = [0 400]`` (its natural steps, a few ms apart near the peak, refined 4-fold) and reading
+the figure by eye; either way the gaps are below 0.5 ms.
 """
 from __future__ import annotations
 
@@ -33,8 +35,8 @@ from scipy.optimize import brentq
 
 from twitchfit import PAPER_FEATURES, PAPER_PARAMETERS, TwitchFeatures, twitch_features
 from twitchfit.errors import ParameterError
-from twitchfit.model.features import force_shape_factor
 from twitchfit.model.closed_form import force
+from twitchfit.model.features import force_shape_factor
 from twitchfit.model.parameters import PARAMETER_NAMES
 from twitchfit.model.reference import features_from_grid, paper_script_features
 
@@ -105,7 +107,8 @@ def test_equal_rates_closed_form(rate):
     assert features.t_c == pytest.approx(2.0 / rate, rel=4.5e-16, abs=0.0)
     f_peak = 2.0 * 1.3 * 0.29 * 0.0572 * math.exp(-2.0) / rate**2
     assert features.f_peak == pytest.approx(f_peak, rel=1e-14)
-    # F at the half-relaxation point is half the peak (F from the exact solution, independent of roots).
+    # F at the half-relaxation point is half the peak (F from the exact solution, independent of
+    # roots).
     half_force = force(features.t_c + features.t_half, rate, 0.29, rate, 0.0572, rate, 1.3)
     assert half_force == pytest.approx(0.5 * f_peak, rel=1e-13)
 
@@ -146,7 +149,8 @@ def test_paper_reported_times_are_close_and_the_grid_reading_moves_towards_them(
     # The paper's figures are within 0.5 ms of the exact ones (measured: 0.229 and 0.313 ms) ...
     assert abs(exact.t_c - paper_t_c) < 0.5
     assert abs(exact.t_half - paper_t_half) < 0.5
-    # ... the ode45-like grid reading (measured: 36.4 and 58.2 ms) is quantised to the 0.1 ms grid ...
+    # ... the ode45-like grid reading (measured: 36.4 and 58.2 ms) is quantised to the 0.1 ms grid
+    # ...
     assert grid_t_c == pytest.approx(36.4, abs=1e-9)
     assert grid_t_half == pytest.approx(58.2, abs=1e-9)
     assert abs(grid_t_c - exact.t_c) <= 0.1
@@ -159,10 +163,12 @@ def test_paper_reported_times_are_close_and_the_grid_reading_moves_towards_them(
 
 @pytest.mark.parametrize("rates", [(0.1578, 0.0628, 0.0172), (2.0, 0.01, 0.3), (0.05, 0.05, 0.05)])
 def test_grid_reading_converges_to_exact_features(rates):
-    """features_from_grid at a fine grid and tight tolerances agrees with the exact features to ~dt."""
+    """features_from_grid at a fine grid and tight tolerances agrees with the exact features to
+    ~dt."""
     k1, k2, k3 = rates
     exact = twitch_features(k1, 0.29, k2, 0.0572, k3)
-    t_c, t_half, f_peak = features_from_grid(k1, 0.29, k2, 0.0572, k3, dt=0.01, rtol=1e-10, atol=1e-14)
+    t_c, t_half, f_peak = features_from_grid(k1, 0.29, k2, 0.0572, k3, dt=0.01, rtol=1e-10,
+                                             atol=1e-14)
     assert abs(t_c - exact.t_c) <= 0.01
     assert abs(t_half - exact.t_half) <= 0.02
     assert f_peak == pytest.approx(exact.f_peak, rel=1e-8)

@@ -1,28 +1,29 @@
 """Hostile input: every file and argument the command line reads, broken the ways files get broken.
 
-Each case runs :func:`twitchfit.cli.main` in this process and requires what the CLI promises for bad input:
-exit status 2; exactly one line on stderr that names the file (or the URL or option) and the key, column
-or row, and says what is wrong; no traceback and no warning; and nothing written: every file and folder
-under the test's folder (the working folder during the call, so default outputs land there too) is the
-same before and after, temporary files included.
+Each case runs :func:`twitchfit.cli.main` in this process and requires what the CLI promises for bad
+input: exit status 2; exactly one line on stderr that names the file (or the URL or option) and the
+key, column or row, and says what is wrong; no traceback and no warning; and nothing written: every
+file and folder under the test's folder (the working folder during the call, so default outputs land
+there too) is the same before and after, temporary files included.
 
-The valid bases that are corrupted: the shipped ``data/synthetic_frog_tibialis_10C.csv`` and ``.ddf``, the
-shipped ``data/literature_table1.csv``, small specs written by :mod:`spec_writers`, and one real result
-folder of a small features fit (made once per module, about 4 s). Every case fails in input checking, before
-any fitting.
+The valid bases that are corrupted: the shipped ``data/synthetic_frog_tibialis_10C.csv`` and
+``.ddf``, the shipped ``data/literature_table1.csv``, small specs written by :mod:`spec_writers`,
+and one real result folder of a small features fit (made once per module, about 4 s). Every case
+fails in input checking, before any fitting.
 
-"Unreadable" cases chmod the file to 000 and, when the tests run as root (who reads it anyway), also make
-``io.open`` / ``builtins.open`` (what ``pathlib`` and pandas open files with) raise PermissionError for that
-one path, so the case is real for root and non-root alike.
+"Unreadable" cases chmod the file to 000 and, when the tests run as root (who reads it anyway), also
+make ``io.open`` / ``builtins.open`` (what ``pathlib`` and pandas open files with) raise
+PermissionError for that one path, so the case is real for root and non-root alike.
 
-Covered elsewhere at the CLI level and not repeated here: negative, zero, NaN, infinite and non-numeric
-rates and ``--jobs`` (``test_cli.test_bad_argument_one_line_exit_2``), a missing spec and an unknown key in
-``[mcmc]`` (``test_cli``), an unknown literature id and ``--t-c`` without ``--t-half`` (``test_cli``).
+Covered elsewhere at the CLI level and not repeated here: negative, zero, NaN, infinite and
+non-numeric rates and ``--jobs`` (``test_cli.test_bad_argument_one_line_exit_2``), a missing spec
+and an unknown key in ``[mcmc]`` (``test_cli``), an unknown literature id and ``--t-c`` without
+``--t-half`` (``test_cli``).
 
-Accepted on purpose, so not a case: a CSV trace with a further named column (a length channel, say): the
-reader uses only the columns the spec names. A row with a cell beyond the header, a header short of the
-rows, or a repeated column name are refused (cases ``extra-cell-in-a-row``, ``header-short-of-the-rows``,
-``repeated-column-name``).
+Accepted on purpose, so not a case: a CSV trace with a further named column (a length channel, say):
+the reader uses only the columns the spec names. A row with a cell beyond the header, a header short
+of the rows, or a repeated column name are refused (cases ``extra-cell-in-a-row``,
+``header-short-of-the-rows``, ``repeated-column-name``).
 """
 from __future__ import annotations
 
@@ -36,12 +37,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from spec_writers import DDF_TARGET, features_spec, trace_spec
 
+from spec_writers import DDF_TARGET, features_spec, trace_spec
 from twitchfit.cli import main
 from twitchfit.fit.pipeline import build_problem, run_fit
-from twitchfit.results.folder import FORMAT_VERSION, SUMMARY_FILE, write_result
 from twitchfit.inputs.spec import load_spec
+from twitchfit.results.folder import FORMAT_VERSION, SUMMARY_FILE, write_result
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data"
@@ -52,7 +53,7 @@ LITERATURE_TEXT = (DATA / "literature_table1.csv").read_text(encoding="utf-8")
 GARBAGE = b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe\xfd" * 64
 
 
-# -- running the CLI --------------------------------------------------------------------------------------
+# -- running the CLI -------------------------------------------------------------------------------
 
 def _snapshot(root: Path) -> dict:
     """Every path under ``root`` (hidden ones too) with its kind, size and modification time."""
@@ -76,7 +77,8 @@ def assert_refused(capsys, folder: Path, argv, *names) -> str:
     assert len(line.splitlines()) == 1, captured.err
     for name in names:
         assert str(name) in line, f"{name!r} not in: {line}"
-    shown = [w for w in caught if not issubclass(w.category, (DeprecationWarning, PendingDeprecationWarning))]
+    shown = [w for w in caught if not issubclass(w.category,
+                                                 (DeprecationWarning, PendingDeprecationWarning))]
     assert not shown, [str(w.message) for w in shown]
     assert _snapshot(folder) == before, "files were written or changed"
     return line
@@ -84,12 +86,14 @@ def assert_refused(capsys, folder: Path, argv, *names) -> str:
 
 @pytest.fixture(autouse=True)
 def _work_in_tmp(tmp_path, monkeypatch):
-    """Run every case in its own folder, so that default outputs (twitch.csv, params.sqlite) land in it."""
+    """Run every case in its own folder, so that default outputs (twitch.csv, params.sqlite) land in
+    it."""
     monkeypatch.chdir(tmp_path)
 
 
 def deny_reading(monkeypatch, path: Path) -> None:
-    """Make ``path`` unreadable: mode 000, and for root (who ignores the mode) PermissionError on open."""
+    """Make ``path`` unreadable: mode 000, and for root (who ignores the mode) PermissionError on
+    open."""
     path.chmod(0)
     if os.geteuid() != 0:
         return
@@ -107,7 +111,8 @@ def deny_reading(monkeypatch, path: Path) -> None:
 
 @pytest.fixture
 def unreadable(monkeypatch):
-    """``unreadable(path)`` makes the file unreadable for this test; its mode is restored afterwards."""
+    """``unreadable(path)`` makes the file unreadable for this test; its mode is restored
+    afterwards."""
     denied = []
 
     def deny(path: Path) -> Path:
@@ -120,7 +125,7 @@ def unreadable(monkeypatch):
         path.chmod(0o644)
 
 
-# -- editing text -----------------------------------------------------------------------------------------
+# -- editing text ----------------------------------------------------------------------------------
 
 def sub(old: str, new: str, count: int = 1):
     """An edit replacing ``old`` (which must occur) by ``new``."""
@@ -141,8 +146,8 @@ def cut(marker: str, keep: int):
 
 
 def column(position: int, value, sep: str, first_data_line: int):
-    """Set column ``position`` of every data row (from line ``first_data_line``, 0-based) to ``value``
-    (a string, or a function of the row index giving one)."""
+    """Set column ``position`` of every data row (from line ``first_data_line``, 0-based) to
+    ``value`` (a string, or a function of the row index giving one)."""
     def edit(text: str) -> str:
         lines = text.split("\n")
         for index in range(first_data_line, len(lines)):
@@ -180,12 +185,13 @@ def write(path: Path, content) -> Path:
     return path
 
 
-# -- the valid bases pass (so each case below fails for its corruption alone) -----------------------------
+# -- the valid bases pass (so each case below fails for its corruption alone) ----------------------
 
 @pytest.mark.parametrize("kind", ["csv", "ddf"])
 def test_the_uncorrupted_trace_specs_are_valid(tmp_path, kind):
     data = write(tmp_path / f"trace.{kind}", CSV_TEXT if kind == "csv" else DDF_TEXT)
-    spec = load_spec(trace_spec(tmp_path, "valid", data, base=None if kind == "csv" else DDF_TARGET))
+    spec = load_spec(trace_spec(tmp_path, "valid", data,
+                                base=None if kind == "csv" else DDF_TARGET))
     assert build_problem(spec).problem.traces[0].time_ms.size > 400
 
 
@@ -195,8 +201,8 @@ def test_the_uncorrupted_inputs_of_the_other_commands_are_accepted(capsys, tmp_p
     load_spec(tmp_path / "valid.toml")
     for argv in (["literature", "--path", write(tmp_path / "table.csv", LITERATURE_TEXT)],
                  ["report", result_dir, "--out", tmp_path / "report.html"],
-                 ["export", result_dir, "--db", tmp_path / "params.sqlite", "--csv", tmp_path / "tables",
-                  "--json", tmp_path / "all.json"],
+                 ["export", result_dir, "--db", tmp_path / "params.sqlite", "--csv",
+                  tmp_path / "tables", "--json", tmp_path / "all.json"],
                  ["db", "list", "--db", tmp_path / "params.sqlite"]):
         assert main([str(arg) for arg in argv]) == 0, capsys.readouterr().err
     capsys.readouterr()
@@ -204,7 +210,7 @@ def test_the_uncorrupted_inputs_of_the_other_commands_are_accepted(capsys, tmp_p
                                                           "params.sqlite", "tables", "all.json"}
 
 
-# -- spec files: twitchfit fit SPEC ------------------------------------------------------------------------
+# -- spec files: twitchfit fit SPEC ----------------------------------------------------------------
 # (id, edit of a valid features spec, what the line must name besides the spec file)
 
 SPEC_CASES = [
@@ -214,7 +220,8 @@ SPEC_CASES = [
     ("decimal-comma", sub("t_c = 36.2", "t_c = 36,2"), ["TOML syntax error", "line 7"]),
     ("colon-not-equals", sub("t_c = 36.2", "t_c: 36.2"), ["TOML syntax error", "line 7"]),
     ("missing-key", sub("t_half_sd = 0.5\n", ""), ["targets[0].t_half_sd", "missing"]),
-    ("extra-key", sub("[parameters.k1]\n", "[parameters.k1]\nstep = 0.1\n"), ["parameters.k1.step", "unknown"]),
+    ("extra-key", sub("[parameters.k1]\n", "[parameters.k1]\nstep = 0.1\n"),
+     ["parameters.k1.step", "unknown"]),
     ("unknown-model", sub('model = "biomimetic"', 'model = "hill"'), ["model", "'hill'"]),
     ("text-for-number", sub("t_c = 36.2", 't_c = "36.2"'), ["targets[0].t_c", "must be a number"]),
     ("nan-target", sub("t_c = 36.2", "t_c = nan"), ["targets[0].t_c", "finite"]),
@@ -224,10 +231,12 @@ SPEC_CASES = [
      ["parameters.k1.min", "must be > 0"]),
     ("zero-rate", sub("value = 0.29", "value = 0.0"), ["parameters.k1_star.value", "positive"]),
     ("start-above-max", sub("value = 0.1578", "value = 20.0"), ["parameters.k1.value", "outside"]),
-    ("start-below-min", sub("value = 0.0172", "value = 0.00005"), ["parameters.k3.value", "outside"]),
+    ("start-below-min", sub("value = 0.0172", "value = 0.00005"),
+     ["parameters.k3.value", "outside"]),
     ("min-above-max", sub("value = 0.0628\nmin = 0.001", "value = 0.0628\nmin = 20.0"),
      ["parameters.k2.min", "less than max"]),
-    ("prior-excludes-start", sub('dist = "loguniform", lower = 0.0001', 'dist = "loguniform", lower = 0.1'),
+    ("prior-excludes-start", sub('dist = "loguniform", lower = 0.0001',
+                                 'dist = "loguniform", lower = 0.1'),
      ["parameters.k3.prior", "zero density"]),
 ]
 
@@ -253,9 +262,9 @@ def test_spec_unreadable(capsys, tmp_path, unreadable):
                    spec, "Permission denied")
 
 
-# -- trace files: CSV and .ddf, through twitchfit fit -----------------------------------------------------
-# (id, edit of the shipped file, spec target keys to change, what the line must name, whose file: the
-# trace's ("data") or the spec's ("spec"))
+# -- trace files: CSV and .ddf, through twitchfit fit ----------------------------------------------
+# (id, edit of the shipped file, spec target keys to change, what the line must name, whose file:
+# the trace's ("data") or the spec's ("spec"))
 
 CSV_CASES = [
     ("empty-file", whole(""), {}, ["empty"], "data"),
@@ -263,64 +272,80 @@ CSV_CASES = [
     ("truncated-mid-row", cut("\n200,", 6), {}, ["row 201", "2 cells", "fewer"], "data"),
     ("semicolon-delimiter", sub(",", ";", 0), {}, ["time_column", "separated by ';'"], "data"),
     ("tab-delimiter", sub(",", "\t", 0), {}, ["time_column", "separated by tabs"], "data"),
-    ("missing-column", _without_last_column, {}, ["stimulus_column", "no column 'stimulus'"], "data"),
-    ("header-short-of-the-rows", sub("time_ms,force,stimulus", "time_ms,force"), {"stimulus_column": None},
-     ["row 1", "3 cells", "more"], "data"),
+    ("missing-column", _without_last_column, {}, ["stimulus_column", "no column 'stimulus'"],
+     "data"),
+    ("header-short-of-the-rows", sub("time_ms,force,stimulus", "time_ms,force"),
+     {"stimulus_column": None}, ["row 1", "3 cells", "more"], "data"),
     ("extra-cell-in-a-row", sub("\n25,", "\n25,9,"), {}, ["row 26", "4 cells"], "data"),
     ("repeated-column-name", sub("time_ms,force,stimulus", "time_ms,force,force"), {},
      ["force", "more than once"], "data"),
-    ("unknown-force-unit", sub("time_ms,force,", "time_ms,force (kgf),"), {"signal_column": "force (kgf)"},
-     ["force (kgf)", "unknown force unit 'kgf'"], "data"),
+    ("unknown-force-unit", sub("time_ms,force,", "time_ms,force (kgf),"),
+     {"signal_column": "force (kgf)"}, ["force (kgf)", "unknown force unit 'kgf'"], "data"),
     ("time-unit-contradicts-column", sub("time_ms,", "time (s),"), {"time_column": "time (s)"},
      ["time (s)", "'s'", "'ms'"], "data"),
     ("unknown-time-unit", None, {"time_unit": "min"}, ["targets[0].time_unit", "'min'"], "spec"),
     ("unknown-signal-kind", None, {"signal": "torque"}, ["targets[0].signal", "'torque'"], "spec"),
     ("nan-cell", sub("\n25,0.1471512509,", "\n25,nan,"), {}, ["force", "row 26", "'nan'"], "data"),
-    ("infinite-cell", sub("\n25,0.1471512509,", "\n25,-inf,"), {}, ["force", "row 26", "'-inf'"], "data"),
-    ("text-cell", sub("\n25,0.1471512509,", "\n25,0.14 mN,"), {}, ["force", "row 26", "'0.14 mN'"], "data"),
-    ("empty-cell", sub("\n25,0.1471512509,", "\n25,,"), {}, ["force", "row 26", "empty cell"], "data"),
+    ("infinite-cell", sub("\n25,0.1471512509,", "\n25,-inf,"), {}, ["force", "row 26", "'-inf'"],
+     "data"),
+    ("text-cell", sub("\n25,0.1471512509,", "\n25,0.14 mN,"), {}, ["force", "row 26", "'0.14 mN'"],
+     "data"),
+    ("empty-cell", sub("\n25,0.1471512509,", "\n25,,"), {}, ["force", "row 26", "empty cell"],
+     "data"),
     ("repeated-time", sub("\n26,", "\n25,"), {}, ["time_ms", "row 27", "increase"], "data"),
     ("time-going-back", sub("\n26,", "\n3,"), {}, ["time_ms", "row 27", "3.0 after 25.0"], "data"),
     ("stimulus-after-the-record", None, {"stimulus_time": 1000.0},
      ["stimulus_time", "1000.0", "outside the record [0.0, 420.0]"], "data"),
-    ("stimulus-before-the-record", None, {"stimulus_time": -5.0}, ["stimulus_time", "outside"], "data"),
-    ("stimulus-marker-never-on", column(2, "0", ",", 1), {}, ["stimulus", "zero in every row"], "data"),
+    ("stimulus-before-the-record", None, {"stimulus_time": -5.0}, ["stimulus_time", "outside"],
+     "data"),
+    ("stimulus-marker-never-on", column(2, "0", ",", 1), {}, ["stimulus", "zero in every row"],
+     "data"),
     ("window-outside-the-record", None, {"window": [0.0, 1000.0]}, ["window", "outside"], "data"),
     ("flat-trace", column(1, "0.0", ",", 1), {}, ["force", "no twitch"], "data"),
-    ("pure-noise", column(1, _noise, ",", 1), {}, ["force", "no twitch", "5 x its noise sd"], "data"),
+    ("pure-noise", column(1, _noise, ",", 1), {}, ["force", "no twitch", "5 x its noise sd"],
+     "data"),
     ("inverted-twitch", _negated, {}, ["force", "no twitch"], "data"),
 ]
 
-# The .ddf's data block: line 23 (0-based 22) is the header "Sample AI0 AI1 AO0 AO1 Stim"; sample s is on
-# 0-based line 23 + s and is data row s + 1.
+# The .ddf's data block: line 23 (0-based 22) is the header "Sample AI0 AI1 AO0 AO1 Stim"; sample s
+# is on 0-based line 23 + s and is data row s + 1.
 DDF_DATA = 23
 DDF_CASES = [
     ("empty-file", whole(""), {}, ["line 1", "DMC"], "data"),
     ("binary-garbage", whole(GARBAGE), {}, ["binary", "NUL byte"], "data"),
-    ("truncated-header", cut("Test Comments", 0), {}, ["Test Data in Volts", "no 'Test Data"], "data"),
+    ("truncated-header", cut("Test Comments", 0), {}, ["Test Data in Volts", "no 'Test Data"],
+     "data"),
     ("truncated-mid-row", cut("\n200\t", 8), {}, ["data row 201", "fewer"], "data"),
     ("comma-separated", sub("\t", ",", 0), {}, ["Channel", "separated by ','"], "data"),
-    ("unknown-force-unit", sub("Units\tmm\tmN", "Units\tmm\tkgf"), {}, ["channel", "AI1 [kgf]"], "data"),
-    ("named-channel-not-force", None, {"channel": "AI0"}, ["Units", "'mm'", "not a force unit"], "data"),
+    ("unknown-force-unit", sub("Units\tmm\tmN", "Units\tmm\tkgf"), {}, ["channel", "AI1 [kgf]"],
+     "data"),
+    ("named-channel-not-force", None, {"channel": "AI0"}, ["Units", "'mm'", "not a force unit"],
+     "data"),
     ("missing-channel", None, {"channel": "AI7"}, ["channel", "no channel 'AI7'"], "data"),
     ("header-short-of-the-rows", sub("AO1\tStim\n", "AO1\n"), {}, ["data row 1", "more"], "data"),
     ("extra-cell-in-a-row", sub("\n26\t", "\n26\t0.5\t"), {}, ["data row 27", "7 cells"], "data"),
-    ("nan-volts", column(2, "NaN", "\t", DDF_DATA + 25), {}, ["AI1", "data row 26", "'NaN'"], "data"),
-    ("infinite-volts", column(2, "inf", "\t", DDF_DATA + 25), {}, ["AI1", "data row 26", "'inf'"], "data"),
+    ("nan-volts", column(2, "NaN", "\t", DDF_DATA + 25), {}, ["AI1", "data row 26", "'NaN'"],
+     "data"),
+    ("infinite-volts", column(2, "inf", "\t", DDF_DATA + 25), {}, ["AI1", "data row 26", "'inf'"],
+     "data"),
     ("repeated-sample", sub("\n26\t", "\n25\t"), {}, ["Sample", "data row 27", "increase"], "data"),
-    ("sample-frequency-zero", sub("(Hz): 1000", "(Hz): 0"), {}, ["Sample Frequency (Hz)", "positive"], "data"),
+    ("sample-frequency-zero", sub("(Hz): 1000", "(Hz): 0"), {},
+     ["Sample Frequency (Hz)", "positive"], "data"),
     ("sample-frequency-missing", sub("Sample Frequency (Hz): 1000\n", ""), {},
      ["Sample Frequency (Hz)", "no 'Sample Frequency"], "data"),
-    ("scale-not-a-number", sub("Scale (units/V)\t1.000000\t1.000000", "Scale (units/V)\t1.000000\tNaN"), {},
+    ("scale-not-a-number", sub("Scale (units/V)\t1.000000\t1.000000",
+                               "Scale (units/V)\t1.000000\tNaN"), {},
      ["Scale (units/V)", "AI1", "'NaN'"], "data"),
     ("scale-zero", sub("Scale (units/V)\t1.000000\t1.000000", "Scale (units/V)\t1.000000\t0.0"), {},
      ["Scale (units/V)", "scale is 0"], "data"),
     ("no-stim-column", sub("\tStim\n", "\n"), {}, ["data row 1", "more"], "data"),
-    ("stimulus-never-on", column(5, "0", "\t", DDF_DATA), {}, ["Stim", "zero in every row"], "data"),
-    ("stimulus-after-the-record", None, {"stimulus_time": 1000.0}, ["stimulus_time", "outside"], "data"),
+    ("stimulus-never-on", column(5, "0", "\t", DDF_DATA), {}, ["Stim", "zero in every row"],
+     "data"),
+    ("stimulus-after-the-record", None, {"stimulus_time": 1000.0}, ["stimulus_time", "outside"],
+     "data"),
     ("flat-trace", column(2, "0.000000", "\t", DDF_DATA), {}, ["AI1", "no twitch"], "data"),
-    ("csv-keys-on-a-ddf", None, {"time_unit": "ms"}, ["targets[0].time_unit", "only for format = 'csv'"],
-     "spec"),
+    ("csv-keys-on-a-ddf", None, {"time_unit": "ms"},
+     ["targets[0].time_unit", "only for format = 'csv'"], "spec"),
 ]
 
 
@@ -361,7 +386,7 @@ def test_trace_unreadable(capsys, tmp_path, unreadable, kind):
                    data, "path", "Permission denied")
 
 
-# -- the literature CSV: twitchfit literature --path FILE --------------------------------------------------
+# -- the literature CSV: twitchfit literature --path FILE ------------------------------------------
 # (id, edit of the shipped table, what the line must name besides the file)
 
 _LITERATURE_HEADER = LITERATURE_TEXT.split("\n", 1)[0].split(",")
@@ -370,7 +395,8 @@ _FIRST_ROW_T_C = "\n" + LITERATURE_TEXT.split("\n")[1].split(",")[0] + ","
 
 
 def _literature_cell(row: int, value: str):
-    """Set t_c_ms of data row ``row`` (1-based) to ``value`` (the cells before it hold no commas)."""
+    """Set t_c_ms of data row ``row`` (1-based) to ``value`` (the cells before it hold no
+    commas)."""
     def edit(text: str) -> str:
         lines = text.split("\n")
         cells = lines[row].split(",", _T_C + 1)
@@ -404,10 +430,11 @@ def test_broken_literature(capsys, tmp_path, edit, names):
 def test_literature_folder_or_unreadable(capsys, tmp_path, unreadable):
     assert_refused(capsys, tmp_path, ["literature", "--path", tmp_path], tmp_path, "Is a directory")
     table = unreadable(write(tmp_path / "table.csv", LITERATURE_TEXT))
-    assert_refused(capsys, tmp_path, ["literature", "--json", "--path", table], table, "Permission denied")
+    assert_refused(capsys, tmp_path, ["literature", "--json", "--path", table], table,
+                   "Permission denied")
 
 
-# -- result folders: twitchfit report and twitchfit export ------------------------------------------------
+# -- result folders: twitchfit report and twitchfit export -----------------------------------------
 
 @pytest.fixture(scope="module")
 def result_dir(tmp_path_factory) -> Path:
@@ -454,7 +481,8 @@ SUMMARY_CASES = [
 
 @pytest.fixture
 def broken_result(result_dir, tmp_path):
-    """``broken_result(edit)``: a copy of the result folder's summary.json, edited, in tmp_path/results."""
+    """``broken_result(edit)``: a copy of the result folder's summary.json, edited, in
+    tmp_path/results."""
     def make(edit) -> Path:
         folder = tmp_path / "results" / result_dir.name
         folder.mkdir(parents=True)
@@ -481,7 +509,8 @@ def _export_parent(folder, tmp_path):
 
 
 READERS = [pytest.param(_report, id="report"), pytest.param(_report_out, id="report-out"),
-           pytest.param(_export, id="export"), pytest.param(_export_parent, id="export-folder-of-results")]
+           pytest.param(_export, id="export"),
+           pytest.param(_export_parent, id="export-folder-of-results")]
 
 
 @pytest.mark.parametrize("command", READERS)
@@ -503,22 +532,24 @@ def test_result_folder_unreadable(capsys, tmp_path, broken_result, unreadable, c
 def test_result_dir_is_a_file_or_missing_or_empty(capsys, tmp_path, command):
     a_file = write(tmp_path / "summary.txt", "{}")
     assert_refused(capsys, tmp_path, [command, a_file], a_file, "RESULT_DIR", "is a file")
-    assert_refused(capsys, tmp_path, [command, tmp_path / "missing"], tmp_path / "missing", "RESULT_DIR",
-                   "no such result folder")
+    assert_refused(capsys, tmp_path, [command, tmp_path / "missing"], tmp_path / "missing",
+                   "RESULT_DIR", "no such result folder")
     (tmp_path / "empty" / SUMMARY_FILE).mkdir(parents=True)  # summary.json that is a folder
-    assert_refused(capsys, tmp_path, [command, tmp_path / "empty"], tmp_path / "empty", "RESULT_DIR",
-                   "neither a result folder")
+    assert_refused(capsys, tmp_path, [command, tmp_path / "empty"], tmp_path / "empty",
+                   "RESULT_DIR", "neither a result folder")
 
 
-# -- database URLs: twitchfit export --db URL, twitchfit db list --db URL --------------------------------
+# -- database URLs: twitchfit export --db URL, twitchfit db list --db URL --------------------------
 # (id, the URL (a function of the test folder), what the line must name besides --db)
 
 DB_CASES = [
     ("unknown-dialect", lambda tmp: "notadriver://x", ["notadriver://x"]),
-    ("unknown-driver", lambda tmp: "postgresql+nosuchdriver://h/db", ["postgresql+nosuchdriver://h/db"]),
+    ("unknown-driver", lambda tmp: "postgresql+nosuchdriver://h/db",
+     ["postgresql+nosuchdriver://h/db"]),
     ("port-not-a-number", lambda tmp: "postgresql://user@host:notaport/db", ["notaport"]),
     ("empty-url", lambda tmp: "", ["empty"]),
-    ("sqlite-folder-missing", lambda tmp: str(tmp / "no" / "such" / "params.sqlite"), ["no/such/params.sqlite"]),
+    ("sqlite-folder-missing", lambda tmp: str(tmp / "no" / "such" / "params.sqlite"),
+     ["no/such/params.sqlite"]),
     ("sqlite-url-folder-missing", lambda tmp: f"sqlite:///{tmp}/nowhere/params.sqlite",
      ["nowhere/params.sqlite"]),
     ("path-is-a-folder", lambda tmp: str(tmp), ["is a folder"]),
@@ -536,7 +567,7 @@ def test_bad_database_url_list(capsys, tmp_path, url, names):
     assert_refused(capsys, tmp_path, ["db", "list", "--db", url(tmp_path)], "--db", *names)
 
 
-# -- other command-line arguments, output paths above all ------------------------------------------------
+# -- other command-line arguments, output paths above all ------------------------------------------
 # (id, the arguments (a function of the test folder), what the line must name)
 
 def _a_file(tmp: Path) -> Path:
@@ -550,27 +581,36 @@ def _a_folder(tmp: Path) -> Path:
 
 MECHANICS = ["mechanics", "--stiffness", "1", "--dforce-dcalcium", "2"]
 ARGUMENT_CASES = [
-    ("simulate-out-is-a-folder", lambda tmp: ["simulate", "--out", _a_folder(tmp)], ["--out", "is a folder"]),
+    ("simulate-out-is-a-folder", lambda tmp: ["simulate", "--out", _a_folder(tmp)],
+     ["--out", "is a folder"]),
     ("simulate-out-under-a-file", lambda tmp: ["simulate", "--out", _a_file(tmp) / "x.csv"],
      ["--out", "is a file, not a folder"]),
     ("simulate-plot-unknown-format", lambda tmp: ["simulate", "--plot", tmp / "fig.xyz"],
      ["--plot", "fig.xyz", "unknown figure format 'xyz'"]),
-    ("simulate-plot-no-suffix", lambda tmp: ["simulate", "--plot", tmp / "figure"], ["--plot", "no suffix"]),
-    ("simulate-plot-is-a-folder", lambda tmp: ["simulate", "--plot", _a_folder(tmp)], ["--plot", "is a folder"]),
+    ("simulate-plot-no-suffix", lambda tmp: ["simulate", "--plot", tmp / "figure"],
+     ["--plot", "no suffix"]),
+    ("simulate-plot-is-a-folder", lambda tmp: ["simulate", "--plot", _a_folder(tmp)],
+     ["--plot", "is a folder"]),
     ("simulate-t-max-infinite", lambda tmp: ["simulate", "--t-max", "inf"], ["--t-max", "inf"]),
     ("simulate-dt-zero", lambda tmp: ["simulate", "--dt", "0"], ["--dt", "'0'"]),
     ("mechanics-plot-unknown-format", lambda tmp: [*MECHANICS, "--plot", tmp / "f.docx"],
      ["--plot", "'docx'"]),
-    ("mechanics-plot-is-a-folder", lambda tmp: [*MECHANICS, "--plot", _a_folder(tmp)], ["--plot", "is a folder"]),
-    ("mechanics-stiffness-zero", lambda tmp: ["mechanics", "--stiffness", "0", "--dforce-dcalcium", "2"],
+    ("mechanics-plot-is-a-folder", lambda tmp: [*MECHANICS, "--plot", _a_folder(tmp)],
+     ["--plot", "is a folder"]),
+    ("mechanics-stiffness-zero", lambda tmp: ["mechanics", "--stiffness", "0", "--dforce-dcalcium",
+                                              "2"],
      ["--stiffness", "'0'"]),
-    ("mechanics-no-stiffness", lambda tmp: ["mechanics", "--dforce-dcalcium", "2"], ["--stiffness"]),
+    ("mechanics-no-stiffness", lambda tmp: ["mechanics", "--dforce-dcalcium", "2"],
+     ["--stiffness"]),
     ("feasibility-plot-is-a-folder", lambda tmp: ["feasibility", "--plot", _a_folder(tmp)],
      ["--plot", "is a folder"]),
-    ("feasibility-plot-under-a-file", lambda tmp: ["feasibility", "--plot", _a_file(tmp) / "map.png"],
+    ("feasibility-plot-under-a-file", lambda tmp: ["feasibility", "--plot",
+                                                   _a_file(tmp) / "map.png"],
      ["--plot", "is a file, not a folder"]),
-    ("feasibility-t-half-nan", lambda tmp: ["feasibility", "--t-c", "30", "--t-half", "nan"], ["--t-half", "nan"]),
-    ("fit-out-is-a-file", lambda tmp: ["fit", features_spec(tmp, "s", 36.2, 0.5, 58.4, 0.5), "--out", _a_file(tmp)],
+    ("feasibility-t-half-nan", lambda tmp: ["feasibility", "--t-c", "30", "--t-half", "nan"],
+     ["--t-half", "nan"]),
+    ("fit-out-is-a-file", lambda tmp: ["fit", features_spec(tmp, "s", 36.2, 0.5, 58.4, 0.5),
+                                       "--out", _a_file(tmp)],
      ["--out", "a_file.txt", "is a file"]),
     ("fit-unknown-option", lambda tmp: ["fit", "x.toml", "--walkers", "3"], ["--walkers"]),
     ("literature-unknown-option", lambda tmp: ["literature", "--file", "x.csv"], ["--file"]),
@@ -586,31 +626,34 @@ def _export_to(folder: Path, tmp: Path) -> list:
     return ["export", folder, "--db", tmp / "p.sqlite"]
 
 
-# Output options of report and export that cannot take what they would write: refused before anything
-# is written (the database included).
+# Output options of report and export that cannot take what they would write: refused before
+# anything is written (the database included).
 RESULT_OUTPUT_CASES = [
     ("report-out-is-a-folder", lambda folder, tmp: ["report", folder, "--out", _a_folder(tmp)],
      ["--out", "is a folder"]),
-    ("report-several-out-is-a-file", lambda folder, tmp: ["report", folder, folder, "--out", _a_file(tmp)],
-     ["--out", "is a file, not a folder"]),
+    ("report-several-out-is-a-file", lambda folder,
+     tmp: ["report", folder, folder, "--out", _a_file(tmp)], ["--out", "is a file, not a folder"]),
     ("export-csv-is-a-file", lambda folder, tmp: [*_export_to(folder, tmp), "--csv", _a_file(tmp)],
      ["--csv", "is a file, not a folder"]),
-    ("export-parquet-under-a-file", lambda folder, tmp: [*_export_to(folder, tmp), "--parquet", _a_file(tmp) / "pq"],
+    ("export-parquet-under-a-file", lambda folder,
+     tmp: [*_export_to(folder, tmp), "--parquet", _a_file(tmp) / "pq"],
      ["--parquet", "is a file, not a folder"]),
-    ("export-json-is-a-folder", lambda folder, tmp: [*_export_to(folder, tmp), "--json", _a_folder(tmp)],
-     ["--json", "is a folder"]),
+    ("export-json-is-a-folder", lambda folder,
+     tmp: [*_export_to(folder, tmp), "--json", _a_folder(tmp)], ["--json", "is a folder"]),
 ]
 
 
-@pytest.mark.parametrize("argv, names", [pytest.param(a, n, id=i) for i, a, n in RESULT_OUTPUT_CASES])
+@pytest.mark.parametrize("argv, names", [pytest.param(a, n, id=i)
+                                         for i, a, n in RESULT_OUTPUT_CASES])
 def test_bad_output_of_results(capsys, tmp_path, result_dir, argv, names):
     assert_refused(capsys, tmp_path, argv(result_dir, tmp_path), *names)
 
 
-# -- the writers are atomic ----------------------------------------------------------------------------------
+# -- the writers are atomic ------------------------------------------------------------------------
 
 def test_a_failing_write_leaves_no_partial_file(capsys, tmp_path, monkeypatch):
-    """A CSV writer that dies part-way (disk full) leaves neither the target nor a temporary file."""
+    """A CSV writer that dies part-way (disk full) leaves neither the target nor a temporary
+    file."""
     import pandas as pd
 
     def half_then_fail(self, path, *args, **kwargs):
@@ -618,6 +661,6 @@ def test_a_failing_write_leaves_no_partial_file(capsys, tmp_path, monkeypatch):
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
 
     monkeypatch.setattr(pd.DataFrame, "to_csv", half_then_fail)
-    assert_refused(capsys, tmp_path, ["simulate", "--out", tmp_path / "twitch.csv"], tmp_path / "twitch.csv",
-                   "No space left")
+    assert_refused(capsys, tmp_path, ["simulate", "--out", tmp_path / "twitch.csv"],
+                   tmp_path / "twitch.csv", "No space left")
     assert list(tmp_path.iterdir()) == []

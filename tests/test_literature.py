@@ -1,7 +1,7 @@
 """Tests of the shipped literature table (Table 1 of the paper) and its loader.
 
-The expected numbers below were typed by hand from Table 1 of the paper text. They were not taken from
-the CSV, so the tests check the transcription independently.
+The expected numbers below were typed by hand from Table 1 of the paper text. They were not taken
+from the CSV, so the tests check the transcription independently.
 """
 from __future__ import annotations
 
@@ -24,12 +24,13 @@ from twitchfit.inputs.literature import (
 SUN = "frog_anterior_tibialis_rana_temporaria_2_4c_sun1996"
 CAT_TA = "cat_anterior_tibialis_37c_ruch1965"
 
-#: Minimum t_half/t_c of the cascade, derived by hand (three equal rates: F ~ t^2 exp(-t), peak at 2,
-#: half point tau_h = 4.15592...; (tau_h - 2) / 2). Truncated to 6 digits, so comparisons near it
+#: Minimum t_half/t_c of the cascade, derived by hand (three equal rates: F ~ t^2 exp(-t), peak at
+#: 2, half point tau_h = 4.15592...; (tau_h - 2) / 2). Truncated to 6 digits, so comparisons near it
 #: allow 1e-5.
 MINIMUM_RATIO = 1.07796
 
-#: (t_c, t_c spread, t_half, t_half spread) in ms, as printed in Table 1, in table order; None = none.
+#: (t_c, t_c spread, t_half, t_half spread) in ms, as printed in Table 1, in table order; None =
+#: none.
 PAPER_TIMES = {
     CAT_TA: (53, None, 52, None),
     "frog_anterior_tibialis_rana_esculenta_4p5c_cecchi1984": (101.54, 4.62, 143.08, 4.62),
@@ -53,8 +54,8 @@ PAPER_TIMES = {
 
 #: Rows whose printed t_half/t_c is at least 1.07796, worked out by hand from the printed times.
 #: 143.08/101.54 = 1.409, 180.0/73.2 = 2.459, 127.28/72.73 = 1.750, 46.67/33.33 = 1.400,
-#: 39.8/29.6 = 1.345, 268.3/187.3 = 1.432, 84.2/73.4 = 1.147. All the others are below it; the closest
-#: is the fast fatigue-resistant PerL unit, 20.9/19.5 = 1.0718.
+#: 39.8/29.6 = 1.345, 268.3/187.3 = 1.432, 84.2/73.4 = 1.147. All the others are below it; the
+#: closest is the fast fatigue-resistant PerL unit, 20.9/19.5 = 1.0718.
 REACHABLE = {
     "frog_anterior_tibialis_rana_esculenta_4p5c_cecchi1984", SUN,
     "frog_anterior_tibialis_rana_temporaria_5_6c_haugen1987", "rat_edl_27c_posterino2000",
@@ -156,7 +157,8 @@ def test_spot_checks_against_the_paper(table):
     assert edl["slow_fraction"] == pytest.approx(0.03, abs=1e-12)  # 3% SO
     assert (edl["f_peak"], edl["f_peak_unit"]) == (0.275, "mN")
 
-    assert get_literature_row("frog_anterior_tibialis_20c_cannell1984", table)["f_peak_unit"] == "mg"
+    assert get_literature_row("frog_anterior_tibialis_20c_cannell1984",
+                              table)["f_peak_unit"] == "mg"
     assert get_literature_row("cat_soleus_37c_hatcher1985", table)["f_peak_unit"] == "N"
     assert get_literature_row("human_first_dorsal_interosseus_37c_milnerbrown1973",
                               table)["f_peak_unit"] == "g"
@@ -206,7 +208,7 @@ def test_closest_pair_and_distance(table):
     assert cat["closest_t_half_ms"] == pytest.approx(52 * factor, rel=1e-5)
 
 
-# --- schema check rejects broken files -------------------------------------------------------------
+# --- schema check rejects broken files ------------------------------------------------------------
 
 def assert_names(error: DataError, path, column, value):
     text = str(error)
@@ -307,7 +309,7 @@ def test_user_csv_round_trip(tmp_path, rows):
     assert list(table["feasible"]) == [False, True]
 
 
-# --- get_literature_row ----------------------------------------------------------------------------
+# --- get_literature_row ---------------------------------------------------------------------------
 
 def test_get_row_returns_named_series(table):
     row = get_literature_row(SUN)

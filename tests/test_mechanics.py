@@ -1,8 +1,8 @@
 """Tests of the energetic-viscoelastic reading of the force equation (twitchfit.model.mechanics).
 
-References are independent of twitchfit: the viscoelastic constants are derived by hand in exact rational
-arithmetic (:class:`fractions.Fraction`) from the paper's eqs. 18-29; the states come from the 40-digit
-``mpmath.expm`` reference of ``conftest.py``; the calcium peak from its closed form
+References are independent of twitchfit: the viscoelastic constants are derived by hand in exact
+rational arithmetic (:class:`fractions.Fraction`) from the paper's eqs. 18-29; the states come from
+the 40-digit ``mpmath.expm`` reference of ``conftest.py``; the calcium peak from its closed form
 ``t = ln(k1/k2) / (k1 - k2)``; the ODE identity is checked by central differences.
 """
 from __future__ import annotations
@@ -48,7 +48,8 @@ def _hand_derived(k2_star: str, k3: str, stiffness: str, dforce_dcalcium: str) -
     ("1.5", "0.2", "7.25", "12.5"),
 ])
 def test_viscoelastic_constants_match_hand_derivation(inputs):
-    """tau3 = 1/k3, tau2* = dFdC/k2*, c1 = k tau2*, c12 = k tau3, c2 = c1 c12/(c1-c12); rel 1e-14."""
+    """tau3 = 1/k3, tau2* = dFdC/k2*, c1 = k tau2*, c12 = k tau3, c2 = c1 c12/(c1-c12); rel
+    1e-14."""
     reference = _hand_derived(*inputs)
     result = viscoelastic_constants(*(float(x) for x in inputs))
     for name, exact in reference.items():
@@ -60,7 +61,8 @@ def test_viscoelastic_constants_match_hand_derivation(inputs):
 
 
 def test_paper_constants_by_hand():
-    """The paper's k2* = 0.0572, k3 = 0.0172 with k = 2, dF/dC = 10, against numbers worked out by hand.
+    """The paper's k2* = 0.0572, k3 = 0.0172 with k = 2, dF/dC = 10, against numbers worked out by
+    hand.
 
     tau3 = 1/0.0172 = 2500/43 ms, tau2* = 10/0.0572 = 25000/143 ms, c1 = 2 tau2* = 50000/143,
     c12 = 2 tau3 = 5000/43, and 1/c2 = 1/c12 - 1/c1 = 430/50000 - 143/50000 = 287/50000, so
@@ -85,7 +87,8 @@ def test_series_dashpot_relation(k2_star, k3, dfdc):
 
 @pytest.mark.parametrize("dfdc", [1.0, 3.0, 0.0572 / 0.0172 * (1 - 1e-9)])
 def test_negative_dashpot_flagged(dfdc):
-    """dF/dC below k2*/k3 (= 3.3256 at the paper's rates): c1 < c12, c2 < 0, flagged with a warning."""
+    """dF/dC below k2*/k3 (= 3.3256 at the paper's rates): c1 < c12, c2 < 0, flagged with a
+    warning."""
     result = viscoelastic_constants(0.0572, 0.0172, STIFFNESS, dfdc)
     assert result.c1 < result.c12
     assert result.c2 < 0.0
@@ -98,7 +101,8 @@ def test_negative_dashpot_flagged(dfdc):
 
 
 def test_equal_dashpots_flagged_as_infinite():
-    """dF/dC exactly k2*/k3 (0.5 / 0.25 = 2, exact in binary): c1 == c12, c2 infinite, None in JSON."""
+    """dF/dC exactly k2*/k3 (0.5 / 0.25 = 2, exact in binary): c1 == c12, c2 infinite, None in
+    JSON."""
     result = viscoelastic_constants(0.5, 0.25, 3.0, 2.0)
     assert result.c1 == result.c12 == 12.0
     assert math.isinf(result.c2)
@@ -120,7 +124,8 @@ def test_viscoelastic_constants_reject_bad_input(name, bad):
 
 
 def test_array_version_matches_scalar():
-    """The vectorised constants (used for posterior samples) equal the scalar ones, incl. c2 < 0 and inf."""
+    """The vectorised constants (used for posterior samples) equal the scalar ones, incl. c2 < 0 and
+    inf."""
     k2_star = np.array([0.0572, 0.0572, 0.5, 1.5])
     k3 = np.array([0.0172, 0.0172, 0.25, 0.2])
     dfdc = 2.0  # above k2*/k3 only for the last; equal for the third
@@ -132,7 +137,8 @@ def test_array_version_matches_scalar():
 
 
 def test_internal_forces_definitions(mp_reference):
-    """F_A = (dF/dC) C and F_C = F_A - F, with C and F equal to the 40-digit reference (rel 1e-12)."""
+    """F_A = (dF/dC) C and F_C = F_A - F, with C and F equal to the 40-digit reference (rel
+    1e-12)."""
     times = np.array([0.5, 5.0, 9.7, 20.0, 36.4, 58.0, 120.0, 300.0])
     frame = internal_forces(times, **PAPER, dforce_dcalcium=DFORCE_DCALCIUM)
     assert list(frame.columns) == ["t", "C", "F", "F_A", "F_C"]
@@ -145,7 +151,8 @@ def test_internal_forces_definitions(mp_reference):
         expected_fc = DFORCE_DCALCIUM * float(calcium) - float(force)
         assert row.F_C == pytest.approx(expected_fc, rel=1e-10, abs=1e-14)
     np.testing.assert_array_equal(frame["F_A"].to_numpy(), DFORCE_DCALCIUM * frame["C"].to_numpy())
-    np.testing.assert_array_equal(frame["F_C"].to_numpy(), frame["F_A"].to_numpy() - frame["F"].to_numpy())
+    np.testing.assert_array_equal(frame["F_C"].to_numpy(),
+                                  frame["F_A"].to_numpy() - frame["F"].to_numpy())
 
 
 def test_internal_forces_reject_bad_dforce_dcalcium():
@@ -174,7 +181,8 @@ def test_ode_identity_by_central_differences():
 
 
 def test_lead_lag_at_paper_parameters(mp_reference):
-    """F_A leads F during the rise and lags after the crossing, which comes after t_c; C peaks first."""
+    """F_A leads F during the rise and lags after the crossing, which comes after t_c; C peaks
+    first."""
     result = lead_lag(**PAPER, dforce_dcalcium=DFORCE_DCALCIUM)
     t_c = float(twitch_features(**PAPER).t_c)
     assert result.leads_during_rise
@@ -185,8 +193,8 @@ def test_lead_lag_at_paper_parameters(mp_reference):
     _, calcium, force = mp_reference.states(result.crossing_time, **PAPER)
     gap = DFORCE_DCALCIUM * float(calcium) - float(force)
     assert abs(gap) < 1e-9 * float(force)
-    # Calcium peak from the closed form of C: t = ln(k1/k2) / (k1 - k2) = 9.6956 ms; the function reads
-    # it off its grid (spacing < 0.05 ms here).
+    # Calcium peak from the closed form of C: t = ln(k1/k2) / (k1 - k2) = 9.6956 ms; the function
+    # reads it off its grid (spacing < 0.05 ms here).
     calcium_peak = math.log(PAPER["k1"] / PAPER["k2"]) / (PAPER["k1"] - PAPER["k2"])
     assert result.active_peak_time == pytest.approx(calcium_peak, abs=0.05)
     assert result.active_peak_time < result.force_peak_time
@@ -203,7 +211,8 @@ def test_lead_lag_at_paper_parameters(mp_reference):
 
 
 def test_lead_lag_reports_when_the_claim_fails(mp_reference):
-    """With dF/dC = 1 (tau2* < tau3) the activation force falls below F before the peak: reported."""
+    """With dF/dC = 1 (tau2* < tau3) the activation force falls below F before the peak:
+    reported."""
     result = lead_lag(**PAPER, dforce_dcalcium=1.0)
     t_c = float(twitch_features(**PAPER).t_c)
     assert not result.leads_during_rise

@@ -1,17 +1,18 @@
-"""The exact solution (twitchfit.model.closed_form) against independent references, and the model's structural facts.
+"""The exact solution (twitchfit.model.closed_form) against independent references, and the model's
+structural facts.
 
 References and tolerances:
 
-- a 40-digit ``mpmath.expm`` of the system matrix (``conftest.py``): relative error <= 1e-9 for P, C and
-  F (the code achieves a few 1e-14), on rates log-uniform in [1e-4, 10] 1/ms and on rates that coincide
-  exactly or up to relative differences 1e-15 ... 1e-3, at times from 0.01 t_c to 5 (t_c + t_half);
-  values the reference puts below 1e-290 are skipped (they are at the edge of underflow);
+- a 40-digit ``mpmath.expm`` of the system matrix (``conftest.py``): relative error <= 1e-9 for P, C
+  and F (the code achieves a few 1e-14), on rates log-uniform in [1e-4, 10] 1/ms and on rates that
+  coincide exactly or up to relative differences 1e-15 ... 1e-3, at times from 0.01 t_c to 5 (t_c +
+  t_half); values the reference puts below 1e-290 are skipped (they are at the edge of underflow);
 - ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-13, atol 1e-100) at moderate rates: relative error
-  <= 1e-8. An explicit integrator controls the *local* error per step, not the global one; over the few
-  hundred steps of a twitch, and in the tail where calcium and force are slaved to the slow permeability
-  (a small difference of large terms), the global relative error reached 3e-9 on seeded rate sets in
-  the same range (3e-12 on the sets used here), so 1e-8 is the honest bound, five orders of magnitude
-  looser than the exact solution's own error;
+  <= 1e-8. An explicit integrator controls the *local* error per step, not the global one; over the
+  few hundred steps of a twitch, and in the tail where calcium and force are slaved to the slow
+  permeability (a small difference of large terms), the global relative error reached 3e-9 on seeded
+  rate sets in the same range (3e-12 on the sets used here), so 1e-8 is the honest bound, five
+  orders of magnitude looser than the exact solution's own error;
 - ``scipy.integrate.quad`` (rtol 1e-10) for the impulse.
 """
 from __future__ import annotations
@@ -73,7 +74,8 @@ def test_states_match_mpmath_reference(rate_triple, mp_reference):
 
 def test_mpmath_reference_agrees_with_sum_of_exponentials(mp_reference):
     """The reference itself: expm at 40 digits vs the partial-fraction formula at 200 digits."""
-    for k1, k2, k3, t in [(0.1578, 0.0628, 0.0172, 36.4), (3.0, 0.01, 1e-4, 2e4), (2.0, 0.5, 9.0, 1.7)]:
+    for k1, k2, k3, t in [(0.1578, 0.0628, 0.0172, 36.4), (3.0, 0.01, 1e-4, 2e4),
+                          (2.0, 0.5, 9.0, 1.7)]:
         expm_values = mp_reference.states(t, k1, 1.0, k2, 1.0, k3, 1.0)
         with mpmath.workdps(200):
             k = [mpmath.mpf(k1), mpmath.mpf(k2), mpmath.mpf(k3)]
@@ -88,7 +90,7 @@ def test_mpmath_reference_agrees_with_sum_of_exponentials(mp_reference):
                 assert abs(value / reference - 1) < mpmath.mpf(10) ** -35
 
 
-# --- against a tight numerical integration ---------------------------------------------------------
+# --- against a tight numerical integration --------------------------------------------------------
 
 @pytest.mark.parametrize("parameters", _moderate_parameter_sets())
 def test_states_match_tight_solve_ivp(parameters):
@@ -101,10 +103,10 @@ def test_states_match_tight_solve_ivp(parameters):
 
 @pytest.mark.parametrize("method", ["Radau", "BDF", "LSODA", "RK45", "DOP853"])
 def test_reference_solver_every_method(method):
-    """Every solve_ivp method the reference offers runs (the implicit ones with the exact Jacobian) and
-    agrees with the closed form to 1e-6 relative at rtol 1e-9 (error control is local, so the global
-    error can exceed rtol by a few orders), plus 1e-9 of the state's peak where the state has decayed
-    to the solver's absolute tolerance (P falls below 1e-14 of its start by 200 ms)."""
+    """Every solve_ivp method the reference offers runs (the implicit ones with the exact Jacobian)
+    and agrees with the closed form to 1e-6 relative at rtol 1e-9 (error control is local, so the
+    global error can exceed rtol by a few orders), plus 1e-9 of the state's peak where the state has
+    decayed to the solver's absolute tolerance (P falls below 1e-14 of its start by 200 ms)."""
     times = np.linspace(5.0, 400.0, 30)
     numerical = solve_ode(times, **PAPER, method=method, rtol=1e-9, atol=1e-14)
     exact = simulate(times, **PAPER)
@@ -114,7 +116,8 @@ def test_reference_solver_every_method(method):
 
 
 def test_reference_solver_defaults_are_ode45_like():
-    """The default (ode45-like) tolerances give about three digits, which is why they are not a reference."""
+    """The default (ode45-like) tolerances give about three digits, which is why they are not a
+    reference."""
     times = np.linspace(1.0, 400.0, 50)
     numerical = solve_ode(times, **PAPER)
     exact = simulate(times, **PAPER)
@@ -122,7 +125,7 @@ def test_reference_solver_defaults_are_ode45_like():
     assert 1e-9 < error < 1e-2
 
 
-# --- values at and before the stimulus, shapes, the DataFrame --------------------------------------
+# --- values at and before the stimulus, shapes, the DataFrame -------------------------------------
 
 def test_initial_state_is_exact():
     permeability, calcium, force_values = states(0.0, **{**PAPER, "p0": 1.7})
@@ -204,7 +207,8 @@ def test_bad_time_raises_naming_it(function, bad):
 
 @pytest.mark.parametrize("rates", [(0.1578, 0.0628, 0.0172), (2.0, 0.3, 1e-3), (0.05, 0.05, 0.7)])
 def test_normalised_force_is_invariant_under_rate_permutations(rates):
-    """F / F_peak depends on the set {k1, k2, k3}, not on which stage has which rate (all 6 orders)."""
+    """F / F_peak depends on the set {k1, k2, k3}, not on which stage has which rate (all 6
+    orders)."""
     # The time grid is built from the first permutation so that all are compared at the same times.
     first = twitch_features(rates[0], 0.29, rates[1], 0.0572, rates[2])
     times = np.geomspace(0.01 * first.t_c, 5.0 * (first.t_c + first.t_half), 30)
@@ -229,13 +233,15 @@ def test_amplitude_parameters_enter_force_only_through_their_product(factors):
 
 
 def test_two_twitch_times_do_not_determine_three_rates():
-    """A one-parameter family of distinct rate triples, all with the paper's exact t_c and t_half."""
+    """A one-parameter family of distinct rate triples, all with the paper's exact t_c and
+    t_half."""
     target = twitch_features(**PAPER)
     goal = np.array([target.t_c, target.t_half])
 
     def matching_rates(k1):
         def residual(log_rates):
-            features = twitch_features(k1, 0.29, *np.exp(log_rates[:1]), 0.0572, *np.exp(log_rates[1:]))
+            features = twitch_features(k1, 0.29, *np.exp(log_rates[:1]), 0.0572,
+                                       *np.exp(log_rates[1:]))
             return np.array([features.t_c, features.t_half]) / goal - 1.0
 
         solution = root(residual, np.log([PAPER["k2"], PAPER["k3"]]), method="hybr",
@@ -248,7 +254,8 @@ def test_two_twitch_times_do_not_determine_three_rates():
         features = twitch_features(k1, 0.29, k2, 0.0572, k3)
         assert features.t_c == pytest.approx(target.t_c, rel=1e-9)
         assert features.t_half == pytest.approx(target.t_half, rel=1e-9)
-    # Distinct as sets of rates (so not permutations of one another): sorted triples differ by > 10 %.
+    # Distinct as sets of rates (so not permutations of one another): sorted triples differ by > 10
+    # %.
     for first, second in itertools.combinations(family, 2):
         difference = np.max(np.abs(np.sort(first) / np.sort(second) - 1.0))
         assert difference > 0.10

@@ -1,10 +1,10 @@
-"""A twitch model defined here, registered, and fitted, reported and exported without any other module
-knowing of it: the model interface (twitchfit.model.base) is the only place a model lives.
+"""A twitch model defined here, registered, and fitted, reported and exported without any other
+module knowing of it: the model interface (twitchfit.model.base) is the only place a model lives.
 
-The model is Fuglevand, Winter & Patla's (1993) twitch ``F(t) = P (t / T) exp(1 - t / T)``: contraction
-time T (ms) and peak force P. Its features follow by hand: the peak is at t = T with F = P; the half point
-on the decay is at ``x_h T`` with ``x_h > 1`` the root of ``x exp(1 - x) = 1/2``, so ``t_half = (x_h - 1) T``;
-the impulse is ``e P T``.
+The model is Fuglevand, Winter & Patla's (1993) twitch ``F(t) = P (t / T) exp(1 - t / T)``:
+contraction time T (ms) and peak force P. Its features follow by hand: the peak is at t = T with F =
+P; the half point on the decay is at ``x_h T`` with ``x_h > 1`` the root of ``x exp(1 - x) = 1/2``,
+so ``t_half = (x_h - 1) T``; the impulse is ``e P T``.
 """
 from __future__ import annotations
 
@@ -71,7 +71,8 @@ class Fuglevand(TwitchModel):
         feasible = distance < 1e-9
         summary = {"feasible": feasible, "ratio": t_half / t_c, "minimum_ratio": RATIO,
                    "closest_t_c": scale, "closest_t_half": RATIO * scale, "distance_sd": distance}
-        return Reachability(feasible, summary, f"distance {distance:.3g} spreads from the ray", distance)
+        return Reachability(feasible, summary, f"distance {distance:.3g} spreads from the ray",
+                            distance)
 
     def reachable_boundary(self):
         return (RATIO, RATIO)
@@ -96,7 +97,8 @@ def test_hand_derived_features_match_the_shape(fuglevand):
     assert shape(period) == pytest.approx(1.0, rel=1e-15)
     half = brentq(lambda t: shape(t) - 0.5, period, 20 * period, xtol=1e-12)
     assert features["t_half"][0] == pytest.approx(half - period, rel=1e-10)
-    assert features["impulse"][0] == pytest.approx(quad(shape, 0, 60 * period, limit=200)[0], rel=1e-8)
+    assert features["impulse"][0] == pytest.approx(quad(shape, 0, 60 * period, limit=200)[0],
+                                                   rel=1e-8)
 
 
 def test_registry_lists_the_builtin_and_the_registered_model(fuglevand):
@@ -148,8 +150,9 @@ progress = false
 
 
 def test_a_model_defined_here_is_fitted_reported_and_exported(fuglevand, tmp_path, capsys):
-    """Fit a noisy Fuglevand trace through the CLI, then report and export it: the posterior covers the
-    truth, the report names the model's own parameters and meanings, and the database holds them."""
+    """Fit a noisy Fuglevand trace through the CLI, then report and export it: the posterior covers
+    the truth, the report names the model's own parameters and meanings, and the database holds
+    them."""
     truth = {"contraction_time": 42.0, "peak_force": 1.3}
     rng = np.random.default_rng(7)
     time = np.arange(-20.0, 300.0, 1.0)
@@ -169,7 +172,8 @@ def test_a_model_defined_here_is_fitted_reported_and_exported(fuglevand, tmp_pat
     assert summary["status"] == "ok"
     for name, value in truth.items():
         stats = summary["posterior"]["parameters"][name]
-        # 4 posterior sds: a failure is a wrong fit, not chance (p < 1e-4 for a calibrated posterior).
+        # 4 posterior sds: a failure is a wrong fit, not chance (p < 1e-4 for a calibrated
+        # posterior).
         assert abs(stats["mean"] - value) < 4 * stats["sd"], (name, stats)
     t_c = summary["posterior"]["derived"]["t_c"]
     assert t_c["q05"] <= truth["contraction_time"] <= t_c["q95"] or abs(
@@ -195,7 +199,8 @@ def test_a_model_defined_here_is_fitted_reported_and_exported(fuglevand, tmp_pat
 def test_a_spec_names_only_the_models_parameters(fuglevand, tmp_path, capsys):
     """The spec reader takes the vocabulary from the model: a cascade rate is unknown to it."""
     spec = tmp_path / "bad.toml"
-    spec.write_text(SPEC.format(max_steps=100).replace("[parameters.peak_force]", "[parameters.k1]"))
+    spec.write_text(SPEC.format(max_steps=100).replace("[parameters.peak_force]",
+                                                       "[parameters.k1]"))
     (tmp_path / "trace.csv").write_text("time_ms,force,stimulus\n0,0,1\n1,1,0\n")
     assert main(["fit", str(spec), "--out", str(tmp_path / "out")]) == 2
     error = capsys.readouterr().err.strip().splitlines()
@@ -203,9 +208,9 @@ def test_a_spec_names_only_the_models_parameters(fuglevand, tmp_path, capsys):
 
 
 def test_cascade_train_is_the_ode_with_a_release_at_every_stimulus():
-    """A train of stimuli: each adds p0 to the permeability P. The model's train prediction (superposition
-    of the exact twitch) against scipy's Radau solution of the ODEs, restarted at each stimulus, at
-    rtol 1e-11; agreement to 1e-8 relative to the peak."""
+    """A train of stimuli: each adds p0 to the permeability P. The model's train prediction
+    (superposition of the exact twitch) against scipy's Radau solution of the ODEs, restarted at
+    each stimulus, at rtol 1e-11; agreement to 1e-8 relative to the peak."""
     from scipy.integrate import solve_ivp
 
     from twitchfit.model.parameters import PAPER_PARAMETERS
@@ -215,7 +220,8 @@ def test_cascade_train_is_the_ode_with_a_release_at_every_stimulus():
     k1, k1s, k2, k2s, k3 = (values[name] for name in ("k1", "k1_star", "k2", "k2_star", "k3"))
     stimuli = [0.0, 25.0, 40.0, 90.0]
     time = np.linspace(0.0, 300.0, 601)
-    predicted = cascade.gain(values) * cascade.train_matrix(time, values, np.array([0.0]), stimuli)[0]
+    predicted = cascade.gain(values) * cascade.train_matrix(time, values, np.array([0.0]),
+                                                            stimuli)[0]
 
     def rhs(_, x):
         return [-k1 * x[0], k1s * x[0] - k2 * x[1], k2s * x[1] - k3 * x[2]]

@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 
 from twitchfit.errors import SpecError
-from twitchfit.model.features import twitch_features
 from twitchfit.fit.least_squares import _sort_ordered, fit_least_squares
-from twitchfit.model.closed_form import shape_matrix
-from twitchfit.fit.problem import FeaturesData, Problem, TraceData
-from twitchfit.inputs.spec import ParameterSpec
-from twitchfit.model.parameters import PAPER_PARAMETERS as P
 from twitchfit.fit.pipeline import _check_feasibility
+from twitchfit.fit.problem import FeaturesData, Problem, TraceData
 from twitchfit.inputs.priors import LogUniformPrior, NormalPrior, UniformPrior
+from twitchfit.inputs.spec import ParameterSpec
+from twitchfit.model.closed_form import shape_matrix
+from twitchfit.model.features import twitch_features
+from twitchfit.model.parameters import PAPER_PARAMETERS as P
 
 
 def rate(name, value, prior=None, lower=1e-3, upper=1.0):
@@ -27,7 +27,8 @@ def rate(name, value, prior=None, lower=1e-3, upper=1.0):
 
 
 def test_a_prior_narrower_than_the_bounds_narrows_them():
-    problem = Problem((rate("k1", 0.15, UniformPrior(0.1, 0.2)), rate("k2", 0.06), rate("k3", 0.02)),
+    problem = Problem((rate("k1", 0.15, UniformPrior(0.1, 0.2)), rate("k2", 0.06),
+                       rate("k3", 0.02)),
                       features=(FeaturesData(36.2, 0.5, 58.4, 0.5),))
     inside = problem.log_prior(np.array([[0.15, 0.06, 0.02]]))
     outside = problem.log_prior(np.array([[0.5, 0.06, 0.02]]))
@@ -87,7 +88,8 @@ def test_noise_is_estimated_only_from_the_traces_that_fit_it():
     parameters = (rate("k1", 0.15), rate("k2", 0.06), rate("k3", 0.02),
                   rate("amplitude", 60.0 * P.p0, LogUniformPrior(1.0, 100.0), 1.0, 100.0),
                   ParameterSpec("noise_sd", 0.005, 1e-5, 1.0, True, LogUniformPrior(1e-5, 1.0)))
-    problem = Problem(parameters, traces=(TraceData(time, quiet, 0.001), TraceData(time, noisy, None)),
+    problem = Problem(parameters, traces=(TraceData(time, quiet, 0.001),
+                                          TraceData(time, noisy, None)),
                       order=("k1", "k2", "k3"))
     fit = fit_least_squares(problem, n_starts=3, seed=1)
     noise = fit.values[list(fit.names).index("noise_sd")]
@@ -103,8 +105,8 @@ def test_only_noise_varied_is_refused():
 
 
 def test_reachability_accounts_for_a_fixed_onset():
-    # t_half / t_c = 45 / 44 is below the minimum 1.078; a fixed 5 ms latency makes the cascade's own
-    # time to peak 39 ms, and 45 / 39 = 1.154 is reachable.
+    # t_half / t_c = 45 / 44 is below the minimum 1.078; a fixed 5 ms latency makes the cascade's
+    # own time to peak 39 ms, and 45 / 39 = 1.154 is reachable.
     features = (FeaturesData(44.0, 0.5, 45.0, 0.5),)
     rates = (rate("k1", 0.15), rate("k2", 0.06), rate("k3", 0.02))
     without = _check_feasibility(Problem(rates, features=features))
@@ -118,14 +120,16 @@ def test_identifiability_measures_linear_parameters_in_prior_sds():
     time = np.arange(0.0, 300.0, 1.0)
     amplitude = 1.0 / twitch_features(P.k1, 1.0, P.k2, 1.0, P.k3, 1.0).f_peak
     k = [np.array([v]) for v in (P.k1, P.k2, P.k3)]
-    signal = amplitude * shape_matrix(time, *k, np.array([0.0]))[0] + rng.normal(0.0, 0.01, time.size)
+    signal = amplitude * shape_matrix(time, *k, np.array([0.0]))[0] + rng.normal(0.0, 0.01,
+                                                                                 time.size)
     parameters = (rate("k1", 0.15), rate("k2", 0.06), rate("k3", 0.02),
                   rate("amplitude", 0.02, LogUniformPrior(1e-4, 1.0), 1e-4, 1.0),
                   ParameterSpec("baseline", 0.0, -1.0, 1.0, True, NormalPrior(0.0, 0.02),
                                       log_scale=False))
     problem = Problem(parameters, traces=(TraceData(time, signal, 0.01),), order=("k1", "k2", "k3"))
     fit = fit_least_squares(problem, n_starts=3, seed=1)
-    # A 300-point trace with 1 % noise determines everything, the baseline to well under its prior sd.
+    # A 300-point trace with 1 % noise determines everything, the baseline to well under its prior
+    # sd.
     assert fit.identifiability["undetermined"] == []
     assert all(entry["determined_by_data"] for entry in fit.identifiability["parameters"].values())
 
@@ -133,17 +137,20 @@ def test_identifiability_measures_linear_parameters_in_prior_sds():
 def test_a_features_target_the_fit_cannot_meet_is_reported():
     from twitchfit.fit.pipeline import _features_checks
 
-    # A clean 10 degree C trace and a features target twice as slow: the trace wins, the target is missed.
+    # A clean 10 degree C trace and a features target twice as slow: the trace wins, the target is
+    # missed.
     time = np.arange(0.0, 300.0, 1.0)
     k = [np.array([v]) for v in (P.k1, P.k2, P.k3)]
     signal = 60.0 * shape_matrix(time, *k, np.array([0.0]))[0]
     parameters = (rate("k1", 0.15), rate("k2", 0.06), rate("k3", 0.02),
                   rate("amplitude", 60.0, LogUniformPrior(1.0, 100.0), 1.0, 100.0))
-    problem = Problem(parameters, features=(FeaturesData(72.7, 3.6, 127.3, 3.6, label="targets[1]"),),
+    problem = Problem(parameters, features=(FeaturesData(72.7, 3.6, 127.3, 3.6,
+                                                         label="targets[1]"),),
                       traces=(TraceData(time, signal, 1e-3),), order=("k1", "k2", "k3"))
     fit = fit_least_squares(problem, n_starts=2, seed=1)
     warnings = _features_checks(problem, fit)
     assert len(warnings) == 2 and all("targets[1]: the fit misses" in w for w in warnings)
     # A target the fit meets raises nothing.
-    met = Problem(parameters, features=(FeaturesData(36.43, 0.5, 58.09, 0.5),), order=("k1", "k2", "k3"))
+    met = Problem(parameters, features=(FeaturesData(36.43, 0.5, 58.09, 0.5),),
+                  order=("k1", "k2", "k3"))
     assert _features_checks(met, fit_least_squares(met, n_starts=2, seed=1)) == []

@@ -1,11 +1,11 @@
 """Tests of the fitting pipeline: spec -> least squares -> posterior -> result folder.
 
-Expensive fits run once per module (module-scoped fixtures). The paper's frog spec is fitted as shipped;
-the other fits use small specs written to temporary folders (16 walkers, at most 4000 steps, 3-4 varied
-parameters). Numbers are compared with independent references: the paper's values, the truth a synthetic
-trace was made from, closed forms (the reachable-region boundary t_half = r_min t_c with r_min from the
-three-equal-rates twitch, prior quantiles from scipy.stats) and the literature CSV read with :mod:`csv`.
-Seeds are fixed and were chosen before the tests were run.
+Expensive fits run once per module (module-scoped fixtures). The paper's frog spec is fitted as
+shipped; the other fits use small specs written to temporary folders (16 walkers, at most 4000
+steps, 3-4 varied parameters). Numbers are compared with independent references: the paper's values,
+the truth a synthetic trace was made from, closed forms (the reachable-region boundary t_half =
+r_min t_c with r_min from the three-equal-rates twitch, prior quantiles from scipy.stats) and the
+literature CSV read with :mod:`csv`. Seeds are fixed and were chosen before the tests were run.
 """
 from __future__ import annotations
 
@@ -22,11 +22,10 @@ import numpy as np
 import pytest
 from scipy import stats
 from scipy.optimize import brentq
-from spec_writers import STAGES, features_spec
 
 import twitchfit
+from spec_writers import STAGES, features_spec
 from twitchfit import PAPER_PARAMETERS
-from twitchfit.model.closed_form import force as model_force
 from twitchfit.fit.pipeline import (
     FEASIBILITY_TOLERANCE_SD,
     FROM_PRIOR_WIDTH_RATIO,
@@ -34,10 +33,12 @@ from twitchfit.fit.pipeline import (
     build_problem,
     run_fit,
 )
-from twitchfit.results.folder import read_summary_json as read_summary, write_result
 from twitchfit.inputs.spec import FeaturesTarget, TraceTarget, load_spec
 from twitchfit.inputs.traces import write_ddf, write_trace_csv
+from twitchfit.model.closed_form import force as model_force
 from twitchfit.model.synthetic import synthetic_twitch
+from twitchfit.results.folder import read_summary_json as read_summary
+from twitchfit.results.folder import write_result
 
 ROOT = Path(__file__).resolve().parents[1]
 FITS = ROOT / "fits"
@@ -53,8 +54,8 @@ DDF_NOISE_SEED = 20041002
 
 
 def _minimum_ratio() -> float:
-    """t_half/t_c of the three-equal-rates twitch F ~ x^2 exp(-x), x = k t: peak at x = 2, half at the
-    root x > 2 of x^2 exp(-x) = 2 exp(-2); ratio (x - 2) / 2 (independent of twitchfit)."""
+    """t_half/t_c of the three-equal-rates twitch F ~ x^2 exp(-x), x = k t: peak at x = 2, half at
+    the root x > 2 of x^2 exp(-x) = 2 exp(-2); ratio (x - 2) / 2 (independent of twitchfit)."""
     x = brentq(lambda x: 2.0 * math.log(x) - x - (math.log(2.0) - 2.0), 2.0, 20.0, xtol=1e-15)
     return (x - 2.0) / 2.0
 
@@ -90,7 +91,7 @@ def _plain_value(value):
     return value.tolist() if hasattr(value, "tolist") else repr(value)
 
 
-# -- small specs --------------------------------------------------------------------------------------
+# -- small specs -----------------------------------------------------------------------------------
 
 _RATES_WIDE = """
 [parameters.k1]
@@ -117,7 +118,8 @@ order = ["k1", "k2", "k3"]
 
 
 def trace_spec(folder: Path, name: str, target: str, amplitude: float, max_steps: int) -> Path:
-    """A trace spec varying k1, k2, k3 and amplitude with wide log-uniform priors; noise_sd known."""
+    """A trace spec varying k1, k2, k3 and amplitude with wide log-uniform priors; noise_sd
+    known."""
     text = f'''name = "{name}"
 title = "{name}"
 model = "biomimetic"
@@ -137,7 +139,7 @@ prior = {{ dist = "loguniform", lower = 0.0001, upper = 10.0 }}
     return path
 
 
-# -- module fixtures: each expensive fit once ------------------------------------------------------------
+# -- module fixtures: each expensive fit once ------------------------------------------------------
 
 @pytest.fixture(scope="module")
 def frog_result():
@@ -177,7 +179,8 @@ def short_result(small_specs):
 
 @pytest.fixture(scope="module")
 def csv_case(tmp_path_factory):
-    """The paper's twitch at 1 kHz, 20 ms before the stimulus, noise sd 0.01 (seed CSV_NOISE_SEED)."""
+    """The paper's twitch at 1 kHz, 20 ms before the stimulus, noise sd 0.01 (seed
+    CSV_NOISE_SEED)."""
     folder = tmp_path_factory.mktemp("csv_case")
     noise_sd = 0.01
     frame = synthetic_twitch(PAPER_PARAMETERS, sample_rate_hz=1000.0, duration_ms=300.0,
@@ -201,13 +204,13 @@ noise_sd = 0.01'''
 
 @pytest.fixture(scope="module")
 def ddf_case(tmp_path_factory):
-    """A 5 mN twitch on a 0.3 mN passive force, noise 0.05 mN, written as a DMC .ddf with calibration
-    2.5 mN/V and offset 0.1 V, 25 ms before the stimulus (seed DDF_NOISE_SEED)."""
+    """A 5 mN twitch on a 0.3 mN passive force, noise 0.05 mN, written as a DMC .ddf with
+    calibration 2.5 mN/V and offset 0.1 V, 25 ms before the stimulus (seed DDF_NOISE_SEED)."""
     folder = tmp_path_factory.mktemp("ddf_case")
     scale, baseline, noise_sd = 5.0, 0.3, 0.05
     frame = synthetic_twitch(PAPER_PARAMETERS, sample_rate_hz=1000.0, duration_ms=300.0,
-                             pre_stimulus_ms=25.0, noise_sd=noise_sd, scale=scale, baseline=baseline,
-                             seed=DDF_NOISE_SEED)
+                             pre_stimulus_ms=25.0, noise_sd=noise_sd, scale=scale,
+                             baseline=baseline, seed=DDF_NOISE_SEED)
     data = write_ddf(folder / "trace.ddf", frame["force"], frame["stimulus"], sample_rate_hz=1000.0,
                      units="mN", scale=2.5, offset=0.1)
     target = '''path = "trace.ddf"
@@ -222,7 +225,7 @@ noise_sd = 0.05'''
             "baseline": baseline, "noise_sd": noise_sd, "pre_stimulus_ms": 25.0}
 
 
-# -- the paper's frog spec -----------------------------------------------------------------------------
+# -- the paper's frog spec -------------------------------------------------------------------------
 
 @pytest.mark.slow
 def test_frog_status_and_convergence(frog_result):
@@ -252,15 +255,16 @@ def test_frog_posterior_times_match_targets(frog_result):
 
 @pytest.mark.slow
 def test_frog_prior_versus_posterior(frog_result):
-    """k3 comes from the data (width ratio small); k1 and k2 largely from their priors (ratio > 0.5)."""
+    """k3 comes from the data (width ratio small); k1 and k2 largely from their priors (ratio >
+    0.5)."""
     summary = frog_result.summary()
     widths = summary["prior_vs_posterior"]
     assert widths["k3"]["width_ratio"] < 0.05 and widths["k3"]["from_prior"] is False
     for name in ("k1", "k2"):
         assert widths[name]["width_ratio"] > FROM_PRIOR_WIDTH_RATIO == 0.5
         assert widths[name]["from_prior"] is True
-    # The prior quantiles are those of the spec's priors (scipy.stats as the reference) and the ratio
-    # is the posterior's 90 % width over the prior's.
+    # The prior quantiles are those of the spec's priors (scipy.stats as the reference) and the
+    # ratio is the posterior's 90 % width over the prior's.
     for name, median in (("k1", 0.1578), ("k2", 0.0628)):
         prior = stats.lognorm(s=0.3, scale=median)
         assert widths[name]["prior_q05"] == pytest.approx(prior.ppf(0.05), rel=1e-6)
@@ -277,7 +281,8 @@ def test_frog_prior_versus_posterior(frog_result):
 
 @pytest.mark.slow
 def test_frog_identifiability_flags_undetermined_direction(frog_result):
-    """Three observations (t_c, t_half, f_peak), four varied parameters: rank <= 3, a null direction."""
+    """Three observations (t_c, t_half, f_peak), four varied parameters: rank <= 3, a null
+    direction."""
     summary = frog_result.summary()
     identifiability = summary["identifiability"]
     assert identifiability["n_data"] == 3
@@ -297,7 +302,7 @@ def test_determinism_same_spec_same_numbers(frog_result):
     np.testing.assert_array_equal(again.least_squares.values, frog_result.least_squares.values)
 
 
-# -- the result folder ---------------------------------------------------------------------------------
+# -- the result folder -----------------------------------------------------------------------------
 
 @pytest.mark.slow
 def test_summary_json_is_plain_and_complete(frog_folder, frog_result):
@@ -363,8 +368,8 @@ def test_figures_are_png(frog_folder):
 
 @pytest.mark.slow
 def test_rewriting_replaces_the_folder_whole(frog_result, far_result, tmp_path):
-    """A second write replaces the folder: no stale files, no posterior left from the earlier result,
-    no partial or old folders beside it."""
+    """A second write replaces the folder: no stale files, no posterior left from the earlier
+    result, no partial or old folders beside it."""
     folder = write_result(frog_result, tmp_path)
     (folder / "stale.txt").write_text("left over", encoding="utf-8")
     renamed = dataclasses.replace(far_result, spec=dataclasses.replace(far_result.spec,
@@ -396,11 +401,12 @@ def test_failed_write_leaves_the_old_folder_intact(frog_result, monkeypatch, tmp
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
 
 
-# -- recovery from synthetic traces ----------------------------------------------------------------------
+# -- recovery from synthetic traces ----------------------------------------------------------------
 
 @pytest.mark.slow
 def test_recovery_from_synthetic_csv_trace(csv_case):
-    """Posterior medians within 3 posterior sd of the truth; order constraint respected by every draw."""
+    """Posterior medians within 3 posterior sd of the truth; order constraint respected by every
+    draw."""
     result, truth = csv_case["result"], csv_case["truth"]
     assert result.status in ("ok", "not_converged")
     posterior = result.summary()["posterior"]["parameters"]
@@ -418,7 +424,8 @@ def test_least_squares_chisqr_consistent_with_truth(csv_case):
     """chi2(truth) - chi2(optimum) in [0, 20) for 4 fitted parameters; chi2 at the optimum near n.
 
     chi2(truth) is computed here from the prepared data and the model force, independently of the
-    objective; the prepared data are the CSV's samples after the stimulus, minus the pre-stimulus mean.
+    objective; the prepared data are the CSV's samples after the stimulus, minus the pre-stimulus
+    mean.
     """
     result = csv_case["result"]
     least = result.least_squares
@@ -463,10 +470,11 @@ def test_ddf_trace_fits_and_records_preprocessing(ddf_case):
     stimulus, baseline, window = steps
     assert "Stim" in stimulus["from"]
     assert stimulus["time_ms"] == pytest.approx(ddf_case["pre_stimulus_ms"], abs=1e-9)
-    # 25 pre-stimulus samples of sd 0.05 mN: the mean is within 4 sd / 5 = 0.04 mN of 0.3 mN. Without
-    # the calibration it would be 0.22 V (or 0.12 / 0.55 with only one of scale, offset).
+    # 25 pre-stimulus samples of sd 0.05 mN: the mean is within 4 sd / 5 = 0.04 mN of 0.3 mN.
+    # Without the calibration it would be 0.22 V (or 0.12 / 0.55 with only one of scale, offset).
     assert baseline["n_samples"] == 25
-    assert baseline["value"] == pytest.approx(ddf_case["baseline"], abs=4 * ddf_case["noise_sd"] / 5)
+    assert baseline["value"] == pytest.approx(ddf_case["baseline"],
+                                              abs=4 * ddf_case["noise_sd"] / 5)
     assert (window["start_ms"], window["end_ms"], window["n_samples"]) == (0.0, 300.0, 301)
     target = summary["targets"][0]
     assert target["format"] == "ddf"
@@ -485,7 +493,7 @@ def test_ddf_summary_json_records_data_hash(ddf_case, tmp_path):
         ddf_case["spec"].read_bytes()).hexdigest()
 
 
-# -- infeasible, not converged ---------------------------------------------------------------------------
+# -- infeasible, not converged ---------------------------------------------------------------------
 
 def _closest_on_boundary(t_c, t_half, t_c_sd, t_half_sd):
     """Closest point of the ray t_half = r_min t_c in spread units (orthogonal projection)."""
@@ -533,7 +541,8 @@ def test_near_infeasible_target_samples_closest_twitches(near_result):
     assert near_result.posterior is not None
     summary = near_result.summary()
     assert summary["posterior"] is not None
-    assert any("posterior describes the reachable twitches closest" in w for w in summary["warnings"])
+    assert any("posterior describes the reachable twitches closest" in w
+               for w in summary["warnings"])
     derived = near_result.posterior.derived
     ratio = derived["t_half"] / derived["t_c"]
     assert np.all(ratio >= MINIMUM_RATIO * (1 - 1e-9))
@@ -551,7 +560,8 @@ def test_reachable_target_is_never_infeasible(short_result, tmp_path):
 
 @pytest.mark.slow
 def test_not_converged_status(short_result):
-    """max_steps 600 with check_every 200: status not_converged, a warning, the posterior flagged."""
+    """max_steps 600 with check_every 200: status not_converged, a warning, the posterior
+    flagged."""
     assert short_result.status == "not_converged"
     assert short_result.posterior is not None and not short_result.posterior.converged
     summary = short_result.summary()
@@ -568,7 +578,7 @@ def test_infeasible_summaries_are_plain_json(far_result, near_result, short_resu
         assert summary["status"] == result.status
 
 
-# -- the shipped specs -----------------------------------------------------------------------------------
+# -- the shipped specs -----------------------------------------------------------------------------
 
 SPEC_FILES = sorted(FITS.glob("*.toml"))
 
@@ -622,8 +632,8 @@ def _spread(row, column, value):
 
 @pytest.mark.parametrize("row", LITERATURE_ROWS, ids=[r["id"] for r in LITERATURE_ROWS])
 def test_table1_spec_matches_literature_row(row):
-    """Targets, spreads (reported, or 10 % assumed) and temperature equal the CSV row; priors are the
-    paper's rates scaled with Q10 = 2; rows with t_half/t_c < r_min are flagged infeasible."""
+    """Targets, spreads (reported, or 10 % assumed) and temperature equal the CSV row; priors are
+    the paper's rates scaled with Q10 = 2; rows with t_half/t_c < r_min are flagged infeasible."""
     spec = load_spec(FITS / f"table1_{row['id']}.toml")
     (target,) = spec.targets
     t_c, t_half = float(row["t_c_ms"]), float(row["t_half_ms"])

@@ -1,4 +1,5 @@
-"""posterior.nc as ArviZ users work with it: groups, units, LOO, model comparison, posterior predictive plots.
+"""posterior.nc as ArviZ users work with it: groups, units, LOO, model comparison, posterior
+predictive plots.
 
 The shipped frog specs (features and trace) are fitted with fewer steps (``max_steps`` cut, two
 least-squares starts) so the module stays quick; the file's layout does not depend on convergence.
@@ -91,7 +92,8 @@ def test_features_file_groups_variables_and_units(features_file):
     assert set(idata.groups()) == {"posterior", "prior", "observed_data", "log_likelihood",
                                    "posterior_predictive", "sample_stats"}
     posterior = idata.posterior
-    for name, unit in (("k1", "1/ms"), ("k2", "1/ms"), ("k3", "1/ms"), ("t_c", "ms"), ("t_half", "ms")):
+    for name, unit in (("k1", "1/ms"), ("k2", "1/ms"), ("k3", "1/ms"), ("t_c", "ms"),
+                       ("t_half", "ms")):
         assert posterior[name].attrs["units"] == unit
         assert idata.prior[name].attrs["units"] == unit
     assert idata.prior.sizes["chain"] == 1 and idata.prior.sizes["draw"] == PRIOR_DRAWS

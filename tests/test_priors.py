@@ -1,8 +1,8 @@
 """Tests of twitchfit.inputs.priors against scipy.stats (independent reference implementations).
 
-Tolerances: log densities rtol 1e-12 (both sides are closed forms; the test points avoid log densities
-near zero, where a relative tolerance is meaningless); quantiles and moments rtol 1e-10 (scipy uses other
-algorithms for the truncated normal); normalisation by quadrature rtol 1e-9.
+Tolerances: log densities rtol 1e-12 (both sides are closed forms; the test points avoid log
+densities near zero, where a relative tolerance is meaningless); quantiles and moments rtol 1e-10
+(scipy uses other algorithms for the truncated normal); normalisation by quadrature rtol 1e-9.
 """
 from __future__ import annotations
 

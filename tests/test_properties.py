@@ -1,19 +1,22 @@
-"""Property-based tests of the model and the twitch features over the whole parameter domain (hypothesis).
+"""Property-based tests of the model and the twitch features over the whole parameter domain
+(hypothesis).
 
-Rates are drawn log-uniform in [1e-4, 10] 1/ms, independently or nearly coinciding (relative differences 0,
-1e-15 ... 1e-3, in any order), and the amplitude factors ``k1_star``, ``k2_star`` (1/ms) and ``p0``
-log-uniform in [1e-3, 1e3]. Every test is deterministic (``derandomize=True``) and has no deadline; the
-example counts are below (:data:`ODE_EXAMPLES` for the two tests that integrate, :data:`INVARIANT_EXAMPLES`
-for the others), which keeps the file near 20 s.
+Rates are drawn log-uniform in [1e-4, 10] 1/ms, independently or nearly coinciding (relative
+differences 0, 1e-15 ... 1e-3, in any order), and the amplitude factors ``k1_star``, ``k2_star``
+(1/ms) and ``p0`` log-uniform in [1e-3, 1e3]. Every test is deterministic (``derandomize=True``) and
+has no deadline; the example counts are below (:data:`ODE_EXAMPLES` for the two tests that
+integrate, :data:`INVARIANT_EXAMPLES` for the others), which keeps the file near 20 s.
 
 References:
 
-- :func:`twitchfit.model.reference.solve_ode` with ``method="Radau"`` (implicit, so the stiff cases with rates
-  five decades apart take few steps), ``rtol`` :data:`ODE_RTOL`, for P, C and F at the sample times;
-- :func:`twitchfit.model.reference.features_from_grid` with the same integrator, read on grids fine enough for each
-  feature, for t_c and t_half (a grid reading: its tolerance is in grid steps, see below);
-- exact invariants: the force is a symmetric function of (k1, k2, k3), and k1_star, k2_star and p0 enter the
-  force only through their product (and t_c, t_half not at all).
+- :func:`twitchfit.model.reference.solve_ode` with ``method="Radau"`` (implicit, so the stiff cases
+  with rates five decades apart take few steps), ``rtol`` :data:`ODE_RTOL`, for P, C and F at the
+  sample times;
+- :func:`twitchfit.model.reference.features_from_grid` with the same integrator, read on grids fine
+  enough for each feature, for t_c and t_half (a grid reading: its tolerance is in grid steps, see
+  below);
+- exact invariants: the force is a symmetric function of (k1, k2, k3), and k1_star, k2_star and p0
+  enter the force only through their product (and t_c, t_half not at all).
 """
 from __future__ import annotations
 
@@ -25,8 +28,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from twitchfit.model.features import twitch_features
 from twitchfit.model.closed_form import force, shape_matrix, states
+from twitchfit.model.features import twitch_features
 from twitchfit.model.reference import features_from_grid, solve_ode
 
 #: Range of the rates, 1/ms (log-uniform).
@@ -43,35 +46,37 @@ INVARIANT_EXAMPLES = 300
 
 #: Relative tolerance the reference integrator is run at.
 ODE_RTOL = 1e-10
-#: Absolute tolerance of the integrator, as a fraction of the smallest of the three states' peaks (it only
-#: keeps the step control from chasing round-off in a state that has decayed to nothing).
+#: Absolute tolerance of the integrator, as a fraction of the smallest of the three states' peaks
+#: (it only keeps the step control from chasing round-off in a state that has decayed to nothing).
 ODE_ATOL_FRACTION = 1e-15
-#: P, C and F agree with the reference to this relative error ... A Radau solution's global error is a small
-#: multiple of its rtol (1e-10; about 1e-11 is seen); the exact solution is good to ~1e-15 max(1, k t). So the
-#: error measured is the reference's, and 10 x its rtol bounds it.
+#: P, C and F agree with the reference to this relative error ... A Radau solution's global error is
+#: a small multiple of its rtol (1e-10; about 1e-11 is seen); the exact solution is good to ~1e-15
+#: max(1, k t). So the error measured is the reference's, and 10 x its rtol bounds it.
 STATE_RTOL = 10 * ODE_RTOL
-#: ... plus this fraction of the state's peak: the integrator controls the error relative to the solution's
-#: size along the way, so a state that has decayed far below its peak (P and C late in the twitch) carries
-#: an error relative to the peak, not to its current value.
+#: ... plus this fraction of the state's peak: the integrator controls the error relative to the
+#: solution's size along the way, so a state that has decayed far below its peak (P and C late in
+#: the twitch) carries an error relative to the peak, not to its current value.
 STATE_PEAK_FRACTION = 10 * ODE_RTOL
 #: Grid steps per t_c (for reading t_c) and per t_half (for reading t_half) of the grid reference.
 GRID_STEPS = 1000
-#: The grid's t_c is the grid time of the largest sample: within one step of the peak (the integrator's
-#: error, ~1e-11 relative, moves the argmax of the flat peak by ~1e-5 t_c, far less than a step).
+#: The grid's t_c is the grid time of the largest sample: within one step of the peak (the
+#: integrator's error, ~1e-11 relative, moves the argmax of the flat peak by ~1e-5 t_c, far less
+#: than a step).
 T_C_GRID_STEPS = 1
-#: The grid's t_half is (first grid time with F <= F_peak_grid / 2) - (grid t_c): one step from the grid t_c,
-#: one from quantising the half-force time upwards, and at most one more because the grid's peak sample lies
-#: below the true peak (by at most the decay over one step, which on the log-concave decay moves the
-#: half-force time by at most one step).
+#: The grid's t_half is (first grid time with F <= F_peak_grid / 2) - (grid t_c): one step from the
+#: grid t_c, one from quantising the half-force time upwards, and at most one more because the
+#: grid's peak sample lies below the true peak (by at most the decay over one step, which on the
+#: log-concave decay moves the half-force time by at most one step).
 T_HALF_GRID_STEPS = 3
-#: The features of the six orderings of one rate triple agree to this relative error: the accuracy to which
-#: the features are checked against the 40-digit reference (test_features.MP_TOLERANCE). They are not
-#: bitwise equal, unlike the force: t_c and t_half are roots of ratios that depend on the order
-#: (k2_star C / F - k3), and the roots carry the round-off of those ratios (seen: up to 1e-11 where k3 is
-#: fast and k1, k2 slow, k_max t_c ~ 3e4; tens of ulps elsewhere).
+#: The features of the six orderings of one rate triple agree to this relative error: the accuracy
+#: to which the features are checked against the 40-digit reference (test_features.MP_TOLERANCE).
+#: They are not bitwise equal, unlike the force: t_c and t_half are roots of ratios that depend on
+#: the order (k2_star C / F - k3), and the roots carry the round-off of those ratios (seen: up to
+#: 1e-11 where k3 is fast and k1, k2 slow, k_max t_c ~ 3e4; tens of ulps elsewhere).
 FEATURE_SYMMETRY_RTOL = 1e-9
-#: The force with the amplitude factors multiplied in another order, or rescaled with the same product:
-#: each side rounds three products (the factors, then the shape), so they differ by a few ulps.
+#: The force with the amplitude factors multiplied in another order, or rescaled with the same
+#: product: each side rounds three products (the factors, then the shape), so they differ by a few
+#: ulps.
 AMPLITUDE_RTOL = 8 * np.finfo(float).eps
 
 SETTINGS = {"deadline": None, "derandomize": True}
@@ -89,7 +94,8 @@ def _ordered(rates, order):
     return tuple(rates[i] for i in order)
 
 
-#: Triples (k1, k2, k3): independent; two nearly equal and one free; or all three nearly equal; in any order.
+#: Triples (k1, k2, k3): independent; two nearly equal and one free; or all three nearly equal; in
+#: any order.
 rate_triples = st.one_of(
     st.tuples(_rate, _rate, _rate),
     st.builds(lambda k, d, other, order: _ordered((k, k * (1 + d), other), order),
@@ -118,14 +124,15 @@ def test_states_agree_with_the_ode_reference(rates, factors):
     parameters = _parameters(rates, factors)
     features = twitch_features(**parameters)
     t_c, end = features.t_c, features.t_c + features.t_half
-    times = np.array([0.1 * t_c, _calcium_peak_time(parameters["k1"], parameters["k2"]), 0.5 * t_c, t_c,
-                      0.5 * (t_c + end), end, 2.0 * end])
+    times = np.array([0.1 * t_c, _calcium_peak_time(parameters["k1"], parameters["k2"]), 0.5 * t_c,
+                      t_c, 0.5 * (t_c + end), end, 2.0 * end])
     exact = dict(zip("PCF", states(times, **parameters)))
     peaks = {"P": parameters["p0"], "C": float(np.max(exact["C"])), "F": float(features.f_peak)}
     atol = ODE_ATOL_FRACTION * min(peaks.values())
     reference = solve_ode(times, **parameters, method="Radau", rtol=ODE_RTOL, atol=atol)
     for name in "PCF":
-        allowed = STATE_RTOL * np.abs(reference[name].to_numpy()) + STATE_PEAK_FRACTION * peaks[name]
+        allowed = (STATE_RTOL * np.abs(reference[name].to_numpy())
+                   + STATE_PEAK_FRACTION * peaks[name])
         error = np.abs(exact[name] - reference[name].to_numpy())
         assert np.all(error <= allowed), (name, times, exact[name], reference[name].to_numpy())
     assert abs(exact["F"][3] / features.f_peak - 1) <= STATE_RTOL  # F(t_c) is the peak force
@@ -140,13 +147,15 @@ def test_features_agree_with_the_grid_reference(rates, factors):
     t_c, t_half = float(features.t_c), float(features.t_half)
     atol = ODE_ATOL_FRACTION * min(parameters["p0"], float(features.f_peak))
     options = {"method": "Radau", "rtol": ODE_RTOL, "atol": atol}
-    # The exact features only place the grids; a wrong t_c or t_half moves the grid's answer off them.
+    # The exact features only place the grids; a wrong t_c or t_half moves the grid's answer off
+    # them.
     step = t_c / GRID_STEPS
     grid_t_c, _, grid_f_peak = features_from_grid(**parameters, t_max=2.0 * t_c, dt=step, **options)
     assert abs(grid_t_c - t_c) <= T_C_GRID_STEPS * step
     assert grid_f_peak <= features.f_peak * (1 + STATE_RTOL)  # no sample exceeds the peak
     step = t_half / GRID_STEPS
-    _, grid_t_half, _ = features_from_grid(**parameters, t_max=1.25 * (t_c + t_half), dt=step, **options)
+    _, grid_t_half, _ = features_from_grid(**parameters, t_max=1.25 * (t_c + t_half), dt=step,
+                                           **options)
     assert abs(grid_t_half - t_half) <= T_HALF_GRID_STEPS * step
 
 
@@ -160,13 +169,14 @@ def test_force_is_symmetric_in_the_rates(rates, factors, fractions):
     shape = shape_matrix(times, *([rate] for rate in rates), [0.0])
     for order in itertools.permutations(range(3)):
         permuted = _ordered(rates, order)
-        # Exactly: the force and its normalised shape F / (p0 k1_star k2_star) are symmetric functions of
-        # the rates, and the code sorts them before any arithmetic.
+        # Exactly: the force and its normalised shape F / (p0 k1_star k2_star) are symmetric
+        # functions of the rates, and the code sorts them before any arithmetic.
         assert np.array_equal(force(times, **_parameters(permuted, factors)), reference)
         assert np.array_equal(shape_matrix(times, *([rate] for rate in permuted), [0.0]), shape)
         features = twitch_features(**_parameters(permuted, factors))
         for name in ("t_c", "t_half", "f_peak"):
-            assert abs(getattr(features, name) / getattr(base, name) - 1) <= FEATURE_SYMMETRY_RTOL, name
+            assert abs(getattr(features, name) / getattr(base,
+                                                         name) - 1) <= FEATURE_SYMMETRY_RTOL, name
 
 
 @pytest.mark.slow
@@ -182,7 +192,9 @@ def test_amplitude_factors_enter_only_through_their_product(rates, factors, resc
               (k1_star * k2_star * p0, 1.0, 1.0), (1.0, 1.0, k1_star * k2_star * p0)]
     for other in others:
         parameters = _parameters(rates, other)
-        np.testing.assert_allclose(force(times, **parameters), reference, rtol=AMPLITUDE_RTOL, atol=0)
+        np.testing.assert_allclose(force(times, **parameters), reference, rtol=AMPLITUDE_RTOL,
+                                   atol=0)
         features = twitch_features(**parameters)
-        assert features.t_c == base.t_c and features.t_half == base.t_half  # exactly: they are scale-free
+        # exactly: they are scale-free
+        assert features.t_c == base.t_c and features.t_half == base.t_half
         assert abs(features.f_peak / base.f_peak - 1) <= AMPLITUDE_RTOL

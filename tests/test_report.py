@@ -1,10 +1,11 @@
 """Tests of twitchfit.results.report: self-contained HTML reports and the index of a results folder.
 
 Two real result folders are made once for the module: the frog anterior tibialis fit of
-``fits/frog_tibialis_10C.toml`` (status ok, a posterior) and an infeasible fit (features target t_c 53 ± 1 ms,
-t_half 52 ± 1 ms, below the cascade's minimum ratio 1.078; no posterior). The HTML is parsed with the
-standard library's :mod:`html.parser`, independently of how the report is written, and every number shown
-with a ``data-key`` is compared exactly (``==`` on floats) with the value at that path in ``summary.json``.
+``fits/frog_tibialis_10C.toml`` (status ok, a posterior) and an infeasible fit (features target t_c
+53 ± 1 ms, t_half 52 ± 1 ms, below the cascade's minimum ratio 1.078; no posterior). The HTML is
+parsed with the standard library's :mod:`html.parser`, independently of how the report is written,
+and every number shown with a ``data-key`` is compared exactly (``==`` on floats) with the value at
+that path in ``summary.json``.
 """
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ import pytest
 
 from twitchfit.errors import DataError
 from twitchfit.fit.pipeline import run_fit
+from twitchfit.results.folder import write_result
 from twitchfit.results.report import (
     INDEX_FILE,
     REPORT_FILE,
@@ -30,11 +32,11 @@ from twitchfit.results.report import (
     write_report,
     write_reports_and_index,
 )
-from twitchfit.results.folder import write_result
 
 ROOT = Path(__file__).parents[1]
 FROG_SPEC = ROOT / "fits" / "frog_tibialis_10C.toml"
-SECTIONS = ["warnings", "fitted", "least-squares", "posterior", "figures", "diagnostics", "provenance"]
+SECTIONS = ["warnings", "fitted", "least-squares", "posterior", "figures", "diagnostics",
+            "provenance"]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 VOID = {"img", "meta", "br", "hr", "link", "input", "wbr", "source"}
 
@@ -103,7 +105,8 @@ class Page(HTMLParser):
 
 
 def resolve(summary, key):
-    """The value at a dotted path of the summary (list positions as integers); KeyError if absent."""
+    """The value at a dotted path of the summary (list positions as integers); KeyError if
+    absent."""
     node = summary
     for part in key.split("."):
         node = node[int(part)] if isinstance(node, list) else node[part]
@@ -149,7 +152,8 @@ def test_status_badge_and_every_warning(fit):
     page, summary = fit["page"], fit["summary"]
     (badge_holder,) = page.find(id="status-badge")
     assert page.text_of(badge_holder) == summary["status"]
-    badges = [element for element in page.find("span") if "badge" in element["attrs"].get("class", "")]
+    badges = [element for element in page.find("span")
+              if "badge" in element["attrs"].get("class", "")]
     assert f"badge-{summary['status']}" in badges[0]["attrs"]["class"]
     (section,) = page.find("section", id="warnings")
     items = [page.text_of(element) for element in page.elements[page.elements.index(section):]
@@ -163,7 +167,8 @@ def test_status_badge_and_every_warning(fit):
 def test_images_are_embedded_pngs(fit):
     page = fit["page"]
     images = page.find("img")
-    expected = 5 if fit["summary"]["posterior"] is not None else 2  # fit, [corner, chains, marginals], map
+    # fit, [corner, chains, marginals], map
+    expected = 5 if fit["summary"]["posterior"] is not None else 2
     assert len(images) == expected
     for image in images:
         source = image["attrs"]["src"]
@@ -214,15 +219,18 @@ def test_every_traced_number_equals_the_summary_exactly(fit):
 @pytest.mark.slow
 def test_key_numbers_are_traced(fits):
     summary, page = fits["ok"]["summary"], fits["ok"]["page"]
-    keys = {element["attrs"]["data-key"] for element in page.elements if "data-key" in element["attrs"]}
+    keys = {element["attrs"]["data-key"] for element in page.elements
+            if "data-key" in element["attrs"]}
     required = {"least_squares.chisqr", "least_squares.aic", "least_squares.bic", "targets.0.t_c",
                 "targets.0.t_half_sd", "diagnostics.chain_length_in_tau",
                 "diagnostics.acceptance_fraction", "diagnostics.n_steps", "diagnostics.burn",
                 "diagnostics.thin"}
     for name in summary["least_squares"]["parameters"]:
-        required |= {f"least_squares.parameters.{name}.value", f"least_squares.parameters.{name}.stderr"}
+        required |= {f"least_squares.parameters.{name}.value",
+                     f"least_squares.parameters.{name}.stderr"}
     for name in summary["posterior"]["parameters"]:
-        required |= {f"posterior.parameters.{name}.{stat}" for stat in ("mean", "sd", "median", "q05", "q95")}
+        required |= {f"posterior.parameters.{name}.{stat}"
+                     for stat in ("mean", "sd", "median", "q05", "q95")}
         required |= {f"diagnostics.tau.{name}", f"diagnostics.ess.{name}",
                      f"parameters.{name}.prior.q05", f"parameters.{name}.prior.q95",
                      f"prior_vs_posterior.{name}.width_ratio"}
@@ -253,7 +261,8 @@ def test_convergence_verdict_and_identifiability_words(fits):
             break
     assert rows["k3"][1] == "yes" and rows["k3"][-1] == "determined by the data"
     assert rows["k1"][1] == "no" and rows["k1"][-1] == "comes from the prior"
-    assert "not determined by the data at all" in text  # the zero singular value of 4 rates from 3 data
+    # the zero singular value of 4 rates from 3 data
+    assert "not determined by the data at all" in text
 
 
 @pytest.mark.slow
@@ -264,7 +273,8 @@ def test_fitted_section_describes_spec_targets_and_priors(fits):
     assert "contraction time t_c (stimulus to peak force) 36.2 ± 0.5 ms" in text
     assert "log-normal, median 0.158, sigma(log) 0.3" in text
     (priors,) = page.find("table", id="priors")
-    rows = [element for element in page.elements[page.elements.index(priors):] if element["tag"] == "tr"]
+    rows = [element for element in page.elements[page.elements.index(priors):]
+            if element["tag"] == "tr"]
     assert len(rows) >= 1 + len(summary["parameters"])
     provenance = page.section_text("provenance")
     assert summary["provenance"]["spec_sha256"] in provenance
@@ -280,17 +290,18 @@ def test_posterior_draws_agree_with_the_summary(fits):
         stats = summary["posterior"]["parameters"][name]
         assert draws[name].size == stats["n"]
         np.testing.assert_allclose(np.median(draws[name]), stats["median"], rtol=1e-12)
-        np.testing.assert_allclose(np.quantile(draws[name], [0.05, 0.95]), [stats["q05"], stats["q95"]],
-                                   rtol=1e-12)
-    np.testing.assert_allclose(np.median(draws["t_c"]), summary["posterior"]["derived"]["t_c"]["median"],
-                               rtol=1e-12)
+        np.testing.assert_allclose(np.quantile(draws[name], [0.05, 0.95]),
+                                   [stats["q05"], stats["q95"]], rtol=1e-12)
+    np.testing.assert_allclose(np.median(draws["t_c"]),
+                               summary["posterior"]["derived"]["t_c"]["median"], rtol=1e-12)
 
 
 @pytest.mark.slow
 def test_infeasible_report_says_why_and_has_no_posterior(fits):
     page, summary = fits["infeasible"]["page"], fits["infeasible"]["summary"]
     assert summary["status"] == "infeasible" and summary["posterior"] is None
-    keys = [element["attrs"]["data-key"] for element in page.elements if "data-key" in element["attrs"]]
+    keys = [element["attrs"]["data-key"] for element in page.elements
+            if "data-key" in element["attrs"]]
     assert not [key for key in keys if key.startswith(("posterior.", "diagnostics."))]
     assert not page.find("table", id="posterior-parameters")
     assert not page.find("figure", id="figure-marginals")
@@ -329,7 +340,8 @@ def test_missing_or_malformed_summary_is_a_data_error(tmp_path):
     with pytest.raises(DataError) as caught:
         render_report(tmp_path)
     assert caught.value.field == "summary.json"
-    (tmp_path / "summary.json").write_text(json.dumps({"name": "x", "status": "ok"}), encoding="utf-8")
+    (tmp_path / "summary.json").write_text(json.dumps({"name": "x", "status": "ok"}),
+                                           encoding="utf-8")
     with pytest.raises(DataError) as caught:
         render_report(tmp_path)
     assert caught.value.field == "warnings"
@@ -361,7 +373,8 @@ def test_index_links_rows_and_unreadable(fits, tmp_path):
     assert path == root / INDEX_FILE
     page = Page(path.read_text(encoding="utf-8"))
     rows = [element for element in page.find("tr") if "data-fit" in element["attrs"]]
-    assert [row["attrs"]["data-fit"] for row in rows] == ["broken", "cat_infeasible", "frog_tibialis_10C"]
+    assert [row["attrs"]["data-fit"] for row in rows] == ["broken", "cat_infeasible",
+                                                          "frog_tibialis_10C"]
     assert "unreadable" in page.text_of(rows[0])
     for element in page.find("a"):
         href = element["attrs"]["href"]
@@ -371,7 +384,8 @@ def test_index_links_rows_and_unreadable(fits, tmp_path):
     assert "ok" in page.text_of(rows[2]) and "infeasible" in page.text_of(rows[1])
     frog = fits["ok"]["summary"]
     values = {element["attrs"]["data-key"]: float(element["attrs"]["data-value"])
-              for element in page.elements[page.elements.index(rows[2]):page.elements.index(rows[2]) + 40]
+              for element in page.elements[page.elements.index(rows[2]):
+                                           page.elements.index(rows[2]) + 40]
               if "data-value" in element["attrs"]}
     assert values["posterior.derived.t_c.median"] == frog["posterior"]["derived"]["t_c"]["median"]
     assert values["targets.0.t_half"] == frog["targets"][0]["t_half"]
@@ -389,7 +403,8 @@ def test_write_reports_and_index(fits, tmp_path):
     assert written.reports == (root / "cat_infeasible" / REPORT_FILE,)
     assert [folder.name for folder, _ in written.failures] == ["broken"]
     assert written.index == root / INDEX_FILE and written.index.is_file()
-    assert json.loads(json.dumps(written.summary()))["failures"][0]["folder"] == str(root / "broken")
+    assert (json.loads(json.dumps(written.summary()))["failures"][0]["folder"]
+            == str(root / "broken"))
     page = Page(render_index(root))
     links = [element["attrs"]["href"] for element in page.find("a")]
     assert links == ["broken/summary.json", "cat_infeasible/report.html"]
@@ -418,7 +433,8 @@ def test_marginals_figure_axes_follow_the_sign_of_the_parameter():
     rng = np.random.default_rng(5)
     summary = {"parameters": {
         "baseline": {"min": -1.0, "max": 1.0, "prior": {"dist": "normal", "mu": 0.0, "sigma": 0.1}},
-        "k3": {"min": 1e-4, "max": 10.0, "prior": {"dist": "loguniform", "lower": 1e-4, "upper": 10.0}}}}
+        "k3": {"min": 1e-4, "max": 10.0,
+               "prior": {"dist": "loguniform", "lower": 1e-4, "upper": 10.0}}}}
     draws = {"baseline": rng.normal(0.01, 0.02, 2000), "k3": rng.lognormal(np.log(0.02), 0.1, 2000)}
     figure = marginals_figure(summary, draws)
     visible = [ax for ax in figure.axes if ax.get_visible()]

@@ -1,8 +1,8 @@
 """Interrupted and repeated work: checkpoints, --resume, determinism, concurrent writers.
 
 The reference for a resumed run is the same spec run without interruption in the same test: the
-continued chain must equal it sample for sample (the sampler's random state is saved with the chain),
-which implies equality in distribution.
+continued chain must equal it sample for sample (the sampler's random state is saved with the
+chain), which implies equality in distribution.
 """
 from __future__ import annotations
 
@@ -17,14 +17,14 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from spec_writers import features_spec, trace_spec
 
-from twitchfit.fit.checkpoint import Checkpoint, checkpoint_path
+from spec_writers import features_spec, trace_spec
 from twitchfit.cli import main
+from twitchfit.fit.checkpoint import Checkpoint, checkpoint_path
 from twitchfit.fit.pipeline import build_problem, chain_fingerprint, run_fit
-from twitchfit.results.folder import FIGURES, POSTERIOR_FILE, SUMMARY_FILE
 from twitchfit.fit.sampling import sample_posterior
 from twitchfit.inputs.spec import load_spec
+from twitchfit.results.folder import FIGURES, POSTERIOR_FILE, SUMMARY_FILE
 
 #: Every test here runs fits or subprocesses (minutes in all): ``-m "not slow"`` skips them.
 pytestmark = pytest.mark.slow
@@ -35,8 +35,10 @@ MAX_STEPS = 3000
 
 
 def _frog_spec(folder, name):
-    """The paper's twitch times as a small features spec (16 walkers, checks every CHECK_EVERY steps)."""
-    return features_spec(folder, name, 36.2, 0.5, 58.4, 0.5, max_steps=MAX_STEPS, check_every=CHECK_EVERY)
+    """The paper's twitch times as a small features spec (16 walkers, checks every CHECK_EVERY
+    steps)."""
+    return features_spec(folder, name, 36.2, 0.5, 58.4, 0.5, max_steps=MAX_STEPS,
+                         check_every=CHECK_EVERY)
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +78,8 @@ class _InterruptAfter:
 
 
 def _interrupted(prepared, folder, problem=None, progress_callback=None) -> Checkpoint:
-    """Sample ``problem`` (default: the spec's) with a checkpoint in ``folder`` until it is interrupted."""
+    """Sample ``problem`` (default: the spec's) with a checkpoint in ``folder`` until it is
+    interrupted."""
     spec, ready, least = prepared
     checkpoint = Checkpoint(folder / "chain.h5", chain_fingerprint(spec, ready))
     with pytest.raises(KeyboardInterrupt):
@@ -101,10 +104,12 @@ def _assert_same_posterior(first, second):
         second.n_steps, second.burn, second.thin, second.converged)
 
 
-# The stretch move evaluates the ensemble in two halves: two calls per step (plus those that place the
-# walkers), so these interrupt in the middle of a step, between convergence checks, at two points.
+# The stretch move evaluates the ensemble in two halves: two calls per step (plus those that place
+# the walkers), so these interrupt in the middle of a step, between convergence checks, at two
+# points.
 @pytest.mark.parametrize("calls", [2 * 617 + 1, 2 * 1000 + 1])
-def test_interrupted_chain_resumes_to_the_uninterrupted_result(prepared, uninterrupted, tmp_path, calls):
+def test_interrupted_chain_resumes_to_the_uninterrupted_result(prepared, uninterrupted, tmp_path,
+                                                               calls):
     ready = prepared[1]
     checkpoint = _interrupted(prepared, tmp_path, problem=_InterruptAfter(ready.problem, calls))
     saved = checkpoint.load()
@@ -114,7 +119,8 @@ def test_interrupted_chain_resumes_to_the_uninterrupted_result(prepared, uninter
     _assert_same_posterior(_resumed(prepared, checkpoint), uninterrupted)
 
 
-def test_interrupt_inside_a_convergence_check_is_checked_on_resume(prepared, uninterrupted, tmp_path):
+def test_interrupt_inside_a_convergence_check_is_checked_on_resume(prepared, uninterrupted,
+                                                                   tmp_path):
     def interrupt(step, _max_steps):
         if step == 2 * CHECK_EVERY:
             raise KeyboardInterrupt
@@ -130,7 +136,8 @@ def test_checkpoint_is_readable_by_emcee(prepared, uninterrupted, tmp_path):
     import emcee
 
     ready = prepared[1]
-    checkpoint = _interrupted(prepared, tmp_path, problem=_InterruptAfter(ready.problem, 2 * 700 + 1))
+    checkpoint = _interrupted(prepared, tmp_path,
+                              problem=_InterruptAfter(ready.problem, 2 * 700 + 1))
     backend = emcee.backends.HDFBackend(str(checkpoint.path), read_only=True)
     assert backend.iteration == checkpoint.load().n_steps > 0
     np.testing.assert_array_equal(ready.problem.to_natural(backend.get_chain()),
@@ -142,7 +149,8 @@ def _fit_cli(spec, out, *extra):
 
 
 def _interrupted_checkpoint(spec, out, capsys, monkeypatch) -> Path:
-    """Run the CLI fit until its first checkpoint, then raise KeyboardInterrupt there (exit status 130).
+    """Run the CLI fit until its first checkpoint, then raise KeyboardInterrupt there (exit status
+    130).
 
     This is the path a stop request takes once the sampler sees it; the real signals are sent in
     ``test_signal_stops_the_batch_cleanly_and_resume_finishes_it``.
@@ -165,7 +173,8 @@ def _interrupted_checkpoint(spec, out, capsys, monkeypatch) -> Path:
     return path
 
 
-def test_cli_resume_equals_uninterrupted_and_removes_checkpoint(spec_path, tmp_path, capsys, monkeypatch):
+def test_cli_resume_equals_uninterrupted_and_removes_checkpoint(spec_path, tmp_path, capsys,
+                                                                monkeypatch):
     assert _fit_cli(spec_path, tmp_path / "whole") == 0
     chain = _interrupted_checkpoint(spec_path, tmp_path / "cut", capsys, monkeypatch)
     assert _fit_cli(spec_path, tmp_path / "cut", "--resume") == 0
@@ -235,7 +244,8 @@ def test_resume_keeps_an_up_to_date_result_and_refits_a_changed_one(spec_path, t
 
 
 def _assert_same_folder(first: Path, second: Path):
-    """Identical result folders: every file byte for byte, except ArviZ's ``created_at`` timestamp."""
+    """Identical result folders: every file byte for byte, except ArviZ's ``created_at``
+    timestamp."""
     import xarray as xr
 
     assert sorted(p.name for p in first.iterdir()) == sorted(p.name for p in second.iterdir())
@@ -258,7 +268,7 @@ def test_same_spec_and_seed_give_identical_files(spec_path, tmp_path):
         assert "created_at" in handle["posterior"].attrs  # the one difference allowed
 
 
-# -- a real kill, and two writers at once -------------------------------------------------------------
+# -- a real kill, and two writers at once ----------------------------------------------------------
 
 def _spawn(*arguments):
     """``twitchfit ARGUMENTS...`` in a new process (output captured)."""
@@ -298,7 +308,8 @@ def test_two_batches_into_one_folder_and_database_at_once(spec_path, tmp_path):
         _, err = process.communicate(timeout=300)
         assert process.returncode == 0, err
     folder = out / "resume_frog"
-    assert sorted(p.name for p in out.iterdir()) == ["resume_frog"]  # no partial, old or chain files
+    # no partial, old or chain files
+    assert sorted(p.name for p in out.iterdir()) == ["resume_frog"]
     assert _fit_cli(spec_path, tmp_path / "alone") == 0
     _assert_same_folder(tmp_path / "alone" / "resume_frog", folder)
 
@@ -313,16 +324,17 @@ def test_two_batches_into_one_folder_and_database_at_once(spec_path, tmp_path):
     with sqlite3.connect(database) as connection:
         assert connection.execute("PRAGMA integrity_check").fetchone() == ("ok",)
         assert connection.execute("SELECT COUNT(*) FROM fits").fetchone() == (1,)
-        # One row per declared parameter of the one fit: k1, k2, k3 varied, k1_star, k2_star, p0 fixed.
+        # One row per declared parameter of the one fit: k1, k2, k3 varied, k1_star, k2_star, p0
+        # fixed.
         assert connection.execute("SELECT COUNT(*) FROM parameters").fetchone() == (6,)
 
 
 
 @pytest.mark.parametrize(("signal_number", "jobs"), [(signal.SIGINT, "1"), (signal.SIGTERM, "2")])
 def test_signal_stops_the_batch_cleanly_and_resume_finishes_it(tmp_path, signal_number, jobs):
-    """Ctrl-C (SIGINT) in one process, and a scheduler's SIGTERM sent to the parent of a --jobs 2 batch:
-    exit status 130, one line and no traceback, every started chain kept; --resume then gives the
-    uninterrupted result."""
+    """Ctrl-C (SIGINT) in one process, and a scheduler's SIGTERM sent to the parent of a --jobs 2
+    batch: exit status 130, one line and no traceback, every started chain kept; --resume then gives
+    the uninterrupted result."""
     specs = [_frog_spec(tmp_path, name) for name in ("signal_a", "signal_b")]
     out = tmp_path / "out"
     process = _spawn_fit(specs, out, "--jobs", jobs)

@@ -1,9 +1,10 @@
-"""Simulation-based calibration and recovery studies (twitchfit.fit.calibration, ``twitchfit validate``).
+"""Simulation-based calibration and recovery studies (twitchfit.fit.calibration, ``twitchfit
+validate``).
 
 The statistics are checked against scipy and against an exactly known posterior (a conjugate normal
 model) where calibrated and miscalibrated rank draws are made on purpose; the prior draws against an
-independent sampler (scipy.stats); the CLI runs a small study end to end. The full studies (N = 200) are
-``validation/sbc_studies.py``; their numbers are in the README.
+independent sampler (scipy.stats); the CLI runs a small study end to end. The full studies (N = 200)
+are ``validation/sbc_studies.py``; their numbers are in the README.
 """
 from __future__ import annotations
 
@@ -12,8 +13,9 @@ import json
 import numpy as np
 import pytest
 from scipy import stats
-from spec_writers import features_spec
 
+from spec_writers import features_spec
+from twitchfit.cli import main
 from twitchfit.fit.calibration import (
     RANK_DRAWS,
     coverage,
@@ -21,7 +23,6 @@ from twitchfit.fit.calibration import (
     rank_histogram,
     simulate_problem,
 )
-from twitchfit.cli import main
 from twitchfit.fit.pipeline import build_problem
 from twitchfit.inputs.spec import load_spec
 
@@ -86,7 +87,8 @@ def test_ranks_are_uniform_for_the_exact_posterior_and_not_for_a_wrong_one():
 
 
 def test_prior_draws_follow_the_truncated_prior(prepared):
-    """Against an independent sampler: scipy.stats marginals, order k1 >= k2 >= k3 imposed by rejection."""
+    """Against an independent sampler: scipy.stats marginals, order k1 >= k2 >= k3 imposed by
+    rejection."""
     problem = prepared.problem
     rng = np.random.default_rng(SEED)
     draws = np.array([draw_from_prior(problem, rng) for _ in range(3000)])
@@ -112,9 +114,11 @@ def test_simulated_features_have_the_stated_spreads(prepared):
     predicted = problem.predicted_features(problem.full_parameters(theta[None, :]))
     rng = np.random.default_rng(SEED)
     samples = np.array([[simulated.problem.features[0].t_c, simulated.problem.features[0].t_half]
-                        for simulated in (simulate_problem(prepared, theta, rng) for _ in range(4000))])
+                        for simulated in (simulate_problem(prepared, theta, rng)
+                                          for _ in range(4000))])
     centre = np.array([predicted["t_c"][0], predicted["t_half"][0]])
-    # Mean within 4 standard errors (0.5 / sqrt(4000)), sd within 5 % (its sampling sd is about 1.1 %).
+    # Mean within 4 standard errors (0.5 / sqrt(4000)), sd within 5 % (its sampling sd is about 1.1
+    # %).
     np.testing.assert_allclose(samples.mean(axis=0), centre, atol=4 * 0.5 / np.sqrt(4000))
     np.testing.assert_allclose(samples.std(axis=0, ddof=1), [0.5, 0.5], rtol=0.05)
     assert simulate_problem(prepared, theta, rng).problem.features[0].t_c_sd == 0.5
@@ -138,8 +142,8 @@ def test_simulated_trace_noise_is_the_drawn_noise_sd():
 
 
 def test_cli_sbc_smoke(spec_path, tmp_path, capsys):
-    """A small study end to end: every replicate fitted, ranks in range, files written, same seed same
-    numbers with one or two processes."""
+    """A small study end to end: every replicate fitted, ranks in range, files written, same seed
+    same numbers with one or two processes."""
     out = tmp_path / "sbc"
     assert main(["validate", "sbc", str(spec_path), "--n", "4", "--out", str(out), "--no-progress",
                  "--seed", "3"]) == 0
@@ -187,7 +191,8 @@ def test_cli_recovery_with_a_given_truth(spec_path, tmp_path, capsys):
     (["validate", "sbc", "{missing}", "--n", "3", "--out", "{out}"], "missing.toml"),
 ])
 def test_cli_bad_arguments_one_line_exit_2(spec_path, tmp_path, capsys, argv, needle):
-    argv = [a.format(spec=spec_path, missing=tmp_path / "missing.toml", out=tmp_path / "x") for a in argv]
+    argv = [a.format(spec=spec_path, missing=tmp_path / "missing.toml", out=tmp_path / "x")
+            for a in argv]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and needle in err and "Traceback" not in err
@@ -196,9 +201,9 @@ def test_cli_bad_arguments_one_line_exit_2(spec_path, tmp_path, capsys, argv, ne
 
 def test_the_sampler_without_data_draws_the_prior_that_draw_from_prior_draws(prepared):
     """SBC's premise: the posterior with no data is the prior the truths are drawn from (the same
-    truncation to bounds and order, the log-Jacobian of the fitting coordinates). emcee on the problem
-    without targets, thinned to one draw per autocorrelation time, against draw_from_prior, by KS at
-    KS_ALPHA per marginal."""
+    truncation to bounds and order, the log-Jacobian of the fitting coordinates). emcee on the
+    problem without targets, thinned to one draw per autocorrelation time, against draw_from_prior,
+    by KS at KS_ALPHA per marginal."""
     import dataclasses
 
     from twitchfit.fit.sampling import sample_posterior

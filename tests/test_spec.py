@@ -1,7 +1,8 @@
 """Tests of twitchfit.inputs.spec: a full valid spec round trip and one test per validation rule.
 
-Every error test checks that the :class:`SpecError` names the spec file, the dotted key and the value,
-both as attributes and in its one-line text. Literature targets use the shipped literature table.
+Every error test checks that the :class:`SpecError` names the spec file, the dotted key and the
+value, both as attributes and in its one-line text. Literature targets use the shipped literature
+table.
 """
 from __future__ import annotations
 
@@ -148,8 +149,8 @@ WITHOUT_SPREADS = "cat_anterior_tibialis_37c_ruch1965"
 
 
 def write_spec(tmp_path: Path, text: str = FULL, edits=()) -> Path:
-    """Write ``text`` (after exact, single-occurrence ``(old, new)`` edits) to specs/fit.toml, with the
-    trace file at data/trace.csv next to the specs folder."""
+    """Write ``text`` (after exact, single-occurrence ``(old, new)`` edits) to specs/fit.toml, with
+    the trace file at data/trace.csv next to the specs folder."""
     for old, new in edits:
         assert text.count(old) == 1, old
         text = text.replace(old, new)
@@ -333,7 +334,8 @@ def test_non_utf8_spec(tmp_path):
 @pytest.mark.parametrize(
     ("edit", "field", "value"),
     [
-        (("model = \"biomimetic\"\n", "model = \"biomimetic\"\ncolour = \"red\"\n"), "colour", "red"),
+        (("model = \"biomimetic\"\n", "model = \"biomimetic\"\ncolour = \"red\"\n"), "colour",
+         "red"),
         (("species = \"frog\"\n", "species = \"frog\"\nsex = \"m\"\n"), "condition.sex", "m"),
         (("f_peak_sd = 0.05\n", "f_peak_sd = 0.05\nt_peak = 3.0\n"), "targets[0].t_peak", 3.0),
         (("downsample = 2\n", "downsample = 2\nfilter = true\n"), "targets[1].filter", True),
@@ -603,14 +605,16 @@ def test_nuisance_parameters_need_a_trace(tmp_path):
 
 def test_trace_without_noise_sd_needs_a_noise_parameter(tmp_path):
     expect_error(tmp_path, edits=[(("[parameters.noise_sd]\nvalue = 0.01\nmin = 1e-5\nmax = 1.0\n"
-                                   "prior = { dist = \"loguniform\", lower = 1e-5, upper = 1.0 }\n"),
+                                   "prior = { dist = \"loguniform\", lower = 1e-5, "
+                                   "upper = 1.0 }\n"),
                                    "")],
                  field="targets[1].noise_sd", contains="[parameters.noise_sd]")
 
 
 def test_varied_noise_parameter_needs_a_trace_that_fits_noise(tmp_path):
     expect_error(tmp_path, edits=[("downsample = 2\n", "downsample = 2\nnoise_sd = 0.01\n")],
-                 field="parameters.noise_sd.vary", value=True, contains="every trace target gives its own noise_sd")
+                 field="parameters.noise_sd.vary", value=True,
+                 contains="every trace target gives its own noise_sd")
 
 
 def test_csv_and_ddf_keys_do_not_mix(tmp_path):

@@ -1,10 +1,11 @@
-"""Tests of twitchfit.results.summary: summary.json format 2, reading 0.1 result folders (format 1), the
-inputs fingerprint, and exporting into a database written by twitchfit 0.1.
+"""Tests of twitchfit.results.summary: summary.json format 2, reading 0.1 result folders (format 1),
+the inputs fingerprint, and exporting into a database written by twitchfit 0.1.
 
 The fixtures in ``tests/data/format1`` were written by a pristine twitchfit 0.1 install:
-``twitchfit fit fits/frog_tibialis_10C.toml`` (ok, with a posterior; only its summary.json is kept, as
-posterior.nc is 400 kB) and ``fits/table1_human_soleus_37c_marieb1989.toml`` (infeasible, no posterior),
-and ``params_0.1.sqlite`` is ``twitchfit export`` of both into a new database (table layout 1).
+``twitchfit fit fits/frog_tibialis_10C.toml`` (ok, with a posterior; only its summary.json is kept,
+as posterior.nc is 400 kB) and ``fits/table1_human_soleus_37c_marieb1989.toml`` (infeasible, no
+posterior), and ``params_0.1.sqlite`` is ``twitchfit export`` of both into a new database (table
+layout 1).
 """
 from __future__ import annotations
 
@@ -62,7 +63,7 @@ def _keys(node, found=None) -> set:
     return found
 
 
-# -- format 1 read as format 2 ------------------------------------------------------------------------
+# -- format 1 read as format 2 ---------------------------------------------------------------------
 @pytest.mark.parametrize("name", [FROG, SOLEUS])
 def test_format1_summary_is_migrated_on_read(name):
     raw = _raw(name)
@@ -74,7 +75,8 @@ def test_format1_summary_is_migrated_on_read(name):
     assert written["format_version"] == 2
     # the duplicates are gone, the kept keys hold the values 0.1 wrote
     assert "seed" not in written["provenance"]
-    assert written["provenance"]["mcmc_seed"] == raw["provenance"]["mcmc_seed"] == raw["provenance"]["seed"]
+    assert (written["provenance"]["mcmc_seed"] == raw["provenance"]["mcmc_seed"]
+            == raw["provenance"]["seed"])
     assert written["provenance"]["least_squares_seed"] == raw["provenance"]["least_squares_seed"]
     for parameter, entry in written["parameters"].items():
         old = raw["parameters"][parameter]["prior"]
@@ -85,7 +87,8 @@ def test_format1_summary_is_migrated_on_read(name):
         assert [entry["prior"]["q05"], entry["prior"]["q95"]] == old["interval_90"]
     assert "interval_90" not in _keys(written) and "describe" not in _keys(written)
     # everything else is as written
-    for key in ("name", "status", "targets", "least_squares", "posterior", "diagnostics", "warnings"):
+    for key in ("name", "status", "targets", "least_squares", "posterior", "diagnostics",
+                "warnings"):
         assert written[key] == raw[key], key
 
 
@@ -122,7 +125,7 @@ def test_a_malformed_field_is_one_data_error(tmp_path):
     assert info.value.field == "condition.temperature_c" and info.value.value == "cold"
 
 
-# -- reports and exports of 0.1 folders ---------------------------------------------------------------
+# -- reports and exports of 0.1 folders ------------------------------------------------------------
 def test_twitchfit_report_of_format1_folders(old_results, capsys):
     assert main(["report", str(old_results / FROG), str(old_results / SOLEUS)]) == 0
     for name, status in ((FROG, "ok"), (SOLEUS, "infeasible")):
@@ -155,7 +158,7 @@ def test_twitchfit_export_of_format1_folders(old_results, tmp_path, capsys):
     assert db.get_fit(database, SOLEUS)["fit"].iloc[0]["data_sha256"] == f"literature:{SOLEUS[7:]}"
 
 
-# -- the database layout ------------------------------------------------------------------------------
+# -- the database layout ---------------------------------------------------------------------------
 def _sqlite_rows(path, table):
     with sqlite3.connect(path) as connection:
         return connection.execute(f"SELECT * FROM {table} ORDER BY 1").fetchall()
@@ -174,7 +177,8 @@ def test_export_into_a_0_1_database_upgrades_it_and_keeps_its_rows(old_results, 
     (copy / SUMMARY_FILE).write_text(json.dumps(raw), encoding="utf-8")
     report = db.export_results([copy, old_results / FROG], database)
     assert report.inserted == ("frog_copy",) and report.unchanged == (FROG,)
-    assert dict(_sqlite_rows(database, "schema_meta"))["schema_version"] == str(db.SCHEMA_VERSION) == "2"
+    assert dict(_sqlite_rows(database,
+                             "schema_meta"))["schema_version"] == str(db.SCHEMA_VERSION) == "2"
     after = {table: _sqlite_rows(database, table) for table in before}
     # the old rows are kept, with the new columns filled from their summaries
     old_fits = [row for row in after["fits"] if row[1] in (FROG, SOLEUS)]
@@ -204,14 +208,16 @@ def test_a_newer_database_layout_is_refused(tmp_path):
         connection.execute("UPDATE schema_meta SET value = '99' WHERE key = 'schema_version'")
     with pytest.raises(DataError) as info:
         db.list_fits(database)
-    assert info.value.field == "schema_meta.schema_version" and "upgrade twitchfit" in info.value.message
+    assert (info.value.field == "schema_meta.schema_version"
+            and "upgrade twitchfit" in info.value.message)
 
 
-# -- the inputs fingerprint and fit --resume ----------------------------------------------------------
+# -- the inputs fingerprint and fit --resume -------------------------------------------------------
 def test_combined_data_sha256_rule():
     assert combined_data_sha256([]) is None
     assert combined_data_sha256(["abc"]) == "abc"
-    assert combined_data_sha256(["a", "literature:b"]) == hashlib.sha256(b"a\nliterature:b\n").hexdigest()
+    assert (combined_data_sha256(["a", "literature:b"])
+            == hashlib.sha256(b"a\nliterature:b\n").hexdigest())
     assert inputs_fingerprint("s", ["a"], "9") == {"spec_sha256": "s", "data_sha256": "a",
                                                    "twitchfit_version": "9"}
 
@@ -227,7 +233,8 @@ def test_resume_refits_a_format1_result(tmp_path):
     folder = tmp_path / FROG
     shutil.copytree(DATA / FROG, folder)
     summary = read_summary(folder)
-    same_inputs = summary.inputs_fingerprint() == inputs_fingerprint(spec.sha256, spec_data_items(spec),
+    same_inputs = summary.inputs_fingerprint() == inputs_fingerprint(spec.sha256,
+                                                                     spec_data_items(spec),
                                                                      __version__)
     assert _up_to_date_status(folder, spec) is None
     # with the same inputs, a format-2 copy of the same summary is up to date

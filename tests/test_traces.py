@@ -1,4 +1,5 @@
-"""Tests of twitchfit.inputs.traces (CSV and Aurora .ddf readers, preprocessing) and twitchfit.model.synthetic.
+"""Tests of twitchfit.inputs.traces (CSV and Aurora .ddf readers, preprocessing) and
+twitchfit.model.synthetic.
 
 References are independent of the code under test: a hand-written .ddf in the layout of DMC v5.3
 exports (ropensci/workloopR's inst/extdata/twitch.ddf) with calibrated values worked out by hand, an
@@ -18,9 +19,6 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from twitchfit.errors import DataError, ParameterError
-from twitchfit.model.features import twitch_features
-from twitchfit.model.parameters import PAPER_PARAMETERS
-from twitchfit.model.synthetic import synthetic_twitch
 from twitchfit.inputs.traces import (
     FORCE_UNITS,
     PreparedTrace,
@@ -32,6 +30,9 @@ from twitchfit.inputs.traces import (
     write_ddf,
     write_trace_csv,
 )
+from twitchfit.model.features import twitch_features
+from twitchfit.model.parameters import PAPER_PARAMETERS
+from twitchfit.model.synthetic import synthetic_twitch
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data"

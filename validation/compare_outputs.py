@@ -8,9 +8,9 @@ Used to check that a refactoring changes only what it means to change::
     python validation/compare_outputs.py run /tmp/after
     python validation/compare_outputs.py diff /tmp/before /tmp/after
 
-``run`` fits every ``fits/*.toml`` with the installed twitchfit (``python -m twitchfit``, two jobs) and
-writes the reports. ``diff`` compares ``summary.json`` key by key (timings dropped) and the text of
-``report.html`` (embedded images and timing lines dropped), and prints every difference.
+``run`` fits every ``fits/*.toml`` with the installed twitchfit (``python -m twitchfit``, two jobs)
+and writes the reports. ``diff`` compares ``summary.json`` key by key (timings dropped) and the text
+of ``report.html`` (embedded images and timing lines dropped), and prints every difference.
 """
 from __future__ import annotations
 
@@ -77,8 +77,10 @@ def diff(before: Path, after: Path) -> int:
             print(f"{name}: only in {'before' if old_file.exists() else 'after'}")
             changed += 1
             continue
-        old = {k: v for k, v in flatten(json.loads(old_file.read_text())).items() if not VOLATILE.search(k)}
-        new = {k: v for k, v in flatten(json.loads(new_file.read_text())).items() if not VOLATILE.search(k)}
+        old = {k: v for k, v in flatten(json.loads(old_file.read_text())).items()
+               if not VOLATILE.search(k)}
+        new = {k: v for k, v in flatten(json.loads(new_file.read_text())).items()
+               if not VOLATILE.search(k)}
         removed = sorted(set(old) - set(new))
         added = sorted(set(new) - set(old))
         key_changes["removed"].update(re.sub(r"\[\d+\]", "[i]", k) for k in removed)
@@ -87,8 +89,10 @@ def diff(before: Path, after: Path) -> int:
         for key in values:
             print(f"{name}: summary {key}: {old[key]!r} -> {new[key]!r}")
         lines = list(difflib.unified_diff(report_text(before / name / "report.html"),
-                                          report_text(after / name / "report.html"), lineterm="", n=0))
-        report_lines = [line for line in lines if line[:1] in "+-" and line[:3] not in ("+++", "---")]
+                                          report_text(after / name / "report.html"), lineterm="",
+                                          n=0))
+        report_lines = [line for line in lines if line[:1] in "+-"
+                        and line[:3] not in ("+++", "---")]
         for line in report_lines:
             print(f"{name}: report {line[:200]}")
         changed += bool(values or report_lines)

@@ -4,11 +4,12 @@ Usage (from the repository root)::
 
     python validation/sbc_studies.py --n 200 --jobs 2
 
-Runs ``twitchfit validate sbc`` for the paper's twitch from its times (fits/frog_tibialis_10C.toml) and
-for the synthetic trace (fits/frog_tibialis_10C_trace.toml): truths drawn from each spec's prior, data
-simulated from the spec's noise model, every replicate fitted with the full pipeline. Writes the study
-folders to ``validation/sbc_results/<spec>/`` (sbc.json, sbc_ranks.png, report.html), copies the rank
-histograms to ``docs/sbc_<spec>.png`` and prints a Markdown table for the README with the wall time.
+Runs ``twitchfit validate sbc`` for the paper's twitch from its times (fits/frog_tibialis_10C.toml)
+and for the synthetic trace (fits/frog_tibialis_10C_trace.toml): truths drawn from each spec's
+prior, data simulated from the spec's noise model, every replicate fitted with the full pipeline.
+Writes the study folders to ``validation/sbc_results/<spec>/`` (sbc.json, sbc_ranks.png,
+report.html), copies the rank histograms to ``docs/sbc_<spec>.png`` and prints a Markdown table for
+the README with the wall time.
 """
 from __future__ import annotations
 
@@ -51,8 +52,9 @@ def main(argv=None) -> int:
               f"jobs; {statuses}; Bonferroni p {summary['uniformity']['bonferroni_p_value']:.3g}")
         for parameter, entry in summary["parameters"].items():
             histogram = entry["histogram"]
-            rows.append(f"| {name} | {parameter} | {histogram['chi_square']:.1f} | {histogram['p_value']:.2f} "
-                        f"| {_percent(entry, '50')} | {_percent(entry, '90')} |")
+            rows.append(f"| {name} | {parameter} | {histogram['chi_square']:.1f} | "
+                        f"{histogram['p_value']:.2f} | {_percent(entry, '50')} | "
+                        f"{_percent(entry, '90')} |")
     print("\n| spec | parameter | chi-square (9 dof) | p | 50 % coverage | 90 % coverage |")
     print("|---|---|---|---|---|---|")
     print("\n".join(rows))

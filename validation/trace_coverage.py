@@ -4,11 +4,11 @@ Usage (from the repository root)::
 
     python validation/trace_coverage.py --n 20 --jobs 2
 
-For each seed, a synthetic trace is made exactly like the shipped one (data/make_synthetic_trace.py: the
-paper's parameters, 1 kHz, peak 1.0, noise sd 0.01) but with that seed, and fitted with the settings of
-fits/frog_tibialis_10C_trace.toml. A calibrated posterior puts the truth inside each parameter's 90 %
-interval in about 90 % of realisations; this script prints how often it does, per parameter, and the
-shipped realisation's place among them.
+For each seed, a synthetic trace is made exactly like the shipped one (data/make_synthetic_trace.py:
+the paper's parameters, 1 kHz, peak 1.0, noise sd 0.01) but with that seed, and fitted with the
+settings of fits/frog_tibialis_10C_trace.toml. A calibrated posterior puts the truth inside each
+parameter's 90 % interval in about 90 % of realisations; this script prints how often it does, per
+parameter, and the shipped realisation's place among them.
 """
 from __future__ import annotations
 
@@ -25,9 +25,9 @@ SPEC = ROOT / "fits" / "frog_tibialis_10C_trace.toml"
 
 def main(argv=None) -> int:
     from twitchfit.fit.batch import run_batch
+    from twitchfit.inputs.traces import write_trace_csv
     from twitchfit.model.features import twitch_features
     from twitchfit.model.parameters import PAPER_PARAMETERS as P
-    from twitchfit.inputs.traces import write_trace_csv
     from twitchfit.model.synthetic import synthetic_twitch
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -46,7 +46,8 @@ def main(argv=None) -> int:
         for seed in range(args.first_seed, args.first_seed + args.n):
             csv = work / f"trace_{seed}.csv"
             write_trace_csv(synthetic_twitch(scale=scale, noise_sd=0.01, seed=seed), csv)
-            text = re.sub(r'^name = ".*"$', f'name = "coverage_{seed}"', template, flags=re.MULTILINE)
+            text = re.sub(r'^name = ".*"$', f'name = "coverage_{seed}"', template,
+                          flags=re.MULTILINE)
             text = re.sub(r'^path = ".*"$', f'path = "{csv.name}"', text, flags=re.MULTILINE)
             spec = work / f"coverage_{seed}.toml"
             spec.write_text(text, encoding="utf-8")
