@@ -1,5 +1,5 @@
-"""The package layout's promises (README, "Package layout"): no import cycle between modules, lazy imports
-included, and nothing outside ``twitchfit.model`` names a parameter of the paper's cascade."""
+"""The package layout's promises (README, "Package layout"): no import cycle between modules, lazy
+imports included, and nothing outside ``twitchfit.model`` names a parameter of the paper's cascade."""
 from __future__ import annotations
 
 import ast
@@ -9,7 +9,7 @@ from pathlib import Path
 import twitchfit
 
 PACKAGE = Path(twitchfit.__file__).parent
-#: The cascade's own commands (``simulate``, ``mechanics``): they are about the paper's model by name.
+#: The cascade's own commands (``simulate``, ``mechanics``): about the paper's model by name.
 CASCADE_COMMANDS = PACKAGE / "cli" / "model.py"
 
 
@@ -91,8 +91,8 @@ def test_the_cycle_finder_finds_a_cycle():
 
 
 def test_only_the_model_names_the_cascades_parameters():
-    """Outside model/, no code (docstrings aside) names k1, k2, k3, k1_star or k2_star: a second model
-    needs no edit there."""
+    """Outside model/, no code (docstrings aside) names k1, k2, k3, k1_star or k2_star: a second
+    model needs no edit there."""
     pattern = re.compile(r"\bk[123](_star)?\b")
     found = []
     for path in _modules().values():
