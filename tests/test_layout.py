@@ -1,5 +1,6 @@
 """The package layout's promises (README, "Package layout"): no import cycle between modules, lazy
-imports included, and nothing outside ``twitchfit.model`` names a parameter of the paper's cascade."""
+imports included, and nothing outside ``twitchfit.model`` names a parameter of the paper's
+cascade."""
 from __future__ import annotations
 
 import ast
