@@ -6,7 +6,7 @@ The reference is independent of twitchfit: the states are the first column of th
 and squaring, no eigen-decomposition, so coinciding rates need no special case) at 40 significant
 digits. The system matrix is Metzler, so every squaring adds non-negative terms and loses no
 relative precision: the reference is good to about 1e-40 relative (checked against the
-sum-of-exponentials formula at 200 digits in ``test_model.py``).
+sum-of-exponentials formula at 200 digits in ``test_closed_form.py``).
 
 Any test that takes a ``rate_triple`` argument is run once per rate triple ``(k1, k2, k3)`` (1/ms)
 of :data:`RATE_TRIPLES`: rates log-uniform in [1e-4, 10] (seeded), and rates that coincide exactly

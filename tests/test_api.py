@@ -2,8 +2,8 @@
 imports and the fit result's methods.
 
 References: the positional form of :func:`twitchfit.twitch_features` and :func:`twitchfit.simulate`
-(checked against the high-precision reference in ``test_features.py`` and ``test_model.py``); every
-other form must give exactly the same numbers.
+(checked against the high-precision reference in ``test_features.py`` and
+``test_closed_form.py``); every other form must give exactly the same numbers.
 """
 from __future__ import annotations
 

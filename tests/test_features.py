@@ -9,7 +9,8 @@ References and tolerances:
   and f_peak (the code achieves about 1e-13) over the rate matrix of ``conftest.py`` (random,
   coinciding and nearly coinciding rates);
 - root finding (``scipy.optimize.brentq``) on the dense output of a tight ``solve_ivp`` (DOP853,
-  rtol 1e-13) at the paper's parameters: relative 1e-8 (see ``test_model.py`` for why not tighter);
+  rtol 1e-13) at the paper's parameters: relative 1e-8 (see ``test_closed_form.py`` for why not
+  tighter);
 - closed forms at three equal rates: ``F ~ t**2 exp(-k t)``, so ``t_c = 2 / k`` and
   ``F_peak = 2 p0 k1_star k2_star exp(-2) / k**2`` (to a few ulps).
 
