@@ -86,6 +86,22 @@ def test_no_import_cycle_between_modules():
     assert _cycles(_import_graph()) == []
 
 
+def test_every_relative_import_names_a_module():
+    """A relative import (lazy ones too, which only fail when run) names a module of the package."""
+    modules = _modules()
+    missing = []
+    for name, path in modules.items():
+        package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = package[:len(package) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+                names = [f"{target}.{alias.name}" for alias in node.names]
+                if target not in modules and not any(n in modules for n in names):
+                    missing.append(f"{path.relative_to(PACKAGE)}:{node.lineno}: {target}")
+    assert missing == []
+
+
 def test_the_cycle_finder_finds_a_cycle():
     """The check has power: a graph with a cycle is reported."""
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]

@@ -18,7 +18,7 @@ from .arguments import EXIT_FAILED, EXIT_OK, output_file, output_folder
 def _result_dirs(paths) -> list[Path]:
     """Result folders named on the command line; a folder of result folders gives those in it."""
     from ..results.folder import find_result_dirs
-    from ..results.summary_file import SUMMARY_FILE
+    from ..results.summary.file import SUMMARY_FILE
 
     folders = []
     for text in paths:

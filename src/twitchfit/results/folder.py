@@ -15,7 +15,7 @@ from pathlib import Path
 from ..errors import DataError
 from ..files import partial_folder, publish_folder, write_json
 from .posterior import inference_data
-from .summary_file import (  # noqa: F401 (re-exported: the summary file's name and reader)
+from .summary.file import (  # noqa: F401 (re-exported: the summary file's name and reader)
     FORMAT_VERSION,
     SUMMARY_FILE,
     read_summary_json,

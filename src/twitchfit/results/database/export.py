@@ -17,7 +17,7 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.exc import SQLAlchemyError
 
 from ...errors import DataError
-from ..summary_file import SUMMARY_FILE
+from ..summary.file import SUMMARY_FILE
 from .connect import DEFAULT_URL, WRITE_OPTION, _Database, _error_text, _parse_url, _sqlite_file
 from .rows import LoadedResult, load_result
 from .schema import _CHILD_TABLES, _ensure_schema, derived, fits, parameters, targets

@@ -20,7 +20,7 @@ from ..summary import (
     parse_summary_file,
     target_data_items,
 )
-from ..summary_file import read_summary_bytes
+from ..summary.file import read_summary_bytes
 
 #: Summary-statistic keys of a posterior entry.
 POSTERIOR_KEYS = ("mean", "sd", "median", "q05", "q95")

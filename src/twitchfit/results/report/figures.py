@@ -11,7 +11,7 @@ import numpy as np
 from ...errors import DataError
 from ..folder import POSTERIOR_FILE
 from ..summary import Summary, prior_entry
-from ..summary_file import SUMMARY_FILE
+from ..summary.file import SUMMARY_FILE
 from .html import _escape, _figure_html, _get, _is_number, figure_png
 
 

@@ -11,7 +11,7 @@ from ...errors import DataError, TwitchfitError
 from ...files import write_text_atomic
 from ..folder import find_result_dirs
 from ..summary import Summary, read_summary
-from ..summary_file import SUMMARY_FILE
+from ..summary.file import SUMMARY_FILE
 from .document import REPORT_FILE, write_report
 from .figures import _feasibility_png, _feature_targets, _prediction
 from .html import _badge, _document, _escape, _figure_html, _text_cell, _value

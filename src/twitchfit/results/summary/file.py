@@ -8,8 +8,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..errors import DataError
-from ..version import __version__
+from ...errors import DataError
+from ...version import __version__
 
 SUMMARY_FILE = "summary.json"
 #: Version of the result-folder format (``format_version`` in summary.json). Readers refuse newer
