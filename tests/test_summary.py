@@ -225,7 +225,7 @@ def test_combined_data_sha256_rule():
 def test_resume_refits_a_format1_result(tmp_path):
     """A 0.1 result folder made from the same spec is not up to date: its format is older."""
     from twitchfit import __version__
-    from twitchfit.fit.batch import _up_to_date_status
+    from twitchfit.fit.batch import _up_to_date_summary
     from twitchfit.inputs.spec import load_spec
     from twitchfit.results.fingerprint import spec_data_items
 
@@ -236,10 +236,11 @@ def test_resume_refits_a_format1_result(tmp_path):
     same_inputs = summary.inputs_fingerprint() == inputs_fingerprint(spec.sha256,
                                                                      spec_data_items(spec),
                                                                      __version__)
-    assert _up_to_date_status(folder, spec) is None
+    assert _up_to_date_summary(folder, spec) is None
     # with the same inputs, a format-2 copy of the same summary is up to date
     (folder / SUMMARY_FILE).write_text(json.dumps(summary.to_json()), encoding="utf-8")
-    assert (_up_to_date_status(folder, spec) == "ok") == same_inputs
+    kept = _up_to_date_summary(folder, spec)
+    assert (getattr(kept, "status", None) == "ok") == same_inputs
 
 
 def test_a_summary_of_an_unknown_model_renders_with_its_own_names(tmp_path):

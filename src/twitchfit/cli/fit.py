@@ -22,7 +22,6 @@ def _interrupt(signum, frame):
 
 def _command_fit(args) -> int:
     from ..fit.batch import run_batch
-    from ..results.summary import read_summary
 
     output_folder(args.out, "--out")
     previous = signal.signal(signal.SIGTERM, _interrupt)
@@ -43,8 +42,7 @@ def _command_fit(args) -> int:
         for item in items:
             if item.status == "failed":
                 continue
-            summary = read_summary(item.result_dir)
-            print(_one_fit_text(summary, item))
+            print(_one_fit_text(item.fit_summary, item))
         if len(items) > 1:
             counts = {}
             for item in items:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import FitError, TwitchfitError
@@ -38,6 +38,8 @@ class BatchItem:
         ``fitted`` (from the start), ``resumed`` (an interrupted chain was continued) or
         ``up_to_date`` (with ``resume``: the result folder was already complete and made from the
         same spec, data and version, so nothing was done).
+    fit_summary : twitchfit.results.summary.Summary or None
+        The written folder's summary (None for a failed spec), so that nobody reads it back.
     """
 
     spec_path: str
@@ -48,10 +50,12 @@ class BatchItem:
     input_error: bool
     seconds: float
     action: str = "fitted"
+    fit_summary: object = field(default=None, compare=False, repr=False)
 
     def summary(self) -> dict:
-        """Plain-JSON form."""
-        return {name: getattr(self, name) for name in self.__dataclass_fields__}
+        """Plain-JSON form (the fields above, without ``fit_summary``)."""
+        return {name: getattr(self, name) for name in self.__dataclass_fields__
+                if name != "fit_summary"}
 
 
 def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) -> BatchItem:
@@ -78,10 +82,10 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
         chain = checkpoint_path(out_dir, name)
         if resume and not chain.exists():
             final = Path(out_dir) / name
-            status = _up_to_date_status(final, spec)
-            if status is not None:
-                return BatchItem(str(spec_path), name, status, str(final), None, False,
-                                 time.perf_counter() - start, "up_to_date")
+            kept = _up_to_date_summary(final, spec)
+            if kept is not None:
+                return BatchItem(str(spec_path), name, kept.status, str(final), None, False,
+                                 time.perf_counter() - start, "up_to_date", kept)
         action = "resumed" if resume and chain.exists() else "fitted"
         result = run_fit(spec, progress=progress, checkpoint_dir=out_dir, resume=resume)
         folder = write_result(result, out_dir)
@@ -90,7 +94,7 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
         if stop_requested():
             raise KeyboardInterrupt
         return BatchItem(str(spec_path), name, result.status, str(folder), None, False,
-                         time.perf_counter() - start, action)
+                         time.perf_counter() - start, action, result.typed_summary)
     except TwitchfitError as error:
         return BatchItem(str(spec_path), name, "failed", None, error.one_line(),
                          not isinstance(error, FitError), time.perf_counter() - start)
@@ -101,8 +105,8 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
                          time.perf_counter() - start)
 
 
-def _up_to_date_status(folder: Path, spec) -> str | None:
-    """The status of a complete result folder made from exactly the spec's inputs, else None.
+def _up_to_date_summary(folder: Path, spec):
+    """The summary of a complete result folder made from exactly the spec's inputs, else None.
 
     The data files are hashed only when there is a result folder to compare with. A summary of an
     older format (twitchfit 0.1) is never up to date: the fit is made again.
@@ -118,7 +122,7 @@ def _up_to_date_status(folder: Path, spec) -> str | None:
     if summary.read_format != summary.format_version:
         return None
     wanted = inputs_fingerprint(spec.sha256, spec_data_items(spec), __version__)
-    return summary.status if summary.inputs_fingerprint() == wanted else None
+    return summary if summary.inputs_fingerprint() == wanted else None
 
 
 def _check_unique_names(spec_paths) -> dict[int, BatchItem]:

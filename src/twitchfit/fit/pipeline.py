@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -158,7 +159,13 @@ class FitResult:
     def summary(self) -> dict:
         """The plain-JSON summary written as ``summary.json``
         (:func:`twitchfit.results.summary.build_summary`)."""
-        return build_summary(self).to_json()
+        return self.typed_summary.to_json()
+
+    @cached_property
+    def typed_summary(self):
+        """The fit's :class:`~twitchfit.results.summary.Summary`, built once: what the result
+        folder, the command line and a batch all use."""
+        return build_summary(self)
 
     def write(self, out_dir) -> Path:
         """Write the result folder ``out_dir/<name>/`` (see

@@ -35,12 +35,11 @@ def write_result(result, out_dir) -> Path:
         The parent folder (created if missing).
     """
     from ..plots import chains_figure, corner_figure, fit_figure, save_figure
-    from .summary import build_summary
 
     final = Path(out_dir) / result.spec.name
     partial = partial_folder(final)
     try:
-        summary = build_summary(result)
+        summary = result.typed_summary
         files = {"summary": SUMMARY_FILE, "posterior": None, "figures": {}}
         units = summary.units["parameters"]
         problem = result.prepared.problem
