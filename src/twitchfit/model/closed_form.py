@@ -139,7 +139,7 @@ def _force_kernel(t, k1, k1_star, k2, k2_star, k3, p0, force):
 
 
 @numba.njit(cache=True)
-def _first_invalid(k1, k1_star, k2, k2_star, k3, p0):
+def first_invalid(k1, k1_star, k2, k2_star, k3, p0):
     """Index ``(parameter, element)`` of the first value not finite and positive, or (-1, -1)."""
     columns = (k1, k1_star, k2, k2_star, k3, p0)
     for j in range(6):
@@ -195,7 +195,7 @@ def _broadcast_flat(t, k1, k1_star, k2, k2_star, k3, p0):
         If a parameter is not a finite positive number, or a time is not finite.
     """
     shape, flat = broadcast_flat(("t",) + PARAMETER_NAMES, (t, k1, k1_star, k2, k2_star, k3, p0))
-    column, index = _first_invalid(*flat[1:])
+    column, index = first_invalid(*flat[1:])
     if column >= 0:
         raise_invalid(flat[1:], column, index)
     if not np.isfinite(flat[0]).all():

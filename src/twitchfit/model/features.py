@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 from ..errors import ParameterError
-from .closed_form import _first_invalid, broadcast_flat, raise_invalid, scaled_dd2, scaled_dd3
+from .closed_form import broadcast_flat, first_invalid, raise_invalid, scaled_dd2, scaled_dd3
 from .parameters import PARAMETER_NAMES, PARAMETER_UNITS, resolve_parameters
 
 _MAX_ITERATIONS = 100
@@ -131,7 +131,7 @@ def half_relaxation_point_scalar(t_peak, k1, k2, k3):
 
 @numba.njit(cache=True)
 def _features_kernel(k1, k1_star, k2, k2_star, k3, p0, t_c, t_half, f_peak, impulse):
-    column, index = _first_invalid(k1, k1_star, k2, k2_star, k3, p0)
+    column, index = first_invalid(k1, k1_star, k2, k2_star, k3, p0)
     if column >= 0:
         return column, index
     for i in range(k1.shape[0]):

@@ -20,7 +20,7 @@ from ...errors import DataError
 DEFAULT_URL = "sqlite:///params.sqlite"
 
 
-def _short(value, limit: int = 80) -> str:
+def short_repr(value, limit: int = 80) -> str:
     """``repr`` of a value, cut to ``limit`` characters for messages."""
     text = repr(value)
     return text if len(text) <= limit else text[:limit - 3] + "..."
@@ -32,7 +32,7 @@ def _url_text(url) -> str:
     return str(url)
 
 
-def _parse_url(url) -> URL:
+def parse_url(url) -> URL:
     """A SQLAlchemy URL from a URL text, a ``URL`` or a plain path (SQLite)."""
     if isinstance(url, URL):
         return url
@@ -43,7 +43,7 @@ def _parse_url(url) -> URL:
         return URL.create("sqlite", database=str(Path(text).expanduser()))
     if not isinstance(url, str):
         raise DataError(f"the database must be a URL, a path or an engine from connect(), got "
-                        f"{_short(url)}", field="url", value=url)
+                        f"{short_repr(url)}", field="url", value=url)
     try:
         return make_url(url)
     except (ArgumentError, ValueError) as error:
@@ -51,7 +51,7 @@ def _parse_url(url) -> URL:
                         value=url) from None
 
 
-def _sqlite_file(url: URL) -> Path | None:
+def sqlite_database_file(url: URL) -> Path | None:
     """The file of a SQLite URL, or None for in-memory and non-SQLite databases."""
     if url.get_backend_name() != "sqlite":
         return None
@@ -119,9 +119,9 @@ def connect(url=DEFAULT_URL, *, create: bool = False) -> Engine:
     """
     if isinstance(url, Engine):
         return url
-    parsed = _parse_url(url)
+    parsed = parse_url(url)
     shown = parsed.render_as_string(hide_password=True)
-    sqlite_file = _sqlite_file(parsed)
+    sqlite_file = sqlite_database_file(parsed)
     if sqlite_file is not None:
         if sqlite_file.is_dir():
             raise DataError(f"the database {shown!r} is a folder, not a SQLite file", field="url",
@@ -147,18 +147,18 @@ def connect(url=DEFAULT_URL, *, create: bool = False) -> Engine:
             pass
     except SQLAlchemyError as error:
         engine.dispose()
-        raise DataError(f"cannot connect to the database {shown!r} ({_error_text(error)})",
+        raise DataError(f"cannot connect to the database {shown!r} ({error_text(error)})",
                         field="url", value=shown) from None
     return engine
 
 
-def _error_text(error: SQLAlchemyError) -> str:
+def error_text(error: SQLAlchemyError) -> str:
     original = getattr(error, "orig", None)
     text = str(original if original is not None else error)
     return text.splitlines()[0] if text else type(error).__name__
 
 
-class _Database:
+class Database:
     """Context manager: an engine for a URL (disposed at exit) or a caller's engine (left open)."""
 
     def __init__(self, url, *, create: bool):

@@ -18,9 +18,16 @@ from sqlalchemy.exc import SQLAlchemyError
 
 from ...errors import DataError
 from ..summary.file import SUMMARY_FILE
-from .connect import DEFAULT_URL, WRITE_OPTION, _Database, _error_text, _parse_url, _sqlite_file
+from .connect import (
+    DEFAULT_URL,
+    WRITE_OPTION,
+    Database,
+    error_text,
+    parse_url,
+    sqlite_database_file,
+)
 from .rows import LoadedResult, load_result
-from .schema import _CHILD_TABLES, _ensure_schema, derived, fits, parameters, targets
+from .schema import CHILD_TABLES, derived, ensure_schema, fits, parameters, targets
 
 
 @dataclass(frozen=True)
@@ -87,7 +94,7 @@ def export_results(result_dirs, url=DEFAULT_URL) -> ExportReport:
                             "them", file=str(Path(item.folder) / SUMMARY_FILE), field="name",
                             value=item.name)
         seen[item.name] = str(Path(item.folder) / SUMMARY_FILE)
-    new_file = None if isinstance(url, Engine) else _sqlite_file(_parse_url(url))
+    new_file = None if isinstance(url, Engine) else sqlite_database_file(parse_url(url))
     if new_file is not None and new_file.exists():
         new_file = None
     try:
@@ -102,11 +109,11 @@ def export_results(result_dirs, url=DEFAULT_URL) -> ExportReport:
 def _export(loaded: list, url) -> ExportReport:
     inserted, replaced, unchanged = [], [], []
     created_at = _utc_now()
-    with _Database(url, create=True) as database:
+    with Database(url, create=True) as database:
         try:
             with database.engine.connect().execution_options(**{WRITE_OPTION: True}) \
                     as connection, connection.begin():
-                _ensure_schema(connection, database.shown)
+                ensure_schema(connection, database.shown)
                 existing = {row.name: (row.fit_id, row.result_hash) for row in connection.execute(
                     select(fits.c.name, fits.c.fit_id, fits.c.result_hash))}
                 for item in loaded:
@@ -120,7 +127,7 @@ def _export(loaded: list, url) -> ExportReport:
                         replaced.append(item.name)
         except SQLAlchemyError as error:
             raise DataError(f"the database {database.shown!r} refused the export, nothing was "
-                            f"written ({_error_text(error)})", field="url",
+                            f"written ({error_text(error)})", field="url",
                             value=database.shown) from None
         return ExportReport(database.shown, tuple(inserted), tuple(replaced), tuple(unchanged))
 
@@ -138,7 +145,7 @@ def _insert_fit(connection, item: LoadedResult, created_at: str) -> None:
 
 
 def _replace_fit(connection, fit_id: int, item: LoadedResult, created_at: str) -> None:
-    for table in _CHILD_TABLES:
+    for table in CHILD_TABLES:
         connection.execute(delete(table).where(table.c.fit_id == fit_id))
     connection.execute(update(fits).where(fits.c.fit_id == fit_id).values(**item.fit,
                                                                           created_at=created_at))

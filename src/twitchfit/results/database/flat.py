@@ -11,8 +11,8 @@ from sqlalchemy import select
 from ...errors import DataError, TwitchfitError
 from ...files import atomic_path, write_json
 from .connect import DEFAULT_URL
-from .query import _child_frame, _fit_columns, _frame, _read
-from .schema import _CHILD_TABLES, fits, schema_meta
+from .query import child_frame, fit_columns, frame_of, read_database
+from .schema import CHILD_TABLES, fits, schema_meta
 
 
 def read_tables(url=DEFAULT_URL, *, include_summary: bool = False) -> dict:
@@ -24,14 +24,14 @@ def read_tables(url=DEFAULT_URL, *, include_summary: bool = False) -> dict:
     """
 
     def reader(connection, _shown):
-        out = {"schema_meta": _frame(connection, select(schema_meta).order_by(schema_meta.c.key)),
-               "fits": _frame(connection, select(*_fit_columns(include_summary))
+        out = {"schema_meta": frame_of(connection, select(schema_meta).order_by(schema_meta.c.key)),
+               "fits": frame_of(connection, select(*fit_columns(include_summary))
                               .order_by(fits.c.name))}
-        for table in _CHILD_TABLES:
-            out[table.name] = _child_frame(connection, table)
+        for table in CHILD_TABLES:
+            out[table.name] = child_frame(connection, table)
         return out
 
-    return _read(url, reader)
+    return read_database(url, reader)
 
 
 def _prepare_folder(out_dir) -> Path:
@@ -109,12 +109,12 @@ def export_parquet(url, out_dir, *, include_summary: bool = False) -> list[Path]
 def _records(frame: pd.DataFrame, drop=()) -> list:
     records = []
     for row in frame.drop(columns=[c for c in drop if c in frame.columns]).to_dict("records"):
-        records.append({key: (None if _is_missing(value) else _plain(value))
+        records.append({key: (None if is_missing(value) else _plain(value))
                         for key, value in row.items()})
     return records
 
 
-def _is_missing(value) -> bool:
+def is_missing(value) -> bool:
     try:
         return bool(pd.isna(value))
     except (TypeError, ValueError):
@@ -141,7 +141,7 @@ def export_json(url, out_file, *, include_summary: bool = False) -> Path:
     """
     tables = read_tables(url, include_summary=include_summary)
     children = {}
-    for table in _CHILD_TABLES:
+    for table in CHILD_TABLES:
         drop = ("fit_id", "name", table.c[0].key)
         grouped = {}
         for fit_id, group in tables[table.name].groupby("fit_id", sort=False):
@@ -152,7 +152,7 @@ def export_json(url, out_file, *, include_summary: bool = False) -> Path:
         fit_id = fit["fit_id"]
         if include_summary:
             fit["summary"] = json.loads(fit.pop("summary_json"))
-        for table in _CHILD_TABLES:
+        for table in CHILD_TABLES:
             fit[table.name] = children[table.name].get(fit_id, [])
         payload.append(fit)
     out_file = Path(out_file)

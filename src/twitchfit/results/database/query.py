@@ -13,9 +13,9 @@ from sqlalchemy.exc import SQLAlchemyError
 
 from ...errors import DataError
 from ...model.vocabulary import STATUSES
-from .connect import DEFAULT_URL, _Database, _error_text, _short
+from .connect import DEFAULT_URL, Database, error_text, short_repr
 from .rows import derived_order, ordered, parameter_order
-from .schema import STATISTICS, _check_schema, derived, fits, parameters, targets
+from .schema import STATISTICS, check_schema, derived, fits, parameters, targets
 
 #: Fit columns shown with each row of a parameters or derived table.
 _FIT_COLUMNS = ("name", "species", "muscle", "temperature_c", "status")
@@ -33,7 +33,7 @@ def _dtype(column) -> str | None:
     return None
 
 
-def _frame(connection, statement) -> pd.DataFrame:
+def frame_of(connection, statement) -> pd.DataFrame:
     """Run a select and return a DataFrame with dtypes from the column types (nullable ints,
     bools)."""
     columns = list(statement.selected_columns)
@@ -49,19 +49,19 @@ def _frame(connection, statement) -> pd.DataFrame:
     return frame
 
 
-def _read(url, reader):
-    with _Database(url, create=False) as database:
+def read_database(url, reader):
+    with Database(url, create=False) as database:
         try:
             with database.engine.begin() as connection:
-                _check_schema(connection, database.shown)
+                check_schema(connection, database.shown)
                 return reader(connection, database.shown)
         except SQLAlchemyError as error:
-            raise DataError(f"cannot read the database {database.shown!r} ({_error_text(error)})",
+            raise DataError(f"cannot read the database {database.shown!r} ({error_text(error)})",
                             field="url",
                             value=database.shown) from None
 
 
-def _fit_columns(include_summary: bool):
+def fit_columns(include_summary: bool):
     return [c for c in fits.c if include_summary or c.key != "summary_json"]
 
 
@@ -77,7 +77,7 @@ def _as_list(value, field: str) -> list:
     try:
         return list(value)
     except TypeError:
-        raise DataError(f"must be text or a list of text (got {_short(value)})", field=field,
+        raise DataError(f"must be text or a list of text (got {short_repr(value)})", field=field,
                         value=value) from None
 
 
@@ -94,14 +94,14 @@ def _filter_fits(frame: pd.DataFrame, *, name=None, species=None, muscle=None, s
         wanted = _as_list(status, "status")
         for value in wanted:
             if value not in STATUSES:
-                raise DataError(f"must be one of {', '.join(STATUSES)} (got {_short(value)})",
+                raise DataError(f"must be one of {', '.join(STATUSES)} (got {short_repr(value)})",
                                 field="status", value=value)
         keep &= frame["status"].isin(wanted)
     if model is not None:
         keep &= frame["model"].isin(_as_list(model, "model"))
     if feasible is not None:
         if not isinstance(feasible, bool):
-            raise DataError(f"must be true or false (got {_short(feasible)})", field="feasible",
+            raise DataError(f"must be true or false (got {short_repr(feasible)})", field="feasible",
                             value=feasible)
         keep &= frame["feasible"].fillna(not feasible).astype(bool) == feasible
     if temperature_c is not None:
@@ -109,7 +109,7 @@ def _filter_fits(frame: pd.DataFrame, *, name=None, species=None, muscle=None, s
         if isinstance(temperature_c, (tuple, list)):
             if len(temperature_c) != 2:
                 raise DataError(f"must be a temperature or a (low, high) pair, degrees C (got "
-                                f"{_short(temperature_c)})",
+                                f"{short_repr(temperature_c)})",
                                 field="temperature_c", value=temperature_c)
             low, high = (float(v) for v in temperature_c)
             keep &= (temperature >= low) & (temperature <= high)
@@ -146,20 +146,20 @@ def list_fits(url=DEFAULT_URL, *, name=None, species=None, muscle=None, status=N
                "model": model, "feasible": feasible, "temperature_c": temperature_c}
 
     def reader(connection, _shown):
-        frame = _frame(connection, select(*_fit_columns(False)).order_by(fits.c.name))
+        frame = frame_of(connection, select(*fit_columns(False)).order_by(fits.c.name))
         return _filter_fits(frame, **filters)
 
-    return _read(url, reader)
+    return read_database(url, reader)
 
 
-def _child_frame(connection, table, fit_ids=None, *, with_name: bool = True) -> pd.DataFrame:
+def child_frame(connection, table, fit_ids=None, *, with_name: bool = True) -> pd.DataFrame:
     own = [c for c in table.c]
     columns = own[:2] + ([fits.c.name] if with_name else []) + own[2:]
     statement = select(*columns).join(fits, fits.c.fit_id == table.c.fit_id)
     if fit_ids is not None:
         statement = statement.where(table.c.fit_id.in_(list(fit_ids)))
     order = [fits.c.name] + ([table.c.target_index] if table is targets else [])
-    return _frame(connection, statement.order_by(*order, own[0]))
+    return frame_of(connection, statement.order_by(*order, own[0]))
 
 
 def get_fit(url, name: str) -> dict:
@@ -176,7 +176,7 @@ def get_fit(url, name: str) -> dict:
     """
 
     def reader(connection, shown):
-        fit = _frame(connection, select(*_fit_columns(True)).where(fits.c.name == name))
+        fit = frame_of(connection, select(*fit_columns(True)).where(fits.c.name == name))
         if fit.empty:
             known = list(connection.execute(select(fits.c.name)).scalars())
             close = difflib.get_close_matches(str(name), known, n=3)
@@ -188,12 +188,12 @@ def get_fit(url, name: str) -> dict:
         models = fit["model"].tolist()
         for table, key, order in ((parameters, "parameter", parameter_order(models)),
                                   (derived, "quantity", derived_order(models))):
-            frame = _child_frame(connection, table, [fit_id])
+            frame = child_frame(connection, table, [fit_id])
             out[table.name] = _sort_by_name_order(frame, key, order)
-        out["targets"] = _child_frame(connection, targets, [fit_id])
+        out["targets"] = child_frame(connection, targets, [fit_id])
         return out
 
-    return _read(url, reader)
+    return read_database(url, reader)
 
 
 def _sort_by_name_order(frame: pd.DataFrame, key: str, order) -> pd.DataFrame:
@@ -211,15 +211,15 @@ def _statistics_table(url, table, key: str, order_of, *, statistic, wide, filter
     if statistic is None and wide:
         statistic = "median"
     if statistic is not None and statistic not in allowed:
-        raise DataError(f"must be one of {', '.join(allowed)} (got {_short(statistic)})",
+        raise DataError(f"must be one of {', '.join(allowed)} (got {short_repr(statistic)})",
                         field="statistic", value=statistic)
 
     def reader(connection, _shown):
-        fit_frame = _filter_fits(_frame(connection, select(*_fit_columns(False))), **filters)
-        rows = _child_frame(connection, table, fit_frame["fit_id"].tolist(), with_name=False)
+        fit_frame = _filter_fits(frame_of(connection, select(*fit_columns(False))), **filters)
+        rows = child_frame(connection, table, fit_frame["fit_id"].tolist(), with_name=False)
         return fit_frame, rows
 
-    fit_frame, rows = _read(url, reader)
+    fit_frame, rows = read_database(url, reader)
     order = order_of(fit_frame["model"].unique().tolist())
     info = fit_frame[["fit_id", *_FIT_COLUMNS]]
     long = info.merge(rows, on="fit_id", how="inner")

@@ -30,7 +30,7 @@ from sqlalchemy import (
 from sqlalchemy.dialects.mysql import LONGTEXT
 
 from ...errors import DataError
-from .connect import _short
+from .connect import short_repr
 
 #: Version of the table layout; a database written by a newer layout is refused, an older one
 #: upgraded (:func:`upgrade_schema`). 1: twitchfit 0.1. 2: ``fits.least_squares_seed`` and
@@ -134,7 +134,7 @@ targets = Table(
 
 #: The tables in dependency order (parents first).
 TABLES = (schema_meta, fits, parameters, derived, targets)
-_CHILD_TABLES = (parameters, derived, targets)
+CHILD_TABLES = (parameters, derived, targets)
 
 
 def _stored_version(connection):
@@ -143,7 +143,7 @@ def _stored_version(connection):
         schema_meta.c.key == "schema_version")).scalar_one_or_none()
 
 
-def _check_schema(connection, shown: str) -> None:
+def check_schema(connection, shown: str) -> None:
     """Refuse a database that is not a twitchfit database of a known layout; upgrade an older layout
     (inside the caller's transaction, so a reader of a 0.1 database sees the current columns)."""
     names = set(inspect(connection).get_table_names())
@@ -161,7 +161,7 @@ def _check_version(version, shown: str) -> int:
     try:
         number = int(version)
     except (TypeError, ValueError):
-        raise DataError(f"no valid schema_version (got {_short(version)})",
+        raise DataError(f"no valid schema_version (got {short_repr(version)})",
                         field="schema_meta.schema_version",
                         value=version, file=shown) from None
     if number > SCHEMA_VERSION:
@@ -171,7 +171,7 @@ def _check_version(version, shown: str) -> int:
     return number
 
 
-def _ensure_schema(connection, shown: str) -> None:
+def ensure_schema(connection, shown: str) -> None:
     """Create missing tables and the schema_meta rows, or upgrade an older layout (inside the
     caller's transaction)."""
     from ...version import __version__

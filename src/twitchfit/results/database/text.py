@@ -5,17 +5,17 @@ from __future__ import annotations
 import pandas as pd
 
 from .export import ExportReport
-from .flat import _is_missing
+from .flat import is_missing
 
 
 def _number(value, digits: int = 4) -> str:
-    if _is_missing(value):
+    if is_missing(value):
         return "-"
     return f"{float(value):.{digits}g}"
 
 
 def _text(value) -> str:
-    return "-" if _is_missing(value) else str(value)
+    return "-" if is_missing(value) else str(value)
 
 
 def _table_text(header, rows, indent: str = "") -> list:
@@ -46,7 +46,7 @@ def format_fit_list(frame: pd.DataFrame) -> str:
         return "no fits"
     rows = []
     for fit in frame.itertuples(index=False):
-        temperature = "-" if _is_missing(fit.temperature_c) else f"{fit.temperature_c:g}"
+        temperature = "-" if is_missing(fit.temperature_c) else f"{fit.temperature_c:g}"
         rows.append([fit.name, _text(fit.species), _text(fit.muscle), temperature, fit.status,
                      _text(fit.created_at)])
     lines = _table_text(["name", "species", "muscle", "°C", "status", "exported (UTC)"], rows)
@@ -57,11 +57,11 @@ def format_fit_list(frame: pd.DataFrame) -> str:
 def format_fit(details: dict) -> str:
     """One fit from :func:`get_fit` as text: condition, provenance, parameters, derived, targets."""
     fit = details["fit"].iloc[0]
-    temperature = "-" if _is_missing(fit["temperature_c"]) else f"{fit['temperature_c']:g} °C"
+    temperature = "-" if is_missing(fit["temperature_c"]) else f"{fit['temperature_c']:g} °C"
     feasible = "feasible" if bool(fit["feasible"]) else "infeasible targets"
     lines = [f"{fit['name']}: {_text(fit['title'])}",
              f"  condition: species {_text(fit['species'])}, muscle {_text(fit['muscle'])}, "
-             f"{temperature}" + ("" if _is_missing(fit["literature"])
+             f"{temperature}" + ("" if is_missing(fit["literature"])
                                  else f", literature {fit['literature']}"),
              (f"  status {fit['status']} ({feasible}), model {fit['model']}, "
               f"seed {_text(fit['seed'])}, posterior draws {_text(fit['n_draws'])}"),
@@ -72,7 +72,7 @@ def format_fit(details: dict) -> str:
     header = ["parameter", "unit", "least sq.", "stderr", "post. median", "90 % interval", "prior"]
     rows = []
     for row in details["parameters"].itertuples(index=False):
-        interval = "-" if _is_missing(row.q05) else f"[{_number(row.q05)}, {_number(row.q95)}]"
+        interval = "-" if is_missing(row.q05) else f"[{_number(row.q05)}, {_number(row.q95)}]"
         fixed = "" if bool(row.vary) else " (fixed)"
         rows.append([row.parameter, _text(row.unit), _number(row.ls_value) + fixed,
                      _number(row.ls_stderr), _number(row.median), interval, _text(row.prior)])
@@ -81,7 +81,7 @@ def format_fit(details: dict) -> str:
         lines.append("")
         rows = []
         for row in details["derived"].itertuples(index=False):
-            interval = "-" if _is_missing(row.q05) else f"[{_number(row.q05)}, {_number(row.q95)}]"
+            interval = "-" if is_missing(row.q05) else f"[{_number(row.q05)}, {_number(row.q95)}]"
             rows.append([row.quantity, _text(row.unit), _number(row.ls_value), _number(row.median),
                          interval])
         lines += _table_text(["derived", "unit", "least sq.", "post. median", "90 % interval"],
@@ -90,13 +90,13 @@ def format_fit(details: dict) -> str:
         lines += ["", "  targets:"]
         for row in details["targets"].itertuples(index=False):
             if row.kind == "trace":
-                noise = ("noise sd fitted" if _is_missing(row.sd)
+                noise = ("noise sd fitted" if is_missing(row.sd)
                          else f"noise sd {_number(row.sd)} {_text(row.unit)}")
                 lines.append(f"    [{row.target_index}] trace ({_text(row.signal)}) {row.path} "
                              f"(sha256 {row.sha256}), {noise}")
             else:
-                origin = "" if _is_missing(row.sd_origin) else f" (sd from {row.sd_origin})"
-                source = "" if _is_missing(row.literature) else f", literature {row.literature}"
+                origin = "" if is_missing(row.sd_origin) else f" (sd from {row.sd_origin})"
+                source = "" if is_missing(row.literature) else f", literature {row.literature}"
                 lines.append(f"    [{row.target_index}] {row.quantity} = {_number(row.value)} +- "
                              f"{_number(row.sd)} {_text(row.unit)}{origin}{source}")
     return "\n".join(lines)

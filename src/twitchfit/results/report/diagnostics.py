@@ -6,16 +6,16 @@ from __future__ import annotations
 import math
 
 from ..summary import Summary
-from .fitted import _step_html
+from .fitted import step_html
 from .html import (
-    _cell,
-    _escape,
-    _is_number,
-    _table,
-    _text_cell,
-    _value,
     _weights_text,
+    cell_html,
+    escape_html,
     format_number,
+    is_number,
+    table_html,
+    text_cell,
+    value_html,
 )
 
 # -- section: diagnostics --------------------------------------------------------------------------
@@ -41,7 +41,7 @@ def _verdict(parameter: str, identifiability: dict, comparison: dict | None) -> 
             "much narrower than its prior (the prior and the constraints do the rest)")
 
 
-def _section_diagnostics(summary: Summary) -> str:
+def section_diagnostics(summary: Summary) -> str:
     diagnostics = summary.diagnostics
     parts = ['<section id="diagnostics">', "<h2>Diagnostics</h2>",
              "<h3>Convergence of the sampler</h3>"]
@@ -52,26 +52,27 @@ def _section_diagnostics(summary: Summary) -> str:
         converged = bool(diagnostics.get("converged"))
         rule = ""
         if mcmc.get("min_tau_multiple") is not None:
-            multiple = _value(summary, "provenance.spec.mcmc.min_tau_multiple")
+            multiple = value_html(summary, "provenance.spec.mcmc.min_tau_multiple")
             rule = (f" The rule: the chain is at least {multiple} times the longest "
                     "autocorrelation time, and that estimate changed by less than "
-                    f"{_value(summary, 'provenance.spec.mcmc.tau_rtol')} (relative) since the last "
-                    "check.")
+                    f"{value_html(summary, 'provenance.spec.mcmc.tau_rtol')} (relative) since the "
+                    "last check.")
         verdict = ("PASS: the sampler met its convergence rule." if converged else
                    "FAIL: the sampler did not meet its convergence rule; the posterior is not "
                    "reliable.")
         parts.append('<p><span id="convergence-verdict" class="verdict '
                      f'{"pass" if converged else "fail"}">'
-                     f"{_escape(verdict)}</span></p><p class=\"note\">The chain is "
-                     f"{_value(summary, 'diagnostics.chain_length_in_tau')} autocorrelation times "
-                     f"long.{rule} The autocorrelation time tau is the number of steps after which "
-                     "a walker has forgotten where it was; the effective sample size (ESS) is the "
-                     "number of independent draws the chain is worth.</p>")
+                     f"{escape_html(verdict)}</span></p><p class=\"note\">The chain is "
+                     f"{value_html(summary, 'diagnostics.chain_length_in_tau')} autocorrelation "
+                     f"times long.{rule} The autocorrelation time tau is the number of steps "
+                     "after which a walker has forgotten where it was; the effective sample size "
+                     "(ESS) is the number of independent draws the chain is worth.</p>")
         rows = []
         for name in diagnostics.get("tau") or {}:
-            rows.append(f"<th>{_escape(name)}</th>{_cell(summary, f'diagnostics.tau.{name}')}"
-                        f"{_cell(summary, f'diagnostics.ess.{name}')}")
-        parts.append(_table(["parameter", "autocorrelation time tau (steps)",
+            rows.append(f"<th>{escape_html(name)}</th>"
+                        f"{cell_html(summary, f'diagnostics.tau.{name}')}"
+                        f"{cell_html(summary, f'diagnostics.ess.{name}')}")
+        parts.append(table_html(["parameter", "autocorrelation time tau (steps)",
                              "effective sample size"],
                             rows, table_id="convergence-parameters"))
         settings = [
@@ -83,10 +84,10 @@ def _section_diagnostics(summary: Summary) -> str:
             ("acceptance_fraction_max", "highest walker acceptance fraction"),
             ("seed", "sampler seed"),
         ]
-        rows = [f"<th>{_escape(label)}</th>{_cell(summary, f'diagnostics.{key}')}"
+        rows = [f"<th>{escape_html(label)}</th>{cell_html(summary, f'diagnostics.{key}')}"
                 for key, label in settings if key in diagnostics]
         rows.append(f"<th>converged</th><td>{'yes' if converged else 'no'}</td>")
-        parts.append(_table(["quantity", "value"], rows, table_id="convergence-run"))
+        parts.append(table_html(["quantity", "value"], rows, table_id="convergence-run"))
 
     identifiability = summary.identifiability
     comparisons = summary.prior_vs_posterior
@@ -94,10 +95,10 @@ def _section_diagnostics(summary: Summary) -> str:
     parts.append("<p class=\"note\">Two checks. (1) Local: at the least-squares optimum, the data "
                  "fix some combinations (directions) of the log parameters tightly and others not "
                  "at all; a direction counts as determined when the data fix it to better than "
-                 f"{_escape(format_number(identifiability.get('threshold_sd_log')))} in log units "
-                 "(a factor e). (2) Global: the posterior 90 % interval compared with the prior's; "
-                 "a posterior wider than half its prior means the answer came mostly from the "
-                 "prior.</p>")
+                 f"{escape_html(format_number(identifiability.get('threshold_sd_log')))} in log "
+                 "units (a factor e). (2) Global: the posterior 90 % interval compared with the "
+                 "prior's; a posterior wider than half its prior means the answer came mostly from "
+                 "the prior.</p>")
     directions = identifiability.get("directions") or []
     undetermined = identifiability.get("undetermined") or []
     if directions:
@@ -107,19 +108,20 @@ def _section_diagnostics(summary: Summary) -> str:
             sd_log = direction.get("sd_log")
             threshold = identifiability.get("threshold_sd_log")
             free = direction in undetermined or sd_log is None or (
-                _is_number(threshold) and sd_log > threshold)
-            singular = _value(summary, f"identifiability.directions.{index}.singular_value")
+                is_number(threshold) and sd_log > threshold)
+            singular = value_html(summary, f"identifiability.directions.{index}.singular_value")
             if sd_log is None:
                 how = ("<strong>not determined by the data at all</strong> (singular value "
                        f"{singular}): here the answer comes from the prior")
             else:
                 factor = f", a factor {math.exp(sd_log):.4g}" if sd_log < 20 else ""
-                spread = (f"&plusmn;{_value(summary, f'identifiability.directions.{index}.sd_log')}"
+                key = f"identifiability.directions.{index}.sd_log"
+                spread = (f"&plusmn;{value_html(summary, key)}"
                           f" in log units{factor}; singular value {singular}")
                 how = (f"<strong>barely determined by the data</strong> (only to {spread}): here "
                        "the answer comes from the prior"
                        if free else f"determined by the data, to {spread}")
-            items.append(f"<li>Direction <code>{_escape(weights)}</code>: {how}.</li>")
+            items.append(f"<li>Direction <code>{escape_html(weights)}</code>: {how}.</li>")
         parts.append("<ul>" + "".join(items) + "</ul>")
     rows = []
     names = list((identifiability.get("parameters") or {}).keys())
@@ -131,66 +133,66 @@ def _section_diagnostics(summary: Summary) -> str:
         from_prior = ("—" if comparison is None
                       else ("yes" if comparison.get("from_prior") else "no"))
         rows.append(
-            f"<th>{_escape(name)}</th>"
-            f"{_text_cell('—' if determined is None else ('yes' if determined else 'no'))}"
-            f"{_cell(summary, f'identifiability.parameters.{name}.undetermined_weight')}"
-            f"{_cell(summary, f'prior_vs_posterior.{name}.width_ratio')}"
-            f"{_text_cell(from_prior)}"
-            f"<td><strong>{_escape(_verdict(name, identifiability, comparison))}</strong></td>")
+            f"<th>{escape_html(name)}</th>"
+            f"{text_cell('—' if determined is None else ('yes' if determined else 'no'))}"
+            f"{cell_html(summary, f'identifiability.parameters.{name}.undetermined_weight')}"
+            f"{cell_html(summary, f'prior_vs_posterior.{name}.width_ratio')}"
+            f"{text_cell(from_prior)}"
+            f"<td><strong>{escape_html(_verdict(name, identifiability, comparison))}</strong></td>")
     if rows:
-        parts.append(_table(["parameter", "determined locally by the data?",
+        parts.append(table_html(["parameter", "determined locally by the data?",
                              "weight in undetermined directions", "posterior / prior 90 % width",
                              "answer mostly from the prior?", "verdict"], rows,
                             table_id="identifiability"))
     if identifiability.get("explanation"):
         explanation = str(identifiability["explanation"])
-        parts.append(f"<p class=\"note\">Note: {_escape(explanation.rstrip('.'))}.</p>")
+        parts.append(f"<p class=\"note\">Note: {escape_html(explanation.rstrip('.'))}.</p>")
     parts.append("</section>")
     return "".join(parts)
 
 
 # -- section: provenance ---------------------------------------------------------------------------
 
-def _section_provenance(summary: Summary) -> str:
+def section_provenance(summary: Summary) -> str:
     provenance = summary.provenance
     spec = provenance.spec or {}
     parts = ['<section id="provenance">', "<h2>Provenance</h2>",
              ("<p class=\"lead\">What is needed to reproduce this fit. The report itself is made "
              "from <code>summary.json</code> (and the figures and draws) in the result "
              "folder.</p>")]
-    facts = [("twitchfit version", _escape(provenance.twitchfit_version or "unknown")),
-             ("Spec file", f"<code>{_escape(provenance.spec_path or '')}</code>"),
-             ("Spec SHA-256", f"<code>{_escape(provenance.spec_sha256 or '')}</code>"),
-             ("Least-squares seed", _value(summary, "provenance.least_squares_seed")),
-             ("Sampler seed", _value(summary, "provenance.mcmc_seed"))]
+    facts = [("twitchfit version", escape_html(provenance.twitchfit_version or "unknown")),
+             ("Spec file", f"<code>{escape_html(provenance.spec_path or '')}</code>"),
+             ("Spec SHA-256", f"<code>{escape_html(provenance.spec_sha256 or '')}</code>"),
+             ("Least-squares seed", value_html(summary, "provenance.least_squares_seed")),
+             ("Sampler seed", value_html(summary, "provenance.mcmc_seed"))]
     least = spec.get("least_squares") or {}
     if least:
         facts.append(("Least-squares settings",
-                      (f"method {_escape(least.get('method', ''))}, "
-                      f"{_value(summary, 'provenance.spec.least_squares.n_starts')} starts")))
+                      (f"method {escape_html(least.get('method', ''))}, "
+                      f"{value_html(summary, 'provenance.spec.least_squares.n_starts')} starts")))
     mcmc = spec.get("mcmc") or {}
     if mcmc:
         facts.append(("Sampler settings",
-                      (f"emcee, {_value(summary, 'provenance.spec.mcmc.nwalkers')} walkers, at "
-                      f"most {_value(summary, 'provenance.spec.mcmc.max_steps')} steps, "
+                      (f"emcee, {value_html(summary, 'provenance.spec.mcmc.nwalkers')} walkers, at "
+                      f"most {value_html(summary, 'provenance.spec.mcmc.max_steps')} steps, "
                       "convergence checked every "
-                      f"{_value(summary, 'provenance.spec.mcmc.check_every')} steps")))
+                      f"{value_html(summary, 'provenance.spec.mcmc.check_every')} steps")))
     parts.append('<dl class="facts">'
                  + "".join(f"<dt>{name}</dt><dd>{value}</dd>" for name, value in facts)
                  + "</dl>")
     files = provenance.data_files
     if files:
-        rows = [f"<td><code>{_escape(entry.get('path'))}</code></td>"
-                f"<td><code>{_escape(entry.get('sha256'))}</code></td>" for entry in files]
-        parts.append("<h3>Data files</h3>" + _table(["file", "SHA-256"], rows,
+        rows = [f"<td><code>{escape_html(entry.get('path'))}</code></td>"
+                f"<td><code>{escape_html(entry.get('sha256'))}</code></td>" for entry in files]
+        parts.append("<h3>Data files</h3>" + table_html(["file", "SHA-256"], rows,
                                                     table_id="data-files"))
         preprocessing = provenance.preprocessing
         for index, entry in enumerate(preprocessing):
             steps = entry.get("steps") or []
             items = "".join(
-                f"<li>{_step_html(summary, f'provenance.preprocessing.{index}.steps.{j}', step)}"
+                f"<li>{step_html(summary, f'provenance.preprocessing.{index}.steps.{j}', step)}"
                 "</li>" for j, step in enumerate(steps))
-            parts.append(f"<p>Preprocessing of <code>{_escape(entry.get('target'))}</code>:</p>"
+            parts.append(f"<p>Preprocessing of <code>{escape_html(entry.get('target'))}</code>:</p>"
                          f"<ol class=\"steps\">{items}</ol>")
     else:
         parts.append("<p>No data files: the targets are numbers written in the spec or taken from "

@@ -6,11 +6,11 @@ from pathlib import Path
 
 from ...files import write_text_atomic
 from ..summary import read_summary
-from .diagnostics import _section_diagnostics, _section_provenance
-from .estimates import _section_least_squares, _section_posterior
-from .figures import _section_figures
-from .fitted import _section_fitted, _section_warnings
-from .html import _document
+from .diagnostics import section_diagnostics, section_provenance
+from .estimates import section_least_squares, section_posterior
+from .figures import section_figures
+from .fitted import section_fitted, section_warnings
+from .html import document_html
 
 #: File name of a fit's report inside its result folder.
 REPORT_FILE = "report.html"
@@ -42,12 +42,12 @@ def render_report(result_dir) -> str:
     summary = read_summary(folder)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FutureWarning)
-        sections = [_section_warnings(summary), _section_fitted(summary),
-                    _section_least_squares(summary),
-                    _section_posterior(summary), _section_figures(summary, folder),
-                    _section_diagnostics(summary), _section_provenance(summary)]
+        sections = [section_warnings(summary), section_fitted(summary),
+                    section_least_squares(summary),
+                    section_posterior(summary), section_figures(summary, folder),
+                    section_diagnostics(summary), section_provenance(summary)]
     title = f"twitchfit report: {summary.title or summary.name} [{summary.status}]"
-    return _document(title, "\n".join(sections))
+    return document_html(title, "\n".join(sections))
 
 
 def write_report(result_dir, out_file=None) -> Path:

@@ -3,13 +3,13 @@ fit) and ``posterior`` (medians and 90 % intervals, the twitch features against 
 from __future__ import annotations
 
 from ..summary import Summary
-from .fitted import _why_infeasible
-from .html import _cell, _escape, _table, _text_cell, _value
+from .fitted import why_infeasible
+from .html import cell_html, escape_html, table_html, text_cell, value_html
 from .words import derived_meaning
 
 # -- section: least squares ------------------------------------------------------------------------
 
-def _section_least_squares(summary: Summary) -> str:
+def section_least_squares(summary: Summary) -> str:
     least = summary.least_squares
     parts = ['<section id="least-squares">', "<h2>Least-squares fit</h2>",
              ("<p class=\"lead\">The parameter values that bring the model closest to the targets "
@@ -20,9 +20,9 @@ def _section_least_squares(summary: Summary) -> str:
     rows = []
     for name in (least.get("parameters") or {}):
         base = f"least_squares.parameters.{name}"
-        rows.append(f"<th>{_escape(name)}</th>{_cell(summary, f'{base}.value')}"
-                    f"{_cell(summary, f'{base}.stderr')}{_text_cell(summary.unit(name))}")
-    parts.append(_table(["parameter", "value", "standard error", "unit"], rows,
+        rows.append(f"<th>{escape_html(name)}</th>{cell_html(summary, f'{base}.value')}"
+                    f"{cell_html(summary, f'{base}.stderr')}{text_cell(summary.unit(name))}")
+    parts.append(table_html(["parameter", "value", "standard error", "unit"], rows,
                         table_id="least-squares-table"))
     statistics = [
         ("chisqr", "chi-square", "sum of squared residuals, each in units of its spread"),
@@ -37,14 +37,14 @@ def _section_least_squares(summary: Summary) -> str:
         ("n_varied", "varied parameters", ""),
         ("n_starts", "starts", "seeded start points of the optimiser"),
     ]
-    rows = [f"<th>{_escape(label)}</th>{_cell(summary, f'least_squares.{key}')}"
-            f"{_text_cell(meaning)}" for key, label, meaning in statistics if key in least]
-    parts.append(_table(["statistic", "value", "meaning"], rows,
+    rows = [f"<th>{escape_html(label)}</th>{cell_html(summary, f'least_squares.{key}')}"
+            f"{text_cell(meaning)}" for key, label, meaning in statistics if key in least]
+    parts.append(table_html(["statistic", "value", "meaning"], rows,
                         table_id="least-squares-statistics"))
     success = least.get("success")
-    parts.append(f"<p>Optimiser: {_escape(least.get('method', ''))}; "
+    parts.append(f"<p>Optimiser: {escape_html(least.get('method', ''))}; "
                  f"{'succeeded' if success else 'did not report success'}: "
-                 f"&ldquo;{_escape(least.get('message', ''))}&rdquo;.</p>")
+                 f"&ldquo;{escape_html(least.get('message', ''))}&rdquo;.</p>")
     parts.append("</section>")
     return "".join(parts)
 
@@ -57,25 +57,25 @@ def _target_cell(summary: Summary, quantity: str) -> str:
         if (not isinstance(target, dict) or target.get("kind") == "trace"
                 or target.get(quantity) is None):
             continue
-        text = _value(summary, f"targets.{index}.{quantity}")
+        text = value_html(summary, f"targets.{index}.{quantity}")
         if target.get(f"{quantity}_sd") is not None:
-            text += f" &plusmn; {_value(summary, f'targets.{index}.{quantity}_sd')}"
+            text += f" &plusmn; {value_html(summary, f'targets.{index}.{quantity}_sd')}"
         pieces.append(text)
     if not pieces:
         return '<td class="num missing">\u2014</td>'
     return '<td class="num">' + "<br>".join(pieces) + "</td>"
 
 
-def _section_posterior(summary: Summary) -> str:
+def section_posterior(summary: Summary) -> str:
     posterior = summary.posterior
     parts = ['<section id="posterior">', "<h2>Posterior</h2>"]
     if posterior is None:
         reason = ("the targets are infeasible" if summary.status == "infeasible"
                   else "it was not sampled")
         parts.append(f"<p><strong>No posterior was sampled</strong> because {reason}.</p>")
-        reasons = _why_infeasible(summary)
+        reasons = why_infeasible(summary)
         if reasons:
-            parts.append("<ul>" + "".join(f"<li>{_escape(reason)}</li>" for reason in reasons)
+            parts.append("<ul>" + "".join(f"<li>{escape_html(reason)}</li>" for reason in reasons)
                          + "</ul>")
         parts.append("<p>The table below compares the targets with the least-squares prediction "
                      "only.</p>")
@@ -91,12 +91,12 @@ def _section_posterior(summary: Summary) -> str:
         rows = []
         for name in posterior.get("parameters") or {}:
             base = f"posterior.parameters.{name}"
-            rows.append(f"<th>{_escape(name)}</th>{_cell(summary, f'{base}.median')}"
-                        f"{_cell(summary, f'{base}.q05')}{_cell(summary, f'{base}.q95')}"
-                        f"{_cell(summary, f'{base}.mean')}{_cell(summary, f'{base}.sd')}"
-                        f"{_text_cell(summary.unit(name))}{_cell(summary, f'{base}.n')}")
-        parts.append(_table(["parameter", "median", "q05", "q95", "mean", "sd", "unit", "draws"],
-                            rows, table_id="posterior-parameters"))
+            rows.append(f"<th>{escape_html(name)}</th>{cell_html(summary, f'{base}.median')}"
+                        f"{cell_html(summary, f'{base}.q05')}{cell_html(summary, f'{base}.q95')}"
+                        f"{cell_html(summary, f'{base}.mean')}{cell_html(summary, f'{base}.sd')}"
+                        f"{text_cell(summary.unit(name))}{cell_html(summary, f'{base}.n')}")
+        parts.append(table_html(["parameter", "median", "q05", "q95", "mean", "sd", "unit",
+                                 "draws"], rows, table_id="posterior-parameters"))
     derived_names = list((posterior or {}).get("derived") or {})
     for name in summary.least_squares_derived or {}:
         if name not in derived_names:
@@ -105,16 +105,17 @@ def _section_posterior(summary: Summary) -> str:
     for name in derived_names:
         base = f"posterior.derived.{name}"
         if posterior is not None and name in posterior.get("derived", {}):
-            posterior_cells = (f"{_cell(summary, f'{base}.median')}{_cell(summary, f'{base}.q05')}"
-                               f"{_cell(summary, f'{base}.q95')}")
+            posterior_cells = (f"{cell_html(summary, f'{base}.median')}"
+                               f"{cell_html(summary, f'{base}.q05')}"
+                               f"{cell_html(summary, f'{base}.q95')}")
         else:
             posterior_cells = '<td class="missing" colspan="3">not sampled</td>'
-        rows.append(f"<th>{_escape(derived_meaning(summary, name))}</th>"
-                    f"{_text_cell(summary.unit(name, 'derived'))}{_target_cell(summary, name)}"
-                    f"{_cell(summary, f'least_squares_derived.{name}')}{posterior_cells}")
+        rows.append(f"<th>{escape_html(derived_meaning(summary, name))}</th>"
+                    f"{text_cell(summary.unit(name, 'derived'))}{_target_cell(summary, name)}"
+                    f"{cell_html(summary, f'least_squares_derived.{name}')}{posterior_cells}")
     if rows:
         parts.append("<div class=\"block\"><h3>Twitch features and derived quantities against the "
-                     "targets</h3>" + _table(["quantity", "unit", "target \u00b1 spread",
+                     "targets</h3>" + table_html(["quantity", "unit", "target \u00b1 spread",
                                               "least squares", "posterior median", "q05", "q95"],
                                              rows, table_id="derived")
                      + "</div>")

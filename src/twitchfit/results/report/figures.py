@@ -12,7 +12,7 @@ from ...errors import DataError
 from ..folder import POSTERIOR_FILE
 from ..summary import Summary, prior_entry
 from ..summary.file import SUMMARY_FILE
-from .html import _escape, _figure_html, _get, _is_number, figure_png
+from .html import escape_html, figure_html, figure_png, get_field, is_number
 
 
 def read_posterior_draws(result_dir, names) -> dict[str, np.ndarray]:
@@ -68,8 +68,8 @@ def _log_ticks(ax, decades: float) -> None:
 def _unit_of(summary, name: str) -> str:
     if isinstance(summary, Summary):
         return summary.unit(name)
-    return (_get(summary, f"units.parameters.{name}") or _get(summary, f"parameters.{name}.unit")
-            or "")
+    return (get_field(summary, f"units.parameters.{name}")
+            or get_field(summary, f"parameters.{name}.unit") or "")
 
 
 def marginals_figure(summary, draws: dict, file: str = "summary.json"):
@@ -94,7 +94,7 @@ def marginals_figure(summary, draws: dict, file: str = "summary.json"):
     """
     from matplotlib.figure import Figure
 
-    declared = _get(summary, "parameters") or {}
+    declared = get_field(summary, "parameters") or {}
     names = [name for name in draws if name in declared]
     columns = min(3, max(1, len(names)))
     rows = max(1, math.ceil(len(names) / columns))
@@ -144,16 +144,16 @@ def marginals_figure(summary, draws: dict, file: str = "summary.json"):
             ax.set_xscale("log")
             _log_ticks(ax, (span_high - span_low) / math.log(10.0))
         ax.set_xlim(inverse(span_low), inverse(span_high))
-        least = _get(summary, f"least_squares.parameters.{name}.value")
-        if _is_number(least):
+        least = get_field(summary, f"least_squares.parameters.{name}.value")
+        if is_number(least):
             ax.axvline(least, color="tab:blue", ls="--", lw=1.0, label="least squares")
-        median = _get(summary, f"posterior.parameters.{name}.median")
-        if _is_number(median):
+        median = get_field(summary, f"posterior.parameters.{name}.median")
+        if is_number(median):
             ax.axvline(median, color="tab:red", lw=1.0, label="posterior median")
-        ratio = _get(summary, f"prior_vs_posterior.{name}.width_ratio")
+        ratio = get_field(summary, f"prior_vs_posterior.{name}.width_ratio")
         unit = _unit_of(summary, name)
         title = f"{name} ({unit})" if unit else name
-        if _is_number(ratio):
+        if is_number(ratio):
             title += f"\n90 % width posterior/prior = {ratio:.3g}"
         ax.set_title(title, fontsize=9)
         ax.set_ylabel("density per unit ln x" if positive else "density", fontsize=8)
@@ -165,31 +165,31 @@ def marginals_figure(summary, draws: dict, file: str = "summary.json"):
     return figure
 
 
-def _prediction(summary: Summary, quantity: str):
+def predicted_quantity(summary: Summary, quantity: str):
     """Posterior median of a derived quantity, or the least-squares value without a posterior."""
-    median = _get(summary, f"posterior.derived.{quantity}.median")
-    if _is_number(median):
+    median = get_field(summary, f"posterior.derived.{quantity}.median")
+    if is_number(median):
         return float(median), "posterior median"
-    value = _get(summary, f"least_squares_derived.{quantity}")
-    if _is_number(value):
+    value = get_field(summary, f"least_squares_derived.{quantity}")
+    if is_number(value):
         return float(value), "least squares"
     return None, ""
 
 
-def _feature_targets(summary: Summary) -> list[tuple[int, dict]]:
+def feature_targets(summary: Summary) -> list[tuple[int, dict]]:
     return [(index, target) for index, target in enumerate(summary.targets)
             if isinstance(target, dict) and target.get("kind") != "trace"
-            and _is_number(target.get("t_c")) and _is_number(target.get("t_half"))]
+            and is_number(target.get("t_c")) and is_number(target.get("t_half"))]
 
 
-def _feasibility_png(points: list[dict]) -> bytes:
+def feasibility_png(points: list[dict]) -> bytes:
     from ...inputs.literature import load_literature
     from ...plots import feasibility_figure
 
     return figure_png(feasibility_figure(table=load_literature(), points=points))
 
 
-def _section_figures(summary: Summary, folder: Path) -> str:
+def section_figures(summary: Summary, folder: Path) -> str:
     parts = ['<section id="figures">', "<h2>Figures</h2>"]
     captions = {
         "fit": "The twitch: the posterior predictive band (5&ndash;95 % of the model twitches "
@@ -202,22 +202,22 @@ def _section_figures(summary: Summary, folder: Path) -> str:
         "chains": "Chains: every walker of the sampler over the steps, per parameter; the shaded "
                   "start is discarded as burn-in. Well-mixed chains look like stationary noise.",
     }
-    listed = _get(summary, "files.figures") or {}
+    listed = get_field(summary, "files.figures") or {}
     for key in ("fit", "corner", "chains"):
         name = listed.get(key) or (f"{key}.png" if key == "fit" else None)
         if name is None:
             continue
         path = folder / name
         if not path.is_file():
-            parts.append(f"<p class=\"note\">Figure <code>{_escape(name)}</code> is missing from "
-                         "the result folder.</p>")
+            parts.append(f"<p class=\"note\">Figure <code>{escape_html(name)}</code> is missing "
+                         "from the result folder.</p>")
             continue
         caption = captions[key]
         if key == "fit" and summary.posterior is None:
             caption = ("The twitch of the least-squares fit (dashed blue) with the targets "
                        "(feature times with their spreads) or the data points. No posterior was "
                        "sampled, so there is no posterior band.")
-        parts.append(_figure_html(path.read_bytes(), f"{key} figure", caption, f"figure-{key}"))
+        parts.append(figure_html(path.read_bytes(), f"{key} figure", caption, f"figure-{key}"))
 
     posterior = summary.posterior
     varied = [name for name in (posterior or {}).get("parameters") or {}]
@@ -226,10 +226,10 @@ def _section_figures(summary: Summary, folder: Path) -> str:
             draws = read_posterior_draws(folder, varied)
         except DataError as error:
             parts.append(f"<p class=\"note\">Prior-versus-posterior figure not drawn: "
-                         f"{_escape(error.one_line())}</p>")
+                         f"{escape_html(error.one_line())}</p>")
         else:
             png = figure_png(marginals_figure(summary, draws, file=str(folder / SUMMARY_FILE)))
-            parts.append(_figure_html(
+            parts.append(figure_html(
                 png, "prior versus posterior marginals",
                 "Prior versus posterior, per varied parameter: the prior density (green) and a "
                 "histogram of the posterior draws (red), with the least-squares value (dashed "
@@ -238,17 +238,17 @@ def _section_figures(summary: Summary, folder: Path) -> str:
                 "parameters on a log axis, both densities per unit of ln x.", "figure-marginals"))
 
     points = []
-    t_c, source = _prediction(summary, "t_c")
-    t_half, _ = _prediction(summary, "t_half")
+    t_c, source = predicted_quantity(summary, "t_c")
+    t_half, _ = predicted_quantity(summary, "t_half")
     if t_c is not None and t_half is not None and t_c > 0 and t_half > 0:
         points.append({"t_c": t_c, "t_half": t_half, "label": f"this fit's prediction ({source})",
                        "marker": "o", "color": "tab:orange"})
-    for index, target in _feature_targets(summary):  # drawn last: on top of a coinciding prediction
+    for index, target in feature_targets(summary):  # drawn last: on top of a coinciding prediction
         points.append({"t_c": float(target["t_c"]), "t_half": float(target["t_half"]),
                        "label": f"target {index} of this fit", "marker": "*", "color": "black"})
     if points:
-        parts.append(_figure_html(
-            _feasibility_png(points), "feasibility map",
+        parts.append(figure_html(
+            feasibility_png(points), "feasibility map",
             "Where this fit lies on the map of what the linear cascade can reach (green), next to "
             "the rows of the paper's Table 1 (blue reachable, red not). Black star: the fit's "
             "target; orange disc: the fit's predicted t_c and t_1/2.", "figure-feasibility"))

@@ -1,10 +1,10 @@
 """The HTML pieces every report is made of: numbers with their summary keys, tables, figures, the
 page.
 
-Numbers are shown to :data:`DIGITS` significant digits; :func:`_value` writes an element carrying
-``data-key`` (the dotted path in ``summary.json``) and ``data-value`` (the full-precision value), so
-that every number shown can be traced to the summary. The page's CSS is inline (:data:`_CSS`), with
-``@media print`` rules that keep figures and tables whole.
+Numbers are shown to :data:`DIGITS` significant digits; :func:`value_html` writes an element
+carrying ``data-key`` (the dotted path in ``summary.json``) and ``data-value`` (the
+full-precision value), so that every number shown can be traced to the summary. The page's CSS is
+inline (:data:`_CSS`), with ``@media print`` rules that keep figures and tables whole.
 """
 from __future__ import annotations
 
@@ -73,11 +73,11 @@ ol.steps li, ul.targets li { margin: 0.2em 0; }
 
 
 
-def _escape(text) -> str:
+def escape_html(text) -> str:
     return html.escape("" if text is None else str(text), quote=True)
 
 
-def _is_number(value) -> bool:
+def is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
@@ -102,7 +102,7 @@ def format_number(value, digits: int = DIGITS) -> str:
 _MISSING = object()
 
 
-def _get(summary, key: str, default=None):
+def get_field(summary, key: str, default=None):
     """The value at dotted path ``key`` of a :class:`~twitchfit.results.summary.Summary` or of plain
     JSON (a calibration study's summary), or ``default``."""
     if isinstance(summary, dict):
@@ -110,18 +110,19 @@ def _get(summary, key: str, default=None):
     return summary.lookup(key, default)
 
 
-def _value(summary, key: str, tag: str = "span", unit: str | None = None, classes: str = "") -> str:
+def value_html(summary, key: str, tag: str = "span", unit: str | None = None,
+               classes: str = "") -> str:
     """An element showing the number at ``key`` with its ``data-key`` and full-precision
     ``data-value``.
 
     A key absent from the summary is shown as a dash without ``data-key``; a ``None`` value (JSON
     null) as a dash with ``data-key`` but no ``data-value``.
     """
-    value = _get(summary, key, _MISSING)
-    attributes = "" if value is _MISSING else f' data-key="{_escape(key)}"'
+    value = get_field(summary, key, _MISSING)
+    attributes = "" if value is _MISSING else f' data-key="{escape_html(key)}"'
     value = None if value is _MISSING else value
-    if _is_number(value) and math.isfinite(float(value)):
-        attributes += f' data-value="{_escape(repr(value))}"'
+    if is_number(value) and math.isfinite(float(value)):
+        attributes += f' data-value="{escape_html(repr(value))}"'
     names = classes
     if tag == "td":
         names = ("num " + names).strip()
@@ -129,31 +130,33 @@ def _value(summary, key: str, tag: str = "span", unit: str | None = None, classe
             names += " missing"
     if names:
         attributes = f' class="{names}"' + attributes
-    text = _escape(format_number(value))
+    text = escape_html(format_number(value))
     if unit and value is not None:
-        text += f" {_escape(unit)}"
+        text += f" {escape_html(unit)}"
     return f"<{tag}{attributes}>{text}</{tag}>"
 
 
-def _cell(summary, key: str) -> str:
-    return _value(summary, key, tag="td")
+def cell_html(summary, key: str) -> str:
+    return value_html(summary, key, tag="td")
 
 
-def _text_cell(text, classes: str = "") -> str:
-    return f'<td class="{classes}">{_escape(text)}</td>' if classes else f"<td>{_escape(text)}</td>"
+def text_cell(text, classes: str = "") -> str:
+    if classes:
+        return f'<td class="{classes}">{escape_html(text)}</td>'
+    return f"<td>{escape_html(text)}</td>"
 
 
-def _table(header: list[str], rows: list[str], caption: str | None = None,
+def table_html(header: list[str], rows: list[str], caption: str | None = None,
            table_id: str = "") -> str:
-    head = "".join(f"<th>{_escape(name)}</th>" for name in header)
+    head = "".join(f"<th>{escape_html(name)}</th>" for name in header)
     body = "".join(f"<tr>{row}</tr>" for row in rows)
-    identifier = f' id="{_escape(table_id)}"' if table_id else ""
-    cap = f"<caption class=\"note\">{_escape(caption)}</caption>" if caption else ""
+    identifier = f' id="{escape_html(table_id)}"' if table_id else ""
+    cap = f"<caption class=\"note\">{escape_html(caption)}</caption>" if caption else ""
     return f"<table{identifier}>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def _badge(status: str) -> str:
-    return f'<span class="badge badge-{_escape(status)}">{_escape(status)}</span>'
+def badge_html(status: str) -> str:
+    return f'<span class="badge badge-{escape_html(status)}">{escape_html(status)}</span>'
 
 
 def _png_data_uri(data: bytes) -> str:
@@ -167,24 +170,24 @@ def figure_png(figure) -> bytes:
     return buffer.getvalue()
 
 
-def _figure_html(data: bytes, alt: str, caption: str, figure_id: str) -> str:
-    return (f'<figure id="{_escape(figure_id)}"><img src="{_png_data_uri(data)}" '
-            f'alt="{_escape(alt)}">'
+def figure_html(data: bytes, alt: str, caption: str, figure_id: str) -> str:
+    return (f'<figure id="{escape_html(figure_id)}"><img src="{_png_data_uri(data)}" '
+            f'alt="{escape_html(alt)}">'
             f"<figcaption>{caption}</figcaption></figure>")
 
 
 def _paragraphs(text: str) -> str:
     blocks = [" ".join(block.split()) for block in str(text).split("\n\n")]
-    return "".join(f"<p>{_escape(block)}</p>" for block in blocks if block)
+    return "".join(f"<p>{escape_html(block)}</p>" for block in blocks if block)
 
 
 def _weights_text(weights: dict, minimum: float = 0.1) -> str:
     terms = [f"{weight:+.2f} log {name}" for name, weight in weights.items()
-             if _is_number(weight) and abs(weight) >= minimum]
+             if is_number(weight) and abs(weight) >= minimum]
     return " ".join(terms) if terms else "(no weight above 0.1)"
 
 
-def _document(title: str, body: str) -> str:
+def document_html(title: str, body: str) -> str:
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
-            f"<title>{_escape(title)}</title><style>{_CSS}</style></head>\n<body>\n{body}\n</body></html>\n")
+            f"<title>{escape_html(title)}</title><style>{_CSS}</style></head>\n<body>\n{body}\n</body></html>\n")

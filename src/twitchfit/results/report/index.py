@@ -13,8 +13,8 @@ from ..folder import find_result_dirs
 from ..summary import Summary, read_summary
 from ..summary.file import SUMMARY_FILE
 from .document import REPORT_FILE, write_report
-from .figures import _feasibility_png, _feature_targets, _prediction
-from .html import _badge, _document, _escape, _figure_html, _text_cell, _value
+from .figures import feasibility_png, feature_targets, predicted_quantity
+from .html import badge_html, document_html, escape_html, figure_html, text_cell, value_html
 
 #: File name of the index of a results folder.
 INDEX_FILE = "index.html"
@@ -31,14 +31,14 @@ def _index_entry(folder: Path) -> dict:
 
 
 def _times_cell(summary: Summary, quantity: str) -> str:
-    predicted, source = _prediction(summary, quantity)
+    predicted, source = predicted_quantity(summary, quantity)
     key = (f"posterior.derived.{quantity}.median" if source == "posterior median"
            else f"least_squares_derived.{quantity}")
-    text = _value(summary, key) if predicted is not None else "\u2014"
+    text = value_html(summary, key) if predicted is not None else "\u2014"
     if source == "least squares":
         text += " <span class=\"note\">(LS)</span>"
-    targets = [f"{_value(summary, f'targets.{index}.{quantity}')}"
-               for index, _ in _feature_targets(summary)]
+    targets = [f"{value_html(summary, f'targets.{index}.{quantity}')}"
+               for index, _ in feature_targets(summary)]
     text += " vs " + (", ".join(targets) if targets else "\u2014")
     return f'<td class="num">{text}</td>'
 
@@ -69,39 +69,39 @@ def render_index(results_dir) -> str:
         name = entry["name"]
         summary = entry["summary"]
         if summary is None:
-            link = f'<a href="{_escape(quote(name))}/{SUMMARY_FILE}">{_escape(name)}</a>'
-            rows.append(f'<tr data-fit="{_escape(name)}" class="unreadable"><td>{link}</td>'
-                        f'<td colspan="4">{_escape(entry["error"])}</td>'
-                        f'<td>{_badge("unreadable")}</td><td colspan="3"></td></tr>')
+            link = f'<a href="{escape_html(quote(name))}/{SUMMARY_FILE}">{escape_html(name)}</a>'
+            rows.append(f'<tr data-fit="{escape_html(name)}" class="unreadable"><td>{link}</td>'
+                        f'<td colspan="4">{escape_html(entry["error"])}</td>'
+                        f'<td>{badge_html("unreadable")}</td><td colspan="3"></td></tr>')
             continue
         target_file = REPORT_FILE if (entry["folder"] / REPORT_FILE).is_file() else SUMMARY_FILE
-        link = f'<a href="{_escape(quote(name))}/{target_file}">{_escape(name)}</a>'
+        link = f'<a href="{escape_html(quote(name))}/{target_file}">{escape_html(name)}</a>'
         if target_file != REPORT_FILE:
             link += ' <span class="note">(no report yet)</span>'
         condition = summary.condition
-        temperature = _value(summary, "condition.temperature_c", tag="td")
-        rows.append(f'<tr data-fit="{_escape(name)}"><td>{link}<br><span class="note">'
-                    f'{_escape(summary.title or "")}</span></td>'
-                    f'{_text_cell(condition.muscle or "")}{_text_cell(condition.species or "")}'
+        temperature = value_html(summary, "condition.temperature_c", tag="td")
+        rows.append(f'<tr data-fit="{escape_html(name)}"><td>{link}<br><span class="note">'
+                    f'{escape_html(summary.title or "")}</span></td>'
+                    f'{text_cell(condition.muscle or "")}{text_cell(condition.species or "")}'
                     f'{temperature}<td class="num">{len(summary.warnings)}</td>'
-                    f'<td>{_badge(summary.status)}</td>'
+                    f'<td>{badge_html(summary.status)}</td>'
                     f'{_times_cell(summary, "t_c")}{_times_cell(summary, "t_half")}</tr>')
         style = {"marker": markers[number % len(markers)], "color": colours[number % len(colours)]}
-        targets = _feature_targets(summary)
+        targets = feature_targets(summary)
         for index, target in targets:
             points.append({"t_c": float(target["t_c"]), "t_half": float(target["t_half"]),
                            "label": name if len(targets) == 1 else f"{name} (target {index})",
                            **style})
         if not targets:
-            t_c, _ = _prediction(summary, "t_c")
-            t_half, _ = _prediction(summary, "t_half")
+            t_c, _ = predicted_quantity(summary, "t_c")
+            t_half, _ = predicted_quantity(summary, "t_half")
             if t_c and t_half and t_c > 0 and t_half > 0:
                 points.append({"t_c": t_c, "t_half": t_half, "label": f"{name} (predicted)",
                                **style})
-    header = "".join(f"<th>{_escape(text)}</th>" for text in (
+    header = "".join(f"<th>{escape_html(text)}</th>" for text in (
         "fit", "muscle", "species", "temperature (\u00b0C)", "warnings", "status",
         "t_c (ms): predicted vs target", "t_1/2 (ms): predicted vs target"))
-    parts = ['<section id="fits">', f"<h1>twitchfit results: {_escape(root.name)}</h1>",
+    parts = ['<section id="fits">', f"<h1>twitchfit results: {escape_html(root.name)}</h1>",
              (f"<p class=\"lead\">{len(entries)} fit(s). Predicted times are posterior medians, or "
              "the least-squares values (LS) where no posterior was sampled.</p>"),
              f'<table id="fits-table"><thead><tr>{header}</tr></thead>'
@@ -110,15 +110,15 @@ def render_index(results_dir) -> str:
     if points:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", FutureWarning)
-            png = _feasibility_png(points)
+            png = feasibility_png(points)
         parts.append('<section id="feasibility-map"><h2>The fits on the feasibility map</h2>'
-                     + _figure_html(png, "feasibility map of all fits",
+                     + figure_html(png, "feasibility map of all fits",
                                     "Every fit's target t_c and t_1/2 (or its prediction, for fits "
                                     "to traces) on the map of what the linear cascade can reach "
                                     "(green), with the rows of the paper's Table 1.",
                                     "figure-feasibility")
                      + "</section>")
-    return _document(f"twitchfit results: {root.name}", "\n".join(parts))
+    return document_html(f"twitchfit results: {root.name}", "\n".join(parts))
 
 
 def write_index(results_dir, out_file=None) -> Path:

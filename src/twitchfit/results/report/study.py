@@ -4,7 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .html import _cell, _document, _escape, _figure_html, _table, _text_cell, _value
+from .html import (
+    cell_html,
+    document_html,
+    escape_html,
+    figure_html,
+    table_html,
+    text_cell,
+    value_html,
+)
 
 #: Below this Bonferroni-corrected p-value an SBC study is reported as failing its uniformity test.
 STUDY_ALARM_P = 0.01
@@ -23,7 +31,7 @@ def _study_verdict(summary: dict) -> str:
             '<span class="badge badge-infeasible">FAIL</span>'
         return (f"<p>{badge} {text} "
                 f"(smallest chi-square p-value x {len(summary['parameters'])} parameters = "
-                f"{_value(summary, 'uniformity.bonferroni_p_value')}; alarm below "
+                f"{value_html(summary, 'uniformity.bonferroni_p_value')}; alarm below "
                 f"{STUDY_ALARM_P:g}).</p>")
     return ("<p class=\"note\">Recovery at one fixed truth: with an informative prior the coverage "
             "need not be nominal (the prior pulls the answer); simulation-based calibration is the "
@@ -37,19 +45,19 @@ def _study_rows(summary: dict) -> tuple[list[str], list[str]]:
                   "90 % coverage", "p"]
         for name in summary["parameters"]:
             key = f"parameters.{name}"
-            rows.append(_text_cell(name) + _cell(summary, f"{key}.histogram.chi_square")
-                        + _cell(summary, f"{key}.histogram.dof")
-                        + _cell(summary, f"{key}.histogram.p_value")
-                        + _cell(summary, f"{key}.coverage.50.observed")
-                        + _cell(summary, f"{key}.coverage.50.p_value")
-                        + _cell(summary, f"{key}.coverage.90.observed")
-                        + _cell(summary, f"{key}.coverage.90.p_value"))
+            rows.append(text_cell(name) + cell_html(summary, f"{key}.histogram.chi_square")
+                        + cell_html(summary, f"{key}.histogram.dof")
+                        + cell_html(summary, f"{key}.histogram.p_value")
+                        + cell_html(summary, f"{key}.coverage.50.observed")
+                        + cell_html(summary, f"{key}.coverage.50.p_value")
+                        + cell_html(summary, f"{key}.coverage.90.observed")
+                        + cell_html(summary, f"{key}.coverage.90.p_value"))
         return header, rows
     header = ["parameter", "truth", "mean median", "bias", "bias s.e.", "relative bias", "rmse",
               "mean posterior sd", "50 % coverage", "90 % coverage", "p"]
     for name in summary["parameters"]:
         key = f"parameters.{name}"
-        rows.append(_text_cell(name) + "".join(_cell(summary, f"{key}.{field}") for field in (
+        rows.append(text_cell(name) + "".join(cell_html(summary, f"{key}.{field}") for field in (
             "truth", "mean_median", "bias", "bias_se", "relative_bias", "rmse", "mean_posterior_sd",
             "coverage.50.observed", "coverage.90.observed", "coverage.90.p_value")))
     return header, rows
@@ -69,16 +77,19 @@ def render_study_report(summary: dict, figure_png: bytes) -> str:
         "interval holds the truth")
     figure_caption = ("Rank histograms (grey: 99 % band of a uniform histogram)" if sbc
                       else "Posterior medians and 90 % intervals, sorted")
-    counts = (f"<p>Spec <code>{_escape(summary['spec'])}</code>, study seed "
-              f"{_value(summary, 'seed')}, {_value(summary, 'n')} replicates "
-              f"({_escape(statuses)}); {_value(summary, 'n_with_posterior')} with a posterior.</p>")
-    notes = "".join(f"<p><strong>warning:</strong> {_escape(text)}</p>"
+    counts = (f"<p>Spec <code>{escape_html(summary['spec'])}</code>, study seed "
+              f"{value_html(summary, 'seed')}, {value_html(summary, 'n')} replicates "
+              f"({escape_html(statuses)}); {value_html(summary, 'n_with_posterior')} with a "
+              "posterior.</p>")
+    notes = "".join(f"<p><strong>warning:</strong> {escape_html(text)}</p>"
                     for text in summary.get("warnings", []))
-    parts = [f"<h1>{_escape(study)}: {_escape(Path(summary['spec']).name)}</h1>", notes,
+    parts = [f"<h1>{escape_html(study)}: {escape_html(Path(summary['spec']).name)}</h1>", notes,
              _study_verdict(summary),
-             counts, _table(header, rows, caption=caption, table_id="study"),
-             _figure_html(figure_png, study, figure_caption, "study-figure")]
+             counts, table_html(header, rows, caption=caption, table_id="study"),
+             figure_html(figure_png, study, figure_caption, "study-figure")]
     if failed:
         parts.append("<h2>Failed replicates</h2><ul>" + "".join(
-            f"<li>replicate {r['index']}: {_escape(r['error'])}</li>" for r in failed) + "</ul>")
-    return _document(f"twitchfit {study.lower()}: {Path(summary['spec']).name}", "\n".join(parts))
+            f"<li>replicate {r['index']}: {escape_html(r['error'])}</li>" for r in failed)
+            + "</ul>")
+    title = f"twitchfit {study.lower()}: {Path(summary['spec']).name}"
+    return document_html(title, "\n".join(parts))

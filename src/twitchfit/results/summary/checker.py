@@ -7,9 +7,9 @@ import math
 from ...errors import DataError
 
 #: Keys of a prior entry besides the prior's own arguments.
-_PRIOR_FIXED_KEYS = ("dist", "mean", "sd", "q05", "q95", "description", "defaulted")
+PRIOR_FIXED_KEYS = ("dist", "mean", "sd", "q05", "q95", "description", "defaulted")
 #: Keys of a posterior statistics entry checked as numbers.
-_STATISTICS_KEYS = ("mean", "sd", "median", "q05", "q95")
+STATISTICS_KEYS = ("mean", "sd", "median", "q05", "q95")
 
 _NO_VALUE = object()
 _KIND_TEXT = {"number": "a number", "int": "a whole number", "str": "text", "bool": "true or false",
@@ -23,7 +23,7 @@ def _short(value, limit: int = 80) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
-class _Checker:
+class Checker:
     """Typed access to a summary's fields; failures name the file, the dotted field and the
     value."""
 

@@ -7,7 +7,7 @@ from functools import cached_property
 
 from ...model.vocabulary import STATUSES
 from ..fingerprint import inputs_fingerprint, target_data_items
-from .checker import _STATISTICS_KEYS, _Checker
+from .checker import STATISTICS_KEYS, Checker
 from .file import FORMAT_VERSION, SUMMARY_FILE, parse_summary, read_summary_bytes
 from .migrate import migrate_format1
 from .parts import Condition, ParameterEntry, PriorEntry, Provenance, lookup
@@ -170,7 +170,7 @@ class Summary:
             value.
         """
         file = str(path) if path is not None else SUMMARY_FILE
-        check = _Checker(file)
+        check = Checker(file)
         if not isinstance(data, dict):
             check.fail("must be a JSON object", "(top level)", type(data).__name__)
         read_format = data.get("format_version", 1)
@@ -183,17 +183,17 @@ class Summary:
         return _from_checked(check, data, read_format, None if path is None else str(path))
 
 
-def _check_statistics(check: _Checker, block: dict, where: str) -> None:
+def _check_statistics(check: Checker, block: dict, where: str) -> None:
     for name, entry in block.items():
         at = f"{where}.{name}"
         entry = check.check(entry, at, "dict")
-        for key in _STATISTICS_KEYS:
+        for key in STATISTICS_KEYS:
             check.get(entry, key, at, "number?")
         check.get(entry, "n", at, "int?", required=False)
         check.get(entry, "n_non_finite", at, "int?", required=False)
 
 
-def _check_targets(check: _Checker, targets: list) -> tuple:
+def _check_targets(check: Checker, targets: list) -> tuple:
     for index, target in enumerate(targets):
         where = f"targets[{index}]"
         target = check.check(target, where, "dict")
@@ -218,7 +218,7 @@ def _check_targets(check: _Checker, targets: list) -> tuple:
     return tuple(targets)
 
 
-def _parameters(check: _Checker, declared: dict, least: dict, posterior: dict) -> dict:
+def _parameters(check: Checker, declared: dict, least: dict, posterior: dict) -> dict:
     out = {}
     for name, entry in declared.items():
         where = f"parameters.{name}"
@@ -245,7 +245,7 @@ def _parameters(check: _Checker, declared: dict, least: dict, posterior: dict) -
     return out
 
 
-def _from_checked(check: _Checker, data: dict, read_format: int, path: str | None) -> Summary:
+def _from_checked(check: Checker, data: dict, read_format: int, path: str | None) -> Summary:
     """Check every field the readers use, in the order a person would fix them (name, status
     first)."""
     name = check.get(data, "name", "", "str")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from ...errors import DataError, TwitchfitError
-from .checker import _PRIOR_FIXED_KEYS, _Checker
+from .checker import PRIOR_FIXED_KEYS, Checker
 from .file import SUMMARY_FILE
 
 
@@ -74,9 +74,9 @@ class PriorEntry:
                 "defaulted": self.defaulted}
 
     @classmethod
-    def from_json(cls, entry: dict, where: str, check: _Checker) -> PriorEntry:
+    def from_json(cls, entry: dict, where: str, check: Checker) -> PriorEntry:
         """Read a checked prior entry (format 2)."""
-        arguments = {key: value for key, value in entry.items() if key not in _PRIOR_FIXED_KEYS}
+        arguments = {key: value for key, value in entry.items() if key not in PRIOR_FIXED_KEYS}
         return cls(dist=check.get(entry, "dist", where, "str?", required=False),
                    arguments=arguments,
                    mean=check.get(entry, "mean", where, "number?", required=False),
@@ -195,5 +195,5 @@ def prior_entry(entry: dict, where: str, file: str = SUMMARY_FILE) -> PriorEntry
     DataError
         If a field is ill-typed (naming ``file`` and ``where``).
     """
-    check = _Checker(file)
+    check = Checker(file)
     return PriorEntry.from_json(check.check(entry, where, "dict"), where, check)
