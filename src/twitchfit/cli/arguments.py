@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 
+from ..checks import parse_number
 from ..errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
 
 __all__ = [
@@ -31,11 +31,13 @@ class Parser(argparse.ArgumentParser):
 
 def finite_positive(text: str) -> float:
     """Argument type: a finite number above zero (a rate in 1/ms, a time in ms, ...)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0.0):
+    value = parse_number(text)
+    if value is None:
+        try:
+            float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if value is None or not value > 0.0:
         raise argparse.ArgumentTypeError(f"must be a finite positive number, got {text!r}")
     return value
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from ...checks import is_integer, is_number
 from ...errors import DataError
 
 #: Keys of a prior entry besides the prior's own arguments.
@@ -52,13 +53,13 @@ class Checker:
                 return None
             self.fail(f"must be {_KIND_TEXT[kind]}, not null", field, value)
         if kind == "number":
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+            if not is_number(value):
                 self.fail("must be a number", field, value)
             if not math.isfinite(value):
                 self.fail("must be a finite number", field, value)
             return value
         if kind == "int":
-            if isinstance(value, bool) or not isinstance(value, int):
+            if not is_integer(value):
                 self.fail("must be a whole number", field, value)
             return value
         types = {"str": str, "bool": bool, "dict": dict, "list": list}
