@@ -13,9 +13,9 @@ import pytest
 from twitchfit.errors import SpecError
 from twitchfit.fit.least_squares import _sort_ordered, fit_least_squares
 from twitchfit.fit.pipeline import _check_feasibility
-from twitchfit.fit.problem import FeaturesData, Problem, TraceData
+from twitchfit.fit.problem import Problem, TraceData
 from twitchfit.inputs.priors import LogUniformPrior, NormalPrior, UniformPrior
-from twitchfit.inputs.spec import ParameterSpec
+from twitchfit.inputs.spec import FeaturesTarget, ParameterSpec
 from twitchfit.model.closed_form import shape_matrix
 from twitchfit.model.features import twitch_features
 from twitchfit.model.parameters import PAPER_PARAMETERS as P
@@ -29,7 +29,7 @@ def rate(name, value, prior=None, lower=1e-3, upper=1.0):
 def test_a_prior_narrower_than_the_bounds_narrows_them():
     problem = Problem((rate("k1", 0.15, UniformPrior(0.1, 0.2)), rate("k2", 0.06),
                        rate("k3", 0.02)),
-                      features=(FeaturesData(36.2, 0.5, 58.4, 0.5),))
+                      features=(FeaturesTarget(36.2, 0.5, 58.4, 0.5),))
     inside = problem.log_prior(np.array([[0.15, 0.06, 0.02]]))
     outside = problem.log_prior(np.array([[0.5, 0.06, 0.02]]))
     assert math.isfinite(inside[0]) and outside[0] == -math.inf
@@ -38,7 +38,7 @@ def test_a_prior_narrower_than_the_bounds_narrows_them():
 
 def test_log_posterior_adds_the_log_jacobian_of_log_coordinates():
     problem = Problem((rate("k1", 0.15), rate("k2", 0.06), rate("k3", 0.02)),
-                      features=(FeaturesData(36.2, 0.5, 58.4, 0.5),))
+                      features=(FeaturesTarget(36.2, 0.5, 58.4, 0.5),))
     theta = np.array([[0.15, 0.06, 0.02]])
     u = np.log(theta)
     expected = problem.log_prior(theta) + problem.log_likelihood(theta) + np.sum(u)
@@ -47,7 +47,7 @@ def test_log_posterior_adds_the_log_jacobian_of_log_coordinates():
 
 def test_order_constraint_rejects_misordered_rates():
     problem = Problem((rate("k1", 0.15), rate("k2", 0.06), rate("k3", 0.02)),
-                      features=(FeaturesData(36.2, 0.5, 58.4, 0.5),), order=("k1", "k2", "k3"))
+                      features=(FeaturesTarget(36.2, 0.5, 58.4, 0.5),), order=("k1", "k2", "k3"))
     assert problem.inside(np.array([[0.15, 0.06, 0.02]]))[0]
     assert not problem.inside(np.array([[0.06, 0.15, 0.02]]))[0]
 
@@ -107,7 +107,7 @@ def test_only_noise_varied_is_refused():
 def test_reachability_accounts_for_a_fixed_onset():
     # t_half / t_c = 45 / 44 is below the minimum 1.078; a fixed 5 ms latency makes the cascade's
     # own time to peak 39 ms, and 45 / 39 = 1.154 is reachable.
-    features = (FeaturesData(44.0, 0.5, 45.0, 0.5),)
+    features = (FeaturesTarget(44.0, 0.5, 45.0, 0.5),)
     rates = (rate("k1", 0.15), rate("k2", 0.06), rate("k3", 0.02))
     without = _check_feasibility(Problem(rates, features=features))
     onset = ParameterSpec("onset", 5.0, 0.0, 10.0, False, None, log_scale=False)
@@ -144,13 +144,13 @@ def test_a_features_target_the_fit_cannot_meet_is_reported():
     signal = 60.0 * shape_matrix(time, *k, np.array([0.0]))[0]
     parameters = (rate("k1", 0.15), rate("k2", 0.06), rate("k3", 0.02),
                   rate("amplitude", 60.0, LogUniformPrior(1.0, 100.0), 1.0, 100.0))
-    problem = Problem(parameters, features=(FeaturesData(72.7, 3.6, 127.3, 3.6,
+    problem = Problem(parameters, features=(FeaturesTarget(72.7, 3.6, 127.3, 3.6,
                                                          label="targets[1]"),),
                       traces=(TraceData(time, signal, 1e-3),), order=("k1", "k2", "k3"))
     fit = fit_least_squares(problem, n_starts=2, seed=1)
     warnings = _features_checks(problem, fit)
     assert len(warnings) == 2 and all("targets[1]: the fit misses" in w for w in warnings)
     # A target the fit meets raises nothing.
-    met = Problem(parameters, features=(FeaturesData(36.43, 0.5, 58.09, 0.5),),
+    met = Problem(parameters, features=(FeaturesTarget(36.43, 0.5, 58.09, 0.5),),
                   order=("k1", "k2", "k3"))
     assert _features_checks(met, fit_least_squares(met, n_starts=2, seed=1)) == []

@@ -50,7 +50,7 @@ from ..files import finite_or_none
 from ..inputs.spec import FitSpec, load_spec
 from .pipeline import PreparedProblem, build_problem, fit_prepared
 from .prior_draws import draw_from_prior
-from .problem import FeaturesData, TraceData
+from .problem import TraceData
 
 #: Posterior draws each true value is ranked among (ranks 0 ... RANK_DRAWS, so 100 possible ranks).
 RANK_DRAWS = 99
@@ -135,8 +135,7 @@ def simulate_problem(prepared: PreparedProblem, theta, rng) -> PreparedProblem:
             if target.f_peak is not None:
                 f_peak = (float(np.ravel(predicted["f_peak"])[0])
                           + target.f_peak_sd * rng.standard_normal())
-            features.append(FeaturesData(t_c, target.t_c_sd, t_half, target.t_half_sd, f_peak,
-                                         target.f_peak_sd, label=target.label))
+            features.append(dataclasses.replace(target, t_c=t_c, t_half=t_half, f_peak=f_peak))
     traces = []
     for trace in problem.traces:
         sigma = (trace.noise_sd if trace.noise_sd is not None

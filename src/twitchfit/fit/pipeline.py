@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
 
@@ -40,7 +40,7 @@ from ..results.summary import (  # noqa: F401
 )
 from ..version import __version__
 from .least_squares import fit_least_squares
-from .problem import FeaturesData, Problem, TraceData
+from .problem import Problem, TraceData
 from .sampling import sample_posterior
 
 #: A features target outside the reachable cone by more than this many spreads makes a fit
@@ -76,9 +76,7 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
     described = []
     for index, target in enumerate(spec.targets):
         if isinstance(target, FeaturesTarget):
-            features.append(FeaturesData(target.t_c, target.t_c_sd, target.t_half, target.t_half_sd,
-                                         target.f_peak, target.f_peak_sd,
-                                         label=f"targets[{index}]"))
+            features.append(replace(target, label=f"targets[{index}]"))
             described.append(target.summary())
             continue
         options = {"signal": target.signal}

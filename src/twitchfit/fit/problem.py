@@ -34,29 +34,6 @@ _LOG_2PI = math.log(2.0 * math.pi)
 
 
 @dataclass(frozen=True)
-class FeaturesData:
-    """A features target: times in ms with their spreads; optional peak force."""
-
-    t_c: float
-    t_c_sd: float
-    t_half: float
-    t_half_sd: float
-    f_peak: float | None = None
-    f_peak_sd: float | None = None
-    label: str = "features"
-
-    def values(self) -> np.ndarray:
-        """Observed values, in the order t_c, t_half[, f_peak]."""
-        out = [self.t_c, self.t_half] + ([self.f_peak] if self.f_peak is not None else [])
-        return np.asarray(out, dtype=float)
-
-    def spreads(self) -> np.ndarray:
-        """Spreads in the same order as :meth:`values`."""
-        out = [self.t_c_sd, self.t_half_sd] + ([self.f_peak_sd] if self.f_peak is not None else [])
-        return np.asarray(out, dtype=float)
-
-
-@dataclass(frozen=True)
 class TraceData:
     """A prepared trace target: time in ms after the stimulus, baseline-subtracted signal."""
 
@@ -75,7 +52,7 @@ class Problem:
     ----------
     parameters : tuple of twitchfit.inputs.spec.ParameterSpec
         Every parameter that enters the model, varied or fixed.
-    features : tuple of FeaturesData
+    features : tuple of twitchfit.inputs.spec.FeaturesTarget
     traces : tuple of TraceData
     order : tuple of str
         Rate names that must be non-increasing, e.g. ``("k1", "k2", "k3")`` for k1 >= k2 >= k3.

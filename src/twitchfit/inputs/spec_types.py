@@ -10,6 +10,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
+import numpy as np
+
 from ..model.base import ParameterInfo, TwitchModel
 from ..model.vocabulary import NUISANCE_PARAMETERS
 from .priors import Prior
@@ -84,6 +86,8 @@ class FeaturesTarget:
     t_c_sd_origin, t_half_sd_origin : str
         ``"spec"`` when the spread was written in the spec, ``"literature"`` when it came from the
         table.
+    label : str
+        Where the target is in the spec (``targets[0]``), for messages.
     """
 
     t_c: float
@@ -96,7 +100,18 @@ class FeaturesTarget:
     source: str | None = None
     t_c_sd_origin: str = "spec"
     t_half_sd_origin: str = "spec"
+    label: str = "features"
     kind: ClassVar[str] = "features"
+
+    def values(self) -> np.ndarray:
+        """Observed values, in the order t_c, t_half[, f_peak]."""
+        out = [self.t_c, self.t_half] + ([self.f_peak] if self.f_peak is not None else [])
+        return np.asarray(out, dtype=float)
+
+    def spreads(self) -> np.ndarray:
+        """Spreads in the same order as :meth:`values`."""
+        out = [self.t_c_sd, self.t_half_sd] + ([self.f_peak_sd] if self.f_peak is not None else [])
+        return np.asarray(out, dtype=float)
 
     def summary(self) -> dict:
         """Plain-JSON summary (times in ms)."""
