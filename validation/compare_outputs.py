@@ -51,6 +51,16 @@ def flatten(value, prefix: str = "") -> dict:
     return {prefix: value}
 
 
+def checkout_relative(value):
+    """A path inside a checkout as the part from ``fits/`` or ``data/`` on (the two runs may be made
+    from different clones)."""
+    if isinstance(value, str):
+        match = re.search(r"/(fits|data)/[^/]+$", value)
+        if match:
+            return value[match.start() + 1:]
+    return value
+
+
 def same(a, b) -> bool:
     """Equal leaves; floats equal to 1e-12 relative (JSON round trips keep every digit)."""
     if isinstance(a, float) and isinstance(b, float):
@@ -62,6 +72,7 @@ def report_text(path: Path) -> list[str]:
     """The report's lines without embedded images and timing figures."""
     text = re.sub(r"data:image/png;base64,[A-Za-z0-9+/=]+", "IMAGE", path.read_text())
     text = re.sub(r">\s*<", ">\n<", text)
+    text = re.sub(r"/[^<>\s]*/(fits|data)/", r"\1/", text)  # checkout paths: the two runs' clones
     return [line for line in text.splitlines() if not re.search(r"seconds|timings|_s<", line)]
 
 
@@ -77,10 +88,9 @@ def diff(before: Path, after: Path) -> int:
             print(f"{name}: only in {'before' if old_file.exists() else 'after'}")
             changed += 1
             continue
-        old = {k: v for k, v in flatten(json.loads(old_file.read_text())).items()
-               if not VOLATILE.search(k)}
-        new = {k: v for k, v in flatten(json.loads(new_file.read_text())).items()
-               if not VOLATILE.search(k)}
+        old, new = (
+            {k: checkout_relative(v) for k, v in flatten(json.loads(path.read_text())).items()
+             if not VOLATILE.search(k)} for path in (old_file, new_file))
         removed = sorted(set(old) - set(new))
         added = sorted(set(new) - set(old))
         key_changes["removed"].update(re.sub(r"\[\d+\]", "[i]", k) for k in removed)
