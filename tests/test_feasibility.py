@@ -23,7 +23,14 @@ from scipy.optimize import minimize, minimize_scalar
 
 from twitchfit import twitch_features
 from twitchfit.errors import ParameterError
-from twitchfit.model.feasibility import MINIMUM_RATIO, Feasibility, describe, feasibility
+from twitchfit.model.feasibility import (
+    MINIMUM_RATIO,
+    Feasibility,
+    describe,
+    feasibility,
+    latency_needed,
+    latency_needed_within,
+)
 
 
 def _ratio(k1, k2, k3):
@@ -187,3 +194,111 @@ def test_one_spread_alone_raises_naming_the_missing_one(given, missing):
     with pytest.raises(ParameterError) as error:
         feasibility(40.0, 30.0, **{given: 2.0})
     assert error.value.field == missing
+
+
+# --- electromechanical latency -------------------------------------------------------------------
+
+def test_latency_needed_hand_derived():
+    # t_c = 10, t_half = 8 m: the cascade reaches (8, 8 m) exactly on the boundary, so d = 2.
+    assert latency_needed(10.0, 8.0 * MINIMUM_RATIO) == pytest.approx(2.0, abs=1e-12)
+    # Cat anterior tibialis, Table 1: 53 - 52 / 1.077962 = 4.7608 ms.
+    assert latency_needed(53.0, 52.0) == pytest.approx(4.7608, abs=1e-4)
+    # Reachable pairs need none; arrays broadcast.
+    out = latency_needed(np.array([[53.0], [36.2]]), np.array([52.0, 58.4]))
+    assert out.shape == (2, 2) and out[1, 1] == 0.0 and out[0, 0] == pytest.approx(4.7608, abs=1e-4)
+    assert isinstance(latency_needed(36.2, 58.4), float) and latency_needed(36.2, 58.4) == 0.0
+
+
+def test_latency_needed_makes_the_pair_reachable():
+    rng = np.random.default_rng(5)
+    t_c = rng.uniform(5.0, 100.0, 200)
+    t_half = t_c * rng.uniform(0.3, 2.0, 200)
+    latency = latency_needed(t_c, t_half)
+    assert (latency >= 0.0).all() and (latency < t_c).all()
+    shifted = feasibility(t_c - latency, t_half)
+    assert np.all(shifted.ratio >= MINIMUM_RATIO * (1 - 1e-12))
+    unreachable = latency > 0.0
+    # Smallest: any less latency leaves the pair unreachable.
+    less = feasibility(t_c[unreachable] - 0.999 * latency[unreachable], t_half[unreachable])
+    assert not less.feasible.any()
+
+
+def test_latency_needed_within_spreads_hand_derived_and_by_minimisation():
+    # t_c = 10, t_half = 8 m, spreads 0.3 and 0.4 m: 2 - 2 hypot(0.3, 0.4) = 1.
+    m = MINIMUM_RATIO
+    assert latency_needed_within(10.0, 8.0 * m, 0.3, 0.4 * m) == pytest.approx(1.0, abs=1e-12)
+    assert latency_needed_within(10.0, 8.0 * m, 3.0, 3.0) == 0.0
+    # Against a brute-force scan of the 2-spread ellipse.
+    t_c, t_half, sd_c, sd_h = 24.0, 18.0, 2.0, 2.0
+    angle = np.linspace(0.0, 2.0 * np.pi, 200001)
+    radius = np.linspace(0.0, 2.0, 41)[:, None]
+    c = t_c + radius * sd_c * np.cos(angle)
+    h = t_half + radius * sd_h * np.sin(angle)
+    brute = float(np.min(c - h / m))
+    assert latency_needed_within(t_c, t_half, sd_c, sd_h) == pytest.approx(brute, abs=1e-8)
+    assert latency_needed_within(t_c, t_half, sd_c, sd_h, n_sd=0.0) == pytest.approx(
+        latency_needed(t_c, t_half), abs=1e-12)
+
+
+def test_latency_needed_errors():
+    with pytest.raises(ParameterError):
+        latency_needed(-1.0, 5.0)
+    with pytest.raises(ParameterError):
+        latency_needed_within(10.0, 5.0, 0.0, 1.0)
+    with pytest.raises(ParameterError):
+        latency_needed_within(10.0, 5.0, 1.0, 1.0, n_sd=-1.0)
+
+
+# --- a features-only fit with a varied onset ----------------------------------------------------
+
+ONSET = '''
+[parameters.onset]
+value = 3.0
+min = 0.0
+max = 6.0
+prior = { dist = "truncnormal", mu = 3.0, sigma = 1.0, lower = 0.0, upper = 6.0 }
+'''
+
+
+def _onset_spec(tmp_path, onset=True):
+    from spec_writers import features_spec
+
+    # t_half / t_c = 20 / 20 is below the minimum; the cascade needs 20 - 20 / 1.078 = 1.45 ms of
+    # latency, which the onset prior allows.
+    path = features_spec(tmp_path, "latency" if onset else "no_latency", 20.0, 0.3, 20.0, 0.3,
+                         max_steps=2000, check_every=500, n_starts=3)
+    if onset:
+        path.write_text(path.read_text(encoding="utf-8") + ONSET, encoding="utf-8")
+    return path
+
+
+def test_features_spec_may_vary_onset_and_feasibility_uses_it(tmp_path):
+    from twitchfit.fit.pipeline import _check_feasibility, build_problem
+    from twitchfit.inputs.spec import load_spec
+
+    spec = load_spec(_onset_spec(tmp_path))
+    assert spec.parameters["onset"].vary
+    check = _check_feasibility(build_problem(spec).problem)[0]
+    # The most favourable allowed onset (its upper bound, 6 ms) is subtracted: 20 / 14 is reachable.
+    assert check["feasible"] and check["onset_ms"] == 6.0
+    without = _check_feasibility(build_problem(load_spec(_onset_spec(tmp_path, False))).problem)[0]
+    assert not without["feasible"] and not without["within_tolerance"]
+
+
+@pytest.mark.slow
+def test_features_fit_with_varied_onset_reaches_an_otherwise_unreachable_twitch(tmp_path):
+    from twitchfit.fit.pipeline import run_fit
+
+    result = run_fit(_onset_spec(tmp_path), progress=False)
+    assert result.feasible and result.posterior is not None
+    assert result.status in ("ok", "not_converged")
+    names = list(result.least_squares.names)
+    onset = result.least_squares.values[names.index("onset")]
+    assert onset >= latency_needed(20.0, 20.0) - 0.1
+    problem = result.prepared.problem
+    best = problem.full_parameters(result.least_squares.values[None])
+    predicted = problem.predicted_features(best)
+    assert float(predicted["t_c"][0]) == pytest.approx(20.0, abs=0.6)
+    assert float(predicted["t_half"][0]) == pytest.approx(20.0, abs=0.6)
+    draws = np.asarray(result.posterior.samples)[..., list(result.posterior.names).index("onset")]
+    assert np.quantile(draws, 0.05) > 1.0

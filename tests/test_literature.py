@@ -208,6 +208,28 @@ def test_closest_pair_and_distance(table):
     assert cat["closest_t_half_ms"] == pytest.approx(52 * factor, rel=1e-5)
 
 
+def test_latency_needed_columns(table):
+    # Hand-derived: the cat anterior tibialis (53 / 52 ms, no spreads) needs 53 - 52 / 1.07796 =
+    # 4.7608 ms; Cannell & Allen (24.0 +- 2.0 / 18.0 +- 2.0) 24 - 18 / 1.07796 = 7.3018 ms, and
+    # within 2 spreads 7.3018 - 2 hypot(2.0, 2.0 / 1.07796) = 1.8457 ms.
+    cat = get_literature_row(CAT_TA, table)
+    assert cat["latency_needed_ms"] == pytest.approx(4.7608, abs=1e-3)
+    assert math.isnan(cat["latency_needed_2sd_ms"])
+    cannell = get_literature_row("frog_anterior_tibialis_20c_cannell1984", table)
+    assert cannell["latency_needed_ms"] == pytest.approx(7.3018, abs=1e-3)
+    assert cannell["latency_needed_2sd_ms"] == pytest.approx(1.8457, abs=1e-3)
+    # Reachable rows need none; every unreachable one needs some, and less within 2 spreads.
+    assert (table.loc[table["feasible"], "latency_needed_ms"] == 0.0).all()
+    unreachable = table.loc[~table["feasible"]]
+    assert (unreachable["latency_needed_ms"] > 0.0).all()
+    assert (unreachable["latency_needed_ms"] < unreachable["t_c_ms"]).all()
+    within = unreachable["latency_needed_2sd_ms"].dropna()
+    assert (within <= unreachable.loc[within.index, "latency_needed_ms"]).all()
+    # With that latency subtracted, every row lies on or above the boundary.
+    ratio = table["t_half_ms"] / (table["t_c_ms"] - table["latency_needed_ms"])
+    assert (ratio >= MINIMUM_RATIO * (1 - 1e-5)).all()
+
+
 # --- schema check rejects broken files ------------------------------------------------------------
 
 def assert_names(error: DataError, path, column, value):

@@ -599,8 +599,9 @@ vary = false
 
 
 def test_nuisance_parameters_need_a_trace(tmp_path):
+    # onset may vary with a features target alone (its t_c includes the latency); baseline may not.
     expect_error(tmp_path, text=HEADER + FEATURES + PARAMETERS + REST,
-                 field="parameters.onset.vary", value=True, contains="no trace target uses it")
+                 field="parameters.baseline.vary", value=True, contains="no trace target uses it")
 
 
 def test_trace_without_noise_sd_needs_a_noise_parameter(tmp_path):

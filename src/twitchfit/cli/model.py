@@ -206,11 +206,15 @@ def _command_literature(args) -> int:
         records = [_record(row) for row in table.to_dict(orient="records")]
         print_json(records)
         return EXIT_OK
-    columns = ["id", "t_c_ms", "t_half_ms", "ratio", "temp_min_c", "temp_max_c", "feasible"]
+    columns = ["id", "t_c_ms", "t_half_ms", "ratio", "temp_min_c", "temp_max_c", "feasible",
+               "latency_needed_ms", "latency_needed_2sd_ms"]
     print(table[columns].to_string(index=False, float_format=lambda x: f"{x:.4g}"))
     n_bad = int((~table["feasible"].astype(bool)).sum())
     print(f"\n{len(table)} rows; {n_bad} cannot be reached by the linear cascade "
           "(t_half/t_c below its minimum)")
+    print("latency_needed_ms: the electromechanical latency (ms) after which the cascade could "
+          "reach the row, t_c - t_half / MINIMUM_RATIO; latency_needed_2sd_ms: the same within 2 "
+          "reported spreads (NaN without spreads)")
     return EXIT_OK
 
 

@@ -24,7 +24,7 @@ import pandas as pd
 
 from ..checks import number_from_text
 from ..errors import DataError
-from ..model.feasibility import feasibility
+from ..model.feasibility import feasibility, latency_needed, latency_needed_within
 from .tables import check_cell_counts, check_unique_header, delimiter_hint
 
 #: Name of the shipped CSV inside the package ``twitchfit.data``.
@@ -45,7 +45,10 @@ NUMERIC_COLUMNS = (
 
 #: Columns :func:`load_literature` adds; an input file must not already contain them.
 COMPUTED_COLUMNS = ("ratio", "feasible", "distance_sd", "closest_t_c_ms", "closest_t_half_ms",
-                    "temp_mid_c")
+                    "latency_needed_ms", "latency_needed_2sd_ms", "temp_mid_c")
+
+#: How many reported spreads the times may move for ``latency_needed_2sd_ms``.
+LATENCY_SPREADS = 2.0
 
 #: Allowed ids: lowercase letters, digits, ``_`` and ``-``, starting with a letter or digit, at most
 #: 100 characters (safe as a file name on every common file system).
@@ -220,6 +223,16 @@ def _add_feasibility(table: pd.DataFrame) -> None:
         columns["closest_t_half_ms"].append(result.closest_t_half)
     for name, values in columns.items():
         table[name] = np.asarray(values, dtype=bool if name == "feasible" else np.float64)
+    table["latency_needed_ms"] = latency_needed(table["t_c_ms"].to_numpy(),
+                                                table["t_half_ms"].to_numpy())
+    spreads = table[["t_c_sd_ms", "t_half_sd_ms"]].to_numpy()
+    with_spread = np.all(np.isfinite(spreads) & (spreads > 0.0), axis=1)
+    within = np.full(len(table), np.nan)
+    if with_spread.any():
+        within[with_spread] = latency_needed_within(
+            table["t_c_ms"].to_numpy()[with_spread], table["t_half_ms"].to_numpy()[with_spread],
+            spreads[with_spread, 0], spreads[with_spread, 1], n_sd=LATENCY_SPREADS)
+    table["latency_needed_2sd_ms"] = within
     table["temp_mid_c"] = 0.5 * (table["temp_min_c"] + table["temp_max_c"])
 
 
@@ -246,6 +259,13 @@ def load_literature(path=None) -> pd.DataFrame:
           feasible; NaN where unreachable and either spread is missing or zero);
         - ``closest_t_c_ms``, ``closest_t_half_ms``: the closest reachable pair, ms (the pair itself
           where feasible), measured in spreads where both are given and positive;
+        - ``latency_needed_ms``: the smallest electromechanical latency (ms) after which the
+          cascade could reach the row, ``max(0, t_c - t_half / MINIMUM_RATIO)``
+          (:func:`~twitchfit.model.feasibility.latency_needed`); 0 where feasible;
+        - ``latency_needed_2sd_ms``: the same at the most favourable pair within
+          :data:`LATENCY_SPREADS` (2) reported spreads
+          (:func:`~twitchfit.model.feasibility.latency_needed_within`); NaN where either spread is
+          missing or zero;
         - ``temp_mid_c``: middle of the temperature range, degrees C (NaN if no temperature).
 
         ``frame.attrs["file"]`` names the file read.

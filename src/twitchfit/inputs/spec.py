@@ -88,8 +88,10 @@ combination of the three that the force identifies); the nuisance parameters ``o
   ``min < max`` and ``min <= value <= max``.
 - A varied parameter without a prior gets ``uniform`` over ``[min, max]``, recorded with
   ``prior_defaulted = True``. A prior's support must contain the value and overlap the bounds.
-- At least one parameter varies; ``onset``, ``baseline`` and ``scale`` may only vary when there is a
-  trace target, and ``noise_sd`` only when some trace target omits ``noise_sd``.
+- At least one parameter varies; ``baseline`` and ``scale`` may only vary when there is a trace
+  target, and ``noise_sd`` only when some trace target omits ``noise_sd``. ``onset`` may vary with
+  features targets alone: their t_c counts from the stimulus, so it includes the electromechanical
+  latency, and the reachability check allows for it (:mod:`twitchfit.fit.pipeline`).
 - The order constraint holds at the initial values.
 """
 from __future__ import annotations
@@ -502,7 +504,9 @@ def _check_parameter_set(reader: _Reader, parameters: dict, targets: tuple,
         reader.fail(f"no parameter varies among {sorted(parameters)!r}; set vary = true on at "
                     "least one", "parameters", sorted(parameters))
     traces = [target for target in targets if isinstance(target, TraceTarget)]
-    for name in ("onset", "baseline", "scale"):
+    # onset may vary with any target: a features target's t_c counts from the stimulus and so
+    # includes the onset latency (its prior says how much latency to allow).
+    for name in ("baseline", "scale"):
         if name in parameters and parameters[name].vary and not traces:
             reader.fail(f"{name} has vary = True but no trace target uses it; set vary = false or "
                         "drop it",

@@ -19,6 +19,14 @@ So a pair is reachable exactly when ``t_half / t_c >= MINIMUM_RATIO``. The close
 to an unreachable pair lies on the boundary ray ``t_half = MINIMUM_RATIO * t_c`` (three equal rates
 ``k = 2 / t_c``): the orthogonal projection in units of the reported spreads when they are given,
 else the point that moves both times by the same factor.
+
+Latency. A measured t_c counts from the stimulus, but the cascade starts after an electromechanical
+latency ``d`` (2-4 ms in real twitches), so the cascade has to reach ``(t_c - d, t_half)``. The
+smallest latency that makes a pair reachable is ``d = t_c - t_half / MINIMUM_RATIO`` (0 where the
+pair is reachable already): :func:`latency_needed`. Where the times may move within ``n`` reported
+spreads, the smallest latency is the linear function ``t_c - t_half / m`` minimised over that
+ellipse, ``t_c - t_half / m - n sqrt(t_c_sd**2 + (t_half_sd / m)**2)`` (clipped at 0):
+:func:`latency_needed_within`.
 """
 from __future__ import annotations
 
@@ -155,6 +163,79 @@ def feasibility(t_c, t_half, t_c_sd=None, t_half_sd=None) -> Feasibility:
         return Feasibility(**{name: (value if name == "minimum_ratio" else np.asarray(value).item())
                               for name, value in result.__dict__.items()})
     return result
+
+
+def latency_needed(t_c, t_half):
+    """The smallest electromechanical latency that makes a twitch reachable by the cascade.
+
+    The cascade starts ``d`` ms after the stimulus, so it has to produce ``(t_c - d, t_half)``; that
+    is reachable when ``t_half / (t_c - d) >= MINIMUM_RATIO``. The smallest such ``d >= 0`` is
+    ``max(0, t_c - t_half / MINIMUM_RATIO)``, always below ``t_c``.
+
+    Parameters
+    ----------
+    t_c : float or array_like, ms
+        Contraction time, from the stimulus to the peak.
+    t_half : float or array_like, ms
+        Half-relaxation time, from the peak to half of the peak on the decay.
+
+    Returns
+    -------
+    float or ndarray, ms
+        The latency, with the broadcast shape of the inputs (a float for scalars); 0 where the pair
+        is reachable with no latency.
+
+    Raises
+    ------
+    ParameterError
+        If a time is not a finite positive number.
+
+    Examples
+    --------
+    The cat anterior tibialis of Table 1 (t_c 53 ms, t_half 52 ms) needs
+    ``53 - 52 / 1.07796 = 4.76`` ms.
+    """
+    contraction, half = np.broadcast_arrays(_positive("t_c", t_c), _positive("t_half", t_half))
+    latency = np.maximum(contraction - half / MINIMUM_RATIO, 0.0)
+    return float(latency) if latency.ndim == 0 else latency
+
+
+def latency_needed_within(t_c, t_half, t_c_sd, t_half_sd, n_sd=2.0):
+    """The smallest latency that makes some twitch within ``n_sd`` reported spreads reachable.
+
+    Over the ellipse ``((t_c' - t_c) / t_c_sd)**2 + ((t_half' - t_half) / t_half_sd)**2 <=
+    n_sd**2``, the latency :func:`latency_needed` would need, ``t_c' - t_half' / MINIMUM_RATIO``, is
+    smallest at ``t_c - t_half / m - n_sd sqrt(t_c_sd**2 + (t_half_sd / m)**2)``, with
+    ``m = MINIMUM_RATIO``; clipped at 0.
+
+    Parameters
+    ----------
+    t_c, t_half : float or array_like, ms
+        The reported times, as for :func:`latency_needed`.
+    t_c_sd, t_half_sd : float or array_like, ms
+        Their reported spreads (finite and positive).
+    n_sd : float
+        How many spreads the times may move (default 2).
+
+    Returns
+    -------
+    float or ndarray, ms
+        The latency, with the broadcast shape of the inputs (a float for scalars); 0 where a
+        reachable twitch lies within ``n_sd`` spreads with no latency.
+
+    Raises
+    ------
+    ParameterError
+        If a time or spread is not a finite positive number, or ``n_sd`` is negative.
+    """
+    if not (isinstance(n_sd, (int, float)) and math.isfinite(n_sd) and n_sd >= 0.0):
+        raise ParameterError("must be a finite number >= 0", field="n_sd", value=n_sd)
+    contraction, half, sd_c, sd_h = np.broadcast_arrays(
+        _positive("t_c", t_c), _positive("t_half", t_half), _positive("t_c_sd", t_c_sd),
+        _positive("t_half_sd", t_half_sd))
+    reach = n_sd * np.hypot(sd_c, sd_h / MINIMUM_RATIO)
+    latency = np.maximum(contraction - half / MINIMUM_RATIO - reach, 0.0)
+    return float(latency) if latency.ndim == 0 else latency
 
 
 def describe(result: Feasibility, index=()) -> str:
