@@ -300,7 +300,10 @@ CSV_CASES = [
      "data"),
     ("stimulus-marker-never-on", column(2, "0", ",", 1), {}, ["stimulus", "zero in every row"],
      "data"),
-    ("window-outside-the-record", None, {"window": [0.0, 1000.0]}, ["window", "outside"], "data"),
+    # A window reaching past the record's end is clipped with a warning; one entirely after it is
+    # refused.
+    ("window-outside-the-record", None, {"window": [500.0, 1000.0]}, ["window", "outside"],
+     "data"),
     ("flat-trace", column(1, "0.0", ",", 1), {}, ["force", "no twitch"], "data"),
     ("pure-noise", column(1, _noise, ",", 1), {}, ["force", "no twitch", "5 x its noise sd"],
      "data"),

@@ -442,8 +442,10 @@ def test_preprocess_errors(tmp_path):
     trace = _csv_trace(tmp_path, frame)
     cases = [
         ({"window": [50.0, 10.0]}, "window", "below its end"),
-        ({"window": [-30.0, 10.0]}, "window", "outside the record"),
-        ({"window": [0.0, 200.0]}, "window", "outside the record"),
+        # A window reaching past the record is clipped (test_window_past_the_record_is_clipped);
+        # one entirely outside it is refused.
+        ({"window": [-60.0, -30.0]}, "window", "outside the record"),
+        ({"window": [150.0, 200.0]}, "window", "outside the record"),
         ({"window": [0.2, 0.8]}, "window", "holds no sample"),
         ({"window": [0.0]}, "window", "pair"),
         ({"downsample": 0}, "downsample", "positive integer"),
@@ -551,3 +553,207 @@ def test_shipped_csv_matches_its_description():
     n = residual.size
     assert abs(residual.mean()) < 4 * 0.01 / np.sqrt(n)
     assert abs(residual.std(ddof=1) - 0.01) < 4 * 0.01 / np.sqrt(2 * (n - 1))
+
+
+# --------------------------------------------------------------------------------------------------
+# What instruments really write: trailing all-zero rows, single-sample spikes, windows past the end,
+# force units, DMC reference values.
+
+def _zero_row_csv(tmp_path, frame, rows=1, name="zero_rows.csv"):
+    """The frame as CSV with ``rows`` rows of zeros in every column appended."""
+    path = write_trace_csv(frame, tmp_path / name)
+    with path.open("a", encoding="utf-8") as handle:
+        handle.write("0,0,0\n" * rows)
+    return path
+
+
+def test_trailing_all_zero_csv_rows_are_dropped_recorded_and_warned(tmp_path):
+    frame = synthetic_twitch(pre_stimulus_ms=20.0, duration_ms=200.0, noise_sd=0.01, seed=4)
+    clean = preprocess(_csv_trace(tmp_path, frame, "clean.csv"))
+    path = _zero_row_csv(tmp_path, frame, rows=2)
+    trace = read_csv_trace(path, "time_ms", "force", stimulus_column="stimulus")
+    # The time column going back to 0 would otherwise be refused; the two rows are left out.
+    assert trace.n_samples == len(frame)
+    assert trace.metadata["trailing_zero_rows"] == {
+        "n_rows": 2, "data_rows": [len(frame) + 1, len(frame) + 2],
+        "rule": "final rows exactly zero in every column"}
+    prepared = preprocess(trace)
+    step = prepared.steps[1]
+    assert [s["step"] for s in prepared.steps] == ["stimulus", "artifacts", "baseline"]
+    assert step["trailing_zero_rows"] == 2 and step["spikes_ms"] == []
+    assert "2 final all-zero row(s)" in step["warning"] and str(path) in step["warning"]
+    np.testing.assert_array_equal(prepared.signal, clean.signal)
+    # A zero row that is not the last, or a last row with a nonzero time, is data.
+    assert "trailing_zero_rows" not in _csv_trace(tmp_path, frame, "plain.csv").metadata
+
+
+def test_trailing_all_zero_ddf_row_is_dropped(tmp_path):
+    frame = synthetic_twitch(pre_stimulus_ms=20.0, duration_ms=200.0, noise_sd=0.01, seed=4)
+    path = write_ddf(tmp_path / "zero.ddf", frame["force"], frame["stimulus"],
+                     sample_rate_hz=1000.0, scale=1.0)
+    clean = read_ddf(path)
+    with path.open("a", encoding="utf-8") as handle:
+        handle.write("\t".join(["0"] + ["0.000000"] * 4 + ["0"]) + "\n")
+    trace = read_ddf(path)
+    assert trace.n_samples == clean.n_samples
+    np.testing.assert_array_equal(trace.signal, clean.signal)
+    assert trace.metadata["trailing_zero_rows"]["n_rows"] == 1
+    assert preprocess(trace).steps[1]["trailing_zero_rows"] == 1
+
+
+def test_single_sample_spikes_are_dropped_and_recorded(tmp_path):
+    frame = synthetic_twitch(pre_stimulus_ms=50.0, duration_ms=300.0, noise_sd=0.01, seed=8)
+    spiked = frame.copy()
+    # One spike before the stimulus (10 ms), one on the slow decay (250 ms after it), 100 noise sds.
+    for time_ms in (10.0, 300.0):
+        spiked.loc[spiked["time_ms"] == time_ms, "force"] += 1.0
+    clean = preprocess(_csv_trace(tmp_path, frame, "clean.csv"))
+    prepared = preprocess(_csv_trace(tmp_path, spiked, "spiked.csv"))
+    step = prepared.steps[1]
+    assert step["step"] == "artifacts" and step["trailing_zero_rows"] == 0
+    assert step["spikes_ms"] == [-40.0, 250.0]
+    # The robust noise estimate from 49 differences: within 30 %, about 2 of its standard errors.
+    assert abs(step["noise_sd"] - 0.01) < 0.003
+    assert "2 single-sample spike(s)" in step["warning"] and "-40, 250 ms" in step["warning"]
+    assert prepared.n_samples == clean.n_samples - 2
+    keep = ~np.isin(clean.time_ms, [-40.0, 250.0])
+    np.testing.assert_allclose(prepared.time_ms, clean.time_ms[keep])
+    # The baseline comes from the clean pre-stimulus samples: the spike does not move it.
+    assert abs(prepared.baseline - clean.baseline) < 1e-3
+    # artifact_sd=None keeps every sample.
+    kept = preprocess(_csv_trace(tmp_path, spiked, "spiked.csv"), artifact_sd=None)
+    assert kept.n_samples == clean.n_samples and "artifacts" not in [s["step"] for s in kept.steps]
+
+
+def test_spike_rule_leaves_clean_twitches_alone(tmp_path):
+    # Noisy and noise-free twitches, the paper's and one 10 times faster (every rate x 10),
+    # sampled at 1 and 10 kHz: no sample qualifies.
+    paper = PAPER_PARAMETERS.as_dict()
+    fast = {name: value * 10.0 if name.startswith("k") else value for name, value in paper.items()}
+    for seed, rate, noise, parameters in ((1, 1000.0, 0.01, paper), (2, 10000.0, 0.01, fast),
+                                          (3, 1000.0, 0.001, fast), (4, 1000.0, 0.0, paper),
+                                          (5, 1000.0, 0.01, fast)):
+        frame = synthetic_twitch(parameters, sample_rate_hz=rate, pre_stimulus_ms=20.0,
+                                 duration_ms=300.0, noise_sd=noise, seed=seed)
+        prepared = preprocess(_csv_trace(tmp_path, frame), min_rise_sd=None if noise == 0 else 5)
+        assert "artifacts" not in [step["step"] for step in prepared.steps], (seed, rate, noise)
+
+
+def test_single_sample_artifact_rule_by_hand():
+    from twitchfit.inputs.traces.preprocess import robust_noise_sd, single_sample_artifacts
+
+    x = np.array([0.0, 0.1, -0.1, 5.0, 0.0, 0.05, 3.0, 3.1, 0.0, 0.0, 0.0, 4.0])
+    # Index 3 jumps 5 from both neighbours, which agree (0.1 apart) and agree with theirs; 6 and 7
+    # are a two-sample step, not a single-sample spike; the last sample jumps 4 from a flat end.
+    assert single_sample_artifacts(x, noise_sd=0.1).tolist() == [3, 11]
+    assert single_sample_artifacts(x, noise_sd=1.0).tolist() == []
+    # The peak of a twitch sampled far too coarsely is not a spike: its neighbours' neighbours
+    # differ from them.
+    peak = np.array([0.0, 0.0, 1.0, 3.0, 1.05, 0.0, 0.0])
+    assert single_sample_artifacts(peak, noise_sd=0.1).tolist() == []
+    assert robust_noise_sd([1.0, 2.0]) is None
+    rng = np.random.default_rng(0)
+    assert abs(robust_noise_sd(rng.normal(0.0, 2.0, 20000)) - 2.0) < 0.05
+
+
+def test_window_past_the_record_is_clipped_with_a_warning(tmp_path):
+    frame = synthetic_twitch(pre_stimulus_ms=20.0, duration_ms=100.0, noise_sd=0.01, seed=5)
+    trace = _csv_trace(tmp_path, frame)
+    prepared = preprocess(trace, window=[0.0, 200.0])
+    step = prepared.steps[-1]
+    assert step["step"] == "window" and step["requested_ms"] == [0.0, 200.0]
+    assert (step["start_ms"], step["end_ms"]) == (0.0, 100.0) and step["n_samples"] == 101
+    assert "reaches past the record" in step["warning"] and "[0, 100] ms" in step["warning"]
+    np.testing.assert_array_equal(prepared.signal,
+                                  preprocess(trace, window=[0.0, 100.0]).signal)
+    start = preprocess(trace, window=[-30.0, 10.0]).steps[-1]
+    assert (start["start_ms"], start["end_ms"]) == (-20.0, 10.0) and "warning" in start
+    assert "warning" not in preprocess(trace, window=[0.0, 50.0]).steps[-1]
+
+
+def test_signal_unit_from_the_header_or_the_argument(tmp_path):
+    frame = synthetic_twitch(pre_stimulus_ms=20.0, duration_ms=50.0, noise_sd=0.0)
+    plain = write_trace_csv(frame, tmp_path / "plain.csv")
+    named = write_trace_csv(frame.rename(columns={"force": "force (mN)"}), tmp_path / "named.csv")
+    assert read_csv_trace(plain, "time_ms", "force").unit == "unspecified"
+    assert read_csv_trace(plain, "time_ms", "force", unit="g").unit == "g"
+    trace = read_csv_trace(named, "time_ms", "force (mN)")
+    assert trace.unit == "mN" and trace.metadata["signal_unit_from"] == "column name"
+    assert read_csv_trace(named, "time_ms", "force (mN)", unit="mN").unit == "mN"
+    with pytest.raises(DataError, match="column name gives the force unit 'mN'") as caught:
+        read_csv_trace(named, "time_ms", "force (mN)", unit="N")
+    assert caught.value.field == "force (mN)"
+    # force_mN is a name, not a unit.
+    underscored = write_trace_csv(frame.rename(columns={"force": "force_mN"}),
+                                  tmp_path / "underscored.csv")
+    assert read_csv_trace(underscored, "time_ms", "force_mN").unit == "unspecified"
+
+
+def test_ddf_reference_area_force_and_length(tmp_path):
+    frame = synthetic_twitch(pre_stimulus_ms=20.0, duration_ms=50.0, noise_sd=0.0)
+    path = write_ddf(tmp_path / "reference.ddf", frame["force"], frame["stimulus"],
+                     sample_rate_hz=1000.0, reference_area_mm2=1.5, reference_force=120.0,
+                     reference_length_mm=27.5)
+    assert "Reference Area: 1.5 sq. mm" in path.read_text()
+    reference = read_ddf(path).metadata["reference"]
+    assert reference["area"] == {"value": 1.5, "unit": "sq. mm", "text": "1.5 sq. mm"}
+    assert reference["force"]["value"] == 120.0 and reference["force"]["unit"] == "mN"
+    assert reference["length"]["value"] == 27.5 and reference["length"]["unit"] == "mm"
+    # The shipped file has none (NaN).
+    shipped = read_ddf(SHIPPED_DDF).metadata["reference"]
+    assert all(entry["value"] is None for entry in shipped.values())
+    assert shipped["area"]["unit"] == "sq. mm"
+    with pytest.raises(ParameterError):
+        write_ddf(tmp_path / "bad.ddf", frame["force"], frame["stimulus"], sample_rate_hz=1000.0,
+                  reference_area_mm2=-1.0)
+
+
+def test_spec_signal_unit_reaches_the_trace(tmp_path):
+    from spec_writers import DDF_TARGET, trace_spec
+    from twitchfit.errors import SpecError
+    from twitchfit.fit.pipeline import build_problem
+    from twitchfit.inputs.spec import load_spec
+
+    frame = synthetic_twitch(pre_stimulus_ms=20.0, duration_ms=200.0, noise_sd=0.01, seed=6)
+    path = write_trace_csv(frame, tmp_path / "trace.csv")
+    spec = load_spec(trace_spec(tmp_path, "unit", path, {"signal_unit": "mN"}))
+    assert spec.targets[0].signal_unit == "mN"
+    assert spec.targets[0].summary()["signal_unit"] == "mN"
+    prepared = build_problem(spec)
+    assert prepared.prepared_traces[0].trace.unit == "mN"
+    assert prepared.targets[0]["data"]["unit"] == "mN"
+    # Without it the plain column name says nothing.
+    plain = build_problem(load_spec(trace_spec(tmp_path, "no_unit", path)))
+    assert plain.prepared_traces[0].trace.unit == "unspecified"
+    with pytest.raises(SpecError, match="must be one of") as caught:
+        load_spec(trace_spec(tmp_path, "bad_unit", path, {"signal_unit": "kgf"}))
+    assert caught.value.field == "targets[0].signal_unit"
+    ddf = write_ddf(tmp_path / "trace.ddf", frame["force"], frame["stimulus"],
+                    sample_rate_hz=1000.0)
+    with pytest.raises(SpecError, match="only for format = 'csv'") as caught:
+        load_spec(trace_spec(tmp_path, "ddf_unit", ddf, {"signal_unit": "mN"}, base=DDF_TARGET))
+    assert caught.value.field == "targets[0].signal_unit"
+
+
+@pytest.mark.slow
+def test_fit_reports_dropped_artifacts_clipped_window_and_units(tmp_path):
+    from spec_writers import trace_spec
+    from twitchfit.fit.pipeline import run_fit
+
+    frame = synthetic_twitch(pre_stimulus_ms=20.0, duration_ms=400.0, noise_sd=0.01, seed=7)
+    spiked = frame.copy()
+    spiked.loc[spiked["time_ms"] == 350.0, "force"] += 0.5
+    path = _zero_row_csv(tmp_path, spiked)
+    spec = trace_spec(tmp_path, "artifacts", path, {"signal_unit": "mN", "window": [0.0, 1000.0]},
+                      max_steps=1000)
+    result = run_fit(spec, progress=False)
+    text = " | ".join(result.warnings)
+    assert "targets[0]: dropped 1 final all-zero row(s)" in text
+    assert "1 single-sample spike(s)" in text and "330 ms" in text
+    assert "reaches past the record" in text and "clipped to [0, 400] ms" in text
+    summary = result.summary()
+    assert summary["units"]["derived"]["f_peak"] == "mN"
+    steps = summary["targets"][0]["data"]["steps"]
+    assert [step["step"] for step in steps] == ["stimulus", "artifacts", "baseline", "window"]
+    # The fit itself is unharmed: the dropped samples are not fitted.
+    assert result.prepared.problem.traces[0].time_ms.size == 400

@@ -82,7 +82,8 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
         options = {"signal": target.signal}
         if target.format == "csv":
             options.update(time_column=target.time_column, signal_column=target.signal_column,
-                           stimulus_column=target.stimulus_column, time_unit=target.time_unit)
+                           stimulus_column=target.stimulus_column, time_unit=target.time_unit,
+                           unit=target.signal_unit)
         else:
             options.update(channel=target.channel)
         trace = read_trace(target.path, target.format, **options)
@@ -100,6 +101,7 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
                 "formula": trace.metadata.get("calibration_formula"),
                 "scale_units_per_volt": trace.metadata.get("scale"),
                 "offset_volts": trace.metadata.get("offset_volts"), "unit": trace.unit}
+            entry["data"]["reference"] = trace.metadata.get("reference")
         if target.window is None:
             entry["data"]["steps"] = list(entry["data"]["steps"]) + [
                 {"step": "fit_samples",
@@ -361,6 +363,9 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
         if not check["feasible"]:
             warnings.append(f"{check['target']}: {check['description']}")
     for ready, trace in zip(prepared.prepared_traces, problem.traces):
+        # Preprocessing steps that dropped samples or changed what was asked for say so.
+        warnings.extend(f"{trace.label}: {step['warning']}" for step in ready.steps
+                        if step.get("warning"))
         pulses = ready.trace.metadata.get("stimulus_times_ms") or []
         if len(pulses) > 1:
             warnings.append(f"{trace.label}: the record has {len(pulses)} stimulus pulses (at "

@@ -37,6 +37,11 @@ raise :class:`~twitchfit.errors.SpecError` naming the spec file, the key (e.g.
     channel = "AI1"                       # ddf: optional; not allowed for csv
     time_unit = "ms"                      # csv: required, "ms" or "s"; not allowed for ddf (its
                                           # header Sample Frequency sets the clock)
+    signal_unit = "mN"                    # csv: optional, a unit of the signal kind (FORCE_UNITS
+                                          # or CALCIUM_UNITS); by default the "(unit)" or "[unit]"
+                                          # suffix of signal_column ("force (mN)"), else
+                                          # unspecified; both given must agree. Not for ddf (its
+                                          # calibration table has the unit)
     signal = "force"                      # required: "force" or "calcium"
     stimulus_time = 20.0                  # optional, ms on the record's clock
     window = [0.0, 400.0]                 # optional, ms after the stimulus, start < end
@@ -145,8 +150,8 @@ _FEATURES_KEYS = ("kind", "t_c", "t_c_sd", "t_half", "t_half_sd", "f_peak", "f_p
                   "literature")
 _TRACE_KEYS = ("kind", "path", "format", "time_column", "signal_column", "stimulus_column",
                "channel", "time_unit", "signal", "stimulus_time", "window", "downsample",
-               "noise_sd")
-_CSV_ONLY_KEYS = ("time_column", "signal_column", "stimulus_column", "time_unit")
+               "noise_sd", "signal_unit")
+_CSV_ONLY_KEYS = ("time_column", "signal_column", "stimulus_column", "time_unit", "signal_unit")
 _DDF_ONLY_KEYS = ("channel",)
 _PARAMETER_KEYS = ("value", "min", "max", "vary", "prior")
 _CONSTRAINT_KEYS = ("order",)
@@ -389,11 +394,17 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
         if not start < end:
             reader.fail(f"window = {raw!r}: start must be less than end", key, raw)
         window = (start, end)
+    signal = reader.string(table, "signal", where, choices=_SIGNALS)
+    signal_unit = None
+    if "signal_unit" in table:
+        from .traces.types import SIGNAL_UNITS  # lazy: the traces package loads pandas
+
+        signal_unit = reader.string(table, "signal_unit", where, choices=SIGNAL_UNITS[signal])
     return TraceTarget(
-        path=path, path_text=path_text, format=file_format,
+        path=path, path_text=path_text, format=file_format, signal_unit=signal_unit,
         # A .ddf file's clock comes from its Sample Frequency header; time_unit is for CSV columns.
         time_unit=reader.string(table, "time_unit", where, choices=_TIME_UNITS) if csv else "ms",
-        signal=reader.string(table, "signal", where, choices=_SIGNALS),
+        signal=signal,
         time_column=reader.string(table, "time_column", where) if csv else None,
         signal_column=reader.string(table, "signal_column", where) if csv else None,
         stimulus_column=reader.string(table, "stimulus_column", where, required=False),

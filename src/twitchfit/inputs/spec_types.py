@@ -151,6 +151,10 @@ class TraceTarget:
         Keep every ``downsample``-th sample (>= 1).
     noise_sd : float or None
         Known noise standard deviation, signal units; None to fit the ``noise_sd`` parameter.
+    signal_unit : str or None
+        Physical unit of a CSV signal column (one of the signal kind's units); None to take it from
+        the column name's ``(unit)`` suffix, else ``"unspecified"``. Always None for DDF, whose
+        calibration table gives the unit.
     """
 
     path: Path
@@ -166,6 +170,7 @@ class TraceTarget:
     window: tuple[float, float] | None = None
     downsample: int = 1
     noise_sd: float | None = None
+    signal_unit: str | None = None
     kind: ClassVar[str] = "trace"
 
     @property
@@ -181,7 +186,8 @@ class TraceTarget:
                 "channel": self.channel, "time_unit": self.time_unit, "signal": self.signal,
                 "stimulus_time": self.stimulus_time,
                 "window": None if self.window is None else list(self.window),
-                "downsample": self.downsample, "noise_sd": self.noise_sd}
+                "downsample": self.downsample, "noise_sd": self.noise_sd,
+                "signal_unit": self.signal_unit}
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,14 @@ import pandas as pd
 
 from ...errors import DataError
 from ..tables import check_cell_counts, check_unique_header, delimiter_hint
-from .text import check_increasing, numeric_column, read_text, rising_edges, uniform_rate_hz
+from .text import (
+    check_increasing,
+    numeric_column,
+    read_text,
+    rising_edges,
+    trailing_zero_rows,
+    uniform_rate_hz,
+)
 from .types import SIGNAL_UNITS, Trace, check_signal_kind
 
 #: Number format of :func:`write_trace_csv`: ten significant digits, far below any noise level used.
@@ -52,10 +59,12 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
     signal : {"force", "calcium"}
         What the signal is.
     unit : str, optional
-        Physical unit of the signal. By default it is taken from a ``(unit)`` or ``[unit]`` suffix
-        of the column name (``"force (mN)"``), else ``"unspecified"``. A unit that is given must be
-        one of :data:`SIGNAL_UNITS` for ``signal``; a unit suffix of the time column (``"time
-        (s)"``) must agree with ``time_unit``.
+        Physical unit of the signal (a spec's ``signal_unit``). The header rule: a column name
+        ending in a unit in parentheses or brackets, ``"force (mN)"`` or ``"force [mN]"``, gives
+        the unit (nothing else in a name is read as one: ``force_mN`` is just a name). Given both,
+        they must agree; given neither, the unit is ``"unspecified"``. A unit must be one of
+        :data:`SIGNAL_UNITS` for ``signal``; a unit suffix of the time column (``"time (s)"``)
+        must agree with ``time_unit``.
 
     Returns
     -------
@@ -67,7 +76,8 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
     column twice, has a row with more or fewer cells than the header, holds an empty or non-numeric
     cell in a column used, has times that do not increase, or has a stimulus column that is zero
     throughout;
-        or if ``time_unit``, ``signal`` or the unit is not one of the allowed values.
+        or if ``time_unit``, ``signal`` or the unit is not one of the allowed values, or the unit
+        given contradicts the one in the signal column's name.
     """
     label = str(path)
     check_signal_kind(signal, label)
@@ -92,6 +102,14 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
                             file=label, field=role, value=column)
     if len(table) == 0:
         raise DataError("the table has a header but no rows", file=label, value=None)
+    # A final row (or rows) that is exactly zero in every column is an export artifact: it is left
+    # out of the trace and recorded, and preprocess() lists it as a step.
+    zero_rows = trailing_zero_rows(table)
+    artifact = None
+    if zero_rows:
+        artifact = {"n_rows": zero_rows, "data_rows": [len(table) - zero_rows + 1, len(table)],
+                    "rule": "final rows exactly zero in every column"}
+        table = table.iloc[:len(table) - zero_rows]
     named_unit = _unit_from_column(time_column)
     if named_unit is not None and named_unit != time_unit:
         raise DataError(f"the column name gives the time unit {named_unit!r}, but time_unit is "
@@ -105,6 +123,8 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
     metadata = {"format": "csv", "time_column": time_column, "time_unit": time_unit,
                 "signal_column": signal_column, "stimulus_column": stimulus_column,
                 "n_samples": len(table)}
+    if artifact is not None:
+        metadata["trailing_zero_rows"] = artifact
     stimulus_ms = None
     if stimulus_column is not None:
         marker = numeric_column(table[stimulus_column], label, stimulus_column)
@@ -115,8 +135,15 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
         stimulus_ms = float(time[edges[0]])
         metadata.update({"stimulus_from": "csv column",
                          "stimulus_times_ms": [float(t) for t in time[edges]]})
+    named_signal_unit = _unit_from_column(signal_column)
+    metadata["signal_unit_from"] = ("argument" if unit is not None else "column name"
+                                    if named_signal_unit is not None else None)
     if unit is None:
-        unit = _unit_from_column(signal_column) or "unspecified"
+        unit = named_signal_unit or "unspecified"
+    elif named_signal_unit is not None and named_signal_unit != unit:
+        raise DataError(f"the column name gives the {signal} unit {named_signal_unit!r}, but the "
+                        f"unit given is {unit!r}", file=label, field=str(signal_column),
+                        value=named_signal_unit)
     if unit != "unspecified" and unit not in SIGNAL_UNITS[signal]:
         known = ", ".join(SIGNAL_UNITS[signal])
         raise DataError(f"unknown {signal} unit {unit!r} (known: {known})", file=label,

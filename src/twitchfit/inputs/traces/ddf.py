@@ -24,7 +24,14 @@ import pandas as pd
 from ...checks import check_integer, check_number, parse_number
 from ...errors import DataError, ParameterError
 from ..tables import check_cell_counts, delimiter_hint
-from .text import check_increasing, numeric_column, read_text, rising_edges, uniform_rate_hz
+from .text import (
+    check_increasing,
+    numeric_column,
+    read_text,
+    rising_edges,
+    trailing_zero_rows,
+    uniform_rate_hz,
+)
 from .types import SIGNAL_UNITS, Trace, check_signal_kind
 
 #: How :func:`read_ddf` turns a channel's volts into physical units (recorded in the trace
@@ -110,6 +117,30 @@ def _ddf_sample_rate(header, label):
                     field="Sample Frequency (Hz)", value=None)
 
 
+#: The reference header lines of a DMC file: metadata key -> header key.
+DDF_REFERENCE_LINES = {"area": "Reference Area", "force": "Reference Force",
+                       "length": "Reference Length"}
+
+
+def _ddf_references(header) -> dict:
+    """The reference area, force and length of the header, ``{"area": {"value", "unit"}, ...}``.
+
+    DMC writes ``Reference Area: 1.5 sq. mm`` (``NaN`` where none was entered). A value that is not
+    a finite number, or a line that is missing, gives ``value`` None; the unit is kept as written.
+    Nothing is refused: the references do not enter the fit.
+    """
+    references = {}
+    for name, key in DDF_REFERENCE_LINES.items():
+        text = header.get(key)
+        if text is None:
+            references[name] = {"value": None, "unit": None, "text": None}
+            continue
+        number, _, unit = text.strip().partition(" ")
+        value = parse_number(number)
+        references[name] = {"value": value, "unit": unit.strip() or None, "text": text}
+    return references
+
+
 def _channel_listing(names, units):
     return ", ".join(f"{name} [{units.get(name) or 'no unit'}]" for name in names)
 
@@ -177,7 +208,10 @@ def read_ddf(path, channel=None, signal="force", stimulus_column="Stim") -> Trac
     Trace
         ``time_ms = Sample / sample_rate * 1000``, and ``signal = (volts - offset) * scale`` in the
         channel's unit. The metadata hold the header, the whole calibration table (rows not applied,
-        such as ``TADs``, included), the comments, the protocol and all stimulus times.
+        such as ``TADs``, included), the comments, the protocol, all stimulus times and the
+        header's reference area, force and length (``metadata["reference"]``: ``{"area": {"value":
+        1.5, "unit": "sq. mm", "text": ...}, "force": ..., "length": ...}``, value None where DMC
+        wrote ``NaN`` or nothing).
 
     Raises
     ------
@@ -235,6 +269,14 @@ def read_ddf(path, channel=None, signal="force", stimulus_column="Stim") -> Trac
         if column not in table.columns:
             raise DataError(f"the test data have no {column!r} column; they have "
                             f"{', '.join(table.columns)}", file=label, field=column, value=None)
+    # A final row (or rows) that is exactly zero in every column is an export artifact of DMC: it is
+    # left out of the trace and recorded, and preprocess() lists it as a step.
+    zero_rows = trailing_zero_rows(table)
+    artifact = None
+    if zero_rows:
+        artifact = {"n_rows": zero_rows, "data_rows": [len(table) - zero_rows + 1, len(table)],
+                    "rule": "final rows exactly zero in every column"}
+        table = table.iloc[:len(table) - zero_rows]
     # Data rows are numbered from 1 (row 1 is the first sample after the header line).
     sample = numeric_column(table["Sample"], label, "Sample", row_name="data row")
     check_increasing(sample, label, "Sample", row_name="data row")
@@ -250,7 +292,10 @@ def read_ddf(path, channel=None, signal="force", stimulus_column="Stim") -> Trac
         "calibration_formula": DDF_CALIBRATION_FORMULA, "scale": scale, "offset_volts": offset,
         "comments": comments, "protocol": protocol, "data_columns": list(table.columns),
         "stimulus_column": stimulus_column, "n_samples": len(table),
+        "reference": _ddf_references(header),
     }
+    if artifact is not None:
+        metadata["trailing_zero_rows"] = artifact
     stimulus_ms = None
     if stimulus_column is not None:
         marker = numeric_column(table[stimulus_column], label, stimulus_column, row_name="data row")
@@ -295,7 +340,8 @@ def _sample_array(name, values, length=None):
 
 def write_ddf(path, force, stimulus, *, sample_rate_hz, units="mN", scale=500.0, offset=0.0,
               position=None, position_units="mm", position_scale=1.0, position_offset=0.0,
-              decimals=6, comments="") -> Path:
+              decimals=6, comments="", reference_area_mm2=None, reference_force=None,
+              reference_length_mm=None) -> Path:
     """Write a force record as an Aurora Scientific DMC text data file (``.ddf``).
 
     The layout follows DMC v5.3 exports: header lines, a ``Calibration Data:`` table over the
@@ -331,6 +377,10 @@ def write_ddf(path, force, stimulus, *, sample_rate_hz, units="mN", scale=500.0,
         ``0.5 * 10**-decimals * |scale|`` in physical units.
     comments : str
         Text for the ``Test Comments:`` section.
+    reference_area_mm2, reference_force, reference_length_mm : float, optional
+        The header's ``Reference Area`` (sq. mm), ``Reference Force`` (in ``units``) and
+        ``Reference Length`` (mm, as ``position_units`` usually are); ``NaN`` when not given, as
+        DMC writes them.
 
     Returns
     -------
@@ -360,6 +410,12 @@ def write_ddf(path, force, stimulus, *, sample_rate_hz, units="mN", scale=500.0,
     offset = check_number(offset, "offset", error=ParameterError)
     position_offset = check_number(position_offset, "position_offset", error=ParameterError)
     decimals = check_integer(decimals, "decimals", minimum=0, error=ParameterError)
+    references = []
+    for name, value in (("reference_area_mm2", reference_area_mm2),
+                        ("reference_force", reference_force),
+                        ("reference_length_mm", reference_length_mm)):
+        references.append("NaN" if value is None else
+                          f"{check_number(value, name, positive=True, error=ParameterError):g}")
 
     force_volts = force / scale + offset
     position_volts = position / position_scale + position_offset
@@ -368,9 +424,9 @@ def write_ddf(path, force, stimulus, *, sample_rate_hz, units="mN", scale=500.0,
     lines = [
         "DMCv5.3 Data File",
         f"Sample Frequency (Hz): {rate_text}",
-        "Reference Area: NaN sq. mm",
-        "Reference Force: NaN mN",
-        "Reference Length: NaN mm",
+        f"Reference Area: {references[0]} sq. mm",
+        f"Reference Force: {references[1]} {units}",
+        f"Reference Length: {references[2]} mm",
         "Calibration Data:",
         "Channel\tAI0\tAI1\tAO0\tAO1",
         f"Units\t{position_units}\t{units}\t{position_units}\t{units}",

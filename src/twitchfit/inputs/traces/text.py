@@ -127,3 +127,33 @@ def uniform_rate_hz(time_ms) -> float | None:
     if np.all(np.abs(steps - interval) <= 1e-6 * interval):
         return 1000.0 / interval
     return None
+
+
+def trailing_zero_rows(table: pd.DataFrame) -> int:
+    """How many rows at the end of a table of cells are exactly zero in every column.
+
+    Aurora Scientific's DMC can end an export with such a row (workloopR documents it); no sample
+    of a real record has time, signal and every other channel exactly 0 at once after the first
+    row. The first row is never counted, so at least one row is left.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The data rows as text cells, every column of the file (not only those used).
+
+    Returns
+    -------
+    int
+        The number of such rows at the end (0 if the last row is not one).
+    """
+    if len(table) < 2 or len(table.columns) == 0:
+        return 0
+    numbers = table.apply(lambda cells: pd.to_numeric(pd.Series(cells, dtype=object).str.strip(),
+                                                      errors="coerce"))
+    zero = (numbers == 0.0).all(axis=1).to_numpy()
+    count = 0
+    for flag in zero[:0:-1]:
+        if not flag:
+            break
+        count += 1
+    return count

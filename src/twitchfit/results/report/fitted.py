@@ -126,8 +126,25 @@ def step_html(summary: Summary, key: str, step: dict) -> str:
                     "estimate).")
         return "No baseline subtracted."
     if kind == "window":
-        return (f"Kept the samples from {value('start_ms')} to {value('end_ms', 'ms')} after the "
-                f"stimulus ({value('n_samples')} samples).")
+        text = (f"Kept the samples from {value('start_ms')} to {value('end_ms', 'ms')} after the "
+                f"stimulus ({value('n_samples')} samples)")
+        if step.get("requested_ms"):
+            text += (f"; the spec asked for {value_html(summary, f'{key}.requested_ms.0')} to "
+                     f"{value_html(summary, f'{key}.requested_ms.1', unit='ms')}, which reaches "
+                     "past the record, so the window was clipped to it")
+        return text + "."
+    if kind == "artifacts":
+        parts = []
+        if step.get("trailing_zero_rows"):
+            parts.append(f"{value('trailing_zero_rows')} final row(s) exactly zero in every "
+                         "column (an export artifact)")
+        if step.get("spikes_ms"):
+            times = ", ".join(value_html(summary, f"{key}.spikes_ms.{i}")
+                              for i in range(len(step["spikes_ms"])))
+            parts.append(f"{len(step['spikes_ms'])} single-sample spike(s) at {times} ms "
+                         f"(robust pre-stimulus noise sd {value('noise_sd')}; rule: "
+                         f"{escape_html(step.get('rule', ''))})")
+        return f"Dropped {' and '.join(parts)}."
     if kind == "downsample":
         text = (f"Averaged blocks of {value('factor')} consecutive samples "
                 f"({escape_html(step.get('method', ''))}), leaving {value('n_samples')} samples")
