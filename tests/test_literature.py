@@ -352,3 +352,18 @@ def test_get_row_unknown_id_lists_nearest(table):
 def test_get_row_rejects_non_string_id(table):
     with pytest.raises(DataError, match="must be a string"):
         get_literature_row(13, table)
+
+
+def test_literature_command_prints_the_latency(capsys):
+    import json
+
+    from twitchfit.cli.main import main
+
+    assert main(["literature"]) == 0
+    out = capsys.readouterr().out
+    assert "latency_needed_ms" in out and "latency_needed_2sd_ms" in out
+    assert main(["literature", "--json"]) == 0
+    records = {record["id"]: record for record in json.loads(capsys.readouterr().out)}
+    assert records[CAT_TA]["latency_needed_ms"] == pytest.approx(4.7608, abs=1e-3)
+    assert records[CAT_TA]["latency_needed_2sd_ms"] is None
+    assert records[SUN]["latency_needed_ms"] == 0.0

@@ -757,3 +757,28 @@ def test_fit_reports_dropped_artifacts_clipped_window_and_units(tmp_path):
     assert [step["step"] for step in steps] == ["stimulus", "artifacts", "baseline", "window"]
     # The fit itself is unharmed: the dropped samples are not fitted.
     assert result.prepared.problem.traces[0].time_ms.size == 400
+
+
+def test_ddf_reference_reaches_the_target_summary(tmp_path):
+    from spec_writers import DDF_TARGET, trace_spec
+    from twitchfit.fit.pipeline import build_problem
+    from twitchfit.inputs.spec import load_spec
+
+    frame = synthetic_twitch(pre_stimulus_ms=20.0, duration_ms=200.0, noise_sd=0.01, seed=6)
+    path = write_ddf(tmp_path / "trace.ddf", frame["force"], frame["stimulus"],
+                     sample_rate_hz=1000.0, reference_area_mm2=2.25, reference_length_mm=31.0)
+    prepared = build_problem(load_spec(trace_spec(tmp_path, "ddf", path, base=DDF_TARGET)))
+    reference = prepared.targets[0]["data"]["reference"]
+    assert reference["area"]["value"] == 2.25 and reference["area"]["unit"] == "sq. mm"
+    assert reference["length"]["value"] == 31.0 and reference["force"]["value"] is None
+
+
+def test_zero_rows_are_recorded_even_without_the_spike_search(tmp_path):
+    frame = synthetic_twitch(pre_stimulus_ms=20.0, duration_ms=100.0, noise_sd=0.01, seed=2)
+    trace = read_csv_trace(_zero_row_csv(tmp_path, frame), "time_ms", "force",
+                           stimulus_column="stimulus")
+    step = preprocess(trace, artifact_sd=None).steps[1]
+    assert step["trailing_zero_rows"] == 1 and "no spike search" in step["rule"]
+    with pytest.raises(DataError) as caught:
+        preprocess(trace, artifact_sd=0.0)
+    assert caught.value.field == "artifact_sd"

@@ -44,7 +44,8 @@ raise :class:`~twitchfit.errors.SpecError` naming the spec file, the key (e.g.
                                           # calibration table has the unit)
     signal = "force"                      # required: "force" or "calcium"
     stimulus_time = 20.0                  # optional, ms on the record's clock
-    window = [0.0, 400.0]                 # optional, ms after the stimulus, start < end
+    window = [0.0, 400.0]                 # optional, ms after the stimulus, start < end; a window
+                                          # past the record is clipped to it (with a warning)
     downsample = 1                        # optional, positive integer (default 1)
     noise_sd = 0.01                       # optional, > 0, signal units; omit to fit the noise
                                           # (then a noise_sd parameter must be declared)

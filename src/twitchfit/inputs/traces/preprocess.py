@@ -149,8 +149,10 @@ def _drop_artifacts(trace: Trace, relative, signal, artifact_sd):
     step = {"step": "artifacts", "trailing_zero_rows": 0 if not zero_rows else
             int(zero_rows["n_rows"]), "spikes_ms": [float(relative[i]) for i in spikes],
             "spike_values": [float(signal[i]) for i in spikes], "noise_sd": noise,
-            "rule": (f"final all-zero rows; samples more than {float(artifact_sd or 0):g} noise "
-                     f"sds from both neighbours that agree within {ARTIFACT_NEIGHBOUR_SD:g}")}
+            "rule": ("final all-zero rows (no spike search: artifact_sd is None)"
+                     if artifact_sd is None else
+                     f"final all-zero rows; samples more than {float(artifact_sd):g} noise sds "
+                     f"from both neighbours that agree within {ARTIFACT_NEIGHBOUR_SD:g}")}
     parts = []
     if zero_rows:
         first_row, last_row = zero_rows["data_rows"]
@@ -172,7 +174,8 @@ def _drop_artifacts(trace: Trace, relative, signal, artifact_sd):
 def preprocess(trace: Trace, stimulus_time=None, window=None, baseline="pre_stimulus",
                downsample=None, min_rise_sd=TWITCH_MIN_RISE_SD,
                artifact_sd=ARTIFACT_JUMP_SD) -> PreparedTrace:
-    """Put time zero at the stimulus, subtract the baseline, cut a window and down-sample.
+    """Put time zero at the stimulus, drop artifacts, subtract the baseline, cut a window and
+    down-sample.
 
     Parameters
     ----------
