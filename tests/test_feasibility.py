@@ -302,3 +302,17 @@ def test_features_fit_with_varied_onset_reaches_an_otherwise_unreachable_twitch(
     assert float(predicted["t_half"][0]) == pytest.approx(20.0, abs=0.6)
     draws = np.asarray(result.posterior.samples)[..., list(result.posterior.names).index("onset")]
     assert np.quantile(draws, 0.05) > 1.0
+
+
+def test_feasibility_command_says_the_latency_needed(capsys):
+    from twitchfit.cli.main import main
+
+    assert main(["feasibility", "--t-c", "53", "--t-half", "52"]) == 0
+    assert "latency of 4.76 ms" in capsys.readouterr().out
+    assert main(["feasibility", "--t-c", "24", "--t-half", "18", "--t-c-sd", "2", "--t-half-sd",
+                 "2", "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert payload["latency_needed_ms"] == pytest.approx(7.3018, abs=1e-3)
+    assert payload["latency_needed_2sd_ms"] == pytest.approx(1.8457, abs=1e-3)
+    assert main(["feasibility", "--t-c", "36.2", "--t-half", "58.4", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["latency_needed_ms"] == 0.0

@@ -155,7 +155,7 @@ def _command_mechanics(args) -> int:
 
 
 def _command_feasibility(args) -> int:
-    from ..model.feasibility import describe, feasibility
+    from ..model.feasibility import describe, feasibility, latency_needed, latency_needed_within
 
     if (args.t_c is None) != (args.t_half is None):
         raise UsageError("twitchfit feasibility: give both --t-c and --t-half, "
@@ -167,6 +167,10 @@ def _command_feasibility(args) -> int:
         result = feasibility(args.t_c, args.t_half, args.t_c_sd, args.t_half_sd)
         payload = result.summary()
         payload["description"] = describe(result)
+        payload["latency_needed_ms"] = latency_needed(args.t_c, args.t_half)
+        payload["latency_needed_2sd_ms"] = (
+            None if args.t_c_sd is None or args.t_half_sd is None
+            else latency_needed_within(args.t_c, args.t_half, args.t_c_sd, args.t_half_sd))
         points.append({"t_c": args.t_c, "t_half": args.t_half, "label": "your twitch"})
     if args.plot:
         from ..inputs.literature import load_literature
@@ -179,6 +183,13 @@ def _command_feasibility(args) -> int:
     else:
         if "description" in payload:
             print(f"t_c = {args.t_c} ms, t_half = {args.t_half} ms: {payload['description']}")
+            if payload["latency_needed_ms"] > 0.0:
+                text = (f"an electromechanical latency of {payload['latency_needed_ms']:.3g} ms "
+                        "(t_c - t_half / minimum ratio) would make it reachable")
+                if payload["latency_needed_2sd_ms"] is not None:
+                    text += (f"; {payload['latency_needed_2sd_ms']:.3g} ms within 2 reported "
+                             "spreads")
+                print(text)
         else:
             from ..model.feasibility import MINIMUM_RATIO
 
