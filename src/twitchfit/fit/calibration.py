@@ -24,7 +24,8 @@ with the values that made the data.
 What is simulated. A features target gets the exact features of the drawn parameters plus Gaussian
 noise with the target's stated spreads; a trace target gets the exact model signal on the prepared
 trace's time grid (after the stimulus, inside the window) plus Gaussian noise with the trace's noise
-level (the stated ``noise_sd`` of the target, or the drawn ``noise_sd`` parameter). This is the
+level (the stated ``noise_sd`` of the target, or the drawn ``noise_sd`` parameter), stationary
+AR(1) noise with the drawn or fixed ``noise_ar1`` for a trace whose noise model is AR(1). This is the
 likelihood's own model: the preprocessing of the real recording (stimulus alignment, baseline
 subtraction) is not re-simulated.
 
@@ -50,6 +51,7 @@ from ..files import finite_or_none
 from ..inputs.spec import FitSpec, load_spec
 from .pipeline import PreparedProblem, build_problem, fit_prepared
 from .prior_draws import draw_from_prior
+from .noise import simulate_ar1
 from .problem import TraceData
 
 #: Posterior draws each true value is ranked among (ranks 0 ... RANK_DRAWS, so 100 possible ranks).
@@ -140,10 +142,14 @@ def simulate_problem(prepared: PreparedProblem, theta, rng) -> PreparedProblem:
     for trace in problem.traces:
         sigma = (trace.noise_sd if trace.noise_sd is not None
                  else float(np.ravel(full["noise_sd"])[0]))
-        signal = (problem.predicted_trace(full, trace)[0]
-                  + sigma * rng.standard_normal(trace.time_ms.size))
+        draws = rng.standard_normal(trace.time_ms.size)
+        if trace.noise == "ar1":
+            noise = simulate_ar1(draws, sigma, problem.trace_noise(full, trace)[1])[0]
+        else:
+            noise = sigma * draws
+        signal = problem.predicted_trace(full, trace)[0] + noise
         traces.append(TraceData(trace.time_ms, signal, trace.noise_sd, kind=trace.kind,
-                                label=trace.label))
+                                label=trace.label, noise=trace.noise))
     simulated = dataclasses.replace(problem, features=tuple(features), traces=tuple(traces))
     return dataclasses.replace(prepared, problem=simulated)
 

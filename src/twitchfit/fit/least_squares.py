@@ -69,6 +69,9 @@ class LeastSquaresResult:
         Weighted residuals at the optimum.
     identifiability : dict
         Plain-JSON analysis of the weighted Jacobian (see module docstring).
+    residual_diagnostics : tuple of dict
+        Per trace, the residual autocorrelation and Ljung-Box test at the optimum
+        (:func:`residual_diagnostics`).
     """
 
     names: tuple
@@ -89,6 +92,7 @@ class LeastSquaresResult:
     method: str
     residuals: np.ndarray
     identifiability: dict
+    residual_diagnostics: tuple = ()
 
     def summary(self) -> dict:
         """Plain-JSON form (NaN as None)."""
@@ -104,6 +108,8 @@ class LeastSquaresResult:
             "n_starts": self.n_starts,
             "start_chisqr": [finite_or_none(c) for c in self.start_chisqr],
             "success": self.success, "message": self.message, "method": self.method,
+            **({"residual_diagnostics": list(self.residual_diagnostics)}
+               if self.residual_diagnostics else {}),
         }
 
 
@@ -328,11 +334,65 @@ def _best_start(problem: Problem, starts, noise_sd, method):
 
 
 def _noise_estimate(problem: Problem, theta) -> float:
-    """Rms residual (signal units) of the traces that fit their noise level."""
-    full = problem.full_parameters(np.asarray(theta)[None, :])
-    squares = [(problem.predicted_trace(full, trace)[0] - trace.signal) ** 2
-               for trace in problem.traces if trace.noise_sd is None]
+    """Rms residual (signal units) of the traces that fit their noise level (for AR(1) traces of
+    the whitened residuals, whose sd is the innovation sd ``noise_sd``)."""
+    if not any(trace.noise == "ar1" for trace in problem.traces):
+        full = problem.full_parameters(np.asarray(theta)[None, :])
+        squares = [(problem.predicted_trace(full, trace)[0] - trace.signal) ** 2
+                   for trace in problem.traces if trace.noise_sd is None]
+    else:
+        residuals = problem.trace_residuals(np.asarray(theta)[None, :], whitened=True)
+        squares = [residuals[trace.label][0] ** 2
+                   for trace in problem.traces if trace.noise_sd is None]
     return float(np.sqrt(np.mean(np.concatenate(squares))))
+
+
+def residual_diagnostics(problem: Problem, theta) -> list[dict]:
+    """Residual autocorrelation and the Ljung-Box test of every trace, at one parameter set.
+
+    The test is on the residuals the chosen noise model says are independent: the raw residuals
+    for white noise, the whitened ones (innovations) for AR(1) noise. A small p-value means
+    correlation the noise model does not describe, and intervals too narrow.
+
+    Parameters
+    ----------
+    problem : Problem
+    theta : array_like, shape (ndim,)
+        Natural values of the varied parameters (the least-squares optimum).
+
+    Returns
+    -------
+    list of dict
+        Plain JSON, one per trace: ``target``, ``noise_model``, ``n``, ``raw_autocorrelation``
+        (lags 1..h of data minus model), ``ljung_box`` (:func:`twitchfit.fit.noise.ljung_box` of
+        the model's independent residuals, ``statistic``, ``dof``, ``p_value``, ``max_lag``,
+        ``autocorrelation``), ``alpha`` and ``passed`` (p >= alpha).
+    """
+    from .noise import LJUNG_BOX_ALPHA, autocorrelation, default_max_lag, ljung_box
+
+    theta = np.asarray(theta, dtype=float)[None, :]
+    raw = problem.trace_residuals(theta, whitened=False)
+    white = problem.trace_residuals(theta, whitened=True)
+    fitted_ar1 = "noise_ar1" in problem.varied_names
+    out = []
+    for trace in problem.traces:
+        residuals = white[trace.label][0]
+        n = residuals.size
+        if n < 3:
+            continue
+        lags = default_max_lag(n)
+        test = ljung_box(residuals, lags, n_fitted=int(trace.noise == "ar1" and fitted_ar1))
+        test = {key: (finite_or_none(v) if isinstance(v, float) else v)
+                for key, v in test.items()}
+        test["autocorrelation"] = [finite_or_none(v) for v in test["autocorrelation"]]
+        out.append({
+            "target": trace.label, "noise_model": trace.noise, "n": int(n),
+            "residuals": "whitened (innovations)" if trace.noise == "ar1" else "data minus model",
+            "raw_autocorrelation": [finite_or_none(float(v))
+                                    for v in autocorrelation(raw[trace.label][0], lags)],
+            "ljung_box": test, "alpha": LJUNG_BOX_ALPHA,
+            "passed": bool(test["p_value"] is None or test["p_value"] >= LJUNG_BOX_ALPHA)})
+    return out
 
 
 def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts: int = 8,
@@ -409,4 +469,5 @@ def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts:
         method=method,
         residuals=residuals,
         identifiability=identifiability(problem, coordinates, final_noise, jacobian),
+        residual_diagnostics=tuple(residual_diagnostics(problem, theta)),
     )

@@ -28,6 +28,7 @@ from ..errors import FitError, SpecError
 from ..inputs.spec import (
     FeaturesTarget,
     FitSpec,
+    ParameterSpec,
     load_spec,
     parameter_vocabulary,  # noqa: F401
 )
@@ -40,6 +41,7 @@ from ..results.summary import (  # noqa: F401
 )
 from ..version import __version__
 from .least_squares import fit_least_squares
+from .noise import AUTO_MIN_SAMPLES, choose_noise_model
 from .problem import Problem, TraceData
 from .sampling import sample_posterior
 
@@ -50,12 +52,49 @@ FEASIBILITY_TOLERANCE_SD = 2.0
 
 @dataclass(frozen=True)
 class PreparedProblem:
-    """A problem with what was done to get it: provenance of each target."""
+    """A problem with what was done to get it: provenance of each target.
+
+    ``parameters`` is the parameter set the problem uses where it differs from the spec's (a
+    defaulted ``noise_ar1`` added for an AR(1) trace, or an unused one left out), else None.
+    """
 
     problem: Problem
     targets: tuple  # plain-JSON description of each target, incl. data file hashes and
                     # preprocessing
     prepared_traces: tuple  # PreparedTrace objects, for figures
+    parameters: dict | None = None
+
+
+def pre_stimulus_segment(ready) -> np.ndarray:
+    """The pre-stimulus samples of a prepared trace at the fit's resolution, signal units.
+
+    The raw record's samples before the stimulus, block-averaged by the trace's down-sampling
+    factor (blocks from the first sample; an incomplete last block is dropped), so that their
+    autocorrelation is that of the fitted samples' noise.
+    """
+    trace = ready.trace
+    segment = np.asarray(trace.signal)[np.asarray(trace.time_ms) < ready.stimulus_ms]
+    factor = ready.downsample_factor
+    if factor > 1:
+        blocks = segment.size // factor
+        segment = segment[:blocks * factor].reshape(blocks, factor).mean(axis=1)
+    return segment
+
+
+def _noise_ar1_default(start: float):
+    """The ``noise_ar1`` parameter of an AR(1) trace whose spec does not declare one.
+
+    Uniform on (-0.99, 0.99), flat over (nearly) the whole stationary region, so the data decide;
+    the start is the pre-stimulus lag-1 autocorrelation, clipped to +-0.9.
+    """
+    from ..inputs.priors import UniformPrior
+    from ..model.vocabulary import nuisance_info
+    from .noise import AR1_DEFAULT_BOUNDS
+
+    low, high = AR1_DEFAULT_BOUNDS
+    return ParameterSpec(name="noise_ar1", value=float(np.clip(start, -0.9, 0.9)), min=low,
+                         max=high, vary=True, prior=UniformPrior(low, high), prior_defaulted=True,
+                         unit=nuisance_info("noise_ar1").unit, log_scale=False)
 
 
 def build_problem(spec: FitSpec) -> PreparedProblem:
@@ -90,10 +129,13 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
                            downsample=target.downsample if target.downsample > 1 else None)
         keep = (ready.time_ms >= 0.0 if target.window is None
                 else np.ones(ready.n_samples, dtype=bool))
+        choice = choose_noise_model(pre_stimulus_segment(ready), target.noise)
         traces.append(TraceData(ready.time_ms[keep], ready.signal[keep], target.noise_sd,
-                                kind=target.signal, label=f"targets[{index}]"))
+                                kind=target.signal, label=f"targets[{index}]",
+                                noise=choice["model"]))
         prepared.append(ready)
         entry = target.summary()
+        entry["noise"] = choice
         entry["data"] = ready.summary()
         if trace.metadata.get("format") == "ddf":
             entry["data"]["calibration"] = {
@@ -107,7 +149,8 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
                  "n_samples": int(keep.sum())}]
         described.append(entry)
     model = get_model(spec.model)
-    parameters = list(spec.parameters.values())
+    effective = _noise_parameters(spec.parameters, traces, described)
+    parameters = list((effective or spec.parameters).values())
     mechanics = None if spec.mechanics is None else {
         "stiffness": spec.mechanics.stiffness, "dforce_dcalcium": spec.mechanics.dforce_dcalcium}
     try:
@@ -116,7 +159,33 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
     except SpecError as error:
         raise SpecError(error.message, file=str(spec.path), field=error.field,
                         value=error.value) from None
-    return PreparedProblem(problem, tuple(described), tuple(prepared))
+    return PreparedProblem(problem, tuple(described), tuple(prepared), effective)
+
+
+def _noise_parameters(parameters: dict, traces: list, described: list) -> dict | None:
+    """The parameter set with ``noise_ar1`` as the traces' noise models need it, or None when the
+    spec's is right.
+
+    An AR(1) trace without a declared ``noise_ar1`` gets :func:`_noise_ar1_default`; a declared one
+    is left out where every trace has white noise (``auto`` chose it), and each trace's recorded
+    choice says so.
+    """
+    needs = [trace for trace in traces if trace.noise == "ar1"]
+    entries = [entry for entry in described if isinstance(entry.get("noise"), dict)]
+    if needs and "noise_ar1" not in parameters:
+        starts = [entry["noise"]["pre_stimulus_lag1"] for entry in entries
+                  if entry["noise"]["model"] == "ar1"
+                  and entry["noise"]["pre_stimulus_lag1"] is not None]
+        for entry in entries:
+            if entry["noise"]["model"] == "ar1":
+                entry["noise"]["reason"] += ("; noise_ar1 not declared: uniform(-0.99, 0.99) "
+                                             "prior")
+        return {**parameters, "noise_ar1": _noise_ar1_default(starts[0] if starts else 0.0)}
+    if not needs and "noise_ar1" in parameters:
+        for entry in entries:
+            entry["noise"]["reason"] += "; the declared noise_ar1 is not used"
+        return {name: p for name, p in parameters.items() if name != "noise_ar1"}
+    return None
 
 
 @dataclass(frozen=True)
@@ -353,6 +422,8 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
     timings = {}
     start = time.perf_counter()
     problem = prepared.problem
+    if prepared.parameters is not None:
+        spec = replace(spec, parameters=dict(prepared.parameters))
     warnings = []
     checks = _check_feasibility(problem)
     point_feasible = all(bool(check["feasible"]) for check in checks)
@@ -384,6 +455,7 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
         warnings.append(f"the data determine the direction ({weights}) {sd_text}: "
                         "there the answer comes from the prior")
     warnings.extend(_trace_checks(prepared, least))
+    warnings.extend(_noise_checks(prepared, least))
     warnings.extend(_features_checks(problem, least))
     warnings.extend(problem.model.notes(problem.full_parameters(least.values[None, :]),
                                         problem.varied_names, problem.mechanics))
@@ -448,6 +520,26 @@ def _features_checks(problem: Problem, least) -> list[str]:
     return out
 
 
+def _noise_checks(prepared: PreparedProblem, least) -> list[str]:
+    """Warnings about the noise model: untested choices and residual correlation it misses."""
+    out = []
+    for entry, trace in zip([e for e in prepared.targets if isinstance(e.get("noise"), dict)],
+                            prepared.problem.traces):
+        choice = entry["noise"]
+        if choice["requested"] == "auto" and (choice["pre_stimulus_lag1"] is None
+                                              or choice["n"] < AUTO_MIN_SAMPLES):
+            out.append(f"{trace.label}: {choice['reason']}")
+    for check in least.residual_diagnostics:
+        test = check["ljung_box"]
+        if not check["passed"]:
+            out.append(f"{check['target']}: the {check['noise_model']} noise model leaves "
+                       f"correlated residuals (Ljung-Box Q {test['statistic']:.1f} on "
+                       f"{test['dof']} dof, p {test['p_value']:.2g}; lag-1 autocorrelation of "
+                       f"the {check['residuals']} {test['autocorrelation'][0]:.2f}): the "
+                       "intervals are likely too narrow")
+    return out
+
+
 def _trace_checks(prepared: PreparedProblem, least) -> list[str]:
     """Warnings where the model does not describe a trace to within its noise."""
     out = []
@@ -457,8 +549,9 @@ def _trace_checks(prepared: PreparedProblem, least) -> list[str]:
     for trace, ready in zip(problem.traces, prepared.prepared_traces):
         model = problem.predicted_trace(full, trace)[0]
         rms = float(np.sqrt(np.mean((model - trace.signal) ** 2)))
-        noise = trace.noise_sd if trace.noise_sd is not None else float(np.broadcast_to(
-            full["noise_sd"], (1,))[0])
+        sigma, phi = problem.trace_noise(full, trace)
+        # For AR(1) noise the residuals' own sd is the innovation sd over sqrt(1 - phi^2).
+        noise = float(sigma[0] / math.sqrt(1.0 - phi[0] ** 2))
         # Block averaging by a factor n divides independent noise by sqrt(n).
         reference = None if ready.baseline_sd is None else (
             ready.baseline_sd / math.sqrt(ready.downsample_factor))

@@ -16,6 +16,14 @@ Model. The :class:`~twitchfit.model.base.TwitchModel` named by the spec predicts
 paper's cascade the gain of the force is ``amplitude = p0 k1_star k2_star``, or the ``amplitude``
 parameter where a spec names it). t_c is reported from the stimulus, i.e. including the onset
 latency.
+
+Noise. Features targets: independent Gaussian with the stated spreads. Traces: the trace's noise
+model (:attr:`TraceData.noise`, chosen when the data were read): ``white``, independent Gaussian of
+sd ``noise_sd``; ``ar1``, stationary AR(1) noise with innovation sd ``noise_sd`` and lag-1
+coefficient ``noise_ar1`` (:mod:`twitchfit.fit.noise`), whose exact likelihood is evaluated in O(n)
+through the whitened residuals. The weighted residuals least squares minimises are the whitened
+residuals over ``noise_sd``, so their sum of squares is ``-2 log L`` up to terms in the noise
+parameters alone.
 """
 from __future__ import annotations
 
@@ -29,19 +37,37 @@ from ..inputs.spec import ParameterSpec
 from ..model.base import TwitchModel
 from ..model.registry import get_model
 from ..model.vocabulary import FEATURE_UNITS, NUISANCE_PARAMETERS
+from .noise import ar1_pointwise_log_likelihood, simulate_ar1, whiten
 
 _LOG_2PI = math.log(2.0 * math.pi)
 
 
 @dataclass(frozen=True)
 class TraceData:
-    """A prepared trace target: time in ms after the stimulus, baseline-subtracted signal."""
+    """A prepared trace target: time in ms after the stimulus, baseline-subtracted signal.
+
+    Attributes
+    ----------
+    time_ms : ndarray, shape (n,), ms
+        Evenly spaced sample times after the stimulus.
+    signal : ndarray, shape (n,), signal units
+    noise_sd : float or None
+        Stated noise sd (innovation sd for AR(1) noise), signal units; None: the ``noise_sd``
+        parameter.
+    kind : str
+        ``"force"`` or ``"calcium"``.
+    label : str
+        The target's name in outputs, e.g. ``"targets[0]"``.
+    noise : str
+        The noise model: ``"white"`` or ``"ar1"`` (coefficient: the ``noise_ar1`` parameter).
+    """
 
     time_ms: np.ndarray
     signal: np.ndarray
     noise_sd: float | None
     kind: str = "force"
     label: str = "trace"
+    noise: str = "white"
 
 
 @dataclass(frozen=True)
@@ -80,6 +106,14 @@ class Problem:
             raise SpecError("parameter declared twice", field="parameters", value=names)
         if self.traces and any(t.noise_sd is None for t in self.traces) and "noise_sd" not in names:
             raise SpecError("a trace without noise_sd needs a noise_sd parameter",
+                            field="parameters", value=None)
+        for trace in self.traces:
+            if trace.noise not in ("white", "ar1"):
+                raise SpecError("a trace's noise model must be 'white' or 'ar1' (auto is resolved "
+                                "when the data are read)", field=f"{trace.label}.noise",
+                                value=trace.noise)
+        if any(t.noise == "ar1" for t in self.traces) and "noise_ar1" not in names:
+            raise SpecError("a trace with AR(1) noise needs a noise_ar1 parameter",
                             field="parameters", value=None)
         varied = [p for p in self.parameters if p.vary]
         if varied and all(p.name == "noise_sd" for p in varied):
@@ -197,13 +231,70 @@ class Problem:
         return gain[:, None] * shape + baseline[:, None]
 
     # -- residuals and likelihood ------------------------------------------------------------------
+    def trace_noise(self, full, trace: TraceData, noise_sd=None):
+        """The noise parameters of one trace: innovation sd and AR(1) coefficient, each (m,).
+
+        Parameters
+        ----------
+        full : dict
+            From :meth:`full_parameters`.
+        trace : TraceData
+        noise_sd : float, optional
+            Overrides the fitted noise level (least squares holds it fixed).
+
+        Returns
+        -------
+        sigma : ndarray, shape (m,), signal units
+            The stated ``noise_sd``, else ``noise_sd`` (the argument), else the parameter.
+        phi : ndarray, shape (m,)
+            ``noise_ar1`` for an AR(1) trace, zeros for white noise.
+        """
+        m = _ensemble_size(full)
+        if trace.noise_sd is not None:
+            sigma = np.full(m, trace.noise_sd)
+        elif noise_sd is not None:
+            sigma = np.full(m, noise_sd)
+        else:
+            sigma = np.broadcast_to(full["noise_sd"], (m,))
+        phi = (np.broadcast_to(np.asarray(full["noise_ar1"], dtype=float), (m,))
+               if trace.noise == "ar1" else np.zeros(m))
+        return sigma, phi
+
+    def trace_residuals(self, theta, whitened: bool = True) -> dict[str, np.ndarray]:
+        """Residuals ``data - model`` of every trace, signal units, for natural values (m, ndim).
+
+        Parameters
+        ----------
+        theta : array_like, shape (m, ndim) or (ndim,)
+        whitened : bool
+            Whiten the residuals of AR(1) traces (:func:`twitchfit.fit.noise.whiten`): what the
+            noise model says are independent, identically distributed innovations.
+
+        Returns
+        -------
+        dict of str to ndarray, shape (m, n_k)
+            Keyed by the trace's label.
+        """
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        full = self.full_parameters(theta)
+        out = {}
+        for trace in self.traces:
+            e = trace.signal - self.predicted_trace(full, trace)
+            if whitened and trace.noise == "ar1":
+                e = whiten(e, self.trace_noise(full, trace)[1])
+            out[trace.label] = e
+        return out
+
     def _standardised(self, theta, noise_sd=None):
         """Standardised residuals ``(model - data) / sigma`` of every target, for natural values
         (m, ndim).
 
         Returns a list of ``(z, log_sigma)`` with ``z`` of shape (m, n_k) and ``log_sigma`` the sum
-        of ``log sigma`` over the target's points, shape (m,). ``noise_sd`` overrides the fitted
-        noise level of traces that fit it (least squares holds it fixed).
+        of ``log sigma`` over the target's points, shape (m,), such that the target's
+        log-likelihood is ``-1/2 sum z^2 - log_sigma - n_k/2 log(2 pi)``. For an AR(1) trace ``z``
+        are the whitened residuals over the innovation sd and ``log_sigma`` includes ``-1/2 log(1 -
+        phi^2)``. ``noise_sd`` overrides the fitted noise level of traces that fit it (least
+        squares holds it fixed).
         """
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         full = self.full_parameters(theta)
@@ -218,14 +309,14 @@ class Problem:
                 z = (np.stack(columns, axis=1) - values) / spreads
                 parts.append((z, np.full(m, log_sigma)))
         for trace in self.traces:
-            if trace.noise_sd is not None:
-                sigma = np.full(m, trace.noise_sd)
-            elif noise_sd is not None:
-                sigma = np.full(m, noise_sd)
+            sigma, phi = self.trace_noise(full, trace, noise_sd)
+            e = self.predicted_trace(full, trace) - trace.signal
+            if trace.noise == "ar1":
+                z = whiten(e, phi) / sigma[:, None]
+                parts.append((z, trace.signal.size * np.log(sigma) - 0.5 * np.log1p(-phi * phi)))
             else:
-                sigma = np.broadcast_to(full["noise_sd"], (m,))
-            z = (self.predicted_trace(full, trace) - trace.signal) / sigma[:, None]
-            parts.append((z, trace.signal.size * np.log(sigma)))
+                z = e / sigma[:, None]
+                parts.append((z, trace.signal.size * np.log(sigma)))
         return parts
 
     def residuals(self, theta, noise_sd=None) -> np.ndarray:
@@ -292,13 +383,23 @@ class Problem:
         dict of str to ndarray, each shape (m, n_k)
             Per target (keyed by its label: features targets first, then traces): the log density of
             each of its ``n_k`` data points (a features target's t_c, t_half[, f_peak]; a trace's
-            samples). They sum to :meth:`log_likelihood`.
+            samples). They sum to :meth:`log_likelihood`. For an AR(1) trace these are the
+            conditional densities: the first sample's stationary density, then each sample's given
+            the one before (:func:`twitchfit.fit.noise.ar1_pointwise_log_likelihood`).
         """
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         n_features = len(self.features)
         out = {}
         parts = self._standardised(theta)
+        full = None
         for index, (key, (z, log_sigma)) in enumerate(zip(self._target_keys(), parts)):
+            trace = self.traces[index - n_features] if index >= n_features else None
+            if trace is not None and trace.noise == "ar1":
+                full = self.full_parameters(theta) if full is None else full
+                sigma, phi = self.trace_noise(full, trace)
+                residuals = trace.signal - self.predicted_trace(full, trace)
+                out[key] = ar1_pointwise_log_likelihood(residuals, sigma, phi)
+                continue
             if index < n_features:
                 log_sigma_points = np.log(self._index["features"][index][1])[None, :]
             else:
@@ -316,7 +417,8 @@ class Problem:
             Keyed like :meth:`pointwise_log_likelihood`: the predicted values (features: t_c and
             t_half in ms, f_peak in signal units; traces: the signal) and the standard deviation of
             the likelihood's Gaussian noise at each point (the target's spreads, or the trace's
-            noise sd).
+            noise sd; for an AR(1) trace the innovation sd, so draw its noise with
+            :meth:`simulate` rather than independently).
         """
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         full = self.full_parameters(theta)
@@ -334,6 +436,37 @@ class Problem:
             sigma = (np.full(m, trace.noise_sd) if trace.noise_sd is not None
                      else np.broadcast_to(full["noise_sd"], (m,)))
             out[next(keys)] = (mean, np.broadcast_to(sigma[:, None], mean.shape))
+        return out
+
+    def simulate(self, theta, rng) -> dict[str, np.ndarray]:
+        """Data sets simulated from the likelihood at each parameter set (natural values (m, ndim)).
+
+        Parameters
+        ----------
+        theta : array_like, shape (m, ndim)
+        rng : numpy.random.Generator
+            One ``standard_normal`` array of shape (m, n_k) is drawn per target, in the order of
+            :meth:`predictions`.
+
+        Returns
+        -------
+        dict of str to ndarray, each shape (m, n_k)
+            Keyed like :meth:`predictions`: the prediction plus noise of the target's model
+            (independent Gaussian; for an AR(1) trace stationary AR(1) noise,
+            :func:`twitchfit.fit.noise.simulate_ar1`).
+        """
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        n_features = len(self.features)
+        full = None
+        out = {}
+        for index, (key, (mean, sd)) in enumerate(self.predictions(theta).items()):
+            draws = rng.standard_normal(mean.shape)
+            trace = self.traces[index - n_features] if index >= n_features else None
+            if trace is not None and trace.noise == "ar1":
+                full = self.full_parameters(theta) if full is None else full
+                out[key] = mean + simulate_ar1(draws, sd[:, 0], self.trace_noise(full, trace)[1])
+            else:
+                out[key] = mean + sd * draws
         return out
 
 

@@ -42,7 +42,9 @@ raise :class:`~twitchfit.errors.SpecError` naming the spec file, the key (e.g.
     window = [0.0, 400.0]                 # optional, ms after the stimulus, start < end
     downsample = 1                        # optional, positive integer (default 1)
     noise_sd = 0.01                       # optional, > 0, signal units; omit to fit the noise
-                                          # (then a noise_sd parameter must be declared)
+                                          # (then a noise_sd parameter must be declared); for
+                                          # AR(1) noise the sd of the innovations
+    noise = "auto"                        # optional, "white" | "ar1" | "auto" (default "auto")
 
     [parameters.k1]                       # one table per parameter
     value = 0.1578                        # required; initial (or fixed) value
@@ -91,6 +93,23 @@ combination of the three that the force identifies); the nuisance parameters ``o
 - At least one parameter varies; ``onset``, ``baseline`` and ``scale`` may only vary when there is a
   trace target, and ``noise_sd`` only when some trace target omits ``noise_sd``.
 - The order constraint holds at the initial values.
+
+Noise of a trace target (:mod:`twitchfit.fit.noise`). ``noise = "white"``: independent Gaussian
+noise of sd ``noise_sd``. ``noise = "ar1"``: stationary AR(1) noise ``e_t = noise_ar1 e_{t-1} +
+noise_sd eps_t``; ``noise_sd`` is then the sd of the *innovations* (the noise's own sd is
+``noise_sd / sqrt(1 - noise_ar1^2)``) and ``noise_ar1`` (dimensionless, per sample of the fitted
+trace, after any down-sampling) is a nuisance parameter shared by every AR(1) trace. ``noise =
+"auto"`` (the default) chooses when the data are read: white only when the pre-stimulus segment's
+lag-1 autocorrelation ``r1`` is consistent with zero (``|r1| < 2.5 / sqrt(n)``, n pre-stimulus
+samples at the fit's resolution), AR(1) otherwise; with fewer than 10 pre-stimulus samples it
+assumes white noise and says so. The choice and its reason are recorded per target in
+``summary.json`` (``targets[i].noise``). ``[parameters.noise_ar1]`` may be declared (bounds within
+(-1, 1); ``vary = false`` fixes the coefficient); where an AR(1) trace needs it and it is not
+declared, it is added with a uniform(-0.99, 0.99) prior (flat on the stationary region: no
+preference for any correlation) and the pre-stimulus r1 as its starting value, recorded in the
+summary's parameters with ``prior_defaulted = true``. Where ``auto`` chose white noise for every
+trace, a declared ``noise_ar1`` is not fitted (the choice's reason says so). A varied ``noise_ar1``
+with every trace target ``noise = "white"`` (or none) is an error.
 """
 from __future__ import annotations
 
@@ -106,6 +125,7 @@ from ..checks import check_integer, check_number
 from ..errors import DataError, SpecError
 from ..model.base import ModelDefinitionError, ParameterInfo, TwitchModel
 from ..model.registry import get_model, model_names
+from ..model.vocabulary import NOISE_MODELS
 from .priors import UniformPrior, make_prior
 from .spec_types import (
     Condition,
@@ -143,7 +163,7 @@ _FEATURES_KEYS = ("kind", "t_c", "t_c_sd", "t_half", "t_half_sd", "f_peak", "f_p
                   "literature")
 _TRACE_KEYS = ("kind", "path", "format", "time_column", "signal_column", "stimulus_column",
                "channel", "time_unit", "signal", "stimulus_time", "window", "downsample",
-               "noise_sd")
+               "noise_sd", "noise")
 _CSV_ONLY_KEYS = ("time_column", "signal_column", "stimulus_column", "time_unit")
 _DDF_ONLY_KEYS = ("channel",)
 _PARAMETER_KEYS = ("value", "min", "max", "vary", "prior")
@@ -400,6 +420,7 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
         window=window,
         downsample=reader.integer(table, "downsample", where, default=1, minimum=1),
         noise_sd=reader.number(table, "noise_sd", where, required=False, positive=True),
+        noise=reader.string(table, "noise", where, required=False, choices=NOISE_MODELS) or "auto",
     )
 
 
@@ -514,6 +535,17 @@ def _check_parameter_set(reader: _Reader, parameters: dict, targets: tuple,
         reader.fail("this trace target has no noise_sd, so the noise is fitted and a "
                     "[parameters.noise_sd] must be declared; or give noise_sd here",
                     f"targets[{index}].noise_sd", None)
+    if "noise_ar1" in parameters:
+        ar1 = parameters["noise_ar1"]
+        low, high = (ar1.min, ar1.max) if ar1.vary else (ar1.value, ar1.value)
+        if not (-1.0 < low and high < 1.0):
+            key = "parameters.noise_ar1." + ("min" if not -1.0 < low else "max")
+            reader.fail("noise_ar1 is the lag-1 coefficient of stationary AR(1) noise: its bounds "
+                        f"(or fixed value) must lie strictly inside (-1, 1), got [{low!r}, "
+                        f"{high!r}]", key if ar1.vary else "parameters.noise_ar1.value", low)
+        if ar1.vary and not any(target.noise != "white" for target in traces):
+            reader.fail("noise_ar1 has vary = True but no trace target has noise = 'ar1' or "
+                        "'auto'; set vary = false or drop it", "parameters.noise_ar1.vary", True)
     if "noise_sd" in parameters and parameters["noise_sd"].vary and not fitting_noise:
         reader.fail("noise_sd has vary = True but every trace target gives its own noise_sd (or "
                     "there is no trace target); set vary = false or drop it",

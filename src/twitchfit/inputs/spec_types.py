@@ -150,7 +150,11 @@ class TraceTarget:
     downsample : int
         Keep every ``downsample``-th sample (>= 1).
     noise_sd : float or None
-        Known noise standard deviation, signal units; None to fit the ``noise_sd`` parameter.
+        Known noise standard deviation, signal units; None to fit the ``noise_sd`` parameter. For
+        AR(1) noise, the standard deviation of the innovations.
+    noise : str
+        The noise model: ``"white"``, ``"ar1"`` or ``"auto"`` (chosen from the pre-stimulus
+        segment when the data are read, see :mod:`twitchfit.fit.noise`).
     """
 
     path: Path
@@ -166,6 +170,7 @@ class TraceTarget:
     window: tuple[float, float] | None = None
     downsample: int = 1
     noise_sd: float | None = None
+    noise: str = "auto"
     kind: ClassVar[str] = "trace"
 
     @property
@@ -181,7 +186,7 @@ class TraceTarget:
                 "channel": self.channel, "time_unit": self.time_unit, "signal": self.signal,
                 "stimulus_time": self.stimulus_time,
                 "window": None if self.window is None else list(self.window),
-                "downsample": self.downsample, "noise_sd": self.noise_sd}
+                "downsample": self.downsample, "noise_sd": self.noise_sd, "noise": self.noise}
 
 
 @dataclass(frozen=True)

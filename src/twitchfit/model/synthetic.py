@@ -10,6 +10,7 @@ Times are in ms and rates in 1/ms.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -49,7 +50,7 @@ def _parameter_dict(parameters):
 
 def synthetic_twitch(parameters=PAPER_PARAMETERS, sample_rate_hz=1000.0, duration_ms=400.0,
                      pre_stimulus_ms=20.0, onset_ms=0.0, scale=1.0, baseline=0.0, noise_sd=0.01,
-                     seed=DEFAULT_SEED) -> pd.DataFrame:
+                     seed=DEFAULT_SEED, noise_ar1=0.0) -> pd.DataFrame:
     """Sample a model twitch with baseline and Gaussian noise, as an instrument would record it.
 
     The force at record time ``t`` is ``F(t - stimulus - onset) * scale + baseline + noise``, where
@@ -74,9 +75,14 @@ def synthetic_twitch(parameters=PAPER_PARAMETERS, sample_rate_hz=1000.0, duratio
     baseline : float
         Constant added to every sample (a passive force).
     noise_sd : float
-        SD of the Gaussian noise, >= 0 (0 gives the noiseless trace and draws nothing).
+        SD of the Gaussian noise, >= 0 (0 gives the noiseless trace and draws nothing); for AR(1)
+        noise the SD of its innovations (the noise's own SD is ``noise_sd / sqrt(1 -
+        noise_ar1^2)``).
     seed : int or numpy.random.Generator
         Seed of the noise (recorded in ``attrs``), or a generator to draw from.
+    noise_ar1 : float
+        Lag-1 coefficient of stationary AR(1) noise per sample, ``-1 < noise_ar1 < 1``; 0 (the
+        default) gives independent noise, drawn exactly as without it.
 
     Returns
     -------
@@ -102,6 +108,10 @@ def synthetic_twitch(parameters=PAPER_PARAMETERS, sample_rate_hz=1000.0, duratio
     scale = check_number(scale, "scale", error=ParameterError)
     baseline = check_number(baseline, "baseline", error=ParameterError)
     noise_sd = check_number(noise_sd, "noise_sd", non_negative=True, error=ParameterError)
+    noise_ar1 = check_number(noise_ar1, "noise_ar1", error=ParameterError)
+    if not -1.0 < noise_ar1 < 1.0:
+        raise ParameterError("must lie strictly between -1 and 1 (stationary AR(1) noise)",
+                             field="noise_ar1", value=noise_ar1)
     if isinstance(seed, np.random.Generator):
         generator, seed_record = seed, "Generator"
     elif is_integer(seed) and seed >= 0:
@@ -115,8 +125,14 @@ def synthetic_twitch(parameters=PAPER_PARAMETERS, sample_rate_hz=1000.0, duratio
     time_ms = np.arange(before + after + 1) * interval_ms
     stimulus_ms = before * interval_ms
     values = model_force(time_ms - stimulus_ms - onset_ms, **rates) * scale + baseline
-    if noise_sd > 0.0:
+    if noise_sd > 0.0 and noise_ar1 == 0.0:
         values = values + generator.normal(0.0, noise_sd, size=time_ms.shape[0])
+    elif noise_sd > 0.0:
+        from scipy.signal import lfilter
+
+        innovations = generator.normal(0.0, noise_sd, size=time_ms.shape[0])
+        innovations[0] /= math.sqrt(1.0 - noise_ar1 ** 2)  # start in the stationary distribution
+        values = values + lfilter([1.0], [1.0, -noise_ar1], innovations)
     marker = np.zeros(time_ms.shape[0], dtype=np.int64)
     marker[before] = 1
     frame = pd.DataFrame({"time_ms": time_ms, "force": values, "stimulus": marker})
@@ -125,4 +141,6 @@ def synthetic_twitch(parameters=PAPER_PARAMETERS, sample_rate_hz=1000.0, duratio
         "pre_stimulus_ms": pre_stimulus_ms, "stimulus_ms": stimulus_ms, "onset_ms": onset_ms,
         "scale": scale, "baseline": baseline, "noise_sd": noise_sd, "seed": seed_record,
     })
+    if noise_ar1 != 0.0:
+        frame.attrs["noise_ar1"] = noise_ar1
     return frame

@@ -10,7 +10,7 @@ from .base import ParameterInfo
 
 #: Parameters of a trace fit that are not the model's: where the twitch starts, the passive force,
 #: the calibration and the noise. ``default`` is the fixed value used where a spec does not declare
-#: them.
+#: them. ``noise_ar1`` enters only traces with AR(1) noise (see :mod:`twitchfit.fit.noise`).
 NUISANCE_PARAMETERS = (
     ParameterInfo("onset", "ms", "latency from the stimulus to the start of the model twitch",
                   positive=False, log_scale=False, default=0.0),
@@ -18,9 +18,18 @@ NUISANCE_PARAMETERS = (
                   positive=False, log_scale=False, default=0.0),
     ParameterInfo("scale", "signal units per model unit",
                   "calibration from model units to the signal", default=1.0),
-    ParameterInfo("noise_sd", "signal units", "standard deviation of the measurement noise"),
+    ParameterInfo("noise_sd", "signal units",
+                  "standard deviation of the measurement noise (for AR(1) noise: of its "
+                  "innovations; the noise itself has sd noise_sd / sqrt(1 - noise_ar1^2))"),
+    ParameterInfo("noise_ar1", "1",
+                  "lag-1 coefficient of AR(1) measurement noise, per sample, in (-1, 1)",
+                  positive=False, log_scale=False),
 )
 NUISANCE_NAMES = tuple(p.name for p in NUISANCE_PARAMETERS)
+
+#: The noise models a trace target may name (:mod:`twitchfit.fit.noise`): independent Gaussian,
+#: stationary AR(1), or chosen from the pre-stimulus segment.
+NOISE_MODELS = ("white", "ar1", "auto")
 
 #: The twitch features every model predicts, with their units and meanings.
 FEATURE_UNITS = {"t_c": "ms", "t_half": "ms", "f_peak": "signal units",

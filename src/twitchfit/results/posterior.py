@@ -14,11 +14,13 @@ which: rates 1/ms, times ms, signals in the trace's unit):
   and ``f_peak`` where given). Named ``features``, ``force``, ``calcium``, with the target's
   position appended (``force_1``) when a spec has several of a kind.
 - ``log_likelihood``: the pointwise log-likelihood of every data point
-  (:meth:`twitchfit.fit.problem.Problem.pointwise_log_likelihood`, the independent Gaussian noise
-  model the fit used), same names and shapes as ``observed_data``. ``arviz.loo`` needs one variable
-  (or ``var_name``): a spec with one target has one.
-- ``posterior_predictive``: the model's prediction plus simulated Gaussian noise, same names and
-  shapes.
+  (:meth:`twitchfit.fit.problem.Problem.pointwise_log_likelihood`, the noise model the fit used:
+  independent Gaussian, or for an AR(1) trace the conditional density of each sample given the one
+  before, the first sample's stationary density), same names and shapes as ``observed_data``.
+  ``arviz.loo`` needs one variable (or ``var_name``): a spec with one target has one.
+- ``posterior_predictive``: the model's prediction plus noise simulated from the fit's noise model
+  (:meth:`twitchfit.fit.problem.Problem.simulate`: independent Gaussian, or stationary AR(1) noise
+  for an AR(1) trace), same names and shapes.
 - ``sample_stats``: ``lp`` (log posterior in the fitting coordinates, per kept draw) and the
   ``acceptance_fraction`` of each walker.
 
@@ -108,20 +110,24 @@ def inference_data(result, units=None):
     pointwise = problem.pointwise_log_likelihood(theta).values()
     log_likelihood = {name: values.reshape(*shape, -1) for name, values in zip(names, pointwise)}
     rng = _rng(seed, PREDICTIVE_STREAM)
-    predictive = {}
-    for name, (mean, sd) in zip(names, problem.predictions(theta).values()):
-        predictive[name] = (mean + sd * rng.standard_normal(mean.shape)).reshape(*shape, -1)
+    predictive = {name: values.reshape(*shape, -1)
+                  for name, values in zip(names, problem.simulate(theta, rng).values())}
+    ar1 = any(trace.noise == "ar1" for trace in problem.traces)
+    ar1_note = ("; AR(1) traces: conditional density of each sample given the one before, the "
+                "first sample's stationary density" if ar1 else "")
+    ar1_noise = "; AR(1) noise for AR(1) traces" if ar1 else ""
     thinning = {"thin_in_draws": int(stride), "thin_in_steps": int(stride * post.thin),
                 "n_pointwise_draws": int(kept.size * nwalkers)}
     pointwise_coords = {**coords, "chain": chains, "draw": kept}
     groups["log_likelihood"] = _dataset(az, log_likelihood, {}, {
         **base_attrs, **thinning,
         "note": "pointwise Gaussian log-likelihood of every data point (natural log), every "
-                "thin_in_draws-th posterior draw"}, coords=pointwise_coords, dims=dims)
+                f"thin_in_draws-th posterior draw{ar1_note}"}, coords=pointwise_coords,
+        dims=dims)
     groups["posterior_predictive"] = _dataset(az, predictive, data_units, {
         **base_attrs, **thinning, "predictive_seed": [seed, PREDICTIVE_STREAM],
         "note": "model prediction plus simulated Gaussian noise of the likelihood, every "
-                "thin_in_draws-th posterior draw; seed sequence [mcmc seed, 2]"},
+                f"thin_in_draws-th posterior draw; seed sequence [mcmc seed, 2]{ar1_noise}"},
         coords=pointwise_coords, dims=dims)
     groups["observed_data"] = _dataset(az, observed, data_units, {
         **base_attrs, "note": "every data point fitted (traces: after preprocessing, time from the "
