@@ -25,8 +25,8 @@ What is simulated. A features target gets the exact features of the drawn parame
 noise with the target's stated spreads; a trace target gets the exact model signal on the prepared
 trace's time grid (after the stimulus, inside the window) plus Gaussian noise with the trace's noise
 level (the stated ``noise_sd`` of the target, or the drawn ``noise_sd`` parameter), stationary
-AR(1) noise with the drawn or fixed ``noise_ar1`` for a trace whose noise model is AR(1). This is the
-likelihood's own model: the preprocessing of the real recording (stimulus alignment, baseline
+AR(1) noise with the drawn or fixed ``noise_ar1`` for a trace whose noise model is AR(1). This is
+the likelihood's own model: the preprocessing of the real recording (stimulus alignment, baseline
 subtraction) is not re-simulated.
 
 A features replicate outside the cone's tolerance is still sampled (``sample_outside_tolerance``):
@@ -49,9 +49,9 @@ from scipy import stats
 from ..errors import SpecError, TwitchfitError
 from ..files import finite_or_none
 from ..inputs.spec import FitSpec, load_spec
+from .noise import simulate_ar1
 from .pipeline import PreparedProblem, build_problem, fit_prepared
 from .prior_draws import draw_from_prior
-from .noise import simulate_ar1
 from .problem import TraceData
 
 #: Posterior draws each true value is ranked among (ranks 0 ... RANK_DRAWS, so 100 possible ranks).
