@@ -326,6 +326,60 @@ def internal_forces_figure(frame, lead_lag_result, constants=None) -> Figure:
     return figure
 
 
+def residuals_figure(problem, least_values, max_lag: int = 30) -> Figure:
+    """Residuals of every trace at the least-squares optimum, against time and as autocorrelations.
+
+    Parameters
+    ----------
+    problem : twitchfit.fit.problem.Problem
+    least_values : array_like, shape (ndim,)
+        Natural values of the varied parameters (the optimum).
+    max_lag : int
+        Largest lag of the autocorrelation panel (samples).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One row per trace: left, data minus model (signal units) against time (ms) and, for an
+        AR(1) trace, the whitened residuals (innovations); right, their autocorrelations at lags
+        1..max_lag with the +-2/sqrt(n) band of white noise.
+    """
+    from .fit.noise import autocorrelation
+
+    theta = np.asarray(least_values, dtype=float)[None, :]
+    raw = problem.trace_residuals(theta, whitened=False)
+    white = problem.trace_residuals(theta, whitened=True)
+    figure = Figure(figsize=(10.0, 2.8 * max(1, len(problem.traces)) + 0.3))
+    axes = figure.subplots(max(1, len(problem.traces)), 2, squeeze=False)
+    for row, trace in zip(axes, problem.traces):
+        e, w = raw[trace.label][0], white[trace.label][0]
+        ar1 = trace.noise == "ar1"
+        row[0].plot(trace.time_ms, e, lw=0.6, color="tab:blue", label="data - model")
+        if ar1:
+            row[0].plot(trace.time_ms, w, lw=0.6, color="tab:orange", alpha=0.8,
+                        label="whitened (innovations)")
+        row[0].axhline(0.0, color="black", lw=0.5)
+        row[0].set_xlabel("time after the stimulus (ms)")
+        row[0].set_ylabel(f"{trace.label} residual")
+        row[0].legend(fontsize=7, loc="upper right")
+        lags = max(1, min(max_lag, e.size - 1))
+        k = np.arange(1, lags + 1)
+        row[1].bar(k - 0.2, autocorrelation(e, lags), width=0.4, color="tab:blue",
+                   label="data - model")
+        if ar1:
+            row[1].bar(k + 0.2, autocorrelation(w, lags), width=0.4, color="tab:orange",
+                       label="whitened")
+        band = 2.0 / np.sqrt(e.size)
+        row[1].axhspan(-band, band, color="0.85", zorder=0, label="white noise +-2/sqrt(n)")
+        row[1].axhline(0.0, color="black", lw=0.5)
+        row[1].set_xlabel("lag (samples)")
+        row[1].set_ylabel("autocorrelation")
+        row[1].set_title(f"noise model: {trace.noise}", fontsize=9)
+        row[1].legend(fontsize=7, loc="upper right")
+    figure.tight_layout()
+    return figure
+
+
 def _panel_grid(n: int, width: float = 3.2, height: float = 2.6):
     columns = min(3, max(1, n))
     rows = int(np.ceil(n / columns))

@@ -4,8 +4,9 @@
 its contents are :class:`twitchfit.results.summary.Summary`),
 ``posterior.nc`` (ArviZ InferenceData in NetCDF, see :mod:`twitchfit.results.posterior`: posterior,
 prior, observed data, pointwise log-likelihood, posterior predictive and sample stats), and the
-figures ``fit.png``, ``corner.png`` and ``chains.png``. Everything is written into a temporary
-folder that is renamed into place when complete, so a result folder that exists is always whole.
+figures ``fit.png``, ``corner.png`` and ``chains.png`` (and ``residuals.png`` for a fit with a
+trace). Everything is written into a temporary folder that is renamed into place when complete, so
+a result folder that exists is always whole.
 """
 from __future__ import annotations
 
@@ -34,7 +35,7 @@ def write_result(result, out_dir) -> Path:
     out_dir : path
         The parent folder (created if missing).
     """
-    from ..plots import chains_figure, corner_figure, fit_figure, save_figure
+    from ..plots import chains_figure, corner_figure, fit_figure, residuals_figure, save_figure
 
     final = Path(out_dir) / result.spec.name
     partial = partial_folder(final)
@@ -48,6 +49,9 @@ def write_result(result, out_dir) -> Path:
                                result.posterior, title=f"{result.spec.title} [{result.status}]"),
                     partial / "fit.png")
         files["figures"]["fit"] = "fit.png"
+        if problem.traces:
+            save_figure(residuals_figure(problem, least.values), partial / "residuals.png")
+            files["figures"]["residuals"] = "residuals.png"
         if result.posterior is not None:
             save_figure(corner_figure(result.posterior, least.values, units),
                         partial / "corner.png")

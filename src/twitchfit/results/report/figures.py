@@ -199,11 +199,16 @@ def section_figures(summary: Summary, folder: Path) -> str:
                   "50 % and 95 % quantiles) and of each pair (off-diagonal); the least-squares "
                   "optimum is marked in red. Narrow ridges show combinations the data fix while "
                   "the single parameters vary.",
+        "residuals": "Residuals of each trace at the least-squares optimum: against time "
+                     "(left; for AR(1) noise also the whitened residuals, which the noise model "
+                     "says are independent) and their autocorrelations (right) with the "
+                     "&plusmn;2/&radic;n band of white noise. Bars outside the band at many lags "
+                     "mean correlation the noise model does not describe.",
         "chains": "Chains: every walker of the sampler over the steps, per parameter; the shaded "
                   "start is discarded as burn-in. Well-mixed chains look like stationary noise.",
     }
     listed = get_field(summary, "files.figures") or {}
-    for key in ("fit", "corner", "chains"):
+    for key in ("fit", "residuals", "corner", "chains"):
         name = listed.get(key) or (f"{key}.png" if key == "fit" else None)
         if name is None:
             continue

@@ -142,6 +142,37 @@ def step_html(summary: Summary, key: str, step: dict) -> str:
     return f"{escape_html(kind)}: {described}."
 
 
+_NOISE_NAMES = {"white": "white (independent Gaussian)",
+                "ar1": "AR(1) (noise_sd is the innovation sd, noise_ar1 the lag-1 coefficient)"}
+
+
+def _noise_html(summary: Summary, index: int, target: dict) -> str:
+    """The trace's noise model, why it was chosen, and the residual check of the fit."""
+    noise = target.get("noise")
+    if not isinstance(noise, dict):
+        return ""
+    model = noise.get("model", "")
+    text = (f"<br>Noise model: {escape_html(_NOISE_NAMES.get(model, model))}; "
+            f"{escape_html(noise.get('reason', ''))}.")
+    checks = summary.lookup("least_squares.residual_diagnostics") or []
+    for check in checks:
+        if not isinstance(check, dict) or check.get("target") != f"targets[{index}]":
+            continue
+        test = check.get("ljung_box") or {}
+        lags = test.get("autocorrelation") or []
+        if test.get("statistic") is None or test.get("p_value") is None or not lags:
+            continue
+        verdict = ("no correlation left" if check.get("passed")
+                   else "correlation the noise model does not describe: intervals too narrow")
+        residuals = escape_html(check.get("residuals"))
+        text += (f" Residual check at the least-squares optimum ({residuals}"
+                 f", {int(check.get('n', 0))} samples): lag-1 autocorrelation {lags[0]:.3f}, "
+                 f"Ljung-Box Q {test['statistic']:.1f} on {int(test.get('dof', 0))} dof up to lag "
+                 f"{int(test.get('max_lag', 0))}, p {test['p_value']:.3g}: "
+                 f"{escape_html(verdict)}.")
+    return text
+
+
 def _trace_target_html(summary: Summary, index: int, target: dict) -> str:
     base = f"targets.{index}"
     data = target.get("data") or {}
@@ -162,6 +193,7 @@ def _trace_target_html(summary: Summary, index: int, target: dict) -> str:
                  f"{value_html(summary, f'{base}.noise_sd')}.")
     else:
         text += " Noise standard deviation: fitted (parameter noise_sd)."
+    text += _noise_html(summary, index, target)
     steps = data.get("steps") or []
     if steps:
         items = "".join(f"<li>{step_html(summary, f'{base}.data.steps.{j}', step)}</li>"
