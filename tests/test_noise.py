@@ -253,6 +253,30 @@ def test_auto_chooses_ar1_from_the_pre_stimulus_segment_and_adds_the_coefficient
     assert "noise_ar1" in prepared.problem.varied_names
 
 
+def test_a_fixed_coefficient_from_the_spec_is_used(tmp_path):
+    csv = _ar1_trace_csv(tmp_path, 0.8)
+    path = trace_spec(tmp_path, "fixed", csv.name, {"noise": "ar1"})
+    path.write_text(path.read_text() + "\n[parameters.noise_ar1]\nvalue = 0.8\nvary = false\n")
+    prepared = build_problem(load_spec(path))
+    assert prepared.parameters is None and "noise_ar1" not in prepared.problem.varied_names
+    fit = fit_least_squares(prepared.problem, n_starts=2, seed=1)
+    # The innovations of AR(0.8) noise with innovation sd 0.005, 301 samples.
+    assert dict(zip(fit.names, fit.values))["noise_sd"] == pytest.approx(0.005, abs=0.0007)
+    assert fit.residual_diagnostics[0]["ljung_box"]["dof"] == fit.residual_diagnostics[0][
+        "ljung_box"]["max_lag"]  # no coefficient fitted
+
+
+def test_auto_on_white_noise_leaves_a_declared_coefficient_out(tmp_path):
+    csv = write_trace_csv(synthetic_twitch(pre_stimulus_ms=100.0), tmp_path / "white.csv")
+    path = trace_spec(tmp_path, "auto_white", csv.name)
+    path.write_text(path.read_text() + "\n[parameters.noise_ar1]\nvalue = 0.5\nmin = -0.9\n"
+                    "max = 0.9\n")
+    prepared = build_problem(load_spec(path))
+    assert prepared.targets[0]["noise"]["model"] == "white"
+    assert "noise_ar1" not in prepared.parameters
+    assert "not used" in prepared.targets[0]["noise"]["reason"]
+
+
 def test_the_shipped_white_trace_keeps_white_noise():
     prepared = build_problem(load_spec(TRACE_SPEC))
     choice = prepared.targets[0]["noise"]

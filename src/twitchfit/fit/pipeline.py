@@ -529,6 +529,16 @@ def _noise_checks(prepared: PreparedProblem, least) -> list[str]:
         if choice["requested"] == "auto" and (choice["pre_stimulus_lag1"] is None
                                               or choice["n"] < AUTO_MIN_SAMPLES):
             out.append(f"{trace.label}: {choice['reason']}")
+    problem = prepared.problem
+    if "noise_ar1" in problem.varied_names:
+        j = problem.varied_names.index("noise_ar1")
+        parameter, value = problem.varied[j], float(least.values[j])
+        if min(value - parameter.min, parameter.max - value) <= 1e-3:
+            bounds = f"[{parameter.min:g}, {parameter.max:g}]"
+            out.append(f"noise_ar1 = {value:.4f} at least squares is at its bound {bounds}: the "
+                       "residuals are more strongly correlated than this AR(1) noise allows (a "
+                       "misfit of the twitch, or slow drift); widen the bounds or down-sample the "
+                       "trace")
     for check in least.residual_diagnostics:
         test = check["ljung_box"]
         if not check["passed"]:
