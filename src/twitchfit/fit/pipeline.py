@@ -562,9 +562,13 @@ def _trace_checks(prepared: PreparedProblem, least) -> list[str]:
         sigma, phi = problem.trace_noise(full, trace)
         # For AR(1) noise the residuals' own sd is the innovation sd over sqrt(1 - phi^2).
         noise = float(sigma[0] / math.sqrt(1.0 - phi[0] ** 2))
-        # Block averaging by a factor n divides independent noise by sqrt(n).
+        # Block averaging by a factor n divides independent noise by sqrt(n); correlated noise
+        # less, so for AR(1) noise the block-averaged pre-stimulus segment is measured instead.
         reference = None if ready.baseline_sd is None else (
             ready.baseline_sd / math.sqrt(ready.downsample_factor))
+        if reference and trace.noise == "ar1" and ready.downsample_factor > 1:
+            segment = pre_stimulus_segment(ready)
+            reference = float(segment.std(ddof=1)) if segment.size >= 2 else reference
         if trace.noise_sd is not None and rms > 1.5 * noise:
             out.append(f"{trace.label}: rms residual {rms:.3g} is {rms / noise:.1f} x the stated "
                        f"noise_sd {noise:.3g}: the model does not describe this trace to within "
