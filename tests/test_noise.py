@@ -345,3 +345,21 @@ def test_white_intervals_undercover_on_ar1_noise_while_ar1_intervals_hold(tmp_pa
             hits[model] += np.abs(z) < 1.645
     assert np.all(hits["white"] <= 20), hits
     assert np.all(hits["ar1"] >= 23), hits
+
+
+def test_calibration_simulates_the_traces_noise_model(tmp_path):
+    from twitchfit.fit.calibration import simulate_problem
+
+    csv = _ar1_trace_csv(tmp_path, 0.8)
+    prepared = build_problem(load_spec(trace_spec(tmp_path, "sim", csv.name, {"noise": "ar1"})))
+    problem = prepared.problem
+    values = {"k1": P.k1, "k2": P.k2, "k3": P.k3, "amplitude": 0.0166, "noise_sd": 0.005,
+              "noise_ar1": 0.8}
+    theta = np.array([values[name] for name in problem.varied_names])
+    mean = problem.predicted_trace(problem.full_parameters(theta[None, :]), problem.traces[0])[0]
+    r1 = [autocorrelation(simulate_problem(prepared, theta, np.random.default_rng(seed))
+                          .problem.traces[0].signal - mean, 1)[0] for seed in range(10)]
+    # The mean of ten lag-1 autocorrelations of 301 samples: within 0.03 of 0.8 (less its bias).
+    assert np.mean(r1) == pytest.approx(0.8, abs=0.04)
+    assert simulate_problem(prepared, theta, np.random.default_rng(0)).problem.traces[0].noise == \
+        "ar1"
