@@ -150,11 +150,15 @@ class TraceTarget:
     downsample : int
         Keep every ``downsample``-th sample (>= 1).
     noise_sd : float or None
-        Known noise standard deviation, signal units; None to fit the ``noise_sd`` parameter.
+        Known noise standard deviation, signal units; None to fit the ``noise_sd`` parameter. For
+        AR(1) noise, the standard deviation of the innovations.
     signal_unit : str or None
         Physical unit of a CSV signal column (one of the signal kind's units); None to take it from
         the column name's ``(unit)`` suffix, else ``"unspecified"``. Always None for DDF, whose
         calibration table gives the unit.
+    noise : str
+        The noise model: ``"white"``, ``"ar1"`` or ``"auto"`` (chosen from the pre-stimulus
+        segment when the data are read, see :mod:`twitchfit.fit.noise`).
     """
 
     path: Path
@@ -171,6 +175,7 @@ class TraceTarget:
     downsample: int = 1
     noise_sd: float | None = None
     signal_unit: str | None = None
+    noise: str = "auto"
     kind: ClassVar[str] = "trace"
 
     @property
@@ -187,7 +192,7 @@ class TraceTarget:
                 "stimulus_time": self.stimulus_time,
                 "window": None if self.window is None else list(self.window),
                 "downsample": self.downsample, "noise_sd": self.noise_sd,
-                "signal_unit": self.signal_unit}
+                "signal_unit": self.signal_unit, "noise": self.noise}
 
 
 @dataclass(frozen=True)
