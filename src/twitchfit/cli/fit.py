@@ -65,6 +65,8 @@ def _one_fit_text(summary, item) -> str:
     done = {"fitted": "", "resumed": ", interrupted chain continued",
             "up_to_date": ", up to date: kept (same spec, data and version)"}[item.action]
     lines = [f"{summary.name}: {summary.status}  ({item.seconds:.1f} s{done}) -> {item.result_dir}"]
+    for entry in summary.failed_checks:
+        lines.append(f"  check failed: {entry.sentence}")
     for warning in summary.warnings:
         lines.append(f"  warning: {warning}")
     least = summary.least_squares["parameters"]

@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 
 from ..errors import DataError
+from ..model.vocabulary import STATUSES
 from .arguments import EXIT_FAILED, EXIT_OK, output_file, output_folder
 
 
@@ -179,7 +180,8 @@ def _add_db(commands) -> None:
     listing.add_argument("--db", default="params.sqlite", help="SQLite file or SQLAlchemy URL")
     listing.add_argument("--species", help="only fits whose species contains this text")
     listing.add_argument("--muscle", help="only fits whose muscle contains this text")
-    listing.add_argument("--status", help="only fits with this status")
+    listing.add_argument("--status", help="only fits with this status: "
+                         + ", ".join(STATUSES))
     listing.add_argument("--json", action="store_true", help="print plain JSON")
     listing.set_defaults(handler=_command_db_list)
     show = sub.add_parser("show", help="everything stored for one fit")

@@ -26,6 +26,18 @@ def _statuses_text(summary: dict) -> str:
     return ", ".join(f"{count} {status}" for status, count in sorted(summary["statuses"].items()))
 
 
+def _checks_text(summary: dict) -> str:
+    """How many replicates failed a check (the study's false-alarm rate where the model is
+    right)."""
+    checks = summary.get("checks") or {}
+    if not checks or not summary["n"]:
+        return "  checks: -"
+    failing = ", ".join(f"{name} {count}" for name, count in checks["replicates_failing"].items())
+    return (f"  checks: {checks['n_with_failed_check']} of {summary['n']} replicates failed a "
+            f"check ({100 * checks['fraction_with_failed_check']:.1f} %; status check "
+            f"{100 * checks['fraction_check']:.1f} %)" + (f": {failing}" if failing else ""))
+
+
 def _fmt(value, digits: int = 3) -> str:
     return "-" if value is None else f"{value:.{digits}g}"
 
@@ -48,6 +60,7 @@ def _sbc_text(summary: dict) -> str:
     uniformity = summary["uniformity"]
     lines.append(f"  uniformity: smallest p {_fmt(uniformity['min_p_value'])}, Bonferroni "
                  f"{_fmt(uniformity['bonferroni_p_value'])}")
+    lines.append(_checks_text(summary))
     lines.extend(f"  warning: {warning}" for warning in summary["warnings"])
     return "\n".join(lines)
 
@@ -64,6 +77,7 @@ def _recovery_text(summary: dict) -> str:
                      f"{_fmt(entry.get('relative_bias'), 2):>10s} "
                      f"{_fmt(entry.get('rmse')):>10s} {_coverage_text(entry, '50'):>10s} "
                      f"{_coverage_text(entry, '90'):>10s}")
+    lines.append(_checks_text(summary))
     return "\n".join(lines)
 
 

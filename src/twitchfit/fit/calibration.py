@@ -75,7 +75,7 @@ class Replicate:
     truth : dict of str to float
         The varied parameters' values that made the data (natural units: rates 1/ms).
     status : str
-        The fit's status (``ok``, ``infeasible``, ``not_converged``) or ``failed``.
+        The fit's status (``ok``, ``check``, ``not_converged``, ``infeasible``) or ``failed``.
     ranks : dict of str to int, or None
         Rank of each true value among ``n_rank_draws`` posterior draws (SBC); None without a
         posterior.
@@ -91,6 +91,9 @@ class Replicate:
     seconds : float
     error : str or None
         The one-line error of a failed replicate.
+    failed_checks : list of str
+        ``"<check> <subject>"`` of each failed check of the fit
+        (:attr:`twitchfit.fit.pipeline.FitResult.checks`), whatever its status.
     """
 
     index: int
@@ -103,6 +106,7 @@ class Replicate:
     least_squares: dict
     seconds: float
     error: str | None = None
+    failed_checks: list = dataclasses.field(default_factory=list)
 
     def summary(self) -> dict:
         """Plain-JSON form."""
@@ -245,8 +249,10 @@ def run_replicate(spec_path, seed: int, index: int, truth=None) -> Replicate:
             entry = {"mean": float(np.mean(values)), "sd": float(np.std(values, ddof=1))}
             entry.update({key: float(np.quantile(values, q)) for key, q in _QUANTILES.items()})
             marginals[name] = entry
+    failed_checks = [f"{entry.name} {entry.subject}" for entry in result.checks
+                     if not entry.passed]
     return Replicate(index, truth_values, result.status, ranks, n_rank, independent, marginals,
-                     least, time.perf_counter() - start)
+                     least, time.perf_counter() - start, failed_checks=failed_checks)
 
 
 def run_study(spec_path, n: int, seed: int, truth=None, jobs: int = 1,
@@ -286,7 +292,17 @@ def _counts(replicates) -> dict:
     statuses = {}
     for replicate in replicates:
         statuses[replicate.status] = statuses.get(replicate.status, 0) + 1
-    return {"n": len(replicates), "statuses": statuses,
+    by_check = {}
+    for replicate in replicates:
+        for name in sorted({text.split(" ")[0] for text in replicate.failed_checks}):
+            by_check[name] = by_check.get(name, 0) + 1
+    n = len(replicates)
+    checks = {"n_with_failed_check": sum(bool(r.failed_checks) for r in replicates),
+              "fraction_with_failed_check": (sum(bool(r.failed_checks) for r in replicates) / n
+                                             if n else None),
+              "fraction_check": statuses.get("check", 0) / n if n else None,
+              "replicates_failing": dict(sorted(by_check.items()))}
+    return {"n": len(replicates), "statuses": statuses, "checks": checks,
             "n_with_posterior": sum(r.posterior is not None for r in replicates),
             "n_failed": statuses.get("failed", 0),
             "n_correlated_rank_draws": sum(r.posterior is not None and not r.independent_draws

@@ -12,7 +12,12 @@ least-squares fit is reported as the closest the model gets. Where the target is
 sampled (it then describes the reachable twitches the spreads allow, pressed against the boundary),
 with the status still ``infeasible``; further out no posterior is sampled. ``not_converged`` when
 the chain reached ``max_steps`` before emcee's convergence rule was met (the posterior is reported,
-flagged). ``ok`` otherwise.
+flagged). ``check`` when the fit would be ``ok`` but one of its checks failed: a features target
+outside its posterior or prior predictive distribution (:mod:`twitchfit.fit.predictive`), a
+least-squares optimum on a bound, trace residuals far above the noise, or a record whose length or
+sampling interval is implausible for a twitch in the stated units
+(:mod:`twitchfit.fit.plausibility`); ``infeasible`` and ``not_converged`` take precedence.
+``ok`` otherwise. Every check, passed or not, is in :attr:`FitResult.checks` and the summary.
 """
 from __future__ import annotations
 
@@ -40,6 +45,8 @@ from ..results.summary import (  # noqa: F401
 )
 from ..version import __version__
 from .least_squares import fit_least_squares
+from .plausibility import bound_checks, record_checks, trace_residual_checks
+from .predictive import posterior_predictive_checks, prior_predictive_checks
 from .problem import Problem, TraceData
 from .sampling import sample_posterior
 
@@ -131,7 +138,8 @@ class FitResult:
     spec : FitSpec
     prepared : PreparedProblem
     status : str
-        ``ok``, ``infeasible`` or ``not_converged``.
+        ``ok``, ``check``, ``not_converged`` or ``infeasible``
+        (:data:`twitchfit.model.vocabulary.STATUSES`).
     feasible : bool
     feasibility : list of dict
         Per features target: the :func:`twitchfit.model.feasibility.feasibility` summary and its
@@ -142,6 +150,8 @@ class FitResult:
     warnings : tuple of str
     timings : dict
         Seconds spent in each stage.
+    checks : tuple of twitchfit.results.summary.CheckResult
+        Every check of the finished fit, passed or not (see the module docstring).
     """
 
     spec: FitSpec
@@ -153,6 +163,7 @@ class FitResult:
     posterior: object
     warnings: tuple
     timings: dict
+    checks: tuple = ()
 
     def summary(self) -> dict:
         """The plain-JSON summary written as ``summary.json``
@@ -383,7 +394,6 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
                    else f"only to +-{sd:.3g} (log units; prior sds for onset and baseline)")
         warnings.append(f"the data determine the direction ({weights}) {sd_text}: "
                         "there the answer comes from the prior")
-    warnings.extend(_trace_checks(prepared, least))
     warnings.extend(_features_checks(problem, least))
     warnings.extend(problem.model.notes(problem.full_parameters(least.values[None, :]),
                                         problem.varied_names, problem.mechanics))
@@ -418,8 +428,29 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
         acceptance = float(np.mean(posterior.acceptance_fraction))
         if not 0.1 <= acceptance <= 0.9:
             warnings.append(f"mean acceptance fraction {acceptance:.2f} is outside 0.1-0.9")
+    start = time.perf_counter()
+    fit_checks = run_checks(spec, prepared, least, posterior)
+    timings["checks_s"] = time.perf_counter() - start
+    if status == "ok" and any(not entry.passed for entry in fit_checks):
+        status = "check"
     return FitResult(spec, prepared, status, bool(point_feasible), checks, least, posterior,
-                     tuple(warnings), timings)
+                     tuple(warnings), timings, tuple(fit_checks))
+
+
+def run_checks(spec: FitSpec, prepared: PreparedProblem, least, posterior) -> list:
+    """Every check of a finished fit (see the module docstring), in a fixed order: data (record
+    length, sampling interval), least squares (bounds, trace residuals), posterior predictive,
+    prior predictive.
+
+    Returns
+    -------
+    list of twitchfit.results.summary.CheckResult
+    """
+    problem = prepared.problem
+    return [*record_checks(prepared), *bound_checks(problem, least),
+            *trace_residual_checks(prepared, least),
+            *posterior_predictive_checks(problem, posterior),
+            *prior_predictive_checks(problem, spec.mcmc.seed)]
 
 
 #: A least-squares prediction further than this many spreads from a features target is reported.
@@ -445,29 +476,4 @@ def _features_checks(problem: Problem, least) -> list[str]:
                 out.append(f"{target.label}: the fit misses {name} by {z:+.1f} spreads (predicted "
                            f"{model:.4g}, target {value:.4g} +- {spread:.3g}): the targets are not "
                            "consistent with each other or with the model")
-    return out
-
-
-def _trace_checks(prepared: PreparedProblem, least) -> list[str]:
-    """Warnings where the model does not describe a trace to within its noise."""
-    out = []
-    problem = prepared.problem
-    theta = least.values
-    full = problem.full_parameters(theta[None, :])
-    for trace, ready in zip(problem.traces, prepared.prepared_traces):
-        model = problem.predicted_trace(full, trace)[0]
-        rms = float(np.sqrt(np.mean((model - trace.signal) ** 2)))
-        noise = trace.noise_sd if trace.noise_sd is not None else float(np.broadcast_to(
-            full["noise_sd"], (1,))[0])
-        # Block averaging by a factor n divides independent noise by sqrt(n).
-        reference = None if ready.baseline_sd is None else (
-            ready.baseline_sd / math.sqrt(ready.downsample_factor))
-        if trace.noise_sd is not None and rms > 1.5 * noise:
-            out.append(f"{trace.label}: rms residual {rms:.3g} is {rms / noise:.1f} x the stated "
-                       f"noise_sd {noise:.3g}: the model does not describe this trace to within "
-                       "its noise")
-        elif reference and rms > 1.5 * reference:
-            out.append(f"{trace.label}: rms residual {rms:.3g} is {rms / reference:.1f} x the "
-                       f"pre-stimulus noise {reference:.3g}: there is structure the model does not "
-                       "describe")
     return out

@@ -32,8 +32,10 @@ FEATURE_MEANINGS = {
     "impulse": "impulse (area under the force curve)",
 }
 
-#: The statuses of a fit, best first.
-STATUSES = ("ok", "not_converged", "infeasible")
+#: The statuses of a fit, best first. ``check``: the fit ran to completion but one of its checks
+#: failed (a target its posterior or prior cannot reproduce, an optimum on a bound, residuals far
+#: above the noise, an implausible record); it replaces only ``ok``.
+STATUSES = ("ok", "check", "not_converged", "infeasible")
 
 
 def nuisance_info(name: str) -> ParameterInfo | None:

@@ -10,8 +10,9 @@ any database SQLAlchemy can reach; a plain path (no ``://``) means SQLite at tha
 ``fits``
     One row per fit, ``name`` unique: the title, the condition (``muscle``, ``species``,
     ``temperature_c`` in degrees C, ``literature``), ``model``, ``status`` (``ok``,
-    ``not_converged``, ``infeasible``), ``feasible``, ``converged``, the least-squares goodness of
-    fit (``ls_chisqr``, ``ls_redchi``, ``ls_aic``, ``ls_bic``, ``ls_n_data``, ``ls_success``),
+    ``check``, ``not_converged``, ``infeasible``; free text), ``feasible``, ``converged``, the
+    least-squares goodness of fit (``ls_chisqr``, ``ls_redchi``, ``ls_aic``, ``ls_bic``,
+    ``ls_n_data``, ``ls_success``),
     ``n_draws`` of the posterior, provenance (``spec_path``, ``spec_sha256``, ``data_sha256``,
     ``twitchfit_version``, ``seed`` (the sampler's), ``least_squares_seed``), ``summary_format``
     (the ``format_version`` of the summary file), ``created_at`` (UTC ISO 8601 time of the export

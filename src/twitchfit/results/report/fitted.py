@@ -42,6 +42,24 @@ def _status_text(summary: Summary) -> str:
     return STATUS_TEXT[status]
 
 
+def checks_html(summary: Summary) -> str:
+    """The checks of a fit, failed ones first, each with its sentence and ``data-key``s to the
+    summary (an empty string for a summary without checks)."""
+    if not summary.checks:
+        return ""
+    failed = [(index, entry) for index, entry in enumerate(summary.checks) if not entry.passed]
+    passed = [(index, entry) for index, entry in enumerate(summary.checks) if entry.passed]
+    items = []
+    for index, entry in failed + passed:
+        state = "failed" if not entry.passed else "passed"
+        items.append(f'<li class="{state}" data-key="checks.{index}" '
+                     f'data-check="{escape_html(entry.name)}">'
+                     f'<strong>{state}</strong> <code>{escape_html(entry.name)}</code> '
+                     f'{escape_html(entry.sentence)}</li>')
+    heading = (f"<h2>Checks: {len(failed)} failed of {len(summary.checks)}</h2>")
+    return f'{heading}<ul class="checks" id="checks">{"".join(items)}</ul>'
+
+
 def section_warnings(summary: Summary) -> str:
     status = summary.status
     title = summary.title or summary.name
@@ -56,6 +74,7 @@ def section_warnings(summary: Summary) -> str:
             parts.append("<p><strong>Why infeasible:</strong></p><ul>"
                          + "".join(f"<li>{escape_html(reason)}</li>" for reason in reasons)
                          + "</ul>")
+    parts.append(checks_html(summary))
     items = summary.warnings
     parts.append(f"<h2>Warnings ({len(items)})</h2>")
     if items:

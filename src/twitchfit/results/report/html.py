@@ -40,12 +40,16 @@ td.missing { color: #888; }
 .badge-ok { background: var(--ok); }
 .badge-infeasible { background: var(--bad); }
 .badge-not_converged { background: var(--warn); }
+.badge-check { background: #8a4baf; }
 .badge-unreadable { background: #666; }
 #warnings { border: 2px solid var(--line); border-radius: 6px; padding: 0.6em 1.1em 0.8em;
             background: #fff; }
 #warnings.status-ok { border-color: var(--ok); }
 #warnings.status-infeasible { border-color: var(--bad); background: #fdf1f0; }
 #warnings.status-not_converged { border-color: var(--warn); background: #fff7e8; }
+#warnings.status-check { border-color: #8a4baf; background: #f6effa; }
+#warnings ul.checks li.failed { color: var(--bad); font-weight: 600; }
+tr.status-check td { background: #f6effa; }
 #warnings ul.warnings li { margin: 0.25em 0; }
 #warnings ul.warnings { padding-left: 1.3em; }
 .verdict { font-weight: 700; padding: 0.3em 0.7em; border-radius: 4px; display: inline-block; }

@@ -48,10 +48,10 @@ def render_index(results_dir) -> str:
 
     One row per sub-folder holding a ``summary.json``, sorted by folder name: the name (linking to
     the fit's ``report.html``, or to its ``summary.json`` where no report has been written yet),
-    muscle, species, temperature, status, warnings count and t_c, t_half predicted (posterior
-    median, or the least-squares value without a posterior) versus target. A summary that cannot be
-    read gets a row marked ``unreadable`` with the reason. Below the table, the feasibility map with
-    every fit's targets.
+    muscle, species, temperature, status (with the failed checks of a ``check``), warnings
+    count and t_c, t_half predicted (posterior median, or the least-squares value without a
+    posterior) versus target. A summary that cannot be read gets a row marked ``unreadable`` with
+    the reason. Below the table, the feasibility map with every fit's targets.
 
     Raises
     ------
@@ -80,11 +80,16 @@ def render_index(results_dir) -> str:
             link += ' <span class="note">(no report yet)</span>'
         condition = summary.condition
         temperature = value_html(summary, "condition.temperature_c", tag="td")
-        rows.append(f'<tr data-fit="{escape_html(name)}"><td>{link}<br><span class="note">'
-                    f'{escape_html(summary.title or "")}</span></td>'
+        failed = summary.failed_checks
+        failed_note = ("" if not failed else '<br><span class="note failed-checks">failed: '
+                       + escape_html(", ".join(f"{entry.name} {entry.subject}"
+                                               for entry in failed)) + "</span>")
+        rows.append(f'<tr data-fit="{escape_html(name)}" '
+                    f'class="status-{escape_html(summary.status)}"><td>{link}<br>'
+                    f'<span class="note">{escape_html(summary.title or "")}</span></td>'
                     f'{text_cell(condition.muscle or "")}{text_cell(condition.species or "")}'
                     f'{temperature}<td class="num">{len(summary.warnings)}</td>'
-                    f'<td>{badge_html(summary.status)}</td>'
+                    f'<td>{badge_html(summary.status)}{failed_note}</td>'
                     f'{_times_cell(summary, "t_c")}{_times_cell(summary, "t_half")}</tr>')
         style = {"marker": markers[number % len(markers)], "color": colours[number % len(colours)]}
         targets = feature_targets(summary)

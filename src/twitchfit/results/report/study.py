@@ -81,6 +81,14 @@ def render_study_report(summary: dict, figure_png: bytes) -> str:
               f"{value_html(summary, 'seed')}, {value_html(summary, 'n')} replicates "
               f"({escape_html(statuses)}); {value_html(summary, 'n_with_posterior')} with a "
               "posterior.</p>")
+    checks = summary.get("checks")
+    if checks and summary["n"]:
+        failing = ", ".join(f"{name} in {count}"
+                            for name, count in checks["replicates_failing"].items())
+        counts += (f'<p id="study-checks">{value_html(summary, "checks.n_with_failed_check")} '
+                   f"replicate(s) failed at least one check of the fit (status check in "
+                   f"{value_html(summary, 'checks.fraction_check')} of the replicates)"
+                   + (f": {escape_html(failing)}" if failing else "") + ".</p>")
     notes = "".join(f"<p><strong>warning:</strong> {escape_html(text)}</p>"
                     for text in summary.get("warnings", []))
     parts = [f"<h1>{escape_html(study)}: {escape_html(Path(summary['spec']).name)}</h1>", notes,

@@ -19,6 +19,9 @@ STATUS_TEXT = {
                                  "the tolerance of their stated spreads. The least-squares result "
                                  "and the posterior below describe the closest twitches the model "
                                  "can make, not the reported values.",
+    "check": "The fit ran to completion, but at least one check failed (listed first below): "
+             "the answer may not mean what it seems to. Read the failed checks before using the "
+             "numbers.",
     "not_converged": "The sampler stopped at its step limit before its convergence rule was met. "
                      "The posterior numbers below are shown but are not reliable.",
 }

@@ -27,10 +27,19 @@ from .build import FROM_PRIOR_WIDTH_RATIO, build_summary
 from .core import TARGET_QUANTITIES, Summary, parse_summary_file, read_summary
 from .file import FORMAT_VERSION, SUMMARY_FILE, parse_summary, read_summary_bytes, read_summary_json
 from .migrate import migrate_format1
-from .parts import Condition, ParameterEntry, PriorEntry, Provenance, lookup, prior_entry
+from .parts import (
+    CheckResult,
+    Condition,
+    ParameterEntry,
+    PriorEntry,
+    Provenance,
+    lookup,
+    prior_entry,
+)
 
 __all__ = ["FORMAT_VERSION", "FROM_PRIOR_WIDTH_RATIO", "SUMMARY_FILE", "TARGET_QUANTITIES",
-           "Condition", "ParameterEntry", "PriorEntry", "Provenance", "Summary", "build_summary",
+           "CheckResult", "Condition", "ParameterEntry", "PriorEntry", "Provenance", "Summary",
+           "build_summary",
            "combined_data_sha256", "inputs_fingerprint", "lookup", "migrate_format1",
            "parse_summary", "parse_summary_file", "prior_entry", "read_summary",
            "read_summary_bytes", "read_summary_json", "target_data_items"]

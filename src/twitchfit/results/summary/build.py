@@ -110,6 +110,7 @@ def build_summary(result) -> Summary:
         "diagnostics": diagnostics,
         "identifiability": least.identifiability,
         "warnings": list(result.warnings),
+        "checks": [entry.to_json() for entry in getattr(result, "checks", ())],
         "units": {"parameters": {name: parameter.unit
                                  for name, parameter in spec.parameters.items()},
                   "derived": _derived_units(result.prepared)},

@@ -10,7 +10,7 @@ from ..fingerprint import inputs_fingerprint, target_data_items
 from .checker import STATISTICS_KEYS, Checker
 from .file import FORMAT_VERSION, SUMMARY_FILE, parse_summary, read_summary_bytes
 from .migrate import migrate_format1
-from .parts import Condition, ParameterEntry, PriorEntry, Provenance, lookup
+from .parts import CheckResult, Condition, ParameterEntry, PriorEntry, Provenance, lookup
 
 #: Features a features target may state.
 TARGET_QUANTITIES = ("t_c", "t_half", "f_peak")
@@ -63,6 +63,11 @@ class Summary:
     provenance : Provenance
     files : dict or None
         ``summary``, ``posterior`` (or None) and ``figures`` of the result folder.
+    checks : tuple of CheckResult
+        The checks of the finished fit (:mod:`twitchfit.fit.predictive`,
+        :mod:`twitchfit.fit.plausibility`), failed ones first in the report; one failed check turns
+        ``ok`` into ``check``. Empty for a summary written before there were checks (format 1, or
+        format 2 without the field).
     format_version : int
         Always :data:`~twitchfit.results.folder.FORMAT_VERSION` (what :meth:`to_json` writes).
     read_format : int
@@ -92,6 +97,7 @@ class Summary:
     units: dict
     provenance: Provenance
     files: dict | None = None
+    checks: tuple = ()
     format_version: int = FORMAT_VERSION
     read_format: int = field(default=FORMAT_VERSION, compare=False)
     path: str | None = field(default=None, compare=False)
@@ -110,6 +116,7 @@ class Summary:
             "prior_vs_posterior": self.prior_vs_posterior, "diagnostics": self.diagnostics,
             "identifiability": self.identifiability, "warnings": list(self.warnings),
             "units": self.units, "provenance": self.provenance.to_json(),
+            "checks": [entry.to_json() for entry in self.checks],
         }
         if self.files is not None:
             out["files"] = self.files
@@ -130,6 +137,11 @@ class Summary:
         return self.path or SUMMARY_FILE
 
     # -- what it says ------------------------------------------------------------------------------
+    @property
+    def failed_checks(self) -> tuple:
+        """The checks that failed, in the order they were made."""
+        return tuple(entry for entry in self.checks if not entry.passed)
+
     def with_files(self, files: dict) -> Summary:
         """A copy naming the result folder's files."""
         from dataclasses import replace
@@ -322,6 +334,9 @@ def _from_checked(check: Checker, data: dict, read_format: int, path: str | None
             mcmc_seed=check.get(provenance, "mcmc_seed", "provenance", "int?", required=False),
             spec=check.get(provenance, "spec", "provenance", "dict?", required=False) or {}),
         files=check.get(data, "files", "", "dict?", required=False),
+        checks=tuple(CheckResult.from_json(entry, f"checks[{index}]", check)
+                     for index, entry in enumerate(check.get(data, "checks", "", "list?",
+                                                             required=False) or [])),
         read_format=read_format, path=path)
 
 

@@ -197,3 +197,52 @@ def prior_entry(entry: dict, where: str, file: str = SUMMARY_FILE) -> PriorEntry
     """
     check = Checker(file)
     return PriorEntry.from_json(check.check(entry, where, "dict"), where, check)
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """One check of a finished fit whose failure turns the status ``ok`` into ``check``.
+
+    Attributes
+    ----------
+    name : str
+        The check (``posterior_predictive``, ``prior_predictive``, ``bound``, ``trace_residuals``,
+        ``record_length``, ``sampling_interval``).
+    subject : str
+        What was checked: a target quantity (``targets[0].t_c``), a parameter, a trace target.
+    passed : bool
+    value : float or None
+        The measured number (a tail probability, a distance from a bound, a ratio, a span in ms).
+    threshold : float or None
+        The number it is compared with (the sentence says in which direction).
+    sentence : str
+        What the check found, in words.
+    details : dict
+        Further plain-JSON numbers (e.g. ``z`` and ``n_draws`` of a predictive check).
+    """
+
+    name: str
+    subject: str
+    passed: bool
+    value: float | None
+    threshold: float | None
+    sentence: str
+    details: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        """Plain-JSON form."""
+        return {"name": self.name, "subject": self.subject, "passed": self.passed,
+                "value": self.value, "threshold": self.threshold, "sentence": self.sentence,
+                "details": dict(self.details)}
+
+    @classmethod
+    def from_json(cls, entry, where: str, check: Checker) -> CheckResult:
+        """Read a checked entry of ``checks`` (format 2)."""
+        entry = check.check(entry, where, "dict")
+        return cls(name=check.get(entry, "name", where, "str"),
+                   subject=check.get(entry, "subject", where, "str"),
+                   passed=check.get(entry, "passed", where, "bool"),
+                   value=check.get(entry, "value", where, "number?"),
+                   threshold=check.get(entry, "threshold", where, "number?"),
+                   sentence=check.get(entry, "sentence", where, "str"),
+                   details=check.get(entry, "details", where, "dict?", required=False) or {})

@@ -1,0 +1,177 @@
+"""Predictive checks of features targets: is each target value where the fitted model (posterior
+predictive) and the model before the data (prior predictive) expect it?
+
+For a target quantity ``y`` (t_c, t_half or f_peak) with spread ``s``, the predictive distribution
+is that of ``q + e``: ``q`` the derived quantity of a draw (posterior draws, or draws from the prior
+the posterior uses, :func:`twitchfit.fit.prior_draws.draws_from_prior`) and ``e`` Gaussian noise of
+sd ``s``, the target's own noise model. The noise is integrated exactly: the predictive
+distribution function at ``y`` is the mean over the draws of ``Phi((y - q) / s)``, so the only
+random numbers are the prior draws, taken from a generator seeded by the spec's mcmc seed (the
+result is reproducible byte for byte).
+
+- **Posterior predictive** (:func:`posterior_predictive_checks`): fails when
+  ``|z| > POSTERIOR_Z_LIMIT`` (``z`` the target's distance from the predictive mean in predictive
+  sds) or the two-sided tail probability is below :data:`TAIL_PROBABILITY_LIMIT`: the fitted
+  model does not reproduce its own target.
+- **Prior predictive** (:func:`prior_predictive_checks`): fails when the two-sided tail
+  probability is below :data:`TAIL_PROBABILITY_LIMIT`: the prior and the data disagree, and the
+  posterior is a compromise between them (a prior-data conflict; Evans & Moshonov 2006).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..results.summary import CheckResult
+from .prior_draws import draws_from_prior
+
+#: A target further than this many predictive sds from its posterior predictive mean fails.
+POSTERIOR_Z_LIMIT = 2.5
+#: A two-sided predictive tail probability below this fails (posterior and prior predictive).
+TAIL_PROBABILITY_LIMIT = 0.01
+#: Draws from the prior behind the prior predictive check.
+PRIOR_DRAWS = 4000
+#: Mixed with the mcmc seed to seed the prior draws (any fixed number; "prior" in ASCII).
+PRIOR_SEED_SALT = 0x7072696F72
+
+
+def _quantities(target) -> list[tuple[str, float, float]]:
+    """(name, value, spread) of each quantity a features target states."""
+    names = ("t_c", "t_half", "f_peak")
+    return list(zip(names, (float(v) for v in target.values()),
+                    (float(s) for s in target.spreads())))
+
+
+def predictive_position(draws, value: float, spread: float) -> dict:
+    """Where ``value`` lies in the distribution of ``draws + N(0, spread^2)``.
+
+    Parameters
+    ----------
+    draws : array_like
+        Draws of the predicted quantity; non-finite ones are left out (and counted).
+    value : float
+        The observed (target) value.
+    spread : float
+        Sd of the Gaussian noise of the observation (> 0).
+
+    Returns
+    -------
+    dict
+        ``z`` (distance from the predictive mean in predictive sds), ``tail_probability``
+        (two-sided: twice the smaller of the predictive probabilities below and above ``value``),
+        ``cdf``, ``mean``, ``sd``, ``n_draws`` and ``n_non_finite``. Without finite draws every
+        number is None.
+    """
+    from scipy.special import ndtr
+
+    draws = np.ravel(np.asarray(draws, dtype=float))
+    finite = draws[np.isfinite(draws)]
+    out = {"n_draws": int(finite.size), "n_non_finite": int(draws.size - finite.size)}
+    if finite.size == 0:
+        return {**out, "z": None, "tail_probability": None, "cdf": None, "mean": None, "sd": None}
+    mean = float(np.mean(finite))
+    sd = math.sqrt(float(np.var(finite)) + spread * spread)
+    cdf = float(np.mean(ndtr((value - finite) / spread)))
+    tail = min(1.0, 2.0 * min(cdf, 1.0 - cdf))
+    return {**out, "z": (value - mean) / sd, "tail_probability": tail, "cdf": cdf, "mean": mean,
+            "sd": sd}
+
+
+def _predictive_checks(problem, predicted: dict, name: str) -> list[CheckResult]:
+    """One check per stated quantity of every features target, from draws of the features."""
+    out = []
+    for target in problem.features:
+        for quantity, value, spread in _quantities(target):
+            position = predictive_position(predicted[quantity], value, spread)
+            subject = f"{target.label}.{quantity}"
+            tail, z = position["tail_probability"], position["z"]
+            details = {key: position[key] for key in ("z", "mean", "sd", "n_draws", "n_non_finite")}
+            if name == "posterior_predictive":
+                passed = tail is not None and (abs(z) <= POSTERIOR_Z_LIMIT
+                                               and tail >= TAIL_PROBABILITY_LIMIT)
+                sentence = _posterior_sentence(subject, value, spread, position, passed)
+            else:
+                passed = tail is not None and tail >= TAIL_PROBABILITY_LIMIT
+                sentence = _prior_sentence(subject, value, spread, position, passed)
+            out.append(CheckResult(name, subject, bool(passed), tail, TAIL_PROBABILITY_LIMIT,
+                                   sentence, details))
+    return out
+
+
+def _posterior_sentence(subject, value, spread, position, passed) -> str:
+    if position["tail_probability"] is None:
+        return f"{subject}: no posterior draw predicts a finite value; the check cannot pass"
+    where = (f"target {value:.4g} +- {spread:.3g} against the posterior predictive "
+             f"{position['mean']:.4g} +- {position['sd']:.3g} (z {position['z']:+.2f}, two-sided "
+             f"tail probability {position['tail_probability']:.3g})")
+    if passed:
+        return f"{subject}: the fitted model reproduces its target: {where}"
+    return (f"{subject}: the fitted model does not reproduce its own target: {where}; "
+            f"|z| > {POSTERIOR_Z_LIMIT:g} or tail probability < {TAIL_PROBABILITY_LIMIT:g}")
+
+
+def _prior_sentence(subject, value, spread, position, passed) -> str:
+    if position["tail_probability"] is None:
+        return f"{subject}: no prior draw predicts a finite value; the check cannot pass"
+    where = (f"target {value:.4g} +- {spread:.3g} has two-sided tail probability "
+             f"{position['tail_probability']:.3g} in the prior predictive distribution (mean "
+             f"{position['mean']:.4g}, sd {position['sd']:.3g})")
+    if passed:
+        return f"{subject}: the prior allows the target: {where}"
+    return (f"{subject}: the prior and the data disagree: {where}, below "
+            f"{TAIL_PROBABILITY_LIMIT:g}; the posterior is a compromise between them, so widen or "
+            "move the prior if the target is right")
+
+
+def posterior_predictive_checks(problem, posterior) -> list[CheckResult]:
+    """The posterior predictive check of every stated quantity of every features target.
+
+    Parameters
+    ----------
+    problem : twitchfit.fit.problem.Problem
+    posterior : twitchfit.fit.sampling.PosteriorResult or None
+        Its ``derived`` draws are used; None (no posterior sampled) gives no checks.
+
+    Returns
+    -------
+    list of CheckResult
+        ``name`` ``posterior_predictive``, ``value`` the two-sided tail probability, ``threshold``
+        :data:`TAIL_PROBABILITY_LIMIT`, ``details`` with ``z``.
+    """
+    if posterior is None or not problem.features:
+        return []
+    return _predictive_checks(problem, posterior.derived, "posterior_predictive")
+
+
+def prior_seed(mcmc_seed) -> np.random.SeedSequence:
+    """The seed of the prior predictive draws, derived from the spec's mcmc seed."""
+    return np.random.SeedSequence([int(mcmc_seed) % (2 ** 63), PRIOR_SEED_SALT])
+
+
+def prior_predictive_checks(problem, mcmc_seed, n_draws: int = PRIOR_DRAWS) -> list[CheckResult]:
+    """The prior-data conflict check of every stated quantity of every features target.
+
+    Parameters
+    ----------
+    problem : twitchfit.fit.problem.Problem
+    mcmc_seed : int
+        The spec's mcmc seed; the prior draws' generator is seeded by :func:`prior_seed`.
+    n_draws : int
+        Draws from the prior.
+
+    Returns
+    -------
+    list of CheckResult
+        ``name`` ``prior_predictive``, ``value`` the two-sided tail probability, ``threshold``
+        :data:`TAIL_PROBABILITY_LIMIT`. Empty without features targets.
+    """
+    if not problem.features:
+        return []
+    rng = np.random.default_rng(prior_seed(mcmc_seed))
+    draws = draws_from_prior(problem, rng, n_draws)
+    with np.errstate(all="ignore"):
+        predicted = problem.predicted_features(problem.full_parameters(draws))
+    predicted = {key: np.broadcast_to(np.asarray(values, dtype=float), (draws.shape[0],))
+                 for key, values in predicted.items()}
+    return _predictive_checks(problem, predicted, "prior_predictive")
