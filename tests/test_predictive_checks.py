@@ -157,7 +157,7 @@ def test_record_checks_catch_a_wrong_time_unit(tmp_path):
 
 @pytest.mark.slow
 def test_wrong_time_unit_ends_check(tmp_path):
-    result = run_fit(trace_spec(tmp_path, "in_us", TRACE_CSV, {"time_unit": "us"},
+    result = run_fit(trace_spec(tmp_path, "read_as_s", TRACE_CSV, {"time_unit": "s"},
                                 max_steps=4000))
     failed = {c.name for c in result.checks if not c.passed}
     assert {"record_length", "sampling_interval"} <= failed
