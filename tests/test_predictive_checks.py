@@ -111,6 +111,19 @@ def test_prior_predictive_check_is_reproducible(tmp_path):
     assert first != prior_predictive_checks(problem, spec.mcmc.seed + 1)
 
 
+def test_prior_predictive_check_of_an_empty_prior_fails(tmp_path, monkeypatch):
+    from twitchfit.errors import SpecError
+    from twitchfit.fit import predictive
+
+    def empty(*args, **kwargs):
+        raise SpecError("the prior restricted to them is (nearly) empty")
+
+    spec, problem = _features_problem(tmp_path)
+    monkeypatch.setattr(predictive, "draws_from_prior", empty)
+    (check,) = prior_predictive_checks(problem, spec.mcmc.seed)
+    assert not check.passed and check.subject == "parameters" and "empty" in check.sentence
+
+
 # -- c. optimum on a bound -------------------------------------------------------------------------
 
 def test_bound_check(tmp_path):

@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from ..errors import SpecError
 from ..results.summary import CheckResult
 from .prior_draws import draws_from_prior
 
@@ -164,12 +165,19 @@ def prior_predictive_checks(problem, mcmc_seed, n_draws: int = PRIOR_DRAWS) -> l
     -------
     list of CheckResult
         ``name`` ``prior_predictive``, ``value`` the two-sided tail probability, ``threshold``
-        :data:`TAIL_PROBABILITY_LIMIT`. Empty without features targets.
+        :data:`TAIL_PROBABILITY_LIMIT`. Empty without features targets; one failed check
+        (subject ``parameters``) where the prior restricted to the bounds and the order constraint
+        has (nearly) no mass.
     """
     if not problem.features:
         return []
     rng = np.random.default_rng(prior_seed(mcmc_seed))
-    draws = draws_from_prior(problem, rng, n_draws)
+    try:
+        draws = draws_from_prior(problem, rng, n_draws)
+    except SpecError as error:
+        return [CheckResult("prior_predictive", "parameters", False, None, TAIL_PROBABILITY_LIMIT,
+                            f"parameters: the prior predictive distribution cannot be drawn: "
+                            f"{error.message}")]
     with np.errstate(all="ignore"):
         predicted = problem.predicted_features(problem.full_parameters(draws))
     predicted = {key: np.broadcast_to(np.asarray(values, dtype=float), (draws.shape[0],))

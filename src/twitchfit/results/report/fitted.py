@@ -43,8 +43,8 @@ def _status_text(summary: Summary) -> str:
 
 
 def checks_html(summary: Summary) -> str:
-    """The checks of a fit, failed ones first, each with its sentence and ``data-key``s to the
-    summary (an empty string for a summary without checks)."""
+    """The checks of a fit, failed ones first, each with its sentence, value and threshold (traced
+    to the summary by ``data-key``); an empty string for a summary without checks."""
     if not summary.checks:
         return ""
     failed = [(index, entry) for index, entry in enumerate(summary.checks) if not entry.passed]
@@ -52,10 +52,12 @@ def checks_html(summary: Summary) -> str:
     items = []
     for index, entry in failed + passed:
         state = "failed" if not entry.passed else "passed"
-        items.append(f'<li class="{state}" data-key="checks.{index}" '
+        items.append(f'<li class="{state}" id="check-{index}" '
                      f'data-check="{escape_html(entry.name)}">'
                      f'<strong>{state}</strong> <code>{escape_html(entry.name)}</code> '
-                     f'{escape_html(entry.sentence)}</li>')
+                     f'{escape_html(entry.sentence)} <span class="note">(value '
+                     f'{value_html(summary, f"checks.{index}.value")}, threshold '
+                     f'{value_html(summary, f"checks.{index}.threshold")})</span></li>')
     heading = (f"<h2>Checks: {len(failed)} failed of {len(summary.checks)}</h2>")
     return f'{heading}<ul class="checks" id="checks">{"".join(items)}</ul>'
 
