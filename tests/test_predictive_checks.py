@@ -289,3 +289,22 @@ def test_database_stores_and_filters_check(frog_folder, tmp_path):
     assert list(listed["name"]) == ["checked"]
     assert set(db.list_fits(url)["status"]) == {"check", read_summary(frog_folder).status}
     assert set(db.parameters_table(url, status="check")["name"]) == {"checked"}
+
+
+def test_calibration_counts_failed_checks_per_replicate():
+    from twitchfit.cli.validate import _checks_text
+    from twitchfit.fit.calibration import Replicate, _counts
+
+    def replicate(index, status, failed):
+        return Replicate(index, {}, status, None, 0, False, None, {}, 0.0, failed_checks=failed)
+
+    replicates = [replicate(0, "ok", []), replicate(1, "check", ["bound rate"]),
+                  replicate(2, "not_converged", ["prior_predictive targets[0].t_c",
+                                                 "prior_predictive targets[0].t_half"]),
+                  replicate(3, "ok", [])]
+    counts = _counts(replicates)
+    assert counts["checks"] == {"n_with_failed_check": 2, "fraction_with_failed_check": 0.5,
+                                "fraction_check": 0.25,
+                                "replicates_failing": {"bound": 1, "prior_predictive": 1}}
+    assert replicates[2].summary()["failed_checks"][0] == "prior_predictive targets[0].t_c"
+    assert "2 of 4 replicates failed a check (50.0 %; status check 25.0 %)" in _checks_text(counts)
