@@ -280,3 +280,19 @@ def choose_noise_model(pre_stimulus, requested: str = "auto") -> dict:
         out["reason"] = (f"{stats} is beyond {AUTO_THRESHOLD_SE:g} standard errors "
                          f"(|r1| >= {threshold:.3f}) of zero: AR(1) noise")
     return out
+
+
+def pre_stimulus_segment(ready) -> np.ndarray:
+    """The pre-stimulus samples of a prepared trace at the fit's resolution, signal units.
+
+    The raw record's samples before the stimulus, block-averaged by the trace's down-sampling
+    factor (blocks from the first sample; an incomplete last block is dropped), so that their
+    autocorrelation is that of the fitted samples' noise.
+    """
+    trace = ready.trace
+    segment = np.asarray(trace.signal)[np.asarray(trace.time_ms) < ready.stimulus_ms]
+    factor = ready.downsample_factor
+    if factor > 1:
+        blocks = segment.size // factor
+        segment = segment[:blocks * factor].reshape(blocks, factor).mean(axis=1)
+    return segment
