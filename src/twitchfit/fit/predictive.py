@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import SpecError
 from ..results.summary import CheckResult
-from .prior_draws import draws_from_prior
+from .prior_draws import PRIOR_CHECK_STREAM, draws_from_prior, seeded_generator
 
 #: A target further than this many predictive sds from its posterior predictive mean fails.
 POSTERIOR_Z_LIMIT = 2.5
@@ -33,8 +33,6 @@ POSTERIOR_Z_LIMIT = 2.5
 TAIL_PROBABILITY_LIMIT = 0.01
 #: Draws from the prior behind the prior predictive check.
 PRIOR_DRAWS = 4000
-#: Mixed with the mcmc seed to seed the prior draws (any fixed number; "prior" in ASCII).
-PRIOR_SEED_SALT = 0x7072696F72
 
 
 def _quantities(target) -> list[tuple[str, float, float]]:
@@ -145,11 +143,6 @@ def posterior_predictive_checks(problem, posterior) -> list[CheckResult]:
     return _predictive_checks(problem, posterior.derived, "posterior_predictive")
 
 
-def prior_seed(mcmc_seed) -> np.random.SeedSequence:
-    """The seed of the prior predictive draws, derived from the spec's mcmc seed."""
-    return np.random.SeedSequence([int(mcmc_seed) % (2 ** 63), PRIOR_SEED_SALT])
-
-
 def prior_predictive_checks(problem, mcmc_seed, n_draws: int = PRIOR_DRAWS) -> list[CheckResult]:
     """The prior-data conflict check of every stated quantity of every features target.
 
@@ -157,7 +150,8 @@ def prior_predictive_checks(problem, mcmc_seed, n_draws: int = PRIOR_DRAWS) -> l
     ----------
     problem : twitchfit.fit.problem.Problem
     mcmc_seed : int
-        The spec's mcmc seed; the prior draws' generator is seeded by :func:`prior_seed`.
+        The spec's mcmc seed; the prior draws come from its stream
+        :data:`~twitchfit.fit.prior_draws.PRIOR_CHECK_STREAM`.
     n_draws : int
         Draws from the prior.
 
@@ -171,7 +165,7 @@ def prior_predictive_checks(problem, mcmc_seed, n_draws: int = PRIOR_DRAWS) -> l
     """
     if not problem.features:
         return []
-    rng = np.random.default_rng(prior_seed(mcmc_seed))
+    rng = seeded_generator(mcmc_seed, PRIOR_CHECK_STREAM)
     try:
         draws = draws_from_prior(problem, rng, n_draws)
     except SpecError as error:

@@ -19,6 +19,18 @@ MAX_PRIOR_TRIES = 100000
 _BATCH = 256
 
 
+#: The streams of random numbers a fit derives from its mcmc seed, one each so that none repeats
+#: another: posterior.nc's prior group and posterior predictive, and the prior predictive checks.
+PRIOR_GROUP_STREAM = 1
+PREDICTIVE_GROUP_STREAM = 2
+PRIOR_CHECK_STREAM = 0x7072696F72  # "prior" in ASCII
+
+
+def seeded_generator(seed: int, stream: int) -> np.random.Generator:
+    """The random generator of one stream derived from a fit's mcmc seed."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), int(stream)]))
+
+
 def draw_from_prior(problem, rng, max_tries: int = MAX_PRIOR_TRIES) -> np.ndarray:
     """One draw of the varied parameters from the prior the posterior uses.
 

@@ -88,11 +88,6 @@ class Cascade(TwitchModel):
                 raise ModelDefinitionError(f"parameter {name} must be declared ({reason})",
                                            f"parameters.{name}")
 
-    def defaults(self) -> dict:
-        """The paper's values of every parameter except ``amplitude``."""
-        return {name: getattr(PAPER_PARAMETERS, name) for name in
-                ("k1", "k1_star", "k2", "k2_star", "k3", "p0")}
-
     def complete(self, values: dict) -> dict:
         """Add ``amplitude = p0 k1_star k2_star`` unless it is a parameter of its own."""
         if "amplitude" not in values:

@@ -36,7 +36,12 @@ import warnings
 
 import numpy as np
 
-from ..fit.prior_draws import draws_from_prior
+from ..fit.prior_draws import (
+    PREDICTIVE_GROUP_STREAM,
+    PRIOR_GROUP_STREAM,
+    draws_from_prior,
+    seeded_generator,
+)
 
 #: Draws of the prior group (one chain).
 PRIOR_DRAWS = 1000
@@ -44,8 +49,6 @@ PRIOR_DRAWS = 1000
 #: groups.
 MAX_POINTWISE_DRAWS = 1000
 #: Streams of the seed sequence ``[mcmc seed, stream]`` for the prior and the predictive noise.
-PRIOR_STREAM = 1
-PREDICTIVE_STREAM = 2
 #: Units of the features of a features target (f_peak's is the fit's force unit).
 FEATURE_UNITS = {"t_c": "ms", "t_half": "ms"}
 
@@ -93,11 +96,11 @@ def inference_data(result, units=None):
         "note": "chains are emcee walkers; values in natural units (rates 1/ms, times ms)"},
         coords={"chain": chains})}
 
-    prior_theta = draws_from_prior(problem, _rng(seed, PRIOR_STREAM), PRIOR_DRAWS)
+    prior_theta = draws_from_prior(problem, seeded_generator(seed, PRIOR_GROUP_STREAM), PRIOR_DRAWS)
     prior = {name: prior_theta[None, :, j] for j, name in enumerate(problem.varied_names)}
     prior.update({name: values[None, :] for name, values in problem.derived(prior_theta).items()})
     groups["prior"] = _dataset(az, prior, unit_of, {
-        **base_attrs, "prior_seed": [seed, PRIOR_STREAM],
+        **base_attrs, "prior_seed": [seed, PRIOR_GROUP_STREAM],
         "note": "the product of the parameters' priors restricted to the bounds and the order "
                 "constraint (rejection), one chain; seed sequence [mcmc seed, 1]"})
 
@@ -109,7 +112,7 @@ def inference_data(result, units=None):
     # The problem's pointwise results come per target in the order of _observed's names.
     pointwise = problem.pointwise_log_likelihood(theta).values()
     log_likelihood = {name: values.reshape(*shape, -1) for name, values in zip(names, pointwise)}
-    rng = _rng(seed, PREDICTIVE_STREAM)
+    rng = seeded_generator(seed, PREDICTIVE_GROUP_STREAM)
     predictive = {name: values.reshape(*shape, -1)
                   for name, values in zip(names, problem.simulate(theta, rng).values())}
     ar1 = any(trace.noise == "ar1" for trace in problem.traces)
@@ -125,7 +128,7 @@ def inference_data(result, units=None):
                 f"thin_in_draws-th posterior draw{ar1_note}"}, coords=pointwise_coords,
         dims=dims)
     groups["posterior_predictive"] = _dataset(az, predictive, data_units, {
-        **base_attrs, **thinning, "predictive_seed": [seed, PREDICTIVE_STREAM],
+        **base_attrs, **thinning, "predictive_seed": [seed, PREDICTIVE_GROUP_STREAM],
         "note": "model prediction plus simulated Gaussian noise of the likelihood, every "
                 f"thin_in_draws-th posterior draw; seed sequence [mcmc seed, 2]{ar1_noise}"},
         coords=pointwise_coords, dims=dims)
@@ -145,10 +148,6 @@ def inference_data(result, units=None):
                   "note": "chains are emcee walkers; values in natural units (rates 1/ms, times "
                           "ms); see each variable's units attribute"}
     return az.InferenceData(attrs=file_attrs, **groups)
-
-
-def _rng(seed: int, stream: int) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence([int(seed), int(stream)]))
 
 
 def _observed(result, unit_of):
