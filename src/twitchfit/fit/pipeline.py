@@ -5,8 +5,8 @@
 :func:`run_fit` runs both stages and returns a :class:`~twitchfit.results.folder.FitResult`. Writing
 the result folder is :func:`twitchfit.results.folder.write_result`.
 
-Status. ``infeasible`` when a features target lies outside the reach of the linear cascade
-(``t_half / t_c`` below its minimum): the closest reachable twitch is named in the warnings, and the
+Status. ``infeasible`` when a features target lies outside the reach of the model (for the cascade,
+``t_half / t_c`` below its minimum): the closest reachable twitch is named in the warnings, and the
 least-squares fit is reported as the closest the model gets. Where the target is within
 :data:`FEASIBILITY_TOLERANCE_SD` reported spreads of the reachable region, the posterior is still
 sampled (it then describes the reachable twitches the spreads allow, pressed against the boundary),
@@ -461,14 +461,15 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
 
     posterior = None
     status = "ok" if point_feasible else "infeasible"
+    model_name = problem.model.short_title
     if not within and not sample_outside_tolerance:
-        warnings.insert(0, "infeasible: the targets lie outside what the linear cascade can "
+        warnings.insert(0, f"infeasible: the targets lie outside what the {model_name} can "
                         f"produce, by more than {FEASIBILITY_TOLERANCE_SD:g} reported spreads; the "
                         "least-squares result is the closest it gets, and no posterior was sampled")
     else:
         if not point_feasible:
-            warnings.insert(0, "infeasible: the reported values lie outside what the linear "
-                            f"cascade can produce, but within {FEASIBILITY_TOLERANCE_SD:g} "
+            warnings.insert(0, "infeasible: the reported values lie outside what the "
+                            f"{model_name} can produce, but within {FEASIBILITY_TOLERANCE_SD:g} "
                             "reported spreads; the posterior describes the reachable twitches "
                             "closest to them, not the reported values")
         mcmc = spec.mcmc
