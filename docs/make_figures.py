@@ -1,0 +1,285 @@
+"""Draw the README's explanatory figures into this folder (a script, not a test).
+
+Usage (from the repository root)::
+
+    python docs/make_figures.py            # all figures
+    python docs/make_figures.py latency    # one of: latency, noise, status
+
+- ``latency.png``: Table 1 on the linear cascade's reachable cone, each unreachable row with the
+  latency it would need (the shift of its t_c), and those latencies against the 2-4 ms measured for
+  real twitches.
+- ``noise_models.png``: the two shipped synthetic traces (white and AR(1) noise): the pre-stimulus
+  autocorrelation behind ``noise = "auto"``, the residual autocorrelation of the AR(1) trace under
+  each noise model, and the posterior 90 % intervals of the two fits.
+- ``status_check.png``: a fit whose prior fights its data ends ``check``: the target against its
+  prior and posterior predictive distributions.
+
+The noise and status figures run full fits (about a minute in all).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+LATENCY_MEASURED_MS = (2.0, 4.0)  # electromechanical latency of real twitches (issue 10)
+
+
+def latency_figure():
+    """Table 1 rows, the reachable cone and the latency each unreachable row needs."""
+    from matplotlib.figure import Figure
+
+    from twitchfit.inputs.literature import load_literature
+    from twitchfit.model.feasibility import MINIMUM_RATIO
+    from twitchfit.plots import draw_feasibility_map
+
+    table = load_literature()
+    figure = Figure(figsize=(13.0, 5.6))
+    left = figure.add_axes([0.06, 0.1, 0.42, 0.82])
+    right = figure.add_axes([0.62, 0.1, 0.36, 0.82])
+    draw_feasibility_map(left, table)
+    for _, row in table[~table["feasible"]].iterrows():
+        shifted = row["t_half_ms"] / MINIMUM_RATIO
+        left.annotate("", (shifted, row["t_half_ms"]), (row["t_c_ms"], row["t_half_ms"]),
+                      arrowprops={"arrowstyle": "->", "color": "tab:red", "lw": 0.8})
+    left.set_title("Latency d moves a row left: the cascade need only reach (t_c - d, t_1/2)")
+    rows = table[~table["feasible"]].sort_values("latency_needed_ms")
+    positions = np.arange(len(rows))
+    fraction = rows["latency_needed_ms"] / rows["t_c_ms"]
+    # The README's classes: plausible up to 5 ms, 7-10 ms possible, implausible beyond 10 ms or
+    # beyond a third of t_c.
+    colours = ["tab:red" if d > 10.0 or f > 1 / 3 else
+               ("tab:green" if d <= LATENCY_MEASURED_MS[1] + 1 else "tab:orange")
+               for d, f in zip(rows["latency_needed_ms"], fraction)]
+    right.barh(positions, rows["latency_needed_ms"], color=colours, label="needed")
+    within = rows["latency_needed_2sd_ms"].fillna(rows["latency_needed_ms"])
+    right.plot(within, positions, "k|", ms=10, label="needed within 2 reported spreads")
+    right.axvspan(*LATENCY_MEASURED_MS, color="0.85", zorder=0,
+                  label="measured in real twitches, 2-4 ms")
+    right.set_yticks(positions, [f"{row_id}" for row_id in rows["id"]], fontsize=6.5)
+    right.set_xscale("symlog", linthresh=1.0)
+    right.set_xlabel("latency needed to be reachable (ms)")
+    right.set_title("Unreachable rows: green plausible, orange 7-10 ms, red > 10 ms or > t_c/3",
+                    fontsize=9)
+    right.legend(fontsize=7, loc="lower right")
+    return figure
+
+
+def _spec_copy(name: str, directory: Path, **replace) -> Path:
+    """A copy of fits/<name>.toml in ``directory`` with some lines replaced (paths kept valid)."""
+    text = (ROOT / "fits" / f"{name}.toml").read_text(encoding="utf-8")
+    text = text.replace('path = "../data/', f'path = "{(ROOT / "data").as_posix()}/')
+    for old, new in replace.items():
+        if old not in text:
+            raise SystemExit(f"make_figures: {name}.toml has no line {old!r}")
+        text = text.replace(old, new)
+    path = directory / f"{name}.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _fit(path: Path):
+    from twitchfit.fit.pipeline import run_fit
+    from twitchfit.inputs.spec import load_spec
+
+    return run_fit(load_spec(path), progress=False)
+
+
+def _interval(result, name: str) -> tuple[float, float, float]:
+    posterior = result.posterior
+    values = (posterior.derived[name] if name in posterior.derived
+              else posterior.samples[..., list(posterior.names).index(name)])
+    low, median, high = np.quantile(np.ravel(values), [0.05, 0.5, 0.95])
+    return float(low), float(median), float(high)
+
+
+def noise_figure():
+    """Pre-stimulus and residual autocorrelations, and the intervals of white and AR(1) fits."""
+    from matplotlib.figure import Figure
+
+    from twitchfit.fit.noise import AUTO_THRESHOLD_SE, autocorrelation, pre_stimulus_segment
+    from twitchfit.model.parameters import PAPER_PARAMETERS
+
+    with tempfile.TemporaryDirectory() as folder:
+        white_trace = _fit(ROOT / "fits" / "frog_tibialis_10C_trace.toml")
+        correlated = _spec_copy("frog_tibialis_10C_trace_ar1", Path(folder),
+                                **{'noise = "auto"': 'noise = "ar1"'})
+        forced_white = Path(folder) / "forced_white.toml"
+        forced_white.write_text(correlated.read_text(encoding="utf-8").replace(
+            'noise = "ar1"', 'noise = "white"'), encoding="utf-8")
+        ar1 = _fit(correlated)
+        white = _fit(forced_white)
+
+    figure = Figure(figsize=(14.0, 4.2))
+    axes = figure.subplots(1, 3)
+    lags = 20
+    for result, colour, label in ((white_trace, "tab:blue", "white-noise trace (1 kHz)"),
+                                  (ar1, "tab:orange", "AR(1) trace (2 kHz)")):
+        segment = pre_stimulus_segment(result.prepared.prepared_traces[0])
+        k = np.arange(1, lags + 1)
+        axes[0].plot(k, autocorrelation(segment, lags), "o-", ms=3, color=colour,
+                     label=f"{label}, {segment.size} samples")
+        threshold = AUTO_THRESHOLD_SE / np.sqrt(segment.size)
+        axes[0].axhline(threshold, color=colour, lw=0.7, ls="--")
+        axes[0].axhline(-threshold, color=colour, lw=0.7, ls="--")
+    axes[0].set_title("pre-stimulus autocorrelation; dashed: auto's +-2.5/sqrt(n) at lag 1",
+                      fontsize=9)
+    axes[0].set_xlabel("lag (samples)")
+    axes[0].set_ylabel("autocorrelation")
+    axes[0].legend(fontsize=7)
+
+    k = np.arange(1, 41)
+    for result, colour, label in ((white, "tab:blue", "noise = white: data - model"),
+                                  (ar1, "tab:orange", "noise = ar1: whitened residuals")):
+        theta = np.asarray(result.least_squares.values, dtype=float)[None, :]
+        residuals = result.prepared.problem.trace_residuals(theta, whitened=True)
+        values = next(iter(residuals.values()))[0]
+        axes[1].bar(k + (0.2 if colour == "tab:orange" else -0.2),
+                    autocorrelation(values, k.size), width=0.4, color=colour, label=label)
+        band = 2.0 / np.sqrt(values.size)
+    axes[1].axhspan(-band, band, color="0.85", zorder=0, label="white noise +-2/sqrt(n)")
+    axes[1].set_title("AR(1) trace: residuals the likelihood calls independent", fontsize=9)
+    axes[1].set_xlabel("lag (samples)")
+    axes[1].legend(fontsize=7)
+
+    truths = {"k3": PAPER_PARAMETERS.k3, "t_c": 36.2, "t_half": 58.4}
+    from twitchfit.model.features import twitch_features
+
+    exact = twitch_features(**PAPER_PARAMETERS.as_dict())
+    truths["t_c"], truths["t_half"] = float(exact.t_c), float(exact.t_half)
+    for row, name in enumerate(truths):
+        for offset, result, colour, label in ((-0.12, white, "tab:blue", "noise = white"),
+                                              (0.12, ar1, "tab:orange", "noise = ar1")):
+            low, median, high = _interval(result, name)
+            scale = truths[name]
+            axes[2].plot([low / scale, high / scale], [row + offset] * 2, color=colour, lw=3,
+                         label=label if row == 0 else None)
+            axes[2].plot([median / scale], [row + offset], "k|", ms=8)
+            axes[2].annotate(f"{(high - low) / scale * 100:.1f} %", (high / scale, row + offset),
+                             xytext=(4, -3), textcoords="offset points", fontsize=7)
+    axes[2].axvline(1.0, color="black", lw=0.8, ls=":")
+    axes[2].set_yticks(range(len(truths)), list(truths))
+    axes[2].set_xlabel("posterior 90 % interval / truth (width in % of the truth)")
+    axes[2].set_title("AR(1) trace: the white-noise fit is overconfident", fontsize=9)
+    axes[2].legend(fontsize=7, loc="lower right")
+    figure.tight_layout()
+    return figure
+
+
+STATUS_SPEC = """
+name = "conflicting_prior"
+title = "The paper's frog twitch times with rate priors three times too fast"
+model = "biomimetic"
+
+[[targets]]
+kind = "features"
+t_c = 36.2
+t_c_sd = 2.0
+t_half = 58.4
+t_half_sd = 3.0
+f_peak = 1.0
+f_peak_sd = 0.05
+
+[parameters.k1]
+value = 0.47
+min = 0.001
+max = 10.0
+prior = { dist = "lognormal", median = 0.47, sigma = 0.25 }
+
+[parameters.k2]
+value = 0.19
+min = 0.001
+max = 10.0
+prior = { dist = "lognormal", median = 0.19, sigma = 0.25 }
+
+[parameters.k3]
+value = 0.052
+min = 0.001
+max = 10.0
+prior = { dist = "lognormal", median = 0.052, sigma = 0.25 }
+
+[parameters.amplitude]
+value = 0.0166
+min = 0.0001
+max = 10.0
+prior = { dist = "loguniform", lower = 0.0001, upper = 10.0 }
+
+[constraints]
+order = ["k1", "k2", "k3"]
+
+[mcmc]
+seed = 1234
+"""
+
+
+def status_figure():
+    """Target, prior predictive and posterior predictive of a fit that ends ``check``."""
+    from matplotlib.figure import Figure
+
+    from twitchfit.fit.prior_draws import PRIOR_CHECK_STREAM, draws_from_prior, seeded_generator
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "conflicting_prior.toml"
+        path.write_text(STATUS_SPEC, encoding="utf-8")
+        result = _fit(path)
+    problem = result.prepared.problem
+    prior = draws_from_prior(problem, seeded_generator(result.spec.mcmc.seed, PRIOR_CHECK_STREAM),
+                             4000)
+    with np.errstate(all="ignore"):
+        prior_features = problem.predicted_features(problem.full_parameters(prior))
+    target = problem.features[0]
+    rng = np.random.default_rng(0)
+    figure = Figure(figsize=(11.0, 3.8))
+    axes = figure.subplots(1, 2)
+    for ax, quantity, value, spread in zip(axes, ("t_c", "t_half"), target.values(),
+                                           target.spreads()):
+        prior_draws = np.ravel(prior_features[quantity])
+        posterior_draws = np.ravel(result.posterior.derived[quantity])
+        for draws, colour, label in ((prior_draws, "tab:gray", "prior predictive"),
+                                     (posterior_draws, "tab:orange", "posterior predictive")):
+            draws = draws[np.isfinite(draws)]
+            noisy = draws + rng.normal(0.0, spread, size=draws.size)
+            ax.hist(noisy, bins=60, density=True, alpha=0.55, color=colour, label=label)
+        ax.axvspan(value - spread, value + spread, color="tab:blue", alpha=0.25,
+                   label="target +- spread")
+        ax.axvline(value, color="tab:blue", lw=1.5)
+        failed = [check for check in result.checks
+                  if check.subject.endswith(f".{quantity}") and not check.passed]
+        ax.set_title(f"{quantity}: " + ("; ".join(f"{c.name} tail {c.value:.2g}" for c in failed)
+                                        or "all checks pass"), fontsize=9)
+        ax.set_xlabel(f"{quantity} (ms)")
+        ax.legend(fontsize=7)
+    figure.suptitle(f"Rate priors 3x too fast for the frog's times: status {result.status}",
+                    fontsize=10)
+    figure.tight_layout()
+    return figure
+
+
+FIGURES = {"latency": ("latency.png", latency_figure),
+           "noise": ("noise_models.png", noise_figure),
+           "status": ("status_check.png", status_figure)}
+
+
+def main(argv=None) -> int:
+    from twitchfit.plots import save_figure
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("figures", nargs="*", help=f"any of {', '.join(FIGURES)} (default: all)")
+    args = parser.parse_args(argv)
+    unknown = sorted(set(args.figures) - set(FIGURES))
+    if unknown:
+        parser.error(f"unknown figure(s) {', '.join(unknown)}; choose from {', '.join(FIGURES)}")
+    for name in args.figures or FIGURES:
+        file_name, draw = FIGURES[name]
+        path = save_figure(draw(), DOCS / file_name)
+        print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
