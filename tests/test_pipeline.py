@@ -610,7 +610,11 @@ def test_every_shipped_spec_loads_and_is_consistent(path):
             assert target.path.is_file()
     prepared = build_problem(spec)
     problem = prepared.problem
-    assert problem.varied_names == tuple(varied)
+    # The problem varies the spec's parameters, plus noise_ar1 with its default prior where a trace
+    # got AR(1) noise without declaring it.
+    parameters = prepared.parameters or spec.parameters
+    assert problem.varied_names == tuple(name for name, p in parameters.items() if p.vary)
+    assert set(problem.varied_names) - set(varied) <= {"noise_ar1"}
     assert np.isfinite(problem.log_posterior(problem.initial_coordinates()[None, :])[0])
     checks = _check_feasibility(problem)
     assert len(checks) == sum(isinstance(t, FeaturesTarget) for t in spec.targets)
