@@ -32,6 +32,7 @@ COMMANDS = (
     ("export", "results"),
     ("db", "results"),
     ("validate", "validate"),
+    ("timing", "timing"),
 )
 
 
