@@ -108,7 +108,7 @@ def test_pulse_train_gives_rising_set_points_only():
     assert list(timing.workloopr_fields()) == [
         "time_stim", "force_stim", "time_peak", "force_peak", "time_rising_10", "force_rising_10",
         "time_rising_90", "force_rising_90"]
-    assert "pulse train" in timing.notes[0]
+    assert "pulse train or tetanus" in timing.notes[0]
 
 
 def test_field_names_as_r_writes_them():
@@ -188,6 +188,43 @@ def test_shipped_csv_and_ddf_give_the_same_numbers():
     for name in csv_fields:
         if name.startswith("time_"):
             assert ddf_fields[name] - csv_fields[name] == pytest.approx(0.001, abs=1e-15)
+
+
+def test_ddf_calibration_offset_is_noted_and_moves_no_sample(tmp_path):
+    """workloopR's read_ddf computes (volts + offset) * scale, twitchfit (volts - offset) * scale:
+    the forces differ by a constant, the samples chosen do not."""
+    from twitchfit.inputs.traces import write_ddf
+
+    plain = write_ddf(tmp_path / "plain.ddf", FORCE, MARKER, sample_rate_hz=1000, scale=1.0)
+    offset = write_ddf(tmp_path / "offset.ddf", FORCE, MARKER, sample_rate_hz=1000, scale=2.0,
+                       offset=0.25)
+    a, b = trace_timing(read_trace(plain)), trace_timing(read_trace(offset))
+    assert [p.index for p in a.set_points] == [p.index for p in b.set_points]
+    assert a.notes == ()
+    assert "(volts + offset) * scale" in b.notes[0] and "+1 mN" in b.notes[0]
+
+
+def test_ddf_tetanus_protocol_gives_rising_set_points_only(tmp_path):
+    """workloopR's read_ddf makes a tetanus of a Stimulus-Tetanus protocol, whatever the marker."""
+    from twitchfit.inputs.traces import write_ddf
+
+    path = write_ddf(tmp_path / "tetanus.ddf", FORCE, MARKER, sample_rate_hz=1000)
+    path.write_text(path.read_text().replace("Stimulus-Twitch", "Stimulus-Tetanus"))
+    timing = trace_timing(read_trace(path))
+    assert timing.n_stimuli == 1 and timing.pulse_train and timing.relaxing == ()
+    assert trace_timing(read_trace(write_ddf(tmp_path / "twitch.ddf", FORCE, MARKER,
+                                             sample_rate_hz=1000))).relaxing != ()
+
+
+def test_dropped_final_zero_row_is_noted_where_it_would_matter(tmp_path):
+    """The reader leaves out a final all-zero row (a DMC export artifact) that workloopR keeps; with
+    a set-point force below 0 that row would be workloopR's last sample above it."""
+    path = tmp_path / "negative.csv"
+    rows = [f"{t},{f - 20.0},{m}" for t, f, m in zip(TIME, FORCE, MARKER)] + ["0,0,0"]
+    path.write_text("time_ms,force,stimulus\n" + "\n".join(rows) + "\n")
+    timing = trace_timing(read_trace(path, **CSV_OPTIONS))
+    assert timing.relaxing[-1].index == 7  # as without the row
+    assert any("final all-zero row" in note for note in timing.notes)
 
 
 # -- the noiseless model twitch --------------------------------------------------------------------

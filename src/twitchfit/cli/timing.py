@@ -96,8 +96,8 @@ def _payload(args) -> dict:
                             field="--result", value=args.result)
         from ..results.timing import model_timing
 
-        model = model_timing(args.result, trace.sha256, trace.source, rising,
-                             () if timing.pulse_train else relaxing)
+        model = model_timing(args.result, trace.sha256, trace.source, rising, relaxing,
+                             channel=trace.channel)
         if abs(model.stimulus_ms - timing.time_stim_ms) > 1e-9:
             timing_note = (f"the fit's stimulus is at {model.stimulus_ms:g} ms, the marker's at "
                            f"{timing.time_stim_ms:g} ms: model times count from the fit's")

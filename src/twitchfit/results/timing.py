@@ -186,7 +186,7 @@ def set_point_times(model, values: dict, rising, relaxing) -> dict:
     return out
 
 
-def model_timing(result_dir, sha256: str, file_label: str, rising, relaxing,
+def model_timing(result_dir, sha256: str, file_label: str, rising, relaxing, channel=None,
                  max_draws: int = MAX_DRAWS) -> ModelTiming:
     """The posterior of the set-point times of the fit in ``result_dir`` of the file ``sha256``.
 
@@ -195,11 +195,14 @@ def model_timing(result_dir, sha256: str, file_label: str, rising, relaxing,
     result_dir : path
         A result folder (``summary.json`` and ``posterior.nc``).
     sha256 : str
-        SHA-256 of the recording's bytes: a trace target of the fit must have been fitted to it.
+        SHA-256 of the recording's bytes: a force trace target of the fit must have been fitted to
+        it.
     file_label : str
         The recording, named by errors.
     rising, relaxing : sequence of float
         Set points, percent (checked by the caller).
+    channel : str, optional
+        The channel (``.ddf``) or column (CSV) read; the target must have fitted that one.
     max_draws : int
         At most this many posterior draws, evenly spaced.
 
@@ -210,20 +213,28 @@ def model_timing(result_dir, sha256: str, file_label: str, rising, relaxing,
     Raises
     ------
     DataError
-        If the folder has no summary or posterior, no trace target of the fit has this file's
-        SHA-256, or the fit's model is unknown.
+        If the folder has no summary or posterior, no force trace target of the fit has this
+        file's SHA-256 (and channel), or the fit's model is unknown.
     """
     folder = str(Path(result_dir))
     summary = read_summary(result_dir)
-    matches = [(i, t) for i, t in enumerate(summary.targets)
-               if t.get("kind") == "trace" and (t.get("data") or {}).get("sha256") == sha256]
-    if not matches:
-        fitted = [(t.get("data") or {}).get("sha256", "")[:12] for t in summary.targets
-                  if t.get("kind") == "trace"]
+    traces = [(i, t) for i, t in enumerate(summary.targets) if t.get("kind") == "trace"]
+    same_file = [(i, t) for i, t in traces if (t.get("data") or {}).get("sha256") == sha256]
+    if not same_file:
+        fitted = [(t.get("data") or {}).get("sha256", "")[:12] for _, t in traces]
         raise DataError(f"the fit {summary.name!r} was not fitted to {file_label} (sha256 "
                         f"{sha256[:12]}...); its trace targets have sha256 "
                         f"{', '.join(s + '...' for s in fitted) or 'none (no trace target)'}",
                         file=folder, field="targets[].data.sha256", value=sha256[:12])
+    matches = [(i, t) for i, t in same_file
+               if t["data"].get("signal_kind", "force") == "force"
+               and (channel is None or t["data"].get("channel", channel) == channel)]
+    if not matches:
+        fitted = [f"{t['data'].get('signal_kind')} {t['data'].get('channel')}"
+                  for _, t in same_file]
+        raise DataError(f"the fit {summary.name!r} fitted {', '.join(fitted)} of {file_label}, "
+                        f"not its force channel {channel}", file=folder,
+                        field="targets[].data.channel", value=channel)
     index, target = matches[0]
     data = target["data"]
     try:

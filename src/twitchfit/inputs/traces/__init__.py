@@ -16,7 +16,8 @@ down-sampling by block averaging. The writers :func:`write_trace_csv` and :func:
 test data and the shipped examples.
 
 The modules: :mod:`.types` (the trace types and signal units), :mod:`.text` (what the readers
-share), :mod:`.csv`, :mod:`.ddf` and :mod:`.preprocess`.
+share), :mod:`.csv`, :mod:`.ddf`, :mod:`.preprocess` and :mod:`.timing` (model-free set-point
+times of a trace as read, with workloopR's ``isometric_timing`` definitions).
 
 Times are in ms. Every problem with a file or an argument raises
 :class:`~twitchfit.errors.DataError` naming the file, the field (column, header row or argument) and

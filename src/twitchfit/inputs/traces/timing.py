@@ -303,8 +303,8 @@ def isometric_timing(time_ms, force, stimulus, rising=DEFAULT_RISING, relaxing=D
         notes.append(f"the peak force ({force_peak:g} at {time[peak]:g} ms) comes before the "
                      f"stimulus ({time[stim]:g} ms); workloopR's definition takes it all the same")
     if pulse_train and relaxing:
-        notes.append(f"{n_stimuli} stimuli: a pulse train, so rising set points only (workloopR "
-                     "drops the relaxing ones of a tetanus)")
+        notes.append(f"a pulse train or tetanus ({n_stimuli} stimulus edge(s) in the marker): "
+                     "rising set points only, as workloopR drops the relaxing ones of a tetanus")
 
     def set_point(phase, percent):
         # workloopR: rising * (peak - stim) + stim, with rising = X / 100.
@@ -354,7 +354,9 @@ def trace_timing(trace, rising=DEFAULT_RISING, relaxing=DEFAULT_RELAXING) -> Iso
 
     The stimulus marker is rebuilt from the reader's stimulus times (its rising edges), a 0/1
     marker as DMC writes and workloopR's ``as_muscle_stim`` requires, so the stimulus is the first
-    one. More than one stimulus makes it a pulse train (rising set points only).
+    one. More than one stimulus, or a ``.ddf`` protocol whose first stimulus line is
+    ``Stimulus-Tetanus`` (what makes workloopR's ``read_ddf`` return a tetanus), makes it a pulse
+    train: rising set points only.
 
     Parameters
     ----------
@@ -379,7 +381,12 @@ def trace_timing(trace, rising=DEFAULT_RISING, relaxing=DEFAULT_RELAXING) -> Iso
                         field="stimulus_column", value=trace.metadata.get("stimulus_column"))
     marker = np.zeros(trace.n_samples)
     marker[np.searchsorted(trace.time_ms, np.asarray(times, dtype=float))] = 1.0
+    # workloopR's read_ddf makes a tetanus of a file whose protocol's first stimulus line says so.
+    protocol = [cells[1] for cells in trace.metadata.get("protocol", []) if len(cells) > 1
+                and cells[1].startswith("Stim")]
+    tetanus = bool(protocol) and protocol[0] == "Stimulus-Tetanus"
     timing = isometric_timing(trace.time_ms, trace.signal, marker, rising, relaxing,
+                              pulse_train=True if tetanus or len(times) > 1 else None,
                               label=trace.source)
     notes = list(timing.notes)
     dropped = trace.metadata.get("trailing_zero_rows")
