@@ -164,7 +164,7 @@ def _add_timing(commands) -> None:
                     "the definitions of workloopR's isometric_timing (first sample above each "
                     "rising set point, last sample above each relaxing one, force at the stimulus "
                     "as the reference). A pulse train gets rising set points only. With --result, "
-                    "also the fitted model's set-point times with 90 %% posterior intervals.")
+                    "also the fitted model's set-point times with 90 % posterior intervals.")
     parser.add_argument("file", metavar="FILE", help="the recording (.csv or .ddf)")
     parser.add_argument("--format", choices=("csv", "ddf"), default=None,
                         help="file format (default: from the suffix)")
@@ -177,9 +177,9 @@ def _add_timing(commands) -> None:
                         help="stimulus-marker column (default stimulus for CSV, Stim for .ddf)")
     parser.add_argument("--time-unit", choices=("ms", "s"), default=None,
                         help="CSV: unit of the time column (default ms)")
-    parser.add_argument("--rising", default="10,90",
+    parser.add_argument("--rising", default="10,90", metavar="X,Y,...",
                         help="rising set points, percent, increasing (default 10,90)")
-    parser.add_argument("--relaxing", default="90,50",
+    parser.add_argument("--relaxing", default="90,50", metavar="X,Y,...",
                         help="relaxing set points, percent, decreasing (default 90,50; '' for "
                              "none)")
     parser.add_argument("--result", default=None, metavar="RESULT_DIR",
