@@ -450,3 +450,39 @@ def recovery_figure(summary: dict) -> Figure:
     figure.suptitle(f"Recovery: {len(replicates)} replicates at fixed parameters", fontsize=9)
     figure.tight_layout()
     return figure
+
+
+def bootstrap_figure(summary: dict) -> Figure:
+    """Posterior and block-bootstrap 90 % intervals of every quantity of a bootstrap, side by side.
+
+    One panel per quantity (:func:`twitchfit.fit.bootstrap.bootstrap_summary`): the posterior's
+    interval and median (blue), the bootstrap's (orange), the least-squares value as a vertical
+    line, and the ratio of the widths in the title.
+    """
+    quantities = summary["quantities"]
+    names = list(quantities)
+    figure, axes = _panel_grid(len(names), width=3.0, height=1.6)
+    rows = (("posterior", "tab:blue", 1.0), ("bootstrap", "tab:orange", 0.0))
+    for ax, name in zip(axes, names):
+        entry = quantities[name]
+        for key, colour, position in rows:
+            interval = entry[key]
+            if interval is None or interval["q05"] is None:
+                continue
+            ax.plot([interval["q05"], interval["q95"]], [position, position], color=colour, lw=3)
+            ax.plot([interval["median"]], [position], "k|", ms=10)
+        if entry["least_squares"] is not None:
+            ax.axvline(entry["least_squares"], color="k", lw=0.8, ls=":")
+        ratio = entry["width_ratio"]
+        ax.set_title(f"{name}: bootstrap / posterior width "
+                     f"{'-' if ratio is None else f'{ratio:.2g}'}", fontsize=8)
+        ax.set_yticks([0.0, 1.0], ["bootstrap", "posterior"], fontsize=7)
+        ax.set_ylim(-0.7, 1.7)
+        ax.xaxis.set_major_locator(MaxNLocator(4))
+        ax.tick_params(axis="x", labelsize=7)
+    blocks = ", ".join(f"{b['samples']} samples ({b['ms']:.3g} ms)"
+                       for b in summary["block_length"]["targets"])
+    figure.suptitle(f"{summary['name']}: 90 % intervals; block bootstrap of {summary['n_used']} "
+                    f"refits, block {blocks}", fontsize=9)
+    figure.tight_layout()
+    return figure

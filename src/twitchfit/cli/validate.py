@@ -1,14 +1,24 @@
-"""``twitchfit validate sbc`` and ``twitchfit validate recovery``: calibration studies of a spec.
+"""``twitchfit validate sbc``, ``validate recovery`` and ``validate bootstrap``: checks of a spec's
+intervals.
 
-Registered by :data:`twitchfit.cli.main.COMMANDS`; the work is :mod:`twitchfit.fit.calibration`.
+Registered by :data:`twitchfit.cli.main.COMMANDS`; the work is :mod:`twitchfit.fit.calibration` and
+:mod:`twitchfit.fit.bootstrap`.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import math
+from pathlib import Path
 
-from .arguments import EXIT_OK, non_negative_int, output_folder, positive_int
+from .arguments import (
+    EXIT_OK,
+    finite_positive,
+    non_negative_int,
+    output_folder,
+    positive_int,
+    print_json,
+)
 
 
 def _truth_item(text: str) -> tuple[str, float]:
@@ -114,9 +124,81 @@ def _command_validate(args) -> int:
     return EXIT_OK
 
 
+def _bootstrap_text(summary: dict, folder) -> str:
+    """The side-by-side table of a bootstrap: posterior and bootstrap 90 % intervals per
+    quantity."""
+    blocks = "; ".join(f"{b['target']} {b['samples']} samples = {b['ms']:.4g} ms ({b['chosen_by']})"
+                       for b in summary["block_length"]["targets"])
+    lines = [f"block bootstrap of {summary['spec']}: {summary['n']} refits, "
+             f"{summary['n_failed']} failed; fit status {summary['fit']['status']}",
+             f"  block length: {blocks}",
+             f"  {'quantity':10s} {'least sq.':>10s} {'posterior 90 % interval':>25s} "
+             f"{'bootstrap 90 % interval':>25s} {'ratio':>6s}"]
+    for name, entry in summary["quantities"].items():
+        post, boot = entry["posterior"], entry["bootstrap"]
+        post_text = "-" if post is None else f"[{_fmt(post['q05'], 4)}, {_fmt(post['q95'], 4)}]"
+        boot_text = f"[{_fmt(boot['q05'], 4)}, {_fmt(boot['q95'], 4)}]"
+        lines.append(f"  {name:10s} {_fmt(entry['least_squares'], 4):>10s} {post_text:>25s} "
+                     f"{boot_text:>25s} {_fmt(entry['width_ratio'], 3):>6s}")
+    lines.append("  ratio: bootstrap width / posterior width")
+    lines.extend(f"  warning: {warning}" for warning in summary["warnings"])
+    lines.append(f"  -> {folder}")
+    return "\n".join(lines)
+
+
+def _command_bootstrap(args) -> int:
+    from ..fit.bootstrap import (
+        block_lengths,
+        bootstrap_summary,
+        check_block_ms,
+        run_bootstrap,
+        write_bootstrap,
+    )
+    from ..fit.calibration import prepared_spec
+    from ..fit.pipeline import fit_prepared
+
+    output_folder(args.out, "--out")
+    spec, prepared = prepared_spec(str(args.spec))
+    check_block_ms(prepared.problem, args.block_ms, spec.path)  # before the fit
+    progress = not args.no_progress
+    result = fit_prepared(spec, prepared, progress=None if progress else False)
+    theta = result.least_squares.values
+    blocks = block_lengths(prepared.problem, theta, args.block_ms)
+    replicates = run_bootstrap(spec.path, theta, [block.samples for block in blocks], args.n,
+                               args.seed, jobs=args.jobs, progress=progress)
+    summary = bootstrap_summary(result, blocks, replicates, args.seed, args.block_ms)
+    folder = write_bootstrap(summary, Path(args.out) / spec.name)
+    if args.json:
+        print_json({key: value for key, value in summary.items() if key != "replicates"})
+    else:
+        print(_bootstrap_text(summary, folder))
+    return EXIT_OK
+
+
+def _add_bootstrap(studies) -> None:
+    from ..fit.bootstrap import DEFAULT_REPLICATES
+
+    bootstrap = studies.add_parser(
+        "bootstrap", help="circular block bootstrap of the least-squares fit of a trace: its "
+        "90 % intervals beside the posterior's")
+    bootstrap.add_argument("spec", metavar="SPEC", help="fit specification with a trace target")
+    bootstrap.add_argument("--out", required=True, metavar="DIR",
+                           help="writes DIR/<name>/: bootstrap.json, bootstrap.png, report.html")
+    bootstrap.add_argument("--n", type=positive_int, default=DEFAULT_REPLICATES,
+                           help=f"bootstrap replicates ({DEFAULT_REPLICATES})")
+    bootstrap.add_argument("--block-ms", type=finite_positive, default=None, metavar="L",
+                           help="block length in ms (default: automatic, Politis & White 2004)")
+    bootstrap.add_argument("--seed", type=non_negative_int, default=1, help="bootstrap seed (1)")
+    bootstrap.add_argument("--jobs", type=positive_int, default=1, help="worker processes (1)")
+    bootstrap.add_argument("--no-progress", action="store_true", help="no progress bars")
+    bootstrap.add_argument("--json", action="store_true",
+                           help="print the summary (without the replicates) as plain JSON")
+    bootstrap.set_defaults(handler=_command_bootstrap)
+
+
 def _add_validate(commands) -> None:
-    validate = commands.add_parser("validate",
-                                   help="calibration studies: SBC and parameter recovery")
+    validate = commands.add_parser("validate", help="calibration studies (SBC, parameter "
+                                   "recovery) and the block bootstrap")
     studies = validate.add_subparsers(dest="study", metavar="STUDY")
     studies.required = True
     sbc = studies.add_parser("sbc", help="simulation-based calibration: truths from the prior, "
@@ -133,6 +215,7 @@ def _add_validate(commands) -> None:
         parser.add_argument("--no-progress", action="store_true", help="no progress bar")
         parser.add_argument("--json", action="store_true", help="print the summary as plain JSON")
         parser.set_defaults(handler=_command_validate)
+    _add_bootstrap(studies)
     recovery.add_argument("--truth", type=_truth_item, action="append", metavar="NAME=VALUE",
                           help="true value of a varied parameter (default: the spec's values)")
 

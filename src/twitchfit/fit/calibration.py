@@ -115,6 +115,38 @@ class Replicate:
         return dataclasses.asdict(self)
 
 
+def simulated_features(problem, full, rng) -> list:
+    """The features targets of ``problem`` with their values replaced by a simulation.
+
+    Parameters
+    ----------
+    problem : Problem
+    full : dict
+        :meth:`~twitchfit.fit.problem.Problem.full_parameters` of one parameter set.
+    rng : numpy.random.Generator
+        Draws, per target in order, the noise of t_c, t_half and (where the target has one) f_peak.
+
+    Returns
+    -------
+    list of twitchfit.inputs.spec.FeaturesTarget
+        The exact features at ``full`` plus Gaussian noise with each target's stated spreads (ms;
+        signal units for f_peak).
+    """
+    if not problem.features:
+        return []
+    predicted = problem.predicted_features(full)
+    features = []
+    for target in problem.features:
+        t_c = float(predicted["t_c"][0]) + target.t_c_sd * rng.standard_normal()
+        t_half = float(predicted["t_half"][0]) + target.t_half_sd * rng.standard_normal()
+        f_peak = None
+        if target.f_peak is not None:
+            f_peak = (float(np.ravel(predicted["f_peak"])[0])
+                      + target.f_peak_sd * rng.standard_normal())
+        features.append(dataclasses.replace(target, t_c=t_c, t_half=t_half, f_peak=f_peak))
+    return features
+
+
 def simulate_problem(prepared: PreparedProblem, theta, rng) -> PreparedProblem:
     """The prepared problem with its data replaced by a simulation at ``theta`` (see module
     docstring).
@@ -131,17 +163,7 @@ def simulate_problem(prepared: PreparedProblem, theta, rng) -> PreparedProblem:
     problem = prepared.problem
     theta = np.asarray(theta, dtype=float)[None, :]
     full = problem.full_parameters(theta)
-    features = []
-    if problem.features:
-        predicted = problem.predicted_features(full)
-        for target in problem.features:
-            t_c = float(predicted["t_c"][0]) + target.t_c_sd * rng.standard_normal()
-            t_half = float(predicted["t_half"][0]) + target.t_half_sd * rng.standard_normal()
-            f_peak = None
-            if target.f_peak is not None:
-                f_peak = (float(np.ravel(predicted["f_peak"])[0])
-                          + target.f_peak_sd * rng.standard_normal())
-            features.append(dataclasses.replace(target, t_c=t_c, t_half=t_half, f_peak=f_peak))
+    features = simulated_features(problem, full, rng)
     traces = []
     for trace in problem.traces:
         sigma = (trace.noise_sd if trace.noise_sd is not None
@@ -191,7 +213,7 @@ def _replicate_seeds(seed: int, index: int):
 
 
 @functools.lru_cache(maxsize=4)
-def _prepared(spec_path: str) -> tuple[FitSpec, PreparedProblem]:
+def prepared_spec(spec_path: str) -> tuple[FitSpec, PreparedProblem]:
     """The spec and its problem, read once per process (worker processes share nothing)."""
     spec = load_spec(spec_path)
     return spec, build_problem(spec)
@@ -217,7 +239,7 @@ def run_replicate(spec_path, seed: int, index: int, truth=None) -> Replicate:
         With status ``failed`` and the error's one line if the pipeline raised a twitchfit error.
     """
     start = time.perf_counter()
-    spec, prepared = _prepared(str(spec_path))
+    spec, prepared = prepared_spec(str(spec_path))
     problem = prepared.problem
     rng_draw, rng_noise, rng_ranks, least_squares_seed, mcmc_seed = _replicate_seeds(seed, index)
     if truth is None:
@@ -268,28 +290,11 @@ def run_study(spec_path, n: int, seed: int, truth=None, jobs: int = 1,
     The numbers do not depend on ``jobs``: every replicate's random numbers come from
     ``(seed, index)``.
     """
-    from tqdm.auto import tqdm
+    from .workers import run_all
 
     arguments = [(str(spec_path), seed, index, truth) for index in range(n)]
     label = "recovery" if truth is not None else "SBC"
-    bar = tqdm(total=n, desc=f"{label} replicates", unit="fit", disable=not progress)
-    replicates = []
-    try:
-        if jobs <= 1:
-            for item in arguments:
-                replicates.append(run_replicate(*item))
-                bar.update(1)
-        else:
-            from .workers import WorkerPool
-
-            # After Ctrl-C: start nothing new; running replicates stop after their next step.
-            with WorkerPool(jobs) as pool:
-                for _, replicate in pool.completed(run_replicate, arguments):
-                    replicates.append(replicate)
-                    bar.update(1)
-    finally:
-        bar.close()
-    return sorted(replicates, key=lambda replicate: replicate.index)
+    return run_all(run_replicate, arguments, jobs, f"{label} replicates", progress)
 
 
 # -- statistics ------------------------------------------------------------------------------------
@@ -448,7 +453,7 @@ def default_truth(spec_path, overrides=None) -> dict:
         If an override names a parameter the spec does not vary, or puts it outside its bounds or
         the order constraint.
     """
-    spec, prepared = _prepared(str(spec_path))
+    spec, prepared = prepared_spec(str(spec_path))
     problem = prepared.problem
     truth = {name: float(spec.parameters[name].value) for name in problem.varied_names}
     for name, value in (overrides or {}).items():

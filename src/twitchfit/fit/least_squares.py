@@ -396,7 +396,7 @@ def residual_diagnostics(problem: Problem, theta) -> list[dict]:
 
 
 def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts: int = 8,
-                      seed=1) -> LeastSquaresResult:
+                      seed=1, start=None) -> LeastSquaresResult:
     """Stage 1: the weighted least-squares fit of the targets.
 
     Parameters
@@ -408,6 +408,10 @@ def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts:
         Number of starts: the spec's values, then seeded draws from the priors.
     seed : int
         Seed of the start draws.
+    start : array_like, shape (ndim,), optional
+        Fitting coordinates of the only start (e.g. an earlier optimum, for a bootstrap refit):
+        replaces the spec's values and the seeded draws (``n_starts`` and ``seed`` are then
+        unused), and its noise level is the first held fixed.
 
     Returns
     -------
@@ -418,8 +422,13 @@ def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts:
     noise_index = (problem.varied_names.index("noise_sd") if "noise_sd" in problem.varied_names
                    else None)
     noise_sd = float(problem.varied[noise_index].value) if noise_index is not None else None
-    result, start_chisqr = _best_start(problem, _start_points(problem, n_starts, seed), noise_sd,
-                                       method)
+    if start is None:
+        starts = _start_points(problem, n_starts, seed)
+    else:
+        starts = np.asarray(start, dtype=float)[None, :]
+        if noise_index is not None:
+            noise_sd = float(problem.to_natural(starts[0])[noise_index])
+    result, start_chisqr = _best_start(problem, starts, noise_sd, method)
     theta = problem.to_natural(_coordinates(result.params, problem.ndim))
     if noise_index is not None:
         # Least squares holds the noise level fixed; it is re-estimated as the rms residual of the

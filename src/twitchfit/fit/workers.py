@@ -131,3 +131,46 @@ class WorkerPool:
                    for index, arguments in enumerate(argument_tuples)}
         for future in as_completed(futures):
             yield futures[future], future.result()
+
+
+def run_all(function, argument_tuples, jobs: int = 1, description: str = "",
+            progress: bool = True) -> list:
+    """``function(*arguments)`` for every tuple, in this process or in ``jobs`` workers, with a
+    progress bar.
+
+    Parameters
+    ----------
+    function : callable
+        A picklable (module-level) function.
+    argument_tuples : sequence of tuple
+    jobs : int
+        1 runs everything here, in order; more uses a :class:`WorkerPool` (after Ctrl-C nothing
+        new starts and running tasks stop at their next check).
+    description : str
+        The bar's label.
+    progress : bool
+        Show the bar (tqdm, one tick per finished task).
+
+    Returns
+    -------
+    list
+        The results in the order of ``argument_tuples``, whichever finished first.
+    """
+    from tqdm.auto import tqdm
+
+    argument_tuples = list(argument_tuples)
+    results = [None] * len(argument_tuples)
+    bar = tqdm(total=len(argument_tuples), desc=description, unit="fit", disable=not progress)
+    try:
+        if jobs <= 1:
+            for index, arguments in enumerate(argument_tuples):
+                results[index] = function(*arguments)
+                bar.update(1)
+        else:
+            with WorkerPool(jobs) as pool:
+                for index, result in pool.completed(function, argument_tuples):
+                    results[index] = result
+                    bar.update(1)
+    finally:
+        bar.close()
+    return results
