@@ -215,7 +215,7 @@ def check_block_ms(problem: Problem, block_ms: float | None, spec_path=None) -> 
     for trace in problem.traces:
         duration = _sample_interval(trace) * trace.time_ms.size
         if block_ms > duration:
-            raise SpecError(f"is longer than the fitted record of {trace.label} "
+            raise SpecError(f"{block_ms:g} ms is longer than the fitted record of {trace.label} "
                             f"({duration:g} ms, {trace.time_ms.size} samples)",
                             file=file, field="--block-ms", value=block_ms)
 
