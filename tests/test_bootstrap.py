@@ -196,6 +196,7 @@ def test_cli_bootstrap_end_to_end_on_the_ar1_trace(tmp_path, capsys):
     assert printed == {key: value for key, value in summary.items() if key != "replicates"}
     assert summary["n"] == 6 and summary["n_failed"] == 0 and summary["seed"] == 1
     assert summary["fit"]["noise"] == [{"target": "targets[0]", "model": "ar1"}]
+    assert "noise_sd, noise_ar1" in summary["notes"][0]
     block = summary["block_length"]["targets"][0]
     assert block["chosen_by"] == "automatic" and block["samples"] == block["automatic"]["samples"]
     assert block["ms"] == pytest.approx(0.5 * block["samples"])
@@ -205,6 +206,8 @@ def test_cli_bootstrap_end_to_end_on_the_ar1_trace(tmp_path, capsys):
         assert entry["width_ratio"] == pytest.approx(
             entry["bootstrap_width_90"] / entry["posterior_width_90"])
         assert entry["bootstrap"]["n"] == 6
+    assert summary["quantities"]["k3"]["unit"] == "1/ms"
+    assert summary["quantities"]["t_c"]["unit"] == "ms"
     theta = [summary["quantities"][name]["least_squares"]
              for name in prepared_spec(str(spec))[1].problem.varied_names]
     again = run_bootstrap(spec, theta, [block["samples"]], 6, 1, jobs=1, progress=False)

@@ -139,8 +139,10 @@ def _bootstrap_text(summary: dict, folder) -> str:
         post_text = "-" if post is None else f"[{_fmt(post['q05'], 4)}, {_fmt(post['q95'], 4)}]"
         boot_text = f"[{_fmt(boot['q05'], 4)}, {_fmt(boot['q95'], 4)}]"
         lines.append(f"  {name:10s} {_fmt(entry['least_squares'], 4):>10s} {post_text:>25s} "
-                     f"{boot_text:>25s} {_fmt(entry['width_ratio'], 3):>6s}")
+                     f"{boot_text:>25s} {_fmt(entry['width_ratio'], 3):>6s}  "
+                     f"{entry.get('unit') or ''}")
     lines.append("  ratio: bootstrap width / posterior width")
+    lines.extend(f"  note: {note}" for note in summary["notes"])
     lines.extend(f"  warning: {warning}" for warning in summary["warnings"])
     lines.append(f"  -> {folder}")
     return "\n".join(lines)

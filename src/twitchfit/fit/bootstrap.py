@@ -29,6 +29,13 @@ Block length ``L``: by default the automatic rule of Politis & White (2004) with
 Patton, Politis & White (2009) for the circular bootstrap (:func:`automatic_block_length`), from
 the centred residuals of each trace; ``block_ms`` overrides it (rounded to whole samples).
 
+What it is not for: the noise model's own parameters. Every block boundary starts the resampled
+noise afresh, which weakens its correlation and adds jumps, so the bootstrap intervals of
+``noise_ar1`` (biased low) and ``noise_sd`` (biased high) are reported but mean nothing. For the
+same reason, with strongly correlated noise on a short record the bootstrap intervals of the other
+quantities come out somewhat narrow (for AR(1) noise the block variance of a mean is the Bartlett
+sum ``sum_{|k|<L} (1 - |k|/L) R(k)``, below the long-run variance): a check from below.
+
 Random numbers: replicate ``i`` of a bootstrap with seed ``s`` draws from
 ``numpy.random.default_rng(SeedSequence([s, i]))``, so the result does not depend on the number of
 worker processes. A refit that raises, reports no success or returns non-finite values is counted
@@ -66,8 +73,8 @@ AUTOMATIC_RULE = ("Politis & White (2004) automatic block length for the circula
                   "are below 2 sqrt(log10 n / n)), capped at min(3 sqrt(n), n / 3)")
 #: Replicates of ``twitchfit validate bootstrap`` unless ``--n`` is given.
 DEFAULT_REPLICATES = 200
-#: The central interval compared (5 % and 95 % quantiles).
-INTERVAL = (0.05, 0.95)
+#: Parameters of the noise model, whose bootstrap intervals the block boundaries distort.
+NOISE_PARAMETERS = ("noise_sd", "noise_ar1")
 
 
 # -- the resampler ---------------------------------------------------------------------------------
@@ -434,6 +441,15 @@ def bootstrap_summary(result, blocks, replicates, seed: int, requested_block_ms=
     if len(good) < 100:
         warnings.append(f"only {len(good)} successful refits: the 5 % and 95 % quantiles are "
                         "rough (use --n 200 or more)")
+    noise = [name for name in problem.varied_names if name in NOISE_PARAMETERS]
+    notes = ([f"the bootstrap intervals of {', '.join(noise)} say nothing: every block boundary "
+              "starts the resampled noise afresh, which weakens its correlation (noise_ar1 "
+              "biased low) and adds jumps (noise_sd biased high)"] if noise else [])
+    units = result.summary()["units"]
+    units = {**units["parameters"], **units["derived"]}
+    quantities = compare_quantities(least, posterior, draws)
+    for name, entry in quantities.items():
+        entry["unit"] = units.get(name)
     spec = result.spec
     return {
         "study": "bootstrap", "spec": str(spec.path), "name": spec.name,
@@ -447,8 +463,8 @@ def bootstrap_summary(result, blocks, replicates, seed: int, requested_block_ms=
                 "noise": [{"target": t.label, "model": t.noise} for t in problem.traces],
                 "posterior_sampled": result.posterior is not None,
                 "warnings": list(result.warnings)},
-        "quantities": compare_quantities(least, posterior, draws),
-        "warnings": warnings,
+        "quantities": quantities,
+        "warnings": warnings, "notes": notes,
         "replicates": [r.summary() for r in replicates],
     }
 

@@ -10,25 +10,28 @@ def _blocks_html(summary: dict) -> str:
     for block in summary["block_length"]["targets"]:
         items.append(f"<li>{escape_html(block['target'])}: {block['samples']} samples = "
                      f"{block['ms']:.4g} ms ({escape_html(block['chosen_by'])}; the automatic "
-                     f"rule gives {block['automatic']['samples']} samples) of "
-                     f"{block['n_samples']}</li>")
+                     f"rule gives {block['automatic']['samples']} samples), of "
+                     f"{block['n_samples']} samples fitted</li>")
     return "<ul>" + "".join(items) + "</ul>"
 
 
 def render_bootstrap_report(summary: dict, figure_png: bytes) -> str:
     """The HTML report of a block bootstrap, as text."""
-    header = ["quantity", "least squares", "posterior median", "posterior q05", "posterior q95",
-              "bootstrap median", "bootstrap q05", "bootstrap q95", "posterior 90 % width",
-              "bootstrap 90 % width", "ratio"]
+    header = ["quantity", "unit", "least squares", "posterior median", "posterior q05",
+              "posterior q95", "bootstrap median", "bootstrap q05", "bootstrap q95",
+              "posterior 90 % width", "bootstrap 90 % width", "ratio"]
     rows = []
     for name in summary["quantities"]:
         key = f"quantities.{name}"
-        rows.append(text_cell(name) + "".join(cell_html(summary, f"{key}.{field}") for field in (
-            "least_squares", "posterior.median", "posterior.q05", "posterior.q95",
-            "bootstrap.median", "bootstrap.q05", "bootstrap.q95", "posterior_width_90",
-            "bootstrap_width_90", "width_ratio")))
+        unit = summary["quantities"][name].get("unit") or ""
+        fields = ("least_squares", "posterior.median", "posterior.q05", "posterior.q95",
+                  "bootstrap.median", "bootstrap.q05", "bootstrap.q95", "posterior_width_90",
+                  "bootstrap_width_90", "width_ratio")
+        rows.append(text_cell(name) + text_cell(unit)
+                    + "".join(cell_html(summary, f"{key}.{field}") for field in fields))
     notes = "".join(f"<p><strong>warning:</strong> {escape_html(text)}</p>"
                     for text in summary["warnings"])
+    notes += "".join(f"<p class=\"note\">{escape_html(text)}</p>" for text in summary["notes"])
     noise = ", ".join(f"{entry['target']} {entry['model']}" for entry in summary["fit"]["noise"])
     parts = [f"<h1>Block bootstrap: {escape_html(summary['name'])}</h1>", notes,
              f"<p>Spec <code>{escape_html(summary['spec'])}</code>; the fit's status "
