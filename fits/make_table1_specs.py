@@ -7,14 +7,15 @@ What each spec assumes (written into its description):
 
 - Targets: the row's t_c and t_half with their reported spreads. Where the paper gives no spread, 10
   % of the value is assumed, and the spec says so.
-- Priors: the paper's rates (frog anterior tibialis, 10 degrees C) scaled to the row's mid
-  temperature with Q10 = 2.0 for every rate, k(T) = k(10 C) * 2.0 ** ((T - 10) / 10). Q10 = 2.0 is
-  the seed paper's own figure (its Fig. 6, after Carlson & Wilkie 1974: cooling frog sartorius from
-  10 to 0 C doubles the twitch time course) and the review value of Bennett (1985, J Exp Biol
-  115:333; 2.0-2.5 in Bennett 1984, Am J Physiol 247:R217). Species and muscle differ from the frog,
-  so k1 and k2 get a wide log-normal spread, sigma(log) = 0.7 (a factor of 2 at one sd); k3 a
-  log-uniform prior over four decades, so that its posterior is the data's answer given the calcium
-  kinetics.
+- Priors: those of the row's species/temperature class (``data/table1_prior_classes.csv``, read by
+  ``twitchfit.inputs.prior_classes``; each class cites its sources). Class-level literature values
+  only, never the row's own times: the class's range of contraction times sets its typical t_c (the
+  geometric middle); the rate medians are the paper's rates scaled so that the cascade's exact t_c
+  is that typical t_c less the latency's prior mean (``twitchfit.model.scaled``); k1, k2, k3 are
+  log-normal with the class's sigma(log). The electromechanical latency ``onset`` varies with the
+  class's truncated-normal prior on [0, max], the max capped at a third of the row's t_c (the
+  README's limit of a plausible latency), so the reachability check allows exactly that much
+  latency and no row outside the model's reach is hidden.
 - Peak force is not fitted (Table 1 gives it in incomparable units), so k1_star, k2_star and p0 are
   fixed at the paper's values; the times do not depend on them.
 """
@@ -24,58 +25,86 @@ import math
 from pathlib import Path
 
 from twitchfit.inputs.literature import load_literature
+from twitchfit.inputs.prior_classes import class_for_row, load_prior_classes, onset_upper_bound
 from twitchfit.model.parameters import PAPER_PARAMETERS
+from twitchfit.model.scaled import reference_rates_for_contraction_time
 
-Q10 = 2.0
-REFERENCE_TEMPERATURE_C = 10.0
-PRIOR_SIGMA_LOG = 0.7
 ASSUMED_RELATIVE_SPREAD = 0.10
+RATE_MIN, RATE_MAX = 0.0001, 50.0
 
 
 def _number(value: float) -> str:
     return f"{value:.6g}"
 
 
-def spec_text(row) -> str:
+def _wrapped(text: str, width: int = 99) -> str:
+    """``text`` broken into lines of at most ``width`` characters."""
+    lines, line = [], ""
+    for word in text.split():
+        if line and len(line) + 1 + len(word) > width:
+            lines.append(line)
+            line = word
+        else:
+            line = f"{line} {word}" if line else word
+    return "\n".join(lines + [line])
+
+
+def spec_text(row, classes=None) -> str:
     """The TOML text of the spec for one literature row."""
+    prior_class = class_for_row(row, classes)
+    rates = reference_rates_for_contraction_time(prior_class.typical_cascade_t_c_ms)
+    sigma = prior_class.rate_sigma
+    onset_max = onset_upper_bound(prior_class, row["t_c_ms"])
+    onset_mu, onset_sigma = prior_class.onset_mu_ms, prior_class.onset_sigma_ms
     temperature = float(row["temp_mid_c"])
-    factor = Q10 ** ((temperature - REFERENCE_TEMPERATURE_C) / 10.0)
-    k1 = PAPER_PARAMETERS.k1 * factor
-    k2 = PAPER_PARAMETERS.k2 * factor
-    k3 = PAPER_PARAMETERS.k3 * factor
     spreads = []
     lines_sd = []
     for quantity in ("t_c", "t_half"):
         sd = row[f"{quantity}_sd_ms"]
         if sd is None or (isinstance(sd, float) and (math.isnan(sd) or sd <= 0)):
             sd = ASSUMED_RELATIVE_SPREAD * float(row[f"{quantity}_ms"])
-            spreads.append(f"{quantity} spread assumed {ASSUMED_RELATIVE_SPREAD:.0%} (none "
-                           "reported)")
+            spreads.append(f"{quantity} assumed {ASSUMED_RELATIVE_SPREAD:.0%} (none reported)")
             lines_sd.append(f"{quantity}_sd = {_number(sd)}")
-    spread_text = "; ".join(spreads) if spreads else "spreads as reported in Table 1"
+    spread_text = "Spreads: " + ("; ".join(spreads) if spreads else "as reported in Table 1")
     reach = "reachable" if bool(row["feasible"]) else "NOT reachable"
+    latency = float(row["latency_needed_ms"])
+    latency_text = ("no latency needed" if latency == 0.0 else
+                    f"it needs a latency of {latency:.3g} ms, "
+                    + ("which the onset prior allows" if latency <= onset_max else
+                       "more than the onset prior allows"))
     name = f"table1_{row['id']}"
     low, high = float(row["temp_min_c"]), float(row["temp_max_c"])
     temperatures = f"{low:g}" if low == high else f"{low:g}-{high:g}"
     title = f"{row['muscle']}, {row['species']}, {temperatures} °C (Table 1)"
-    prior_k1 = f'{{ dist = "lognormal", median = {_number(k1)}, sigma = {PRIOR_SIGMA_LOG} }}'
-    prior_k2 = f'{{ dist = "lognormal", median = {_number(k2)}, sigma = {PRIOR_SIGMA_LOG} }}'
-    text = f'''# Made by fits/make_table1_specs.py from data/literature_table1.csv; edit that \
-script, not this file.
+    cap = (f"capped at t_c/3 = {onset_max:.4g} ms" if onset_max < prior_class.onset_max_ms
+           else f"max {onset_max:g} ms")
+    description = _wrapped(
+        f"Table 1 row {row['id']} (source [{int(row['source_number'])}]): t_c {row['t_c_ms']:g} "
+        f"ms, t_half {row['t_half_ms']:g} ms, t_half/t_c = {row['ratio']:.4f}: {reach} by the "
+        f"linear cascade (minimum 1.0780); {latency_text}. {spread_text}. "
+        f"Prior class {prior_class.name} ({prior_class.description}; data/"
+        f"table1_prior_classes.csv): contraction times {prior_class.t_c_low_ms:g}-"
+        f"{prior_class.t_c_high_ms:g} ms, typical {prior_class.typical_t_c_ms:.4g} ms. "
+        f"k1, k2, k3 log-normal, sigma(log) {sigma:g}, medians the paper's rates scaled to a "
+        f"cascade t_c of {prior_class.typical_cascade_t_c_ms:.4g} ms; onset truncated normal "
+        f"{onset_mu:g} +- {onset_sigma:g} ms on [0, {onset_max:.4g}] ({cap}). "
+        f"Sources: {prior_class.sources}. Reasoning: {prior_class.reasoning} "
+        "Peak force not fitted; k1_star, k2_star, p0 fixed at the paper's values (times do not "
+        "depend on them).")
+    rate_sections = "".join(f'''
+[parameters.{rate}]
+value = {_number(value)}
+min = {RATE_MIN}
+max = {RATE_MAX}
+prior = {{ dist = "lognormal", median = {_number(value)}, sigma = {sigma:g} }}
+''' for rate, value in rates.items())
+    text = f'''# Made by fits/make_table1_specs.py from data/literature_table1.csv and \
+data/table1_prior_classes.csv; edit those, not this file.
 name = "{name}"
 title = "{title}"
 model = "biomimetic"
 description = """
-Table 1 row {row['id']} (source [{int(row['source_number'])}]): t_c {row['t_c_ms']:g} ms, \
-t_half {row['t_half_ms']:g} ms,
-t_half/t_c = {row['ratio']:.4f}: {reach} by the linear cascade (minimum 1.0780). \
-{spread_text}.
-Priors: the paper's rates scaled from 10 to {temperature:g} °C with Q10 = {Q10} \
-(seed paper Fig. 6; Bennett 1985),
-factor {factor:.4g}; k1, k2 log-normal with sigma(log) {PRIOR_SIGMA_LOG}; k3 log-uniform \
-1e-4..50 1/ms.
-Peak force not fitted; k1_star, k2_star, p0 fixed at the paper's values \
-(times do not depend on them).
+{description}
 """
 
 [condition]
@@ -88,24 +117,13 @@ literature = "{row['id']}"
 kind = "features"
 literature = "{row['id']}"
 {chr(10).join(lines_sd)}
-
-[parameters.k1]
-value = {_number(k1)}
-min = 0.0001
-max = 50.0
-prior = {prior_k1}
-
-[parameters.k2]
-value = {_number(k2)}
-min = 0.0001
-max = 50.0
-prior = {prior_k2}
-
-[parameters.k3]
-value = {_number(min(k3, 0.99 * k2))}
-min = 0.0001
-max = 50.0
-prior = {{ dist = "loguniform", lower = 0.0001, upper = 50.0 }}
+{rate_sections}
+[parameters.onset]
+value = {_number(min(onset_mu, 0.5 * onset_max))}
+min = 0.0
+max = {_number(onset_max)}
+prior = {{ dist = "truncnormal", mu = {onset_mu:g}, sigma = {onset_sigma:g}, lower = 0.0, \
+upper = {_number(onset_max)} }}
 
 [parameters.k1_star]
 value = {PAPER_PARAMETERS.k1_star}
@@ -140,9 +158,10 @@ check_every = 500
 
 def main() -> None:
     here = Path(__file__).resolve().parent
+    classes = load_prior_classes()
     for _, row in load_literature().iterrows():
         path = here / f"table1_{row['id']}.toml"
-        path.write_text(spec_text(row), encoding="utf-8")
+        path.write_text(spec_text(row, classes), encoding="utf-8")
         print(f"wrote {path.relative_to(here.parent)}")
 
 

@@ -637,7 +637,12 @@ def _spread(row, column, value):
 @pytest.mark.parametrize("row", LITERATURE_ROWS, ids=[r["id"] for r in LITERATURE_ROWS])
 def test_table1_spec_matches_literature_row(row):
     """Targets, spreads (reported, or 10 % assumed) and temperature equal the CSV row; priors are
-    the paper's rates scaled with Q10 = 2; rows with t_half/t_c < r_min are flagged infeasible."""
+    log-normal with the medians of the row's prior class (the paper's rates scaled to the class's
+    typical contraction time, see tests/test_prior_classes.py); rows with t_half/t_c < r_min are
+    flagged infeasible unless the onset's upper bound brings them in reach."""
+    from twitchfit.inputs.literature import get_literature_row
+    from twitchfit.inputs.prior_classes import class_for_row
+
     spec = load_spec(FITS / f"table1_{row['id']}.toml")
     (target,) = spec.targets
     t_c, t_half = float(row["t_c_ms"]), float(row["t_half_ms"])
@@ -648,13 +653,17 @@ def test_table1_spec_matches_literature_row(row):
     temperature = 0.5 * (float(row["temp_min_c"]) + float(row["temp_max_c"]))
     assert spec.condition.temperature_c == pytest.approx(temperature)
     assert spec.condition.literature == row["id"]
-    factor = 2.0 ** ((temperature - 10.0) / 10.0)
-    for name in ("k1", "k2"):
+    prior_class = class_for_row(get_literature_row(row["id"]))
+    factor = 36.4290 / prior_class.typical_cascade_t_c_ms
+    for name in ("k1", "k2", "k3"):
         prior = spec.parameters[name].prior.summary()
-        assert prior["dist"] == "lognormal"
-        assert prior["median"] == pytest.approx(PAPER[name] * factor, rel=1e-5)
+        assert prior["dist"] == "lognormal" and prior["sigma"] == prior_class.rate_sigma
+        assert prior["median"] == pytest.approx(PAPER[name] * factor, rel=2e-5)
+    onset = spec.parameters["onset"]
+    assert onset.vary and onset.min == 0.0
+    assert onset.max == pytest.approx(min(prior_class.onset_max_ms, t_c / 3.0), rel=1e-5)
     checks = _check_feasibility(build_problem(spec).problem)
-    reachable = t_half / t_c >= MINIMUM_RATIO
+    reachable = t_half / (t_c - onset.max) >= MINIMUM_RATIO
     assert checks[0]["feasible"] is reachable
     if reachable:
         assert checks[0]["within_tolerance"] is True

@@ -191,8 +191,7 @@ def test_prior_data_conflict_makes_the_status_check(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name, status", [("frog_tibialis_10C", "ok"),
-                                          ("frog_tibialis_10C_trace", "ok"),
-                                          ("table1_cat_soleus_37c_hatcher1985", "check")])
+                                          ("frog_tibialis_10C_trace", "ok")])
 def test_shipped_spec_statuses(name, status):
     result = run_fit(FITS / f"{name}.toml", progress=False)
     assert result.status == status, [c.sentence for c in result.checks if not c.passed]

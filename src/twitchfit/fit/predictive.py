@@ -77,6 +77,44 @@ def predictive_position(draws, value: float, spread: float) -> dict:
             "sd": sd}
 
 
+def predictive_quantiles(draws, spread: float, probabilities=(0.05, 0.5, 0.95)) -> np.ndarray:
+    """Quantiles of the predictive distribution of ``draws + N(0, spread^2)``, exactly.
+
+    The distribution function is the mean over the draws of ``Phi((y - q) / spread)`` (as in
+    :func:`predictive_position`); each quantile is its root, found by bracketed root finding, so
+    no random numbers are involved.
+
+    Parameters
+    ----------
+    draws : array_like
+        Draws of the predicted quantity (e.g. posterior draws of t_c, ms); non-finite ones are left
+        out.
+    spread : float
+        Sd of the observation noise (> 0), in the unit of the draws.
+    probabilities : sequence of float
+        Probabilities in (0, 1).
+
+    Returns
+    -------
+    ndarray, shape (len(probabilities),)
+        The quantiles, in the unit of the draws; NaN without finite draws.
+    """
+    from scipy.optimize import brentq
+    from scipy.special import ndtr
+
+    finite = np.ravel(np.asarray(draws, dtype=float))
+    finite = finite[np.isfinite(finite)]
+    if finite.size == 0:
+        return np.full(len(probabilities), np.nan)
+    low, high = finite.min() - 10.0 * spread, finite.max() + 10.0 * spread
+
+    def quantile(probability):
+        return brentq(lambda y: float(np.mean(ndtr((y - finite) / spread))) - probability, low,
+                      high, xtol=1e-10 * max(1.0, abs(high)))
+
+    return np.array([quantile(float(probability)) for probability in probabilities])
+
+
 def _predictive_checks(problem, predicted: dict, name: str) -> list[CheckResult]:
     """One check per stated quantity of every features target, from draws of the features."""
     out = []

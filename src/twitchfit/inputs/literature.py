@@ -13,11 +13,9 @@ in the paper; nothing is inferred that the table does not state.
 from __future__ import annotations
 
 import difflib
-import io
 import math
 import re
 from importlib import resources
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -25,7 +23,7 @@ import pandas as pd
 from ..checks import number_from_text
 from ..errors import DataError
 from ..model.feasibility import feasibility, latency_needed, latency_needed_within
-from .tables import check_cell_counts, check_unique_header, delimiter_hint
+from .tables import delimiter_hint, read_text_table
 
 #: Name of the shipped CSV inside the package ``twitchfit.data``.
 LITERATURE_FILE = "literature_table1.csv"
@@ -65,35 +63,7 @@ def literature_resource():
 
 def _read_text_table(path) -> tuple[pd.DataFrame, str]:
     """Read a CSV as all-text cells (empty cells as ``""``); return it and the file label."""
-    if path is None:
-        resource = literature_resource()
-        label = str(resource)
-        try:
-            text = resource.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as error:
-            raise DataError(f"cannot read the shipped literature table: {error}", file=label,
-                            value=LITERATURE_FILE) from None
-    else:
-        label = str(path)
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise DataError("file not found", file=label, value=label) from None
-        except UnicodeDecodeError as error:
-            raise DataError(f"not UTF-8 text: {error}", file=label, value=label) from None
-        except OSError as error:
-            raise DataError(f"cannot read the file: {error}", file=label, value=label) from None
-    if text.strip():
-        check_cell_counts(text, label, row_name="data row")
-        check_unique_header(text, label)
-    try:
-        frame = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
-    except pd.errors.EmptyDataError:
-        raise DataError("the file is empty; expected a CSV header and rows", file=label,
-                        value="") from None
-    except pd.errors.ParserError as error:
-        raise DataError(f"not a well-formed CSV: {error}", file=label, value=None) from None
-    return frame, label
+    return read_text_table(path, literature_resource(), "literature table")
 
 
 def _where(column: str, line: int, row_id: str) -> str:

@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import csv
 import io
+from pathlib import Path
+
+import pandas as pd
 
 from ..errors import DataError
 
@@ -68,3 +71,55 @@ def check_unique_header(text, label, delimiter=","):
         raise DataError("column name appears more than once in the header, so the column is "
                         "ambiguous",
                         file=label, field=repeated[0], value=repeated[0])
+
+
+def read_text_table(path, resource, what: str) -> tuple[pd.DataFrame, str]:
+    """Read a CSV as all-text cells (empty cells as ``""``) after the row and header checks.
+
+    Parameters
+    ----------
+    path : str or path-like or None
+        The file; None reads ``resource``.
+    resource : importlib.resources.abc.Traversable
+        The shipped file read when ``path`` is None.
+    what : str
+        What the shipped file is, for the error message (``"literature table"``).
+
+    Returns
+    -------
+    (pandas.DataFrame, str)
+        The table and the file label errors name.
+
+    Raises
+    ------
+    DataError
+        If the file is missing, not UTF-8, unreadable, empty or malformed.
+    """
+    if path is None:
+        label = str(resource)
+        try:
+            text = resource.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as error:
+            raise DataError(f"cannot read the shipped {what}: {error}", file=label,
+                            value=Path(label).name) from None
+    else:
+        label = str(path)
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise DataError("file not found", file=label, value=label) from None
+        except UnicodeDecodeError as error:
+            raise DataError(f"not UTF-8 text: {error}", file=label, value=label) from None
+        except OSError as error:
+            raise DataError(f"cannot read the file: {error}", file=label, value=label) from None
+    if text.strip():
+        check_cell_counts(text, label, row_name="data row")
+        check_unique_header(text, label)
+    try:
+        frame = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
+    except pd.errors.EmptyDataError:
+        raise DataError("the file is empty; expected a CSV header and rows", file=label,
+                        value="") from None
+    except pd.errors.ParserError as error:
+        raise DataError(f"not a well-formed CSV: {error}", file=label, value=None) from None
+    return frame, label
