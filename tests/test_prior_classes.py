@@ -6,7 +6,6 @@ the pipeline's prior predictive check, the others stay infeasible, and a fit end
 its posterior predictive medians within one target spread."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -229,3 +228,11 @@ def test_a_row_reached_only_with_latency_fits_ok_inside_its_spreads():
         low, median, high = predictive_quantiles(result.posterior.derived[quantity], spread)
         assert abs(median - value) <= spread, (quantity, median)
         assert low < value < high, (quantity, low, high)
+
+
+def test_class_table_is_shipped_and_documented():
+    readme = (ROOT / "data" / "README.md").read_text(encoding="utf-8")
+    assert "## table1_prior_classes.csv" in readme
+    header = CSV_TEXT.splitlines()[0].split(",")
+    for column in header:
+        assert f"`{column}`" in readme, column
