@@ -37,7 +37,7 @@ COLUMNS = ("class", "description", "species", "fibre", "in_vivo", "temp_min_c", 
            "t_c_low_ms", "t_c_high_ms", "rate_sigma", "onset_mu_ms", "onset_sigma_ms",
            "onset_max_ms", "amplitude_lower", "amplitude_upper", "sources", "reasoning")
 
-#: Numeric columns and whether they must be > 0 (True) or >= 0 (False).
+#: Numeric columns and their sign rule: True must be > 0, False >= 0, None any finite number.
 _NUMBERS = {"temp_min_c": None, "temp_max_c": None, "t_c_low_ms": True, "t_c_high_ms": True,
             "rate_sigma": True, "onset_mu_ms": False, "onset_sigma_ms": True,
             "onset_max_ms": True, "amplitude_lower": True, "amplitude_upper": True}
