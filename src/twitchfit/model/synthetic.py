@@ -144,3 +144,54 @@ def synthetic_twitch(parameters=PAPER_PARAMETERS, sample_rate_hz=1000.0, duratio
     if noise_ar1 != 0.0:
         frame.attrs["noise_ar1"] = noise_ar1
     return frame
+
+
+#: Default make-up of :func:`instrument_noise`: shares of the noise variance and time constants.
+INSTRUMENT_NOISE = {"slow_share": 0.55, "slow_tau_ms": 47.5, "fast_share": 0.25,
+                    "fast_tau_ms": 0.083, "mains_share": 0.05, "mains_hz": 50.0,
+                    "harmonics": 3}
+
+
+def instrument_noise(n: int, sample_rate_hz: float, sd: float, rng: np.random.Generator,
+                     **make_up) -> np.ndarray:
+    """Correlated noise of a lever-system recording: two AR(1) components, mains lines, white noise.
+
+    The sum of independent stationary parts, with shares of the variance ``sd^2``: a slow AR(1)
+    (time constant ``slow_tau_ms``, coefficient ``exp(-dt / tau)`` per sample), a fast AR(1)
+    (``fast_tau_ms``), mains lines at ``mains_hz`` and its first ``harmonics`` multiples (equal
+    amplitudes, independent uniform phases) and white noise (the rest). The defaults
+    (:data:`INSTRUMENT_NOISE`) give, at 10 kHz, a lag-1 autocorrelation of about 0.67 and about
+    0.5 at 5 ms, as the pre-stimulus segment of an Aurora recording (issue 10).
+
+    Parameters
+    ----------
+    n : int
+        Number of samples.
+    sample_rate_hz : float, Hz
+    sd : float
+        Marginal sd of the noise, signal units.
+    rng : numpy.random.Generator
+    **make_up
+        Overrides of :data:`INSTRUMENT_NOISE`.
+
+    Returns
+    -------
+    ndarray, shape (n,), signal units
+    """
+    from scipy.signal import lfilter
+
+    parts = {**INSTRUMENT_NOISE, **make_up}
+    dt_ms = 1000.0 / sample_rate_hz
+    out = np.zeros(n)
+    for name in ("slow", "fast"):
+        phi = math.exp(-dt_ms / parts[f"{name}_tau_ms"])
+        innovations = rng.standard_normal(n) * math.sqrt(1.0 - phi * phi)
+        innovations[0] = rng.standard_normal()
+        out += math.sqrt(parts[f"{name}_share"]) * sd * lfilter([1.0], [1.0, -phi], innovations)
+    time_s = np.arange(n) / sample_rate_hz
+    amplitude = sd * math.sqrt(2.0 * parts["mains_share"] / parts["harmonics"])
+    for harmonic in range(1, parts["harmonics"] + 1):
+        phase = rng.uniform(0.0, 2.0 * math.pi)
+        out += amplitude * np.sin(2.0 * math.pi * harmonic * parts["mains_hz"] * time_s + phase)
+    white = 1.0 - parts["slow_share"] - parts["fast_share"] - parts["mains_share"]
+    return out + math.sqrt(white) * sd * rng.standard_normal(n)

@@ -28,8 +28,11 @@ NUISANCE_PARAMETERS = (
 NUISANCE_NAMES = tuple(p.name for p in NUISANCE_PARAMETERS)
 
 #: The noise models a trace target may name (:mod:`twitchfit.fit.noise`): independent Gaussian,
-#: stationary AR(1), or chosen from the pre-stimulus segment.
-NOISE_MODELS = ("white", "ar1", "auto")
+#: stationary AR(1), stationary AR(p) with coefficients from the pre-stimulus segment
+#: (:mod:`twitchfit.fit.autoregressive`), or chosen from the pre-stimulus segment.
+NOISE_MODELS = ("white", "ar1", "ar", "auto")
+#: Largest order of AR(p) noise: what ``auto`` (AIC) considers and a spec's ``noise_order`` allows.
+AR_MAX_ORDER = 40
 
 #: The twitch features every model predicts, with their units and meanings.
 FEATURE_UNITS = {"t_c": "ms", "t_half": "ms", "f_peak": "signal units",
