@@ -7,13 +7,13 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.stats import multivariate_normal
 
+from laplace_coverage import laplace_hits
 from spec_writers import trace_spec
 from twitchfit.errors import SpecError
 from twitchfit.fit.least_squares import fit_least_squares, residual_diagnostics
@@ -328,21 +328,11 @@ def test_white_intervals_undercover_on_ar1_noise_while_ar1_intervals_hold(tmp_pa
     """
     amplitude = 1.0 / twitch_features(P.k1, 1.0, P.k2, 1.0, P.k3, 1.0).f_peak
     truth = np.log([P.k1, P.k2, P.k3, amplitude])
-    template = TRACE_SPEC.read_text(encoding="utf-8").replace("n_starts = 8", "n_starts = 2")
     hits = {"white": np.zeros(4, dtype=int), "ar1": np.zeros(4, dtype=int)}
     for seed in range(100, 130):
         csv = _ar1_trace_csv(tmp_path, 0.9, seed=seed)
         for model in hits:
-            text = re.sub(r'^path = ".*"$', f'path = "{csv.name}"\nnoise = "{model}"', template,
-                          flags=re.MULTILINE).replace("window = [0.0, 400.0]",
-                                                      "window = [0.0, 300.0]")
-            spec = tmp_path / f"spec_{seed}_{model}.toml"
-            spec.write_text(text, encoding="utf-8")
-            problem = build_problem(load_spec(spec)).problem
-            fit = fit_least_squares(problem, n_starts=2, seed=1)
-            index = [list(fit.names).index(name) for name in ("k1", "k2", "k3", "amplitude")]
-            z = (np.log(fit.values[index]) - truth) / (fit.stderr[index] / fit.values[index])
-            hits[model] += np.abs(z) < 1.645
+            hits[model] += laplace_hits(tmp_path, csv, model, 300.0, truth)
     assert np.all(hits["white"] <= 20), hits
     assert np.all(hits["ar1"] >= 23), hits
 

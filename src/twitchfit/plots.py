@@ -341,8 +341,8 @@ def residuals_figure(problem, least_values, max_lag: int = 30) -> Figure:
     -------
     matplotlib.figure.Figure
         One row per trace: left, data minus model (signal units) against time (ms) and, for an
-        AR(1) trace, the whitened residuals (innovations); right, their autocorrelations at lags
-        1..max_lag with the +-2/sqrt(n) band of white noise.
+        AR(1) or AR(p) trace, the whitened residuals (innovations); right, their autocorrelations
+        at lags 1..max_lag with the +-2/sqrt(n) band of white noise.
     """
     from .fit.noise import autocorrelation
 
@@ -353,7 +353,7 @@ def residuals_figure(problem, least_values, max_lag: int = 30) -> Figure:
     axes = figure.subplots(max(1, len(problem.traces)), 2, squeeze=False)
     for row, trace in zip(axes, problem.traces):
         e, w = raw[trace.label][0], white[trace.label][0]
-        ar1 = trace.noise == "ar1"
+        ar1 = trace.noise != "white"
         row[0].plot(trace.time_ms, e, lw=0.6, color="tab:blue", label="data - model")
         if ar1:
             row[0].plot(trace.time_ms, w, lw=0.6, color="tab:orange", alpha=0.8,

@@ -25,7 +25,8 @@ What is simulated. A features target gets the exact features of the drawn parame
 noise with the target's stated spreads; a trace target gets the exact model signal on the prepared
 trace's time grid (after the stimulus, inside the window) plus Gaussian noise with the trace's noise
 level (the stated ``noise_sd`` of the target, or the drawn ``noise_sd`` parameter), stationary
-AR(1) noise with the drawn or fixed ``noise_ar1`` for a trace whose noise model is AR(1). This is
+AR(1) noise with the drawn or fixed ``noise_ar1`` for a trace whose noise model is AR(1), AR(p)
+noise with the trace's fixed coefficients for an AR(p) trace. This is
 the likelihood's own model: the preprocessing of the real recording (stimulus alignment, baseline
 subtraction) is not re-simulated.
 
@@ -52,7 +53,6 @@ from ..inputs.spec import FitSpec, load_spec
 from .noise import simulate_ar1
 from .pipeline import PreparedProblem, build_problem, fit_prepared
 from .prior_draws import draw_from_prior
-from .problem import TraceData
 
 #: Posterior draws each true value is ranked among (ranks 0 ... RANK_DRAWS, so 100 possible ranks).
 RANK_DRAWS = 99
@@ -149,11 +149,12 @@ def simulate_problem(prepared: PreparedProblem, theta, rng) -> PreparedProblem:
         draws = rng.standard_normal(trace.time_ms.size)
         if trace.noise == "ar1":
             noise = simulate_ar1(draws, sigma, problem.trace_noise(full, trace)[1])[0]
+        elif trace.noise == "ar":
+            noise = trace.ar_process().simulate(draws, sigma)[0]
         else:
             noise = sigma * draws
         signal = problem.predicted_trace(full, trace)[0] + noise
-        traces.append(TraceData(trace.time_ms, signal, trace.noise_sd, kind=trace.kind,
-                                label=trace.label, noise=trace.noise))
+        traces.append(dataclasses.replace(trace, signal=signal))
     simulated = dataclasses.replace(problem, features=tuple(features), traces=tuple(traces))
     return dataclasses.replace(prepared, problem=simulated)
 

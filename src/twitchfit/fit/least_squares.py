@@ -334,9 +334,9 @@ def _best_start(problem: Problem, starts, noise_sd, method):
 
 
 def _noise_estimate(problem: Problem, theta) -> float:
-    """Rms residual (signal units) of the traces that fit their noise level (for AR(1) traces of
-    the whitened residuals, whose sd is the innovation sd ``noise_sd``)."""
-    if not any(trace.noise == "ar1" for trace in problem.traces):
+    """Rms residual (signal units) of the traces that fit their noise level (for AR(1) and AR(p)
+    traces of the whitened residuals, whose sd is the innovation sd ``noise_sd``)."""
+    if all(trace.noise == "white" for trace in problem.traces):
         full = problem.full_parameters(np.asarray(theta)[None, :])
         squares = [(problem.predicted_trace(full, trace)[0] - trace.signal) ** 2
                    for trace in problem.traces if trace.noise_sd is None]
@@ -351,7 +351,9 @@ def residual_diagnostics(problem: Problem, theta) -> list[dict]:
     """Residual autocorrelation and the Ljung-Box test of every trace, at one parameter set.
 
     The test is on the residuals the chosen noise model says are independent: the raw residuals
-    for white noise, the whitened ones (innovations) for AR(1) noise. A small p-value means
+    for white noise, the whitened ones (innovations) for AR(1) and AR(p) noise (the AR(p)
+    coefficients come from the pre-stimulus segment, not from these residuals, so they take no
+    degrees of freedom). A small p-value means
     correlation the noise model does not describe, and intervals too narrow.
 
     Parameters
@@ -387,7 +389,8 @@ def residual_diagnostics(problem: Problem, theta) -> list[dict]:
         test["autocorrelation"] = [finite_or_none(v) for v in test["autocorrelation"]]
         out.append({
             "target": trace.label, "noise_model": trace.noise, "n": int(n),
-            "residuals": "whitened (innovations)" if trace.noise == "ar1" else "data minus model",
+            "residuals": ("data minus model" if trace.noise == "white"
+                          else "whitened (innovations)"),
             "raw_autocorrelation": [finite_or_none(float(v))
                                     for v in autocorrelation(raw[trace.label][0], lags)],
             "ljung_box": test, "alpha": LJUNG_BOX_ALPHA,

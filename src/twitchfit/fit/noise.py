@@ -1,4 +1,5 @@
-"""Noise models of a trace target: independent (white) Gaussian noise and stationary AR(1) noise.
+"""Noise models of a trace target: independent (white) Gaussian noise and stationary AR(1) noise,
+and the automatic choice among them and AR(p) (:mod:`twitchfit.fit.autoregressive`).
 
 Pure functions on residual arrays, vectorised over an ensemble of ``m`` parameter sets (emcee
 walkers): residuals ``e`` have shape (m, n), one row per parameter set, ``n`` evenly spaced samples
@@ -23,8 +24,9 @@ The samples are assumed evenly spaced (as a recording's are); the coefficient is
 depends on the sampling rate and on down-sampling.
 
 Choice of model (``noise = "auto"``): :func:`choose_noise_model` tests the pre-stimulus segment's
-lag-1 autocorrelation ``r1`` against zero with its standard error ``1 / sqrt(n)``; residual checks:
-:func:`autocorrelation` and :func:`ljung_box`.
+lag-1 autocorrelation ``r1`` against zero with its standard error ``1 / sqrt(n)``; where it is not
+zero and the segment is long enough, the Ljung-Box test of its AR(1)-whitened samples decides
+between AR(1) and AR(p). Residual checks: :func:`autocorrelation` and :func:`ljung_box`.
 """
 from __future__ import annotations
 
@@ -33,6 +35,7 @@ import math
 import numpy as np
 
 from ..model.vocabulary import NOISE_MODELS  # noqa: F401  (the names, re-exported here)
+from .autoregressive import AR_MAX_ORDER, ARProcess, burg, select_order
 
 _LOG_2PI = math.log(2.0 * math.pi)
 #: ``auto`` picks AR(1) when ``|r1| >= AUTO_THRESHOLD_SE / sqrt(n)`` (r1 the pre-stimulus lag-1
@@ -41,6 +44,11 @@ AUTO_THRESHOLD_SE = 2.5
 #: Fewer pre-stimulus samples than this cannot tell the models apart: ``auto`` then assumes white
 #: noise, says so, and leaves the check to the residual diagnostic.
 AUTO_MIN_SAMPLES = 10
+#: ``auto`` considers AR(p) only with at least this many pre-stimulus samples (an order chosen by
+#: AIC from fewer is unreliable); below it, a correlated segment gets AR(1) as before.
+AUTO_AR_MIN_SAMPLES = 200
+#: ``noise = "ar"`` needs at least this many pre-stimulus samples per coefficient.
+AR_MIN_SAMPLES_PER_ORDER = 10
 #: Default prior bounds of an undeclared ``noise_ar1``: uniform on (-0.99, 0.99).
 AR1_DEFAULT_BOUNDS = (-0.99, 0.99)
 #: A Ljung-Box p-value below this is reported as residual structure the noise model misses.
@@ -227,31 +235,48 @@ def default_max_lag(n: int) -> int:
     return max(1, min(10, n // 5))
 
 
-def choose_noise_model(pre_stimulus, requested: str = "auto") -> dict:
+def choose_noise_model(pre_stimulus, requested: str = "auto", order: int | None = None) -> dict:
     """The noise model of a trace target, and why.
 
     Parameters
     ----------
     pre_stimulus : array_like, shape (n,) or None
         The pre-stimulus samples at the fit's resolution (after any down-sampling), signal units.
-    requested : {"auto", "white", "ar1"}
+    requested : {"auto", "white", "ar1", "ar"}
         What the spec asked for; ``white`` and ``ar1`` are kept, with the pre-stimulus statistics
-        recorded.
+        recorded; ``ar`` estimates its coefficients from the segment.
+    order : int, optional
+        The AR order (the spec's ``noise_order``) where AR(p) is used; default: chosen by AIC.
 
     Returns
     -------
     dict
-        Plain JSON: ``model`` (``"white"`` or ``"ar1"``), ``requested``, ``reason`` (one sentence),
-        ``pre_stimulus_lag1`` (r1, or None), ``n`` (pre-stimulus samples used), ``threshold``
-        (``2.5 / sqrt(n)``, or None).
+        Plain JSON: ``model`` (``"white"``, ``"ar1"`` or ``"ar"``), ``requested``, ``reason`` (one
+        sentence), ``pre_stimulus_lag1`` (r1, or None), ``n`` (pre-stimulus samples used),
+        ``threshold`` (``2.5 / sqrt(n)``, or None). Where the AR(1) check ran (``auto``, at least
+        :data:`AUTO_AR_MIN_SAMPLES` samples): ``ar1_ljung_box`` of the AR(1)-whitened segment. For
+        ``ar``: ``order``, ``coefficients`` (``a_1 .. a_p``, per fitted sample), ``order_rule``,
+        ``pre_stimulus_innovation_sd`` and ``ljung_box`` of the AR(p)-whitened segment.
+
+    Raises
+    ------
+    ValueError
+        ``requested = "ar"`` with fewer than ``AR_MIN_SAMPLES_PER_ORDER * p`` (at least 20)
+        pre-stimulus samples, or ``order`` outside ``1 .. AR_MAX_ORDER``.
 
     Notes
     -----
     ``auto`` picks white noise only when ``|r1| < 2.5 / sqrt(n)``, i.e. r1 is within 2.5 of its
-    standard errors of zero; otherwise AR(1). With fewer than :data:`AUTO_MIN_SAMPLES` pre-stimulus
-    samples there is nothing to test: white noise is assumed and the reason says so (the Ljung-Box
-    check of the residuals is then the only check).
+    standard errors of zero. Otherwise AR(1), unless the segment has at least
+    :data:`AUTO_AR_MIN_SAMPLES` samples and the Ljung-Box test (lags ``min(10, n // 5)``, one
+    fitted coefficient) of the segment whitened with ``phi = r1`` rejects at
+    :data:`LJUNG_BOX_ALPHA`: then AR(p), the order by AIC over ``0 .. min(40, n // 10)`` (AR(1)
+    is kept if AIC picks an order below 2). With fewer than :data:`AUTO_MIN_SAMPLES` pre-stimulus
+    samples there is nothing to test: white noise is assumed and the reason says so (the
+    Ljung-Box check of the residuals is then the only check).
     """
+    if order is not None and not 1 <= int(order) <= AR_MAX_ORDER:
+        raise ValueError(f"the AR order must be between 1 and {AR_MAX_ORDER}, got {order!r}")
     x = None if pre_stimulus is None else np.asarray(pre_stimulus, dtype=float)
     n = 0 if x is None else int(x.size)
     r1 = float(autocorrelation(x, 1)[0]) if n >= 3 else None
@@ -262,6 +287,14 @@ def choose_noise_model(pre_stimulus, requested: str = "auto") -> dict:
            "threshold": threshold}
     stats = ("" if r1 is None
              else f"pre-stimulus lag-1 autocorrelation {r1:.3f} over {n} samples")
+    if requested == "ar":
+        needed = max(20, AR_MIN_SAMPLES_PER_ORDER * (order or 2))
+        if n < needed:
+            raise ValueError(f"noise = 'ar' estimates its coefficients from the pre-stimulus "
+                             f"segment: {n} samples there, at least {needed} needed")
+        out.update(_ar_choice(x, order))
+        out["reason"] = (f"noise = 'ar' in the spec ({stats}); {out['order_rule']}")
+        return out
     if requested != "auto":
         out["reason"] = f"noise = {requested!r} in the spec" + (f" ({stats})" if stats else "")
         return out
@@ -275,10 +308,57 @@ def choose_noise_model(pre_stimulus, requested: str = "auto") -> dict:
         out["model"] = "white"
         out["reason"] = (f"{stats} is within {AUTO_THRESHOLD_SE:g} standard errors "
                          f"(|r1| < {threshold:.3f}) of zero: white noise")
+        return out
+    out["model"] = "ar1"
+    out["reason"] = (f"{stats} is beyond {AUTO_THRESHOLD_SE:g} standard errors "
+                     f"(|r1| >= {threshold:.3f}) of zero: AR(1) noise")
+    if n < AUTO_AR_MIN_SAMPLES:
+        return out
+    centred = x - x.mean()
+    test = ljung_box(whiten(centred, r1)[0], default_max_lag(n), n_fitted=1)
+    out["ar1_ljung_box"] = _test_summary(test)
+    passes = test["p_value"] >= LJUNG_BOX_ALPHA
+    verdict = (f"the AR(1)-whitened segment {'passes' if passes else 'fails'} Ljung-Box "
+               f"(Q {test['statistic']:.1f} on {test['dof']} dof, p {test['p_value']:.2g})")
+    if passes:
+        out["reason"] += f"; {verdict}"
+        return out
+    richer = _ar_choice(x, order)
+    if richer["order"] < 2:
+        out["reason"] += (f"; {verdict}, but AIC prefers order {richer['order']}: AR(1) is kept")
+        return out
+    out.update(richer)
+    out["model"] = "ar"
+    out["reason"] = (f"{stats} is beyond {AUTO_THRESHOLD_SE:g} standard errors of zero and "
+                     f"{verdict}: AR({richer['order']}) noise, {richer['order_rule']}")
+    return out
+
+
+def _test_summary(test: dict) -> dict:
+    """The plain-JSON numbers of a Ljung-Box test (no autocorrelations)."""
+    return {key: test[key] for key in ("statistic", "dof", "p_value", "max_lag")}
+
+
+def _ar_choice(x, order: int | None) -> dict:
+    """AR(p) coefficients of a pre-stimulus segment (Burg), the order by AIC unless given."""
+    n = x.size
+    if order is None:
+        chosen = select_order(x)
+        rule = (f"order {chosen['order']} by AIC over 0..{chosen['max_order']}, Burg "
+                "coefficients from the pre-stimulus segment, held fixed")
     else:
-        out["model"] = "ar1"
-        out["reason"] = (f"{stats} is beyond {AUTO_THRESHOLD_SE:g} standard errors "
-                         f"(|r1| >= {threshold:.3f}) of zero: AR(1) noise")
+        estimate = burg(x, int(order))
+        chosen = {"order": int(order),
+                  "coefficients": [float(v) for v in estimate["coefficients"][int(order)]],
+                  "innovation_sd": float(math.sqrt(estimate["variance"][int(order)]))}
+        rule = (f"order {order} from noise_order in the spec, Burg coefficients from the "
+                "pre-stimulus segment, held fixed")
+    out = {"order": chosen["order"], "coefficients": chosen["coefficients"], "order_rule": rule,
+           "pre_stimulus_innovation_sd": chosen["innovation_sd"]}
+    if chosen["order"] >= 1:
+        whitened = ARProcess(tuple(chosen["coefficients"])).whiten(x - x.mean())[0]
+        lags = max(1, min(n // 5, max(10, 2 * chosen["order"])))
+        out["ljung_box"] = _test_summary(ljung_box(whitened, lags, n_fitted=chosen["order"]))
     return out
 
 

@@ -121,10 +121,16 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
                            downsample=target.downsample if target.downsample > 1 else None)
         keep = (ready.time_ms >= 0.0 if target.window is None
                 else np.ones(ready.n_samples, dtype=bool))
-        choice = choose_noise_model(pre_stimulus_segment(ready), target.noise)
+        try:
+            choice = choose_noise_model(pre_stimulus_segment(ready), target.noise,
+                                        target.noise_order)
+        except ValueError as error:
+            raise SpecError(str(error), file=str(spec.path), field=f"targets[{index}].noise",
+                            value=target.noise) from None
         traces.append(TraceData(ready.time_ms[keep], ready.signal[keep], target.noise_sd,
                                 kind=target.signal, label=f"targets[{index}]",
-                                noise=choice["model"]))
+                                noise=choice["model"],
+                                ar_coefficients=tuple(choice.get("coefficients", ()))))
         prepared.append(ready)
         entry = target.summary()
         entry["noise"] = choice

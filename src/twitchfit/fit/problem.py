@@ -21,9 +21,11 @@ Noise. Features targets: independent Gaussian with the stated spreads. Traces: t
 model (:attr:`TraceData.noise`, chosen when the data were read): ``white``, independent Gaussian of
 sd ``noise_sd``; ``ar1``, stationary AR(1) noise with innovation sd ``noise_sd`` and lag-1
 coefficient ``noise_ar1`` (:mod:`twitchfit.fit.noise`), whose exact likelihood is evaluated in O(n)
-through the whitened residuals. The weighted residuals least squares minimises are the whitened
-residuals over ``noise_sd``, so their sum of squares is ``-2 log L`` up to terms in the noise
-parameters alone.
+through the whitened residuals; ``ar``, stationary AR(p) noise with innovation sd ``noise_sd`` and
+fixed coefficients :attr:`TraceData.ar_coefficients` (estimated from the pre-stimulus segment,
+:mod:`twitchfit.fit.autoregressive`), exact likelihood in O(n p) likewise. The weighted residuals
+least squares minimises are the whitened residuals over ``noise_sd``, so their sum of squares is
+``-2 log L`` up to terms in the noise parameters alone.
 """
 from __future__ import annotations
 
@@ -37,6 +39,7 @@ from ..inputs.spec import ParameterSpec
 from ..model.base import TwitchModel
 from ..model.registry import get_model
 from ..model.vocabulary import FEATURE_UNITS, NUISANCE_PARAMETERS
+from .autoregressive import ARProcess
 from .noise import ar1_pointwise_log_likelihood, simulate_ar1, whiten
 
 _LOG_2PI = math.log(2.0 * math.pi)
@@ -59,7 +62,10 @@ class TraceData:
     label : str
         The target's name in outputs, e.g. ``"targets[0]"``.
     noise : str
-        The noise model: ``"white"`` or ``"ar1"`` (coefficient: the ``noise_ar1`` parameter).
+        The noise model: ``"white"``, ``"ar1"`` (coefficient: the ``noise_ar1`` parameter) or
+        ``"ar"`` (AR(p) with the fixed ``ar_coefficients``).
+    ar_coefficients : tuple of float
+        ``a_1 .. a_p`` of AR(p) noise, per sample of ``time_ms`` (dimensionless); empty otherwise.
     """
 
     time_ms: np.ndarray
@@ -68,6 +74,11 @@ class TraceData:
     kind: str = "force"
     label: str = "trace"
     noise: str = "white"
+    ar_coefficients: tuple = ()
+
+    def ar_process(self) -> ARProcess | None:
+        """The AR(p) process of an ``"ar"`` trace, else None."""
+        return ARProcess(tuple(self.ar_coefficients)) if self.noise == "ar" else None
 
 
 @dataclass(frozen=True)
@@ -108,10 +119,16 @@ class Problem:
             raise SpecError("a trace without noise_sd needs a noise_sd parameter",
                             field="parameters", value=None)
         for trace in self.traces:
-            if trace.noise not in ("white", "ar1"):
-                raise SpecError("a trace's noise model must be 'white' or 'ar1' (auto is resolved "
-                                "when the data are read)", field=f"{trace.label}.noise",
+            if trace.noise not in ("white", "ar1", "ar"):
+                raise SpecError("a trace's noise model must be 'white', 'ar1' or 'ar' (auto is "
+                                "resolved when the data are read)", field=f"{trace.label}.noise",
                                 value=trace.noise)
+            if trace.noise == "ar":
+                try:
+                    trace.ar_process()
+                except ValueError as error:
+                    raise SpecError(str(error), field=f"{trace.label}.noise",
+                                    value=list(trace.ar_coefficients)) from None
         if any(t.noise == "ar1" for t in self.traces) and "noise_ar1" not in names:
             raise SpecError("a trace with AR(1) noise needs a noise_ar1 parameter",
                             field="parameters", value=None)
@@ -133,6 +150,7 @@ class Problem:
             "order_columns": [(column[a], column[b]) for a, b in pairs
                               if a in column and b in column],
             "order_fixed": [(a, b) for a, b in pairs if a not in column or b not in column],
+            "ar": [trace.ar_process() for trace in self.traces],
             "features": [(t.values(), t.spreads(), float(np.sum(np.log(t.spreads()))))
                          for t in self.features],
             "fixed": fixed,
@@ -267,8 +285,9 @@ class Problem:
         ----------
         theta : array_like, shape (m, ndim) or (ndim,)
         whitened : bool
-            Whiten the residuals of AR(1) traces (:func:`twitchfit.fit.noise.whiten`): what the
-            noise model says are independent, identically distributed innovations.
+            Whiten the residuals of AR(1) traces (:func:`twitchfit.fit.noise.whiten`) and AR(p)
+            traces (:meth:`twitchfit.fit.autoregressive.ARProcess.whiten`): what the noise model
+            says are independent, identically distributed innovations.
 
         Returns
         -------
@@ -278,10 +297,12 @@ class Problem:
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         full = self.full_parameters(theta)
         out = {}
-        for trace in self.traces:
+        for trace, process in zip(self.traces, self._index["ar"]):
             e = trace.signal - self.predicted_trace(full, trace)
             if whitened and trace.noise == "ar1":
                 e = whiten(e, self.trace_noise(full, trace)[1])
+            elif whitened and process is not None:
+                e = process.whiten(e)
             out[trace.label] = e
         return out
 
@@ -293,8 +314,9 @@ class Problem:
         of ``log sigma`` over the target's points, shape (m,), such that the target's
         log-likelihood is ``-1/2 sum z^2 - log_sigma - n_k/2 log(2 pi)``. For an AR(1) trace ``z``
         are the whitened residuals over the innovation sd and ``log_sigma`` includes ``-1/2 log(1 -
-        phi^2)``. ``noise_sd`` overrides the fitted noise level of traces that fit it (least
-        squares holds it fixed).
+        phi^2)``; for an AR(p) trace likewise, with ``1/2 sum log v_k`` of its first p samples.
+        ``noise_sd`` overrides the fitted noise level of traces that fit it (least squares holds
+        it fixed).
         """
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         full = self.full_parameters(theta)
@@ -308,10 +330,14 @@ class Problem:
                     columns.append(predicted["f_peak"])
                 z = (np.stack(columns, axis=1) - values) / spreads
                 parts.append((z, np.full(m, log_sigma)))
-        for trace in self.traces:
+        for trace, process in zip(self.traces, self._index["ar"]):
             sigma, phi = self.trace_noise(full, trace, noise_sd)
             e = self.predicted_trace(full, trace) - trace.signal
-            if trace.noise == "ar1":
+            if process is not None:
+                z = process.whiten(e) / sigma[:, None]
+                parts.append((z, trace.signal.size * np.log(sigma)
+                              + process.log_determinant_term(trace.signal.size)))
+            elif trace.noise == "ar1":
                 z = whiten(e, phi) / sigma[:, None]
                 parts.append((z, trace.signal.size * np.log(sigma) - 0.5 * np.log1p(-phi * phi)))
             else:
@@ -385,7 +411,9 @@ class Problem:
             each of its ``n_k`` data points (a features target's t_c, t_half[, f_peak]; a trace's
             samples). They sum to :meth:`log_likelihood`. For an AR(1) trace these are the
             conditional densities: the first sample's stationary density, then each sample's given
-            the one before (:func:`twitchfit.fit.noise.ar1_pointwise_log_likelihood`).
+            the one before (:func:`twitchfit.fit.noise.ar1_pointwise_log_likelihood`); for an
+            AR(p) trace each sample's given all before it
+            (:meth:`twitchfit.fit.autoregressive.ARProcess.pointwise_log_likelihood`).
         """
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         n_features = len(self.features)
@@ -394,11 +422,14 @@ class Problem:
         full = None
         for index, (key, (z, log_sigma)) in enumerate(zip(self._target_keys(), parts)):
             trace = self.traces[index - n_features] if index >= n_features else None
-            if trace is not None and trace.noise == "ar1":
+            if trace is not None and trace.noise in ("ar1", "ar"):
                 full = self.full_parameters(theta) if full is None else full
                 sigma, phi = self.trace_noise(full, trace)
                 residuals = trace.signal - self.predicted_trace(full, trace)
-                out[key] = ar1_pointwise_log_likelihood(residuals, sigma, phi)
+                process = self._index["ar"][index - n_features]
+                out[key] = (process.pointwise_log_likelihood(residuals, sigma)
+                            if process is not None
+                            else ar1_pointwise_log_likelihood(residuals, sigma, phi))
                 continue
             if index < n_features:
                 log_sigma_points = np.log(self._index["features"][index][1])[None, :]
@@ -417,7 +448,7 @@ class Problem:
             Keyed like :meth:`pointwise_log_likelihood`: the predicted values (features: t_c and
             t_half in ms, f_peak in signal units; traces: the signal) and the standard deviation of
             the likelihood's Gaussian noise at each point (the target's spreads, or the trace's
-            noise sd; for an AR(1) trace the innovation sd, so draw its noise with
+            noise sd; for an AR(1) or AR(p) trace the innovation sd, so draw its noise with
             :meth:`simulate` rather than independently).
         """
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
@@ -453,7 +484,8 @@ class Problem:
         dict of str to ndarray, each shape (m, n_k)
             Keyed like :meth:`predictions`: the prediction plus noise of the target's model
             (independent Gaussian; for an AR(1) trace stationary AR(1) noise,
-            :func:`twitchfit.fit.noise.simulate_ar1`).
+            :func:`twitchfit.fit.noise.simulate_ar1`; for an AR(p) trace stationary AR(p) noise,
+            :meth:`twitchfit.fit.autoregressive.ARProcess.simulate`).
         """
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         n_features = len(self.features)
@@ -462,7 +494,9 @@ class Problem:
         for index, (key, (mean, sd)) in enumerate(self.predictions(theta).items()):
             draws = rng.standard_normal(mean.shape)
             trace = self.traces[index - n_features] if index >= n_features else None
-            if trace is not None and trace.noise == "ar1":
+            if trace is not None and trace.noise == "ar":
+                out[key] = mean + self._index["ar"][index - n_features].simulate(draws, sd[:, 0])
+            elif trace is not None and trace.noise == "ar1":
                 full = self.full_parameters(theta) if full is None else full
                 out[key] = mean + simulate_ar1(draws, sd[:, 0], self.trace_noise(full, trace)[1])
             else:

@@ -49,8 +49,11 @@ raise :class:`~twitchfit.errors.SpecError` naming the spec file, the key (e.g.
     downsample = 1                        # optional, positive integer (default 1)
     noise_sd = 0.01                       # optional, > 0, signal units; omit to fit the noise
                                           # (then a noise_sd parameter must be declared); for
-                                          # AR(1) noise the sd of the innovations
-    noise = "auto"                        # optional, "white" | "ar1" | "auto" (default "auto")
+                                          # AR(1) and AR(p) noise the sd of the innovations
+    noise = "auto"                        # optional, "white" | "ar1" | "ar" | "auto" (default
+                                          # "auto")
+    noise_order = 12                      # optional, 1..40, with noise "ar" or "auto": the AR(p)
+                                          # order (default: by AIC)
 
     [parameters.k1]                       # one table per parameter
     value = 0.1578                        # required; initial (or fixed) value
@@ -109,9 +112,13 @@ noise_sd eps_t``; ``noise_sd`` is then the sd of the *innovations* (the noise's 
 trace, after any down-sampling) is a nuisance parameter shared by every AR(1) trace. ``noise =
 "auto"`` (the default) chooses when the data are read: white only when the pre-stimulus segment's
 lag-1 autocorrelation ``r1`` is consistent with zero (``|r1| < 2.5 / sqrt(n)``, n pre-stimulus
-samples at the fit's resolution), AR(1) otherwise; with fewer than 10 pre-stimulus samples it
-assumes white noise and says so. The choice and its reason are recorded per target in
-``summary.json`` (``targets[i].noise``). ``[parameters.noise_ar1]`` may be declared (bounds within
+samples at the fit's resolution), AR(1) otherwise, and AR(p) where the segment has at least 200
+samples and AR(1) leaves it correlated (Ljung-Box, :func:`twitchfit.fit.noise.choose_noise_model`);
+with fewer than 10 pre-stimulus samples it assumes white noise and says so. ``noise = "ar"``:
+stationary AR(p) noise whose coefficients are estimated from the pre-stimulus segment (Burg, the
+order by AIC or ``noise_order = p``, 1..40) and held fixed; ``noise_sd`` is its innovation sd.
+The choice and its reason are recorded per target in ``summary.json`` (``targets[i].noise``).
+``[parameters.noise_ar1]`` may be declared (bounds within
 (-1, 1); ``vary = false`` fixes the coefficient); where an AR(1) trace needs it and it is not
 declared, it is added with a uniform(-0.99, 0.99) prior (flat on the stationary region: no
 preference for any correlation) and the pre-stimulus r1 as its starting value, recorded in the
@@ -133,7 +140,7 @@ from ..checks import check_integer, check_number
 from ..errors import DataError, SpecError
 from ..model.base import ModelDefinitionError, ParameterInfo, TwitchModel
 from ..model.registry import get_model, model_names
-from ..model.vocabulary import NOISE_MODELS
+from ..model.vocabulary import AR_MAX_ORDER, NOISE_MODELS
 from .priors import UniformPrior, make_prior
 from .spec_types import (
     Condition,
@@ -171,7 +178,7 @@ _FEATURES_KEYS = ("kind", "t_c", "t_c_sd", "t_half", "t_half_sd", "f_peak", "f_p
                   "literature")
 _TRACE_KEYS = ("kind", "path", "format", "time_column", "signal_column", "stimulus_column",
                "channel", "time_unit", "signal", "stimulus_time", "window", "downsample",
-               "noise_sd", "signal_unit", "noise")
+               "noise_sd", "signal_unit", "noise", "noise_order")
 _CSV_ONLY_KEYS = ("time_column", "signal_column", "stimulus_column", "time_unit", "signal_unit")
 _DDF_ONLY_KEYS = ("channel",)
 _PARAMETER_KEYS = ("value", "min", "max", "vary", "prior")
@@ -417,6 +424,7 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
         window = (start, end)
     signal = reader.string(table, "signal", where, choices=_SIGNALS)
     signal_unit = None
+    noise = reader.string(table, "noise", where, required=False, choices=NOISE_MODELS) or "auto"
     if "signal_unit" in table:
         from .traces.types import SIGNAL_UNITS  # lazy: the traces package loads pandas
 
@@ -434,8 +442,24 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
         window=window,
         downsample=reader.integer(table, "downsample", where, default=1, minimum=1),
         noise_sd=reader.number(table, "noise_sd", where, required=False, positive=True),
-        noise=reader.string(table, "noise", where, required=False, choices=NOISE_MODELS) or "auto",
+        noise=noise,
+        noise_order=_noise_order(reader, table, where, noise),
     )
+
+
+def _noise_order(reader, table: dict, where: str, noise: str) -> int | None:
+    """The optional ``noise_order`` of a trace target: AR(p) noise only, 1..AR_MAX_ORDER."""
+    if "noise_order" not in table:
+        return None
+    key = reader.key(where, "noise_order")
+    if noise not in ("ar", "auto"):
+        reader.fail(f"noise_order is the order of AR(p) noise: it needs noise = 'ar' or 'auto', "
+                    f"not {noise!r} (got noise_order = {table['noise_order']!r})", key,
+                    table["noise_order"])
+    order = reader.integer(table, "noise_order", where, default=None, minimum=1)
+    if order > AR_MAX_ORDER:
+        reader.fail(f"noise_order must be between 1 and {AR_MAX_ORDER}, got {order}", key, order)
+    return order
 
 
 def _read_targets(reader: _Reader, data: dict, base: Path) -> tuple:

@@ -157,8 +157,10 @@ class TraceTarget:
         the column name's ``(unit)`` suffix, else ``"unspecified"``. Always None for DDF, whose
         calibration table gives the unit.
     noise : str
-        The noise model: ``"white"``, ``"ar1"`` or ``"auto"`` (chosen from the pre-stimulus
-        segment when the data are read, see :mod:`twitchfit.fit.noise`).
+        The noise model: ``"white"``, ``"ar1"``, ``"ar"`` or ``"auto"`` (chosen from the
+        pre-stimulus segment when the data are read, see :mod:`twitchfit.fit.noise`).
+    noise_order : int or None
+        The order p of AR(p) noise (``noise = "ar"`` or ``"auto"``); None: chosen by AIC.
     """
 
     path: Path
@@ -176,6 +178,7 @@ class TraceTarget:
     noise_sd: float | None = None
     signal_unit: str | None = None
     noise: str = "auto"
+    noise_order: int | None = None
     kind: ClassVar[str] = "trace"
 
     @property
@@ -184,8 +187,8 @@ class TraceTarget:
         return self.noise_sd is None
 
     def summary(self) -> dict:
-        """Plain-JSON summary."""
-        return {"kind": self.kind, "path": str(self.path), "path_text": self.path_text,
+        """Plain-JSON summary (``noise_order`` only where given)."""
+        out = {"kind": self.kind, "path": str(self.path), "path_text": self.path_text,
                 "format": self.format, "time_column": self.time_column,
                 "signal_column": self.signal_column, "stimulus_column": self.stimulus_column,
                 "channel": self.channel, "time_unit": self.time_unit, "signal": self.signal,
@@ -193,6 +196,9 @@ class TraceTarget:
                 "window": None if self.window is None else list(self.window),
                 "downsample": self.downsample, "noise_sd": self.noise_sd,
                 "signal_unit": self.signal_unit, "noise": self.noise}
+        if self.noise_order is not None:
+            out["noise_order"] = self.noise_order
+        return out
 
 
 @dataclass(frozen=True)

@@ -119,6 +119,10 @@ def inference_data(result, units=None):
     ar1_note = ("; AR(1) traces: conditional density of each sample given the one before, the "
                 "first sample's stationary density" if ar1 else "")
     ar1_noise = "; AR(1) noise for AR(1) traces" if ar1 else ""
+    if any(trace.noise == "ar" for trace in problem.traces):
+        ar1_note += ("; AR(p) traces: conditional density of each sample given all before it "
+                     "(the first p from the stationary distribution)")
+        ar1_noise += "; AR(p) noise with the fixed coefficients for AR(p) traces"
     thinning = {"thin_in_draws": int(stride), "thin_in_steps": int(stride * post.thin),
                 "n_pointwise_draws": int(kept.size * nwalkers)}
     pointwise_coords = {**coords, "chain": chains, "draw": kept}

@@ -181,7 +181,9 @@ def step_html(summary: Summary, key: str, step: dict) -> str:
 
 
 _NOISE_NAMES = {"white": "white (independent Gaussian)",
-                "ar1": "AR(1) (noise_sd is the innovation sd, noise_ar1 the lag-1 coefficient)"}
+                "ar1": "AR(1) (noise_sd is the innovation sd, noise_ar1 the lag-1 coefficient)",
+                "ar": "AR(p) (noise_sd is the innovation sd; the coefficients, per fitted sample, "
+                      "are estimated from the pre-stimulus segment and held fixed)"}
 
 
 def _noise_html(summary: Summary, index: int, target: dict) -> str:
@@ -192,6 +194,10 @@ def _noise_html(summary: Summary, index: int, target: dict) -> str:
     model = noise.get("model", "")
     text = (f"<br>Noise model: {escape_html(_NOISE_NAMES.get(model, model))}; "
             f"{escape_html(noise.get('reason', ''))}.")
+    if model == "ar" and isinstance(noise.get("coefficients"), list):
+        listed = ", ".join(f"{float(value):.4g}" for value in noise["coefficients"])
+        text += (f" AR({int(noise.get('order', len(noise['coefficients'])))}) coefficients "
+                 f"a_1..a_p: {escape_html(listed)}.")
     checks = summary.lookup("least_squares.residual_diagnostics") or []
     for check in checks:
         if not isinstance(check, dict) or check.get("target") != f"targets[{index}]":

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property
 
-from ...model.vocabulary import STATUSES
+from ...model.vocabulary import NOISE_MODELS, STATUSES
 from ..fingerprint import inputs_fingerprint, target_data_items
 from .checker import STATISTICS_KEYS, Checker
 from .file import FORMAT_VERSION, SUMMARY_FILE, parse_summary, read_summary_bytes
@@ -37,8 +37,9 @@ class Summary:
     targets : tuple of dict
         Per target, spec order: ``kind`` (``features`` or ``trace``) and its fields (features:
         ``t_c``, ``t_half`` in ms, ``f_peak``, their ``*_sd`` and ``*_sd_origin``, ``literature``,
-        ``source``; traces: ``path``, ``format``, ``signal``, ``noise_sd`` and ``data`` with
-        ``sha256``, ``source``, ``unit``, ``steps``).
+        ``source``; traces: ``path``, ``format``, ``signal``, ``noise_sd``, ``data`` with
+        ``sha256``, ``source``, ``unit``, ``steps``, and ``noise``, the noise model's choice:
+        ``model``, ``reason``, for AR(p) ``order`` and ``coefficients``).
     parameters : dict of str to ParameterEntry
         The declared parameters, in spec order.
     constraints : dict
@@ -225,9 +226,31 @@ def _check_targets(check: Checker, targets: list) -> tuple:
             check.get(data, "unit", f"{where}.data", "str?", required=False)
             check.get(data, "source", f"{where}.data", "str")
             check.get(data, "sha256", f"{where}.data", "str")
+            noise = check.get(target, "noise", where, "dict?", required=False)
+            if noise is not None:
+                _check_noise(check, noise, f"{where}.noise")
         else:
             check.fail("must be 'features' or 'trace'", f"{where}.kind", kind)
     return tuple(targets)
+
+
+def _check_noise(check: Checker, noise: dict, where: str) -> None:
+    """A trace's noise choice (:func:`twitchfit.fit.noise.choose_noise_model`): the model, its
+    reason and, for AR(p), the order and its coefficients."""
+    model = check.get(noise, "model", where, "str")
+    if model not in NOISE_MODELS or model == "auto":
+        check.fail("must be 'white', 'ar1' or 'ar'", f"{where}.model", model)
+    check.get(noise, "reason", where, "str")
+    check.get(noise, "n", where, "int?", required=False)
+    if model != "ar":
+        return
+    order = check.get(noise, "order", where, "int")
+    coefficients = check.get(noise, "coefficients", where, "list")
+    if len(coefficients) != order or order < 1:
+        check.fail(f"must list order = {order} (>= 1) coefficients", f"{where}.coefficients",
+                   coefficients)
+    for k, value in enumerate(coefficients):
+        check.check(value, f"{where}.coefficients[{k}]", "number")
 
 
 def _parameters(check: Checker, declared: dict, least: dict, posterior: dict) -> dict:
