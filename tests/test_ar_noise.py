@@ -174,6 +174,10 @@ def test_an_explicit_ar_model_and_order():
     assert choice["coefficients"] == pytest.approx(burg(mixed - mixed.mean(), 6)
                                                    ["coefficients"][6], rel=1e-12)
     assert "noise_order" in choice["reason"]
+    # On white noise AIC prefers order 0; an explicit "ar" then gets order 1 and says so.
+    white = choose_noise_model(np.random.default_rng(9).standard_normal(500), "ar")
+    assert white["model"] == "ar" and white["order"] == 1 and "prefers order 0" in white["reason"]
+    assert abs(white["coefficients"][0]) < 3.0 / math.sqrt(500)
     with pytest.raises(ValueError, match="at least 60"):
         choose_noise_model(mixed[:50], "ar", order=6)
     with pytest.raises(ValueError, match="between 1 and 40"):

@@ -325,7 +325,7 @@ def choose_noise_model(pre_stimulus, requested: str = "auto", order: int | None 
         return out
     richer = _ar_choice(x, order)
     if richer["order"] < 2:
-        out["reason"] += (f"; {verdict}, but AIC prefers order {richer['order']}: AR(1) is kept")
+        out["reason"] += f"; {verdict}, but AIC prefers an order below 2: AR(1) is kept"
         return out
     out.update(richer)
     out["model"] = "ar"
@@ -342,17 +342,22 @@ def _test_summary(test: dict) -> dict:
 def _ar_choice(x, order: int | None) -> dict:
     """AR(p) coefficients of a pre-stimulus segment (Burg), the order by AIC unless given."""
     n = x.size
+    rule = None
     if order is None:
         chosen = select_order(x)
         rule = (f"order {chosen['order']} by AIC over 0..{chosen['max_order']}, Burg "
                 "coefficients from the pre-stimulus segment, held fixed")
-    else:
+        if chosen["order"] == 0:  # white by AIC; an AR model needs at least one coefficient
+            order = 1
+            rule = (f"AIC over 0..{chosen['max_order']} prefers order 0 (white noise); order 1 "
+                    "is used, Burg coefficient from the pre-stimulus segment, held fixed")
+    if order is not None:
         estimate = burg(x, int(order))
         chosen = {"order": int(order),
                   "coefficients": [float(v) for v in estimate["coefficients"][int(order)]],
                   "innovation_sd": float(math.sqrt(estimate["variance"][int(order)]))}
-        rule = (f"order {order} from noise_order in the spec, Burg coefficients from the "
-                "pre-stimulus segment, held fixed")
+        rule = rule or (f"order {order} from noise_order in the spec, Burg coefficients from "
+                        "the pre-stimulus segment, held fixed")
     out = {"order": chosen["order"], "coefficients": chosen["coefficients"], "order_rule": rule,
            "pre_stimulus_innovation_sd": chosen["innovation_sd"]}
     if chosen["order"] >= 1:
