@@ -51,6 +51,7 @@ from .plausibility import bound_checks, record_checks, trace_residual_checks
 from .predictive import posterior_predictive_checks, prior_predictive_checks
 from .problem import Problem, TraceData
 from .sampling import sample_posterior
+from .trace_predictive import trace_predictive_checks
 
 #: A features target outside the reachable cone by more than this many spreads makes a fit
 #: infeasible.
@@ -501,8 +502,8 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
 
 def run_checks(spec: FitSpec, prepared: PreparedProblem, least, posterior) -> list:
     """Every check of a finished fit (see the module docstring), in a fixed order: data (record
-    length, sampling interval), least squares (bounds, trace residuals), posterior predictive,
-    prior predictive.
+    length, sampling interval), least squares (bounds, trace residuals), posterior predictive
+    (features targets, then traces), prior predictive.
 
     Returns
     -------
@@ -512,6 +513,7 @@ def run_checks(spec: FitSpec, prepared: PreparedProblem, least, posterior) -> li
     return [*record_checks(prepared), *bound_checks(problem, least),
             *trace_residual_checks(prepared, least),
             *posterior_predictive_checks(problem, posterior),
+            *trace_predictive_checks(problem, posterior, spec.mcmc.seed),
             *prior_predictive_checks(problem, spec.mcmc.seed)]
 
 

@@ -206,8 +206,8 @@ class CheckResult:
     Attributes
     ----------
     name : str
-        The check (``posterior_predictive``, ``prior_predictive``, ``bound``, ``trace_residuals``,
-        ``record_length``, ``sampling_interval``).
+        The check (``posterior_predictive``, ``trace_posterior_predictive``, ``prior_predictive``,
+        ``bound``, ``trace_residuals``, ``record_length``, ``sampling_interval``).
     subject : str
         What was checked: a target quantity (``targets[0].t_c``), a parameter, a trace target.
     passed : bool
