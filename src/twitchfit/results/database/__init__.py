@@ -5,8 +5,9 @@ any database SQLAlchemy can reach; a plain path (no ``://``) means SQLite at tha
 
 ``schema_meta``
     ``key``, ``value``: ``schema_version`` (:data:`SCHEMA_VERSION`) and the twitchfit version that
-    created the database. A database of an older layout (twitchfit 0.1) is upgraded in place,
-    keeping its rows (:func:`upgrade_schema`); a newer one is refused.
+    created the database. A database of an older layout (1: twitchfit 0.1; 2: without
+    ``trace_noise``) is upgraded in place, keeping its rows (:func:`upgrade_schema`; the new table
+    is filled from each fit's stored ``summary_json``); a newer one is refused.
 ``fits``
     One row per fit, ``name`` unique: the title, the condition (``muscle``, ``species``,
     ``temperature_c`` in degrees C, ``literature``), ``model``, ``status`` (``ok``,
@@ -35,6 +36,14 @@ any database SQLAlchemy can reach; a plain path (no ``://``) means SQLite at tha
     (for a trace: no value, ``sd`` the stated noise sd or none where it was fitted), ``sd_origin``,
     ``unit``, ``signal`` (traces), ``literature`` and ``source`` (literature targets), ``path`` and
     ``sha256`` of the data file (traces).
+``trace_noise``
+    One row per fit and trace target: ``target_index``, the noise ``model`` (``white``, ``ar1``),
+    ``requested`` (the spec's ``noise``: ``white``, ``ar1``, ``auto``), ``reason`` (the choice in
+    words), ``pre_stimulus_lag1`` and ``pre_stimulus_n`` (the pre-stimulus segment's lag-1
+    autocorrelation and samples, at the fit's resolution), ``threshold`` (``auto``'s 2.5/sqrt(n)),
+    and for an AR(1) trace the fitted ``noise_ar1`` (dimensionless, per sample): ``ar1_ls_value``,
+    ``ar1_mean``, ``ar1_sd``, ``ar1_median``, ``ar1_q05``, ``ar1_q95`` (null for white noise). A
+    summary of twitchfit 0.1 (no noise record) gives ``white`` with a reason saying so.
 
 ``data_sha256`` rule (:func:`twitchfit.results.summary.inputs_fingerprint`, the one definition of
 "which data made this fit"). Each target contributes one item, in spec order: a trace its file's
@@ -48,7 +57,8 @@ written, and the whole export is one transaction, so a failure leaves the databa
 was. A fit whose name and ``result_hash`` are already present is left alone (``created_at`` kept);
 the same name with a different hash (a refit) has its rows replaced, keeping its ``fit_id``.
 
-Queries (:func:`list_fits`, :func:`get_fit`, :func:`parameters_table`, :func:`derived_table`) take a
+Queries (:func:`list_fits`, :func:`get_fit`, :func:`parameters_table`, :func:`derived_table`,
+:func:`noise_table`) take a
 URL, a path, or an engine from :func:`connect` (needed for an in-memory ``sqlite://`` database,
 which lives only as long as its engine). Flat copies for people without SQL: :func:`export_csv`,
 :func:`export_parquet` (needs ``pip install "twitchfit[parquet]"``) and :func:`export_json`.
@@ -69,7 +79,7 @@ from .flat import (
     read_tables,
     require_pyarrow,
 )
-from .query import derived_table, get_fit, list_fits, parameters_table
+from .query import derived_table, get_fit, list_fits, noise_table, parameters_table
 from .rows import POSTERIOR_KEYS, data_sha256, derived_order, parameter_order
 from .schema import (
     SCHEMA_VERSION,
@@ -81,6 +91,7 @@ from .schema import (
     parameters,
     schema_meta,
     targets,
+    trace_noise,
     upgrade_schema,
 )
 from .text import format_export_report, format_fit, format_fit_list
@@ -90,7 +101,7 @@ __all__ = [
     "TABLES", "WRITE_OPTION", "ExportReport", "OptionalDependencyError", "connect",
     "data_sha256", "derived", "derived_order", "derived_table", "export_csv", "export_json",
     "export_parquet", "export_results", "fits", "format_export_report", "format_fit",
-    "format_fit_list", "get_fit", "list_fits", "metadata", "parameter_order", "parameters",
-    "parameters_table", "read_tables", "require_pyarrow", "schema_meta", "targets",
-    "upgrade_schema",
+    "format_fit_list", "get_fit", "list_fits", "metadata", "noise_table", "parameter_order",
+    "parameters", "parameters_table", "read_tables", "require_pyarrow", "schema_meta", "targets",
+    "trace_noise", "upgrade_schema",
 ]

@@ -27,7 +27,7 @@ from .connect import (
     sqlite_database_file,
 )
 from .rows import LoadedResult, load_result
-from .schema import CHILD_TABLES, derived, ensure_schema, fits, parameters, targets
+from .schema import CHILD_TABLES, derived, ensure_schema, fits, parameters, targets, trace_noise
 
 
 @dataclass(frozen=True)
@@ -134,7 +134,7 @@ def _export(loaded: list, url) -> ExportReport:
 
 def _insert_children(connection, fit_id: int, item: LoadedResult) -> None:
     for table, rows in ((parameters, item.parameters), (derived, item.derived),
-                        (targets, item.targets)):
+                        (targets, item.targets), (trace_noise, item.trace_noise)):
         if rows:
             connection.execute(insert(table), [{**row, "fit_id": fit_id} for row in rows])
 

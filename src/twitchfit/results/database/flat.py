@@ -17,7 +17,7 @@ from .schema import CHILD_TABLES, fits, schema_meta
 
 def read_tables(url=DEFAULT_URL, *, include_summary: bool = False) -> dict:
     """All tables as DataFrames: ``schema_meta``, ``fits``, ``parameters``, ``derived``,
-    ``targets``.
+    ``targets``, ``trace_noise``.
 
     The child tables carry the fit ``name`` next to ``fit_id``. ``fits.summary_json`` (the whole
     summary text) is left out unless ``include_summary``.
@@ -128,11 +128,13 @@ def _plain(value):
 
 
 def export_json(url, out_file, *, include_summary: bool = False) -> Path:
-    """Write the database as plain JSON: a list of fits, each with its parameters, derived, targets.
+    """Write the database as plain JSON: a list of fits, each with its parameters, derived, targets
+    and trace noise models.
 
-    Each fit is an object of the ``fits`` columns plus ``"parameters"``, ``"derived"`` and
-    ``"targets"`` lists of row objects (without the row and fit ids); nulls for missing values. With
-    ``include_summary`` each fit also has ``"summary"``, its parsed ``summary.json``.
+    Each fit is an object of the ``fits`` columns plus ``"parameters"``, ``"derived"``,
+    ``"targets"`` and ``"trace_noise"`` lists of row objects (without the row and fit ids); nulls
+    for missing values. With ``include_summary`` each fit also has ``"summary"``, its parsed
+    ``summary.json``.
 
     Returns
     -------

@@ -15,7 +15,7 @@ from ...errors import DataError
 from ...model.vocabulary import STATUSES
 from .connect import DEFAULT_URL, Database, error_text, short_repr
 from .rows import derived_order, ordered, parameter_order
-from .schema import STATISTICS, check_schema, derived, fits, parameters, targets
+from .schema import STATISTICS, check_schema, derived, fits, parameters, targets, trace_noise
 
 #: Fit columns shown with each row of a parameters or derived table.
 _FIT_COLUMNS = ("name", "species", "muscle", "temperature_c", "status")
@@ -158,16 +158,18 @@ def child_frame(connection, table, fit_ids=None, *, with_name: bool = True) -> p
     statement = select(*columns).join(fits, fits.c.fit_id == table.c.fit_id)
     if fit_ids is not None:
         statement = statement.where(table.c.fit_id.in_(list(fit_ids)))
-    order = [fits.c.name] + ([table.c.target_index] if table is targets else [])
+    order = [fits.c.name] + ([table.c.target_index] if "target_index" in table.c else [])
     return frame_of(connection, statement.order_by(*order, own[0]))
 
 
 def get_fit(url, name: str) -> dict:
-    """One fit's rows: ``{"fit", "parameters", "derived", "targets"}`` as DataFrames.
+    """One fit's rows: ``{"fit", "parameters", "derived", "targets", "trace_noise"}`` as
+    DataFrames.
 
     ``fit`` has one row, including ``summary_json``; ``parameters`` and ``derived`` are in display
-    display order (the model's parameters, then the nuisance parameters; the twitch features, then
-    the model's derived quantities); ``targets`` in spec order.
+    order (the model's parameters, then the nuisance parameters; the twitch features, then the
+    model's derived quantities); ``targets`` and ``trace_noise`` (one row per trace target) in spec
+    order.
 
     Raises
     ------
@@ -191,6 +193,7 @@ def get_fit(url, name: str) -> dict:
             frame = child_frame(connection, table, [fit_id])
             out[table.name] = _sort_by_name_order(frame, key, order)
         out["targets"] = child_frame(connection, targets, [fit_id])
+        out["trace_noise"] = child_frame(connection, trace_noise, [fit_id])
         return out
 
     return read_database(url, reader)
@@ -293,3 +296,46 @@ def derived_table(url=DEFAULT_URL, species=None, muscle=None, status=None, stati
     return _statistics_table(url, derived, "quantity", derived_order, statistic=statistic,
                              wide=wide, filters=filters)
 
+
+
+def noise_table(url=DEFAULT_URL, species=None, muscle=None, status=None, *, noise_model=None,
+                name=None, model=None, feasible=None, temperature_c=None) -> pd.DataFrame:
+    """The noise model of every trace target of many fits: one row per fit and trace target.
+
+    ``noise_table(db, noise_model="ar1")`` lists the traces fitted with AR(1) noise and their fitted
+    coefficients.
+
+    Parameters
+    ----------
+    url : str, path, URL or Engine
+    species, muscle, status, name, model, feasible, temperature_c : optional
+        Filters on the fits, as in :func:`list_fits`.
+    noise_model : str or list of str, optional
+        Keep only traces with this noise model (``white``, ``ar1``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns name, species, muscle, temperature_c, status, target_index, ``model`` (the noise
+        model), ``requested`` (the spec's ``noise``), ``reason``, ``pre_stimulus_lag1`` (the
+        pre-stimulus lag-1 autocorrelation), ``pre_stimulus_n`` (its samples), ``threshold`` (the
+        ``auto`` rule's 2.5/sqrt(n)), and for AR(1) traces the fitted ``noise_ar1`` (dimensionless,
+        per sample): ``ar1_ls_value``, ``ar1_mean``, ``ar1_sd``, ``ar1_median``, ``ar1_q05``,
+        ``ar1_q95`` (NaN for white noise, and posterior statistics for fits without a posterior).
+        Sorted by fit name and target.
+    """
+    filters = {"name": name, "species": species, "muscle": muscle, "status": status,
+               "model": model, "feasible": feasible, "temperature_c": temperature_c}
+
+    def reader(connection, _shown):
+        fit_frame = _filter_fits(frame_of(connection, select(*fit_columns(False))), **filters)
+        rows = child_frame(connection, trace_noise, fit_frame["fit_id"].tolist(),
+                           with_name=False)
+        return fit_frame, rows
+
+    fit_frame, rows = read_database(url, reader)
+    out = fit_frame[["fit_id", *_FIT_COLUMNS]].merge(rows, on="fit_id", how="inner")
+    if noise_model is not None:
+        out = out[out["model"].isin(_as_list(noise_model, "noise_model")).to_numpy()]
+    out = out.sort_values(["name", "target_index"], kind="stable")
+    return out.drop(columns=["fit_id", "trace_noise_id"]).reset_index(drop=True)

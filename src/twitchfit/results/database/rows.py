@@ -95,6 +95,7 @@ class LoadedResult:
     parameters: list
     derived: list
     targets: list
+    trace_noise: list = ()
 
 
 def load_result(result_dir) -> LoadedResult:
@@ -112,7 +113,7 @@ def load_result(result_dir) -> LoadedResult:
     result_hash = hashlib.sha256(raw).hexdigest()
     fit = _fit_row(summary, raw.decode("utf-8"), result_hash)
     return LoadedResult(str(folder), summary.name, result_hash, fit, _parameter_rows(summary),
-                        _derived_rows(summary), _target_rows(summary))
+                        _derived_rows(summary), _target_rows(summary), trace_noise_rows(summary))
 
 
 def _fit_row(summary: Summary, text: str, result_hash: str) -> dict:
@@ -204,4 +205,43 @@ def _target_rows(summary: Summary) -> list:
                          "sd_origin": "spec" if noise is not None else "fitted",
                          "unit": data.get("unit"), "signal": target.get("signal"),
                          "path": data["source"], "sha256": data["sha256"]})
+    return rows
+
+
+#: The reason recorded for a trace target whose summary has no noise model (twitchfit 0.1).
+UNRECORDED_NOISE_REASON = ("not recorded: the summary was written before noise models were "
+                           "(twitchfit 0.1 fitted independent Gaussian noise)")
+
+
+def trace_noise_rows(summary: Summary) -> list:
+    """One ``trace_noise`` row per trace target: its noise model and the fitted AR(1) coefficient.
+
+    ``model``, ``requested``, ``reason``, ``pre_stimulus_lag1``, ``pre_stimulus_n`` and
+    ``threshold`` are the target's ``noise`` entry in the summary
+    (:func:`twitchfit.fit.noise.choose_noise_model`); for an AR(1) trace the ``ar1_*`` columns hold
+    the least-squares value and posterior statistics of ``noise_ar1`` (dimensionless, per sample),
+    else None. A summary without a noise entry (twitchfit 0.1) gives ``model`` ``white`` and
+    :data:`UNRECORDED_NOISE_REASON`.
+    """
+    least = summary.least_squares["parameters"]
+    posterior = (summary.posterior or {}).get("parameters") or {}
+    rows = []
+    for index, target in enumerate(summary.targets):
+        if target["kind"] != "trace":
+            continue
+        noise = target.get("noise")
+        if not isinstance(noise, dict):
+            noise = {"model": "white", "reason": UNRECORDED_NOISE_REASON}
+        ar1 = noise.get("model") == "ar1" and "noise_ar1" in summary.parameters
+        statistics = _statistics(posterior if ar1 else {}, "noise_ar1")
+        ls_value = None
+        if ar1:
+            ls_value = (least["noise_ar1"].get("value") if "noise_ar1" in least
+                        else summary.parameters["noise_ar1"].value)
+        rows.append({"target_index": index, "model": noise.get("model"),
+                     "requested": noise.get("requested"), "reason": noise.get("reason"),
+                     "pre_stimulus_lag1": noise.get("pre_stimulus_lag1"),
+                     "pre_stimulus_n": noise.get("n"), "threshold": noise.get("threshold"),
+                     "ar1_ls_value": ls_value,
+                     **{f"ar1_{key}": statistics[key] for key in POSTERIOR_KEYS}})
     return rows

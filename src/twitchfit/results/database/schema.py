@@ -3,8 +3,8 @@ layouts.
 
 ``schema_meta`` holds ``schema_version`` (:data:`SCHEMA_VERSION`) and the twitchfit version that
 created the database. A database of a newer layout is refused; an older one (twitchfit 0.1 wrote
-layout 1) is upgraded in place by :func:`upgrade_schema`, keeping its rows, when it is next exported
-into or read.
+layout 1, the first format-2 release layout 2) is upgraded in place by :func:`upgrade_schema`,
+keeping its rows, when it is next exported into or read.
 """
 from __future__ import annotations
 
@@ -34,8 +34,9 @@ from .connect import short_repr
 
 #: Version of the table layout; a database written by a newer layout is refused, an older one
 #: upgraded (:func:`upgrade_schema`). 1: twitchfit 0.1. 2: ``fits.least_squares_seed`` and
-#: ``fits.summary_format`` (the ``format_version`` of the summary a row was made from).
-SCHEMA_VERSION = 2
+#: ``fits.summary_format`` (the ``format_version`` of the summary a row was made from). 3: the table
+#: ``trace_noise`` (each trace target's noise model).
+SCHEMA_VERSION = 3
 #: Columns of the statistics a parameter or derived quantity has.
 STATISTICS = ("ls_value", "ls_stderr", "mean", "sd", "median", "q05", "q95")
 _LONG_TEXT = Text().with_variant(LONGTEXT(), "mysql")
@@ -81,6 +82,13 @@ fits = Table(
 )
 
 
+def _child_keys(row_id: str):
+    """The row id and the ``fit_id`` (deleted with its fit) of a table of a fit's rows."""
+    return [Column(row_id, Integer, primary_key=True, autoincrement=True),
+            Column("fit_id", Integer, ForeignKey("fits.fit_id", ondelete="CASCADE"),
+                   nullable=False)]
+
+
 def _statistics_columns():
     return [Column(name, Float) for name in STATISTICS] + [
         Column("n_draws", Integer), Column("n_non_finite", Integer)]
@@ -88,8 +96,7 @@ def _statistics_columns():
 
 parameters = Table(
     "parameters", metadata,
-    Column("parameter_id", Integer, primary_key=True, autoincrement=True),
-    Column("fit_id", Integer, ForeignKey("fits.fit_id", ondelete="CASCADE"), nullable=False),
+    *_child_keys("parameter_id"),
     Column("parameter", String(64), nullable=False),
     Column("unit", String(64)),
     Column("vary", Boolean, nullable=False),
@@ -105,8 +112,7 @@ parameters = Table(
 
 derived = Table(
     "derived", metadata,
-    Column("derived_id", Integer, primary_key=True, autoincrement=True),
-    Column("fit_id", Integer, ForeignKey("fits.fit_id", ondelete="CASCADE"), nullable=False),
+    *_child_keys("derived_id"),
     Column("quantity", String(64), nullable=False),
     Column("unit", String(64)),
     *[column for column in _statistics_columns() if column.name != "ls_stderr"],
@@ -115,8 +121,7 @@ derived = Table(
 
 targets = Table(
     "targets", metadata,
-    Column("target_id", Integer, primary_key=True, autoincrement=True),
-    Column("fit_id", Integer, ForeignKey("fits.fit_id", ondelete="CASCADE"), nullable=False),
+    *_child_keys("target_id"),
     Column("target_index", Integer, nullable=False),
     Column("kind", String(32), nullable=False),
     Column("quantity", String(32), nullable=False),
@@ -132,9 +137,25 @@ targets = Table(
     UniqueConstraint("fit_id", "target_index", "quantity", name="uq_targets_fit_index_quantity"),
 )
 
+trace_noise = Table(
+    "trace_noise", metadata,
+    *_child_keys("trace_noise_id"),
+    Column("target_index", Integer, nullable=False),
+    Column("model", String(32), nullable=False),
+    Column("requested", String(32)),
+    Column("reason", Text),
+    Column("pre_stimulus_lag1", Float),
+    Column("pre_stimulus_n", Integer),
+    Column("threshold", Float),
+    *[Column(f"ar1_{name}", Float) for name in STATISTICS if name != "ls_stderr"],
+    UniqueConstraint("fit_id", "target_index", name="uq_trace_noise_fit_index"),
+)
+
 #: The tables in dependency order (parents first).
-TABLES = (schema_meta, fits, parameters, derived, targets)
-CHILD_TABLES = (parameters, derived, targets)
+TABLES = (schema_meta, fits, parameters, derived, targets, trace_noise)
+CHILD_TABLES = (parameters, derived, targets, trace_noise)
+#: Tables an older layout lacks, with the layout that added them (its upgrade creates them).
+_ADDED_IN = {"trace_noise": 3}
 
 
 def _stored_version(connection):
@@ -147,13 +168,20 @@ def check_schema(connection, shown: str) -> None:
     """Refuse a database that is not a twitchfit database of a known layout; upgrade an older layout
     (inside the caller's transaction, so a reader of a 0.1 database sees the current columns)."""
     names = set(inspect(connection).get_table_names())
-    missing = [table.name for table in TABLES if table.name not in names]
+    missing = [table.name for table in TABLES
+               if table.name not in names and table.name not in _ADDED_IN]
     if missing:
         raise DataError(f"{shown!r} is not a twitchfit parameter database (no table "
                         f"{missing[0]!r})",
                         field="url", value=shown)
-    if _check_version(_stored_version(connection), shown) < SCHEMA_VERSION:
+    version = _check_version(_stored_version(connection), shown)
+    if version < SCHEMA_VERSION:
         upgrade_schema(connection, shown)
+        return
+    absent = [name for name in _ADDED_IN if name not in names]
+    if absent:
+        raise DataError(f"{shown!r} is not a twitchfit parameter database of layout {version} "
+                        f"(no table {absent[0]!r})", field="url", value=shown)
 
 
 def _check_version(version, shown: str) -> int:
@@ -207,8 +235,26 @@ def _upgrade_1_to_2(connection) -> None:
             summary_format=version if isinstance(version, int) else 1))
 
 
+def _upgrade_2_to_3(connection) -> None:
+    """Layout 2 to 3: create ``trace_noise`` and fill it from each row's stored ``summary_json``
+    (:func:`~twitchfit.results.database.rows.trace_noise_rows`; a summary that cannot be read, as
+    in the upgrade from layout 1, gives no rows)."""
+    from ..summary import parse_summary_file
+    from .rows import trace_noise_rows
+
+    trace_noise.create(connection, checkfirst=True)
+    for fit_id, summary_json in connection.execute(select(fits.c.fit_id, fits.c.summary_json)):
+        try:
+            summary = parse_summary_file(summary_json.encode("utf-8"), "summary_json")
+        except (AttributeError, DataError):
+            continue
+        rows = trace_noise_rows(summary)
+        if rows:
+            connection.execute(insert(trace_noise), [{**row, "fit_id": fit_id} for row in rows])
+
+
 #: The upgrade from each layout to the next.
-_UPGRADES = {1: _upgrade_1_to_2}
+_UPGRADES = {1: _upgrade_1_to_2, 2: _upgrade_2_to_3}
 
 
 def upgrade_schema(connection, shown: str = "database") -> int:

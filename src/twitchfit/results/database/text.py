@@ -86,6 +86,8 @@ def format_fit(details: dict) -> str:
                          interval])
         lines += _table_text(["derived", "unit", "least sq.", "post. median", "90 % interval"],
                              rows, "  ")
+    noise_models = {row.target_index: row
+                    for row in details.get("trace_noise", pd.DataFrame()).itertuples(index=False)}
     if not details["targets"].empty:
         lines += ["", "  targets:"]
         for row in details["targets"].itertuples(index=False):
@@ -94,9 +96,20 @@ def format_fit(details: dict) -> str:
                          else f"noise sd {_number(row.sd)} {_text(row.unit)}")
                 lines.append(f"    [{row.target_index}] trace ({_text(row.signal)}) {row.path} "
                              f"(sha256 {row.sha256}), {noise}")
+                noise_model = noise_models.get(row.target_index)
+                if noise_model is not None:
+                    lines.append(f"        noise model {_noise_text(noise_model)}")
             else:
                 origin = "" if is_missing(row.sd_origin) else f" (sd from {row.sd_origin})"
                 source = "" if is_missing(row.literature) else f", literature {row.literature}"
                 lines.append(f"    [{row.target_index}] {row.quantity} = {_number(row.value)} +- "
                              f"{_number(row.sd)} {_text(row.unit)}{origin}{source}")
     return "\n".join(lines)
+
+
+def _noise_text(row) -> str:
+    """A ``trace_noise`` row in words: the model, the fitted AR(1) coefficient, the reason."""
+    fitted = ("" if is_missing(row.ar1_median) else
+              f", noise_ar1 median {_number(row.ar1_median)} [{_number(row.ar1_q05)}, "
+              f"{_number(row.ar1_q95)}]")
+    return f"{row.model}{fitted} ({_text(row.reason)})"
