@@ -100,6 +100,7 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
         If the parameters do not make a well-posed model (e.g. amplitude and k1_star both varied).
     """
     from ..inputs.traces import preprocess, read_trace
+    from ..inputs.traces.normalise import to_stress
 
     features = []
     traces = []
@@ -118,6 +119,8 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
         else:
             options.update(channel=target.channel)
         trace = read_trace(target.path, target.format, **options)
+        if target.normalise == "stress":
+            trace = to_stress(trace, target.reference_area_mm2)
         ready = preprocess(trace, stimulus_time=target.stimulus_time, window=target.window,
                            downsample=target.downsample if target.downsample > 1 else None)
         keep = (ready.time_ms >= 0.0 if target.window is None
@@ -136,6 +139,8 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
                 "scale_units_per_volt": trace.metadata.get("scale"),
                 "offset_volts": trace.metadata.get("offset_volts"), "unit": trace.unit}
             entry["data"]["reference"] = trace.metadata.get("reference")
+        if "normalisation" in trace.metadata:
+            entry["data"]["normalisation"] = trace.metadata["normalisation"]
         if target.window is None:
             entry["data"]["steps"] = list(entry["data"]["steps"]) + [
                 {"step": "fit_samples",

@@ -51,6 +51,11 @@ raise :class:`~twitchfit.errors.SpecError` naming the spec file, the key (e.g.
                                           # (then a noise_sd parameter must be declared); for
                                           # AR(1) noise the sd of the innovations
     noise = "auto"                        # optional, "white" | "ar1" | "auto" (default "auto")
+    normalise = "stress"                  # optional, force only: fit force / cross-sectional area
+                                          # in kPa (1 mN/mm^2); the area is a ddf header's
+                                          # Reference Area (NaN there is an error) or, for csv,
+    reference_area_mm2 = 1.5              # csv only, mm^2, > 0, required with normalise; noise_sd,
+                                          # baseline and amplitude are then in kPa too
 
     [parameters.k1]                       # one table per parameter
     value = 0.1578                        # required; initial (or fixed) value
@@ -171,8 +176,11 @@ _FEATURES_KEYS = ("kind", "t_c", "t_c_sd", "t_half", "t_half_sd", "f_peak", "f_p
                   "literature")
 _TRACE_KEYS = ("kind", "path", "format", "time_column", "signal_column", "stimulus_column",
                "channel", "time_unit", "signal", "stimulus_time", "window", "downsample",
-               "noise_sd", "signal_unit", "noise")
-_CSV_ONLY_KEYS = ("time_column", "signal_column", "stimulus_column", "time_unit", "signal_unit")
+               "noise_sd", "signal_unit", "noise", "normalise", "reference_area_mm2")
+_CSV_ONLY_KEYS = ("time_column", "signal_column", "stimulus_column", "time_unit", "signal_unit",
+                  "reference_area_mm2")
+#: What ``normalise`` may ask for (:mod:`twitchfit.inputs.traces.normalise`).
+_NORMALISATIONS = ("stress",)
 _DDF_ONLY_KEYS = ("channel",)
 _PARAMETER_KEYS = ("value", "min", "max", "vary", "prior")
 _CONSTRAINT_KEYS = ("order",)
@@ -416,6 +424,17 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
             reader.fail(f"window = {raw!r}: start must be less than end", key, raw)
         window = (start, end)
     signal = reader.string(table, "signal", where, choices=_SIGNALS)
+    normalise = reader.string(table, "normalise", where, required=False, choices=_NORMALISATIONS)
+    area = reader.number(table, "reference_area_mm2", where, required=False, positive=True)
+    if normalise is not None and signal != "force":
+        reader.fail(f"normalise = {normalise!r} divides a force by an area; this target has "
+                    f"signal = {signal!r}", reader.key(where, "normalise"), normalise)
+    if normalise is None and area is not None:
+        reader.fail("reference_area_mm2 is only used with normalise = 'stress'; add that or drop "
+                    "it", reader.key(where, "reference_area_mm2"), area)
+    if normalise is not None and csv and area is None:
+        reader.fail("normalise = 'stress' on a csv target needs the muscle's cross-sectional area "
+                    "as reference_area_mm2 (mm^2)", reader.key(where, "normalise"), normalise)
     signal_unit = None
     if "signal_unit" in table:
         from .traces.types import SIGNAL_UNITS  # lazy: the traces package loads pandas
@@ -435,6 +454,7 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
         downsample=reader.integer(table, "downsample", where, default=1, minimum=1),
         noise_sd=reader.number(table, "noise_sd", where, required=False, positive=True),
         noise=reader.string(table, "noise", where, required=False, choices=NOISE_MODELS) or "auto",
+        normalise=normalise, reference_area_mm2=area,
     )
 
 

@@ -159,6 +159,12 @@ class TraceTarget:
     noise : str
         The noise model: ``"white"``, ``"ar1"`` or ``"auto"`` (chosen from the pre-stimulus
         segment when the data are read, see :mod:`twitchfit.fit.noise`).
+    normalise : str or None
+        ``"stress"``: fit the force over the cross-sectional area, kPa
+        (:func:`twitchfit.inputs.traces.normalise.to_stress`); None: the force as recorded.
+    reference_area_mm2 : float or None, mm^2
+        The cross-sectional area of a CSV target with ``normalise = "stress"`` (a ``.ddf`` file's
+        header gives its own).
     """
 
     path: Path
@@ -176,6 +182,8 @@ class TraceTarget:
     noise_sd: float | None = None
     signal_unit: str | None = None
     noise: str = "auto"
+    normalise: str | None = None
+    reference_area_mm2: float | None = None
     kind: ClassVar[str] = "trace"
 
     @property
@@ -192,7 +200,10 @@ class TraceTarget:
                 "stimulus_time": self.stimulus_time,
                 "window": None if self.window is None else list(self.window),
                 "downsample": self.downsample, "noise_sd": self.noise_sd,
-                "signal_unit": self.signal_unit, "noise": self.noise}
+                "signal_unit": self.signal_unit, "noise": self.noise,
+                # Only where set, so the summaries of targets without them are as before.
+                **({} if self.normalise is None else {
+                    "normalise": self.normalise, "reference_area_mm2": self.reference_area_mm2})}
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ import pandas as pd
 from ...checks import check_integer, check_number, parse_number
 from ...errors import DataError, ParameterError
 from ..tables import check_cell_counts, delimiter_hint
+from .normalise import LENGTH_TO_MILLIMETRE
 from .text import (
     check_increasing,
     numeric_column,
@@ -179,6 +180,32 @@ def _calibration_number(values, index, row_name, channel, label):
     return number
 
 
+def _length_channel(names, units, rows, table, chosen, label) -> dict | None:
+    """The first analog input in a length unit (not the one read), in physical units: ``channel``,
+    ``unit``, and ``first``, ``min``, ``max``, ``mean`` over the rows read; None without one.
+
+    The values describe the record (for :func:`.normalise.normalised_length`), they are not fitted:
+    a channel whose calibration or values cannot be read gives ``note`` instead of numbers.
+    """
+    name = next((name for name in names if name.startswith("AI") and name != chosen
+                 and units.get(name) in LENGTH_TO_MILLIMETRE and name in table.columns), None)
+    if name is None:
+        return None
+    out = {"channel": name, "unit": units[name]}
+    try:
+        position = names.index(name)
+        scale_row, scale_values = _calibration_row(rows, "Scale", label)
+        offset_row, offset_values = _calibration_row(rows, "Offset", label)
+        scale = _calibration_number(scale_values, position, scale_row, name, label)
+        offset = _calibration_number(offset_values, position, offset_row, name, label)
+        volts = numeric_column(table[name], label, name, row_name="data row")
+    except DataError as error:
+        return {**out, "note": error.message}
+    length = (volts - offset) * scale
+    return {**out, "first": float(length[0]), "min": float(length.min()),
+            "max": float(length.max()), "mean": float(length.mean())}
+
+
 def read_ddf(path, channel=None, signal="force", stimulus_column="Stim") -> Trace:
     """Read one channel of an Aurora Scientific DMC text data file (``.ddf``).
 
@@ -211,7 +238,8 @@ def read_ddf(path, channel=None, signal="force", stimulus_column="Stim") -> Trac
         such as ``TADs``, included), the comments, the protocol, all stimulus times and the
         header's reference area, force and length (``metadata["reference"]``: ``{"area": {"value":
         1.5, "unit": "sq. mm", "text": ...}, "force": ..., "length": ...}``, value None where DMC
-        wrote ``NaN`` or nothing).
+        wrote ``NaN`` or nothing), and the range of the first analog input in a length unit
+        (``metadata["length_channel"]``, None without one).
 
     Raises
     ------
@@ -293,6 +321,7 @@ def read_ddf(path, channel=None, signal="force", stimulus_column="Stim") -> Trac
         "comments": comments, "protocol": protocol, "data_columns": list(table.columns),
         "stimulus_column": stimulus_column, "n_samples": len(table),
         "reference": _ddf_references(header),
+        "length_channel": _length_channel(names, units, rows, table, chosen, label),
     }
     if artifact is not None:
         metadata["trailing_zero_rows"] = artifact
