@@ -3,8 +3,8 @@ layouts.
 
 ``schema_meta`` holds ``schema_version`` (:data:`SCHEMA_VERSION`) and the twitchfit version that
 created the database. A database of a newer layout is refused; an older one (twitchfit 0.1 wrote
-layout 1, the first format-2 release layout 2) is upgraded in place by :func:`upgrade_schema`,
-keeping its rows, when it is next exported into or read.
+layout 1, the releases before ``trace_noise`` layout 2) is upgraded in place by
+:func:`upgrade_schema`, keeping its rows, when it is next exported into or read.
 """
 from __future__ import annotations
 
@@ -178,7 +178,7 @@ def check_schema(connection, shown: str) -> None:
     if version < SCHEMA_VERSION:
         upgrade_schema(connection, shown)
         return
-    absent = [name for name in _ADDED_IN if name not in names]
+    absent = [name for name, since in _ADDED_IN.items() if since <= version and name not in names]
     if absent:
         raise DataError(f"{shown!r} is not a twitchfit parameter database of layout {version} "
                         f"(no table {absent[0]!r})", field="url", value=shown)
