@@ -51,6 +51,7 @@ from .plausibility import bound_checks, record_checks, trace_residual_checks
 from .predictive import posterior_predictive_checks, prior_predictive_checks
 from .problem import Problem, TraceData
 from .sampling import sample_posterior
+from .trace_predictive import trace_predictive_checks
 
 #: A features target outside the reachable cone by more than this many spreads makes a fit
 #: infeasible.
@@ -99,6 +100,7 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
         If the parameters do not make a well-posed model (e.g. amplitude and k1_star both varied).
     """
     from ..inputs.traces import preprocess, read_trace
+    from ..inputs.traces.normalise import to_stress
 
     features = []
     traces = []
@@ -117,6 +119,8 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
         else:
             options.update(channel=target.channel)
         trace = read_trace(target.path, target.format, **options)
+        if target.normalise == "stress":
+            trace = to_stress(trace, target.reference_area_mm2)
         ready = preprocess(trace, stimulus_time=target.stimulus_time, window=target.window,
                            downsample=target.downsample if target.downsample > 1 else None)
         keep = (ready.time_ms >= 0.0 if target.window is None
@@ -141,6 +145,8 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
                 "scale_units_per_volt": trace.metadata.get("scale"),
                 "offset_volts": trace.metadata.get("offset_volts"), "unit": trace.unit}
             entry["data"]["reference"] = trace.metadata.get("reference")
+        if "normalisation" in trace.metadata:
+            entry["data"]["normalisation"] = trace.metadata["normalisation"]
         if target.window is None:
             entry["data"]["steps"] = list(entry["data"]["steps"]) + [
                 {"step": "fit_samples",
@@ -507,8 +513,8 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
 
 def run_checks(spec: FitSpec, prepared: PreparedProblem, least, posterior) -> list:
     """Every check of a finished fit (see the module docstring), in a fixed order: data (record
-    length, sampling interval), least squares (bounds, trace residuals), posterior predictive,
-    prior predictive.
+    length, sampling interval), least squares (bounds, trace residuals), posterior predictive
+    (features targets, then traces), prior predictive.
 
     Returns
     -------
@@ -518,6 +524,7 @@ def run_checks(spec: FitSpec, prepared: PreparedProblem, least, posterior) -> li
     return [*record_checks(prepared), *bound_checks(problem, least),
             *trace_residual_checks(prepared, least),
             *posterior_predictive_checks(problem, posterior),
+            *trace_predictive_checks(problem, posterior, spec.mcmc.seed),
             *prior_predictive_checks(problem, spec.mcmc.seed)]
 
 

@@ -54,6 +54,11 @@ raise :class:`~twitchfit.errors.SpecError` naming the spec file, the key (e.g.
                                           # "auto")
     noise_order = 12                      # optional, 1..40, with noise "ar" or "auto": the AR(p)
                                           # order (default: by AIC)
+    normalise = "stress"                  # optional, force only: fit force / cross-sectional area
+                                          # in kPa (1 mN/mm^2); the area is a ddf header's
+                                          # Reference Area (NaN there is an error) or, for csv,
+    reference_area_mm2 = 1.5              # csv only, mm^2, > 0, required with normalise; noise_sd,
+                                          # baseline and amplitude are then in kPa too
 
     [parameters.k1]                       # one table per parameter
     value = 0.1578                        # required; initial (or fixed) value
@@ -178,8 +183,12 @@ _FEATURES_KEYS = ("kind", "t_c", "t_c_sd", "t_half", "t_half_sd", "f_peak", "f_p
                   "literature")
 _TRACE_KEYS = ("kind", "path", "format", "time_column", "signal_column", "stimulus_column",
                "channel", "time_unit", "signal", "stimulus_time", "window", "downsample",
-               "noise_sd", "signal_unit", "noise", "noise_order")
-_CSV_ONLY_KEYS = ("time_column", "signal_column", "stimulus_column", "time_unit", "signal_unit")
+               "noise_sd", "signal_unit", "noise", "noise_order", "normalise",
+               "reference_area_mm2")
+_CSV_ONLY_KEYS = ("time_column", "signal_column", "stimulus_column", "time_unit", "signal_unit",
+                  "reference_area_mm2")
+#: What ``normalise`` may ask for (:mod:`twitchfit.inputs.traces.normalise`).
+_NORMALISATIONS = ("stress",)
 _DDF_ONLY_KEYS = ("channel",)
 _PARAMETER_KEYS = ("value", "min", "max", "vary", "prior")
 _CONSTRAINT_KEYS = ("order",)
@@ -423,6 +432,17 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
             reader.fail(f"window = {raw!r}: start must be less than end", key, raw)
         window = (start, end)
     signal = reader.string(table, "signal", where, choices=_SIGNALS)
+    normalise = reader.string(table, "normalise", where, required=False, choices=_NORMALISATIONS)
+    area = reader.number(table, "reference_area_mm2", where, required=False, positive=True)
+    if normalise is not None and signal != "force":
+        reader.fail(f"normalise = {normalise!r} divides a force by an area; this target has "
+                    f"signal = {signal!r}", reader.key(where, "normalise"), normalise)
+    if normalise is None and area is not None:
+        reader.fail("reference_area_mm2 is only used with normalise = 'stress'; add that or drop "
+                    "it", reader.key(where, "reference_area_mm2"), area)
+    if normalise is not None and csv and area is None:
+        reader.fail("normalise = 'stress' on a csv target needs the muscle's cross-sectional area "
+                    "as reference_area_mm2 (mm^2)", reader.key(where, "normalise"), normalise)
     signal_unit = None
     noise = reader.string(table, "noise", where, required=False, choices=NOISE_MODELS) or "auto"
     if "signal_unit" in table:
@@ -444,6 +464,7 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
         noise_sd=reader.number(table, "noise_sd", where, required=False, positive=True),
         noise=noise,
         noise_order=_noise_order(reader, table, where, noise),
+        normalise=normalise, reference_area_mm2=area,
     )
 
 

@@ -161,6 +161,12 @@ class TraceTarget:
         pre-stimulus segment when the data are read, see :mod:`twitchfit.fit.noise`).
     noise_order : int or None
         The order p of AR(p) noise (``noise = "ar"`` or ``"auto"``); None: chosen by AIC.
+    normalise : str or None
+        ``"stress"``: fit the force over the cross-sectional area, kPa
+        (:func:`twitchfit.inputs.traces.normalise.to_stress`); None: the force as recorded.
+    reference_area_mm2 : float or None, mm^2
+        The cross-sectional area of a CSV target with ``normalise = "stress"`` (a ``.ddf`` file's
+        header gives its own).
     """
 
     path: Path
@@ -179,6 +185,8 @@ class TraceTarget:
     signal_unit: str | None = None
     noise: str = "auto"
     noise_order: int | None = None
+    normalise: str | None = None
+    reference_area_mm2: float | None = None
     kind: ClassVar[str] = "trace"
 
     @property
@@ -195,7 +203,10 @@ class TraceTarget:
                 "stimulus_time": self.stimulus_time,
                 "window": None if self.window is None else list(self.window),
                 "downsample": self.downsample, "noise_sd": self.noise_sd,
-                "signal_unit": self.signal_unit, "noise": self.noise}
+                "signal_unit": self.signal_unit, "noise": self.noise,
+                # Only where set, so the summaries of targets without them are as before.
+                **({} if self.normalise is None else {
+                    "normalise": self.normalise, "reference_area_mm2": self.reference_area_mm2})}
         if self.noise_order is not None:
             out["noise_order"] = self.noise_order
         return out
