@@ -141,6 +141,56 @@ def test_simulated_trace_noise_is_the_drawn_noise_sd():
     np.testing.assert_array_equal(trace.time_ms, problem.traces[0].time_ms)
 
 
+def test_simulated_record_has_simulated_pre_stimulus_noise():
+    """The study's replicate also replaces the record's pre-stimulus segment, so the checks that
+    compare a fit with the pre-stimulus noise see the drawn noise level; the fitted samples' noise
+    is drawn as before (the pre-stimulus noise comes from a child stream)."""
+    from twitchfit.fit.noise import autocorrelation, pre_stimulus_segment
+    from twitchfit.fit.plausibility import trace_residual_checks
+
+    spec = load_spec("fits/frog_tibialis_10C_trace.toml")
+    ready = build_problem(spec)
+    problem = ready.problem
+    theta = np.array([spec.parameters[name].value for name in problem.varied_names])
+    theta[problem.varied_names.index("noise_sd")] = 0.05
+    simulated = simulate_problem(ready, theta, np.random.default_rng(SEED))
+    replicate = simulated.prepared_traces[0]
+    segment = pre_stimulus_segment(replicate) - replicate.baseline
+    assert segment.size == pre_stimulus_segment(ready.prepared_traces[0]).size == 20
+    assert replicate.baseline == ready.prepared_traces[0].baseline
+    # Its sd is the baseline_sd the checks use (no down-sampling here), near the drawn 0.05
+    # (within 4 sampling sds, 0.05 / sqrt(2 * 19)), not the record's 0.0096.
+    assert replicate.baseline_sd == pytest.approx(segment.std(ddof=1), rel=1e-12)
+    assert abs(replicate.baseline_sd - 0.05) < 4 * 0.05 / np.sqrt(2 * 19)
+    # The fitted samples' noise is that of a generator without the child stream.
+    rng = np.random.default_rng(SEED)
+    expected = 0.05 * rng.standard_normal(problem.traces[0].time_ms.size)
+    model = problem.predicted_trace(problem.full_parameters(theta[None, :]), problem.traces[0])[0]
+    np.testing.assert_allclose(simulated.problem.traces[0].signal - model, expected, atol=1e-15)
+
+    # At the truth, the residual check passes (rms / pre-stimulus noise near 1; it failed at
+    # 5.5 against the record's own noise before the segment was simulated).
+    class AtTruth:
+        values = theta
+
+    check = trace_residual_checks(simulated, AtTruth())[0]
+    assert check.passed and 0.6 < check.value < 1.5
+
+    # AR(1) traces get AR(1) pre-stimulus noise with the drawn coefficient.
+    spec = load_spec("fits/frog_tibialis_10C_trace_ar1.toml")
+    ready = build_problem(spec)
+    problem = ready.problem
+    theta = np.array([ready.parameters[name].value if ready.parameters else
+                      spec.parameters[name].value for name in problem.varied_names])
+    theta[problem.varied_names.index("noise_ar1")] = 0.5
+    lags = [autocorrelation(pre_stimulus_segment(
+        simulate_problem(ready, theta, np.random.default_rng(seed)).prepared_traces[0]), 1)[0]
+        for seed in range(40)]
+    # Mean lag-1 of 40 segments of 100 samples: 0.5 less its small-sample bias (about
+    # (1 + 4 phi) / n = 0.03), within 4 standard errors (sd about 0.09 / sqrt(40)).
+    assert abs(np.mean(lags) - (0.5 - 0.03)) < 4 * 0.09 / np.sqrt(40)
+
+
 def test_cli_sbc_smoke(spec_path, tmp_path, capsys):
     """A small study end to end: every replicate fitted, ranks in range, files written, same seed
     same numbers with one or two processes."""

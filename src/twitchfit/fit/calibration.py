@@ -28,7 +28,10 @@ level (the stated ``noise_sd`` of the target, or the drawn ``noise_sd`` paramete
 AR(1) noise with the drawn or fixed ``noise_ar1`` for a trace whose noise model is AR(1), AR(p)
 noise with the trace's fixed coefficients for an AR(p) trace. This is
 the likelihood's own model: the preprocessing of the real recording (stimulus alignment, baseline
-subtraction) is not re-simulated.
+subtraction) is not re-simulated. The record's pre-stimulus segment is replaced by the baseline
+plus noise of the same model, so that the checks comparing a fit with the pre-stimulus noise
+compare with the simulated noise; the noise model itself stays the one chosen from the real
+record.
 
 A features replicate outside the cone's tolerance is still sampled (``sample_outside_tolerance``):
 SBC needs the posterior of every data set the prior can produce, and leaving such replicates out
@@ -147,9 +150,43 @@ def simulated_features(problem, full, rng) -> list:
     return features
 
 
+def _simulated_noise(problem, full, trace, n: int, rng) -> np.ndarray:
+    """``n`` samples of the trace's noise model at the drawn parameters ``full``."""
+    sigma = (trace.noise_sd if trace.noise_sd is not None
+             else float(np.ravel(full["noise_sd"])[0]))
+    draws = rng.standard_normal(n)
+    if trace.noise == "ar1":
+        return simulate_ar1(draws, sigma, problem.trace_noise(full, trace)[1])[0]
+    if trace.noise == "ar":
+        return trace.ar_process().simulate(draws, sigma)[0]
+    return sigma * draws
+
+
+def _simulated_pre_stimulus(ready, noise: np.ndarray):
+    """The prepared trace ``ready`` with its record's pre-stimulus samples replaced by the
+    baseline plus the simulated ``noise`` (one value per fitted sample: each down-sampling block
+    gets one value), and ``baseline_sd`` the matching raw-sample sd, so that the pre-stimulus
+    noise the checks compare with is the simulated one."""
+    record = ready.trace
+    signal = np.array(record.signal, dtype=float)
+    before = np.flatnonzero(np.asarray(record.time_ms) < ready.stimulus_ms)
+    factor = ready.downsample_factor
+    values = np.repeat(noise, factor)
+    values = np.concatenate([values, np.full(before.size - values.size, values[-1])])
+    signal[before] = ready.baseline + values
+    baseline_sd = float(noise.std(ddof=1) * math.sqrt(factor))
+    return dataclasses.replace(ready, trace=dataclasses.replace(record, signal=signal),
+                               baseline_sd=baseline_sd)
+
+
 def simulate_problem(prepared: PreparedProblem, theta, rng) -> PreparedProblem:
     """The prepared problem with its data replaced by a simulation at ``theta`` (see module
     docstring).
+
+    Each trace's fitted samples become the model signal plus noise from its noise model; the
+    record's pre-stimulus segment becomes noise of the same model (from a child stream of ``rng``,
+    so the fitted samples' noise is the same with and without it), so that the checks that compare
+    a fit with the pre-stimulus noise see the simulated noise level, not the real record's.
 
     Parameters
     ----------
@@ -160,25 +197,25 @@ def simulate_problem(prepared: PreparedProblem, theta, rng) -> PreparedProblem:
     rng : numpy.random.Generator
         Source of the noise.
     """
+    from .noise import pre_stimulus_segment
+
     problem = prepared.problem
     theta = np.asarray(theta, dtype=float)[None, :]
     full = problem.full_parameters(theta)
     features = simulated_features(problem, full, rng)
-    traces = []
-    for trace in problem.traces:
-        sigma = (trace.noise_sd if trace.noise_sd is not None
-                 else float(np.ravel(full["noise_sd"])[0]))
-        draws = rng.standard_normal(trace.time_ms.size)
-        if trace.noise == "ar1":
-            noise = simulate_ar1(draws, sigma, problem.trace_noise(full, trace)[1])[0]
-        elif trace.noise == "ar":
-            noise = trace.ar_process().simulate(draws, sigma)[0]
-        else:
-            noise = sigma * draws
+    traces, readies = [], []
+    pre_stimulus_rng = rng.spawn(1)[0]
+    for trace, ready in zip(problem.traces, prepared.prepared_traces):
+        noise = _simulated_noise(problem, full, trace, trace.time_ms.size, rng)
         signal = problem.predicted_trace(full, trace)[0] + noise
         traces.append(dataclasses.replace(trace, signal=signal))
+        n_before = pre_stimulus_segment(ready).size
+        if ready.baseline_sd is not None and n_before >= 2:
+            ready = _simulated_pre_stimulus(
+                ready, _simulated_noise(problem, full, trace, n_before, pre_stimulus_rng))
+        readies.append(ready)
     simulated = dataclasses.replace(problem, features=tuple(features), traces=tuple(traces))
-    return dataclasses.replace(prepared, problem=simulated)
+    return dataclasses.replace(prepared, problem=simulated, prepared_traces=tuple(readies))
 
 
 def rank_draws(posterior, rng, n_draws: int = RANK_DRAWS) -> tuple[np.ndarray, bool]:
