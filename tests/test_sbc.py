@@ -124,13 +124,20 @@ def test_simulated_features_have_the_stated_spreads(prepared):
     assert simulate_problem(prepared, theta, rng).problem.features[0].t_c_sd == 0.5
 
 
-def test_simulated_trace_noise_is_the_drawn_noise_sd():
+def _white_trace_replicate(noise_sd: float):
+    """The shipped white-noise trace spec's problem, its spec values with ``noise_sd`` changed, and
+    one replicate simulated there."""
     spec = load_spec("fits/frog_tibialis_10C_trace.toml")
     ready = build_problem(spec)
+    names = ready.problem.varied_names
+    theta = np.array([spec.parameters[name].value for name in names])
+    theta[names.index("noise_sd")] = noise_sd
+    return ready, theta, simulate_problem(ready, theta, np.random.default_rng(SEED))
+
+
+def test_simulated_trace_noise_is_the_drawn_noise_sd():
+    ready, theta, simulated = _white_trace_replicate(noise_sd=0.05)
     problem = ready.problem
-    theta = np.array([spec.parameters[name].value for name in problem.varied_names])
-    theta[problem.varied_names.index("noise_sd")] = 0.05
-    simulated = simulate_problem(ready, theta, np.random.default_rng(SEED))
     trace = simulated.problem.traces[0]
     model = problem.predicted_trace(problem.full_parameters(theta[None, :]), trace)[0]
     residual = trace.signal - model
@@ -148,12 +155,8 @@ def test_simulated_record_has_simulated_pre_stimulus_noise():
     from twitchfit.fit.noise import autocorrelation, pre_stimulus_segment
     from twitchfit.fit.plausibility import trace_residual_checks
 
-    spec = load_spec("fits/frog_tibialis_10C_trace.toml")
-    ready = build_problem(spec)
+    ready, theta, simulated = _white_trace_replicate(noise_sd=0.05)
     problem = ready.problem
-    theta = np.array([spec.parameters[name].value for name in problem.varied_names])
-    theta[problem.varied_names.index("noise_sd")] = 0.05
-    simulated = simulate_problem(ready, theta, np.random.default_rng(SEED))
     replicate = simulated.prepared_traces[0]
     segment = pre_stimulus_segment(replicate) - replicate.baseline
     assert segment.size == pre_stimulus_segment(ready.prepared_traces[0]).size == 20
