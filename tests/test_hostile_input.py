@@ -542,6 +542,116 @@ def test_result_dir_is_a_file_or_missing_or_empty(capsys, tmp_path, command):
                    "RESULT_DIR", "neither a result folder")
 
 
+# -- a result folder reaches nothing outside itself ------------------------------------------------
+# A result folder received from someone else is input: every file a command reads because the
+# folder names it (``files.figures.*``, ``posterior.nc``, ``summary.json``) must resolve, symlinks
+# followed, inside the folder and be of its kind, or the command refuses it. The reader's own
+# "secret" files lie beside the folder; the case passes only if nothing of them reaches an output.
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+SECRET = b"SECRET-OF-THE-READER"
+
+
+def _copied_result(result_dir: Path, tmp: Path) -> Path:
+    """A copy of the module's result folder at tmp/results/<name>, and the reader's secrets in tmp:
+    secret.png (PNG signature and a marker), secret.nc (the real posterior.nc), secret.json (the
+    real summary)."""
+    import shutil
+
+    folder = tmp / "results" / result_dir.name
+    shutil.copytree(result_dir, folder)
+    write(tmp / "secret.png", PNG_SIGNATURE + SECRET)
+    shutil.copyfile(result_dir / "posterior.nc", tmp / "secret.nc")
+    shutil.copyfile(result_dir / SUMMARY_FILE, tmp / "secret.json")
+    return folder
+
+
+def _figure_named(key: str, name):
+    """Break: summary.json names ``name`` as figure ``key``."""
+    def breaks(folder: Path, tmp: Path) -> None:
+        summary = json.loads((folder / SUMMARY_FILE).read_bytes())
+        summary["files"]["figures"][key] = name(tmp) if callable(name) else name
+        write(folder / SUMMARY_FILE, json.dumps(summary))
+    return breaks
+
+
+def _replaced_by(member: str, how):
+    """Break: the folder's file ``member`` is replaced by ``how(path, tmp)`` (a link, a FIFO)."""
+    def breaks(folder: Path, tmp: Path) -> None:
+        (folder / member).unlink()
+        how(folder / member, tmp)
+    return breaks
+
+
+def _link_to(target: str):
+    return lambda path, tmp: path.symlink_to(tmp / target)
+
+
+# (id, how the folder is broken, what the line must name: the file in the folder and why)
+CONTAINED_CASES = [
+    ("figure-absolute-path", _figure_named("fit", lambda tmp: str(tmp / "secret.png")),
+     ["summary.json", "files.figures.fit", "outside the result folder"]),
+    ("figure-dot-dot", _figure_named("corner", "../../secret.png"),
+     ["files.figures.corner", "../../secret.png", "outside the result folder"]),
+    ("figure-symlink-leaving", _replaced_by("fit.png", _link_to("secret.png")),
+     ["files.figures.fit", "fit.png", "outside the result folder"]),
+    ("figure-symlink-loop", _replaced_by("fit.png", lambda path, tmp: path.symlink_to(path)),
+     ["files.figures.fit", "fit.png", "symlink loop"]),
+    ("figure-not-a-png", _replaced_by("chains.png", lambda path, tmp: write(path, b"<svg/>")),
+     ["files.figures.chains", "chains.png", "not a PNG image"]),
+    ("figure-is-a-fifo", _replaced_by("chains.png", lambda path, tmp: os.mkfifo(path)),
+     ["files.figures.chains", "chains.png", "not a regular file"]),
+    ("figure-is-the-folder", _figure_named("fit", "."),
+     ["files.figures.fit", "not a regular file"]),
+    ("figure-name-not-text", _figure_named("fit", 5),
+     ["files.figures.fit", "must be the name of a file"]),
+    ("posterior-symlink-leaving", _replaced_by("posterior.nc", _link_to("secret.nc")),
+     ["posterior.nc", "outside the result folder"]),
+    ("posterior-not-netcdf", _replaced_by("posterior.nc", lambda path, tmp: write(path, GARBAGE)),
+     ["posterior.nc", "not a NetCDF (HDF5) file"]),
+    ("summary-symlink-leaving", _replaced_by(SUMMARY_FILE, _link_to("secret.json")),
+     ["summary.json", "outside the result folder"]),
+]
+
+
+@pytest.mark.parametrize("breaks, names", [pytest.param(b, n, id=i) for i, b, n in CONTAINED_CASES])
+def test_report_reads_nothing_outside_the_result_folder(capsys, tmp_path, result_dir, breaks,
+                                                        names):
+    folder = _copied_result(result_dir, tmp_path)
+    breaks(folder, tmp_path)
+    assert_refused(capsys, tmp_path, ["report", folder], folder, *names)
+
+
+def test_export_reads_no_summary_outside_the_result_folder(capsys, tmp_path, result_dir):
+    folder = _copied_result(result_dir, tmp_path)
+    _replaced_by(SUMMARY_FILE, _link_to("secret.json"))(folder, tmp_path)
+    assert_refused(capsys, tmp_path, ["export", folder, "--db", tmp_path / "p.sqlite"],
+                   folder / SUMMARY_FILE, "outside the result folder")
+
+
+def test_report_index_skips_and_lists_a_folder_reaching_outside(capsys, tmp_path, result_dir):
+    """``report --index``: the bad folder is listed (exit 1) and gets no report; the good one's
+    report and the index are written, and no byte of the secret reaches any of them."""
+    import base64
+    import shutil
+
+    bad = _copied_result(result_dir, tmp_path)
+    _replaced_by("fit.png", _link_to("secret.png"))(bad, tmp_path)
+    good = shutil.copytree(result_dir, tmp_path / "results" / "good_fit")
+    (good / "chains.png").unlink()  # a link inside the folder is fine
+    (good / "chains.png").symlink_to("corner.png")
+    assert main(["report", "--index", str(tmp_path / "results")]) == 1
+    out = capsys.readouterr().out
+    assert f"could not write the report of {bad}" in out and "outside the result folder" in out
+    assert not (bad / "report.html").exists() and (good / "report.html").is_file()
+    embedded = base64.b64encode(PNG_SIGNATURE + SECRET).decode("ascii")
+    corner = base64.b64encode((good / "corner.png").read_bytes()).decode("ascii")
+    report = (good / "report.html").read_text(encoding="utf-8")
+    assert report.count(corner) == 2  # the corner plot, and the chains figure linked to it
+    for page in (good / "report.html", tmp_path / "results" / "index.html"):
+        assert embedded not in page.read_text(encoding="utf-8")
+
+
 # -- database URLs: twitchfit export --db URL, twitchfit db list --db URL --------------------------
 # (id, the URL (a function of the test folder), what the line must name besides --db)
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import DataError
+from ..contents import result_member
 from ..folder import POSTERIOR_FILE
 from ..summary import Summary, prior_entry
 from ..summary.file import SUMMARY_FILE
@@ -33,10 +34,11 @@ def read_posterior_draws(result_dir, names) -> dict[str, np.ndarray]:
     Raises
     ------
     DataError
-        If ``posterior.nc`` is missing or cannot be read.
+        If ``posterior.nc`` is missing or cannot be read, leads outside the result folder or is not
+        a NetCDF file (:func:`twitchfit.results.contents.result_member`).
     """
-    path = Path(result_dir) / POSTERIOR_FILE
-    if not path.is_file():
+    path = result_member(result_dir, POSTERIOR_FILE, "netcdf", POSTERIOR_FILE)
+    if path is None:
         raise DataError("no posterior draws (posterior.nc missing)", file=str(Path(result_dir)),
                         field=POSTERIOR_FILE, value=None)
     with warnings.catch_warnings():
@@ -208,12 +210,15 @@ def section_figures(summary: Summary, folder: Path) -> str:
                   "start is discarded as burn-in. Well-mixed chains look like stationary noise.",
     }
     listed = get_field(summary, "files.figures") or {}
+    if not isinstance(listed, dict):
+        raise DataError("must be a JSON object naming the figures", file=str(folder / SUMMARY_FILE),
+                        field="files.figures", value=type(listed).__name__)
     for key in ("fit", "residuals", "corner", "chains"):
         name = listed.get(key) or (f"{key}.png" if key == "fit" else None)
         if name is None:
             continue
-        path = folder / name
-        if not path.is_file():
+        path = result_member(folder, name, "png", f"files.figures.{key}", in_summary=True)
+        if path is None:
             parts.append(f"<p class=\"note\">Figure <code>{escape_html(name)}</code> is missing "
                          "from the result folder.</p>")
             continue
@@ -227,6 +232,9 @@ def section_figures(summary: Summary, folder: Path) -> str:
     posterior = summary.posterior
     varied = [name for name in (posterior or {}).get("parameters") or {}]
     if posterior is not None and varied:
+        # a posterior.nc that leaves the folder or is no NetCDF file refuses the report; a missing
+        # or unreadable one is a note
+        result_member(folder, POSTERIOR_FILE, "netcdf", POSTERIOR_FILE)
         try:
             draws = read_posterior_draws(folder, varied)
         except DataError as error:

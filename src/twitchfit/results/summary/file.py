@@ -10,6 +10,7 @@ from pathlib import Path
 
 from ...errors import DataError
 from ...version import __version__
+from ..contents import result_member
 
 SUMMARY_FILE = "summary.json"
 #: Version of the result-folder format (``format_version`` in summary.json). Readers refuse newer
@@ -63,14 +64,17 @@ def read_summary_bytes(result_dir) -> tuple[bytes, Path]:
     Raises
     ------
     DataError
-        If the folder has no ``summary.json`` file, or it cannot be read (permissions, I/O error).
+        If the folder has no ``summary.json`` file, or it cannot be read (permissions, I/O error),
+        or it is not a regular file inside the folder of at most 64 MiB
+        (:func:`twitchfit.results.contents.result_member`).
     """
     path = Path(result_dir) / SUMMARY_FILE
     if not path.is_file():
         raise DataError("not a twitchfit result folder (no summary.json)", file=str(result_dir),
                         field=SUMMARY_FILE, value=None)
+    resolved = result_member(result_dir, SUMMARY_FILE, "json", SUMMARY_FILE)
     try:
-        return path.read_bytes(), path
+        return resolved.read_bytes(), path
     except OSError as error:
         raise DataError(f"cannot read the file ({error.strerror or error})", file=str(path),
                         field=SUMMARY_FILE, value=None) from None
