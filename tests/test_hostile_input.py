@@ -238,6 +238,16 @@ SPEC_CASES = [
     ("prior-excludes-start", sub('dist = "loguniform", lower = 0.0001',
                                  'dist = "loguniform", lower = 0.1'),
      ["parameters.k3.prior", "zero density"]),
+    # names that would collide with twitchfit's temporary names beside the output folder
+    ("name-of-a-temporary-folder", sub('name = "broken"', 'name = ".broken.partial-999999"'),
+     ["name", "'.broken.partial-999999'", "must not start with '.'"]),
+    ("name-hidden", sub('name = "broken"', 'name = ".broken"'),
+     ["name", "must not start with '.'"]),
+    ("name-of-a-checkpoint", sub('name = "broken"', 'name = "other.chain.h5"'),
+     ["name", "'other.chain.h5'", "'.chain.h5'"]),
+    ("name-like-a-partial", sub('name = "broken"', 'name = "x.partial-1"'),
+     ["name", "'.partial'"]),
+    ("name-like-an-old-folder", sub('name = "broken"', 'name = "x.old-1"'), ["name", "'.old-'"]),
 ]
 
 
@@ -760,6 +770,84 @@ RESULT_OUTPUT_CASES = [
                                          for i, a, n in RESULT_OUTPUT_CASES])
 def test_bad_output_of_results(capsys, tmp_path, result_dir, argv, names):
     assert_refused(capsys, tmp_path, argv(result_dir, tmp_path), *names)
+
+
+# -- temporary folders: names that cannot collide, cleanup of only what is known to be stale ------
+
+def _dead_pid() -> int:
+    """The PID of a process that has exited (and been reaped)."""
+    import subprocess
+    import sys
+
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    return child.pid
+
+
+def test_cleanup_removes_only_stale_folders_with_their_owner_record(tmp_path):
+    """A folder that merely looks like a temporary one is never removed: only one that records its
+    owner (PID and token, as in its name) and whose owner has exited."""
+    from twitchfit.files import OWNER_FILE, partial_folder, publish_folder
+
+    dead, alive = _dead_pid(), os.getppid()
+    foreign = tmp_path / f".x.partial-{dead}"  # an old-style name: no owner record
+    foreign.mkdir()
+    write(foreign / "keep.txt", "the user's data")
+    forged = tmp_path / f".x.old-{dead}-{'0' * 32}"  # a name of the right shape, no record
+    forged.mkdir()
+
+    def owned(kind: str, pid: int, token: str) -> Path:
+        folder = tmp_path / f".x.{kind}-{pid}-{token}"
+        folder.mkdir()
+        write(folder / OWNER_FILE, f"{pid} {token}\n")
+        return folder
+
+    stale = [owned("partial", dead, "a" * 32), owned("old", dead, "b" * 32)]
+    running = owned("partial", alive, "c" * 32)
+    mismatched = owned("partial", dead, "d" * 32)
+    write(mismatched / OWNER_FILE, f"{dead} {'e' * 32}\n")
+    partial = partial_folder(tmp_path / "x")
+    assert not any(folder.exists() for folder in stale)
+    assert (foreign / "keep.txt").read_text(encoding="utf-8") == "the user's data"
+    assert forged.is_dir() and running.is_dir() and mismatched.is_dir()
+    write(partial / "summary.json", "{}")
+    publish_folder(partial, tmp_path / "x")
+    assert sorted(path.name for path in (tmp_path / "x").iterdir()) == ["summary.json"]
+    assert sorted(path.name for path in tmp_path.iterdir()) == sorted(
+        [foreign.name, forged.name, running.name, mismatched.name, "x"])
+
+
+_RACE = """
+import sys
+from pathlib import Path
+from twitchfit import files
+final, writer, exchange = Path(sys.argv[1]), sys.argv[2], sys.argv[4] == "exchange"
+if not exchange:  # as on a platform or file system without renameat2(RENAME_EXCHANGE)
+    files._exchange = lambda first, second: False
+for step in range(int(sys.argv[3])):
+    partial = files.partial_folder(final)
+    for part in range(5):
+        (partial / f"part{part}.txt").write_text(f"{writer} {step}")
+    files.publish_folder(partial, final)
+"""
+
+
+@pytest.mark.parametrize("how", ["exchange", "two-renames"])
+def test_two_writers_publishing_one_folder_both_succeed_and_leave_no_debris(tmp_path, how):
+    """Two processes publish the same result folder 100 times each, as fast as they can (about
+    1.5 s): no publish fails, and what is left is one whole folder of one writer's last step and
+    nothing else. Before the fix, 94 of 200 publishes failed (ENOTEMPTY, FileNotFoundError)."""
+    import subprocess
+    import sys
+
+    final = tmp_path / "out" / "x"
+    writers = [subprocess.Popen([sys.executable, "-c", _RACE, str(final), name, "100", how],
+                                stderr=subprocess.PIPE, text=True) for name in ("a", "b")]
+    errors = [writer.communicate(timeout=120)[1] for writer in writers]
+    assert [writer.returncode for writer in writers] == [0, 0], errors
+    assert [path.name for path in (tmp_path / "out").iterdir()] == ["x"]
+    texts = {(final / f"part{part}.txt").read_text() for part in range(5)}
+    assert texts in ({"a 99"}, {"b 99"}), texts
 
 
 # -- the writers are atomic ------------------------------------------------------------------------

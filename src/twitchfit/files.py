@@ -7,10 +7,14 @@ has no NaN or infinity: :func:`json_ready` and :func:`finite_or_none` turn them 
 """
 from __future__ import annotations
 
+import ctypes
+import errno
+import glob
 import json
 import math
 import os
 import shutil
+import sys
 import uuid
 from contextlib import contextmanager
 from pathlib import Path
@@ -121,41 +125,158 @@ def write_json(payload, path) -> None:
     write_text_atomic(path, json.dumps(json_ready(payload), indent=2, allow_nan=False) + "\n")
 
 
+#: Parts of the temporary names twitchfit writes beside an output (``.NAME.partial-*`` and
+#: ``.NAME.old-*`` folders, ``.NAME.<pid>.<random>.partial.SUFFIX`` files, and the checkpoint
+#: ``NAME.chain.h5`` of :mod:`twitchfit.fit.checkpoint`): a fit's name may contain none of them.
+RESERVED_NAME_PARTS = (".partial", ".old-", ".chain.h5")
+#: The file inside a temporary folder recording its owner: ``"<pid> <token>\n"``, the PID and
+#: token of its name. Removed just before the folder is published.
+OWNER_FILE = ".twitchfit-owner"
+#: Tokens of this process's temporary folders still being written or published.
+_ACTIVE_TOKENS: set[str] = set()
+
+
+def reserved_name_reason(name: str) -> str | None:
+    """Why ``name`` cannot name an output folder (it could collide with a temporary name), or None.
+
+    A name may not start with ``.`` (every temporary name does) and may not contain any of
+    :data:`RESERVED_NAME_PARTS`.
+    """
+    if name.startswith("."):
+        return "must not start with '.' (twitchfit's temporary names do)"
+    for part in RESERVED_NAME_PARTS:
+        if part in name:
+            return f"must not contain {part!r} (a part of twitchfit's temporary names)"
+    return None
+
+
 def partial_folder(final) -> Path:
-    """A fresh temporary folder next to ``final`` (``.name.partial-PID``), for
-    :func:`publish_folder`."""
+    """A fresh temporary folder next to ``final``, ``.name.partial-PID-TOKEN``, for
+    :func:`publish_folder`.
+
+    The folder records its owner (:data:`OWNER_FILE`), and temporary folders of the same name left
+    by writers that no longer run are removed first (:func:`_remove_stale`).
+    """
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
     _remove_stale(final.parent, final.name)
-    partial = final.parent / f".{final.name}.partial-{os.getpid()}"
-    if partial.exists():
-        shutil.rmtree(partial)
+    token = uuid.uuid4().hex
+    partial = final.parent / f".{final.name}.partial-{os.getpid()}-{token}"
     partial.mkdir()
+    _claim(partial, token)
     return partial
 
 
-def publish_folder(partial, final) -> None:
-    """Move the complete folder ``partial`` to ``final``, replacing an older ``final``.
+def _claim(folder: Path, token: str) -> None:
+    """Record this process as the owner of the temporary ``folder`` (its name holds ``token``)."""
+    _ACTIVE_TOKENS.add(token)
+    (folder / OWNER_FILE).write_text(f"{os.getpid()} {token}\n", encoding="ascii")
 
-    Two renames: the old folder is moved aside, then the new one into place, so ``final`` is at
-    every moment either the old or the new folder, never a mixture.
+
+def _token_of(folder: Path) -> str:
+    return folder.name.rsplit("-", 1)[-1]
+
+
+def publish_folder(partial, final) -> None:
+    """Move the complete folder ``partial`` (from :func:`partial_folder`) to ``final``, replacing an
+    older ``final``; the last of several concurrent writers wins.
+
+    Writers into one parent folder take turns (an exclusive ``flock`` on the parent folder, held for
+    the renames only). Where Linux's ``renameat2(RENAME_EXCHANGE)`` is available the two folders
+    are swapped in one step, so ``final`` is at every moment the old or the new folder; elsewhere
+    the old one is first moved aside (two renames). The old folder is then removed.
     """
     partial, final = Path(partial), Path(final)
-    if final.exists():
-        old = final.parent / f".{final.name}.old-{os.getpid()}"
-        os.replace(final, old)
-        os.replace(partial, final)
-        shutil.rmtree(old)
-    else:
-        os.replace(partial, final)
+    token = _token_of(partial)
+    (partial / OWNER_FILE).unlink(missing_ok=True)
+    old = None
+    try:
+        with _folder_lock(final.parent):
+            if not (final.exists() or final.is_symlink()):
+                os.rename(partial, final)
+            elif _exchange(partial, final):
+                old = partial  # now holds the old folder
+            else:
+                old = final.parent / f".{final.name}.old-{os.getpid()}-{token}"
+                os.rename(final, old)
+                os.rename(partial, final)
+            if old is not None:
+                _claim(old, token)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    finally:
+        _ACTIVE_TOKENS.discard(token)
+
+
+@contextmanager
+def _folder_lock(folder: Path):
+    """Hold an exclusive ``flock`` on ``folder`` (nothing where the platform or file system has
+    none: then concurrent writers are as safe as their renames)."""
+    try:
+        import fcntl
+
+        descriptor = os.open(folder, os.O_RDONLY)
+    except (ImportError, OSError):
+        yield
+        return
+    try:
+        try:
+            fcntl.flock(descriptor, fcntl.LOCK_EX)
+        except OSError:
+            pass
+        yield
+    finally:
+        os.close(descriptor)  # releases the lock
+
+
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+
+def _exchange(first: Path, second: Path) -> bool:
+    """Swap two paths atomically with Linux's ``renameat2(RENAME_EXCHANGE)``; False where the
+    C library, kernel or file system does not offer it (nothing is changed then)."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        renameat2 = ctypes.CDLL(None, use_errno=True).renameat2
+    except (OSError, AttributeError):
+        return False
+    renameat2.argtypes = (ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                          ctypes.c_uint)
+    renameat2.restype = ctypes.c_int
+    if renameat2(_AT_FDCWD, os.fsencode(first), _AT_FDCWD, os.fsencode(second),
+                 _RENAME_EXCHANGE) == 0:
+        return True
+    number = ctypes.get_errno()
+    if number in (errno.ENOSYS, errno.EINVAL, errno.EOPNOTSUPP, errno.ENOTSUP):
+        return False
+    raise OSError(number, os.strerror(number), str(first), None, str(second))
 
 
 def _remove_stale(out_dir: Path, name: str) -> None:
-    """Remove temporary folders of this fit left by writers that no longer run (a crash, a kill)."""
-    for pattern in (f".{name}.partial-*", f".{name}.old-*"):
+    """Remove temporary folders of output ``name`` that are known to be stale.
+
+    A folder ``.name.partial-PID-TOKEN`` or ``.name.old-PID-TOKEN`` is removed only if its
+    :data:`OWNER_FILE` holds exactly that PID and token, and that process has exited (or is this
+    one and no longer writes it). Anything else that merely looks like a temporary folder, even of
+    a writer that has exited, is left alone: it may be someone's data.
+    """
+    for pattern in (f".{glob.escape(name)}.partial-*", f".{glob.escape(name)}.old-*"):
         for folder in out_dir.glob(pattern):
-            pid_text = folder.name.rsplit("-", 1)[-1]
-            if pid_text.isdigit() and int(pid_text) != os.getpid() and not _running(int(pid_text)):
+            owner = folder.name[len(f".{name}."):].split("-", 1)[-1]
+            pid_text, _, token = owner.partition("-")
+            if not (pid_text.isdigit() and token) or folder.is_symlink():
+                continue
+            try:
+                recorded = (folder / OWNER_FILE).read_text(encoding="ascii")
+            except (OSError, UnicodeDecodeError):
+                continue
+            if recorded != f"{pid_text} {token}\n":
+                continue
+            pid = int(pid_text)
+            if (pid == os.getpid() and token not in _ACTIVE_TOKENS) or (
+                    pid != os.getpid() and not _running(pid)):
                 shutil.rmtree(folder, ignore_errors=True)
 
 

@@ -131,6 +131,7 @@ from pathlib import Path
 
 from ..checks import check_integer, check_number
 from ..errors import DataError, SpecError
+from ..files import reserved_name_reason
 from ..model.base import ModelDefinitionError, ParameterInfo, TwitchModel
 from ..model.registry import get_model, model_names
 from ..model.vocabulary import NOISE_MODELS
@@ -710,6 +711,9 @@ def load_spec(path) -> FitSpec:
     if not NAME_PATTERN.fullmatch(name) or name in (".", "..") or len(name) > 200:
         reader.fail("name must be 1-200 characters from A-Z a-z 0-9 _ . - (and not '.' or '..'), "
                     f"it names the output folder; got {name!r}", "name", name)
+    if reserved_name_reason(name):
+        reader.fail(f"name {name!r} {reserved_name_reason(name)}; it names the output folder",
+                    "name", name)
     title = reader.string(data, "title", "")
     model_name = reader.string(data, "model", "", choices=model_names())
     model = get_model(model_name)
