@@ -772,6 +772,52 @@ def test_bad_output_of_results(capsys, tmp_path, result_dir, argv, names):
     assert_refused(capsys, tmp_path, argv(result_dir, tmp_path), *names)
 
 
+# Outputs that are inputs, or that two results share: refused before anything is written. Each case
+# works on copies (tmp/results/small_fit, and tmp/a/small_fit, tmp/b/small_fit for a shared name).
+
+def _two_of_one_name(result_dir: Path, tmp: Path) -> tuple[Path, Path]:
+    import shutil
+
+    return tuple(shutil.copytree(result_dir, tmp / side / result_dir.name) for side in "ab")
+
+
+def _linked(tmp: Path, target: Path) -> Path:
+    (tmp / "link.json").symlink_to(target)
+    return tmp / "link.json"
+
+
+OVERWRITE_CASES = [
+    ("report-out-is-its-summary", lambda f, tmp: ["report", f, "--out", f / SUMMARY_FILE],
+     ["--out", "summary.json", "is an input of this command"]),
+    ("report-out-is-its-posterior", lambda f, tmp: ["report", f, "--out", f / "posterior.nc"],
+     ["--out", "posterior.nc", "is an input of this command"]),
+    ("report-out-is-a-figure", lambda f, tmp: ["report", f, "--out", f / "fit.png"],
+     ["--out", "fit.png", "is an input of this command"]),
+    ("report-out-links-to-its-summary",
+     lambda f, tmp: ["report", f, "--out", _linked(tmp, f / SUMMARY_FILE)],
+     ["--out", "link.json", "is an input of this command"]),
+    ("export-json-is-its-summary",
+     lambda f, tmp: ["export", f, "--db", tmp / "p.sqlite", "--json", f / SUMMARY_FILE],
+     ["--json", "summary.json", "is an input of this command"]),
+    ("export-db-is-its-summary", lambda f, tmp: ["export", f, "--db", f / SUMMARY_FILE],
+     ["--db", "summary.json", "is an input of this command"]),
+    ("export-db-url-is-its-summary",
+     lambda f, tmp: ["export", f, "--db", f"sqlite:///{f / SUMMARY_FILE}"],
+     ["--db", "summary.json", "is an input of this command"]),
+    ("report-two-results-one-name",
+     lambda f, tmp: ["report", *_two_of_one_name(f, tmp), "--out", tmp / "reports"],
+     ["--out", "small_fit.html", "a/small_fit", "b/small_fit", "both"]),
+    ("report-one-result-twice", lambda f, tmp: ["report", f, f],
+     ["report.html", "small_fit", "given twice"]),
+]
+
+
+@pytest.mark.parametrize("argv, names", [pytest.param(a, n, id=i) for i, a, n in OVERWRITE_CASES])
+def test_an_output_that_is_an_input_or_shared_is_refused(capsys, tmp_path, result_dir, argv, names):
+    folder = _copied_result(result_dir, tmp_path)
+    assert_refused(capsys, tmp_path, argv(folder, tmp_path), *names)
+
+
 # -- temporary folders: names that cannot collide, cleanup of only what is known to be stale ------
 
 def _dead_pid() -> int:

@@ -39,6 +39,46 @@ def _result_dirs(paths) -> list[Path]:
     return folders
 
 
+def _refuse_inputs_as_outputs(outputs, folders, besides=()) -> None:
+    """Refuse an output that is a file the command reads (one of the result folders' files but
+    ``besides``): writing it would replace the input. ``outputs`` are (option, path) pairs."""
+    from ..results.contents import files_read
+
+    inputs = files_read(folders, besides)
+    for option, path in outputs:
+        read = inputs.get(Path(path).resolve())
+        if read is not None:
+            raise DataError(f"is an input of this command ({read}); writing it would replace it: "
+                            "choose another output", file=str(path), field=option, value=str(path))
+
+
+def _refuse_shared_targets(targets, folders, option: str) -> None:
+    """Refuse two results written to one file (same-named result folders into one ``--out``
+    folder, or one folder given twice), rather than keep only the last."""
+    seen = {}
+    for target, folder in zip(targets, folders):
+        key = Path(target).resolve()
+        if key in seen:
+            first = seen[key]
+            why = (f"the result folder {str(folder)!r} is given twice" if
+                   Path(first).resolve() == Path(folder).resolve() else
+                   f"the result folders {str(first)!r} and {str(folder)!r} would both be "
+                   "written to it; report them to different --out folders")
+            raise DataError(why, file=str(target), field=option, value=str(target))
+        seen[key] = folder
+
+
+def _sqlite_file(url):
+    """The SQLite file a ``--db`` value names, or None (another database, or an invalid URL, which
+    the export reports itself)."""
+    from ..results.database.connect import parse_url, sqlite_database_file
+
+    try:
+        return sqlite_database_file(parse_url(url))
+    except DataError:
+        return None
+
+
 def _naming_db_option(command):
     """Wrap a command so that errors in the database URL name the option (``--db``), not ``url``."""
     @functools.wraps(command)
@@ -76,6 +116,9 @@ def _command_report(args) -> int:
         targets = [output_file(args.out, "--out")]
     else:
         targets = [folder / REPORT_FILE for folder in folders]
+    _refuse_shared_targets(targets, folders, "--out" if args.out else "RESULT_DIR")
+    _refuse_inputs_as_outputs([("--out", target) for target in targets], folders,
+                              besides=(REPORT_FILE,))
     # Every report is rendered before the first is written, so a bad folder leaves nothing behind.
     texts = [render_report(folder) for folder in folders]
     for target, text in zip(targets, texts):
@@ -102,6 +145,10 @@ def _command_export(args) -> int:
     if args.parquet:
         require_pyarrow()
     folders = _result_dirs(args.result_dirs)
+    database_file = _sqlite_file(args.db)
+    _refuse_inputs_as_outputs([(option, path) for option, path in
+                               (("--db", database_file), ("--json", args.json_file)) if path],
+                              folders)
     report = export_results(folders, args.db)
     if args.json_output:
         print(json.dumps(report.summary() if hasattr(report, "summary") else str(report), indent=2))

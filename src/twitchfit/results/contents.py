@@ -124,3 +124,31 @@ def result_member(folder, name, kind: str, field: str, *, in_summary: bool = Fal
     except OSError as error:
         raise refused(f"cannot read the file ({error.strerror or error})") from None
     return path
+
+
+def files_read(folders, besides=()) -> dict[Path, Path]:
+    """Every regular file in the result folders ``folders`` but those named ``besides``: what a
+    command reading the folders takes as input, keyed by its resolved path.
+
+    Parameters
+    ----------
+    folders : iterable of path
+        Result folders.
+    besides : iterable of str
+        File names that are the command's own output (``report.html``), not input.
+
+    Returns
+    -------
+    dict of Path to Path
+        Resolved path -> the path as inside its folder (for messages).
+    """
+    found = {}
+    for folder in folders:
+        try:
+            children = list(Path(folder).iterdir())
+        except OSError:
+            continue  # reported by the reader
+        for child in children:
+            if child.name not in besides and child.is_file():
+                found[child.resolve()] = child
+    return found
