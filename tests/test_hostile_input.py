@@ -896,6 +896,65 @@ def test_two_writers_publishing_one_folder_both_succeed_and_leave_no_debris(tmp_
     assert texts in ({"a 99"}, {"b 99"}), texts
 
 
+# -- memory linear in the trace's length -----------------------------------------------------------
+
+def _identifiability_at_start(spec_path: Path):
+    """identifiability() at a spec's starting values and the weighted Jacobian it used (every
+    fitted parameter of the specs here is on the log scale, so the Jacobian is not rescaled)."""
+    from twitchfit.fit.least_squares import _jacobian, identifiability
+
+    problem = build_problem(load_spec(spec_path)).problem
+    assert all(parameter.log_scale for parameter in problem.varied)
+    coordinates = np.asarray(problem.initial_coordinates(), dtype=float)
+    jacobian = _jacobian(problem, coordinates, None)
+    return identifiability(problem, coordinates, jacobian=jacobian), jacobian
+
+
+@pytest.mark.parametrize("spec", ["trace", "features"])
+def test_identifiability_equals_the_full_svd(tmp_path, spec):
+    """A fit to the shipped trace (a 401 x 4 Jacobian: more data than parameters) and a features fit
+    (2 x 3: fewer, so one direction spans the null space): singular values (padded with zeros) and
+    directions equal numpy's full SVD's to 1e-12 (directions up to sign)."""
+    path = (trace_spec(tmp_path, "small", write(tmp_path / "trace.csv", CSV_TEXT))
+            if spec == "trace" else features_spec(tmp_path, "small", 36.2, 0.5, 58.4, 0.5))
+    found, jacobian = _identifiability_at_start(path)
+    assert jacobian.shape == ((401, 4) if spec == "trace" else (2, 3))
+    _, singular, vt = np.linalg.svd(jacobian, full_matrices=True)
+    padded = np.zeros(vt.shape[0])
+    padded[:singular.size] = singular
+    np.testing.assert_allclose(found["singular_values"], padded, rtol=1e-12, atol=0.0)
+    weights = np.array([list(direction["weights"].values()) for direction in found["directions"]])
+    assert weights.shape == vt.shape
+    signs = np.sign(np.sum(weights * vt, axis=1))
+    np.testing.assert_allclose(weights, vt * signs[:, None], rtol=0.0, atol=1e-12)
+
+
+def test_identifiability_of_a_20000_sample_window_builds_no_n_by_n_matrix(tmp_path, monkeypatch):
+    """A 20,001-sample trace (50 kHz, 400 ms): the identifiability SVD must not ask for the full
+    20,001 x 20,001 U (3.2 GB: what ran out of memory), and its singular values equal numpy's
+    computed without U to 1e-12."""
+    from twitchfit.inputs.traces import write_trace_csv
+    from twitchfit.model.synthetic import synthetic_twitch
+
+    data = tmp_path / "long.csv"
+    write_trace_csv(synthetic_twitch(sample_rate_hz=50_000.0, duration_ms=400.0, noise_sd=0.01,
+                                     scale=50.0, seed=3), data)
+    real_svd = np.linalg.svd
+    shapes = []
+
+    def thin_only(matrix, full_matrices=True, **kwargs):
+        rows, columns = np.shape(matrix)
+        assert not (full_matrices and rows > columns), f"a {rows} x {rows} U would be built"
+        shapes.append((rows, columns))
+        return real_svd(matrix, full_matrices=full_matrices, **kwargs)
+
+    monkeypatch.setattr(np.linalg, "svd", thin_only)
+    found, jacobian = _identifiability_at_start(trace_spec(tmp_path, "long", data))
+    assert found["n_data"] == 20_001 and shapes == [(20_001, 4)]
+    np.testing.assert_allclose(found["singular_values"], real_svd(jacobian, compute_uv=False),
+                               rtol=1e-12, atol=0.0)
+
+
 # -- the writers are atomic ------------------------------------------------------------------------
 
 def test_a_failing_write_leaves_no_partial_file(capsys, tmp_path, monkeypatch):

@@ -233,7 +233,9 @@ def identifiability(problem: Problem, coordinates, noise_sd=None, jacobian=None)
     units = np.array([1.0 if problem.varied[j].log_scale else _prior_scale(problem.varied[j])
                       for j in _fitted_columns(problem)])
     jacobian = jacobian * units
-    _, singular, vt = np.linalg.svd(jacobian, full_matrices=True)
+    # The thin SVD: U is n_data x ndim, not n_data x n_data (3.2 GB for a 20,000-sample window).
+    # With fewer data than parameters the full V is needed for the null space (U is small then).
+    _, singular, vt = np.linalg.svd(jacobian, full_matrices=jacobian.shape[0] < jacobian.shape[1])
     s = np.zeros(len(names))
     s[: singular.size] = singular
     with np.errstate(divide="ignore"):
