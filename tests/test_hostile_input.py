@@ -266,6 +266,24 @@ def test_spec_is_a_folder(capsys, tmp_path):
                    folder, "folder")
 
 
+@pytest.mark.parametrize("kind", ["fifo", "dev-zero", "too-large"])
+def test_spec_is_not_a_regular_file_or_too_large(capsys, tmp_path, kind):
+    """A FIFO would block the read for ever, /dev/zero fill the memory: the spec's file type is
+    checked before it is opened, and at most 1 MiB is read."""
+    if kind == "fifo":
+        spec = tmp_path / "spec.toml"
+        os.mkfifo(spec)
+        why = "not a regular file"
+    elif kind == "dev-zero":
+        spec, why = Path("/dev/zero"), "not a regular file"
+    else:
+        spec = features_spec(tmp_path, "large", 36.2, 0.5, 58.4, 0.5)
+        write(spec, spec.read_text(encoding="utf-8") + "# padding\n" * 120_000)
+        why = "more than 1048576 bytes"
+    assert_refused(capsys, tmp_path, ["fit", spec, "--out", tmp_path / "out", "--no-progress"],
+                   spec, why)
+
+
 def test_spec_unreadable(capsys, tmp_path, unreadable):
     spec = unreadable(features_spec(tmp_path, "locked", 36.2, 0.5, 58.4, 0.5))
     assert_refused(capsys, tmp_path, ["fit", spec, "--out", tmp_path / "out", "--no-progress"],
@@ -737,6 +755,16 @@ ARGUMENT_CASES = [
      ["--out", "a_file.txt", "is a file"]),
     ("fit-unknown-option", lambda tmp: ["fit", "x.toml", "--walkers", "3"], ["--walkers"]),
     ("literature-unknown-option", lambda tmp: ["literature", "--file", "x.csv"], ["--file"]),
+    # sizes and rates beyond what can be computed: refused, not a traceback or terabytes asked for
+    ("simulate-dt-tiny", lambda tmp: ["simulate", "--dt", "1e-9"],
+     ["--dt", "--t-max", "400000000001 samples", "at most 10000000"]),
+    ("simulate-t-max-huge", lambda tmp: ["simulate", "--t-max", "1e308"],
+     ["--dt", "--t-max", "samples", "at most 10000000"]),
+    ("features-k1-huge", lambda tmp: ["features", "--k1", "1e308"],
+     ["--k1", "'1e308'", "between 0.0001 and 1000"]),
+    ("features-k3-tiny", lambda tmp: ["features", "--k3", "1e-308"],
+     ["--k3", "'1e-308'", "between 0.0001 and 1000"]),
+    ("features-p0-huge", lambda tmp: ["features", "--p0", "1e308"], ["--p0", "'1e308'"]),
 ]
 
 

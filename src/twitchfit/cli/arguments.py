@@ -14,7 +14,7 @@ from ..errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
 __all__ = [
     "EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_OK", "EXIT_USAGE", "Parser", "UsageError",
     "check_plot_option", "finite_positive", "non_negative_int", "output_file", "output_folder",
-    "positive_int", "print_json",
+    "positive_between", "positive_int", "print_json",
 ]
 
 
@@ -40,6 +40,18 @@ def finite_positive(text: str) -> float:
     if value is None or not value > 0.0:
         raise argparse.ArgumentTypeError(f"must be a finite positive number, got {text!r}")
     return value
+
+
+def positive_between(low: float, high: float, unit: str = ""):
+    """Argument type: a finite number from ``low`` to ``high`` (inclusive), e.g. a rate in the
+    range the model's numerics are checked for; ``unit`` is shown in the message."""
+    def parse(text: str) -> float:
+        value = finite_positive(text)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(
+                f"must be between {low:g} and {high:g}{unit and ' ' + unit}, got {text!r}")
+        return value
+    return parse
 
 
 def _int_at_least(text: str, minimum: int) -> int:

@@ -8,23 +8,42 @@ from __future__ import annotations
 
 import math
 
-from ..model.parameters import PAPER_FEATURES, PAPER_PARAMETERS, PARAMETER_NAMES
+from ..errors import DataError
+from ..model.parameters import (
+    PAPER_FEATURES,
+    PAPER_PARAMETERS,
+    PARAMETER_NAMES,
+    PARAMETER_UNITS,
+)
 from .arguments import (
     EXIT_OK,
     UsageError,
     check_plot_option,
     finite_positive,
     output_file,
+    positive_between,
     print_json,
 )
+
+#: The range of each rate on the command line, 1/ms (time constants from 1 us to 10 s): beyond it
+#: the features divide by zero (k1 = 1e308, k3 = 1e-308) or the ode45-like reference takes minutes.
+RATE_RANGE = (1e-4, 1e3)
+#: The range of p0 (dimensionless): the force stays a finite float.
+P0_RANGE = (1e-100, 1e100)
+#: The most samples ``simulate`` computes (``--t-max / --dt + 1``; 10 million rows, about 0.5 GB of
+#: CSV).
+MAX_SAMPLES = 10_000_000
 
 
 def _add_model_options(parser) -> None:
     group = parser.add_argument_group(
-        "model parameters (rates in 1/ms; defaults: the paper's values)")
+        f"model parameters (rates in 1/ms, {RATE_RANGE[0]:g} to {RATE_RANGE[1]:g}; p0 "
+        f"{P0_RANGE[0]:g} to {P0_RANGE[1]:g}; defaults: the paper's values)")
     for name in PARAMETER_NAMES:
         default = getattr(PAPER_PARAMETERS, name)
-        group.add_argument(f"--{name.replace('_', '-')}", dest=name, type=finite_positive,
+        low, high = P0_RANGE if name == "p0" else RATE_RANGE
+        group.add_argument(f"--{name.replace('_', '-')}", dest=name,
+                           type=positive_between(low, high, PARAMETER_UNITS[name]),
                            default=default, metavar="VALUE", help=f"{name} (default {default})")
 
 
@@ -76,6 +95,13 @@ def _command_simulate(args) -> int:
     if args.out:
         output_file(args.out, "--out")
     check_plot_option(args)
+    samples = args.t_max / args.dt + 1.0  # may be inf
+    if not samples <= MAX_SAMPLES:
+        count = (f"{math.floor(samples)}" if samples < 1e15 else f"{samples:.3g}"
+                 if math.isfinite(samples) else "more than 1e308")
+        raise DataError(f"--t-max {args.t_max:g} ms at --dt {args.dt:g} ms gives {count} "
+                        f"samples; at most {MAX_SAMPLES} (a larger --dt or a smaller --t-max)",
+                        field="--dt, --t-max", value=samples)
     parameters = _model_parameters(args)
     time = np.arange(0.0, args.t_max + 0.5 * args.dt, args.dt)
     frame = simulate(time, **parameters)

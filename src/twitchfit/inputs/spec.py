@@ -126,6 +126,7 @@ import itertools
 import json
 import math
 import re
+import stat
 import tomllib
 from pathlib import Path
 
@@ -662,16 +663,30 @@ def _read_mcmc(reader: _Reader, data: dict, varied: tuple[str, ...]) -> McmcSett
     )
 
 
+#: The largest spec file read, bytes (a spec is a few kB; the limit stops a /dev/zero-like input).
+MAX_SPEC_BYTES = 1 << 20
+
+
 def _read_file(path: Path) -> tuple[bytes, dict]:
     label = str(path)
     try:
-        content = path.read_bytes()
+        mode = path.stat().st_mode
+        if stat.S_ISDIR(mode):
+            raise IsADirectoryError
+        if not stat.S_ISREG(mode):  # checked before opening: opening a FIFO blocks
+            raise SpecError("not a regular file (a FIFO, device or socket): give the spec file",
+                            file=label, value=label)
+        with path.open("rb") as handle:
+            content = handle.read(MAX_SPEC_BYTES + 1)
     except FileNotFoundError:
         raise SpecError("spec file not found", file=label, value=label) from None
     except IsADirectoryError:
         raise SpecError("spec path is a folder, not a file", file=label, value=label) from None
     except OSError as error:
         raise SpecError(f"cannot read the spec file: {error}", file=label, value=label) from None
+    if len(content) > MAX_SPEC_BYTES:
+        raise SpecError(f"more than {MAX_SPEC_BYTES} bytes; a spec is a few kB (data belong in "
+                        "trace files)", file=label, value=label)
     try:
         text = content.decode("utf-8")
     except UnicodeDecodeError as error:
