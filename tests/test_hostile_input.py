@@ -284,6 +284,41 @@ def test_spec_is_not_a_regular_file_or_too_large(capsys, tmp_path, kind):
                    spec, why)
 
 
+def _symlink_loop(tmp: Path) -> Path:
+    (tmp / "loop").symlink_to("loop")
+    return tmp / "loop"
+
+
+# (id, a path that cannot be resolved, what the line must say); every command that takes the path
+BAD_PATHS = [
+    ("symlink-loop", _symlink_loop, "is a symlink loop"),
+    ("nul-character", lambda tmp: "a\x00b", "contains a NUL character"),
+    ("unknown-user", lambda tmp: "~no_such_user_of_twitchfit/x", "home folder is unknown"),
+]
+PATH_COMMANDS = [
+    ("fit-spec", lambda path, tmp: ["fit", path, "--out", tmp / "out", "--no-progress"], None),
+    ("report-folder", lambda path, tmp: ["report", path], "RESULT_DIR"),
+    ("export-folder", lambda path, tmp: ["export", path, "--db", tmp / "p.sqlite"], "RESULT_DIR"),
+    ("simulate-out", lambda path, tmp: ["simulate", "--out", path], "--out"),
+    ("export-db", lambda path, tmp: ["export", _copied_result_of(tmp), "--db", path], "--db"),
+]
+
+
+def _copied_result_of(tmp: Path) -> Path:
+    return tmp / "results" / "small_fit"
+
+
+# Output paths are taken as written ('~' is not expanded), so they have no unknown-user case.
+@pytest.mark.parametrize("command, option, path, why", [
+    pytest.param(command, option, path, why, id=f"{command_id}-{path_id}")
+    for command_id, command, option in PATH_COMMANDS for path_id, path, why in BAD_PATHS
+    if not (option in ("--out", "--db") and path_id == "unknown-user")])
+def test_a_path_that_cannot_be_resolved(capsys, tmp_path, result_dir, command, option, path, why):
+    _copied_result(result_dir, tmp_path)
+    argv = command(path(tmp_path), tmp_path)
+    assert_refused(capsys, tmp_path, argv, why, *([option] if option else []))
+
+
 def test_spec_unreadable(capsys, tmp_path, unreadable):
     spec = unreadable(features_spec(tmp_path, "locked", 36.2, 0.5, 58.4, 0.5))
     assert_refused(capsys, tmp_path, ["fit", spec, "--out", tmp_path / "out", "--no-progress"],

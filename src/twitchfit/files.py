@@ -79,6 +79,39 @@ def atomic_path(path):
         raise
 
 
+def resolve_path(path, field: str | None = None, *, error_class=DataError,
+                 expand_user: bool = True) -> Path:
+    """``path`` with ``~`` expanded (unless not ``expand_user``) and symlinks resolved, or one
+    clear error.
+
+    Raises
+    ------
+    DataError (or ``error_class``)
+        Naming the path and ``field``, where it holds a NUL character, names the home folder of a
+        user that does not exist (``~nosuchuser``), or is a symlink loop.
+    """
+    text = os.fspath(path)
+    shown = text.replace("\x00", "\\0")
+
+    def refused(why: str):
+        return error_class(f"the path {why}", file=shown, field=field, value=shown)
+
+    if "\x00" in text:
+        raise refused("contains a NUL character")
+    try:
+        expanded = Path(text).expanduser() if expand_user else Path(text)
+    except RuntimeError:  # no such user, or no home folder
+        raise refused("starts with '~' but that home folder is unknown") from None
+    try:
+        return expanded.resolve()
+    except RuntimeError:  # how Python < 3.13 reports a symlink loop
+        raise refused("is a symlink loop") from None
+    except OSError as failure:
+        if failure.errno == errno.ELOOP:
+            raise refused("is a symlink loop") from None
+        raise refused(f"cannot be resolved ({failure.strerror or failure})") from None
+
+
 def _existing_ancestor(path: Path) -> Path:
     """The nearest of ``path``'s parents that exists (the working folder at the latest)."""
     for parent in path.absolute().parents:
@@ -100,6 +133,7 @@ def check_output_path(path, field: str, *, folder: bool = False) -> Path:
     DataError
         Naming ``path`` and ``field`` (the option, e.g. ``--plot``).
     """
+    resolve_path(path, field, expand_user=False)  # a NUL or a symlink loop: one line
     path = Path(path)
     if folder and path.exists() and not path.is_dir():
         raise DataError("is a file, not a folder", file=str(path), field=field, value=str(path))

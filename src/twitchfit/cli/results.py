@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 
 from ..errors import DataError
+from ..files import resolve_path
 from ..model.vocabulary import STATUSES
 from .arguments import EXIT_FAILED, EXIT_OK, output_file, output_folder
 
@@ -23,6 +24,7 @@ def _result_dirs(paths) -> list[Path]:
 
     folders = []
     for text in paths:
+        resolve_path(text, "RESULT_DIR")  # a NUL, '~nosuchuser' or a symlink loop: one line
         path = Path(text)
         if (path / SUMMARY_FILE).is_file():
             folders.append(path)
@@ -46,7 +48,7 @@ def _refuse_inputs_as_outputs(outputs, folders, besides=()) -> None:
 
     inputs = files_read(folders, besides)
     for option, path in outputs:
-        read = inputs.get(Path(path).resolve())
+        read = inputs.get(resolve_path(path, option))
         if read is not None:
             raise DataError(f"is an input of this command ({read}); writing it would replace it: "
                             "choose another output", file=str(path), field=option, value=str(path))
@@ -57,11 +59,11 @@ def _refuse_shared_targets(targets, folders, option: str) -> None:
     folder, or one folder given twice), rather than keep only the last."""
     seen = {}
     for target, folder in zip(targets, folders):
-        key = Path(target).resolve()
+        key = resolve_path(target, option)
         if key in seen:
             first = seen[key]
             why = (f"the result folder {str(folder)!r} is given twice" if
-                   Path(first).resolve() == Path(folder).resolve() else
+                   resolve_path(first) == resolve_path(folder) else
                    f"the result folders {str(first)!r} and {str(folder)!r} would both be "
                    "written to it; report them to different --out folders")
             raise DataError(why, file=str(target), field=option, value=str(target))

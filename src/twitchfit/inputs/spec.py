@@ -132,7 +132,7 @@ from pathlib import Path
 
 from ..checks import check_integer, check_number
 from ..errors import DataError, SpecError
-from ..files import reserved_name_reason
+from ..files import reserved_name_reason, resolve_path
 from ..model.base import ModelDefinitionError, ParameterInfo, TwitchModel
 from ..model.registry import get_model, model_names
 from ..model.vocabulary import NOISE_MODELS
@@ -394,10 +394,13 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
             other = "ddf" if file_format == "csv" else "csv"
             reader.fail(f"{name} = {table[name]!r} is only for format = {other!r}, this target has "
                         f"format = {file_format!r}", reader.key(where, name), table[name])
-    path = Path(path_text).expanduser()
-    if not path.is_absolute():
+    path = Path(path_text)
+    if not (path.is_absolute() or path_text.startswith("~")):
         path = base / path
-    path = path.resolve()
+    try:
+        path = resolve_path(path)
+    except DataError as error:
+        reader.fail(f"{error.message}: {path_text!r}", reader.key(where, "path"), path_text)
     if path == Path(reader.file):
         reader.fail(f"the trace path {path_text!r} names this spec file itself, not a data file",
                     reader.key(where, "path"), path_text)
@@ -718,7 +721,7 @@ def load_spec(path) -> FitSpec:
         docstring). The error names the file, the dotted key (e.g. ``parameters.k1.min`` or
         ``targets[1].noise_sd``) and the offending value.
     """
-    path = Path(path).expanduser().resolve()
+    path = resolve_path(path, error_class=SpecError)
     content, data = _read_file(path)
     reader = _Reader(str(path))
     reader.check_keys(data, _TOP_KEYS, "", "the spec's top level")
