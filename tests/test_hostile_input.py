@@ -542,6 +542,14 @@ SUMMARY_CASES = [
     ("format-version-text", _set("format_version", "1"), ["format_version", "positive integer"]),
     ("missing-status", _drop("status"), ["status"]),
     ("unknown-status", _set("status", "great"), ["status", "great"]),
+    ("nested-past-the-decoder", lambda raw: b"[" * 100_000 + b"]" * 100_000,
+     ["invalid JSON", "nested too deeply"]),
+    ("nested-65-levels", _set("title", json.loads("[" * 65 + "]" * 65)),
+     ["title.0.0", "nested more than 64 levels"]),
+    ("integer-beyond-64-bits",
+     _summary_edit(lambda summary: summary["condition"].__setitem__("temperature_c", 2**63)),
+     ["condition.temperature_c", "beyond 64 bits"]),
+    ("lone-surrogate", _set("title", "twitch \ud800"), ["title", "lone surrogate", "'\\ud800'"]),
 ]
 
 
@@ -692,20 +700,32 @@ def test_export_reads_no_summary_outside_the_result_folder(capsys, tmp_path, res
                    folder / SUMMARY_FILE, "outside the result folder")
 
 
-def test_report_index_skips_and_lists_a_folder_reaching_outside(capsys, tmp_path, result_dir):
+def _summary_breaks(edit):
+    """Break: summary.json edited by ``edit`` (an edit of SUMMARY_CASES)."""
+    return lambda folder, tmp: write(folder / SUMMARY_FILE,
+                                     edit((folder / SUMMARY_FILE).read_bytes()))
+
+
+@pytest.mark.parametrize("breaks, why", [
+    pytest.param(_replaced_by("fit.png", _link_to("secret.png")), "outside the result folder",
+                 id="figure-leaving"),
+    pytest.param(_summary_breaks(_set("title", "\ud800")), "lone surrogate", id="lone-surrogate"),
+    pytest.param(_summary_breaks(lambda raw: b"[" * 100_000 + b"]" * 100_000), "nested too deeply",
+                 id="deep-nesting")])
+def test_report_index_skips_and_lists_a_bad_folder(capsys, tmp_path, result_dir, breaks, why):
     """``report --index``: the bad folder is listed (exit 1) and gets no report; the good one's
     report and the index are written, and no byte of the secret reaches any of them."""
     import base64
     import shutil
 
     bad = _copied_result(result_dir, tmp_path)
-    _replaced_by("fit.png", _link_to("secret.png"))(bad, tmp_path)
+    breaks(bad, tmp_path)
     good = shutil.copytree(result_dir, tmp_path / "results" / "good_fit")
     (good / "chains.png").unlink()  # a link inside the folder is fine
     (good / "chains.png").symlink_to("corner.png")
     assert main(["report", "--index", str(tmp_path / "results")]) == 1
     out = capsys.readouterr().out
-    assert f"could not write the report of {bad}" in out and "outside the result folder" in out
+    assert f"could not write the report of {bad}" in out and why in out
     assert not (bad / "report.html").exists() and (good / "report.html").is_file()
     embedded = base64.b64encode(PNG_SIGNATURE + SECRET).decode("ascii")
     corner = base64.b64encode((good / "corner.png").read_bytes()).decode("ascii")

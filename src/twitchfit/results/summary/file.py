@@ -18,6 +18,44 @@ SUMMARY_FILE = "summary.json"
 FORMAT_VERSION = 2
 
 
+#: How deep a summary's JSON may nest (a summary written by twitchfit nests about 6 levels).
+MAX_DEPTH = 64
+_INT64 = (-2**63, 2**63 - 1)
+
+
+def _check_plain_values(summary: dict, path) -> None:
+    """Refuse what no summary written by twitchfit holds and what readers (HTML, SQL) cannot take:
+    nesting deeper than :data:`MAX_DEPTH`, integers beyond 64 bits, and text with lone surrogates
+    (``"\\ud800"``: not Unicode, so it cannot be written as UTF-8). Iterative, not recursive."""
+    stack = [("", summary, 1)]
+    while stack:
+        key, value, depth = stack.pop()
+        where = key or "(top level)"
+        if depth > MAX_DEPTH:
+            raise DataError(f"nested more than {MAX_DEPTH} levels deep", file=str(path),
+                            field=where, value=None)
+        if isinstance(value, dict):
+            for name, item in value.items():
+                _check_text(name, path, where)
+                stack.append((f"{key}.{name}" if key else name, item, depth + 1))
+        elif isinstance(value, list):
+            stack.extend((f"{key}.{index}", item, depth + 1) for index, item in enumerate(value))
+        elif isinstance(value, str):
+            _check_text(value, path, where)
+        elif isinstance(value, int) and not isinstance(value, bool) and not (
+                _INT64[0] <= value <= _INT64[1]):
+            raise DataError("is an integer beyond 64 bits (|n| >= 2^63)", file=str(path),
+                            field=where, value=None)
+
+
+def _check_text(text: str, path, where: str) -> None:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as error:
+        raise DataError(f"holds a lone surrogate ({text[error.start]!r}), which is not Unicode "
+                        "text", file=str(path), field=where, value=None) from None
+
+
 def _reject_constant(name):
     raise ValueError(f"{name} is not valid JSON")
 
@@ -34,6 +72,9 @@ def parse_summary(raw: bytes, path) -> dict:
     """
     try:
         summary = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant)
+    except RecursionError:
+        raise DataError(f"invalid JSON: nested too deeply (at most {MAX_DEPTH} levels)",
+                        file=str(path), field=SUMMARY_FILE, value=None) from None
     except UnicodeDecodeError as error:
         raise DataError(f"not UTF-8 text ({error.reason} at byte {error.start})", file=str(path),
                         field=SUMMARY_FILE, value=None) from None
@@ -46,6 +87,7 @@ def parse_summary(raw: bytes, path) -> dict:
     if not isinstance(summary, dict):
         raise DataError("must be a JSON object", file=str(path), field="(top level)",
                         value=type(summary).__name__)
+    _check_plain_values(summary, path)
     version = summary.get("format_version", 1)
     if isinstance(version, bool) or not isinstance(version, int) or version < 1:
         raise DataError("must be a positive integer", file=str(path), field="format_version",
