@@ -946,6 +946,25 @@ def test_cleanup_removes_only_stale_folders_with_their_owner_record(tmp_path):
         [foreign.name, forged.name, running.name, mismatched.name, "x"])
 
 
+def test_publishing_over_a_symlink_replaces_the_link_and_leaves_its_target(tmp_path):
+    """An output folder that is a symlink to another folder: the link is replaced by the new folder;
+    nothing is written into, or removed from, the folder it pointed to."""
+    from twitchfit.files import partial_folder, publish_folder
+
+    target = tmp_path / "elsewhere"
+    target.mkdir()
+    write(target / "keep.txt", "kept")
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "x").symlink_to(target)
+    partial = partial_folder(tmp_path / "out" / "x")
+    write(partial / "summary.json", "{}")
+    publish_folder(partial, tmp_path / "out" / "x")
+    assert [path.name for path in (tmp_path / "out").iterdir()] == ["x"]
+    assert not (tmp_path / "out" / "x").is_symlink()
+    assert [path.name for path in (tmp_path / "out" / "x").iterdir()] == ["summary.json"]
+    assert [path.name for path in target.iterdir()] == ["keep.txt"]
+
+
 _RACE = """
 import sys
 from pathlib import Path

@@ -2,8 +2,11 @@
 
 Every output of twitchfit is written under a temporary name and renamed into place when
 complete (:func:`atomic_path`, :func:`partial_folder` and :func:`publish_folder` for whole
-folders), and output paths are checked before any work starts (:func:`check_output_path`). JSON
-has no NaN or infinity: :func:`json_ready` and :func:`finite_or_none` turn them into null.
+folders, safe when several processes publish one folder), and output paths are checked before any
+work starts (:func:`check_output_path`, :func:`resolve_path`). Output names may not look like the
+temporary ones (:func:`reserved_name_reason`), and only temporary folders that record a dead owner
+are cleaned up. JSON has no NaN or infinity: :func:`json_ready` and :func:`finite_or_none` turn
+them into null.
 """
 from __future__ import annotations
 
@@ -234,6 +237,9 @@ def publish_folder(partial, final) -> None:
                 old = final.parent / f".{final.name}.old-{os.getpid()}-{token}"
                 os.rename(final, old)
                 os.rename(partial, final)
+            if old is not None and old.is_symlink():  # the old ``final`` was a link: drop it
+                old.unlink()
+                old = None
             if old is not None:
                 _claim(old, token)
         if old is not None:
