@@ -12,13 +12,13 @@ Not for files a user names on the command line or in a spec (those are the user'
 """
 from __future__ import annotations
 
-import errno
 import os
 import stat
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import DataError
+from ..files import resolve_path
 
 
 @dataclass(frozen=True)
@@ -97,13 +97,10 @@ def result_member(folder, name, kind: str, field: str, *, in_summary: bool = Fal
         return DataError(what + message, file=shown, field=field, value=name)
 
     try:
-        root = folder.resolve(strict=True)
-        path = (folder / name).resolve(strict=False)
-    except RuntimeError:  # how Python < 3.13 reports a symlink loop
-        raise refused("cannot be resolved (symlink loop)") from None
-    except OSError as error:
-        reason = ("symlink loop" if error.errno == errno.ELOOP else error.strerror or str(error))
-        raise refused(f"cannot be resolved ({reason})") from None
+        root = resolve_path(folder, expand_user=False)
+        path = resolve_path(folder / name, expand_user=False)
+    except DataError as error:
+        raise refused(f"cannot be resolved: {error.message}") from None
     if not path.is_relative_to(root):
         raise refused(f"leads outside the result folder {str(folder)!r}; a result folder may only "
                       "name files inside it")
