@@ -8,6 +8,9 @@ device), not larger than its kind allows, and that its first bytes are those of 
 folder whose summary names ``/home/you/.ssh/id_rsa.png`` or ``../../secret.png``, or whose
 ``fit.png`` is a symlink leaving it, cannot make ``twitchfit report`` embed a file of the reader's.
 
+:func:`files_read` lists a folder's files as a command's inputs, so that an output that would
+replace one of them (``report R --out R/summary.json``) can be refused.
+
 Not for files a user names on the command line or in a spec (those are the user's own choice).
 """
 from __future__ import annotations
