@@ -238,6 +238,16 @@ SPEC_CASES = [
     ("prior-excludes-start", sub('dist = "loguniform", lower = 0.0001',
                                  'dist = "loguniform", lower = 0.1'),
      ["parameters.k3.prior", "zero density"]),
+    # names that would collide with twitchfit's temporary names beside the output folder
+    ("name-of-a-temporary-folder", sub('name = "broken"', 'name = ".broken.partial-999999"'),
+     ["name", "'.broken.partial-999999'", "must not start with '.'"]),
+    ("name-hidden", sub('name = "broken"', 'name = ".broken"'),
+     ["name", "must not start with '.'"]),
+    ("name-of-a-checkpoint", sub('name = "broken"', 'name = "other.chain.h5"'),
+     ["name", "'other.chain.h5'", "'.chain.h5'"]),
+    ("name-like-a-partial", sub('name = "broken"', 'name = "x.partial-1"'),
+     ["name", "'.partial'"]),
+    ("name-like-an-old-folder", sub('name = "broken"', 'name = "x.old-1"'), ["name", "'.old-'"]),
 ]
 
 
@@ -254,6 +264,59 @@ def test_spec_is_a_folder(capsys, tmp_path):
     folder.mkdir()
     assert_refused(capsys, tmp_path, ["fit", folder, "--out", tmp_path / "out", "--no-progress"],
                    folder, "folder")
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev-zero", "too-large"])
+def test_spec_is_not_a_regular_file_or_too_large(capsys, tmp_path, kind):
+    """A FIFO would block the read for ever, /dev/zero fill the memory: the spec's file type is
+    checked before it is opened, and at most 1 MiB is read."""
+    if kind == "fifo":
+        spec = tmp_path / "spec.toml"
+        os.mkfifo(spec)
+        why = "not a regular file"
+    elif kind == "dev-zero":
+        spec, why = Path("/dev/zero"), "not a regular file"
+    else:
+        spec = features_spec(tmp_path, "large", 36.2, 0.5, 58.4, 0.5)
+        write(spec, spec.read_text(encoding="utf-8") + "# padding\n" * 120_000)
+        why = "more than 1048576 bytes"
+    assert_refused(capsys, tmp_path, ["fit", spec, "--out", tmp_path / "out", "--no-progress"],
+                   spec, why)
+
+
+def _symlink_loop(tmp: Path) -> Path:
+    (tmp / "loop").symlink_to("loop")
+    return tmp / "loop"
+
+
+# (id, a path that cannot be resolved, what the line must say); every command that takes the path
+BAD_PATHS = [
+    ("symlink-loop", _symlink_loop, "is a symlink loop"),
+    ("nul-character", lambda tmp: "a\x00b", "contains a NUL character"),
+    ("unknown-user", lambda tmp: "~no_such_user_of_twitchfit/x", "home folder is unknown"),
+]
+PATH_COMMANDS = [
+    ("fit-spec", lambda path, tmp: ["fit", path, "--out", tmp / "out", "--no-progress"], None),
+    ("report-folder", lambda path, tmp: ["report", path], "RESULT_DIR"),
+    ("export-folder", lambda path, tmp: ["export", path, "--db", tmp / "p.sqlite"], "RESULT_DIR"),
+    ("simulate-out", lambda path, tmp: ["simulate", "--out", path], "--out"),
+    ("export-db", lambda path, tmp: ["export", _copied_result_of(tmp), "--db", path], "--db"),
+]
+
+
+def _copied_result_of(tmp: Path) -> Path:
+    return tmp / "results" / "small_fit"
+
+
+# Output paths are taken as written ('~' is not expanded), so they have no unknown-user case.
+@pytest.mark.parametrize("command, option, path, why", [
+    pytest.param(command, option, path, why, id=f"{command_id}-{path_id}")
+    for command_id, command, option in PATH_COMMANDS for path_id, path, why in BAD_PATHS
+    if not (option in ("--out", "--db") and path_id == "unknown-user")])
+def test_a_path_that_cannot_be_resolved(capsys, tmp_path, result_dir, command, option, path, why):
+    _copied_result(result_dir, tmp_path)
+    argv = command(path(tmp_path), tmp_path)
+    assert_refused(capsys, tmp_path, argv, why, *([option] if option else []))
 
 
 def test_spec_unreadable(capsys, tmp_path, unreadable):
@@ -479,6 +542,14 @@ SUMMARY_CASES = [
     ("format-version-text", _set("format_version", "1"), ["format_version", "positive integer"]),
     ("missing-status", _drop("status"), ["status"]),
     ("unknown-status", _set("status", "great"), ["status", "great"]),
+    ("nested-past-the-decoder", lambda raw: b"[" * 100_000 + b"]" * 100_000,
+     ["invalid JSON", "nested too deeply"]),
+    ("nested-65-levels", _set("title", json.loads("[" * 65 + "]" * 65)),
+     ["title.0.0", "nested more than 64 levels"]),
+    ("integer-beyond-64-bits",
+     _summary_edit(lambda summary: summary["condition"].__setitem__("temperature_c", 2**63)),
+     ["condition.temperature_c", "beyond 64 bits"]),
+    ("lone-surrogate", _set("title", "twitch \ud800"), ["title", "lone surrogate", "'\\ud800'"]),
 ]
 
 
@@ -540,6 +611,128 @@ def test_result_dir_is_a_file_or_missing_or_empty(capsys, tmp_path, command):
     (tmp_path / "empty" / SUMMARY_FILE).mkdir(parents=True)  # summary.json that is a folder
     assert_refused(capsys, tmp_path, [command, tmp_path / "empty"], tmp_path / "empty",
                    "RESULT_DIR", "neither a result folder")
+
+
+# -- a result folder reaches nothing outside itself ------------------------------------------------
+# A result folder received from someone else is input: every file a command reads because the
+# folder names it (``files.figures.*``, ``posterior.nc``, ``summary.json``) must resolve, symlinks
+# followed, inside the folder and be of its kind, or the command refuses it. The reader's own
+# "secret" files lie beside the folder; the case passes only if nothing of them reaches an output.
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+SECRET = b"SECRET-OF-THE-READER"
+
+
+def _copied_result(result_dir: Path, tmp: Path) -> Path:
+    """A copy of the module's result folder at tmp/results/<name>, and the reader's secrets in tmp:
+    secret.png (PNG signature and a marker), secret.nc (the real posterior.nc), secret.json (the
+    real summary)."""
+    import shutil
+
+    folder = tmp / "results" / result_dir.name
+    shutil.copytree(result_dir, folder)
+    write(tmp / "secret.png", PNG_SIGNATURE + SECRET)
+    shutil.copyfile(result_dir / "posterior.nc", tmp / "secret.nc")
+    shutil.copyfile(result_dir / SUMMARY_FILE, tmp / "secret.json")
+    return folder
+
+
+def _figure_named(key: str, name):
+    """Break: summary.json names ``name`` as figure ``key``."""
+    def breaks(folder: Path, tmp: Path) -> None:
+        summary = json.loads((folder / SUMMARY_FILE).read_bytes())
+        summary["files"]["figures"][key] = name(tmp) if callable(name) else name
+        write(folder / SUMMARY_FILE, json.dumps(summary))
+    return breaks
+
+
+def _replaced_by(member: str, how):
+    """Break: the folder's file ``member`` is replaced by ``how(path, tmp)`` (a link, a FIFO)."""
+    def breaks(folder: Path, tmp: Path) -> None:
+        (folder / member).unlink()
+        how(folder / member, tmp)
+    return breaks
+
+
+def _link_to(target: str):
+    return lambda path, tmp: path.symlink_to(tmp / target)
+
+
+# (id, how the folder is broken, what the line must name: the file in the folder and why)
+CONTAINED_CASES = [
+    ("figure-absolute-path", _figure_named("fit", lambda tmp: str(tmp / "secret.png")),
+     ["summary.json", "files.figures.fit", "outside the result folder"]),
+    ("figure-dot-dot", _figure_named("corner", "../../secret.png"),
+     ["files.figures.corner", "../../secret.png", "outside the result folder"]),
+    ("figure-symlink-leaving", _replaced_by("fit.png", _link_to("secret.png")),
+     ["files.figures.fit", "fit.png", "outside the result folder"]),
+    ("figure-symlink-loop", _replaced_by("fit.png", lambda path, tmp: path.symlink_to(path)),
+     ["files.figures.fit", "fit.png", "symlink loop"]),
+    ("figure-not-a-png", _replaced_by("chains.png", lambda path, tmp: write(path, b"<svg/>")),
+     ["files.figures.chains", "chains.png", "not a PNG image"]),
+    ("figure-is-a-fifo", _replaced_by("chains.png", lambda path, tmp: os.mkfifo(path)),
+     ["files.figures.chains", "chains.png", "not a regular file"]),
+    ("figure-is-the-folder", _figure_named("fit", "."),
+     ["files.figures.fit", "not a regular file"]),
+    ("figure-name-not-text", _figure_named("fit", 5),
+     ["files.figures.fit", "must be the name of a file"]),
+    ("posterior-symlink-leaving", _replaced_by("posterior.nc", _link_to("secret.nc")),
+     ["posterior.nc", "outside the result folder"]),
+    ("posterior-not-netcdf", _replaced_by("posterior.nc", lambda path, tmp: write(path, GARBAGE)),
+     ["posterior.nc", "not a NetCDF (HDF5) file"]),
+    ("summary-symlink-leaving", _replaced_by(SUMMARY_FILE, _link_to("secret.json")),
+     ["summary.json", "outside the result folder"]),
+]
+
+
+@pytest.mark.parametrize("breaks, names", [pytest.param(b, n, id=i) for i, b, n in CONTAINED_CASES])
+def test_report_reads_nothing_outside_the_result_folder(capsys, tmp_path, result_dir, breaks,
+                                                        names):
+    folder = _copied_result(result_dir, tmp_path)
+    breaks(folder, tmp_path)
+    assert_refused(capsys, tmp_path, ["report", folder], folder, *names)
+
+
+def test_export_reads_no_summary_outside_the_result_folder(capsys, tmp_path, result_dir):
+    folder = _copied_result(result_dir, tmp_path)
+    _replaced_by(SUMMARY_FILE, _link_to("secret.json"))(folder, tmp_path)
+    assert_refused(capsys, tmp_path, ["export", folder, "--db", tmp_path / "p.sqlite"],
+                   folder / SUMMARY_FILE, "outside the result folder")
+
+
+def _summary_breaks(edit):
+    """Break: summary.json edited by ``edit`` (an edit of SUMMARY_CASES)."""
+    return lambda folder, tmp: write(folder / SUMMARY_FILE,
+                                     edit((folder / SUMMARY_FILE).read_bytes()))
+
+
+@pytest.mark.parametrize("breaks, why", [
+    pytest.param(_replaced_by("fit.png", _link_to("secret.png")), "outside the result folder",
+                 id="figure-leaving"),
+    pytest.param(_summary_breaks(_set("title", "\ud800")), "lone surrogate", id="lone-surrogate"),
+    pytest.param(_summary_breaks(lambda raw: b"[" * 100_000 + b"]" * 100_000), "nested too deeply",
+                 id="deep-nesting")])
+def test_report_index_skips_and_lists_a_bad_folder(capsys, tmp_path, result_dir, breaks, why):
+    """``report --index``: the bad folder is listed (exit 1) and gets no report; the good one's
+    report and the index are written, and no byte of the secret reaches any of them."""
+    import base64
+    import shutil
+
+    bad = _copied_result(result_dir, tmp_path)
+    breaks(bad, tmp_path)
+    good = shutil.copytree(result_dir, tmp_path / "results" / "good_fit")
+    (good / "chains.png").unlink()  # a link inside the folder is fine
+    (good / "chains.png").symlink_to("corner.png")
+    assert main(["report", "--index", str(tmp_path / "results")]) == 1
+    out = capsys.readouterr().out
+    assert f"could not write the report of {bad}" in out and why in out
+    assert not (bad / "report.html").exists() and (good / "report.html").is_file()
+    embedded = base64.b64encode(PNG_SIGNATURE + SECRET).decode("ascii")
+    corner = base64.b64encode((good / "corner.png").read_bytes()).decode("ascii")
+    report = (good / "report.html").read_text(encoding="utf-8")
+    assert report.count(corner) == 2  # the corner plot, and the chains figure linked to it
+    for page in (good / "report.html", tmp_path / "results" / "index.html"):
+        assert embedded not in page.read_text(encoding="utf-8")
 
 
 # -- database URLs: twitchfit export --db URL, twitchfit db list --db URL --------------------------
@@ -617,6 +810,16 @@ ARGUMENT_CASES = [
      ["--out", "a_file.txt", "is a file"]),
     ("fit-unknown-option", lambda tmp: ["fit", "x.toml", "--walkers", "3"], ["--walkers"]),
     ("literature-unknown-option", lambda tmp: ["literature", "--file", "x.csv"], ["--file"]),
+    # sizes and rates beyond what can be computed: refused, not a traceback or terabytes asked for
+    ("simulate-dt-tiny", lambda tmp: ["simulate", "--dt", "1e-9"],
+     ["--dt", "--t-max", "400000000001 samples", "at most 10000000"]),
+    ("simulate-t-max-huge", lambda tmp: ["simulate", "--t-max", "1e308"],
+     ["--dt", "--t-max", "samples", "at most 10000000"]),
+    ("features-k1-huge", lambda tmp: ["features", "--k1", "1e308"],
+     ["--k1", "'1e308'", "between 0.0001 and 1000"]),
+    ("features-k3-tiny", lambda tmp: ["features", "--k3", "1e-308"],
+     ["--k3", "'1e-308'", "between 0.0001 and 1000"]),
+    ("features-p0-huge", lambda tmp: ["features", "--p0", "1e308"], ["--p0", "'1e308'"]),
 ]
 
 
@@ -650,6 +853,208 @@ RESULT_OUTPUT_CASES = [
                                          for i, a, n in RESULT_OUTPUT_CASES])
 def test_bad_output_of_results(capsys, tmp_path, result_dir, argv, names):
     assert_refused(capsys, tmp_path, argv(result_dir, tmp_path), *names)
+
+
+# Outputs that are inputs, or that two results share: refused before anything is written. Each case
+# works on copies (tmp/results/small_fit, and tmp/a/small_fit, tmp/b/small_fit for a shared name).
+
+def _two_of_one_name(result_dir: Path, tmp: Path) -> tuple[Path, Path]:
+    import shutil
+
+    return tuple(shutil.copytree(result_dir, tmp / side / result_dir.name) for side in "ab")
+
+
+def _linked(tmp: Path, target: Path) -> Path:
+    (tmp / "link.json").symlink_to(target)
+    return tmp / "link.json"
+
+
+OVERWRITE_CASES = [
+    ("report-out-is-its-summary", lambda f, tmp: ["report", f, "--out", f / SUMMARY_FILE],
+     ["--out", "summary.json", "is an input of this command"]),
+    ("report-out-is-its-posterior", lambda f, tmp: ["report", f, "--out", f / "posterior.nc"],
+     ["--out", "posterior.nc", "is an input of this command"]),
+    ("report-out-is-a-figure", lambda f, tmp: ["report", f, "--out", f / "fit.png"],
+     ["--out", "fit.png", "is an input of this command"]),
+    ("report-out-links-to-its-summary",
+     lambda f, tmp: ["report", f, "--out", _linked(tmp, f / SUMMARY_FILE)],
+     ["--out", "link.json", "is an input of this command"]),
+    ("export-json-is-its-summary",
+     lambda f, tmp: ["export", f, "--db", tmp / "p.sqlite", "--json", f / SUMMARY_FILE],
+     ["--json", "summary.json", "is an input of this command"]),
+    ("export-db-is-its-summary", lambda f, tmp: ["export", f, "--db", f / SUMMARY_FILE],
+     ["--db", "summary.json", "is an input of this command"]),
+    ("export-db-url-is-its-summary",
+     lambda f, tmp: ["export", f, "--db", f"sqlite:///{f / SUMMARY_FILE}"],
+     ["--db", "summary.json", "is an input of this command"]),
+    ("report-two-results-one-name",
+     lambda f, tmp: ["report", *_two_of_one_name(f, tmp), "--out", tmp / "reports"],
+     ["--out", "small_fit.html", "a/small_fit", "b/small_fit", "both"]),
+    ("report-one-result-twice", lambda f, tmp: ["report", f, f],
+     ["report.html", "small_fit", "given twice"]),
+]
+
+
+@pytest.mark.parametrize("argv, names", [pytest.param(a, n, id=i) for i, a, n in OVERWRITE_CASES])
+def test_an_output_that_is_an_input_or_shared_is_refused(capsys, tmp_path, result_dir, argv, names):
+    folder = _copied_result(result_dir, tmp_path)
+    assert_refused(capsys, tmp_path, argv(folder, tmp_path), *names)
+
+
+# -- temporary folders: names that cannot collide, cleanup of only what is known to be stale ------
+
+def _dead_pid() -> int:
+    """The PID of a process that has exited (and been reaped)."""
+    import subprocess
+    import sys
+
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    return child.pid
+
+
+def test_cleanup_removes_only_stale_folders_with_their_owner_record(tmp_path):
+    """A folder that merely looks like a temporary one is never removed: only one that records its
+    owner (PID and token, as in its name) and whose owner has exited."""
+    from twitchfit.files import OWNER_FILE, partial_folder, publish_folder
+
+    dead, alive = _dead_pid(), os.getppid()
+    foreign = tmp_path / f".x.partial-{dead}"  # an old-style name: no owner record
+    foreign.mkdir()
+    write(foreign / "keep.txt", "the user's data")
+    forged = tmp_path / f".x.old-{dead}-{'0' * 32}"  # a name of the right shape, no record
+    forged.mkdir()
+
+    def owned(kind: str, pid: int, token: str) -> Path:
+        folder = tmp_path / f".x.{kind}-{pid}-{token}"
+        folder.mkdir()
+        write(folder / OWNER_FILE, f"{pid} {token}\n")
+        return folder
+
+    stale = [owned("partial", dead, "a" * 32), owned("old", dead, "b" * 32)]
+    running = owned("partial", alive, "c" * 32)
+    mismatched = owned("partial", dead, "d" * 32)
+    write(mismatched / OWNER_FILE, f"{dead} {'e' * 32}\n")
+    partial = partial_folder(tmp_path / "x")
+    assert not any(folder.exists() for folder in stale)
+    assert (foreign / "keep.txt").read_text(encoding="utf-8") == "the user's data"
+    assert forged.is_dir() and running.is_dir() and mismatched.is_dir()
+    write(partial / "summary.json", "{}")
+    publish_folder(partial, tmp_path / "x")
+    assert sorted(path.name for path in (tmp_path / "x").iterdir()) == ["summary.json"]
+    assert sorted(path.name for path in tmp_path.iterdir()) == sorted(
+        [foreign.name, forged.name, running.name, mismatched.name, "x"])
+
+
+def test_publishing_over_a_symlink_replaces_the_link_and_leaves_its_target(tmp_path):
+    """An output folder that is a symlink to another folder: the link is replaced by the new folder;
+    nothing is written into, or removed from, the folder it pointed to."""
+    from twitchfit.files import partial_folder, publish_folder
+
+    target = tmp_path / "elsewhere"
+    target.mkdir()
+    write(target / "keep.txt", "kept")
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "x").symlink_to(target)
+    partial = partial_folder(tmp_path / "out" / "x")
+    write(partial / "summary.json", "{}")
+    publish_folder(partial, tmp_path / "out" / "x")
+    assert [path.name for path in (tmp_path / "out").iterdir()] == ["x"]
+    assert not (tmp_path / "out" / "x").is_symlink()
+    assert [path.name for path in (tmp_path / "out" / "x").iterdir()] == ["summary.json"]
+    assert [path.name for path in target.iterdir()] == ["keep.txt"]
+
+
+_RACE = """
+import sys
+from pathlib import Path
+from twitchfit import files
+final, writer, exchange = Path(sys.argv[1]), sys.argv[2], sys.argv[4] == "exchange"
+if not exchange:  # as on a platform or file system without renameat2(RENAME_EXCHANGE)
+    files._exchange = lambda first, second: False
+for step in range(int(sys.argv[3])):
+    partial = files.partial_folder(final)
+    for part in range(5):
+        (partial / f"part{part}.txt").write_text(f"{writer} {step}")
+    files.publish_folder(partial, final)
+"""
+
+
+@pytest.mark.parametrize("how", ["exchange", "two-renames"])
+def test_two_writers_publishing_one_folder_both_succeed_and_leave_no_debris(tmp_path, how):
+    """Two processes publish the same result folder 100 times each, as fast as they can (about
+    1.5 s): no publish fails, and what is left is one whole folder of one writer's last step and
+    nothing else. Before the fix, 94 of 200 publishes failed (ENOTEMPTY, FileNotFoundError)."""
+    import subprocess
+    import sys
+
+    final = tmp_path / "out" / "x"
+    writers = [subprocess.Popen([sys.executable, "-c", _RACE, str(final), name, "100", how],
+                                stderr=subprocess.PIPE, text=True) for name in ("a", "b")]
+    errors = [writer.communicate(timeout=120)[1] for writer in writers]
+    assert [writer.returncode for writer in writers] == [0, 0], errors
+    assert [path.name for path in (tmp_path / "out").iterdir()] == ["x"]
+    texts = {(final / f"part{part}.txt").read_text() for part in range(5)}
+    assert texts in ({"a 99"}, {"b 99"}), texts
+
+
+# -- memory linear in the trace's length -----------------------------------------------------------
+
+def _identifiability_at_start(spec_path: Path):
+    """identifiability() at a spec's starting values and the weighted Jacobian it used (every
+    fitted parameter of the specs here is on the log scale, so the Jacobian is not rescaled)."""
+    from twitchfit.fit.least_squares import _jacobian, identifiability
+
+    problem = build_problem(load_spec(spec_path)).problem
+    assert all(parameter.log_scale for parameter in problem.varied)
+    coordinates = np.asarray(problem.initial_coordinates(), dtype=float)
+    jacobian = _jacobian(problem, coordinates, None)
+    return identifiability(problem, coordinates, jacobian=jacobian), jacobian
+
+
+@pytest.mark.parametrize("spec", ["trace", "features"])
+def test_identifiability_equals_the_full_svd(tmp_path, spec):
+    """A fit to the shipped trace (a 401 x 4 Jacobian: more data than parameters) and a features fit
+    (2 x 3: fewer, so one direction spans the null space): singular values (padded with zeros) and
+    directions equal numpy's full SVD's to 1e-12 (directions up to sign)."""
+    path = (trace_spec(tmp_path, "small", write(tmp_path / "trace.csv", CSV_TEXT))
+            if spec == "trace" else features_spec(tmp_path, "small", 36.2, 0.5, 58.4, 0.5))
+    found, jacobian = _identifiability_at_start(path)
+    assert jacobian.shape == ((401, 4) if spec == "trace" else (2, 3))
+    _, singular, vt = np.linalg.svd(jacobian, full_matrices=True)
+    padded = np.zeros(vt.shape[0])
+    padded[:singular.size] = singular
+    np.testing.assert_allclose(found["singular_values"], padded, rtol=1e-12, atol=0.0)
+    weights = np.array([list(direction["weights"].values()) for direction in found["directions"]])
+    assert weights.shape == vt.shape
+    signs = np.sign(np.sum(weights * vt, axis=1))
+    np.testing.assert_allclose(weights, vt * signs[:, None], rtol=0.0, atol=1e-12)
+
+
+def test_identifiability_of_a_20000_sample_window_builds_no_n_by_n_matrix(tmp_path, monkeypatch):
+    """A 20,001-sample trace (50 kHz, 400 ms): the identifiability SVD must not ask for the full
+    20,001 x 20,001 U (3.2 GB: what ran out of memory), and its singular values equal numpy's
+    computed without U to 1e-12."""
+    from twitchfit.inputs.traces import write_trace_csv
+    from twitchfit.model.synthetic import synthetic_twitch
+
+    data = tmp_path / "long.csv"
+    write_trace_csv(synthetic_twitch(sample_rate_hz=50_000.0, duration_ms=400.0, noise_sd=0.01,
+                                     scale=50.0, seed=3), data)
+    real_svd = np.linalg.svd
+    shapes = []
+
+    def thin_only(matrix, full_matrices=True, **kwargs):
+        rows, columns = np.shape(matrix)
+        assert not (full_matrices and rows > columns), f"a {rows} x {rows} U would be built"
+        shapes.append((rows, columns))
+        return real_svd(matrix, full_matrices=full_matrices, **kwargs)
+
+    monkeypatch.setattr(np.linalg, "svd", thin_only)
+    found, jacobian = _identifiability_at_start(trace_spec(tmp_path, "long", data))
+    assert found["n_data"] == 20_001 and shapes == [(20_001, 4)]
+    np.testing.assert_allclose(found["singular_values"], real_svd(jacobian, compute_uv=False),
+                               rtol=1e-12, atol=0.0)
 
 
 # -- the writers are atomic ------------------------------------------------------------------------

@@ -138,11 +138,13 @@ import itertools
 import json
 import math
 import re
+import stat
 import tomllib
 from pathlib import Path
 
 from ..checks import check_integer, check_number
 from ..errors import DataError, SpecError
+from ..files import reserved_name_reason, resolve_path
 from ..model.base import ModelDefinitionError, ParameterInfo, TwitchModel
 from ..model.registry import get_model, model_names
 from ..model.vocabulary import AR_MAX_ORDER, NOISE_MODELS
@@ -408,10 +410,13 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
             other = "ddf" if file_format == "csv" else "csv"
             reader.fail(f"{name} = {table[name]!r} is only for format = {other!r}, this target has "
                         f"format = {file_format!r}", reader.key(where, name), table[name])
-    path = Path(path_text).expanduser()
-    if not path.is_absolute():
+    path = Path(path_text)
+    if not (path.is_absolute() or path_text.startswith("~")):
         path = base / path
-    path = path.resolve()
+    try:
+        path = resolve_path(path)
+    except DataError as error:
+        reader.fail(f"{error.message}: {path_text!r}", reader.key(where, "path"), path_text)
     if path == Path(reader.file):
         reader.fail(f"the trace path {path_text!r} names this spec file itself, not a data file",
                     reader.key(where, "path"), path_text)
@@ -706,16 +711,30 @@ def _read_mcmc(reader: _Reader, data: dict, varied: tuple[str, ...]) -> McmcSett
     )
 
 
+#: The largest spec file read, bytes (a spec is a few kB; the limit stops a /dev/zero-like input).
+MAX_SPEC_BYTES = 1 << 20
+
+
 def _read_file(path: Path) -> tuple[bytes, dict]:
     label = str(path)
     try:
-        content = path.read_bytes()
+        mode = path.stat().st_mode
+        if stat.S_ISDIR(mode):
+            raise IsADirectoryError
+        if not stat.S_ISREG(mode):  # checked before opening: opening a FIFO blocks
+            raise SpecError("not a regular file (a FIFO, device or socket): give the spec file",
+                            file=label, value=label)
+        with path.open("rb") as handle:
+            content = handle.read(MAX_SPEC_BYTES + 1)
     except FileNotFoundError:
         raise SpecError("spec file not found", file=label, value=label) from None
     except IsADirectoryError:
         raise SpecError("spec path is a folder, not a file", file=label, value=label) from None
     except OSError as error:
         raise SpecError(f"cannot read the spec file: {error}", file=label, value=label) from None
+    if len(content) > MAX_SPEC_BYTES:
+        raise SpecError(f"more than {MAX_SPEC_BYTES} bytes; a spec is a few kB (data belong in "
+                        "trace files)", file=label, value=label)
     try:
         text = content.decode("utf-8")
     except UnicodeDecodeError as error:
@@ -747,7 +766,7 @@ def load_spec(path) -> FitSpec:
         docstring). The error names the file, the dotted key (e.g. ``parameters.k1.min`` or
         ``targets[1].noise_sd``) and the offending value.
     """
-    path = Path(path).expanduser().resolve()
+    path = resolve_path(path, error_class=SpecError)
     content, data = _read_file(path)
     reader = _Reader(str(path))
     reader.check_keys(data, _TOP_KEYS, "", "the spec's top level")
@@ -755,6 +774,9 @@ def load_spec(path) -> FitSpec:
     if not NAME_PATTERN.fullmatch(name) or name in (".", "..") or len(name) > 200:
         reader.fail("name must be 1-200 characters from A-Z a-z 0-9 _ . - (and not '.' or '..'), "
                     f"it names the output folder; got {name!r}", "name", name)
+    if reserved_name_reason(name):
+        reader.fail(f"name {name!r} {reserved_name_reason(name)}; it names the output folder",
+                    "name", name)
     title = reader.string(data, "title", "")
     model_name = reader.string(data, "model", "", choices=model_names())
     model = get_model(model_name)
