@@ -21,16 +21,17 @@ What each spec assumes (written into its description):
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from twitchfit.inputs.literature import load_literature
-from twitchfit.inputs.prior_classes import class_for_row, load_prior_classes, onset_upper_bound
+from twitchfit.inputs.literature_priors import (
+    ASSUMED_RELATIVE_SPREAD,
+    RATE_MAX,
+    RATE_MIN,
+    literature_priors,
+)
+from twitchfit.inputs.prior_classes import load_prior_classes
 from twitchfit.model.parameters import PAPER_PARAMETERS
-from twitchfit.model.scaled import reference_rates_for_contraction_time
-
-ASSUMED_RELATIVE_SPREAD = 0.10
-RATE_MIN, RATE_MAX = 0.0001, 50.0
 
 
 def _number(value: float) -> str:
@@ -51,20 +52,18 @@ def _wrapped(text: str, width: int = 99) -> str:
 
 def spec_text(row, classes=None) -> str:
     """The TOML text of the spec for one literature row."""
-    prior_class = class_for_row(row, classes)
-    rates = reference_rates_for_contraction_time(prior_class.typical_cascade_t_c_ms)
-    sigma = prior_class.rate_sigma
-    onset_max = onset_upper_bound(prior_class, row["t_c_ms"])
-    onset_mu, onset_sigma = prior_class.onset_mu_ms, prior_class.onset_sigma_ms
+    priors = literature_priors(row, classes)
+    prior_class = priors.prior_class
+    rates = priors.rate_medians
+    sigma = priors.rate_sigma
+    onset_max = priors.onset_max_ms
+    onset_mu, onset_sigma = priors.onset_mu_ms, priors.onset_sigma_ms
     temperature = float(row["temp_mid_c"])
     spreads = []
     lines_sd = []
-    for quantity in ("t_c", "t_half"):
-        sd = row[f"{quantity}_sd_ms"]
-        if sd is None or (isinstance(sd, float) and (math.isnan(sd) or sd <= 0)):
-            sd = ASSUMED_RELATIVE_SPREAD * float(row[f"{quantity}_ms"])
-            spreads.append(f"{quantity} assumed {ASSUMED_RELATIVE_SPREAD:.0%} (none reported)")
-            lines_sd.append(f"{quantity}_sd = {_number(sd)}")
+    for quantity, sd in priors.assumed_sd.items():
+        spreads.append(f"{quantity} assumed {ASSUMED_RELATIVE_SPREAD:.0%} (none reported)")
+        lines_sd.append(f"{quantity}_sd = {_number(sd)}")
     spread_text = "Spreads: " + ("; ".join(spreads) if spreads else "as reported in Table 1")
     reach = "reachable" if bool(row["feasible"]) else "NOT reachable"
     latency = float(row["latency_needed_ms"])
@@ -119,7 +118,7 @@ literature = "{row['id']}"
 {chr(10).join(lines_sd)}
 {rate_sections}
 [parameters.onset]
-value = {_number(min(onset_mu, 0.5 * onset_max))}
+value = {_number(priors.onset_start_ms)}
 min = 0.0
 max = {_number(onset_max)}
 prior = {{ dist = "truncnormal", mu = {onset_mu:g}, sigma = {onset_sigma:g}, lower = 0.0, \

@@ -22,6 +22,7 @@ from .arguments import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, Parser, UsageError
 #: Every sub-command, in the order of ``twitchfit --help``, and the module (in :mod:`twitchfit.cli`)
 #: whose ``PARSERS`` defines it.
 COMMANDS = (
+    ("init", "init"),
     ("simulate", "model"),
     ("features", "model"),
     ("mechanics", "model"),

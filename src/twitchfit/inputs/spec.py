@@ -3,7 +3,9 @@
 :func:`load_spec` reads a spec file, checks every part of it and returns a :class:`FitSpec`. Nothing
 is repaired or guessed: unknown keys, wrong types, missing required keys and inconsistent values
 raise :class:`~twitchfit.errors.SpecError` naming the spec file, the key (e.g.
-``parameters.k1.min``) and the value. The schema, with units (time in ms, rates in 1/ms)::
+``parameters.k1.min``) and the value. The keys each table accepts are those of
+:data:`twitchfit.inputs.spec_schema.SPEC_KEYS`, which also makes the reference ``docs/spec.md``
+(:mod:`twitchfit.inputs.spec_reference`). The schema, with units (time in ms, rates in 1/ms)::
 
     name = "frog_tibialis_10C"            # required, [A-Za-z0-9_.-]+ (the output folder's name)
     title = "Frog anterior tibialis, 10 C" # required
@@ -149,6 +151,7 @@ from ..model.base import ModelDefinitionError, ParameterInfo, TwitchModel
 from ..model.registry import get_model, model_names
 from ..model.vocabulary import AR_MAX_ORDER, NOISE_MODELS
 from .priors import UniformPrior, make_prior
+from .spec_schema import section_keys
 from .spec_types import (
     Condition,
     FeaturesTarget,
@@ -178,26 +181,20 @@ LEAST_SQUARES_METHODS = (
 #: Allowed spec file name / output folder name characters.
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_.-]+")
 
-_TOP_KEYS = ("name", "title", "model", "description", "condition", "targets", "parameters",
-             "constraints", "mechanics", "least_squares", "mcmc")
-_CONDITION_KEYS = ("muscle", "species", "temperature_c", "literature")
-_FEATURES_KEYS = ("kind", "t_c", "t_c_sd", "t_half", "t_half_sd", "f_peak", "f_peak_sd",
-                  "literature")
-_TRACE_KEYS = ("kind", "path", "format", "time_column", "signal_column", "stimulus_column",
-               "channel", "time_unit", "signal", "stimulus_time", "window", "downsample",
-               "noise_sd", "signal_unit", "noise", "noise_order", "normalise",
-               "reference_area_mm2")
+_TOP_KEYS = section_keys("")
+_CONDITION_KEYS = section_keys("condition")
+_FEATURES_KEYS = section_keys("targets.features")
+_TRACE_KEYS = section_keys("targets.trace")
 _CSV_ONLY_KEYS = ("time_column", "signal_column", "stimulus_column", "time_unit", "signal_unit",
                   "reference_area_mm2")
 #: What ``normalise`` may ask for (:mod:`twitchfit.inputs.traces.normalise`).
 _NORMALISATIONS = ("stress",)
 _DDF_ONLY_KEYS = ("channel",)
-_PARAMETER_KEYS = ("value", "min", "max", "vary", "prior")
-_CONSTRAINT_KEYS = ("order",)
-_MECHANICS_KEYS = ("stiffness", "dforce_dcalcium")
-_LEAST_SQUARES_KEYS = ("method", "n_starts", "seed")
-_MCMC_KEYS = ("nwalkers", "max_steps", "seed", "min_tau_multiple", "tau_rtol", "check_every",
-              "progress")
+_PARAMETER_KEYS = section_keys("parameters.NAME")
+_CONSTRAINT_KEYS = section_keys("constraints")
+_MECHANICS_KEYS = section_keys("mechanics")
+_LEAST_SQUARES_KEYS = section_keys("least_squares")
+_MCMC_KEYS = section_keys("mcmc")
 _TARGET_KINDS = ("features", "trace")
 _TRACE_FORMATS = ("csv", "ddf")
 _TIME_UNITS = ("ms", "s")

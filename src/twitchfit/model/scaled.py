@@ -46,3 +46,52 @@ def reference_rates_for_contraction_time(t_c: float) -> dict[str, float]:
     factor = reference_contraction_time() / t_c
     paper = PAPER_PARAMETERS.as_dict()
     return {name: paper[name] * factor for name in SCALED_RATES}
+
+
+def reference_rates_for_times(t_c: float, t_half: float) -> dict[str, float]:
+    """The paper's rates scaled by one factor that matches both times as well as it can.
+
+    The factor is the geometric mean of ``t_c(paper) / t_c`` and ``t_half(paper) / t_half``, so a
+    twitch of the paper's shape (``t_half / t_c`` = 1.5945) gets both times exactly and any other
+    twitch has both off by the same factor, in opposite directions.
+
+    Parameters
+    ----------
+    t_c, t_half : float, ms
+        Contraction and half-relaxation time of the cascade (without latency), > 0.
+
+    Returns
+    -------
+    dict of str to float, 1/ms
+
+    Raises
+    ------
+    ParameterError
+        If a time is not a finite positive number.
+    """
+    t_c = check_number(t_c, "t_c", positive=True, error=ParameterError)
+    t_half = check_number(t_half, "t_half", positive=True, error=ParameterError)
+    paper = twitch_features(PAPER_PARAMETERS)
+    factor = ((float(paper.t_c) / t_c) * (float(paper.t_half) / t_half)) ** 0.5
+    return reference_rates_for_contraction_time(float(paper.t_c) / factor)
+
+
+def amplitude_for_peak(rates: dict, f_peak: float) -> float:
+    """The amplitude ``p0 k1_star k2_star`` (1/ms^2 times the unit of p0) whose twitch with
+    ``rates`` peaks at ``f_peak`` (the force is linear in the amplitude).
+
+    Parameters
+    ----------
+    rates : dict of str to float, 1/ms
+        ``k1``, ``k2``, ``k3``.
+    f_peak : float, force unit
+        The peak force above baseline, > 0.
+
+    Returns
+    -------
+    float
+    """
+    f_peak = check_number(f_peak, "f_peak", positive=True, error=ParameterError)
+    unit = twitch_features({**PAPER_PARAMETERS.as_dict(), **rates, "k1_star": 1.0,
+                            "k2_star": 1.0, "p0": 1.0})
+    return f_peak / float(unit.f_peak)
