@@ -115,7 +115,7 @@ def test_literature_starter_has_the_table1_specs_priors(capsys, tmp_path):
 
 @pytest.mark.parametrize("argv, field", [
     (["--trace", "missing.csv"], "--trace"),
-    (["--literature", "no_such_row"], "unknown literature row id"),
+    (["--literature", "no_such_row"], "--literature: unknown literature row id"),
     (["--times", "36.2", "0"], "--times"),
     (["--times", "36.2", "-3"], "--times"),
     (["--times", "36.2", "58.4", "--sd", "0", "1"], "--sd"),
@@ -125,6 +125,28 @@ def test_bad_input_is_one_line_exit_2(capsys, tmp_path, argv, field):
     assert status == 2
     assert err.startswith("twitchfit: error: ") and err.count("\n") == 1 and field in err
     assert not (tmp_path / "x.toml").exists()
+
+
+def test_units_and_columns_from_a_header_with_units(capsys, tmp_path):
+    """``time (s)``, ``tension (mN)``, ``trigger``: seconds, mN and the marker, by their names;
+    the window (in ms after the stimulus) is the same as for the file in ms."""
+    rows = DATA.joinpath("synthetic_frog_tibialis_10C.csv").read_text(encoding="utf-8")
+    lines = rows.splitlines()[1:]
+    converted = ["trigger,time (s),tension (mN)"]
+    for line in lines:
+        time, force, marker = line.split(",")
+        converted.append(f"{marker},{float(time) / 1000:.6f},{force}")
+    trace = tmp_path / "recording.csv"
+    trace.write_text("\n".join(converted) + "\n", encoding="utf-8")
+    out = _init(capsys, tmp_path, "--trace", trace)
+    spec = load_spec(out)
+    target = spec.targets[0]
+    assert (target.time_column, target.signal_column, target.stimulus_column) == (
+        "time (s)", "tension (mN)", "trigger")
+    assert target.time_unit == "s"
+    reference = load_spec(_init(capsys, tmp_path, "--trace", TRACES["csv"], name="ms.toml"))
+    assert target.window == pytest.approx(reference.targets[0].window, abs=1e-9)
+    assert "# in mN: the sd of the noise" in out.read_text(encoding="utf-8")
 
 
 def test_no_stimulus_is_one_line_exit_2(capsys, tmp_path):

@@ -24,7 +24,13 @@ def _starter(args):
                                      signal_column=args.signal_column,
                                      stimulus_column=args.stimulus_column)
     if args.literature is not None:
-        return starter.literature_starter(args.literature, model=args.model, name=args.name)
+        try:
+            return starter.literature_starter(args.literature, model=args.model, name=args.name)
+        except DataError as error:
+            if error.field != "id":
+                raise
+            raise DataError(error.message, file=error.file, field="--literature",
+                            value=error.value) from None
     return starter.times_starter(args.times[0], args.times[1],
                                  None if args.sd is None else tuple(args.sd), model=args.model,
                                  name=args.name)
