@@ -126,7 +126,8 @@ SPEC_KEYS = (
     _K("parameters.NAME", "max", "float", "the parameter's", "required when varied",
        "upper bound, > min"),
     _K("parameters.NAME", "vary", "boolean", "", "true", "fit it (true) or hold it at value"),
-    _K("parameters.NAME", "prior", "inline table", "", "uniform over [min, max] (with a warning)",
+    _K("parameters.NAME", "prior", "inline table", "",
+       "uniform over [min, max] (summary: prior_defaulted)",
        "e.g. `{ dist = \"lognormal\", median = 0.16, sigma = 0.5 }`; see "
        "twitchfit.inputs.priors"),
     _K("constraints", "order", "array of strings", "", "optional",
