@@ -149,6 +149,21 @@ def test_units_and_columns_from_a_header_with_units(capsys, tmp_path):
     assert "# in mN: the sd of the noise" in out.read_text(encoding="utf-8")
 
 
+@pytest.mark.parametrize("divisor, unit", [(1000.0, "s"), (1.0, "ms")])
+def test_time_unit_without_a_name_from_the_record_length(capsys, tmp_path, divisor, unit):
+    """A bare ``time`` column: the 420 ms record spans 0.42 in seconds (< 10: s), 420 in ms."""
+    lines = DATA.joinpath("synthetic_frog_tibialis_10C.csv").read_text(encoding="utf-8")
+    converted = ["time,force,stimulus"]
+    for line in lines.splitlines()[1:]:
+        time, force, marker = line.split(",")
+        converted.append(f"{float(time) / divisor:.6f},{force},{marker}")
+    trace = tmp_path / "bare.csv"
+    trace.write_text("\n".join(converted) + "\n", encoding="utf-8")
+    out = _init(capsys, tmp_path, "--trace", trace)
+    assert load_spec(out).targets[0].time_unit == unit
+    assert f"time unit: {unit} assumed" in out.read_text(encoding="utf-8")
+
+
 def test_no_stimulus_is_one_line_exit_2(capsys, tmp_path):
     trace = tmp_path / "no_marker.csv"
     trace.write_text("time_ms,force\n" + "".join(f"{i},{np.sin(i / 9):.4f}\n" for i in range(60)),

@@ -1,11 +1,12 @@
 """Which columns of a CSV recording are time, force and stimulus, and in which units.
 
-:func:`guess_csv_columns` reads the header row only and decides by the names, as a person would:
-the time column is named ``time`` or ``t`` (any case, with a unit suffix ``_ms``/``_s`` or in
-parentheses/brackets, ``time (s)``); the stimulus column's name contains ``stim``, ``trig``,
-``marker`` or ``ttl``; the force column's name contains ``force`` or ``tension``, else it is the
-one column left. Every guess is returned as a sentence, so ``twitchfit init`` can say what it
-assumed. Used by :mod:`twitchfit.inputs.starter`; reads no data rows.
+As a person would, :func:`guess_csv_columns` decides by the header's names: the time column is
+named ``time`` or ``t`` (any case, with a unit suffix ``_ms``/``_s`` or in parentheses/brackets,
+``time (s)``; without a unit, seconds where the record spans less than :data:`SECONDS_BELOW` of
+its units, else ms); the stimulus column's name contains ``stim``, ``trig``, ``marker`` or
+``ttl``; the force column's name contains ``force`` or ``tension``, else it is the one column
+left. Every guess is returned as a sentence, so ``twitchfit init`` can say what it assumed. Used
+by :mod:`twitchfit.inputs.starter`; the readers check the data.
 """
 from __future__ import annotations
 
@@ -21,6 +22,21 @@ _STIMULUS_NAMES = (r"stim", r"trig", r"marker", r"ttl")
 _FORCE_NAMES = (r"force", r"tension")
 #: Time-unit suffixes of a column name (``time_ms``).
 _TIME_SUFFIX = re.compile(r"[_ ](ms|s)$")
+
+
+#: A time column without a unit that spans less than this is taken to be in seconds (a twitch
+#: record lasts 0.1-2 s, i.e. 100-2000 ms).
+SECONDS_BELOW = 10.0
+
+
+def _duration(text: str, column: int) -> float | None:
+    """Last minus first time of the file (in its own unit), or None where the cells are not
+    numbers (the reader then says which)."""
+    rows = [line.split(",") for line in text.splitlines()[1:] if line.strip()]
+    try:
+        return float(rows[-1][column]) - float(rows[0][column])
+    except (IndexError, ValueError):
+        return None
 
 
 def _find(names, patterns, taken=()):
@@ -94,9 +110,13 @@ def guess_csv_columns(path, time_column=None, signal_column=None,
     elif suffix:
         time_unit = suffix.group(1)
     else:
-        time_unit = "ms"
-        notes.append(f"time unit: ms assumed (the name {time_column!r} gives none; change "
-                     "time_unit if the times are seconds)")
+        duration = _duration(text, names.index(time_column)) if time_column in names else None
+        time_unit = "s" if duration is not None and duration < SECONDS_BELOW else "ms"
+        notes.append(f"time unit: {time_unit} assumed (the name {time_column!r} gives none; the "
+                     f"record spans {duration:g} of its units, "
+                     f"{'less' if time_unit == 's' else 'not less'} than {SECONDS_BELOW:g}); "
+                     "change time_unit if that is wrong" if duration is not None else
+                     f"time unit: ms assumed (the name {time_column!r} gives none)")
     if unit in ("ms", "s") or suffix:
         notes.append(f"time unit: {time_unit} (from the name {time_column!r})")
     force_unit = _unit_from_column(signal_column)
