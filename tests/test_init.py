@@ -173,6 +173,17 @@ def test_no_stimulus_is_one_line_exit_2(capsys, tmp_path):
     assert "no_marker.csv" in err and "--stimulus-column" in err
 
 
+def test_a_record_without_a_twitch_is_refused(capsys, tmp_path):
+    """Pure noise (sd 0.01) after a stimulus: the fit's no-twitch rule (5 noise sd), at init."""
+    noise = np.random.default_rng(7).normal(0.0, 0.01, 300)
+    trace = tmp_path / "flat.csv"
+    trace.write_text("time_ms,force,stimulus\n" + "".join(
+        f"{i},{value:.5f},{int(i == 20)}\n" for i, value in enumerate(noise)), encoding="utf-8")
+    status, out, err = run(capsys, "init", "--trace", trace, "--out", tmp_path / "x.toml")
+    assert status == 2 and err.count("\n") == 1 and "no twitch" in err
+    assert not (tmp_path / "x.toml").exists()
+
+
 def test_refuses_to_overwrite_without_force(capsys, tmp_path):
     out = tmp_path / "spec.toml"
     out.write_text("# mine\n", encoding="utf-8")

@@ -39,7 +39,7 @@ from .literature import get_literature_row
 from .literature_priors import ASSUMED_RELATIVE_SPREAD, RATE_MAX, RATE_MIN, literature_priors
 from .prior_classes import LATENCY_FRACTION_OF_T_C
 from .starter_columns import guess_csv_columns
-from .traces import read_trace
+from .traces import preprocess, read_trace
 from .traces.preprocess import robust_noise_sd
 from .traces.timing import trace_timing
 
@@ -183,6 +183,7 @@ def trace_starter(path, out, model="biomimetic", name=None, time_column=None,
         notes.append(f"force channel: {trace.channel} ({trace.unit}), the .ddf's force channel; "
                      "clock from its Sample Frequency")
     timing = trace_timing(trace)
+    preprocess(trace)  # the fit's no-twitch rule (a pure-noise record is refused), checked now
     if timing.pulse_train:
         raise DataError(f"{timing.n_stimuli} stimuli: init writes a spec for a single twitch",
                         file=trace.source, field="stimulus", value=timing.n_stimuli)
