@@ -51,15 +51,15 @@ import math
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import SpecError, TwitchfitError
 from ..files import finite_or_none
-from .calibration import prepared_spec, simulated_features
-from .least_squares import fit_least_squares
-from .problem import Problem
-from .sampling import describe_distribution
+
+if TYPE_CHECKING:  # the command line's parser reads DEFAULT_REPLICATES: no lmfit, no scipy.stats
+    from .problem import Problem
 
 #: What the bootstrap is, in words, for its JSON summary.
 METHOD = ("circular block bootstrap (Politis & Romano 1992) of the centred least-squares residuals "
@@ -271,6 +271,8 @@ def resampled_problem(problem: Problem, theta, blocks, rng) -> Problem:
     rng : numpy.random.Generator
         Draws the features targets' noise first, then each trace's block starts.
     """
+    from .calibration import simulated_features
+
     theta = np.asarray(theta, dtype=float)[None, :]
     full = problem.full_parameters(theta)
     features = simulated_features(problem, full, rng)
@@ -326,6 +328,9 @@ def run_replicate(spec_path, theta, blocks, seed: int, index: int) -> BootstrapR
     index : int
         The replicate's position.
     """
+    from .calibration import prepared_spec
+    from .least_squares import fit_least_squares
+
     spec, prepared = prepared_spec(str(spec_path))
     problem = prepared.problem
     theta = np.asarray(theta, dtype=float)
@@ -368,6 +373,8 @@ def _width(entry) -> float | None:
 
 
 def _interval_entry(values) -> dict:
+    from .sampling import describe_distribution
+
     stats = describe_distribution(values)
     return {key: stats[key] for key in ("median", "q05", "q95", "sd", "n")}
 
@@ -392,6 +399,8 @@ def compare_quantities(least_squares: dict, posterior: dict | None, bootstrap: d
         ``bootstrap_width_90`` and ``width_ratio`` (bootstrap over posterior; None where a width is
         missing or the posterior's is zero).
     """
+    from .sampling import describe_distribution
+
     out = {}
     for name, value in least_squares.items():
         post = None

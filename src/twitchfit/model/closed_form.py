@@ -28,10 +28,13 @@ mathematics: no fitting, no I/O, no plotting.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:  # pandas is imported where a DataFrame is built (faster start-up)
+    import pandas as pd
 
 from ..checks import check_positive_array, not_positive_message, number_array
 from ..errors import ParameterError
@@ -324,6 +327,8 @@ def simulate(t=None, parameters=None, *rates, **overrides) -> pd.DataFrame:
             raise ParameterError("simulate takes one parameter set (scalars)", field=name,
                                  value=value)
     permeability, calcium, force_values = states(time, *values.values())
+    import pandas as pd
+
     return pd.DataFrame({"t": time, "P": permeability, "C": calcium, "F": force_values})
 
 

@@ -23,7 +23,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pandas as pd
 from scipy.integrate import solve_ivp
 
 from ..errors import ParameterError
@@ -133,6 +132,8 @@ def solve_ode(t, k1, k1_star, k2, k2_star, k3, p0=1.0, method="RK45", rtol=1e-3,
         distinct, where = np.unique(time[after], return_inverse=True)
         values[:, after] = _integrate(distinct, _system_matrix(k1, k1_star, k2, k2_star, k3), p0,
                                       method, rtol, atol)[:, where.ravel()]
+    import pandas as pd  # here, not at the top: the command line starts faster
+
     return pd.DataFrame({"t": time, "P": values[0], "C": values[1], "F": values[2]})
 
 
