@@ -127,6 +127,11 @@ class ARProcess:
         """Variance of the noise over the innovation variance, ``v_0`` (dimensionless)."""
         return float(math.exp(self._log_v[0]))
 
+    def start_matrix(self) -> np.ndarray:
+        """The whitening of the first ``p`` samples, shape (p, p): ``w[:p] = start @ e[:p]``
+        (lower triangular; the Durbin-Levinson predictors over ``sqrt(v_t)``)."""
+        return self._start
+
     def _filter(self) -> np.ndarray:
         return np.concatenate([[1.0], -np.asarray(self.coefficients)])
 

@@ -38,9 +38,11 @@ from ..errors import SpecError
 from ..inputs.spec import ParameterSpec
 from ..model.base import TwitchModel
 from ..model.registry import get_model
+from ..model.uniform_grid import uniform_step
 from ..model.vocabulary import FEATURE_UNITS, NUISANCE_PARAMETERS
 from .autoregressive import ARProcess
 from .noise import ar1_pointwise_log_likelihood, simulate_ar1, whiten
+from .trace_likelihood import per_set, whitened_sum_of_squares
 
 _LOG_2PI = math.log(2.0 * math.pi)
 
@@ -151,6 +153,8 @@ class Problem:
                               if a in column and b in column],
             "order_fixed": [(a, b) for a, b in pairs if a not in column or b not in column],
             "ar": [trace.ar_process() for trace in self.traces],
+            "steps": [uniform_step(trace.time_ms) for trace in self.traces],
+            "buffers": {},
             "features": [(t.values(), t.spreads(), float(np.sum(np.log(t.spreads()))))
                          for t in self.features],
             "fixed": fixed,
@@ -239,17 +243,26 @@ class Problem:
         return {"t_c": shape["t_c"] + full["onset"], "t_half": shape["t_half"],
                 "f_peak": shape["f_peak"] * gain, "impulse": shape["impulse"] * gain}
 
-    def predicted_trace(self, full, trace: TraceData) -> np.ndarray:
-        """Model signal at the trace's times, shape (m, n)."""
+    def predicted_trace(self, full, trace: TraceData, step=None) -> np.ndarray:
+        """Model signal at the trace's times, shape (m, n).
+
+        With ``step`` (the spacing of an evenly spaced trace, ms) the shape comes from
+        :meth:`~twitchfit.model.base.TwitchModel.shape_matrix_uniform`, as in
+        :meth:`log_likelihood`; otherwise from the closed form at every sample.
+        """
         m = _ensemble_size(full)
         onset = np.broadcast_to(full["onset"], (m,))
-        shape = self.model.shape_matrix(trace.time_ms, full, onset, signal=trace.kind)
+        if step is None:
+            shape = self.model.shape_matrix(trace.time_ms, full, onset, signal=trace.kind)
+        else:
+            shape = self.model.shape_matrix_uniform(trace.time_ms, step, full, onset,
+                                                    signal=trace.kind)
         gain = np.broadcast_to(self.model.gain(full, trace.kind) * full["scale"], (m,))
         baseline = np.broadcast_to(full["baseline"], (m,))
         return gain[:, None] * shape + baseline[:, None]
 
     # -- residuals and likelihood ------------------------------------------------------------------
-    def trace_noise(self, full, trace: TraceData, noise_sd=None):
+    def trace_noise(self, full, trace: TraceData, noise_sd=None, m=None):
         """The noise parameters of one trace: innovation sd and AR(1) coefficient, each (m,).
 
         Parameters
@@ -259,6 +272,8 @@ class Problem:
         trace : TraceData
         noise_sd : float, optional
             Overrides the fitted noise level (least squares holds it fixed).
+        m : int, optional
+            The number of parameter sets, where the caller knows it.
 
         Returns
         -------
@@ -267,7 +282,7 @@ class Problem:
         phi : ndarray, shape (m,)
             ``noise_ar1`` for an AR(1) trace, zeros for white noise.
         """
-        m = _ensemble_size(full)
+        m = _ensemble_size(full) if m is None else m
         if trace.noise_sd is not None:
             sigma = np.full(m, trace.noise_sd)
         elif noise_sd is not None:
@@ -306,7 +321,7 @@ class Problem:
             out[trace.label] = e
         return out
 
-    def _standardised(self, theta, noise_sd=None):
+    def _standardised(self, theta, noise_sd=None, skip_traces=(), uniform=False):
         """Standardised residuals ``(model - data) / sigma`` of every target, for natural values
         (m, ndim).
 
@@ -316,7 +331,9 @@ class Problem:
         are the whitened residuals over the innovation sd and ``log_sigma`` includes ``-1/2 log(1 -
         phi^2)``; for an AR(p) trace likewise, with ``1/2 sum log v_k`` of its first p samples.
         ``noise_sd`` overrides the fitted noise level of traces that fit it (least squares holds
-        it fixed).
+        it fixed). Traces whose indices are in ``skip_traces`` are left out; with ``uniform``,
+        evenly spaced traces are predicted as in :meth:`log_likelihood` (the recurrence), so that
+        the pointwise terms sum to it.
         """
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         full = self.full_parameters(theta)
@@ -330,9 +347,12 @@ class Problem:
                     columns.append(predicted["f_peak"])
                 z = (np.stack(columns, axis=1) - values) / spreads
                 parts.append((z, np.full(m, log_sigma)))
-        for trace, process in zip(self.traces, self._index["ar"]):
+        for index, (trace, process) in enumerate(zip(self.traces, self._index["ar"])):
+            if index in skip_traces:
+                continue
             sigma, phi = self.trace_noise(full, trace, noise_sd)
-            e = self.predicted_trace(full, trace) - trace.signal
+            step = self._index["steps"][index] if uniform else None
+            e = self.predicted_trace(full, trace, step) - trace.signal
             if process is not None:
                 z = process.whiten(e) / sigma[:, None]
                 parts.append((z, trace.signal.size * np.log(sigma)
@@ -356,12 +376,55 @@ class Problem:
         return sum(len(t.values()) for t in self.features) + sum(t.signal.size for t in self.traces)
 
     def log_likelihood(self, theta) -> np.ndarray:
-        """Gaussian log-likelihood of all targets for natural values (m, ndim); shape (m,)."""
-        theta = np.atleast_2d(theta)
+        """Gaussian log-likelihood of all targets for natural values (m, ndim); shape (m,).
+
+        Evenly spaced traces (every recording's) take the fast path of
+        :meth:`_uniform_trace_log_likelihood`; the result equals that of the whitened residuals
+        of :meth:`_standardised` to about 1e-13 relative.
+        """
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
         total = np.zeros(theta.shape[0])
-        for z, log_sigma in self._standardised(theta):
-            total += -0.5 * np.sum(z * z, axis=1) - log_sigma - 0.5 * z.shape[1] * _LOG_2PI
+        uniform = [i for i, step in enumerate(self._index["steps"]) if step is not None]
+        if self.features or len(uniform) < len(self.traces):
+            for z, log_sigma in self._standardised(theta, skip_traces=uniform):
+                total += -0.5 * np.sum(z * z, axis=1) - log_sigma - 0.5 * z.shape[1] * _LOG_2PI
+        if uniform:
+            full = self.full_parameters(theta)
+            for index in uniform:
+                total += self._uniform_trace_log_likelihood(full, index, theta.shape[0])
         return total
+
+    def _uniform_trace_log_likelihood(self, full, index: int, m: int) -> np.ndarray:
+        """The log-likelihood of the evenly spaced trace ``index``, shape (m,).
+
+        The model's shape comes from
+        :meth:`~twitchfit.model.base.TwitchModel.shape_matrix_uniform` (for the cascade, the
+        exact solution advanced by its transition matrix, :mod:`twitchfit.model.uniform_grid`)
+        into a buffer kept between calls; residuals, whitening and their sum of squares are one
+        compiled pass (:mod:`twitchfit.fit.trace_likelihood`).
+        """
+        trace, process = self.traces[index], self._index["ar"][index]
+        n = trace.signal.size
+        buffer = self._index["buffers"].get(index)
+        if buffer is None or buffer.size < n * m:
+            buffer = self._index["buffers"][index] = np.empty(n * m)
+        shape = self.model.shape_matrix_uniform(trace.time_ms, self._index["steps"][index], full,
+                                                per_set(full["onset"], m), signal=trace.kind,
+                                                out=buffer[:n * m].reshape(n, m))
+        gain = self.model.gain(full, trace.kind) * full["scale"]
+        sigma, phi = self.trace_noise(full, trace, m=m)
+        baseline = full["baseline"]
+        log_sigma = n * np.log(sigma)
+        if process is not None:
+            squares = whitened_sum_of_squares(shape, gain, baseline, trace.signal,
+                                              process=process)
+            log_sigma = log_sigma + process.log_determinant_term(n)
+        elif trace.noise == "ar1":
+            squares = whitened_sum_of_squares(shape, gain, baseline, trace.signal, phi=phi)
+            log_sigma = log_sigma - 0.5 * np.log1p(-phi * phi)
+        else:
+            squares = whitened_sum_of_squares(shape, gain, baseline, trace.signal)
+        return -0.5 * squares / (sigma * sigma) - log_sigma - 0.5 * n * _LOG_2PI
 
     def log_posterior(self, u) -> np.ndarray:
         """Log posterior in fitting coordinates ``u`` (m, ndim), for emcee with ``vectorize=True``.
@@ -375,7 +438,9 @@ class Problem:
         out = self.log_prior(theta)
         jacobian = np.sum(u[:, self._index["log_mask"]], axis=1)
         good = np.isfinite(out)
-        if good.any():
+        if good.all():  # the same sums, without copying the ensemble
+            out += jacobian + self.log_likelihood(theta)
+        elif good.any():
             out[good] += jacobian[good] + self.log_likelihood(theta[good])
         out[~np.isfinite(out)] = -np.inf
         return out
@@ -418,14 +483,15 @@ class Problem:
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         n_features = len(self.features)
         out = {}
-        parts = self._standardised(theta)
+        parts = self._standardised(theta, uniform=True)
         full = None
         for index, (key, (z, log_sigma)) in enumerate(zip(self._target_keys(), parts)):
             trace = self.traces[index - n_features] if index >= n_features else None
             if trace is not None and trace.noise in ("ar1", "ar"):
                 full = self.full_parameters(theta) if full is None else full
                 sigma, phi = self.trace_noise(full, trace)
-                residuals = trace.signal - self.predicted_trace(full, trace)
+                step = self._index["steps"][index - n_features]
+                residuals = trace.signal - self.predicted_trace(full, trace, step)
                 process = self._index["ar"][index - n_features]
                 out[key] = (process.pointwise_log_likelihood(residuals, sigma)
                             if process is not None

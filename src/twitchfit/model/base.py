@@ -192,6 +192,29 @@ class TwitchModel:
         """
         raise NotImplementedError
 
+    def shape_matrix_uniform(self, time, step, values: dict, onset, signal: str = "force",
+                             out=None) -> np.ndarray:
+        """:meth:`shape_matrix` on an evenly spaced grid, where a model can be faster there.
+
+        Parameters
+        ----------
+        time : array (n,)
+            Evenly spaced times after the stimulus, ms.
+        step : float
+            Their spacing, ms.
+        values, onset, signal
+            As for :meth:`shape_matrix`.
+        out : array (m, n), optional
+            A buffer the model may write into.
+
+        Returns
+        -------
+        array (m, n)
+            Equal to :meth:`shape_matrix` to 1e-12 relative. This default returns
+            :meth:`shape_matrix` itself.
+        """
+        return self.shape_matrix(time, values, onset, signal)
+
     def shape_features(self, values: dict) -> dict:
         """``t_c`` (ms from the model's start), ``t_half`` (ms after the peak), ``f_peak`` and
         ``impulse`` (per unit gain) of the force, arrays (m,)."""

@@ -16,6 +16,7 @@ from .feasibility import MINIMUM_RATIO, describe, feasibility
 from .features import twitch_features
 from .mechanics import viscoelastic_constants_array
 from .parameters import PAPER_PARAMETERS, PARAMETER_UNITS
+from .uniform_grid import shape_matrix_uniform
 
 #: Factors of the cascade's force amplitude.
 AMPLITUDE_FACTORS = ("p0", "k1_star", "k2_star")
@@ -104,6 +105,15 @@ class Cascade(TwitchModel):
         m = int(np.shape(onset)[0]) if np.ndim(onset) else 1
         rates = [np.broadcast_to(values[name], (m,)) for name in ("k1", "k2", "k3")]
         return shape_matrix(time, *rates, np.broadcast_to(onset, (m,)), signal=signal)
+
+    def shape_matrix_uniform(self, time, step, values: dict, onset, signal: str = "force",
+                             out=None) -> np.ndarray:
+        """The exact solution advanced by its transition matrix (:mod:`.uniform_grid`)."""
+        onset = np.atleast_1d(onset)
+        m = onset.shape[0]
+        rates = [values[name] if np.shape(values[name]) == (m,)
+                 else np.broadcast_to(values[name], (m,)) for name in ("k1", "k2", "k3")]
+        return shape_matrix_uniform(time, step, *rates, onset, signal=signal, out=out)
 
     def shape_features(self, values: dict) -> dict:
         shape = twitch_features(values["k1"], 1.0, values["k2"], 1.0, values["k3"], 1.0)
