@@ -36,12 +36,12 @@ def latency_figure():
 
     from twitchfit.inputs.literature import load_literature
     from twitchfit.model.feasibility import MINIMUM_RATIO
-    from twitchfit.plots import draw_feasibility_map
+    from twitchfit.plots import draw_feasibility_map, literature_row_label
 
     table = load_literature()
-    figure = Figure(figsize=(13.0, 5.6))
-    left = figure.add_axes([0.06, 0.1, 0.42, 0.82])
-    right = figure.add_axes([0.62, 0.1, 0.36, 0.82])
+    figure = Figure(figsize=(19.0, 6.4))
+    left = figure.add_axes([0.04, 0.09, 0.29, 0.85])  # its legend takes the space to its right
+    right = figure.add_axes([0.76, 0.09, 0.23, 0.85])
     draw_feasibility_map(left, table)
     for _, row in table[~table["feasible"]].iterrows():
         shifted = row["t_half_ms"] / MINIMUM_RATIO
@@ -61,7 +61,8 @@ def latency_figure():
     right.plot(within, positions, "k|", ms=10, label="needed within 2 reported spreads")
     right.axvspan(*LATENCY_MEASURED_MS, color="0.85", zorder=0,
                   label="measured in real twitches, 2-4 ms")
-    right.set_yticks(positions, [f"{row_id}" for row_id in rows["id"]], fontsize=6.5)
+    right.set_yticks(positions, [literature_row_label(row) for _, row in rows.iterrows()],
+                     fontsize=6.5)
     right.set_xscale("symlog", linthresh=1.0)
     right.set_xlabel("latency needed to be reachable (ms)")
     right.set_title("Unreachable rows: green plausible, orange 7-10 ms, red > 10 ms or > t_c/3",

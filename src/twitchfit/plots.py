@@ -6,6 +6,7 @@ numbers.
 """
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -73,14 +74,17 @@ def draw_twitch(ax, frame, features, paper_features=None) -> None:
     ax.axvline(t_c + t_half, color="0.4", lw=0.8, ls=":")
     ax.plot([t_c], [f_peak], "o", color="black", ms=4)
     ax.plot([t_c + t_half], [f_peak / 2], "o", color="black", ms=4)
-    ax.annotate("", xy=(0, 0.2 * f_peak), xytext=(t_c, 0.2 * f_peak),
+    # Both labels sit where the curve is not: t_c right of its arrow above the peak (the curve's
+    # maximum), t_1/2 to the right of the half-relaxation point, above the falling curve.
+    ax.annotate("", xy=(0, 1.07 * f_peak), xytext=(t_c, 1.07 * f_peak),
                 arrowprops={"arrowstyle": "<->", "color": "0.3"})
-    ax.text(t_c / 2, 0.24 * f_peak, f"t_c = {t_c:.2f} ms", ha="center", va="bottom", fontsize=9,
-            bbox={"facecolor": "white", "edgecolor": "none", "pad": 1})
+    ax.annotate(f"t_c = {t_c:.2f} ms", (t_c, 1.07 * f_peak), xytext=(6, 0),
+                textcoords="offset points", ha="left", va="center", fontsize=9)
     ax.annotate("", xy=(t_c, 0.5 * f_peak), xytext=(t_c + t_half, 0.5 * f_peak),
                 arrowprops={"arrowstyle": "<->", "color": "0.3"})
-    ax.text(t_c + t_half / 2, 0.54 * f_peak, f"t_1/2 = {t_half:.2f} ms", ha="center", va="bottom",
-            fontsize=9, bbox={"facecolor": "white", "edgecolor": "none", "pad": 1})
+    ax.annotate(f"t_1/2 = {t_half:.2f} ms", (t_c + t_half, 0.5 * f_peak), xytext=(8, 6),
+                textcoords="offset points", ha="left", va="bottom", fontsize=9)
+    ax.set_ylim(-0.04 * f_peak, 1.25 * f_peak)
     if paper_features is not None:
         ax.text(0.98, 0.95, f"paper (ode45): t_c {paper_features['t_c']} ms, "
                 f"t_1/2 {paper_features['t_half']} ms", transform=ax.transAxes, ha="right",
@@ -100,20 +104,75 @@ def twitch_figure(frame, features, paper_features=None) -> Figure:
     return figure
 
 
-def draw_feasibility_map(ax, table=None, points=None, label_rows=True, model=None) -> None:
+#: Colours and markers of the feasibility map: their periods (12 and 11) are coprime, so the first
+#: 132 rows and points all get a different pair; no green (the reachable region is green).
+MAP_COLOURS = ("tab:blue", "tab:orange", "tab:red", "tab:purple", "tab:brown", "tab:pink",
+               "tab:gray", "tab:olive", "tab:cyan", "black", "navy", "darkgoldenrod")
+MAP_MARKERS = ("o", "s", "^", "v", "D", "P", "X", "h", "<", ">", "p")
+
+
+def map_style(number: int) -> dict:
+    """Marker and colour of the ``number``-th row or point of the feasibility map (0-based); no two
+    of the first 132 are the same."""
+    return {"marker": MAP_MARKERS[number % len(MAP_MARKERS)],
+            "color": MAP_COLOURS[number % len(MAP_COLOURS)]}
+
+
+def literature_row_label(row) -> str:
+    """``Soleus, Cat, 37 °C (hatcher1985)``: muscle, species, motor-unit class (where the row is
+    one), temperature and source of a Table 1 row (the source is the last part of its id)."""
+    parts = [str(row[key]) for key in ("muscle", "species")
+             if key in row and isinstance(row[key], str) and row[key]]
+    fibre = row.get("fibre_type")
+    if isinstance(fibre, str) and fibre and "%" not in fibre:
+        # one motor-unit class (kernell1983's slow, FR and FF units), not a fibre-type mix
+        parts.append(re.sub(r"\s*\^\w+", "", fibre).strip().lower() + " units")
+    low, high = row.get("temp_min_c"), row.get("temp_max_c")
+    if low is not None and np.isfinite(low):
+        same = high is None or not np.isfinite(high) or high == low
+        parts.append(f"{low:g} °C" if same else f"{low:g}-{high:g} °C")
+    label = ", ".join(parts) if parts else str(row["id"])
+    source = str(row["id"]).rsplit("_", 1)[-1] if "_" in str(row["id"]) else ""
+    return f"{label} ({source})" if source and parts else label
+
+
+def _log_axis_ticks(axis, labels: bool = True) -> None:
+    """Ticks 1-2-5 per decade on a log axis, labelled as plain numbers (0.02, 0.05, 0.1, ...)
+    when ``labels``, unlabelled otherwise."""
+    from matplotlib import ticker
+
+    axis.set_major_locator(ticker.LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(ticker.FuncFormatter(lambda x, _: f"{x:g}") if labels
+                             else ticker.NullFormatter())
+    axis.set_minor_formatter(ticker.NullFormatter())
+
+
+def draw_feasibility_map(ax, table=None, points=None, label_rows=True, model=None,
+                         legend: str = "outside") -> None:
     """The reachable region of a twitch model in the (t_c, t_half) plane, with literature rows.
+
+    Every row and point gets its own marker and colour (:func:`map_style`); rows the model
+    cannot reach are drawn hollow.
 
     Parameters
     ----------
     ax : matplotlib Axes
     table : pandas.DataFrame, optional
         Literature rows with ``t_c_ms, t_half_ms`` (optional ``t_c_sd_ms, t_half_sd_ms``),
-        ``feasible`` and ``id``; each is drawn with its spread and labelled.
+        ``feasible`` and ``id`` (optional ``muscle``, ``species``, ``temp_min_c``,
+        ``temp_max_c`` for the legend); each is drawn with its spread and numbered.
     points : list of dict, optional
-        Extra points to highlight, each with ``t_c``, ``t_half``, ``label`` and optional ``marker``.
+        Extra points (fits, a user's twitch), each with ``t_c``, ``t_half`` (ms), ``label`` and
+        optional ``marker``, ``color`` and ``landed``: the ``(t_c, t_half)`` where a fit to that
+        target landed, drawn hollow in the same style and joined to the target by a dotted line.
+    label_rows : bool
+        Number the rows next to their points (the numbers lead their legend entries).
     model : TwitchModel, optional
         Whose reachable region to draw (its :meth:`reachable_boundary`); default the paper's
         cascade.
+    legend : {"outside", "inside", "none"}
+        Where the legend goes: right of the axes (never over the data), in the upper left corner
+        (inside the reachable region), or nowhere.
     """
     model = get_model("biomimetic") if model is None else model
     minimum_ratio = model.reachable_boundary()[0]
@@ -121,7 +180,7 @@ def draw_feasibility_map(ax, table=None, points=None, label_rows=True, model=Non
     if table is not None and len(table):
         values += list(table["t_c_ms"]) + list(table["t_half_ms"])
     for point in points or []:
-        values += [point["t_c"], point["t_half"]]
+        values += [point["t_c"], point["t_half"]] + list(point.get("landed") or ())
     low = min(values + [10.0]) / 2.0
     high = max(values + [100.0]) * 2.0
     grid = np.geomspace(low, high, 200)
@@ -131,47 +190,69 @@ def draw_feasibility_map(ax, table=None, points=None, label_rows=True, model=Non
         ax.plot(grid, minimum_ratio * grid, color="tab:green", lw=1.2,
                 label=f"boundary t_1/2 = {minimum_ratio:.4f} t_c ({model.boundary_description})")
     ax.plot(grid, grid, color="0.6", lw=0.7, ls=":", label="t_1/2 = t_c")
+    number = 0
     if table is not None and len(table):
-        feasible = table["feasible"].to_numpy(dtype=bool)
-        for mask, colour, name in ((feasible, "tab:blue", "Table 1, reachable"),
-                                   (~feasible, "tab:red", "Table 1, not reachable")):
-            rows = table[mask]
-            if not len(rows):
-                continue
-            xerr = rows["t_c_sd_ms"].fillna(0).to_numpy() if "t_c_sd_ms" in rows else None
-            yerr = rows["t_half_sd_ms"].fillna(0).to_numpy() if "t_half_sd_ms" in rows else None
-            ax.errorbar(rows["t_c_ms"], rows["t_half_ms"], xerr=xerr, yerr=yerr, fmt="o", ms=4,
-                        color=colour, lw=0.8, capsize=2, label=name)
-        if label_rows:
-            # Numbers next to the points (row order of the table); the key is drawn beside the axes.
-            for number, (_, row) in enumerate(table.iterrows(), start=1):
+        for number, (_, row) in enumerate(table.iterrows(), start=1):
+            style = map_style(number - 1)
+            feasible = bool(row["feasible"])
+            xerr = row.get("t_c_sd_ms")
+            yerr = row.get("t_half_sd_ms")
+            label = literature_row_label(row) + ("" if feasible else ", not reachable")
+            ax.errorbar([row["t_c_ms"]], [row["t_half_ms"]],
+                        xerr=None if xerr is None or not np.isfinite(xerr) else [xerr],
+                        yerr=None if yerr is None or not np.isfinite(yerr) else [yerr],
+                        fmt=style["marker"], ms=6, color=style["color"], lw=0.8, capsize=2,
+                        mfc=style["color"] if feasible else "white", mew=1.0,
+                        label=f"{number}  {label}" if label_rows else label)
+            if label_rows:
                 ax.annotate(str(number), (row["t_c_ms"], row["t_half_ms"]), fontsize=7,
-                            xytext=(3, 3), textcoords="offset points", color="0.15")
-    for point in points or []:
-        ax.plot([point["t_c"]], [point["t_half"]], point.get("marker", "*"), ms=12,
-                color=point.get("color", "black"), label=point.get("label"))
+                            xytext=(4, 3), textcoords="offset points", color="0.15")
+    for offset, point in enumerate(points or []):
+        default = map_style(number + offset)
+        marker, colour = point.get("marker", default["marker"]), point.get("color",
+                                                                           default["color"])
+        ax.plot([point["t_c"]], [point["t_half"]], marker, ms=11, color=colour,
+                mec="white" if marker == "*" else colour, mew=0.5, label=point.get("label"),
+                zorder=4)
+        landed = point.get("landed")
+        if landed is not None:
+            ax.plot([point["t_c"], landed[0]], [point["t_half"], landed[1]], color=colour, lw=0.8,
+                    ls=":", zorder=3)
+            ax.plot([landed[0]], [landed[1]], marker, ms=9, color=colour, mfc="white", mew=1.2,
+                    zorder=4)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlim(low, high)
     ax.set_ylim(low, high)
+    _log_axis_ticks(ax.xaxis)
+    _log_axis_ticks(ax.yaxis)
     ax.set_xlabel("contraction time t_c (ms)")
     ax.set_ylabel("half-relaxation time t_1/2 (ms)")
     ax.set_title("What the linear cascade can reach")
-    ax.legend(fontsize=7, loc="upper left", frameon=False)
+    if legend == "outside":
+        handles, _ = ax.get_legend_handles_labels()
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False,
+                  borderaxespad=0.0, ncol=2 if len(handles) > 34 else 1)
+    elif legend == "inside":
+        ax.legend(fontsize=7, loc="upper left", frameon=False)
 
 
 def feasibility_figure(table=None, points=None) -> Figure:
-    """:func:`draw_feasibility_map` with a numbered key of the table's rows on the right."""
+    """:func:`draw_feasibility_map` with its legend (the rows by muscle, species and temperature)
+    to the right of the map.
+
+    A point with ``landed`` (where its fit ended) is drawn twice: filled at the target, hollow
+    where the fit landed; the figure's note says so.
+    """
     figure = Figure(figsize=(13, 8))
     ax = figure.add_axes([0.07, 0.08, 0.55, 0.86])
     draw_feasibility_map(ax, table, points)
-    if table is not None and len(table):
-        lines = []
-        for number, (_, row) in enumerate(table.iterrows(), start=1):
-            mark = "" if bool(row["feasible"]) else "  (not reachable)"
-            lines.append(f"{number:2d}  {row['id']}{mark}")
-        figure.text(0.64, 0.94, "\n".join(lines), va="top", ha="left", fontsize=7.5,
-                    family="monospace")
+    notes = ["hollow Table 1 markers: not reachable by the linear cascade"]
+    if any(point.get("landed") is not None for point in points or []):
+        notes.append("a fit's filled marker: its target; hollow, joined by a dotted line: where "
+                     "the fit landed")
+    ax.text(0.0, -0.08, "; ".join(notes), transform=ax.transAxes, fontsize=7.5, va="top",
+            color="0.25")
     return figure
 
 
@@ -181,16 +262,62 @@ def _labels(names, units) -> list[str]:
     return [f"{name} ({units.get(name, '')})" if units.get(name) else name for name in names]
 
 
-def corner_figure(posterior, least_squares_values=None, units=None):
-    """Corner plot of the posterior (the corner package), least-squares optimum marked."""
+class _CornerContourFilter:
+    """Drops the corner package's "Too few points to create valid contours" log records."""
+
+    def filter(self, record) -> bool:
+        return not str(record.getMessage()).startswith("Too few points to create valid contours")
+
+
+def corner_figure(posterior, least_squares_values=None, units=None, log_scale=None):
+    """Corner plot of the posterior (the corner package), least-squares optimum marked.
+
+    Parameters
+    ----------
+    posterior : PosteriorResult
+    least_squares_values : array_like, shape (ndim,), optional
+        Natural values of the optimum (red lines).
+    units : dict of str to str, optional
+        Unit of each parameter, for the axis labels.
+    log_scale : sequence of bool, shape (ndim,), optional
+        Which parameters to draw on logarithmic axes (those the fit samples in their logarithm,
+        :attr:`ParameterSpec.log_scale`); their histograms have bins of equal width in ``ln x``,
+        so a wide log-uniform posterior is flat rather than a spike at the lower bound.
+    """
+    import logging
+
     import corner
 
     flat = posterior.flat_samples()
-    figure = Figure(figsize=(2.2 * flat.shape[1] + 1, 2.2 * flat.shape[1] + 1))
-    corner.corner(flat, labels=_labels(posterior.names, units or {}), fig=figure,
-                  truths=None if least_squares_values is None else list(least_squares_values),
-                  truth_color="tab:red", quantiles=[0.05, 0.5, 0.95], show_titles=True,
-                  title_fmt=".3g", title_kwargs={"fontsize": 8}, label_kwargs={"fontsize": 8})
+    ndim = flat.shape[1]
+    logs = [False] * ndim if log_scale is None else [bool(value) for value in log_scale]
+    logs = [use and bool(np.all(flat[:, j] > 0)) for j, use in enumerate(logs)]
+    figure = Figure(figsize=(2.2 * ndim + 1, 2.2 * ndim + 1))
+    # corner logs "Too few points to create valid contours" on the root logger for narrow pairs;
+    # the figure is complete without those contours, so only that message is dropped (and the
+    # NullHandler keeps logging.warning from configuring the root logger behind the user's back)
+    root = logging.getLogger()
+    quiet, handler = _CornerContourFilter(), logging.NullHandler()
+    root.addFilter(quiet)
+    root.addHandler(handler)
+    try:
+        corner.corner(flat, labels=_labels(posterior.names, units or {}), fig=figure,
+                      truths=None if least_squares_values is None else list(least_squares_values),
+                      truth_color="tab:red", quantiles=[0.05, 0.5, 0.95], show_titles=True,
+                      title_fmt=".3g", title_kwargs={"fontsize": 8}, label_kwargs={"fontsize": 8},
+                      axes_scale=["log" if use else "linear" for use in logs])
+    finally:
+        root.removeFilter(quiet)
+        root.removeHandler(handler)
+    grid = np.array(figure.axes).reshape(ndim, ndim)
+    for i in range(ndim):
+        for j in range(i + 1):
+            # plain 1-2-5 numbers on log axes (corner writes 6 x 10^-2); labels only where corner
+            # shows them (bottom row, first column)
+            if logs[j]:
+                _log_axis_ticks(grid[i, j].xaxis, labels=i == ndim - 1)
+            if logs[i] and j < i:
+                _log_axis_ticks(grid[i, j].yaxis, labels=j == 0)
     return figure
 
 
@@ -242,24 +369,30 @@ def fit_figure(problem, prepared_traces, least_values, posterior=None, title="",
     if problem.features:
         ax = axes[panel]
         panel += 1
-        predicted = problem.predicted_features(problem.full_parameters(least_values[None, :]))
+        best = problem.full_parameters(least_values[None, :])
+        predicted = problem.predicted_features(best)
         t_end = 3.0 * float(predicted["t_c"][0] + predicted["t_half"][0])
         for target in problem.features:
             t_end = max(t_end, 2.5 * (target.t_c + target.t_half))
         grid = np.linspace(0.0, t_end, 600)
         probe = TraceData(grid, np.zeros_like(grid), 1.0)
-        _draw_band(ax, problem, probe, least_values, draws)
+        # Twitch times alone say nothing of the force's size: draw every twitch over its own peak
+        # (F / F_peak), where the targets sit at 1 and 1/2 whatever the amplitude's posterior.
+        normalise = all(target.f_peak is None for target in problem.features)
+        _draw_band(ax, problem, probe, least_values, draws, normalise=normalise)
         for target in problem.features:
-            peak = target.f_peak if target.f_peak is not None else float(
-                np.max(problem.predicted_trace(problem.full_parameters(least_values[None, :]),
-                                               probe)))
+            peak = 1.0 if normalise else (target.f_peak if target.f_peak is not None else float(
+                np.max(problem.predicted_trace(best, probe))))
             ax.errorbar([target.t_c], [peak], xerr=[target.t_c_sd],
                         yerr=None if target.f_peak_sd is None else [target.f_peak_sd], fmt="o",
-                        color="black", capsize=3, label="target t_c (and f_peak)")
+                        color="black", capsize=3,
+                        label="target t_c" + ("" if normalise else " (and f_peak)"))
             ax.errorbar([target.t_c + target.t_half], [peak / 2.0], xerr=[target.t_half_sd],
                         fmt="s", color="black", capsize=3, label="target t_c + t_1/2 at half peak")
         ax.set_xlabel("time after stimulus (ms)")
-        ax.set_ylabel("force (model units)")
+        ax.set_ylabel("force / peak force (F / F_peak)" if normalise else "force (model units)")
+        if normalise:
+            ax.set_ylim(-0.03, 1.12)
         ax.legend(fontsize=7, frameon=False)
     for trace, ready in zip(problem.traces, prepared_traces):
         ax = axes[panel]
@@ -275,11 +408,19 @@ def fit_figure(problem, prepared_traces, least_values, posterior=None, title="",
     return figure
 
 
-def _draw_band(ax, problem, trace, least_values, draws) -> None:
-    best = problem.predicted_trace(problem.full_parameters(least_values[None, :]), trace)[0]
+def _draw_band(ax, problem, trace, least_values, draws, normalise: bool = False) -> None:
+    """Posterior predictive band and median and the least-squares curve at ``trace``'s times;
+    with ``normalise`` every curve is divided by its own peak (F / F_peak, dimensionless)."""
+    def curves_of(theta):
+        curves = problem.predicted_trace(problem.full_parameters(theta), trace)
+        if normalise:
+            peaks = np.max(curves, axis=1, keepdims=True)
+            curves = np.divide(curves, peaks, out=np.full_like(curves, np.nan), where=peaks > 0)
+        return curves
+
+    best = curves_of(least_values[None, :])[0]
     if draws is not None:
-        curves = problem.predicted_trace(problem.full_parameters(draws), trace)
-        low, median, high = np.quantile(curves, [0.05, 0.5, 0.95], axis=0)
+        low, median, high = np.nanquantile(curves_of(draws), [0.05, 0.5, 0.95], axis=0)
         ax.fill_between(trace.time_ms, low, high, color="tab:red", alpha=0.25,
                         label="posterior predictive 5-95 %")
         ax.plot(trace.time_ms, median, color="tab:red", lw=1.2, label="posterior median")
@@ -419,6 +560,7 @@ def sbc_rank_figure(summary: dict) -> Figure:
                      fontsize=8)
         ax.set_xlabel(f"rank of the truth among {summary['rank_draws']} draws", fontsize=8)
         ax.set_xlim(0, summary["rank_draws"] + 1)
+        ax.set_ylabel("replicates per bin", fontsize=8)
     figure.suptitle(f"Simulation-based calibration: {summary['n_ranked']} replicates; grey: 99 % "
                     "band of a uniform histogram", fontsize=9)
     figure.tight_layout()

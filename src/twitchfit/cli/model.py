@@ -197,7 +197,13 @@ def _command_feasibility(args) -> int:
         payload["latency_needed_2sd_ms"] = (
             None if args.t_c_sd is None or args.t_half_sd is None
             else latency_needed_within(args.t_c, args.t_half, args.t_c_sd, args.t_half_sd))
-        points.append({"t_c": args.t_c, "t_half": args.t_half, "label": "your twitch"})
+        point = {"t_c": args.t_c, "t_half": args.t_half, "label": "your twitch", "marker": "*",
+                 "color": "black"}
+        if not bool(result.feasible):
+            # where a fit to it lands: the closest reachable twitch
+            point["landed"] = (float(result.closest_t_c), float(result.closest_t_half))
+            point["label"] = "your twitch (hollow: the closest reachable twitch)"
+        points.append(point)
     if args.plot:
         from ..inputs.literature import load_literature
         from ..plots import feasibility_figure, save_figure

@@ -53,7 +53,10 @@ def write_result(result, out_dir) -> Path:
             save_figure(residuals_figure(problem, least.values), partial / "residuals.png")
             files["figures"]["residuals"] = "residuals.png"
         if result.posterior is not None:
-            save_figure(corner_figure(result.posterior, least.values, units),
+            log_scale = {parameter.name: parameter.log_scale for parameter in problem.varied}
+            save_figure(corner_figure(result.posterior, least.values, units,
+                                      [log_scale.get(name, False)
+                                       for name in result.posterior.names]),
                         partial / "corner.png")
             save_figure(chains_figure(result.posterior, units), partial / "chains.png")
             files["figures"].update({"corner": "corner.png", "chains": "chains.png"})

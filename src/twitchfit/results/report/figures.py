@@ -184,6 +184,32 @@ def feature_targets(summary: Summary) -> list[tuple[int, dict]]:
             and is_number(target.get("t_c")) and is_number(target.get("t_half"))]
 
 
+def fit_map_points(summary: Summary, name: str, **style) -> list[dict]:
+    """The points of one fit on the feasibility map: each features target with ``landed`` at the
+    fit's predicted (t_c, t_half), or the prediction alone for a fit without such targets.
+
+    Parameters
+    ----------
+    summary : Summary
+    name : str
+        The legend label of the fit.
+    **style
+        ``marker`` and ``color``, if the map should not choose them.
+    """
+    t_c, source = predicted_quantity(summary, "t_c")
+    t_half, _ = predicted_quantity(summary, "t_half")
+    landed = ((t_c, t_half) if t_c is not None and t_half is not None and t_c > 0 and t_half > 0
+              else None)
+    targets = feature_targets(summary)
+    points = [{"t_c": float(target["t_c"]), "t_half": float(target["t_half"]),
+               "label": name if len(targets) == 1 else f"{name} (target {index})",
+               "landed": landed, **style} for index, target in targets]
+    if not targets and landed is not None:
+        points.append({"t_c": t_c, "t_half": t_half, "label": f"{name} (predicted, {source})",
+                       **style})
+    return points
+
+
 def feasibility_png(points: list[dict]) -> bytes:
     from ...inputs.literature import load_literature
     from ...plots import feasibility_figure
@@ -250,21 +276,14 @@ def section_figures(summary: Summary, folder: Path) -> str:
                 "prior was determined by the data; one that follows its prior was not. Positive "
                 "parameters on a log axis, both densities per unit of ln x.", "figure-marginals"))
 
-    points = []
-    t_c, source = predicted_quantity(summary, "t_c")
-    t_half, _ = predicted_quantity(summary, "t_half")
-    if t_c is not None and t_half is not None and t_c > 0 and t_half > 0:
-        points.append({"t_c": t_c, "t_half": t_half, "label": f"this fit's prediction ({source})",
-                       "marker": "o", "color": "tab:orange"})
-    for index, target in feature_targets(summary):  # drawn last: on top of a coinciding prediction
-        points.append({"t_c": float(target["t_c"]), "t_half": float(target["t_half"]),
-                       "label": f"target {index} of this fit", "marker": "*", "color": "black"})
+    points = fit_map_points(summary, "this fit", marker="*", color="black")
     if points:
         parts.append(figure_html(
             feasibility_png(points), "feasibility map",
             "Where this fit lies on the map of what the linear cascade can reach (green), next to "
-            "the rows of the paper's Table 1 (blue reachable, red not). Black star: the fit's "
-            "target; orange disc: the fit's predicted t_c and t_1/2.", "figure-feasibility"))
+            "the rows of the paper's Table 1 (hollow: not reachable). Black star: the fit's "
+            "target; hollow star joined to it: where the fit landed (its predicted t_c and "
+            "t_1/2), far from the target when the target is out of reach.", "figure-feasibility"))
     parts.append("</section>")
     return "".join(parts)
 

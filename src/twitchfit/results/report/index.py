@@ -13,7 +13,7 @@ from ..folder import find_result_dirs
 from ..summary import Summary, read_summary
 from ..summary.file import SUMMARY_FILE
 from .document import REPORT_FILE, write_report
-from .figures import feasibility_png, feature_targets, predicted_quantity
+from .figures import feasibility_png, feature_targets, fit_map_points, predicted_quantity
 from .html import badge_html, document_html, escape_html, figure_html, text_cell, value_html
 
 #: File name of the index of a results folder.
@@ -62,10 +62,7 @@ def render_index(results_dir) -> str:
     entries = [_index_entry(folder) for folder in find_result_dirs(root, field="results_dir")]
     rows = []
     points = []
-    markers = ("*", "P", "X", "D", "o", "s", "^", "v", "h", "p")
-    colours = ("black", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive",
-               "tab:cyan", "tab:gray", "tab:blue", "tab:red")
-    for number, entry in enumerate(entries):
+    for entry in entries:
         name = entry["name"]
         summary = entry["summary"]
         if summary is None:
@@ -91,18 +88,7 @@ def render_index(results_dir) -> str:
                     f'{temperature}<td class="num">{len(summary.warnings)}</td>'
                     f'<td>{badge_html(summary.status)}{failed_note}</td>'
                     f'{_times_cell(summary, "t_c")}{_times_cell(summary, "t_half")}</tr>')
-        style = {"marker": markers[number % len(markers)], "color": colours[number % len(colours)]}
-        targets = feature_targets(summary)
-        for index, target in targets:
-            points.append({"t_c": float(target["t_c"]), "t_half": float(target["t_half"]),
-                           "label": name if len(targets) == 1 else f"{name} (target {index})",
-                           **style})
-        if not targets:
-            t_c, _ = predicted_quantity(summary, "t_c")
-            t_half, _ = predicted_quantity(summary, "t_half")
-            if t_c and t_half and t_c > 0 and t_half > 0:
-                points.append({"t_c": t_c, "t_half": t_half, "label": f"{name} (predicted)",
-                               **style})
+        points += fit_map_points(summary, name)
     header = "".join(f"<th>{escape_html(text)}</th>" for text in (
         "fit", "muscle", "species", "temperature (\u00b0C)", "warnings", "status",
         "t_c (ms): predicted vs target", "t_1/2 (ms): predicted vs target"))
@@ -118,9 +104,11 @@ def render_index(results_dir) -> str:
             png = feasibility_png(points)
         parts.append('<section id="feasibility-map"><h2>The fits on the feasibility map</h2>'
                      + figure_html(png, "feasibility map of all fits",
-                                    "Every fit's target t_c and t_1/2 (or its prediction, for fits "
-                                    "to traces) on the map of what the linear cascade can reach "
-                                    "(green), with the rows of the paper's Table 1.",
+                                    "Every fit's target t_c and t_1/2 (filled; for fits to traces "
+                                    "its prediction) and where the fit landed (hollow, joined by "
+                                    "a dotted line) on the map of what the linear cascade can "
+                                    "reach (green), with the rows of the paper's Table 1 (hollow: "
+                                    "not reachable).",
                                     "figure-feasibility")
                      + "</section>")
     return document_html(f"twitchfit results: {root.name}", "\n".join(parts))
