@@ -724,8 +724,8 @@ def test_report_index_skips_and_lists_a_bad_folder(capsys, tmp_path, result_dir,
     (good / "chains.png").unlink()  # a link inside the folder is fine
     (good / "chains.png").symlink_to("corner.png")
     assert main(["report", "--index", str(tmp_path / "results")]) == 1
-    out = capsys.readouterr().out
-    assert f"could not write the report of {bad}" in out and why in out
+    err = capsys.readouterr().err
+    assert f"twitchfit: error: could not write the report of {bad}" in err and why in err
     assert not (bad / "report.html").exists() and (good / "report.html").is_file()
     embedded = base64.b64encode(PNG_SIGNATURE + SECRET).decode("ascii")
     corner = base64.b64encode((good / "corner.png").read_bytes()).decode("ascii")

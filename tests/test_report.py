@@ -458,3 +458,13 @@ def test_infeasible_report_with_a_posterior_says_what_the_posterior_describes(fi
     assert "closest twitches the model can make, not the reported values" in warnings_text
     assert "no posterior was sampled" not in warnings_text
     assert "k3" in page.section_text("posterior")
+
+
+@pytest.mark.slow
+def test_index_names_its_folder_once(fits):
+    root = fits["results"]
+    page = Page(render_index(root))
+    (heading,) = page.find("h1")
+    assert page.text_of(heading) == f"2 fits in {root.name}/"
+    (title,) = page.find("title")
+    assert page.text_of(title) == f"twitchfit: the fits in {root.name}/"

@@ -27,7 +27,7 @@ def _command_fit(args) -> int:
     previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         items = run_batch(args.specs, args.out, jobs=args.jobs, dask_scheduler=args.dask_scheduler,
-                          progress=not args.no_progress, resume=args.resume)
+                          progress=progress_option(args), resume=args.resume)
     except KeyboardInterrupt:
         print(f"twitchfit: interrupted; the chains sampled so far are kept in "
               f"{args.out}/*.chain.h5: run the same command with --resume to continue them",
@@ -39,11 +39,16 @@ def _command_fit(args) -> int:
     if args.json:
         print(json.dumps([item.summary() for item in items], indent=2))
     else:
-        for item in items:
-            if item.status == "failed":
-                continue
-            print(_one_fit_text(item.fit_summary, item))
-        if len(items) > 1:
+        finished = [item for item in items if item.status != "failed"]
+        batch = len(items) > 1
+        for item in finished:
+            print(_one_fit_text(item.fit_summary, item, brief=batch))
+        if batch:
+            shared = shared_warnings([item.fit_summary.warnings for item in finished])
+            if shared:
+                print("warnings of several fits (each counted once):")
+                for warning, count in shared:
+                    print(f"  {count} fits: {warning}")
             counts = {}
             for item in items:
                 counts[item.status] = counts.get(item.status, 0) + 1
@@ -55,20 +60,67 @@ def _command_fit(args) -> int:
     return EXIT_OK
 
 
+def progress_option(args):
+    """``progress`` of :func:`~twitchfit.fit.batch.run_batch` from ``--progress`` and
+    ``--no-progress``: False, ``"always"``, or True (bars on a terminal only)."""
+    from ..fit.progress import ALWAYS
+
+    if args.no_progress:
+        return False
+    return ALWAYS if getattr(args, "progress", False) else True
+
+
 def _fmt(value, digits=4):
     return "-" if value is None else f"{value:.{digits}g}"
 
 
-def _one_fit_text(summary, item) -> str:
+def warning_kind(warning: str) -> str:
+    """A short name for the kind of a warning, to count a fit's warnings in one line."""
+    if warning.startswith("the data do not determine"):
+        return "left to the prior by the data"
+    if warning.startswith(("infeasible", "not converged")):
+        return warning.split(":", 1)[0]
+    if ": not reachable" in warning:
+        return "target not reachable"
+    head = warning.split(":", 1)[0]
+    words = head.split()
+    return head if len(words) <= 6 else " ".join(words[:6]) + " ..."
+
+
+def warnings_line(warnings) -> str:
+    """``3 warnings (summary.json, report.html): infeasible; left to the prior by the data x2``."""
+    kinds = {}
+    for warning in warnings:
+        kind = warning_kind(warning)
+        kinds[kind] = kinds.get(kind, 0) + 1
+    listed = "; ".join(kind if n == 1 else f"{kind} x{n}" for kind, n in kinds.items())
+    return (f"{len(warnings)} warning{'s' if len(warnings) != 1 else ''} (in full in its "
+            f"summary.json and report): {listed}")
+
+
+def shared_warnings(warning_lists) -> list[tuple[str, int]]:
+    """The warnings that several fits give word for word, with the number of fits giving each,
+    most frequent first (ties in the order they first appear)."""
+    counts = {}
+    for warnings in warning_lists:
+        for warning in dict.fromkeys(warnings):
+            counts[warning] = counts.get(warning, 0) + 1
+    return sorted(((w, n) for w, n in counts.items() if n > 1), key=lambda entry: -entry[1])
+
+
+def _one_fit_text(summary, item, brief: bool = False) -> str:
     """The lines printed for one fit: status, warnings, parameters and sampler (from its
-    :class:`~twitchfit.results.summary.Summary`)."""
+    :class:`~twitchfit.results.summary.Summary`); ``brief`` (a batch) counts the warnings in one
+    line instead of printing each."""
     done = {"fitted": "", "resumed": ", interrupted chain continued",
             "up_to_date": ", up to date: kept (same spec, data and version)"}[item.action]
     lines = [f"{summary.name}: {summary.status}  ({item.seconds:.1f} s{done}) -> {item.result_dir}"]
     for entry in summary.failed_checks:
         lines.append(f"  check failed: {entry.sentence}")
-    for warning in summary.warnings:
-        lines.append(f"  warning: {warning}")
+    if brief and summary.warnings:
+        lines.append(f"  {warnings_line(summary.warnings)}")
+    elif not brief:
+        lines.extend(f"  warning: {warning}" for warning in summary.warnings)
     least = summary.least_squares["parameters"]
     posterior = (summary.posterior or {}).get("parameters", {})
     lines.append(f"  {'parameter':12s} {'least sq.':>11s} {'stderr':>10s} {'post. median':>13s} "
@@ -103,7 +155,11 @@ def _add_fit(commands) -> None:
     fit.add_argument("--jobs", type=positive_int, default=1, help="local worker processes (1)")
     fit.add_argument("--dask-scheduler", metavar="ADDRESS",
                      help="run the batch on an existing Dask distributed scheduler")
-    fit.add_argument("--no-progress", action="store_true", help="no progress bars")
+    bars = fit.add_mutually_exclusive_group()
+    bars.add_argument("--no-progress", action="store_true", help="no progress bars")
+    bars.add_argument("--progress", action="store_true",
+                      help="progress bars even when stderr is not a terminal (a log file); "
+                      "without it they are drawn only on a terminal")
     fit.add_argument("--resume", action="store_true",
                      help="continue interrupted chains (OUT/<name>.chain.h5) and keep result "
                      "folders that are up to date with their spec and data")

@@ -49,6 +49,16 @@ def build_parser() -> Parser:
     return parser
 
 
+def usage_message(error: UsageError) -> str:
+    """The message of a command-line error without the program name that leads it
+    (``twitchfit fit: ...`` becomes ``fit: ...``), for the one prefix ``twitchfit: error:``."""
+    message = str(error)
+    for lead in ("twitchfit: ", "twitchfit "):
+        if message.startswith(lead):
+            return message[len(lead):]
+    return message
+
+
 def main(argv=None) -> int:
     """Run the command line; return the exit status."""
     try:
@@ -59,7 +69,7 @@ def main(argv=None) -> int:
             return EXIT_USAGE
         return args.handler(args)
     except UsageError as error:
-        print(f"error: {error}", file=sys.stderr)
+        print(f"twitchfit: error: {usage_message(error)}", file=sys.stderr)
         return EXIT_USAGE
     except TwitchfitError as error:
         print(f"twitchfit: error: {error.one_line()}", file=sys.stderr)

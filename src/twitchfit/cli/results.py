@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import json
+import sys
 from pathlib import Path
 
 from ..errors import DataError
@@ -105,7 +106,8 @@ def _command_report(args) -> int:
                             field="--index", value=" ".join(args.result_dirs))
         written = write_reports_and_index(args.result_dirs[0])
         for failure_folder, message in written.failures:
-            print(f"twitchfit: could not write the report of {failure_folder}: {message}")
+            print(f"twitchfit: error: could not write the report of {failure_folder}: {message}",
+                  file=sys.stderr)
         for path in written.reports:
             print(f"wrote {path}")
         print(f"wrote {written.index}")

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import FitError, TwitchfitError
+from .progress import show_progress
 
 
 @dataclass(frozen=True)
@@ -164,8 +165,9 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
     dask_scheduler : str, optional
         Address of a running Dask distributed scheduler, e.g. ``tcp://10.0.0.5:8786``; overrides
         ``jobs``.
-    progress : bool
-        Show progress: the sampler's bar for a single spec, one overall bar for a batch.
+    progress : bool or "always"
+        Show progress: the sampler's bar for a single spec, one overall bar for a batch; True
+        only when stderr is a terminal (:func:`twitchfit.fit.progress.show_progress`).
     on_done : callable, optional
         Called with each :class:`BatchItem` as it completes.
     resume : bool
@@ -186,7 +188,7 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
     results = dict(duplicates)
     single = len(todo) == 1 and dask_scheduler is None
     bar = None
-    if progress and not single:
+    if show_progress(progress) and not single:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=len(spec_paths), desc="fits", unit="fit", initial=len(duplicates))
@@ -210,7 +212,8 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
                 finish(futures[future], future.result())
     elif jobs <= 1 or len(todo) <= 1:
         for position, path in todo:
-            finish(position, fit_one(path, out_dir, progress=progress and single, resume=resume))
+            finish(position, fit_one(path, out_dir, progress=progress if single else False,
+                                     resume=resume))
     else:
         from .workers import WorkerPool
 

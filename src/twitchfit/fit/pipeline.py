@@ -458,14 +458,9 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
     timings["least_squares_s"] = time.perf_counter() - start
     if not least.success:
         warnings.append(f"least squares reported: {least.message}")
-    for direction in least.identifiability["undetermined"]:
-        weights = ", ".join(f"{w:+.2f} log {name}" for name, w in direction["weights"].items()
-                            if abs(w) >= 0.1)
-        sd = direction["sd_log"]
-        sd_text = ("not at all" if sd is None
-                   else f"only to +-{sd:.3g} (log units; prior sds for onset and baseline)")
-        warnings.append(f"the data determine the direction ({weights}) {sd_text}: "
-                        "there the answer comes from the prior")
+    log_scale = {parameter.name: parameter.log_scale for parameter in problem.varied}
+    warnings.extend(undetermined_warning(direction, log_scale)
+                    for direction in least.identifiability["undetermined"])
     warnings.extend(_noise_checks(prepared, least))
     warnings.extend(_features_checks(problem, least))
     warnings.extend(problem.model.notes(problem.full_parameters(least.values[None, :]),
@@ -509,6 +504,50 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
         status = "check"
     return FitResult(spec, prepared, status, bool(point_feasible), checks, least, posterior,
                      tuple(warnings), timings, tuple(fit_checks))
+
+
+def undetermined_warning(direction: dict, log_scale: dict) -> str:
+    """The warning for a direction of parameter space the data leave to the prior.
+
+    Parameters
+    ----------
+    direction : dict
+        One of ``identifiability["undetermined"]`` (:func:`~.least_squares.identifiability`):
+        ``weights`` per parameter (a unit vector) and ``sd_log`` (None: not determined at all).
+    log_scale : dict of str to bool
+        Whether each parameter is fitted in its logarithm; the others are measured in their prior
+        sd, and the warning names them.
+
+    Returns
+    -------
+    str
+        E.g. ``the data do not determine the combination -0.72 log k2 + 0.69 log k3 at all: there
+        the answer comes from the prior``, or ``... the parameter onset at all: ...``.
+    """
+    terms = [(name, weight) for name, weight in direction["weights"].items()
+             if abs(weight) >= 0.1]
+    combination = " ".join(f"{'-' if weight < 0 else '+'} {abs(weight):.2f} "
+                           f"{'log ' if log_scale.get(name, True) else ''}{name}"
+                           for name, weight in terms).lstrip("+ ")
+    if combination.startswith("- "):
+        combination = "-" + combination[2:]
+    linear = [name for name, _ in terms if not log_scale.get(name, True)]
+    units = []
+    if len(linear) < len(terms):
+        units.append("log units")
+    if linear:
+        units.append(f"{' and '.join(linear)} in units of {'its' if len(linear) == 1 else 'their'}"
+                     " prior sd")
+    sd = direction["sd_log"]
+    if len(terms) == 1:
+        what = f"the parameter {terms[0][0]}"
+        how = "at all" if sd is None else f"better than +-{sd:.3g} ({'in ' if linear else ''}" \
+            f"{'units of its prior sd' if linear else 'log units'})"
+    else:
+        what = f"the combination {combination}"
+        how = ("at all" + (f" ({units[-1]})" if linear else "") if sd is None
+               else f"better than +-{sd:.3g} ({'; '.join(units)})")
+    return f"the data do not determine {what} {how}: there the answer comes from the prior"
 
 
 def run_checks(spec: FitSpec, prepared: PreparedProblem, least, posterior) -> list:

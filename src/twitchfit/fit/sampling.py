@@ -22,6 +22,7 @@ import numpy as np
 from ..errors import FitError
 from ..files import finite_or_none
 from .problem import Problem
+from .progress import end_bar, step_bar
 from .workers import stop_on_interrupt, stop_requested
 
 #: emcee's affine-invariant stretch move: on the frog spec it needs fewer seconds to convergence
@@ -147,8 +148,9 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
         The least-squares optimum in fitting coordinates.
     settings : twitchfit.inputs.spec.McmcSettings
         ``nwalkers, max_steps, seed, min_tau_multiple, tau_rtol, check_every, progress``.
-    progress : bool, optional
-        Show emcee's tqdm bar; default ``settings.progress``.
+    progress : bool or "always", optional
+        Show a bar of the steps (:func:`twitchfit.fit.progress.show_progress`: by default only
+        when stderr is a terminal); default ``settings.progress``.
     progress_callback : callable, optional
         Called as ``progress_callback(step, max_steps)`` every ``check_every`` steps (for batch
         runners).
@@ -207,14 +209,16 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     interrupted_check = (saved is not None and sampler.iteration % settings.check_every == 0
                          and (not history or history[-1][0] != sampler.iteration))
     remaining = max(0, settings.max_steps - sampler.iteration)
-    show = settings.progress if progress is None else progress
+    bar = step_bar(sampler.iteration, settings.max_steps,
+                   settings.progress if progress is None else progress)
     try:
         with stop_on_interrupt():
             if not (interrupted_check and check(sampler.iteration)):
                 # A resumed state was already accepted as a start once: emcee's check is not
                 # repeated.
-                for _ in sampler.sample(initial, iterations=remaining, progress=show,
+                for _ in sampler.sample(initial, iterations=remaining, progress=False,
                                         skip_initial_state_check=saved is not None):
+                    bar.update(1)
                     if stop_requested():
                         raise KeyboardInterrupt
                     if sampler.iteration % settings.check_every:
@@ -224,9 +228,12 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
                     if checkpoint is not None:
                         checkpoint.flush(history, widened)
     except KeyboardInterrupt:
+        bar.close()
         if checkpoint is not None:
             checkpoint.flush(history, widened)
         raise
+    finally:
+        end_bar(bar, sampler.iteration)  # an interrupted run's bar stays where it stopped
     n_steps = sampler.iteration
     tau = sampler.get_autocorr_time(tol=0)
     tau_max = float(np.max(tau)) if np.all(np.isfinite(tau)) else n_steps / 2.0

@@ -148,8 +148,8 @@ def run_all(function, argument_tuples, jobs: int = 1, description: str = "",
         new starts and running tasks stop at their next check).
     description : str
         The bar's label.
-    progress : bool
-        Show the bar (tqdm, one tick per finished task).
+    progress : bool or "always"
+        Show the bar (tqdm, one tick per finished task; True: only when stderr is a terminal).
 
     Returns
     -------
@@ -160,7 +160,10 @@ def run_all(function, argument_tuples, jobs: int = 1, description: str = "",
 
     argument_tuples = list(argument_tuples)
     results = [None] * len(argument_tuples)
-    bar = tqdm(total=len(argument_tuples), desc=description, unit="fit", disable=not progress)
+    from .progress import show_progress
+
+    bar = tqdm(total=len(argument_tuples), desc=description, unit="fit",
+               disable=not show_progress(progress))
     try:
         if jobs <= 1:
             for index, arguments in enumerate(argument_tuples):

@@ -183,7 +183,8 @@ def get_fit(url, name: str) -> dict:
             known = list(connection.execute(select(fits.c.name)).scalars())
             close = difflib.get_close_matches(str(name), known, n=3)
             hint = f"; did you mean {', '.join(map(repr, close))}?" if close else (
-                f"; the database has {len(known)} fits" + (" (see list_fits)" if known else ""))
+                f"; the database has {len(known)} fits"
+                + (" (twitchfit db list shows them)" if known else ""))
             raise DataError(f"no fit named {name!r}{hint}", file=shown, field="name", value=name)
         fit_id = int(fit["fit_id"].iloc[0])
         out = {"fit": fit}

@@ -41,6 +41,24 @@ def _verdict(parameter: str, identifiability: dict, comparison: dict | None) -> 
             "much narrower than its prior (the prior and the constraints do the rest)")
 
 
+def fitted_log_scale(summary: Summary) -> dict:
+    """Whether each parameter of the fit was fitted in its logarithm (from the model's
+    vocabulary and the parameter's lower bound, as the spec reader decides it)."""
+    from ...inputs.spec_types import default_log_scale, parameter_vocabulary
+    from ...model.registry import get_model
+
+    try:
+        vocabulary = parameter_vocabulary(get_model(summary.model))
+    except KeyError:  # a model this version does not know: every name as log
+        return {}
+    out = {}
+    for name, parameter in (summary.parameters or {}).items():
+        low = getattr(parameter, "min", None)
+        if name in vocabulary:
+            out[name] = default_log_scale(vocabulary[name], low if is_number(low) else 0.0)
+    return out
+
+
 def section_diagnostics(summary: Summary) -> str:
     diagnostics = summary.diagnostics
     parts = ['<section id="diagnostics">', "<h2>Diagnostics</h2>",
@@ -101,10 +119,11 @@ def section_diagnostics(summary: Summary) -> str:
                  "the prior.</p>")
     directions = identifiability.get("directions") or []
     undetermined = identifiability.get("undetermined") or []
+    log_scale = fitted_log_scale(summary)
     if directions:
         items = []
         for index, direction in enumerate(directions):
-            weights = _weights_text(direction.get("weights") or {})
+            weights = _weights_text(direction.get("weights") or {}, log_scale=log_scale)
             sd_log = direction.get("sd_log")
             threshold = identifiability.get("threshold_sd_log")
             free = direction in undetermined or sd_log is None or (
@@ -144,9 +163,16 @@ def section_diagnostics(summary: Summary) -> str:
                              "weight in undetermined directions", "posterior / prior 90 % width",
                              "answer mostly from the prior?", "verdict"], rows,
                             table_id="identifiability"))
-    if identifiability.get("explanation"):
-        explanation = str(identifiability["explanation"])
-        parts.append(f"<p class=\"note\">Note: {escape_html(explanation.rstrip('.'))}.</p>")
+    if directions:
+        # the parameters actually fitted as they are, not "onset and baseline" in every fit
+        linear = [name for name in (identifiability.get("parameters") or {})
+                  if not log_scale.get(name, True)]
+        measure = (f" ({' and '.join(linear)} in units of "
+                   f"{'its' if len(linear) == 1 else 'their'} prior sd)" if linear else "")
+        parts.append("<p class=\"note\">Note: directions in log-parameter space"
+                     f"{escape_html(measure)} that the data determine to within sd_log = 1/s; "
+                     "sd_log &gt; 1 (a factor e" + (", or one prior sd" if linear else "")
+                     + ") means the data leave that direction to the prior.</p>")
     parts.append("</section>")
     return "".join(parts)
 

@@ -222,7 +222,10 @@ def section_figures(summary: Summary, folder: Path) -> str:
     captions = {
         "fit": "The twitch: the posterior predictive band (5&ndash;95 % of the model twitches "
                "drawn from the posterior, red) and its median, the least-squares twitch (dashed "
-               "blue), and the targets (feature times with their spreads) or the data points.",
+               "blue), and the targets (feature times with their spreads) or the data points. "
+               "A fit to twitch times alone (no peak force) says nothing of the twitch's size: "
+               "every twitch is drawn over its own peak (F / F_peak), where the targets sit at 1 "
+               "and 1/2.",
         "corner": "Corner plot: the posterior of each varied parameter (diagonal, with its 5 %, "
                   "50 % and 95 % quantiles) and of each pair (off-diagonal); the least-squares "
                   "optimum is marked in red. Narrow ridges show combinations the data fix while "

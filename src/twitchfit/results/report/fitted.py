@@ -243,7 +243,19 @@ def _trace_target_html(summary: Summary, index: int, target: dict) -> str:
         items = "".join(f"<li>{step_html(summary, f'{base}.data.steps.{j}', step)}</li>"
                         for j, step in enumerate(steps))
         text += f"<br>Preprocessing, in order:<ol class=\"steps\">{items}</ol>"
-        text += f"Samples fitted: {value_html(summary, f'{base}.data.n_samples')}."
+        # without a window the fit uses the samples at or after the stimulus (its last step),
+        # fewer than the preprocessed record's data.n_samples, which include the pre-stimulus
+        # segment: one number, the one the likelihood sees
+        fitted = [j for j, step in enumerate(steps) if step.get("step") == "fit_samples"]
+        if fitted:
+            count = value_html(summary, f"{base}.data.steps.{fitted[-1]}.n_samples")
+            before = data.get("n_samples", 0) - steps[fitted[-1]].get("n_samples", 0)
+            text += (f"Samples fitted: {count} (at or after the stimulus"
+                     + (f"; the {before} before it served only for the baseline and the noise "
+                        "estimate" if before > 0 else "") + ").")
+        else:
+            text += (f"Samples fitted: {value_html(summary, f'{base}.data.n_samples')} (the "
+                     "window after preprocessing).")
     return text
 
 

@@ -185,9 +185,12 @@ def _paragraphs(text: str) -> str:
     return "".join(f"<p>{escape_html(block)}</p>" for block in blocks if block)
 
 
-def _weights_text(weights: dict, minimum: float = 0.1) -> str:
-    terms = [f"{weight:+.2f} log {name}" for name, weight in weights.items()
-             if is_number(weight) and abs(weight) >= minimum]
+def _weights_text(weights: dict, minimum: float = 0.1, log_scale=None) -> str:
+    """``+0.33 log k1 +1.00 onset``: the terms of a direction; ``log`` only for the parameters
+    ``log_scale`` marks (default: all)."""
+    log_scale = log_scale or {}
+    terms = [f"{weight:+.2f} {'log ' if log_scale.get(name, True) else ''}{name}"
+             for name, weight in weights.items() if is_number(weight) and abs(weight) >= minimum]
     return " ".join(terms) if terms else "(no weight above 0.1)"
 
 

@@ -92,9 +92,12 @@ def render_index(results_dir) -> str:
     header = "".join(f"<th>{escape_html(text)}</th>" for text in (
         "fit", "muscle", "species", "temperature (\u00b0C)", "warnings", "status",
         "t_c (ms): predicted vs target", "t_1/2 (ms): predicted vs target"))
-    parts = ['<section id="fits">', f"<h1>twitchfit results: {escape_html(root.name)}</h1>",
-             (f"<p class=\"lead\">{len(entries)} fit(s). Predicted times are posterior medians, or "
-             "the least-squares values (LS) where no posterior was sampled.</p>"),
+    # the folder once ("twitchfit results: results" named the default --out folder twice)
+    where = escape_html(f"{root.name}/")
+    parts = ['<section id="fits">', f"<h1>{len(entries)} fit{'s' if len(entries) != 1 else ''} "
+             f"in <code>{where}</code></h1>",
+             ("<p class=\"lead\">Predicted times are posterior medians, or the least-squares "
+              "values (LS) where no posterior was sampled.</p>"),
              f'<table id="fits-table"><thead><tr>{header}</tr></thead>'
              f'<tbody>{"".join(rows)}</tbody></table>',
              "</section>"]
@@ -111,7 +114,7 @@ def render_index(results_dir) -> str:
                                     "not reachable).",
                                     "figure-feasibility")
                      + "</section>")
-    return document_html(f"twitchfit results: {root.name}", "\n".join(parts))
+    return document_html(f"twitchfit: the fits in {root.name}/", "\n".join(parts))
 
 
 def write_index(results_dir, out_file=None) -> Path:
