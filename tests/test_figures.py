@@ -170,3 +170,18 @@ def test_sbc_rank_histograms_label_their_counts():
     figure = sbc_rank_figure(summary)
     assert figure.axes[0].get_ylabel() == "replicates per bin"
 
+
+
+def test_a_narrow_log_axis_of_the_corner_plot_still_has_several_labels():
+    # a 20 % wide posterior around 0.01 (noise_sd of the synthetic trace): one 1-2-5 tick at
+    # most inside it
+    rng = np.random.default_rng(5)
+    samples = np.exp(np.log([0.15, 0.06, 0.0101]) + 0.03 * rng.standard_normal((400, 1, 3)))
+    figure = corner_figure(_Posterior(("k1", "k2", "noise_sd"), samples), None, None,
+                           [True, True, True])
+    FigureCanvasAgg(figure).draw()
+    axes = np.array(figure.axes).reshape(3, 3)
+    labels = [tick.get_text() for tick in axes[2, 2].get_xticklabels() if tick.get_text()]
+    low, high = axes[2, 2].get_xlim()
+    inside = [float(text) for text in labels if low <= float(text) <= high]
+    assert len(inside) >= 2

@@ -81,21 +81,16 @@ def test_command_line_errors_have_one_prefix(capsys, argv, expected):
     assert capsys.readouterr().err == expected
 
 
+
 def test_parameter_units_are_the_datas_own_for_a_force_trace_in_mN():
-    from types import SimpleNamespace
+    from twitchfit.results.summary.core import in_data_units
 
-    from twitchfit.results.summary.build import _parameter_units
-
-    def parameter(unit):
-        return SimpleNamespace(unit=unit)
-
-    parameters = {"k1": parameter("1/ms"), "amplitude": parameter("1/ms^2"),
-                  "baseline": parameter("signal units"), "noise_sd": parameter("signal units"),
-                  "onset": parameter("ms")}
-    ready = SimpleNamespace(trace=SimpleNamespace(unit="mN"))
-    prepared = SimpleNamespace(prepared_traces=(ready,),
-                               problem=SimpleNamespace(traces=(SimpleNamespace(kind="force"),)))
-    assert _parameter_units(parameters, prepared) == {
-        "k1": "1/ms", "amplitude": "mN/ms^2", "baseline": "mN", "noise_sd": "mN", "onset": "ms"}
-    times_only = SimpleNamespace(prepared_traces=(), problem=SimpleNamespace(traces=()))
-    assert _parameter_units(parameters, times_only)["amplitude"] == "1/ms^2"
+    units = {"k1": "1/ms", "amplitude": "1/ms^2", "baseline": "signal units",
+             "noise_sd": "signal units", "scale": "signal units per model unit", "onset": "ms"}
+    assert {name: in_data_units(name, unit, "mN", "mN") for name, unit in units.items()} == {
+        "k1": "1/ms", "amplitude": "mN/ms^2", "baseline": "mN", "noise_sd": "mN",
+        "scale": "mN per model unit", "onset": "ms"}
+    # a calcium trace: its unit for the noise, but the amplitude is not a force scale
+    assert in_data_units("amplitude", "1/ms^2", "F/F0", None) == "1/ms^2"
+    assert in_data_units("noise_sd", "signal units", "F/F0", None) == "F/F0"
+    assert in_data_units("amplitude", "1/ms^2", None, None) == "1/ms^2"  # times only

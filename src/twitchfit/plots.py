@@ -137,12 +137,19 @@ def literature_row_label(row) -> str:
 
 
 def _log_axis_ticks(axis, labels: bool = True) -> None:
-    """Ticks 1-2-5 per decade on a log axis, labelled as plain numbers (0.02, 0.05, 0.1, ...)
-    when ``labels``, unlabelled otherwise."""
+    """Ticks 1-2-5 per decade on a log axis (evenly spaced round numbers on one narrower than a
+    factor 4), labelled as plain numbers (0.02, 0.05, 0.1, ...) when ``labels``, unlabelled
+    otherwise. Call it after the axis limits are set."""
     from matplotlib import ticker
 
-    axis.set_major_locator(ticker.LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
-    axis.set_major_formatter(ticker.FuncFormatter(lambda x, _: f"{x:g}") if labels
+    low, high = sorted(axis.get_view_interval())
+    if low > 0 and high / low < 4.0:
+        # narrower than a 1-2-5 step could label twice (a well-determined posterior): evenly
+        # spaced round numbers
+        axis.set_major_locator(ticker.MaxNLocator(4))
+    else:
+        axis.set_major_locator(ticker.LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(ticker.FuncFormatter(lambda x, _: f"{x:.4g}") if labels
                              else ticker.NullFormatter())
     axis.set_minor_formatter(ticker.NullFormatter())
 

@@ -42,7 +42,7 @@ def write_result(result, out_dir) -> Path:
     try:
         summary = result.typed_summary
         files = {"summary": SUMMARY_FILE, "posterior": None, "figures": {}}
-        units = summary.units["parameters"]
+        units = {name: summary.data_unit(name) for name in summary.units["parameters"]}
         problem = result.prepared.problem
         least = result.least_squares
         save_figure(fit_figure(problem, result.prepared.prepared_traces, least.values,

@@ -21,7 +21,7 @@ def section_least_squares(summary: Summary) -> str:
     for name in (least.get("parameters") or {}):
         base = f"least_squares.parameters.{name}"
         rows.append(f"<th>{escape_html(name)}</th>{cell_html(summary, f'{base}.value')}"
-                    f"{cell_html(summary, f'{base}.stderr')}{text_cell(summary.unit(name))}")
+                    f"{cell_html(summary, f'{base}.stderr')}{text_cell(summary.data_unit(name))}")
     parts.append(table_html(["parameter", "value", "standard error", "unit"], rows,
                         table_id="least-squares-table"))
     statistics = [
@@ -94,7 +94,7 @@ def section_posterior(summary: Summary) -> str:
             rows.append(f"<th>{escape_html(name)}</th>{cell_html(summary, f'{base}.median')}"
                         f"{cell_html(summary, f'{base}.q05')}{cell_html(summary, f'{base}.q95')}"
                         f"{cell_html(summary, f'{base}.mean')}{cell_html(summary, f'{base}.sd')}"
-                        f"{text_cell(summary.unit(name))}{cell_html(summary, f'{base}.n')}")
+                        f"{text_cell(summary.data_unit(name))}{cell_html(summary, f'{base}.n')}")
         parts.append(table_html(["parameter", "median", "q05", "q95", "mean", "sd", "unit",
                                  "draws"], rows, table_id="posterior-parameters"))
     derived_names = list((posterior or {}).get("derived") or {})

@@ -69,7 +69,7 @@ def _log_ticks(ax, decades: float) -> None:
 
 def _unit_of(summary, name: str) -> str:
     if isinstance(summary, Summary):
-        return summary.unit(name)
+        return summary.data_unit(name)
     return (get_field(summary, f"units.parameters.{name}")
             or get_field(summary, f"parameters.{name}.unit") or "")
 

@@ -322,7 +322,7 @@ def section_fitted(summary: Summary) -> str:
     for name, parameter in summary.parameters.items():
         base = f"parameters.{name}"
         prior = parameter.prior
-        unit = summary.unit(name)
+        unit = summary.data_unit(name)
         if prior:
             described = prior.description or prior.dist or ""
             if prior.defaulted:

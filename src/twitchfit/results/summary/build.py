@@ -31,28 +31,6 @@ def _derived_units(prepared) -> dict:
     return units
 
 
-def _parameter_units(parameters: dict, prepared) -> dict:
-    """Units of the parameters in the data's own unit where the traces have one: ``signal units``
-    (baseline, noise_sd) become e.g. ``mN``, and the amplitude of a force fit ``mN/ms^2`` (the
-    force is ``amplitude t^2`` times a dimensionless divided difference), not ``1/ms^2`` of
-    model force units."""
-    signal_units = {ready.trace.unit for ready in prepared.prepared_traces if ready.trace.unit}
-    force_units = {ready.trace.unit for ready, trace in zip(prepared.prepared_traces,
-                                                            prepared.problem.traces)
-                   if trace.kind == "force" and ready.trace.unit}
-    signal = signal_units.pop() if len(signal_units) == 1 else None
-    force = force_units.pop() if len(force_units) == 1 else None
-    units = {}
-    for name, parameter in parameters.items():
-        unit = parameter.unit
-        if signal is not None and unit and unit.startswith("signal units"):
-            unit = signal + unit[len("signal units"):]
-        elif force is not None and name == "amplitude" and unit == "1/ms^2":
-            unit = f"{force}/ms^2"
-        units[name] = unit
-    return units
-
-
 def build_summary(result) -> Summary:
     """The :class:`Summary` of a fit (the single source for reports and the database).
 
@@ -133,7 +111,8 @@ def build_summary(result) -> Summary:
         "identifiability": least.identifiability,
         "warnings": list(result.warnings),
         "checks": [entry.to_json() for entry in getattr(result, "checks", ())],
-        "units": {"parameters": _parameter_units(spec.parameters, result.prepared),
+        "units": {"parameters": {name: parameter.unit
+                                 for name, parameter in spec.parameters.items()},
                   "derived": _derived_units(result.prepared)},
         "provenance": {
             "twitchfit_version": __version__,

@@ -164,6 +164,23 @@ class Summary:
             return self.parameters[name].unit or ""
         return ""
 
+    def data_unit(self, name: str) -> str:
+        """:meth:`unit` of a parameter in the unit of the fitted traces where they have one (for
+        reports and figures; ``summary.json`` keeps the model's units): see
+        :func:`in_data_units`."""
+        traces = [target for target in self.targets
+                  if isinstance(target, dict) and target.get("kind") == "trace"]
+
+        def unit_of(target):  # a CSV that names no unit says "unspecified": no unit to use
+            unit = (target.get("data") or {}).get("unit")
+            return None if unit in (None, "", "unspecified") else unit
+
+        signal = {unit_of(target) for target in traces}
+        force = {unit_of(target) for target in traces if target.get("signal", "force") == "force"}
+        return in_data_units(name, self.unit(name),
+                             signal.pop() if len(signal) == 1 else None,
+                             force.pop() if len(force) == 1 else None)
+
     @classmethod
     def from_json(cls, data: dict, path=None) -> Summary:
         """Check a parsed ``summary.json`` (format 1 or 2) and return it as a :class:`Summary`.
@@ -378,3 +395,27 @@ def read_summary(result_dir) -> Summary:
         twitchfit, or a field is missing or ill-typed (one line naming the file, field and value).
     """
     return parse_summary_file(*read_summary_bytes(result_dir))
+
+
+def in_data_units(name: str, unit: str, signal_unit: str | None, force_unit: str | None) -> str:
+    """A parameter's unit in the data's own unit.
+
+    Parameters
+    ----------
+    name, unit : str
+        The parameter and its unit as the model states it.
+    signal_unit, force_unit : str or None
+        The one unit of all fitted traces, and of the fitted force traces (None: none or several).
+
+    Returns
+    -------
+    str
+        ``signal units`` (baseline, noise_sd, scale) in ``signal_unit`` (e.g. ``mN``), and the
+        amplitude of a force fit in ``force_unit/ms^2`` (the force is ``amplitude t^2`` times a
+        dimensionless divided difference) instead of ``1/ms^2``; other units as they are.
+    """
+    if signal_unit and unit and unit.startswith("signal units"):
+        return signal_unit + unit[len("signal units"):]
+    if force_unit and name == "amplitude" and unit == "1/ms^2":
+        return f"{force_unit}/ms^2"
+    return unit
