@@ -339,8 +339,9 @@ def run_fit(spec, progress: bool | None = None, progress_callback=None, checkpoi
     ----------
     spec : FitSpec or path
         A checked spec, or the path of a spec file.
-    progress : bool, optional
-        Show emcee's progress bar; default: the spec's ``mcmc.progress``.
+    progress : bool or "always", optional
+        Show the sampler's progress bar (True: only when stderr is a terminal, see
+        :func:`twitchfit.fit.progress.show_progress`); default: the spec's ``mcmc.progress``.
     progress_callback : callable, optional
         ``callback(step, max_steps)`` during sampling.
     checkpoint_dir : path, optional
