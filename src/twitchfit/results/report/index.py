@@ -62,6 +62,7 @@ def render_index(results_dir) -> str:
     entries = [_index_entry(folder) for folder in find_result_dirs(root, field="results_dir")]
     rows = []
     points = []
+    titles = [entry["summary"].title for entry in entries if entry["summary"] is not None]
     for entry in entries:
         name = entry["name"]
         summary = entry["summary"]
@@ -88,7 +89,12 @@ def render_index(results_dir) -> str:
                     f'{temperature}<td class="num">{len(summary.warnings)}</td>'
                     f'<td>{badge_html(summary.status)}{failed_note}</td>'
                     f'{_times_cell(summary, "t_c")}{_times_cell(summary, "t_half")}</tr>')
-        points += fit_map_points(summary, name)
+        # the legend names the muscle (the fit's title, e.g. "Soleus, Cat, 37 °C (Table 1)"), not
+        # its folder name, which is added only where two fits share a title
+        label = summary.title or name
+        if titles.count(summary.title) > 1:
+            label = f"{label} [{name}]"
+        points += fit_map_points(summary, label)
     header = "".join(f"<th>{escape_html(text)}</th>" for text in (
         "fit", "muscle", "species", "temperature (\u00b0C)", "warnings", "status",
         "t_c (ms): predicted vs target", "t_1/2 (ms): predicted vs target"))
