@@ -42,7 +42,7 @@ def write_result(result, out_dir) -> Path:
     try:
         summary = result.typed_summary
         files = {"summary": SUMMARY_FILE, "posterior": None, "figures": {}}
-        units = summary.units["parameters"]
+        units = {name: summary.data_unit(name) for name in summary.units["parameters"]}
         problem = result.prepared.problem
         least = result.least_squares
         save_figure(fit_figure(problem, result.prepared.prepared_traces, least.values,
@@ -53,7 +53,10 @@ def write_result(result, out_dir) -> Path:
             save_figure(residuals_figure(problem, least.values), partial / "residuals.png")
             files["figures"]["residuals"] = "residuals.png"
         if result.posterior is not None:
-            save_figure(corner_figure(result.posterior, least.values, units),
+            log_scale = {parameter.name: parameter.log_scale for parameter in problem.varied}
+            save_figure(corner_figure(result.posterior, least.values, units,
+                                      [log_scale.get(name, False)
+                                       for name in result.posterior.names]),
                         partial / "corner.png")
             save_figure(chains_figure(result.posterior, units), partial / "chains.png")
             files["figures"].update({"corner": "corner.png", "chains": "chains.png"})
