@@ -8,10 +8,17 @@ runs is the serial run.
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
 from pathlib import Path
 
 import pytest
 
+import twitchfit.fit.batch
 from spec_writers import features_spec
 from twitchfit.cli import main
 from twitchfit.fit.batch import BatchItem, fit_one, run_batch
@@ -109,6 +116,87 @@ def test_cli_json_outcomes(capsys, tmp_path):
     (outcome,) = json.loads(captured.out, parse_constant=_reject_constant)
     assert outcome["status"] == "failed" and outcome["input_error"] is True
     assert "TOML" in outcome["error"]
+
+
+def _fit_one_or_die(spec_path, *arguments, **options):
+    """:func:`fit_one`, except that the process fitting a spec whose file name says ``dies`` is
+    killed (SIGKILL, as the out-of-memory killer does)."""
+    if "dies" in Path(spec_path).name:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return fit_one(spec_path, *arguments, **options)
+
+
+def test_a_dying_worker_fails_its_own_fit_only(serial, specs, tmp_path, monkeypatch, capsys):
+    """Issue 15 item 5: a killed worker used to abort the batch (BrokenProcessPool, exit 1, the
+    other fits abandoned). Now its spec is retried once alone, then reported failed; the others
+    finish with the serial run's numbers (workers are forked, so they run the patched function)."""
+    monkeypatch.setattr(twitchfit.fit.batch, "fit_one", _fit_one_or_die)
+    dying = small_spec(tmp_path, "batch_dies", 36.2, 58.4, max_steps=500)
+    dying = dying.rename(tmp_path / "dies.toml")
+    out = tmp_path / "out"
+    status = main(["fit", str(specs[0]), str(dying), str(specs[1]), "--out", str(out),
+                   "--jobs", "2", "--no-progress"])
+    captured = capsys.readouterr()
+    assert status == 1, captured.err
+    assert "Traceback" not in captured.err
+    errors = captured.err.strip().splitlines()
+    assert len(errors) == 1 and "dies.toml: the worker process fitting it died twice" in errors[0]
+    assert "killed by SIGKILL" in errors[0]
+    assert "batch: 1 failed" in captured.out
+    for reference in serial:
+        assert _numbers(reference) == read_summary(out / reference.name)
+    assert not (out / "batch_dies").exists()
+    assert not list(out.glob("*.chain.h5"))
+
+
+_ORPHAN_PARENT = textwrap.dedent("""
+    import os, sys, time
+    from pathlib import Path
+    from twitchfit.fit.workers import WorkerPool
+
+    def nap(path):
+        Path(path).write_text(str(os.getpid()), encoding="utf-8")
+        time.sleep(600)
+
+    with WorkerPool(1) as pool:
+        list(pool.completed(nap, [(sys.argv[1],)]))
+""")
+
+
+def _running(pid: int) -> bool:
+    """Whether process ``pid`` exists and is not a zombie (an orphan's reaper may be slow)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text(encoding="utf-8").rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state not in ("Z", "X")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_workers_end_when_their_parent_is_killed(tmp_path):
+    """Issue 15 item 5: after ``kill -9`` of the parent, a worker used to run on as an orphan (here
+    for 600 s); now it ends within seconds (PR_SET_PDEATHSIG, a watchdog thread as fallback)."""
+    pid_file = tmp_path / "worker.pid"
+    parent = subprocess.Popen([sys.executable, "-c", _ORPHAN_PARENT, str(pid_file)])
+    try:
+        for _ in range(300):
+            if pid_file.exists() and pid_file.read_text(encoding="utf-8"):
+                break
+            time.sleep(0.1)
+        worker = int(pid_file.read_text(encoding="utf-8"))
+        assert _running(worker)
+    finally:
+        parent.kill()
+        parent.wait()
+    try:
+        for _ in range(100):  # 10 s; the watchdog alone needs about WATCH_SECONDS
+            if not _running(worker):
+                break
+            time.sleep(0.1)
+        assert not _running(worker), "the worker outlived its parent"
+    finally:
+        if _running(worker):
+            os.kill(worker, signal.SIGKILL)
 
 
 def test_duplicate_names_second_fails(tmp_path):

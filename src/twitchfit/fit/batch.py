@@ -125,6 +125,21 @@ def _up_to_date_summary(folder: Path, spec):
     return summary if summary.inputs_fingerprint() == wanted else None
 
 
+def _lost_fit(arguments, why: str) -> BatchItem:
+    """The failed item of a spec whose worker process died twice (see
+    :meth:`twitchfit.fit.workers.WorkerPool.completed`)."""
+    from ..inputs.spec import load_spec
+
+    spec_path = arguments[0]
+    try:
+        name = load_spec(spec_path).name
+    except TwitchfitError:
+        name = None
+    return BatchItem(str(spec_path), name, "failed", None,
+                     f"{spec_path}: the worker process fitting it died twice ({why}; out of "
+                     "memory?); the other fits were not affected", False, 0.0)
+
+
 def _check_unique_names(spec_paths) -> dict[int, BatchItem]:
     """Specs that share a name would overwrite each other's folder: fail the later ones up front.
 
@@ -160,7 +175,8 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
     out_dir : path
     jobs : int
         Local worker processes (1: in this process, with the sampler's own progress bar for a single
-        spec).
+        spec). A spec whose worker dies is fitted once more in a process of its own; if that dies
+        too, it alone is reported failed.
     dask_scheduler : str, optional
         Address of a running Dask distributed scheduler, e.g. ``tcp://10.0.0.5:8786``; overrides
         ``jobs``.
@@ -218,7 +234,7 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
         # and starts nothing new (see twitchfit.fit.workers).
         with WorkerPool(min(jobs, len(todo), os.cpu_count() or 1)) as pool:
             arguments = [(path, out_dir, False, resume) for _, path in todo]
-            for index, item in pool.completed(fit_one, arguments):
+            for index, item in pool.completed(fit_one, arguments, on_lost=_lost_fit):
                 finish(todo[index][0], item)
     if bar is not None:
         bar.close()

@@ -10,15 +10,36 @@ neither dies with a traceback nor loses work.
 The parent of a pool passes an interrupt on: a Ctrl-C in a terminal reaches every process of the
 group anyway, a SIGTERM sent to the parent alone does not, so on :class:`KeyboardInterrupt` the pool
 sends SIGINT to its workers, starts nothing new and waits for the running tasks to save and stop.
+
+A worker that dies (killed by the out-of-memory killer, a crash in a compiled library) breaks a
+:class:`~concurrent.futures.ProcessPoolExecutor` and every task in it. :meth:`WorkerPool.completed`
+runs the tasks lost that way once more, each in a process of its own, so that only a task whose
+worker dies again is reported lost (:class:`WorkerLostError`, or the caller's ``on_lost``).
+Workers end when their parent dies: on Linux the kernel sends them SIGTERM
+(``prctl(PR_SET_PDEATHSIG)``), and a watchdog thread that checks the parent every second does the
+same elsewhere; SIGTERM saves a chain being sampled, as Ctrl-C does, so ``--resume`` continues it.
 """
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import signal
+import sys
 import threading
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, as_completed, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Self
+
+from ..errors import FitError
+
+#: ``prctl`` option (linux/prctl.h): the signal the kernel sends this process when its parent dies.
+_PR_SET_PDEATHSIG = 1
+#: Seconds between the watchdog's checks that the parent process is alive.
+WATCH_SECONDS = 1.0
+#: Seconds a worker whose parent died is given to save its chain after SIGTERM before it exits.
+GRACE_SECONDS = 30.0
 
 #: Set by a Ctrl-C (or SIGTERM) that arrives while a chain is sampled; checked after every step.
 _STOP = {"requested": False}
@@ -40,9 +61,66 @@ def clear_stop_request() -> None:
         _STOP["requested"] = False
 
 
+class WorkerLostError(FitError):
+    """A worker process died (twice) while running a task."""
+
+
 def defer_interrupts() -> None:
-    """Initializer of worker processes: Ctrl-C only asks the sampler to save and stop."""
+    """Ctrl-C only asks the sampler to save and stop (part of the workers' initializer)."""
     signal.signal(signal.SIGINT, _request_stop)
+
+
+def _start_worker(parent_pid: int) -> None:
+    """Initializer of worker processes: defer Ctrl-C and end when the parent ``parent_pid`` dies."""
+    defer_interrupts()
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    direct = os.getppid() == parent_pid
+    threading.Thread(target=_watch_parent, args=(parent_pid, direct), daemon=True,
+                     name="twitchfit-parent-watchdog").start()
+
+
+def _parent_alive(parent_pid: int, direct: bool) -> bool:
+    """Whether ``parent_pid`` still runs (``direct``: it is this process's parent)."""
+    if direct:
+        return os.getppid() == parent_pid  # an orphan is adopted by another process
+    try:
+        os.kill(parent_pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass
+    return True
+
+
+def _watch_parent(parent_pid: int, direct: bool) -> None:
+    """Once the parent has died: SIGTERM to this process (a chain being sampled is saved), and exit
+    if it is still alive :data:`GRACE_SECONDS` later."""
+    while _parent_alive(parent_pid, direct):
+        time.sleep(WATCH_SECONDS)
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(GRACE_SECONDS)
+    os._exit(1)
+
+
+def _exit_codes(executor) -> str:
+    """How the broken executor's processes ended, e.g. ``killed by SIGKILL`` ("" if not known)."""
+    processes = list((getattr(executor, "_processes", None) or {}).values())  # no public accessor
+    for process in processes:
+        process.join(timeout=1.0)  # its pipes close a moment before its exit status is known
+    codes = sorted({process.exitcode for process in processes
+                    if process.exitcode not in (None, 0)})
+    words = []
+    for code in codes:
+        if code < 0:
+            try:
+                words.append(f"killed by {signal.Signals(-code).name}")
+            except ValueError:
+                words.append(f"killed by signal {-code}")
+        else:
+            words.append(f"exit status {code}")
+    return ", ".join(words)
 
 
 @contextlib.contextmanager
@@ -92,45 +170,101 @@ class WorkerPool:
 
     def __init__(self, jobs: int):
         self.jobs = int(jobs)
-        self._executor = None
+        self._executors = []
+
+    def _new_executor(self, workers: int) -> ProcessPoolExecutor:
+        executor = ProcessPoolExecutor(max_workers=workers, initializer=_start_worker,
+                                       initargs=(os.getpid(),))
+        self._executors.append(executor)
+        return executor
+
+    def _close(self, executor, cancel: bool = False) -> None:
+        executor.shutdown(wait=True, cancel_futures=cancel)
+        self._executors.remove(executor)
 
     def __enter__(self) -> Self:
-        self._executor = ProcessPoolExecutor(max_workers=self.jobs, initializer=defer_interrupts)
+        self._new_executor(self.jobs)
         return self
 
     def __exit__(self, exception_type, exception, traceback) -> None:
         if exception_type is not None and issubclass(exception_type, KeyboardInterrupt):
             self.interrupt()
-        self._executor.shutdown(wait=True, cancel_futures=exception_type is not None)
+        for executor in list(self._executors):
+            self._close(executor, cancel=exception_type is not None)
 
     def interrupt(self) -> None:
         """Send SIGINT to the worker processes (which defer it to their sampler)."""
-        processes = getattr(self._executor, "_processes", None) or {}  # no public accessor exists
-        for process in list(processes.values()):
-            try:
-                os.kill(process.pid, signal.SIGINT)
-            except (ProcessLookupError, PermissionError):
-                pass
+        for executor in list(self._executors):
+            processes = getattr(executor, "_processes", None) or {}  # no public accessor exists
+            for process in list(processes.values()):
+                try:
+                    os.kill(process.pid, signal.SIGINT)
+                except (ProcessLookupError, PermissionError):
+                    pass
 
-    def completed(self, function, argument_tuples):
+    def completed(self, function, argument_tuples, on_lost=None):
         """Run ``function(*arguments)`` for every tuple in the workers; yield results as they
         finish.
+
+        A worker that dies takes every task of the pool with it; those tasks run once more, each in
+        a process of its own (at most ``jobs`` at a time), so a task is lost only if its own worker
+        dies again.
 
         Parameters
         ----------
         function : callable
             A picklable (module-level) function.
         argument_tuples : sequence of tuple
+        on_lost : callable, optional
+            ``on_lost(arguments, why)`` gives the result of a lost task (``why``: one phrase, such
+            as ``killed by SIGKILL``). Without it a lost task raises :class:`WorkerLostError`.
 
         Yields
         ------
         (int, object)
             The position of the arguments in ``argument_tuples`` and the function's result.
         """
-        futures = {self._executor.submit(function, *arguments): index
+        argument_tuples = list(argument_tuples)
+        executor = self._executors[0]
+        futures = {executor.submit(function, *arguments): index
                    for index, arguments in enumerate(argument_tuples)}
+        lost = []
         for future in as_completed(futures):
-            yield futures[future], future.result()
+            try:
+                result = future.result()
+            except BrokenProcessPool:
+                lost.append(futures[future])
+                continue
+            yield futures[future], result
+        if lost:
+            self._close(executor)
+            yield from self._one_by_one(function, argument_tuples, sorted(lost), on_lost)
+
+    def _one_by_one(self, function, argument_tuples, indices, on_lost):
+        """Run the tasks ``indices`` each in a process of its own, ``jobs`` at a time (see
+        :meth:`completed`)."""
+        waiting = list(indices)
+        running = {}
+        while waiting or running:
+            while waiting and len(running) < self.jobs:
+                index = waiting.pop(0)
+                executor = self._new_executor(1)
+                running[executor.submit(function, *argument_tuples[index])] = (index, executor)
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in done:
+                index, executor = running.pop(future)
+                try:
+                    result = future.result()
+                except BrokenProcessPool:
+                    why = _exit_codes(executor) or "ended abruptly"
+                    self._close(executor)
+                    if on_lost is None:
+                        raise WorkerLostError(f"the worker process running task {index + 1} died "
+                                              f"twice ({why})") from None
+                    result = on_lost(argument_tuples[index], why)
+                else:
+                    self._close(executor)
+                yield index, result
 
 
 def run_all(function, argument_tuples, jobs: int = 1, description: str = "",
