@@ -89,6 +89,20 @@ raise :class:`~twitchfit.errors.SpecError` naming the spec file, the key (e.g.
     check_every = 500                     # steps between convergence checks, <= max_steps
     progress = true
 
+Ranges. Every numeric setting lies in a range, checked when the spec is read (:data:`RANGES`, by
+key; far wider than any experiment needs, so that only a slip of the keyboard reaches an end):
+``t_c``, ``t_half`` 1e-3..1e6 ms and their spreads 1e-6..1e6 ms; ``f_peak``, ``f_peak_sd``,
+``noise_sd``, ``stiffness``, ``dforce_dcalcium`` 1e-12..1e12 (their units); ``temperature_c``
+-50..100 degrees C; ``stimulus_time`` -1e9..1e9 ms; ``window`` -1e6..1e6 ms; ``downsample``
+1..10**6; ``reference_area_mm2`` 1e-6..1e6 mm^2; a parameter's ``value``, ``min`` and ``max`` and a
+prior's arguments -1e12..1e12, and for a positive parameter (sampled in its logarithm), ``sigma``,
+``median`` and a log-uniform ``lower`` at least 1e-12 (:data:`SMALLEST_POSITIVE`); a log-normal
+``sigma`` at most 20; ``n_starts`` 1..1000; ``seed`` 0..2**32 - 1 (numpy's range); ``nwalkers``
+2..1024; ``max_steps`` and ``check_every`` 1..10**7 and ``nwalkers * max_steps`` at most 10**8 (the
+chain is held in memory); ``min_tau_multiple`` 1..10**4; ``tau_rtol`` 1e-6..1; ``title``,
+``condition.muscle`` and ``condition.species`` at most 200 characters, ``description`` at most
+10,000.
+
 Parameters (:func:`parameter_vocabulary`: the model's, then the nuisance parameters). For the
 ``biomimetic`` model: ``k1 k1_star k2 k2_star k3`` (1/ms) and ``p0``
 (dimensionless); ``amplitude = p0 k1_star k2_star`` (1/ms**2 times the unit of p0, the only
@@ -205,6 +219,49 @@ _SIGNALS = ("force", "calcium")
 _MISSING = object()
 
 
+#: The range of every numeric spec setting, by key (the last part of the dotted key; ``value``,
+#: ``min`` and ``max`` are a parameter's): ``(lowest, highest, unit, why)``, both ends allowed.
+#: Checked when the spec is read, so that a typing slip (a missing decimal point, an exponent too
+#: many) is one line naming the key instead of an overflow, a seed numpy refuses, an array too large
+#: to allocate or a run without end. Every range is far wider than any muscle experiment needs.
+RANGES = {
+    "t_c": (1e-3, 1e6, "ms", "a twitch time from 1 us to 1000 s"),
+    "t_half": (1e-3, 1e6, "ms", "a twitch time from 1 us to 1000 s"),
+    "t_c_sd": (1e-6, 1e6, "ms", "a spread of a twitch time, > 0 and at most 1000 s"),
+    "t_half_sd": (1e-6, 1e6, "ms", "a spread of a twitch time, > 0 and at most 1000 s"),
+    "f_peak": (1e-12, 1e12, "force units", "a peak force in any unit from pN to GN"),
+    "f_peak_sd": (1e-12, 1e12, "force units", "a spread of the peak force"),
+    "temperature_c": (-50.0, 100.0, "degrees C", "beyond where any muscle works"),
+    "stimulus_time": (-1e9, 1e9, "ms", "a time on the record's clock, within 11 days"),
+    "window": (-1e6, 1e6, "ms", "a time after the stimulus, within 1000 s"),
+    "downsample": (1, 1_000_000, "", "a factor of the sample spacing"),
+    "noise_sd": (1e-12, 1e12, "signal units", "a noise level in any unit"),
+    "reference_area_mm2": (1e-6, 1e6, "mm^2", "a cross-sectional area from 1 um^2 to 1 m^2"),
+    "value": (-1e12, 1e12, "", "a parameter value in its unit (1/ms for rates)"),
+    "min": (-1e12, 1e12, "", "a parameter bound in its unit (1/ms for rates)"),
+    "max": (-1e12, 1e12, "", "a parameter bound in its unit (1/ms for rates)"),
+    "stiffness": (1e-12, 1e12, "force per length", "a series stiffness in any unit"),
+    "dforce_dcalcium": (1e-12, 1e12, "force per calcium unit", "a gain in any unit"),
+    "n_starts": (1, 1000, "", "each start is a whole least-squares fit"),
+    "seed": (0, 2**32 - 1, "", "numpy's seed range"),
+    "nwalkers": (2, 1024, "", "a few times the number of varied parameters is enough"),
+    "max_steps": (1, 10_000_000, "", "steps per walker; convergence takes thousands"),
+    "check_every": (1, 10_000_000, "", "steps between convergence checks"),
+    "min_tau_multiple": (1.0, 10_000.0, "", "autocorrelation times; 50 is usual"),
+    "tau_rtol": (1e-6, 1.0, "", "a relative change of the autocorrelation time"),
+}
+#: The smallest magnitude of a positive parameter's value and bounds, and of a prior's positive
+#: arguments (``sigma``, ``median``, a log-uniform ``lower``): their logarithm is sampled.
+SMALLEST_POSITIVE = 1e-12
+#: The largest ``sigma`` of a log-normal prior (of log x): e^20 is a factor of 5e8 per sd.
+LOGNORMAL_SIGMA_MAX = 20.0
+#: The largest chain, walkers x steps (1e8 x 8 bytes per parameter: about 0.8 GB per parameter).
+MAX_WALKER_STEPS = 100_000_000
+#: The longest title, muscle and species text, and description, characters.
+MAX_TITLE_CHARS = 200
+MAX_DESCRIPTION_CHARS = 10_000
+
+
 # --------------------------------------------------------------------------------------------------
 # Reading helpers: each names the file and the dotted key on failure
 # --------------------------------------------------------------------------------------------------
@@ -265,15 +322,36 @@ class _Reader:
         return self.as_number(value, self.key(where, name), positive=positive)
 
     def as_number(self, value, key: str, *, positive: bool = False) -> float:
-        """A finite number at ``key`` (:func:`twitchfit.checks.check_number`), as a float."""
-        return check_number(value, key, positive=positive, file=self.file, error=SpecError)
+        """A finite number at ``key`` (:func:`twitchfit.checks.check_number`), as a float, within
+        its :data:`RANGES` entry."""
+        number = check_number(value, key, positive=positive, file=self.file, error=SpecError)
+        self.within(number, key)
+        return number
+
+    def within(self, value, key: str) -> None:
+        """Fail unless ``value`` lies in the :data:`RANGES` entry of the last part of ``key``."""
+        entry = RANGES.get(re.sub(r"\[\d+\]$", "", key).rsplit(".", 1)[-1])
+        if entry is not None and not entry[0] <= value <= entry[1]:
+            low, high, unit, why = (f"{bound:g}" if isinstance(bound, float) else bound
+                                    for bound in entry)
+            self.fail(f"must be between {low} and {high}{' ' + unit if unit else ''} ({why}), "
+                      f"got {value!r}", key, value)
+
+    def text(self, value: str, key: str, limit: int) -> str:
+        """Fail if the text ``value`` is longer than ``limit`` characters."""
+        if len(value) > limit:
+            self.fail(f"must be at most {limit} characters, got {len(value)}", key,
+                      value[:40] + "...")
+        return value
 
     def integer(self, table: dict, name: str, where: str, *, default: int,
                 minimum: int | None = None) -> int:
         """An integer (not bool, not float), optionally at least ``minimum``."""
         value = self.get(table, name, where, False, default)
-        return check_integer(value, self.key(where, name), minimum=minimum, file=self.file,
-                             error=SpecError)
+        number = check_integer(value, self.key(where, name), minimum=minimum, file=self.file,
+                               error=SpecError)
+        self.within(number, self.key(where, name))
+        return number
 
     def boolean(self, table: dict, name: str, where: str, *, default: bool) -> bool:
         key = self.key(where, name)
@@ -327,6 +405,9 @@ def _read_condition(reader: _Reader, data: dict) -> Condition:
     if "literature" in table:
         literature = table["literature"]
         _literature_row(reader, literature, "condition.literature")
+    for name in ("muscle", "species"):
+        if isinstance(table.get(name), str):
+            reader.text(table[name], f"condition.{name}", MAX_TITLE_CHARS)
     return Condition(
         muscle=reader.string(table, "muscle", "condition", required=False),
         species=reader.string(table, "species", "condition", required=False),
@@ -531,12 +612,18 @@ def _read_parameter(reader: _Reader, info: ParameterInfo, table, where: str) -> 
         if not value > 0.0:
             reader.fail(f"{name} must be positive, got value = {value!r}",
                         reader.key(where, "value"), value)
+        for key, number in (("min", low), ("value", value)):
+            if math.isfinite(number) and number < SMALLEST_POSITIVE:
+                reader.fail(f"{name} is positive and sampled in its logarithm: {key} must be at "
+                            f"least {SMALLEST_POSITIVE:g}, got {number!r}",
+                            reader.key(where, key), number)
     if not low <= value <= high:
         reader.fail(f"value ({value!r}) is outside [min, max] = [{low!r}, {high!r}]",
                     reader.key(where, "value"), value)
     prior_where = reader.key(where, "prior")
     prior_defaulted = False
     if "prior" in table:
+        _check_prior_numbers(reader, table["prior"], prior_where)
         prior = make_prior(table["prior"], prior_where, file=reader.file,
                            default_lower=low if math.isfinite(low) else None,
                            default_upper=high if math.isfinite(high) else None)
@@ -555,6 +642,29 @@ def _read_parameter(reader: _Reader, info: ParameterInfo, table, where: str) -> 
     return ParameterSpec(name=name, value=value, min=low, max=high, vary=vary, prior=prior,
                          prior_defaulted=prior_defaulted, unit=info.unit,
                          log_scale=default_log_scale(info, low))
+
+
+def _check_prior_numbers(reader: _Reader, table, where: str) -> None:
+    """The ranges of a prior's numeric arguments (the rest is checked by
+    :func:`~twitchfit.inputs.priors.make_prior`): magnitudes up to 1e12 like the parameters',
+    ``sigma``, ``median`` and a log-uniform ``lower`` at least :data:`SMALLEST_POSITIVE`, and a
+    log-normal ``sigma`` at most :data:`LOGNORMAL_SIGMA_MAX`."""
+    if not isinstance(table, dict):
+        return
+    dist = table.get("dist")
+    positive = {"sigma", "median"} | ({"lower", "upper"} if dist == "loguniform" else set())
+    for name, number in table.items():
+        if not isinstance(number, (int, float)) or isinstance(number, bool):
+            continue  # make_prior says what is wrong
+        if not math.isfinite(number) or (name in positive and number <= 0):
+            continue  # make_prior says it must be finite, or > 0
+        key = reader.key(where, name)
+        high = LOGNORMAL_SIGMA_MAX if (dist == "lognormal" and name == "sigma") else 1e12
+        low = SMALLEST_POSITIVE if name in positive else -1e12
+        if not low <= number <= high:
+            reader.fail(f"must be between {low:g} and {high:g} (a prior argument in the "
+                        "parameter's unit; a log-normal sigma is of log x), got "
+                        f"{number!r}", key, number)
 
 
 def _read_parameters(reader: _Reader, data: dict, model: TwitchModel) -> dict:
@@ -696,6 +806,10 @@ def _read_mcmc(reader: _Reader, data: dict, varied: tuple[str, ...]) -> McmcSett
     max_steps = reader.integer(table, "max_steps", where, default=defaults.max_steps, minimum=1)
     check_every = reader.integer(table, "check_every", where, default=defaults.check_every,
                                  minimum=1)
+    if nwalkers * max_steps > MAX_WALKER_STEPS:
+        reader.fail(f"nwalkers x max_steps = {nwalkers} x {max_steps} exceeds {MAX_WALKER_STEPS:g} "
+                    "walker-steps (the chain is kept in memory, 8 bytes per parameter each)",
+                    "mcmc.max_steps", max_steps)
     if check_every > max_steps:
         reader.fail(f"check_every ({check_every}) must not exceed max_steps ({max_steps}), or "
                     "convergence is never checked", "mcmc.check_every", check_every)
@@ -777,7 +891,7 @@ def load_spec(path) -> FitSpec:
     if reserved_name_reason(name):
         reader.fail(f"name {name!r} {reserved_name_reason(name)}; it names the output folder",
                     "name", name)
-    title = reader.string(data, "title", "")
+    title = reader.text(reader.string(data, "title", ""), "title", MAX_TITLE_CHARS)
     model_name = reader.string(data, "model", "", choices=model_names())
     model = get_model(model_name)
     description = None
@@ -786,6 +900,7 @@ def load_spec(path) -> FitSpec:
         if not isinstance(description, str):
             reader.fail(f"must be a string, got {description!r} ({_type_name(description)})",
                         "description", description)
+        reader.text(description, "description", MAX_DESCRIPTION_CHARS)
     condition = _read_condition(reader, data)
     targets = _read_targets(reader, data, path.parent)
     parameters = _read_parameters(reader, data, model)
