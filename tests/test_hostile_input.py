@@ -293,6 +293,18 @@ def test_broken_spec(capsys, tmp_path, edit, names):
                    spec, *names)
 
 
+def test_spec_with_a_byte_order_mark_is_read(tmp_path):
+    """Issue 15 item 10: a UTF-8 byte-order mark (Notepad) was "Invalid statement (line 1, col 1)";
+    it is accepted, and the spec's hash is of the file's bytes as they are."""
+    plain = features_spec(tmp_path, "bom", 36.2, 0.5, 58.4, 0.5)
+    marked = tmp_path / "marked.toml"
+    marked.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes())
+    spec, reference = load_spec(marked), load_spec(plain)
+    assert spec.name == "bom" and spec.targets == reference.targets
+    assert spec.parameters == reference.parameters
+    assert spec.sha256 != reference.sha256
+
+
 def test_spec_is_a_folder(capsys, tmp_path):
     folder = tmp_path / "specs"
     folder.mkdir()
@@ -369,6 +381,11 @@ CSV_CASES = [
     ("truncated-mid-row", cut("\n200,", 6), {}, ["row 201", "2 cells", "fewer"], "data"),
     ("semicolon-delimiter", sub(",", ";", 0), {}, ["time_column", "separated by ';'"], "data"),
     ("tab-delimiter", sub(",", "\t", 0), {}, ["time_column", "separated by tabs"], "data"),
+    # issue 15 item 10: a European export used to be "has 2 cells, more than the 1 columns"
+    ("semicolons-and-decimal-commas", lambda text: text.replace(",", ";").replace(".", ","), {},
+     ["time_column", "separated by ';'", "decimal commas", "'0,005396349531'"], "data"),
+    ("quoted-decimal-comma", sub("\n25,0.1471512509,", '\n25,"0,1471512509",'), {},
+     ["force", "row 26", "decimal commas", "'0,1471512509'"], "data"),
     ("missing-column", _without_last_column, {}, ["stimulus_column", "no column 'stimulus'"],
      "data"),
     ("header-short-of-the-rows", sub("time_ms,force,stimulus", "time_ms,force"),

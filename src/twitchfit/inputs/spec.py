@@ -850,7 +850,7 @@ def _read_file(path: Path) -> tuple[bytes, dict]:
         raise SpecError(f"more than {MAX_SPEC_BYTES} bytes; a spec is a few kB (data belong in "
                         "trace files)", file=label, value=label)
     try:
-        text = content.decode("utf-8")
+        text = content.decode("utf-8-sig")  # a byte-order mark (Windows editors) is accepted
     except UnicodeDecodeError as error:
         raise SpecError(f"not UTF-8 text: {error}", file=label, value=label) from None
     try:

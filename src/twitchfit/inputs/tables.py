@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 from pathlib import Path
 
 import pandas as pd
@@ -59,6 +60,19 @@ def delimiter_hint(columns, delimiter) -> str:
         if other != delimiter and other in str(columns[0]):
             return (f" (the header is one column: the file looks separated by {name}, not "
                     f"{delimiter!r})")
+    return ""
+
+
+#: A number written with a decimal comma, e.g. ``0,0054`` or ``-12,5``.
+DECIMAL_COMMA = re.compile(r"^[-+]?\d+,\d+$")
+
+
+def decimal_comma_hint(cells) -> str:
+    """A hint when one of ``cells`` is a number written with a decimal comma ("" otherwise)."""
+    for cell in cells:
+        if DECIMAL_COMMA.match(str(cell).strip()):
+            return (f" (it has decimal commas, e.g. {str(cell).strip()!r}: twitchfit reads CSV "
+                    "with '.' as the decimal point and ',' between cells; export it that way)")
     return ""
 
 

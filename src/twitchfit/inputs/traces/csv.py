@@ -18,7 +18,12 @@ from pathlib import Path
 import pandas as pd
 
 from ...errors import DataError
-from ..tables import check_cell_counts, check_unique_header, delimiter_hint
+from ..tables import (
+    check_cell_counts,
+    check_unique_header,
+    decimal_comma_hint,
+    delimiter_hint,
+)
 from .text import (
     check_increasing,
     numeric_column,
@@ -36,6 +41,19 @@ CSV_FLOAT_FORMAT = "%.10g"
 def _unit_from_column(name) -> str | None:
     match = re.search(r"[\(\[]\s*([^\)\]]+?)\s*[\)\]]\s*$", str(name))
     return match.group(1) if match else None
+
+
+def _check_delimiter(text: str, label: str, time_column) -> None:
+    """Refuse a file separated by something else than ',' (``;`` or tabs, often with decimal
+    commas) before its rows are counted against a one-column header."""
+    lines = text.splitlines()
+    header = lines[0] if lines else ""
+    hint = delimiter_hint([header], ",") if "," not in header else ""
+    if hint:
+        cells = [cell for line in lines[1:21] for cell in re.split(r"[;\t|]", line)]
+        raise DataError(f"no column {time_column!r} (time_column); the file has columns "
+                        f"{header!r}{hint}{decimal_comma_hint(cells)}", file=label,
+                        field="time_column", value=time_column)
 
 
 def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_unit="ms",
@@ -87,6 +105,7 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
     label, text, digest = read_text(path)
     if not text.strip():
         raise DataError("the file is empty; expected a CSV header and rows", file=label, value=None)
+    _check_delimiter(text, label, time_column)
     check_cell_counts(text, label)
     try:
         table = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False, index_col=False)

@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 
 from ...errors import DataError
+from ..tables import decimal_comma_hint
 
 
 def read_text(path) -> tuple[str, str, str]:
@@ -88,7 +89,8 @@ def numeric_column(values, label, column, row_offset=1, row_name="row"):
         index = int(np.flatnonzero(bad)[0])
         raw = strings.iloc[index]
         what = "empty cell" if str(raw).strip() == "" else "not a finite number"
-        raise DataError(f"{row_name} {index + row_offset}: {what}: {raw!r}", file=label,
+        raise DataError(f"{row_name} {index + row_offset}: {what}: {raw!r}"
+                        f"{decimal_comma_hint([raw])}", file=label,
                         field=column, value=raw)
     return numbers
 
