@@ -412,6 +412,9 @@ CSV_CASES = [
      ["stimulus_time", "1000.0", "outside the record [0.0, 420.0]"], "data"),
     ("stimulus-before-the-record", None, {"stimulus_time": -5.0}, ["stimulus_time", "outside"],
      "data"),
+    # issue 15 item 10: the message said "pass baseline=None", an option the spec does not have
+    ("stimulus-at-the-first-sample", None, {"stimulus_time": 0.0},
+     ["targets[0].stimulus_time", "0 sample(s) before the stimulus", "trace.csv"], "spec"),
     ("stimulus-marker-never-on", column(2, "0", ",", 1), {}, ["stimulus", "zero in every row"],
      "data"),
     # A window reaching past the record's end is clipped with a warning; one entirely after it is
@@ -1123,3 +1126,90 @@ def test_a_failing_write_leaves_no_partial_file(capsys, tmp_path, monkeypatch):
     assert_refused(capsys, tmp_path, ["simulate", "--out", tmp_path / "twitch.csv"],
                    tmp_path / "twitch.csv", "No space left")
     assert list(tmp_path.iterdir()) == []
+
+
+# -- messages that must not mislead (issue 15 item 10) ---------------------------------------------
+
+def test_an_interrupt_before_sampling_claims_no_chain(capsys, tmp_path, monkeypatch):
+    """Ctrl-C during least squares: the message said the chains were kept in out/*.chain.h5, where
+    there were none; it now says nothing was kept (exit 130, nothing written)."""
+    import twitchfit.fit.pipeline
+
+    def interrupted(*_args, **_kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(twitchfit.fit.pipeline, "fit_least_squares", interrupted)
+    spec = features_spec(tmp_path, "stopped", 36.2, 0.5, 58.4, 0.5)
+    before = _snapshot(tmp_path)
+    status = main(["fit", str(spec), "--out", str(tmp_path / "out"), "--no-progress"])
+    line = capsys.readouterr().err.strip()
+    assert status == 130 and len(line.splitlines()) == 1, line
+    assert "no chain had been sampled yet, so nothing was kept" in line
+    assert "--resume" not in line and "chain.h5" not in line
+    assert _snapshot(tmp_path) == before
+
+
+def test_an_output_folder_without_write_permission_is_refused_before_fitting(capsys, tmp_path,
+                                                                           monkeypatch):
+    """A --out in a folder the user cannot write to was found only when the result was written,
+    after least squares and sampling; it is refused first. Root may write anyway, so for root
+    ``os.access`` also says no for that folder."""
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    real_access = os.access
+
+    def denied(path, mode, *args, **kwargs):
+        if os.path.realpath(path) == str(locked.resolve()) and mode & os.W_OK:
+            return False
+        return real_access(path, mode, *args, **kwargs)
+
+    if os.geteuid() == 0:
+        monkeypatch.setattr(os, "access", denied)
+    spec = features_spec(tmp_path, "locked_out", 36.2, 0.5, 58.4, 0.5)
+    try:
+        assert_refused(capsys, tmp_path, ["fit", spec, "--out", locked / "out", "--no-progress"],
+                       "--out", locked / "out", "no permission to create files in")
+    finally:
+        locked.chmod(0o755)
+
+
+@pytest.mark.parametrize("url", [
+    pytest.param(lambda tmp: f"sqlite:///file:{tmp}/missing.sqlite?uri=true", id="uri-filename"),
+    pytest.param(lambda tmp: f"sqlite:///{tmp}/missing.sqlite?mode=ro", id="read-only"),
+])
+def test_db_list_creates_no_database(capsys, tmp_path, url):
+    """``db list`` on a missing SQLite file given as a URI filename created it (and then called it
+    "not a twitchfit parameter database"); it is refused like a missing path."""
+    assert_refused(capsys, tmp_path, ["db", "list", "--db", url(tmp_path)], "--db",
+                   "no database at", "missing.sqlite")
+
+
+def test_a_read_only_database_is_not_written(capsys, tmp_path, result_dir):
+    """``?mode=ro`` was ignored with a warning (pysqlite wants ``uri=true`` too) and the export
+    wrote into the read-only database; it is honoured: one line, the file unchanged."""
+    import sqlite3
+
+    database = tmp_path / "p.sqlite"
+    assert main(["export", str(result_dir), "--db", str(database)]) == 0
+    with sqlite3.connect(database) as connection:  # the fit is gone: the export would insert it
+        connection.execute("PRAGMA foreign_keys = ON")
+        connection.execute("DELETE FROM fits")
+    connection.close()
+    capsys.readouterr()
+    assert_refused(capsys, tmp_path, ["export", result_dir, "--db", f"sqlite:///{database}?mode=ro"],
+                   "--db", "?mode=ro", "readonly", "nothing was written")
+
+
+def test_export_from_an_in_memory_database_writes_the_tables(capsys, tmp_path, result_dir):
+    """``export --db sqlite:// --csv DIR`` printed "1 inserted" and then failed: the CSV export
+    opened a second, empty in-memory database. One database now serves both: the fits table has the
+    one fit."""
+    import pandas as pd
+
+    status = main(["export", str(result_dir), "--db", "sqlite://", "--csv", str(tmp_path / "csv")])
+    captured = capsys.readouterr()
+    assert status == 0, captured.err
+    assert "1 inserted" in captured.out and captured.err == ""
+    fits = pd.read_csv(tmp_path / "csv" / "fits.csv")
+    assert list(fits["name"]) == [json.loads((result_dir / SUMMARY_FILE).read_text())["name"]]

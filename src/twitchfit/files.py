@@ -127,9 +127,10 @@ def check_output_path(path, field: str, *, folder: bool = False) -> Path:
     """Check, before anything is computed or written, that ``path`` can be an output file (or
     folder).
 
-    A file may not be an existing folder, a folder may not be an existing file, and the nearest
-    existing parent must be a folder (not a file), so that a long computation does not end in an
-    error at the last step.
+    A file may not be an existing folder, a folder may not be an existing file, the nearest
+    existing parent must be a folder (not a file), and the folder written in (an existing output
+    folder, else that parent) must be writable by this user (``os.access``; a read-only file system
+    too), so that a long computation does not end in an error at the last step.
 
     Raises
     ------
@@ -147,6 +148,11 @@ def check_output_path(path, field: str, *, folder: bool = False) -> Path:
     if not ancestor.is_dir():
         raise DataError(f"cannot write here: {str(ancestor)!r} is a file, not a folder",
                         file=str(path), field=field, value=str(path))
+    # Files are written inside an output folder, and beside an output file (then renamed).
+    written_in = path if folder and path.is_dir() else ancestor
+    if not os.access(written_in, os.W_OK | os.X_OK):
+        raise DataError(f"cannot write here: no permission to create files in "
+                        f"{str(written_in)!r}", file=str(path), field=field, value=str(path))
     return path
 
 

@@ -29,9 +29,7 @@ def _command_fit(args) -> int:
         items = run_batch(args.specs, args.out, jobs=args.jobs, dask_scheduler=args.dask_scheduler,
                           progress=not args.no_progress, resume=args.resume)
     except KeyboardInterrupt:
-        print(f"twitchfit: interrupted; the chains sampled so far are kept in "
-              f"{args.out}/*.chain.h5: run the same command with --resume to continue them",
-              file=sys.stderr)
+        print(f"twitchfit: interrupted; {_kept_chains(args.out)}", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
         signal.signal(signal.SIGTERM, previous)
@@ -53,6 +51,21 @@ def _command_fit(args) -> int:
     if failed:
         return EXIT_USAGE if all(item.input_error for item in failed) else EXIT_FAILED
     return EXIT_OK
+
+
+def _kept_chains(out) -> str:
+    """What an interrupt left in the output folder ``out``: the chains saved, or that there are
+    none (an interrupt before the first sampler step, in least squares say)."""
+    from pathlib import Path
+
+    from ..fit.checkpoint import SUFFIX
+
+    chains = sorted(path.name for path in Path(out).glob(f"*{SUFFIX}"))
+    if not chains:
+        return ("no chain had been sampled yet, so nothing was kept: run the same command again "
+                "to start over")
+    return (f"the chains sampled so far are kept in {out}/ ({', '.join(chains)}): run the same "
+            "command with --resume to continue them")
 
 
 def _fmt(value, digits=4):

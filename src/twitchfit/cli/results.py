@@ -138,6 +138,7 @@ def _command_export(args) -> int:
         format_export_report,
         require_pyarrow,
     )
+    from ..results.database.connect import connect, is_in_memory, parse_url
 
     for option, path, check in (("--csv", args.csv, output_folder),
                                 ("--parquet", args.parquet, output_folder),
@@ -151,19 +152,28 @@ def _command_export(args) -> int:
     _refuse_inputs_as_outputs([(option, path) for option, path in
                                (("--db", database_file), ("--json", args.json_file)) if path],
                               folders)
-    report = export_results(folders, args.db)
-    if args.json_output:
-        print(json.dumps(report.summary() if hasattr(report, "summary") else str(report), indent=2))
-    else:
-        print(format_export_report(report))
-    if args.csv:
-        for path in export_csv(args.db, args.csv):
-            print(f"wrote {path}")
-    if args.parquet:
-        for path in export_parquet(args.db, args.parquet):
-            print(f"wrote {path}")
-    if args.json_file:
-        print(f"wrote {export_json(args.db, args.json_file)}")
+    # An in-memory database (sqlite://) lives as long as its engine: one engine for the export and
+    # the files written from it (else --csv would read a new, empty database).
+    engine = connect(args.db, create=True) if is_in_memory(parse_url(args.db)) else None
+    database = args.db if engine is None else engine
+    try:
+        report = export_results(folders, database)
+        if args.json_output:
+            print(json.dumps(report.summary() if hasattr(report, "summary") else str(report),
+                             indent=2))
+        else:
+            print(format_export_report(report))
+        if args.csv:
+            for path in export_csv(database, args.csv):
+                print(f"wrote {path}")
+        if args.parquet:
+            for path in export_parquet(database, args.parquet):
+                print(f"wrote {path}")
+        if args.json_file:
+            print(f"wrote {export_json(database, args.json_file)}")
+    finally:
+        if engine is not None:
+            engine.dispose()
     return EXIT_OK
 
 

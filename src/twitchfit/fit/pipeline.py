@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FitError, SpecError
+from ..errors import DataError, FitError, SpecError
 from ..inputs.spec import (
     FeaturesTarget,
     FitSpec,
@@ -101,6 +101,7 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
     """
     from ..inputs.traces import preprocess, read_trace
     from ..inputs.traces.normalise import to_stress
+    from ..inputs.traces.preprocess import BASELINE_NONE_HINT
 
     features = []
     traces = []
@@ -121,8 +122,18 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
         trace = read_trace(target.path, target.format, **options)
         if target.normalise == "stress":
             trace = to_stress(trace, target.reference_area_mm2)
-        ready = preprocess(trace, stimulus_time=target.stimulus_time, window=target.window,
-                           downsample=target.downsample if target.downsample > 1 else None)
+        try:
+            ready = preprocess(trace, stimulus_time=target.stimulus_time, window=target.window,
+                               downsample=target.downsample if target.downsample > 1 else None)
+        except DataError as error:
+            if error.field != "baseline":
+                raise
+            key = ("stimulus_time" if target.stimulus_time is not None else
+                   "stimulus_column" if target.stimulus_column is not None else "path")
+            raise DataError(f"{error.message.removesuffix(BASELINE_NONE_HINT)} in "
+                            f"{str(target.path)!r}: the fit subtracts the mean before the "
+                            f"stimulus; check targets[{index}].{key}", file=str(spec.path),
+                            field=f"targets[{index}].{key}", value=error.value) from None
         keep = (ready.time_ms >= 0.0 if target.window is None
                 else np.ones(ready.n_samples, dtype=bool))
         try:

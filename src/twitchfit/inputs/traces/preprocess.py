@@ -57,6 +57,11 @@ ARTIFACT_NEIGHBOUR_SD = 5.0
 _TIME_TOLERANCE_MS = 1e-6
 
 
+#: The end of the too-few-pre-stimulus-samples message for callers of :func:`preprocess` (the fit
+#: pipeline, which has no such option, replaces it by the spec key to check).
+BASELINE_NONE_HINT = "; pass baseline=None to subtract none"
+
+
 def _check_twitch(trace: Trace, relative, values, baseline_sd: float, min_rise_sd: float) -> None:
     """The twitch check of :func:`preprocess`: DataError when the record holds no twitch."""
     after = values[relative >= 0.0]
@@ -259,8 +264,8 @@ def preprocess(trace: Trace, stimulus_time=None, window=None, baseline="pre_stim
         count = int(before.sum())
         if count < 2:
             raise DataError(f"cannot estimate the baseline: {count} sample(s) before the stimulus "
-                            f"at {stimulus!r} ms, at least 2 needed; pass baseline=None to "
-                            "subtract none", file=label, field="baseline", value=count)
+                            f"at {stimulus!r} ms, at least 2 needed{BASELINE_NONE_HINT}",
+                            file=label, field="baseline", value=count)
         segment = signal[before]
         baseline_value = float(segment.mean())
         baseline_sd = float(segment.std(ddof=1))

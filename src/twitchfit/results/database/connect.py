@@ -52,13 +52,45 @@ def parse_url(url) -> URL:
 
 
 def sqlite_database_file(url: URL) -> Path | None:
-    """The file of a SQLite URL, or None for in-memory and non-SQLite databases."""
+    """The file of a SQLite URL, or None for in-memory and non-SQLite databases.
+
+    A URI filename (``sqlite:///file:params.sqlite?mode=ro&uri=true``) names its file too, so that
+    the checks on the file (it must exist to be read) hold for it as well.
+    """
     if url.get_backend_name() != "sqlite":
         return None
     database = url.database or ""
-    if database in ("", ":memory:") or database.startswith("file:"):
+    if database.startswith("file:"):
+        if url.query.get("mode") == "memory":
+            return None
+        database = database[len("file:"):]
+        if database.startswith("///"):
+            database = database[2:]
+    if database in ("", ":memory:"):
         return None
     return Path(database)
+
+
+def is_in_memory(url: URL) -> bool:
+    """Whether ``url`` is an in-memory SQLite database (it lives as long as its engine)."""
+    return url.get_backend_name() == "sqlite" and sqlite_database_file(url) is None
+
+
+#: Query arguments of a SQLite URI filename (https://sqlite.org/uri.html).
+SQLITE_URI_ARGUMENTS = ("mode", "cache", "immutable", "vfs", "nolock", "psow")
+
+
+def _honour_uri_arguments(url: URL) -> URL:
+    """``sqlite:///params.sqlite?mode=ro`` as the URI filename it means (pysqlite would otherwise
+    ignore ``mode`` with a warning: a read-only database would be written)."""
+    if url.get_backend_name() != "sqlite" or url.query.get("uri") == "true":
+        return url
+    if not any(name in url.query for name in SQLITE_URI_ARGUMENTS):
+        return url
+    database = url.database or ""
+    if not database.startswith("file:"):
+        database = f"file:{database}"
+    return url.set(database=database, query={**url.query, "uri": "true"})
 
 
 #: Seconds a SQLite connection waits for another writer (a concurrent export) before giving up.
@@ -121,6 +153,7 @@ def connect(url=DEFAULT_URL, *, create: bool = False) -> Engine:
         return url
     parsed = parse_url(url)
     shown = parsed.render_as_string(hide_password=True)
+    parsed = _honour_uri_arguments(parsed)
     sqlite_file = sqlite_database_file(parsed)
     if sqlite_file is not None:
         if sqlite_file.is_dir():
@@ -164,7 +197,8 @@ class Database:
     def __init__(self, url, *, create: bool):
         self.owned = not isinstance(url, Engine)
         self.engine = connect(url, create=create)
-        self.shown = self.engine.url.render_as_string(hide_password=True)
+        self.shown = (self.engine.url if not self.owned else parse_url(url)).render_as_string(
+            hide_password=True)
 
     def __enter__(self):
         return self
