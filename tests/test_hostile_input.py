@@ -1213,3 +1213,70 @@ def test_export_from_an_in_memory_database_writes_the_tables(capsys, tmp_path, r
     assert "1 inserted" in captured.out and captured.err == ""
     fits = pd.read_csv(tmp_path / "csv" / "fits.csv")
     assert list(fits["name"]) == [json.loads((result_dir / SUMMARY_FILE).read_text())["name"]]
+
+
+# -- disk full during an HDF5 write (issue 15 item 4) ----------------------------------------------
+
+def _free_bytes(monkeypatch, free: int) -> None:
+    """Make ``shutil.disk_usage`` report ``free`` bytes free (a full disk, without filling one)."""
+    import collections
+    import shutil
+
+    usage = collections.namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda _path: usage(10**12, 10**12 - free, free))
+
+
+def test_a_full_disk_stops_the_chain_checkpoint_before_it_is_written(capsys, tmp_path,
+                                                                     monkeypatch):
+    """HDF5 on a full disk crashed the process (exit 139) and left ``.NAME.chain.h5.*.partial.h5``;
+    the free space is now checked first: one line naming the checkpoint, exit 2, nothing left."""
+    spec = features_spec(tmp_path, "full_disk", 36.2, 0.5, 58.4, 0.5, max_steps=200,
+                         check_every=100, n_starts=1)
+    _free_bytes(monkeypatch, 100_000)
+    assert_refused(capsys, tmp_path, ["fit", spec, "--out", tmp_path / "out", "--no-progress"],
+                   tmp_path / "out" / "full_disk.chain.h5", "not enough free space",
+                   "the chain checkpoint", "0.1 MB are free")
+
+
+def test_a_full_disk_stops_the_posterior_file_before_it_is_written(tmp_path, monkeypatch):
+    """The same for posterior.nc: the result folder is not published and no partial folder is
+    left."""
+    from twitchfit.errors import DataError
+
+    spec = features_spec(tmp_path, "full_disk_nc", 36.2, 0.5, 58.4, 0.5, max_steps=200,
+                         check_every=100, n_starts=1)
+    result = run_fit(spec, progress=False)
+    out = tmp_path / "out"
+    _free_bytes(monkeypatch, 100_000)
+    with pytest.raises(DataError, match=r"not enough free space for the posterior file") as caught:
+        write_result(result, out)
+    assert caught.value.file == str(out / "full_disk_nc" / "posterior.nc")
+    assert list(out.iterdir()) == []
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A real 1 MB file system (tmpfs) at ``tmp_path/disk``; skipped where it cannot be mounted
+    (not root, no mount permission)."""
+    import subprocess
+
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(disk)],
+                             capture_output=True, check=False) if os.geteuid() == 0 else None
+    if mounted is None or mounted.returncode != 0:
+        pytest.skip("cannot mount a 1 MB tmpfs here")
+    yield disk
+    subprocess.run(["umount", str(disk)], check=False)
+
+
+def test_a_fit_onto_a_full_real_disk_is_one_line_and_leaves_nothing(capsys, small_disk):
+    """On a real 1 MB disk the chain checkpoint (51 kB of steps at step 100, 20 % more and the
+    1 MiB margin: 1.1 MB) does not fit: refused before it is written, nothing left on the disk."""
+    spec = features_spec(small_disk.parent, "real_disk", 36.2, 0.5, 58.4, 0.5, max_steps=200,
+                         check_every=100, n_starts=1)
+    status = main(["fit", str(spec), "--out", str(small_disk / "out"), "--no-progress"])
+    line = capsys.readouterr().err.strip()
+    assert status == 2 and len(line.splitlines()) == 1, line
+    assert "real_disk.chain.h5: not enough free space for the chain checkpoint" in line
+    assert list(small_disk.rglob("*")) == []

@@ -82,6 +82,44 @@ def atomic_path(path):
         raise
 
 
+#: Free space kept besides the estimated size of a large write (HDF5 metadata), bytes.
+FREE_SPACE_MARGIN = 1 << 20
+
+
+def check_free_space(path, size_bytes: float, what: str) -> None:
+    """Refuse, before writing it, a file of about ``size_bytes`` that the disk cannot hold.
+
+    For the HDF5 writers (the chain checkpoint, ``posterior.nc``): HDF5 on a full disk can leave a
+    broken file or even crash the process, so the free space of ``path``'s folder (its nearest
+    existing parent) must exceed the estimate by 20 % plus :data:`FREE_SPACE_MARGIN`.
+
+    Parameters
+    ----------
+    path : path
+        The file to be written.
+    size_bytes : float
+        Its estimated size, bytes (the uncompressed size of the arrays in it).
+    what : str
+        What the file is, for the message (``"the chain checkpoint"``).
+
+    Raises
+    ------
+    DataError
+        Naming ``path``, the estimate and the free space, in MB.
+    """
+    path = Path(path)
+    folder = path.parent if path.parent.exists() else _existing_ancestor(path)
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError:
+        return  # no figure to compare with: the write itself reports a failure
+    needed = 1.2 * float(size_bytes) + FREE_SPACE_MARGIN
+    if free < needed:
+        raise DataError(f"not enough free space for {what}: it needs about "
+                        f"{needed / 1e6:.1f} MB, {free / 1e6:.1f} MB are free in {str(folder)!r}",
+                        file=str(path), value=str(path))
+
+
 def resolve_path(path, field: str | None = None, *, error_class=DataError,
                  expand_user: bool = True) -> Path:
     """``path`` with ``~`` expanded (unless not ``expand_user``) and symlinks resolved, or one

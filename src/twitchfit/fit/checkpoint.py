@@ -31,7 +31,7 @@ import emcee
 import numpy as np
 
 from ..errors import DataError
-from ..files import atomic_path
+from ..files import atomic_path, check_free_space
 
 #: Suffix of a fit's checkpoint next to its result folder: ``OUT/<name>.chain.h5``.
 SUFFIX = ".chain.h5"
@@ -125,6 +125,8 @@ class Checkpoint(emcee.backends.Backend):
         n = int(self.iteration) if self.initialized else 0
         if n == 0:
             return
+        check_free_space(self.path, self.chain[:n].nbytes + self.log_prob[:n].nbytes,
+                         "the chain checkpoint")
         with atomic_path(self.path) as temporary:
             writer = emcee.backends.HDFBackend(str(temporary), name=GROUP)
             writer.reset(self.nwalkers, self.ndim)

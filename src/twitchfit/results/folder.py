@@ -14,7 +14,7 @@ import shutil
 from pathlib import Path
 
 from ..errors import DataError
-from ..files import partial_folder, publish_folder, write_json
+from ..files import check_free_space, partial_folder, publish_folder, write_json
 from .posterior import inference_data
 from .summary.file import (  # noqa: F401 (re-exported: the summary file's name and reader)
     FORMAT_VERSION,
@@ -57,7 +57,8 @@ def write_result(result, out_dir) -> Path:
                         partial / "corner.png")
             save_figure(chains_figure(result.posterior, units), partial / "chains.png")
             files["figures"].update({"corner": "corner.png", "chains": "chains.png"})
-            inference_data(result, summary.units).to_netcdf(str(partial / POSTERIOR_FILE))
+            _write_netcdf(inference_data(result, summary.units), partial / POSTERIOR_FILE,
+                          final / POSTERIOR_FILE)
             files["posterior"] = POSTERIOR_FILE
         write_json(summary.with_files(files).to_json(), partial / SUMMARY_FILE)
         publish_folder(partial, final)
@@ -65,6 +66,18 @@ def write_result(result, out_dir) -> Path:
         shutil.rmtree(partial, ignore_errors=True)
         raise
     return final
+
+
+def _write_netcdf(data, path: Path, shown: Path) -> None:
+    """Write the InferenceData ``data`` to ``path`` after checking the free space for it; a failed
+    write (disk full) is one DataError naming ``shown``, the file's published name."""
+    size = sum(getattr(data, group).nbytes for group in data.groups())
+    check_free_space(shown, size, f"the posterior file ({POSTERIOR_FILE})")
+    try:
+        data.to_netcdf(str(path))
+    except OSError as error:
+        raise DataError(f"cannot write the file ({error.strerror or error})", file=str(shown),
+                        value=str(shown)) from None
 
 
 def find_result_dirs(parent, field: str = "result folder") -> list[Path]:
