@@ -248,6 +248,40 @@ SPEC_CASES = [
     ("name-like-a-partial", sub('name = "broken"', 'name = "x.partial-1"'),
      ["name", "'.partial'"]),
     ("name-like-an-old-folder", sub('name = "broken"', 'name = "x.old-1"'), ["name", "'.old-'"]),
+    # issue 15 item 9: values out of any experiment's range (they used to end in exit 1 with numpy's
+    # or matplotlib's message, in least squares blaming least_squares.method, or run without end)
+    ("seed-beyond-numpy", sub("seed = 1234", "seed = 4294967296"),
+     ["mcmc.seed", "between 0 and 4294967295", "4294967296"]),
+    ("least-squares-seed-negative", sub("seed = 1\n", "seed = -1\n"), ["least_squares.seed"]),
+    ("spread-1e308", sub("t_c_sd = 0.5", "t_c_sd = 1e308"), ["targets[0].t_c_sd", "1e+308"]),
+    ("spread-tiny", sub("t_half_sd = 0.5", "t_half_sd = 1e-300"), ["targets[0].t_half_sd"]),
+    ("time-1e308", sub("t_c = 36.2", "t_c = 1e308"),
+     ["targets[0].t_c", "between 0.001 and 1e+06 ms", "1e+308"]),
+    ("prior-sigma-1e308", sub("median = 0.1578, sigma = 0.5", "median = 0.1578, sigma = 1e308"),
+     ["parameters.k1.prior.sigma", "between 1e-12 and 20", "1e+308"]),
+    ("prior-bound-1e300", sub('dist = "loguniform", lower = 0.0001, upper = 10.0',
+                              'dist = "loguniform", lower = 0.0001, upper = 1e300'),
+     ["parameters.k3.prior.upper", "1e+300"]),
+    ("value-subnormal", sub("value = 0.29", "value = 5e-324"),
+     ["parameters.k1_star.value", "at least 1e-12", "5e-324"]),
+    ("bound-1e300", sub("max = 10.0", "max = 1e300"), ["parameters.k1.max", "1e+300"]),
+    ("max-steps-2-63", sub("max_steps = 2000", "max_steps = 9223372036854775807"),
+     ["mcmc.max_steps", "between 1 and 10000000", "9223372036854775807"]),
+    ("nwalkers-1e8", sub("nwalkers = 16", "nwalkers = 100000000"),
+     ["mcmc.nwalkers", "between 2 and 1024", "100000000"]),
+    ("chain-too-large", sub("nwalkers = 16\nmax_steps = 2000",
+                            "nwalkers = 1024\nmax_steps = 200000"),
+     ["mcmc.max_steps", "1024 x 200000", "walker-steps"]),
+    ("n-starts-2-63", sub("n_starts = 4", "n_starts = 9223372036854775807"),
+     ["least_squares.n_starts", "between 1 and 1000", "9223372036854775807"]),
+    ("tau-rtol-huge", sub("seed = 1234", "seed = 1234\ntau_rtol = 1e300"), ["mcmc.tau_rtol"]),
+    ("title-too-long", sub('title = "broken"', 'title = "' + "t" * 201 + '"'),
+     ["title", "at most 200 characters", "201"]),
+    ("description-too-long", sub('title = "broken"', 'title = "broken"\ndescription = "'
+                                 + "d" * 10_001 + '"'),
+     ["description", "at most 10000 characters"]),
+    ("temperature-1e308", lambda text: text + "\n[condition]\ntemperature_c = 1e308\n",
+     ["condition.temperature_c", "1e+308"]),
 ]
 
 
@@ -257,6 +291,18 @@ def test_broken_spec(capsys, tmp_path, edit, names):
     write(spec, edit(spec.read_text(encoding="utf-8")))
     assert_refused(capsys, tmp_path, ["fit", spec, "--out", tmp_path / "out", "--no-progress"],
                    spec, *names)
+
+
+def test_spec_with_a_byte_order_mark_is_read(tmp_path):
+    """Issue 15 item 10: a UTF-8 byte-order mark (Notepad) was "Invalid statement (line 1, col 1)";
+    it is accepted, and the spec's hash is of the file's bytes as they are."""
+    plain = features_spec(tmp_path, "bom", 36.2, 0.5, 58.4, 0.5)
+    marked = tmp_path / "marked.toml"
+    marked.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes())
+    spec, reference = load_spec(marked), load_spec(plain)
+    assert spec.name == "bom" and spec.targets == reference.targets
+    assert spec.parameters == reference.parameters
+    assert spec.sha256 != reference.sha256
 
 
 def test_spec_is_a_folder(capsys, tmp_path):
@@ -335,6 +381,11 @@ CSV_CASES = [
     ("truncated-mid-row", cut("\n200,", 6), {}, ["row 201", "2 cells", "fewer"], "data"),
     ("semicolon-delimiter", sub(",", ";", 0), {}, ["time_column", "separated by ';'"], "data"),
     ("tab-delimiter", sub(",", "\t", 0), {}, ["time_column", "separated by tabs"], "data"),
+    # issue 15 item 10: a European export used to be "has 2 cells, more than the 1 columns"
+    ("semicolons-and-decimal-commas", lambda text: text.replace(",", ";").replace(".", ","), {},
+     ["time_column", "separated by ';'", "decimal commas", "'0,005396349531'"], "data"),
+    ("quoted-decimal-comma", sub("\n25,0.1471512509,", '\n25,"0,1471512509",'), {},
+     ["force", "row 26", "decimal commas", "'0,1471512509'"], "data"),
     ("missing-column", _without_last_column, {}, ["stimulus_column", "no column 'stimulus'"],
      "data"),
     ("header-short-of-the-rows", sub("time_ms,force,stimulus", "time_ms,force"),
@@ -361,6 +412,9 @@ CSV_CASES = [
      ["stimulus_time", "1000.0", "outside the record [0.0, 420.0]"], "data"),
     ("stimulus-before-the-record", None, {"stimulus_time": -5.0}, ["stimulus_time", "outside"],
      "data"),
+    # issue 15 item 10: the message said "pass baseline=None", an option the spec does not have
+    ("stimulus-at-the-first-sample", None, {"stimulus_time": 0.0},
+     ["targets[0].stimulus_time", "0 sample(s) before the stimulus", "trace.csv"], "spec"),
     ("stimulus-marker-never-on", column(2, "0", ",", 1), {}, ["stimulus", "zero in every row"],
      "data"),
     # A window reaching past the record's end is clipped with a warning; one entirely after it is
@@ -1072,3 +1126,157 @@ def test_a_failing_write_leaves_no_partial_file(capsys, tmp_path, monkeypatch):
     assert_refused(capsys, tmp_path, ["simulate", "--out", tmp_path / "twitch.csv"],
                    tmp_path / "twitch.csv", "No space left")
     assert list(tmp_path.iterdir()) == []
+
+
+# -- messages that must not mislead (issue 15 item 10) ---------------------------------------------
+
+def test_an_interrupt_before_sampling_claims_no_chain(capsys, tmp_path, monkeypatch):
+    """Ctrl-C during least squares: the message said the chains were kept in out/*.chain.h5, where
+    there were none; it now says nothing was kept (exit 130, nothing written)."""
+    import twitchfit.fit.pipeline
+
+    def interrupted(*_args, **_kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(twitchfit.fit.pipeline, "fit_least_squares", interrupted)
+    spec = features_spec(tmp_path, "stopped", 36.2, 0.5, 58.4, 0.5)
+    before = _snapshot(tmp_path)
+    status = main(["fit", str(spec), "--out", str(tmp_path / "out"), "--no-progress"])
+    line = capsys.readouterr().err.strip()
+    assert status == 130 and len(line.splitlines()) == 1, line
+    assert "no chain had been sampled yet, so nothing was kept" in line
+    assert "--resume" not in line and "chain.h5" not in line
+    assert _snapshot(tmp_path) == before
+
+
+def test_an_output_folder_without_write_permission_is_refused_before_fitting(capsys, tmp_path,
+                                                                           monkeypatch):
+    """A --out in a folder the user cannot write to was found only when the result was written,
+    after least squares and sampling; it is refused first. Root may write anyway, so for root
+    ``os.access`` also says no for that folder."""
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    real_access = os.access
+
+    def denied(path, mode, *args, **kwargs):
+        if os.path.realpath(path) == str(locked.resolve()) and mode & os.W_OK:
+            return False
+        return real_access(path, mode, *args, **kwargs)
+
+    if os.geteuid() == 0:
+        monkeypatch.setattr(os, "access", denied)
+    spec = features_spec(tmp_path, "locked_out", 36.2, 0.5, 58.4, 0.5)
+    try:
+        assert_refused(capsys, tmp_path, ["fit", spec, "--out", locked / "out", "--no-progress"],
+                       "--out", locked / "out", "no permission to create files in")
+    finally:
+        locked.chmod(0o755)
+
+
+@pytest.mark.parametrize("url", [
+    pytest.param(lambda tmp: f"sqlite:///file:{tmp}/missing.sqlite?uri=true", id="uri-filename"),
+    pytest.param(lambda tmp: f"sqlite:///{tmp}/missing.sqlite?mode=ro", id="read-only"),
+])
+def test_db_list_creates_no_database(capsys, tmp_path, url):
+    """``db list`` on a missing SQLite file given as a URI filename created it (and then called it
+    "not a twitchfit parameter database"); it is refused like a missing path."""
+    assert_refused(capsys, tmp_path, ["db", "list", "--db", url(tmp_path)], "--db",
+                   "no database at", "missing.sqlite")
+
+
+def test_a_read_only_database_is_not_written(capsys, tmp_path, result_dir):
+    """``?mode=ro`` was ignored with a warning (pysqlite wants ``uri=true`` too) and the export
+    wrote into the read-only database; it is honoured: one line, the file unchanged."""
+    import sqlite3
+
+    database = tmp_path / "p.sqlite"
+    assert main(["export", str(result_dir), "--db", str(database)]) == 0
+    with sqlite3.connect(database) as connection:  # the fit is gone: the export would insert it
+        connection.execute("PRAGMA foreign_keys = ON")
+        connection.execute("DELETE FROM fits")
+    connection.close()
+    capsys.readouterr()
+    assert_refused(capsys, tmp_path, ["export", result_dir, "--db", f"sqlite:///{database}?mode=ro"],
+                   "--db", "?mode=ro", "readonly", "nothing was written")
+
+
+def test_export_from_an_in_memory_database_writes_the_tables(capsys, tmp_path, result_dir):
+    """``export --db sqlite:// --csv DIR`` printed "1 inserted" and then failed: the CSV export
+    opened a second, empty in-memory database. One database now serves both: the fits table has the
+    one fit."""
+    import pandas as pd
+
+    status = main(["export", str(result_dir), "--db", "sqlite://", "--csv", str(tmp_path / "csv")])
+    captured = capsys.readouterr()
+    assert status == 0, captured.err
+    assert "1 inserted" in captured.out and captured.err == ""
+    fits = pd.read_csv(tmp_path / "csv" / "fits.csv")
+    assert list(fits["name"]) == [json.loads((result_dir / SUMMARY_FILE).read_text())["name"]]
+
+
+# -- disk full during an HDF5 write (issue 15 item 4) ----------------------------------------------
+
+def _free_bytes(monkeypatch, free: int) -> None:
+    """Make ``shutil.disk_usage`` report ``free`` bytes free (a full disk, without filling one)."""
+    import collections
+    import shutil
+
+    usage = collections.namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda _path: usage(10**12, 10**12 - free, free))
+
+
+def test_a_full_disk_stops_the_chain_checkpoint_before_it_is_written(capsys, tmp_path,
+                                                                     monkeypatch):
+    """HDF5 on a full disk crashed the process (exit 139) and left ``.NAME.chain.h5.*.partial.h5``;
+    the free space is now checked first: one line naming the checkpoint, exit 2, nothing left."""
+    spec = features_spec(tmp_path, "full_disk", 36.2, 0.5, 58.4, 0.5, max_steps=200,
+                         check_every=100, n_starts=1)
+    _free_bytes(monkeypatch, 100_000)
+    assert_refused(capsys, tmp_path, ["fit", spec, "--out", tmp_path / "out", "--no-progress"],
+                   tmp_path / "out" / "full_disk.chain.h5", "not enough free space",
+                   "the chain checkpoint", "0.1 MB are free")
+
+
+def test_a_full_disk_stops_the_posterior_file_before_it_is_written(tmp_path, monkeypatch):
+    """The same for posterior.nc: the result folder is not published and no partial folder is
+    left."""
+    from twitchfit.errors import DataError
+
+    spec = features_spec(tmp_path, "full_disk_nc", 36.2, 0.5, 58.4, 0.5, max_steps=200,
+                         check_every=100, n_starts=1)
+    result = run_fit(spec, progress=False)
+    out = tmp_path / "out"
+    _free_bytes(monkeypatch, 100_000)
+    with pytest.raises(DataError, match=r"not enough free space for the posterior file") as caught:
+        write_result(result, out)
+    assert caught.value.file == str(out / "full_disk_nc" / "posterior.nc")
+    assert list(out.iterdir()) == []
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A real 1 MB file system (tmpfs) at ``tmp_path/disk``; skipped where it cannot be mounted
+    (not root, no mount permission)."""
+    import subprocess
+
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(disk)],
+                             capture_output=True, check=False) if os.geteuid() == 0 else None
+    if mounted is None or mounted.returncode != 0:
+        pytest.skip("cannot mount a 1 MB tmpfs here")
+    yield disk
+    subprocess.run(["umount", str(disk)], check=False)
+
+
+def test_a_fit_onto_a_full_real_disk_is_one_line_and_leaves_nothing(capsys, small_disk):
+    """On a real 1 MB disk the chain checkpoint (51 kB of steps at step 100, 20 % more and the
+    1 MiB margin: 1.1 MB) does not fit: refused before it is written, nothing left on the disk."""
+    spec = features_spec(small_disk.parent, "real_disk", 36.2, 0.5, 58.4, 0.5, max_steps=200,
+                         check_every=100, n_starts=1)
+    status = main(["fit", str(spec), "--out", str(small_disk / "out"), "--no-progress"])
+    line = capsys.readouterr().err.strip()
+    assert status == 2 and len(line.splitlines()) == 1, line
+    assert "real_disk.chain.h5: not enough free space for the chain checkpoint" in line
+    assert list(small_disk.rglob("*")) == []

@@ -82,6 +82,44 @@ def atomic_path(path):
         raise
 
 
+#: Free space kept besides the estimated size of a large write (HDF5 metadata), bytes.
+FREE_SPACE_MARGIN = 1 << 20
+
+
+def check_free_space(path, size_bytes: float, what: str) -> None:
+    """Refuse, before writing it, a file of about ``size_bytes`` that the disk cannot hold.
+
+    For the HDF5 writers (the chain checkpoint, ``posterior.nc``): HDF5 on a full disk can leave a
+    broken file or even crash the process, so the free space of ``path``'s folder (its nearest
+    existing parent) must exceed the estimate by 20 % plus :data:`FREE_SPACE_MARGIN`.
+
+    Parameters
+    ----------
+    path : path
+        The file to be written.
+    size_bytes : float
+        Its estimated size, bytes (the uncompressed size of the arrays in it).
+    what : str
+        What the file is, for the message (``"the chain checkpoint"``).
+
+    Raises
+    ------
+    DataError
+        Naming ``path``, the estimate and the free space, in MB.
+    """
+    path = Path(path)
+    folder = path.parent if path.parent.exists() else _existing_ancestor(path)
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError:
+        return  # no figure to compare with: the write itself reports a failure
+    needed = 1.2 * float(size_bytes) + FREE_SPACE_MARGIN
+    if free < needed:
+        raise DataError(f"not enough free space for {what}: it needs about "
+                        f"{needed / 1e6:.1f} MB, {free / 1e6:.1f} MB are free in {str(folder)!r}",
+                        file=str(path), value=str(path))
+
+
 def resolve_path(path, field: str | None = None, *, error_class=DataError,
                  expand_user: bool = True) -> Path:
     """``path`` with ``~`` expanded (unless not ``expand_user``) and symlinks resolved, or one
@@ -127,9 +165,10 @@ def check_output_path(path, field: str, *, folder: bool = False) -> Path:
     """Check, before anything is computed or written, that ``path`` can be an output file (or
     folder).
 
-    A file may not be an existing folder, a folder may not be an existing file, and the nearest
-    existing parent must be a folder (not a file), so that a long computation does not end in an
-    error at the last step.
+    A file may not be an existing folder, a folder may not be an existing file, the nearest
+    existing parent must be a folder (not a file), and the folder written in (an existing output
+    folder, else that parent) must be writable by this user (``os.access``; a read-only file system
+    too), so that a long computation does not end in an error at the last step.
 
     Raises
     ------
@@ -147,6 +186,11 @@ def check_output_path(path, field: str, *, folder: bool = False) -> Path:
     if not ancestor.is_dir():
         raise DataError(f"cannot write here: {str(ancestor)!r} is a file, not a folder",
                         file=str(path), field=field, value=str(path))
+    # Files are written inside an output folder, and beside an output file (then renamed).
+    written_in = path if folder and path.is_dir() else ancestor
+    if not os.access(written_in, os.W_OK | os.X_OK):
+        raise DataError(f"cannot write here: no permission to create files in "
+                        f"{str(written_in)!r}", file=str(path), field=field, value=str(path))
     return path
 
 
