@@ -2,6 +2,7 @@
 marginals drawn from ``posterior.nc``, and the feasibility map."""
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from pathlib import Path
@@ -41,15 +42,16 @@ def read_posterior_draws(result_dir, names) -> dict[str, np.ndarray]:
     if path is None:
         raise DataError("no posterior draws (posterior.nc missing)", file=str(Path(result_dir)),
                         field=POSTERIOR_FILE, value=None)
+    # only the posterior group, through xarray alone: arviz's import (about 4 s on a loaded
+    # 2-core machine) and its opening of every group cost more than the report's figures
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FutureWarning)
-        import arviz as az
+        import xarray as xr
 
         try:
-            data = az.from_netcdf(str(path))
-            posterior = data.posterior
-            return {name: np.asarray(posterior[name].values, dtype=float).ravel()
-                    for name in names if name in posterior.data_vars}
+            with xr.open_dataset(str(path), engine="h5netcdf", group="posterior") as posterior:
+                return {name: np.asarray(posterior[name].values, dtype=float).ravel()
+                        for name in names if name in posterior.data_vars}
         except (OSError, ValueError, KeyError) as error:
             raise DataError(f"cannot read the posterior draws: {error}", file=str(path),
                             field=POSTERIOR_FILE, value=None) from None
@@ -210,11 +212,19 @@ def fit_map_points(summary: Summary, name: str, **style) -> list[dict]:
     return points
 
 
-def feasibility_png(points: list[dict]) -> bytes:
+@functools.cache
+def _shipped_literature():
+    """The shipped Table 1, read once per process (every report of ``report --index`` draws it).
+    Callers must not modify it."""
     from ...inputs.literature import load_literature
+
+    return load_literature()
+
+
+def feasibility_png(points: list[dict]) -> bytes:
     from ...plots import feasibility_figure
 
-    return figure_png(feasibility_figure(table=load_literature(), points=points))
+    return figure_png(feasibility_figure(table=_shipped_literature(), points=points))
 
 
 def section_figures(summary: Summary, folder: Path) -> str:
