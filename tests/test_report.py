@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import base64
 import json
+import re
 import shutil
 from html.parser import HTMLParser
 from pathlib import Path
@@ -357,6 +358,40 @@ def test_write_report_default_and_explicit_path(fits, tmp_path):
     other = write_report(folder, tmp_path / "elsewhere" / "cat.html")
     assert other.read_text(encoding="utf-8") == fits["infeasible"]["html"]
     assert sorted(p.name for p in folder.iterdir() if p.name.startswith(".")) == []
+
+
+@pytest.mark.slow
+def test_index_draws_again_only_reports_whose_inputs_changed(fits, tmp_path):
+    root = tmp_path / "results"
+    folders = {}
+    for key in ("ok", "infeasible"):
+        folders[key] = root / fits[key]["folder"].name
+        shutil.copytree(fits[key]["folder"], folders[key])
+    ok, infeasible = folders["ok"] / REPORT_FILE, folders["infeasible"] / REPORT_FILE
+    first = write_reports_and_index(root)
+    assert sorted(first.reports) == sorted([ok, infeasible]) and first.unchanged == ()
+    for key, path in (("ok", ok), ("infeasible", infeasible)):
+        lines = path.read_text(encoding="utf-8").split("\n")
+        assert re.fullmatch(r"<!-- twitchfit report inputs sha256:[0-9a-f]{64} -->", lines[1])
+        # the digest line is the only addition to the report
+        assert "\n".join(lines[:1] + lines[2:]) == fits[key]["html"]
+    before = {path: path.read_bytes() for path in (ok, infeasible)}
+    second = write_reports_and_index(root)
+    assert second.reports == () and sorted(second.unchanged) == sorted([ok, infeasible])
+    assert {path: path.read_bytes() for path in (ok, infeasible)} == before
+    # one byte more in one figure: that report alone is drawn again, and embeds the new figure
+    figure = folders["infeasible"] / "fit.png"
+    figure.write_bytes(figure.read_bytes() + b"\0")
+    third = write_reports_and_index(root)
+    assert third.reports == (infeasible,) and third.unchanged == (ok,)
+    assert infeasible.read_bytes() != before[infeasible] and ok.read_bytes() == before[ok]
+    # a report without the digest (write_report, twitchfit report DIR) or a link is drawn again
+    write_report(folders["ok"])
+    infeasible.unlink()
+    infeasible.symlink_to(ok)
+    fourth = write_reports_and_index(root)
+    assert sorted(fourth.reports) == sorted([ok, infeasible]) and fourth.unchanged == ()
+    assert not infeasible.is_symlink() and ok.read_bytes() == before[ok]
 
 
 @pytest.mark.slow

@@ -110,6 +110,8 @@ def _command_report(args) -> int:
                   file=sys.stderr)
         for path in written.reports:
             print(f"wrote {path}")
+        for path in written.unchanged:
+            print(f"up to date {path}")
         print(f"wrote {written.index}")
         return EXIT_FAILED if written.failures else EXIT_OK
     folders = _result_dirs(args.result_dirs)

@@ -31,7 +31,9 @@ it names.
 Modules: :mod:`.html` (numbers with their keys, tables, the page), :mod:`.words` (statuses and
 meanings), :mod:`.fitted` (warnings, what was fitted), :mod:`.estimates` (least squares, posterior),
 :mod:`.figures`, :mod:`.diagnostics` (convergence, identifiability, provenance), :mod:`.document`
-(one report), :mod:`.index` (a results folder) and :mod:`.study` (calibration studies).
+(one report), :mod:`.freshness` (whether a report is current, so that ``report --index`` draws only
+the reports whose inputs changed), :mod:`.index` (a results folder) and :mod:`.study` (calibration
+studies).
 """
 from __future__ import annotations
 

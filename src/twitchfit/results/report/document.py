@@ -10,6 +10,7 @@ from .diagnostics import section_diagnostics, section_provenance
 from .estimates import section_least_squares, section_posterior
 from .figures import section_figures
 from .fitted import section_fitted, section_warnings
+from .freshness import inputs_digest, is_current, stamped
 from .html import document_html
 
 #: File name of a fit's report inside its result folder.
@@ -69,5 +70,35 @@ def write_report(result_dir, out_file=None) -> Path:
     text = render_report(result_dir)
     path = Path(result_dir) / REPORT_FILE if out_file is None else Path(out_file)
     return write_text_atomic(path, text)
+
+
+def write_report_if_stale(result_dir) -> tuple[Path, bool]:
+    """Write ``result_dir/report.html`` unless the one there is current; return its path and
+    whether it was written.
+
+    The report is :func:`render_report`'s text with the digest of its inputs as its second line
+    (:func:`.freshness.stamped`); :func:`write_report` writes it without.
+
+    Current means it carries the digest of the folder, twitchfit's code and the plotting
+    libraries as they are now (:mod:`.freshness`): the report that would be written is, byte for
+    byte, the one already there. Skipping it saves the drawing of its figures (about 2 s a fit on
+    a loaded 2-core machine).
+
+    Raises
+    ------
+    DataError
+        As :func:`render_report`.
+    """
+    path = Path(result_dir) / REPORT_FILE
+    try:
+        digest = inputs_digest(result_dir, REPORT_FILE)
+    except OSError:  # an unreadable folder: render_report says what is wrong with it
+        digest = None
+    if digest is not None and is_current(path, digest):
+        return path, False
+    text = render_report(result_dir)
+    if digest is None:
+        digest = inputs_digest(result_dir, REPORT_FILE)
+    return write_text_atomic(path, stamped(text, digest)), True
 
 

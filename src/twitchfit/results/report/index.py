@@ -12,7 +12,7 @@ from ...files import write_text_atomic
 from ..folder import find_result_dirs
 from ..summary import Summary, read_summary
 from ..summary.file import SUMMARY_FILE
-from .document import REPORT_FILE, write_report
+from .document import REPORT_FILE, write_report_if_stale
 from .figures import feasibility_png, feature_targets, fit_map_points, predicted_quantity
 from .html import badge_html, document_html, escape_html, figure_html, text_cell, value_html
 
@@ -144,23 +144,29 @@ class ReportsWritten:
     failures : tuple of (Path, str)
         Result folders whose report could not be made, with the one-line reason (the index marks
         folders with an unreadable summary).
+    unchanged : tuple of Path
+        Reports already current (:func:`.document.write_report_if_stale`), left as they were.
     """
 
     reports: tuple
     index: Path
     failures: tuple
+    unchanged: tuple = ()
 
     def summary(self) -> dict:
         """Plain-JSON summary (paths as strings)."""
         return {"reports": [str(path) for path in self.reports], "index": str(self.index),
                 "failures": [{"folder": str(folder), "error": error}
-                             for folder, error in self.failures]}
+                             for folder, error in self.failures],
+                "unchanged": [str(path) for path in self.unchanged]}
 
 
 def write_reports_and_index(results_dir) -> ReportsWritten:
     """Write ``report.html`` in every result folder of ``results_dir``, then the index.
 
-    A folder whose report cannot be made (unreadable summary, broken prior) is listed in
+    A report that is already current (it carries the digest of its folder, twitchfit's code and
+    the plotting libraries as they are now) is left as it is and listed in ``unchanged``. A
+    folder whose report cannot be made (unreadable summary, broken prior) is listed in
     ``failures`` and skipped; the others are still written.
 
     Raises
@@ -171,11 +177,14 @@ def write_reports_and_index(results_dir) -> ReportsWritten:
     root = Path(results_dir)
     reports = []
     failures = []
+    unchanged = []
     for folder in find_result_dirs(root, field="results_dir"):
         try:
-            reports.append(write_report(folder))
+            path, written = write_report_if_stale(folder)
         except DataError as error:
             failures.append((folder, error.one_line()))
-    return ReportsWritten(tuple(reports), write_index(root), tuple(failures))
+        else:
+            (reports if written else unchanged).append(path)
+    return ReportsWritten(tuple(reports), write_index(root), tuple(failures), tuple(unchanged))
 
 
