@@ -119,6 +119,7 @@ def test_literature_starter_has_the_table1_specs_priors(capsys, tmp_path):
     (["--times", "36.2", "0"], "--times"),
     (["--times", "36.2", "-3"], "--times"),
     (["--times", "36.2", "58.4", "--sd", "0", "1"], "--sd"),
+    (["--times", "36.2", "58.4", "--model", "no_such_model"], "--model: unknown model"),
 ])
 def test_bad_input_is_one_line_exit_2(capsys, tmp_path, argv, field):
     status, out, err = run(capsys, "init", *argv, "--out", tmp_path / "x.toml")

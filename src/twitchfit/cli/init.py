@@ -15,7 +15,11 @@ from .arguments import EXIT_OK
 
 def _starter(args):
     from ..inputs import starter
+    from ..model.registry import model_names
 
+    if args.model not in model_names():
+        raise DataError(f"unknown model {args.model!r}; choose from {', '.join(model_names())}",
+                        field="--model", value=args.model)
     if args.sd is not None and args.times is None:
         raise DataError("--sd goes with --times", field="--sd", value=args.sd)
     if args.trace is not None:
@@ -60,8 +64,8 @@ def _command_init(args) -> int:
 
 
 def _add_init(commands) -> None:
-    from ..model.registry import model_names
-
+    # The model names are checked when the command runs: listing them here would import the
+    # models (and numba) for every command line, --help included.
     parser = commands.add_parser(
         "init", help="write a commented starter spec from a recording or twitch times",
         description="Write a fit spec that fits as it is: from a recording (--trace, CSV or .ddf: "
@@ -77,8 +81,8 @@ def _add_init(commands) -> None:
                              "(peak to half), ms")
     parser.add_argument("--sd", nargs=2, type=float, metavar=("SD_TC", "SD_THALF"),
                         help="with --times: their spreads, ms (default 10 %% of each)")
-    parser.add_argument("--model", default="biomimetic", choices=model_names(),
-                        help="the model (default biomimetic)")
+    parser.add_argument("--model", default="biomimetic",
+                        help="the model, a registered name (default biomimetic)")
     parser.add_argument("--name", default=None,
                         help="the spec's name, which names its output folder (default: from the "
                              "file or times)")
