@@ -39,6 +39,14 @@ def test_import_loads_no_heavy_dependency():
     assert _run(code) == ""
 
 
+def test_command_line_parser_loads_no_model_or_fitting_dependency():
+    """``twitchfit --help`` builds every sub-command's parser: none of them may import the models
+    (numba) or the fitting libraries to do so (an option's choices from the registry did)."""
+    code = ("import sys; from twitchfit.cli.main import build_parser; build_parser(); "
+            f"print(','.join(m for m in {HEAVY + ('numba',)!r} if m in sys.modules))")
+    assert _run(code) == ""
+
+
 @pytest.mark.slow
 def test_model_functions_load_no_fitting_dependency():
     code = ("import sys, twitchfit; twitchfit.simulate(); twitchfit.twitch_features(); "
