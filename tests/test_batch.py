@@ -93,18 +93,20 @@ def test_invalid_spec_among_valid_ones(specs, tmp_path):
     assert not (tmp_path / "out" / "batch_bad").exists()
 
 
-def test_cli_exit_status_nonzero_when_one_fails(capsys, tmp_path):
+def test_cli_broken_spec_stops_the_batch_before_any_fit(capsys, tmp_path):
+    """Issue 16: every spec is checked before the first fit starts, so a broken one fails the
+    command (exit 2, one line) and the valid one is not fitted."""
     valid = small_spec(tmp_path, "cli_valid", 36.2, 58.4, max_steps=500)
     broken = tmp_path / "broken.toml"
     broken.write_text('name = "broken"\ntitle = "x"\nmodel = "biomimetic"\n[[targets]]\n', "utf-8")
     status = main(["fit", str(valid), str(broken), "--out", str(tmp_path / "out"), "--no-progress"])
     captured = capsys.readouterr()
-    assert status != 0
-    assert "cli_valid" in captured.out
+    assert status == 2
+    assert captured.out == ""
     lines = captured.err.strip().splitlines()
     assert len(lines) == 1 and str(broken) in lines[0]
     assert "Traceback" not in captured.err
-    assert (tmp_path / "out" / "cli_valid" / "summary.json").is_file()
+    assert not (tmp_path / "out" / "cli_valid").exists()
 
 
 def test_cli_json_outcomes(capsys, tmp_path):

@@ -244,6 +244,50 @@ def test_fit_spec_with_unknown_key(capsys, tmp_path):
     assert not (tmp_path / "out" / "frog_tibialis_10C").exists()
 
 
+def _no_fit_may_start(*args, **kwargs):
+    raise AssertionError("a fit started before every spec was checked")
+
+
+@pytest.mark.parametrize("second", ["missing", "unknown key", "not toml"])
+def test_fit_checks_every_spec_before_the_first_fit(capsys, tmp_path, monkeypatch, second):
+    """Issue 16: a bad second spec used to be reported only after the first fit had run (minutes
+    for a trace). Now every spec is loaded and checked first: one line per bad spec, exit 2, and
+    :func:`run_batch` is never called (it raises here if it is)."""
+    import twitchfit.fit.batch
+
+    monkeypatch.setattr(twitchfit.fit.batch, "run_batch", _no_fit_may_start)
+    bad = tmp_path / "second.toml"
+    if second == "unknown key":
+        bad.write_text(FROG_SPEC.read_text(encoding="utf-8").replace(
+            "[mcmc]\n", "[mcmc]\nwalkers = 32\n"), encoding="utf-8")
+    elif second == "not toml":
+        bad.write_text("this is not TOML = = =\n", encoding="utf-8")
+    status, out, err = run(capsys, "fit", FROG_SPEC, bad, "--out", tmp_path / "out",
+                           "--no-progress")
+    assert status == 2
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("twitchfit: error: ") and str(bad) in lines[0]
+    assert "Traceback" not in err
+    assert not (tmp_path / "out" / "frog_tibialis_10C").exists()
+
+
+def test_fit_reports_every_bad_spec_at_once(capsys, tmp_path, monkeypatch):
+    import twitchfit.fit.batch
+
+    monkeypatch.setattr(twitchfit.fit.batch, "run_batch", _no_fit_may_start)
+    missing = [tmp_path / "a.toml", tmp_path / "b.toml"]
+    status, out, err = run(capsys, "fit", missing[0], FROG_SPEC, missing[1], "--out",
+                           tmp_path / "out", "--json")
+    assert status == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 2 and str(missing[0]) in lines[0] and str(missing[1]) in lines[1]
+    outcomes = json.loads(out, parse_constant=_reject_constant)
+    assert [o["spec_path"] for o in outcomes] == [str(p) for p in missing]
+    assert all(o["status"] == "failed" and o["input_error"] for o in outcomes)
+
+
 def test_no_command_prints_help(capsys):
     status, out, _ = run(capsys)
     assert status == 2

@@ -21,9 +21,18 @@ def _interrupt(signum, frame):
 
 
 def _command_fit(args) -> int:
-    from ..fit.batch import run_batch
+    from ..fit.batch import run_batch, unreadable_specs
 
     output_folder(args.out, "--out")
+    unreadable = unreadable_specs(args.specs)
+    if unreadable:
+        # Every spec is checked before the first fit starts: a typo in the last of 20 specs is
+        # reported now, and nothing is fitted until all of them are valid.
+        if args.json:
+            print(json.dumps([item.summary() for item in unreadable], indent=2))
+        for item in unreadable:
+            print(f"twitchfit: error: {item.error}", file=sys.stderr)
+        return EXIT_USAGE
     previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         items = run_batch(args.specs, args.out, jobs=args.jobs, dask_scheduler=args.dask_scheduler,

@@ -141,6 +141,34 @@ def _lost_fit(arguments, why: str) -> BatchItem:
                      "memory?); the other fits were not affected", False, 0.0)
 
 
+def unreadable_specs(spec_paths) -> list[BatchItem]:
+    """Load and check every spec, as ``twitchfit fit`` does before any fit starts.
+
+    A missing file, invalid TOML or a broken schema rule in any spec is found in a second, not
+    after the fits listed before it have run (minutes or hours).
+
+    Parameters
+    ----------
+    spec_paths : sequence of path
+
+    Returns
+    -------
+    list of BatchItem
+        One failed item (``input_error`` True, its one-line error naming file, key and value) per
+        spec that :func:`~twitchfit.inputs.spec.load_spec` rejects, in the order of ``spec_paths``;
+        empty when every spec is valid.
+    """
+    from ..inputs.spec import load_spec
+
+    failures = []
+    for path in spec_paths:
+        try:
+            load_spec(path)
+        except TwitchfitError as error:
+            failures.append(BatchItem(str(path), None, "failed", None, error.one_line(), True, 0.0))
+    return failures
+
+
 def _check_unique_names(spec_paths) -> dict[int, BatchItem]:
     """Specs that share a name would overwrite each other's folder: fail the later ones up front.
 
