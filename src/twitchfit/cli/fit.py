@@ -102,6 +102,8 @@ def warning_kind(warning: str) -> str:
         return "left to the prior by the data"
     if warning.startswith(("infeasible", "not converged")):
         return warning.split(":", 1)[0]
+    if ": no prior was given" in warning:
+        return "no prior: uniform over the bounds assumed"
     if ": not reachable" in warning:
         return "target not reachable"
     head = warning.split(":", 1)[0]

@@ -45,6 +45,7 @@ from ..results.summary import (  # noqa: F401
     target_data_items,
 )
 from ..version import __version__
+from .assumptions import assumption_warnings
 from .least_squares import fit_least_squares
 from .noise import AUTO_MIN_SAMPLES, choose_noise_model, pre_stimulus_segment
 from .plausibility import bound_checks, record_checks, trace_residual_checks
@@ -443,9 +444,10 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
     timings = {}
     start = time.perf_counter()
     problem = prepared.problem
+    # What the spec left unsaid, from the parameters it declares (before the pipeline's own).
+    warnings = assumption_warnings(spec, problem)
     if prepared.parameters is not None:
         spec = replace(spec, parameters=dict(prepared.parameters))
-    warnings = []
     checks = _check_feasibility(problem)
     point_feasible = all(bool(check["feasible"]) for check in checks)
     within = all(check["within_tolerance"] for check in checks)

@@ -119,7 +119,9 @@ combination of the three that the force identifies); the nuisance parameters ``o
   logarithm): their ``min`` (or, for a fixed parameter without bounds, their value) must be > 0.
   ``min < max`` and ``min <= value <= max``.
 - A varied parameter without a prior gets ``uniform`` over ``[min, max]``, recorded with
-  ``prior_defaulted = True``. A prior's support must contain the value and overlap the bounds.
+  ``prior_defaulted = True``; the fit says so in its warnings (:mod:`twitchfit.fit.assumptions`,
+  as it does for interchangeable rates left out of ``[constraints] order``). A prior's support
+  must contain the value and overlap the bounds.
 - At least one parameter varies; ``baseline`` and ``scale`` may only vary when there is a trace
   target, and ``noise_sd`` only when some trace target omits ``noise_sd``. ``onset`` may vary with
   features targets alone: their t_c counts from the stimulus, so it includes the electromechanical

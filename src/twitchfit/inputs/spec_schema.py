@@ -127,12 +127,12 @@ SPEC_KEYS = (
        "upper bound, > min"),
     _K("parameters.NAME", "vary", "boolean", "", "true", "fit it (true) or hold it at value"),
     _K("parameters.NAME", "prior", "inline table", "",
-       "uniform over [min, max] (summary: prior_defaulted)",
+       "uniform over [min, max], with a warning (summary: prior_defaulted)",
        "e.g. `{ dist = \"lognormal\", median = 0.16, sigma = 0.5 }`; see "
        "twitchfit.inputs.priors"),
     _K("constraints", "order", "array of strings", "", "optional",
        "rate names, fastest first: e.g. `{order}` means {inequality}; varied rates only, no "
-       "repeats; without it every mode has six permutation copies"),
+       "repeats; without it every mode has six permutation copies (the fit warns)"),
     _K("mechanics", "stiffness", "float > 0", "force per length", "required",
        "series stiffness k"),
     _K("mechanics", "dforce_dcalcium", "float > 0", "force per calcium unit", "required", "dF/dC"),
