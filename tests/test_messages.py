@@ -94,3 +94,26 @@ def test_parameter_units_are_the_datas_own_for_a_force_trace_in_mN():
     assert in_data_units("amplitude", "1/ms^2", "F/F0", None) == "1/ms^2"
     assert in_data_units("noise_sd", "signal units", "F/F0", None) == "F/F0"
     assert in_data_units("amplitude", "1/ms^2", None, None) == "1/ms^2"  # times only
+
+
+def test_the_fit_table_explains_its_dashes(capsys, tmp_path):
+    """Issue 16: two twitch times cannot give three rates a covariance (J is 2 x 3), so every
+    stderr is '-'; a line under the table now says why. A table without dashes has no such line."""
+    from spec_writers import features_spec
+    from twitchfit.cli import main
+    from twitchfit.cli.fit import _dash_footnote
+
+    spec = features_spec(tmp_path, "dashes", 36.2, 0.5, 58.4, 0.5, max_steps=200, check_every=100,
+                         n_starts=2)
+    assert main(["fit", str(spec), "--out", str(tmp_path / "out"), "--no-progress"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    rows = [i for i, line in enumerate(lines) if line.split()[:1] in (["k1"], ["k2"], ["k3"])]
+    assert len(rows) == 3 and all(line.split()[2] == "-" for line in (lines[i] for i in rows))
+    footnotes = [line for line in lines if "stderr '-'" in line]
+    assert footnotes == ["  stderr '-': no least-squares standard error, because the data do not "
+                         "determine every direction at the optimum (singular covariance); quote "
+                         "the posterior interval instead"]
+    assert lines.index(footnotes[0]) > max(rows)
+    assert _dash_footnote({"k1": {"value": 0.1, "stderr": 0.01}}, {"k1": {}}) == ""
+    assert _dash_footnote({"k1": {"value": 0.1, "stderr": 0.01}}, {}) == (
+        "posterior '-': no posterior was sampled (see the warnings)")

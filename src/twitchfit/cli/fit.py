@@ -154,6 +154,7 @@ def _one_fit_text(summary, item, brief: bool = False) -> str:
         interval = "" if not post else f"[{_fmt(post['q05'])}, {_fmt(post['q95'])}]"
         lines.append(f"  {name:12s} {_fmt(entry['value']):>11s} {_fmt(entry['stderr']):>10s} "
                      f"{_fmt(post['median']) if post else '-':>13s} {interval:>25s}")
+    footnote = _dash_footnote(least, posterior)
     derived = (summary.posterior or {}).get("derived", {})
     for name in ("t_c", "t_half", "f_peak"):
         if name in derived:
@@ -161,6 +162,8 @@ def _one_fit_text(summary, item, brief: bool = False) -> str:
             interval = "[" + _fmt(d["q05"]) + ", " + _fmt(d["q95"]) + "]"
             lines.append(f"  {name:12s} {_fmt(summary.least_squares_derived.get(name)):>11s} "
                          f"{'':>10s} {_fmt(d['median']):>13s} {interval:>25s}")
+    if footnote:
+        lines.append(f"  {footnote}")
     diagnostics = summary.diagnostics
     if diagnostics:
         taus = [t for t in diagnostics["tau"].values() if t is not None]
@@ -169,6 +172,23 @@ def _one_fit_text(summary, item, brief: bool = False) -> str:
                      f"acceptance {diagnostics['acceptance_fraction']:.2f}, "
                      f"converged {diagnostics['converged']}")
     return "\n".join(lines)
+
+
+def _dash_footnote(least: dict, posterior: dict) -> str:
+    """The line under the parameter table that says what its dashes mean ("" when it has none).
+
+    A least-squares standard error is missing (None in summary.json) where ``J^T J`` is singular:
+    some direction of the parameters is not determined by the data at the optimum, so no
+    covariance exists (as in lmfit); a posterior column is empty when no posterior was sampled.
+    """
+    notes = []
+    if any(entry["stderr"] is None for entry in least.values()):
+        notes.append("stderr '-': no least-squares standard error, because the data do not "
+                     "determine every direction at the optimum (singular covariance); quote the "
+                     "posterior interval instead")
+    if not posterior:
+        notes.append("posterior '-': no posterior was sampled (see the warnings)")
+    return "; ".join(notes)
 
 
 def _add_fit(commands) -> None:
