@@ -654,3 +654,58 @@ def test_export_waits_for_another_writer_instead_of_failing(results, database, t
     with sqlite3.connect(database) as connection:
         assert connection.execute("PRAGMA integrity_check").fetchone() == ("ok",)
         assert connection.execute("SELECT COUNT(*) FROM fits").fetchone() == (4,)
+
+
+@pytest.fixture(scope="module")
+def fixed_parameter_database(tmp_path_factory):
+    """A database of two small fits whose k1_star, k2_star and p0 are fixed (0.29, 0.0572, 1.0):
+    one cut short (max_steps 100: status not_converged) and one infeasible (t_c 80 ms > t_half
+    20 ms, far outside the reachable region: no posterior)."""
+    from spec_writers import features_spec
+
+    base = tmp_path_factory.mktemp("fixed_db")
+    folders = []
+    for name, t_c, t_half in (("fixed_short", 36.2, 58.4), ("fixed_far", 80.0, 20.0)):
+        spec = features_spec(base, name, t_c, 0.5, t_half, 0.5, max_steps=100, check_every=100,
+                             n_starts=2)
+        folders.append(write_result(run_fit(spec, progress=False), base / "out"))
+    path = base / "params.sqlite"
+    db.export_results(folders, path)
+    return path, folders
+
+
+@pytest.mark.parametrize("statistic,expected", [
+    ("median", {"k1_star": 0.29, "k2_star": 0.0572, "p0": 1.0}),
+    ("q05", {"k1_star": 0.29, "k2_star": 0.0572, "p0": 1.0}),
+    ("ls_value", {"k1_star": 0.29, "k2_star": 0.0572, "p0": 1.0}),
+    ("sd", {"k1_star": 0.0, "k2_star": 0.0, "p0": 0.0}),
+    ("ls_stderr", {"k1_star": 0.0, "k2_star": 0.0, "p0": 0.0}),
+])
+def test_wide_table_shows_fixed_parameters_as_their_value(fixed_parameter_database, statistic,
+                                                          expected):
+    """Issue 16: the wide table left fixed parameters NaN (no posterior statistics are stored for
+    them); a fixed parameter's posterior is a point mass at its spec value, so its location
+    statistics are that value and its spreads 0, with or without a posterior. Varied ones keep
+    summary.json's numbers (NaN where it has none)."""
+    path, folders = fixed_parameter_database
+    wide = db.parameters_table(path, wide=True, statistic=statistic).set_index("name")
+    for name, folder in zip(("fixed_short", "fixed_far"), folders):
+        for parameter, value in expected.items():
+            assert wide.loc[name, parameter] == value
+        summary = json.loads((Path(folder) / SUMMARY_FILE).read_text(encoding="utf-8"))
+        if statistic.startswith("ls_"):
+            stored = summary["least_squares"]["parameters"]["k1"][statistic[3:]]
+        else:
+            stored = (summary["posterior"] or {"parameters": {"k1": {statistic: None}}})[
+                "parameters"]["k1"][statistic]
+        assert (math.isnan(wide.loc[name, "k1"]) if stored is None
+                else wide.loc[name, "k1"] == stored)
+
+
+def test_wide_table_can_leave_out_fits_of_other_statuses(fixed_parameter_database):
+    path, _ = fixed_parameter_database
+    statuses = dict(db.list_fits(path)[["name", "status"]].values)
+    assert statuses == {"fixed_short": "not_converged", "fixed_far": "infeasible"}
+    wide = db.parameters_table(path, wide=True, status=("not_converged",))
+    assert list(wide["name"]) == ["fixed_short"]
+    assert db.parameters_table(path, wide=True, status=("ok",)).empty

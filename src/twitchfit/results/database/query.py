@@ -236,6 +236,8 @@ def _statistics_table(url, table, key: str, order_of, *, statistic, wide, filter
         long.attrs["statistic"] = statistic
         return long
     names = ordered(long[key].unique(), order)
+    if "vary" in long:
+        long = _fixed_as_their_value(long, statistic)
     pivot = long.pivot(index="name", columns=key, values=statistic)
     out = fit_frame[list(_FIT_COLUMNS)].sort_values("name").merge(
         pivot.reset_index(), on="name", how="left")
@@ -246,6 +248,26 @@ def _statistics_table(url, table, key: str, order_of, *, statistic, wide, filter
     out.attrs["statistic"] = statistic
     out.attrs["units"] = {name: units.get(name) for name in names}
     return out.reset_index(drop=True)
+
+
+#: Statistics that measure a spread: exactly 0 for a parameter held fixed.
+_SPREADS = ("ls_stderr", "sd")
+
+
+def _fixed_as_their_value(long: pd.DataFrame, statistic: str) -> pd.DataFrame:
+    """``long`` with the statistic of every fixed parameter set from the value it was held at.
+
+    A fixed parameter's posterior is a point mass at its value: its location statistics
+    (``ls_value``, ``mean``, ``median``, ``q05``, ``q95``) are that value, its spreads
+    (``ls_stderr``, ``sd``) 0, in fits with or without a posterior.
+    """
+    fixed = ~long["vary"].astype(bool)
+    if not fixed.any():
+        return long
+    long = long.copy()
+    long[statistic] = long[statistic].astype(float)
+    long.loc[fixed, statistic] = 0.0 if statistic in _SPREADS else long.loc[fixed, "initial"]
+    return long
 
 
 def parameters_table(url=DEFAULT_URL, species=None, muscle=None, status=None, statistic=None,
@@ -270,8 +292,10 @@ def parameters_table(url=DEFAULT_URL, species=None, muscle=None, status=None, st
         False: one row per fit and parameter (columns name, species, muscle, temperature_c, status,
         parameter, unit, vary, initial, lower, upper, the statistics, n_draws, n_non_finite, prior,
         prior_dist, from_prior). True: one row per fit, one column per parameter; the units are in
-        ``frame.attrs["units"]``. Parameters a fit lacks, and posterior statistics of fits without a
-        posterior (infeasible) or of fixed parameters, are NaN.
+        ``frame.attrs["units"]``. A fixed parameter shows the value it was held at (0 for the
+        spreads ``ls_stderr`` and ``sd``), in every fit; parameters a fit lacks, and posterior
+        statistics of varied parameters in fits without a posterior (infeasible), are NaN.
+        ``status="ok"`` (or ``("ok", "check")``) leaves out the other fits.
 
     Returns
     -------
