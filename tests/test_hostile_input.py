@@ -214,7 +214,6 @@ def test_the_uncorrupted_inputs_of_the_other_commands_are_accepted(capsys, tmp_p
 # (id, edit of a valid features spec, what the line must name besides the spec file)
 
 SPEC_CASES = [
-    ("empty-file", whole(""), ["name", "missing"]),
     ("binary-garbage", whole(GARBAGE), ["not UTF-8", "position"]),
     ("truncated", cut("prior = {", 12), ["TOML syntax error", "end of document"]),
     ("decimal-comma", sub("t_c = 36.2", "t_c = 36,2"), ["TOML syntax error", "line 7"]),
@@ -291,6 +290,21 @@ def test_broken_spec(capsys, tmp_path, edit, names):
     write(spec, edit(spec.read_text(encoding="utf-8")))
     assert_refused(capsys, tmp_path, ["fit", spec, "--out", tmp_path / "out", "--no-progress"],
                    spec, *names)
+
+
+def test_empty_spec_lists_every_missing_key(capsys, tmp_path):
+    """Issue 16 (all errors at once): an empty file used to say only that ``name`` is missing; now
+    each required key it lacks has its own line, and nothing is written."""
+    spec = tmp_path / "broken.toml"
+    write(spec, "")
+    before = _snapshot(tmp_path)
+    status = main(["fit", str(spec), "--out", str(tmp_path / "out"), "--no-progress"])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert status == 2
+    assert [line.split(": ")[3] for line in lines] == ["name", "title", "model", "targets"]
+    assert all(line.startswith(f"twitchfit: error: {spec}: ") and "missing" in line
+               for line in lines)
+    assert _snapshot(tmp_path) == before
 
 
 def test_spec_with_a_byte_order_mark_is_read(tmp_path):

@@ -40,6 +40,10 @@ class TwitchfitError(Exception):
         text = self.message if not prefix else f"{prefix}: {self.message}"
         return text.replace("\n", " ")
 
+    def lines(self) -> list[str]:
+        """Every problem as its own line (one for most errors; see :class:`SpecErrors`)."""
+        return [self.one_line()]
+
 
 class ParameterError(TwitchfitError, ValueError):
     """A model parameter (rate, amplitude) is not a finite positive number."""
@@ -51,6 +55,27 @@ class DataError(TwitchfitError, ValueError):
 
 class SpecError(TwitchfitError, ValueError):
     """A fit specification is invalid."""
+
+
+class SpecErrors(SpecError):
+    """Several problems of one spec file, found in one reading so that all are fixed at once.
+
+    Parameters
+    ----------
+    errors : sequence of TwitchfitError
+        At least two, in reading order. ``file``, ``field`` and ``value`` are the first's;
+        :meth:`one_line` is the first with the number of the others, :meth:`lines` all of them.
+    """
+
+    def __init__(self, errors):
+        self.errors = tuple(errors)
+        first = self.errors[0]
+        others = len(self.errors) - 1
+        super().__init__(f"{first.message} (and {others} more problem{'s' if others > 1 else ''} "
+                         "in this file)", file=first.file, field=first.field, value=first.value)
+
+    def lines(self) -> list[str]:
+        return [line for error in self.errors for line in error.lines()]
 
 
 class FitError(TwitchfitError, RuntimeError):

@@ -30,8 +30,8 @@ def _command_fit(args) -> int:
         # reported now, and nothing is fitted until all of them are valid.
         if args.json:
             print(json.dumps([item.summary() for item in unreadable], indent=2))
-        for item in unreadable:
-            print(f"twitchfit: error: {item.error}", file=sys.stderr)
+        for line in (line for item in unreadable for line in item.error.splitlines()):
+            print(f"twitchfit: error: {line}", file=sys.stderr)
         return EXIT_USAGE
     previous = signal.signal(signal.SIGTERM, _interrupt)
     try:

@@ -73,7 +73,8 @@ def main(argv=None) -> int:
         print(f"twitchfit: error: {usage_message(error)}", file=sys.stderr)
         return EXIT_USAGE
     except TwitchfitError as error:
-        print(f"twitchfit: error: {error.one_line()}", file=sys.stderr)
+        for line in error.lines():
+            print(f"twitchfit: error: {line}", file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:
         # The reader went away (``twitchfit literature | head``): stop quietly.

@@ -31,7 +31,7 @@ class BatchItem:
         The fit's status (``ok``, ``infeasible``, ``not_converged``) or ``failed``.
     result_dir : str or None
     error : str or None
-        One line saying why it failed.
+        One line saying why it failed (from :func:`unreadable_specs`: one line per problem).
     input_error : bool
         True when the failure was bad input (an invalid spec or data file).
     seconds : float
@@ -154,9 +154,10 @@ def unreadable_specs(spec_paths) -> list[BatchItem]:
     Returns
     -------
     list of BatchItem
-        One failed item (``input_error`` True, its one-line error naming file, key and value) per
-        spec that :func:`~twitchfit.inputs.spec.load_spec` rejects, in the order of ``spec_paths``;
-        empty when every spec is valid.
+        One failed item (``input_error`` True) per spec that
+        :func:`~twitchfit.inputs.spec.load_spec` rejects, in the order of ``spec_paths``; its
+        ``error`` has one line per problem, each naming file, key and value. Empty when every
+        spec is valid.
     """
     from ..inputs.spec import load_spec
 
@@ -165,7 +166,8 @@ def unreadable_specs(spec_paths) -> list[BatchItem]:
         try:
             load_spec(path)
         except TwitchfitError as error:
-            failures.append(BatchItem(str(path), None, "failed", None, error.one_line(), True, 0.0))
+            failures.append(BatchItem(str(path), None, "failed", None, "\n".join(error.lines()),
+                                      True, 0.0))
     return failures
 
 

@@ -161,7 +161,7 @@ import tomllib
 from pathlib import Path
 
 from ..checks import check_integer, check_number
-from ..errors import DataError, SpecError
+from ..errors import DataError, SpecError, SpecErrors, TwitchfitError
 from ..files import reserved_name_reason, resolve_path
 from ..model.base import ModelDefinitionError, ParameterInfo, TwitchModel
 from ..model.registry import get_model, model_names
@@ -278,6 +278,7 @@ class _Reader:
     def __init__(self, file: str):
         self.file = file
         self.literature = None  # the literature table, read on first use
+        self.kept = []  # errors found by attempt(), raised together by raise_kept()
 
     def fail(self, message: str, where: str, value=None):
         raise SpecError(message, file=self.file, field=where, value=value)
@@ -287,11 +288,31 @@ class _Reader:
         return name if not where else f"{where}.{name}"
 
     def check_keys(self, table: dict, allowed, where: str, what: str) -> None:
-        for name, value in table.items():
-            if name not in allowed:
-                self.fail(f"unknown key {name!r} (= {value!r}) in {what}; allowed keys: "
-                          f"{', '.join(allowed)}",
-                          self.key(where, name), value)
+        """Fail naming every key of ``table`` not in ``allowed`` (all of them, in one error)."""
+        unknown = [SpecError(f"unknown key {name!r} (= {value!r}) in {what}; allowed keys: "
+                             f"{', '.join(allowed)}", file=self.file,
+                             field=self.key(where, name), value=value)
+                   for name, value in table.items() if name not in allowed]
+        if unknown:
+            raise unknown[0] if len(unknown) == 1 else SpecErrors(unknown)
+
+    def attempt(self, read, *arguments):
+        """``read(*arguments)``, or :data:`_FAILED` with its error kept for :meth:`raise_kept`,
+        so that one reading reports every problem of the sections that do not depend on each
+        other."""
+        try:
+            return read(*arguments)
+        except TwitchfitError as error:
+            self.kept.append(error)
+            return _FAILED
+
+    def raise_kept(self) -> None:
+        """Raise the errors :meth:`attempt` kept: the one as it is, several as
+        :class:`~twitchfit.errors.SpecErrors`."""
+        if len(self.kept) == 1:
+            raise self.kept[0]
+        if self.kept:
+            raise SpecErrors(self.kept)
 
     def table(self, parent: dict, name: str, where: str, *, required: bool = False):
         """A sub-table, or None when absent and not required."""
@@ -579,16 +600,20 @@ def _read_targets(reader: _Reader, data: dict, base: Path) -> tuple:
     if not raw:
         reader.fail(f"targets = {raw!r}: give at least one target", "targets", raw)
     targets = []
+    kept = len(reader.kept)
     for index, table in enumerate(raw):
-        where = f"targets[{index}]"
-        if not isinstance(table, dict):
-            reader.fail(f"must be a table, got {table!r} ({_type_name(table)})", where, table)
-        kind = reader.string(table, "kind", where, choices=_TARGET_KINDS)
-        if kind == "features":
-            targets.append(_read_features(reader, table, where))
-        else:
-            targets.append(_read_trace(reader, table, where, base))
-    return tuple(targets)
+        targets.append(reader.attempt(_read_target, reader, table, f"targets[{index}]", base))
+    # every target's problems are kept; what needs all targets is then skipped
+    return _FAILED if len(reader.kept) > kept else tuple(targets)
+
+
+def _read_target(reader: _Reader, table, where: str, base: Path):
+    if not isinstance(table, dict):
+        reader.fail(f"must be a table, got {table!r} ({_type_name(table)})", where, table)
+    kind = reader.string(table, "kind", where, choices=_TARGET_KINDS)
+    if kind == "features":
+        return _read_features(reader, table, where)
+    return _read_trace(reader, table, where, base)
 
 
 def _read_parameter(reader: _Reader, info: ParameterInfo, table, where: str) -> ParameterSpec:
@@ -670,13 +695,16 @@ def _read_parameters(reader: _Reader, data: dict, model: TwitchModel) -> dict:
     table = reader.table(data, "parameters", "", required=True)
     vocabulary = parameter_vocabulary(model)
     parameters = {}
+    kept = len(reader.kept)
     for name, entry in table.items():
         where = f"parameters.{name}"
         if name not in vocabulary:
-            reader.fail(f"unknown parameter {name!r} (= {entry!r}); allowed parameters: "
-                        f"{', '.join(vocabulary)}", where, entry)
-        parameters[name] = _read_parameter(reader, vocabulary[name], entry, where)
-    return parameters
+            reader.attempt(reader.fail, f"unknown parameter {name!r} (= {entry!r}); allowed "
+                           f"parameters: {', '.join(vocabulary)}", where, entry)
+            continue
+        parameters[name] = reader.attempt(_read_parameter, reader, vocabulary[name], entry, where)
+    # every parameter's problems are kept; what needs all parameters is then skipped
+    return _FAILED if len(reader.kept) > kept else parameters
 
 
 def _check_parameter_set(reader: _Reader, parameters: dict, targets: tuple,
@@ -860,6 +888,32 @@ def _read_file(path: Path) -> tuple[bytes, dict]:
     return content, data
 
 
+#: What :meth:`_Reader.attempt` returns for a section that failed.
+_FAILED = object()
+
+
+def _read_name(reader: _Reader, data: dict) -> str:
+    name = reader.string(data, "name", "")
+    if not NAME_PATTERN.fullmatch(name) or name in (".", "..") or len(name) > 200:
+        reader.fail("name must be 1-200 characters from A-Z a-z 0-9 _ . - (and not '.' or '..'), "
+                    f"it names the output folder; got {name!r}", "name", name)
+    if reserved_name_reason(name):
+        reader.fail(f"name {name!r} {reserved_name_reason(name)}; it names the output folder",
+                    "name", name)
+    return name
+
+
+def _read_description(reader: _Reader, data: dict) -> str | None:
+    if "description" not in data:
+        return None
+    description = data["description"]
+    if not isinstance(description, str):
+        reader.fail(f"must be a string, got {description!r} ({_type_name(description)})",
+                    "description", description)
+    reader.text(description, "description", MAX_DESCRIPTION_CHARS)
+    return description
+
+
 def load_spec(path) -> FitSpec:
     """Read and check a fit specification.
 
@@ -877,41 +931,41 @@ def load_spec(path) -> FitSpec:
     SpecError
         If the file cannot be read, is not valid TOML, or breaks any rule of the schema (module
         docstring). The error names the file, the dotted key (e.g. ``parameters.k1.min`` or
-        ``targets[1].noise_sd``) and the offending value.
+        ``targets[1].noise_sd``) and the offending value. A spec with several problems in
+        sections that do not depend on each other raises
+        :class:`~twitchfit.errors.SpecErrors`, one line per problem (``lines()``).
     """
     path = resolve_path(path, error_class=SpecError)
     content, data = _read_file(path)
     reader = _Reader(str(path))
-    reader.check_keys(data, _TOP_KEYS, "", "the spec's top level")
-    name = reader.string(data, "name", "")
-    if not NAME_PATTERN.fullmatch(name) or name in (".", "..") or len(name) > 200:
-        reader.fail("name must be 1-200 characters from A-Z a-z 0-9 _ . - (and not '.' or '..'), "
-                    f"it names the output folder; got {name!r}", "name", name)
-    if reserved_name_reason(name):
-        reader.fail(f"name {name!r} {reserved_name_reason(name)}; it names the output folder",
-                    "name", name)
-    title = reader.text(reader.string(data, "title", ""), "title", MAX_TITLE_CHARS)
-    model_name = reader.string(data, "model", "", choices=model_names())
-    model = get_model(model_name)
-    description = None
-    if "description" in data:
-        description = data["description"]
-        if not isinstance(description, str):
-            reader.fail(f"must be a string, got {description!r} ({_type_name(description)})",
-                        "description", description)
-        reader.text(description, "description", MAX_DESCRIPTION_CHARS)
-    condition = _read_condition(reader, data)
-    targets = _read_targets(reader, data, path.parent)
-    parameters = _read_parameters(reader, data, model)
-    _check_parameter_set(reader, parameters, targets, model)
-    constraints = _read_constraints(reader, data, parameters, model)
-    mechanics = _read_mechanics(reader, data)
-    if mechanics is not None and not model.mechanics:
-        reader.fail(f"model {model.name!r} has no viscoelastic reading; drop [mechanics]",
-                    "mechanics", data["mechanics"])
-    least_squares = _read_least_squares(reader, data)
-    varied = tuple(name for name, parameter in parameters.items() if parameter.vary)
-    mcmc = _read_mcmc(reader, data, varied)
+    # Sections that do not depend on each other are all read, and their problems reported
+    # together; a section that needs a failed one (parameters need the model) is skipped.
+    attempt = reader.attempt
+    attempt(reader.check_keys, data, _TOP_KEYS, "", "the spec's top level")
+    name = attempt(_read_name, reader, data)
+    title = attempt(lambda: reader.text(reader.string(data, "title", ""), "title",
+                                        MAX_TITLE_CHARS))
+    model_name = attempt(lambda: reader.string(data, "model", "", choices=model_names()))
+    model = None if model_name is _FAILED else get_model(model_name)
+    description = attempt(_read_description, reader, data)
+    condition = attempt(_read_condition, reader, data)
+    targets = attempt(_read_targets, reader, data, path.parent)
+    parameters = _FAILED if model is None else attempt(_read_parameters, reader, data, model)
+    constraints = _FAILED
+    if parameters is not _FAILED:
+        if targets is not _FAILED:
+            attempt(_check_parameter_set, reader, parameters, targets, model)
+        constraints = attempt(_read_constraints, reader, data, parameters, model)
+    mechanics = attempt(_read_mechanics, reader, data)
+    if mechanics not in (None, _FAILED) and model is not None and not model.mechanics:
+        attempt(reader.fail, f"model {model.name!r} has no viscoelastic reading; drop "
+                "[mechanics]", "mechanics", data["mechanics"])
+    least_squares = attempt(_read_least_squares, reader, data)
+    mcmc = _FAILED
+    if parameters is not _FAILED:
+        varied = tuple(name for name, parameter in parameters.items() if parameter.vary)
+        mcmc = attempt(_read_mcmc, reader, data, varied)
+    reader.raise_kept()
     return FitSpec(name=name, title=title, model=model_name, description=description,
                    condition=condition,
                    targets=targets, parameters=parameters, constraints=constraints,
