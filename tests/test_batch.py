@@ -95,7 +95,7 @@ def test_invalid_spec_among_valid_ones(specs, tmp_path):
 
 def test_cli_broken_spec_stops_the_batch_before_any_fit(capsys, tmp_path):
     """Issue 16: every spec is checked before the first fit starts, so a broken one fails the
-    command (exit 2, one line) and the valid one is not fitted."""
+    command (exit 2, a line per problem) and the valid one is not fitted."""
     valid = small_spec(tmp_path, "cli_valid", 36.2, 58.4, max_steps=500)
     broken = tmp_path / "broken.toml"
     broken.write_text('name = "broken"\ntitle = "x"\nmodel = "biomimetic"\n[[targets]]\n', "utf-8")
@@ -104,7 +104,9 @@ def test_cli_broken_spec_stops_the_batch_before_any_fit(capsys, tmp_path):
     assert status == 2
     assert captured.out == ""
     lines = captured.err.strip().splitlines()
-    assert len(lines) == 1 and str(broken) in lines[0]
+    # both of its problems, one line each (all errors at once)
+    assert [line.split(": ")[3] for line in lines] == ["targets[0].kind", "parameters"]
+    assert all(line.startswith(f"twitchfit: error: {broken}: ") for line in lines)
     assert "Traceback" not in captured.err
     assert not (tmp_path / "out" / "cli_valid").exists()
 
