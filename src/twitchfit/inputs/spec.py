@@ -273,7 +273,8 @@ def _type_name(value) -> str:
 
 
 class _Reader:
-    """Checks values of one spec file; every failure raises SpecError naming the file."""
+    """Checks values of one spec file; every failure raises SpecError naming the file, and
+    :meth:`attempt` keeps failures so that :func:`load_spec` reports all of them at once."""
 
     def __init__(self, file: str):
         self.file = file
