@@ -31,7 +31,7 @@ class BatchItem:
         The fit's status (``ok``, ``infeasible``, ``not_converged``) or ``failed``.
     result_dir : str or None
     error : str or None
-        One line saying why it failed.
+        One line saying why it failed (from :func:`unreadable_specs`: one line per problem).
     input_error : bool
         True when the failure was bad input (an invalid spec or data file).
     seconds : float
@@ -139,6 +139,36 @@ def _lost_fit(arguments, why: str) -> BatchItem:
     return BatchItem(str(spec_path), name, "failed", None,
                      f"{spec_path}: the worker process fitting it died twice ({why}; out of "
                      "memory?); the other fits were not affected", False, 0.0)
+
+
+def unreadable_specs(spec_paths) -> list[BatchItem]:
+    """Load and check every spec, as ``twitchfit fit`` does before any fit starts.
+
+    A missing file, invalid TOML or a broken schema rule in any spec is found in a second, not
+    after the fits listed before it have run (minutes or hours).
+
+    Parameters
+    ----------
+    spec_paths : sequence of path
+
+    Returns
+    -------
+    list of BatchItem
+        One failed item (``input_error`` True) per spec that
+        :func:`~twitchfit.inputs.spec.load_spec` rejects, in the order of ``spec_paths``; its
+        ``error`` has one line per problem, each naming file, key and value. Empty when every
+        spec is valid.
+    """
+    from ..inputs.spec import load_spec
+
+    failures = []
+    for path in spec_paths:
+        try:
+            load_spec(path)
+        except TwitchfitError as error:
+            failures.append(BatchItem(str(path), None, "failed", None, "\n".join(error.lines()),
+                                      True, 0.0))
+    return failures
 
 
 def _check_unique_names(spec_paths) -> dict[int, BatchItem]:
