@@ -277,3 +277,19 @@ def test_dask_batch_with_relative_paths(tmp_path, monkeypatch, dask_cluster):
     assert item.status in ("ok", "not_converged"), item.error
     assert (client_folder / "out" / "relative" / "summary.json").is_file()
     assert not (worker_folder / "out").exists()
+
+
+def test_unreachable_dask_scheduler_is_one_line_naming_the_option(capsys, tmp_path, monkeypatch):
+    """A scheduler nobody listens on: one line naming --dask-scheduler and the address, exit 2,
+    nothing fitted (before: a raw OSError traceback after the connect timeout)."""
+    pytest.importorskip("distributed")
+    spec = small_spec(tmp_path, "dask_unreachable", 36.2, 58.4)
+    monkeypatch.setattr(twitchfit.fit.batch, "DASK_CONNECT_TIMEOUT_S", 1.0)
+    address = "tcp://127.0.0.1:9"  # the discard port: nothing listens there
+    status = main(["fit", str(spec), "--out", str(tmp_path / "out"), "--no-progress",
+                   "--dask-scheduler", address])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert err.count("\n") == 1 and "--dask-scheduler" in err and address in err
+    assert "Traceback" not in err
+    assert not (tmp_path / "out" / "dask_unreachable").exists()

@@ -14,8 +14,11 @@ import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import FitError, TwitchfitError
+from ..errors import DataError, FitError, TwitchfitError
 from .progress import show_progress
+
+#: Seconds a batch waits for a Dask scheduler (``--dask-scheduler``) before it gives up.
+DASK_CONNECT_TIMEOUT_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -251,7 +254,14 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
         from distributed import Client
         from distributed import as_completed as dask_completed
 
-        with Client(dask_scheduler) as client:
+        try:
+            client = Client(dask_scheduler, timeout=DASK_CONNECT_TIMEOUT_S)
+        except (OSError, ValueError, TypeError) as error:
+            raise DataError(f"cannot reach the Dask scheduler within {DASK_CONNECT_TIMEOUT_S:g} s "
+                            f"({type(error).__name__}: {error}); check the address "
+                            "(tcp://HOST:PORT) and that the scheduler runs",
+                            field="--dask-scheduler", value=dask_scheduler) from None
+        with client:
             futures = {client.submit(fit_one, path, out_dir, False, resume, pure=False): position
                        for position, path in todo}
             for future in dask_completed(list(futures)):
