@@ -185,3 +185,23 @@ def test_a_narrow_log_axis_of_the_corner_plot_still_has_several_labels():
     low, high = axes[2, 2].get_xlim()
     inside = [float(text) for text in labels if low <= float(text) <= high]
     assert len(inside) >= 2
+
+
+def test_a_trace_fit_has_a_residual_panel_under_its_data():
+    """Under each trace's panel, the data minus the least-squares model at the fitted samples."""
+    from twitchfit.fit.pipeline import build_problem
+    from twitchfit.inputs.spec import load_spec
+
+    prepared = build_problem(load_spec("fits/frog_tibialis_10C_trace.toml"))
+    problem = prepared.problem
+    values = problem.to_natural(problem.initial_coordinates()[None, :])[0]
+    figure = fit_figure(problem, prepared.prepared_traces, values)
+    assert len(figure.axes) == 2
+    residual_axis = figure.axes[1]
+    assert residual_axis.get_ylabel().startswith("residual")
+    trace = problem.traces[0]
+    x, y = residual_axis.lines[0].get_data()
+    expected = trace.signal - problem.predicted_trace(problem.full_parameters(values[None, :]),
+                                                      trace)[0]
+    np.testing.assert_array_equal(x, trace.time_ms)
+    np.testing.assert_allclose(y, expected, rtol=0, atol=1e-15)

@@ -364,9 +364,12 @@ def fit_figure(problem, prepared_traces, least_values, posterior=None, title="",
     """
     from .fit.problem import TraceData
 
-    n_panels = max(1, len(problem.traces) + (1 if problem.features else 0))
-    figure = Figure(figsize=(7.5, 4.2 * n_panels))
-    axes = figure.subplots(n_panels, 1, squeeze=False)[:, 0]
+    # A features panel, then per trace its data panel and, under it, its residuals.
+    ratios = ([3.0] if problem.features else []) + [3.0, 1.0] * len(problem.traces)
+    ratios = ratios or [3.0]
+    figure = Figure(figsize=(7.5, 1.4 * sum(ratios)))
+    grid = figure.add_gridspec(len(ratios), 1, height_ratios=ratios)
+    axes = [figure.add_subplot(grid[row, 0]) for row in range(len(ratios))]
     rng = np.random.default_rng(seed)
     draws = None
     if posterior is not None:
@@ -407,9 +410,19 @@ def fit_figure(problem, prepared_traces, least_values, posterior=None, title="",
         ax.plot(ready.time_ms, ready.signal, ".", ms=2, color="0.5",
                 label="data (baseline subtracted)")
         _draw_band(ax, problem, trace, least_values, draws)
-        ax.set_xlabel("time after stimulus (ms)")
         ax.set_ylabel(f"{trace.kind} ({ready.trace.unit})")
         ax.legend(fontsize=7, frameon=False)
+        below = axes[panel]
+        panel += 1
+        best = problem.full_parameters(np.asarray(least_values, dtype=float)[None, :])
+        residual = trace.signal - problem.predicted_trace(best, trace)[0]
+        below.plot(trace.time_ms, residual, ".", ms=2, color="tab:blue")
+        below.axhline(0.0, color="black", lw=0.6)
+        below.sharex(ax)
+        below.set_xlabel("time after stimulus (ms)")
+        below.set_ylabel(f"residual ({ready.trace.unit})", fontsize=8)
+        below.set_title("data - least-squares model (fitted samples; residuals.png shows their "
+                        "autocorrelation)", fontsize=7)
     axes[0].set_title(title, fontsize=10)
     figure.tight_layout()
     return figure
