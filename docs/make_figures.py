@@ -3,7 +3,7 @@
 Usage (from the repository root)::
 
     python docs/make_figures.py            # all figures
-    python docs/make_figures.py latency    # one of: latency, noise, status
+    python docs/make_figures.py latency    # one of: latency, noise, status, fits
 
 - ``latency.png``: Table 1 on the linear cascade's reachable cone, each unreachable row with the
   latency it would need (the shift of its t_c), and those latencies against the 2-4 ms measured for
@@ -14,7 +14,10 @@ Usage (from the repository root)::
 - ``status_check.png``: a fit whose prior fights its data ends ``check``: the target against its
   prior and posterior predictive distributions.
 
-The noise and status figures run full fits (about a minute in all).
+- ``fit_times_only.png``, ``fit_trace.png`` and ``corner_trace.png`` (``fits``): the figures a fit
+  writes, for a times-only fit (cat soleus) and the shipped synthetic trace.
+
+The noise, status and fit figures run full fits (about two minutes in all).
 """
 from __future__ import annotations
 
@@ -261,6 +264,33 @@ def status_figure():
     return figure
 
 
+FIT_FIGURES = {"table1_cat_soleus_37c_hatcher1985": ("fit.png", "fit_times_only.png"),
+               "frog_tibialis_10C_trace": ("fit.png", "fit_trace.png")}
+
+
+def fit_figures() -> list[Path]:
+    """A times-only fit (cat soleus: F / F_peak with the targets) and a trace fit (with its
+    residual panel) and the trace fit's corner plot (log axes for the rates), as the fit writes
+    them."""
+    from twitchfit.fit.batch import run_batch
+
+    written = []
+    with tempfile.TemporaryDirectory() as folder:
+        specs = [ROOT / "fits" / f"{name}.toml" for name in FIT_FIGURES]
+        for item in run_batch(specs, folder, progress=False):
+            if item.status == "failed":
+                raise SystemExit(f"make_figures: {item.spec_path}: {item.error}")
+        for name, (source, target) in FIT_FIGURES.items():
+            pairs = [(source, target)]
+            if name == "frog_tibialis_10C_trace":
+                pairs.append(("corner.png", "corner_trace.png"))
+            for source_name, target_name in pairs:
+                destination = DOCS / target_name
+                destination.write_bytes((Path(folder) / name / source_name).read_bytes())
+                written.append(destination)
+    return written
+
+
 FIGURES = {"latency": ("latency.png", latency_figure),
            "noise": ("noise_models.png", noise_figure),
            "status": ("status_check.png", status_figure)}
@@ -270,12 +300,17 @@ def main(argv=None) -> int:
     from twitchfit.plots import save_figure
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("figures", nargs="*", help=f"any of {', '.join(FIGURES)} (default: all)")
+    names = [*FIGURES, "fits"]
+    parser.add_argument("figures", nargs="*", help=f"any of {', '.join(names)} (default: all)")
     args = parser.parse_args(argv)
-    unknown = sorted(set(args.figures) - set(FIGURES))
+    unknown = sorted(set(args.figures) - set(names))
     if unknown:
-        parser.error(f"unknown figure(s) {', '.join(unknown)}; choose from {', '.join(FIGURES)}")
-    for name in args.figures or FIGURES:
+        parser.error(f"unknown figure(s) {', '.join(unknown)}; choose from {', '.join(names)}")
+    for name in args.figures or names:
+        if name == "fits":
+            for path in fit_figures():
+                print(f"wrote {path}", file=sys.stderr)
+            continue
         file_name, draw = FIGURES[name]
         path = save_figure(draw(), DOCS / file_name)
         print(f"wrote {path}", file=sys.stderr)
