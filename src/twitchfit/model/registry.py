@@ -41,8 +41,16 @@ def get_model(name: str) -> TwitchModel:
     return _MODELS[name]
 
 
-def _ensure_builtin() -> None:
-    if "biomimetic" not in _MODELS:
-        from .cascade import Cascade
+#: The models shipped with twitchfit: ``model = "<name>"`` -> (module in this package, class).
+#: Imported on first use, so that ``import twitchfit`` stays quick.
+BUILTIN_MODELS: dict[str, tuple[str, str]] = {
+    "biomimetic": ("cascade", "Cascade"),
+}
 
-        _MODELS["biomimetic"] = Cascade()
+
+def _ensure_builtin() -> None:
+    from importlib import import_module
+
+    for name, (module, cls) in BUILTIN_MODELS.items():
+        if name not in _MODELS:
+            _MODELS[name] = getattr(import_module(f".{module}", __package__), cls)()
