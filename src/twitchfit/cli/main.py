@@ -30,6 +30,7 @@ COMMANDS = (
     ("literature", "model"),
     ("fit", "fit"),
     ("report", "results"),
+    ("compare", "compare"),
     ("export", "results"),
     ("db", "results"),
     ("validate", "validate"),

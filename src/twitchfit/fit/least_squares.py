@@ -72,6 +72,11 @@ class LeastSquaresResult:
     residual_diagnostics : tuple of dict
         Per trace, the residual autocorrelation and Ljung-Box test at the optimum
         (:func:`residual_diagnostics`).
+    log_likelihood : float
+        The full log-likelihood of all targets at the optimum under the fit's noise model
+        (:meth:`twitchfit.fit.problem.Problem.log_likelihood`, natural log; the noise level at its
+        estimate). Unlike ``aic``/``bic`` it compares across noise models (AIC and BIC of
+        :mod:`twitchfit.results.compare` are built on it).
     """
 
     names: tuple
@@ -93,6 +98,7 @@ class LeastSquaresResult:
     residuals: np.ndarray
     identifiability: dict
     residual_diagnostics: tuple = ()
+    log_likelihood: float = math.nan
 
     def summary(self) -> dict:
         """Plain-JSON form (NaN as None)."""
@@ -108,6 +114,7 @@ class LeastSquaresResult:
             "n_starts": self.n_starts,
             "start_chisqr": [finite_or_none(c) for c in self.start_chisqr],
             "success": self.success, "message": self.message, "method": self.method,
+            "log_likelihood": finite_or_none(self.log_likelihood),
             **({"residual_diagnostics": list(self.residual_diagnostics)}
                if self.residual_diagnostics else {}),
         }
@@ -484,4 +491,5 @@ def fit_least_squares(problem: Problem, method: str = "least_squares", n_starts:
         residuals=residuals,
         identifiability=identifiability(problem, coordinates, final_noise, jacobian),
         residual_diagnostics=tuple(residual_diagnostics(problem, theta)),
+        log_likelihood=float(problem.log_likelihood(theta[None, :])[0]),
     )

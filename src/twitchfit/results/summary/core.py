@@ -46,7 +46,9 @@ class Summary:
         ``{"order": [names]}``: parameters constrained to decrease in this order.
     least_squares : dict
         ``parameters`` (``{name: {"value", "stderr"}}``), ``chisqr``, ``redchi``, ``aic``, ``bic``,
-        ``n_data``, ``n_varied``, ``n_starts``, ``success``, ``message``, ``method``, ...
+        ``n_data``, ``n_varied``, ``n_starts``, ``success``, ``message``, ``method``, ...;
+        ``log_likelihood`` (the full log-likelihood at the optimum under the noise model, for
+        model comparison; absent from summaries written before it, which read as None).
     least_squares_derived : dict of str to float or None
         Derived quantities at the least-squares parameters.
     posterior : dict or None
@@ -313,9 +315,10 @@ def _from_checked(check: Checker, data: dict, read_format: int, path: str | None
     declared = check.get(data, "parameters", "", "dict")
     least = check.get(data, "least_squares", "", "dict")
     least_parameters = check.get(least, "parameters", "least_squares", "dict")
-    for key in ("chisqr", "redchi", "aic", "bic"):
+    for key in ("chisqr", "redchi", "aic", "bic", "log_likelihood"):
         check.get(least, key, "least_squares", "number?", required=False)
     check.get(least, "n_data", "least_squares", "int?", required=False)
+    check.get(least, "n_varied", "least_squares", "int?", required=False)
     check.get(least, "success", "least_squares", "bool?", required=False)
     posterior = check.get(data, "posterior", "", "dict?")
     posterior_parameters = {}
