@@ -288,3 +288,41 @@ def test_a_fit_without_posterior_ranks_last_by_aic(fits, tmp_path):
     last = comparison.rows[-1]
     assert last.result == str(copy) and last.rank == 3 and last.elpd_loo is None
     assert last.aic is not None and last.n_data == comparison.rows[0].n_data
+
+
+@pytest.mark.slow
+def test_reports_and_index_show_the_comparison(fits, tmp_path):
+    """Each report ranks the fits of its data in its results folder, the index one table per
+    data set; a report's digest covers the other fits it compares with."""
+    import re
+
+    from twitchfit.results.report import render_index, render_report
+    from twitchfit.results.report.comparison import same_data_folders
+    from twitchfit.results.report.document import report_digest
+
+    root = fits["cascade_white"].parent
+    comparison = compare_results(list(fits.values()))
+    html = render_report(fits["fuglevand_trace"])
+    (section,) = re.findall(r'<section id="comparison">.*?</section>', html, flags=re.S)
+    order = re.findall(r'<tr data-fit="([^"]+)"', section)
+    assert order == [row.name for row in comparison.rows]
+    assert f"{comparison.rows[0].elpd_loo:.1f}" in section and "(this fit)" in section
+    index = render_index(root)
+    (table,) = re.findall(r'<section id="comparisons">.*?</section>', index, flags=re.S)
+    assert re.findall(r'<tr data-fit="([^"]+)"', table) == order
+
+    digest = report_digest(fits["fuglevand_trace"])
+    summary = fits["cascade_ar1"] / "summary.json"
+    original = summary.read_bytes()
+    summary.write_bytes(original + b"\n")  # another fit of the same data changed
+    try:
+        assert report_digest(fits["fuglevand_trace"]) != digest
+    finally:
+        summary.write_bytes(original)
+    assert report_digest(fits["fuglevand_trace"]) == digest
+
+    alone = tmp_path / "alone"
+    shutil.copytree(fits["fuglevand_trace"], alone / "fit")
+    assert same_data_folders(alone / "fit") == []  # no section, the report as before
+    shutil.copytree(fits["cascade_white"], alone / "other")
+    assert same_data_folders(alone / "fit") == [alone / "fit", alone / "other"]

@@ -10,7 +10,9 @@ inline, there is no script and no external link, so it opens offline and prints 
 
 Sections, each with a stable ``id``, in this order: ``warnings`` (status badge and every warning,
 first), ``fitted`` (the spec, the data and their provenance, the priors), ``least-squares``,
-``posterior``, ``figures``, ``diagnostics`` (convergence and identifiability) and ``provenance``.
+``posterior``, ``figures``, ``comparison`` (only where other fits of the same data are in the
+results folder: the ranking of :mod:`twitchfit.results.compare`, :mod:`.comparison`),
+``diagnostics`` (convergence and identifiability) and ``provenance``.
 
 Traceability. Numbers are shown to 4 significant digits. Every number that is also in
 ``summary.json`` is written in an element carrying ``data-key`` (its dotted path in the summary,

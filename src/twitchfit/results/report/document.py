@@ -6,11 +6,12 @@ from pathlib import Path
 
 from ...files import write_text_atomic
 from ..summary import read_summary
+from .comparison import comparison_folders, section_comparison
 from .diagnostics import section_diagnostics, section_provenance
 from .estimates import section_least_squares, section_posterior
 from .figures import section_figures
 from .fitted import section_fitted, section_warnings
-from .freshness import inputs_digest, is_current, stamped
+from .freshness import inputs_digest, is_current, stamped, with_related
 from .html import document_html
 
 #: File name of a fit's report inside its result folder.
@@ -47,6 +48,9 @@ def render_report(result_dir) -> str:
                     section_least_squares(summary),
                     section_posterior(summary), section_figures(summary, folder),
                     section_diagnostics(summary), section_provenance(summary)]
+        comparison = section_comparison(folder)  # "" without another fit of the same data
+        if comparison:
+            sections.insert(-2, comparison)
     title = f"twitchfit report: {summary.title or summary.name} [{summary.status}]"
     return document_html(title, "\n".join(sections))
 
@@ -72,6 +76,14 @@ def write_report(result_dir, out_file=None) -> Path:
     return write_text_atomic(path, text)
 
 
+def report_digest(result_dir) -> str:
+    """The digest of what the report of ``result_dir`` is made from (:mod:`.freshness`): its
+    folder and, where its comparison section draws on them, the other fits of the same data."""
+    return with_related(inputs_digest(result_dir, REPORT_FILE),
+                        [inputs_digest(other, REPORT_FILE)
+                         for other in comparison_folders(result_dir)])
+
+
 def write_report_if_stale(result_dir) -> tuple[Path, bool]:
     """Write ``result_dir/report.html`` unless the one there is current; return its path and
     whether it was written.
@@ -91,14 +103,14 @@ def write_report_if_stale(result_dir) -> tuple[Path, bool]:
     """
     path = Path(result_dir) / REPORT_FILE
     try:
-        digest = inputs_digest(result_dir, REPORT_FILE)
+        digest = report_digest(result_dir)
     except OSError:  # an unreadable folder: render_report says what is wrong with it
         digest = None
     if digest is not None and is_current(path, digest):
         return path, False
     text = render_report(result_dir)
     if digest is None:
-        digest = inputs_digest(result_dir, REPORT_FILE)
+        digest = report_digest(result_dir)
     return write_text_atomic(path, stamped(text, digest)), True
 
 

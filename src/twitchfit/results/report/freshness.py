@@ -83,6 +83,15 @@ def inputs_digest(result_dir, report_name: str) -> str:
     return digest.hexdigest()
 
 
+def with_related(digest: str, related) -> str:
+    """``digest`` combined with the digests of the other folders a report draws on (its model
+    comparison's); ``digest`` itself where there are none."""
+    related = list(related)
+    if not related:
+        return digest
+    return hashlib.sha256("\n".join([digest, *related]).encode()).hexdigest()
+
+
 def stamped(text: str, digest: str) -> str:
     """The report ``text`` (an HTML document starting with its doctype line) with the digest
     comment as its second line."""

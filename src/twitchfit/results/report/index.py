@@ -12,6 +12,7 @@ from ...files import write_text_atomic
 from ..folder import find_result_dirs
 from ..summary import Summary, read_summary
 from ..summary.file import SUMMARY_FILE
+from .comparison import section_index_comparisons
 from .document import REPORT_FILE, write_report_if_stale
 from .figures import feasibility_png, feature_targets, fit_map_points, predicted_quantity
 from .html import badge_html, document_html, escape_html, figure_html, text_cell, value_html
@@ -107,6 +108,9 @@ def render_index(results_dir) -> str:
              f'<table id="fits-table"><thead><tr>{header}</tr></thead>'
              f'<tbody>{"".join(rows)}</tbody></table>',
              "</section>"]
+    comparisons = section_index_comparisons(entries)  # "" without two fits of the same data
+    if comparisons:
+        parts.append(comparisons)
     if points:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", FutureWarning)
