@@ -5,8 +5,8 @@ registered here): the Fuglevand model and the biomimetic cascade with white nois
 the cascade with AR(1) noise (innovation sd and coefficient fitted). The ranking is checked against
 ``arviz.compare`` run directly on the ``posterior.nc`` files, AIC and BIC against the Gaussian
 log-likelihood computed here by hand with scipy, and the refusals and exit statuses of the command.
-The result folders hold what the comparison reads (``summary.json``, ``posterior.nc``), not the
-figures, to keep the fits quick.
+The result folders are written without figures (``summary.json`` and ``posterior.nc``: what the
+comparison reads), to keep the fits quick.
 """
 from __future__ import annotations
 
@@ -30,6 +30,7 @@ from twitchfit.results.compare import (
     compare_results,
     information_criteria,
 )
+from twitchfit.results.folder import write_result
 
 TRUTH = {"contraction_time": 42.0, "peak_force": 1.3}
 NOISE_SD = 0.01
@@ -87,22 +88,6 @@ def _specs() -> dict:
     return {"fuglevand_trace": fuglevand, "cascade_white": cascade, "cascade_ar1": ar1}
 
 
-def _write_folder(result, out):
-    """The comparison's files of a fit: summary.json and posterior.nc."""
-    from twitchfit.files import write_json
-    from twitchfit.results.posterior import inference_data
-
-    folder = out / result.spec.name
-    folder.mkdir(parents=True)
-    summary = result.typed_summary
-    write_json(summary.to_json(), folder / "summary.json")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        inference_data(result, summary.units).to_netcdf(str(folder / "posterior.nc"),
-                                                        engine="h5netcdf")
-    return folder
-
-
 @pytest.fixture(scope="module")
 def fits(tmp_path_factory):
     """The three result folders (module scope: fitted once)."""
@@ -121,8 +106,8 @@ def fits(tmp_path_factory):
     for name, text in _specs().items():
         spec = root / f"{name}.toml"
         spec.write_text(text)
-        folders[name] = _write_folder(twitchfit.run_fit(str(spec), progress=False),
-                                      root / "results")
+        folders[name] = write_result(twitchfit.run_fit(str(spec), progress=False),
+                                     root / "results", figures=False)
     yield folders
     unregister_model(model.name)
 

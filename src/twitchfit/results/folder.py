@@ -26,7 +26,7 @@ POSTERIOR_FILE = "posterior.nc"
 FIGURES = ("fit.png", "corner.png", "chains.png")
 
 
-def write_result(result, out_dir) -> Path:
+def write_result(result, out_dir, figures: bool = True) -> Path:
     """Write ``out_dir/<name>/`` atomically and return its path.
 
     Parameters
@@ -34,6 +34,9 @@ def write_result(result, out_dir) -> Path:
     result : twitchfit.fit.pipeline.FitResult
     out_dir : path
         The parent folder (created if missing).
+    figures : bool
+        Draw the figures; False writes ``summary.json`` and ``posterior.nc`` alone (what
+        ``twitchfit compare`` and the database read), for studies that fit many times.
     """
     from ..plots import chains_figure, corner_figure, fit_figure, residuals_figure, save_figure
 
@@ -45,21 +48,24 @@ def write_result(result, out_dir) -> Path:
         units = {name: summary.data_unit(name) for name in summary.units["parameters"]}
         problem = result.prepared.problem
         least = result.least_squares
-        save_figure(fit_figure(problem, result.prepared.prepared_traces, least.values,
-                               result.posterior, title=f"{result.spec.title} [{result.status}]"),
-                    partial / "fit.png")
-        files["figures"]["fit"] = "fit.png"
-        if problem.traces:
+        if figures:
+            save_figure(fit_figure(problem, result.prepared.prepared_traces, least.values,
+                                   result.posterior,
+                                   title=f"{result.spec.title} [{result.status}]"),
+                        partial / "fit.png")
+            files["figures"]["fit"] = "fit.png"
+        if figures and problem.traces:
             save_figure(residuals_figure(problem, least.values), partial / "residuals.png")
             files["figures"]["residuals"] = "residuals.png"
         if result.posterior is not None:
-            log_scale = {parameter.name: parameter.log_scale for parameter in problem.varied}
-            save_figure(corner_figure(result.posterior, least.values, units,
-                                      [log_scale.get(name, False)
-                                       for name in result.posterior.names]),
-                        partial / "corner.png")
-            save_figure(chains_figure(result.posterior, units), partial / "chains.png")
-            files["figures"].update({"corner": "corner.png", "chains": "chains.png"})
+            if figures:
+                log_scale = {parameter.name: parameter.log_scale for parameter in problem.varied}
+                save_figure(corner_figure(result.posterior, least.values, units,
+                                          [log_scale.get(name, False)
+                                           for name in result.posterior.names]),
+                            partial / "corner.png")
+                save_figure(chains_figure(result.posterior, units), partial / "chains.png")
+                files["figures"].update({"corner": "corner.png", "chains": "chains.png"})
             _write_netcdf(inference_data(result, summary.units), partial / POSTERIOR_FILE,
                           final / POSTERIOR_FILE)
             files["posterior"] = POSTERIOR_FILE

@@ -2,12 +2,12 @@
 
 Traces: per trace, the data with each fit's mean prediction (the mean of its posterior predictive
 draws, :class:`.fits.ComparedFit`) above, data minus prediction below. Times-only fits: per feature
-(t_c, t_half, f_peak), the target with its spread and each fit's prediction with its 90 %
-predictive interval. Fits without a posterior are listed in the legend as not drawn.
+(t_c, t_half, f_peak), one panel: the target with its spread and each fit's prediction (mean of
+its posterior predictive draws) with its 90 % predictive interval. Fits without a posterior are
+listed in the legend as not drawn.
 """
 from __future__ import annotations
 
-import numpy as np
 from matplotlib.figure import Figure
 
 from .ranking import ModelComparison
@@ -18,26 +18,25 @@ def _label(row) -> str:
     return f"{row.rank}. {row.name} ({row.model}{elpd})"
 
 
-def _features_axis(ax, fits, rows, name) -> None:
+def _feature_axis(ax, fits, rows, name, index) -> None:
+    """One feature of a features target: the target with its spread, each fit's prediction with
+    its 90 % predictive interval."""
     reference = next(fit for fit in fits if fit.predicted)
-    features = [str(value) for value in reference.coordinates[name]]
-    target = reference.summary.targets[0] if reference.summary.targets else {}
-    for index, feature in enumerate(features):
-        sd = target.get(f"{feature}_sd")
-        ax.errorbar(index - 0.3, reference.observed[name][index], yerr=sd or 0.0, fmt="ks",
-                    capsize=4, label="target \u00b1 spread" if index == 0 else None)
-    width = 0.5 / max(1, len(fits))
-    for position, (fit, row) in enumerate(zip(fits, rows)):
-        if name not in fit.predicted:
+    feature = str(reference.coordinates[name][index])
+    target = next((entry for entry in reference.summary.targets
+                   if entry.get("kind") == "features"), {})
+    ax.errorbar([0], [reference.observed[name][index]], yerr=target.get(f"{feature}_sd") or 0.0,
+                fmt="ks", capsize=4, label="target \u00b1 spread")
+    for position, (fit, row) in enumerate(zip(fits, rows), start=1):
+        if name not in (fit.predicted or {}):
             continue
-        low, high = fit.predicted_interval[name]
-        mean = fit.predicted[name]
-        x = np.arange(len(features)) - 0.15 + position * width
-        ax.errorbar(x, mean, yerr=[mean - low, high - mean], fmt="o", capsize=3,
-                    color=f"C{position}", label=_label(row))
-    ax.set_xticks(np.arange(len(features)), [feature for feature in features])
-    ax.set_ylabel("target and predicted (ms; f_peak in signal units)")
-    ax.set_title("predicted features (90 % predictive interval) vs targets")
+        mean = fit.predicted[name][index]
+        low, high = fit.predicted_interval[name][0][index], fit.predicted_interval[name][1][index]
+        ax.errorbar([position], [mean], yerr=[[mean - low], [high - mean]], fmt="o", capsize=3,
+                    color=f"C{position - 1}", label=_label(row))
+    ax.set_xticks([])
+    unit = "ms" if feature in ("t_c", "t_half") else "signal units"
+    ax.set_title(f"{feature} ({unit})")
 
 
 def comparison_figure(comparison: ModelComparison, fits) -> Figure:
@@ -55,9 +54,11 @@ def comparison_figure(comparison: ModelComparison, fits) -> Figure:
     drawn = [fit for fit in fits if fit.predicted]
     variables = list(drawn[0].variables) if drawn else []
     traces = [name for name in variables if not str(name).startswith("features")]
-    features = [name for name in variables if str(name).startswith("features")]
+    features = [(name, index) for name in variables if str(name).startswith("features")
+                for index in range(len(drawn[0].observed[name]))]
     columns = max(1, len(traces) + len(features))
-    figure = Figure(figsize=(6.4 * columns, 6.4 if traces else 4.4))
+    figure = Figure(figsize=(6.4 * len(traces) + 3.2 * len(features) or 6.4,
+                             6.4 if traces else 4.4))
     grid = figure.add_gridspec(2 if traces else 1, columns,
                                height_ratios=[3, 1.3] if traces else [1])
     for column, name in enumerate(traces):
@@ -78,10 +79,12 @@ def comparison_figure(comparison: ModelComparison, fits) -> Figure:
         top.legend(fontsize=7, loc="upper right")
         bottom.set_ylabel("data \u2212 fit")
         bottom.set_xlabel("time from the stimulus (ms)")
-    for offset, name in enumerate(features):
+    for offset, (name, index) in enumerate(features):
         ax = figure.add_subplot(grid[0, len(traces) + offset])
-        _features_axis(ax, fits, rows, name)
-        ax.legend(fontsize=7)
+        _feature_axis(ax, fits, rows, name, index)
+        if offset == 0:
+            figure.legend(*ax.get_legend_handles_labels(), loc="upper center", fontsize=7,
+                          ncol=2, bbox_to_anchor=(0.5, 0.0))
     if not variables:
         ax = figure.add_subplot(grid[0, 0])
         ax.text(0.5, 0.5, "no fit has a posterior to draw", ha="center", va="center")

@@ -163,11 +163,13 @@ def _loo(fit):
     chains, draws, n = fit.log_likelihood.shape
     coords = {"chain": np.arange(chains), "draw": np.arange(draws),
               "observation": np.arange(n)}
-    log_likelihood = az.dict_to_dataset({"data": fit.log_likelihood}, coords=coords,
-                                        dims={"data": ["observation"]})
-    posterior = az.dict_to_dataset(fit.parameters, coords=coords)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # high Pareto k: counted and reported, not warned of
+        # many walkers and few kept draws are normal for emcee (ArviZ suspects swapped axes); high
+        # Pareto k: counted and reported, not warned of
+        warnings.simplefilter("ignore")
+        log_likelihood = az.dict_to_dataset({"data": fit.log_likelihood}, coords=coords,
+                                            dims={"data": ["observation"]})
+        posterior = az.dict_to_dataset(fit.parameters, coords=coords)
         return az.loo(az.InferenceData(posterior=posterior, log_likelihood=log_likelihood),
                       pointwise=True)
 
