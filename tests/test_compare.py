@@ -311,3 +311,61 @@ def test_reports_and_index_show_the_comparison(fits, tmp_path):
     assert same_data_folders(alone / "fit") == []  # no section, the report as before
     shutil.copytree(fits["cascade_white"], alone / "other")
     assert same_data_folders(alone / "fit") == [alone / "fit", alone / "other"]
+
+
+@pytest.mark.slow
+def test_ar1_pointwise_terms_are_the_conditional_decomposition(fits):
+    """The AR(1) fit's pointwise terms (what LOO sums) add up, draw by draw, to the exact joint
+    AR(1) log-likelihood of the trace (the O(n) fast path, not the pointwise code), and each is the
+    chain-rule term computed here with scipy: the first sample's stationary density, then each
+    sample's given the one before."""
+    import xarray as xr
+
+    from twitchfit.fit.pipeline import build_problem
+    from twitchfit.inputs.spec import load_spec
+
+    folder = fits["cascade_ar1"]
+    problem = build_problem(load_spec(folder.parent.parent / "cascade_ar1.toml")).problem
+    path = folder / "posterior.nc"
+    with xr.open_dataset(path, group="log_likelihood", engine="h5netcdf") as pointwise, \
+            xr.open_dataset(path, group="posterior", engine="h5netcdf") as posterior:
+        terms = pointwise["force"].values.reshape(-1, pointwise.sizes["time_ms"])
+        draws = posterior.sel(draw=pointwise["draw"].values)
+        theta = np.stack([draws[name].values.ravel() for name in problem.varied_names], axis=1)
+    assert "noise_ar1" in problem.varied_names
+    assert np.allclose(terms.sum(axis=1), problem.log_likelihood(theta), rtol=1e-10, atol=0)
+    # and each term by hand: e the residuals, sigma the innovation sd, phi the coefficient
+    residuals = problem.trace_residuals(theta, whitened=False)[problem.traces[0].label]
+    sigma = theta[:, problem.varied_names.index("noise_sd")][:, None]
+    phi = theta[:, problem.varied_names.index("noise_ar1")][:, None]
+    first = norm.logpdf(residuals[:, :1], 0.0, sigma / np.sqrt(1.0 - phi ** 2))
+    rest = norm.logpdf(residuals[:, 1:] - phi * residuals[:, :-1], 0.0, sigma)
+    assert np.allclose(terms, np.concatenate([first, rest], axis=1), rtol=1e-9, atol=1e-12)
+
+
+def test_times_only_figure_has_a_panel_per_feature():
+    """A times-only comparison draws t_c, t_half and f_peak in panels of their own, each with the
+    target and every fit's 90 % predictive interval."""
+    from twitchfit.results.compare.figure import comparison_figure
+    from twitchfit.results.compare.ranking import ModelComparison
+
+    observed = {"features": np.array([36.2, 58.4, 1.0])}
+    fits, rows = [], []
+    for rank, shift in ((1, 0.0), (2, 0.5)):
+        fake = _fake(f"fit{rank}", "1" * 64, observed=observed)
+        predicted = observed["features"] + shift
+        fits.append(ComparedFit(fake.folder, fake.summary, fake.log_likelihood, {},
+                                ("features",), observed,
+                                {"features": np.array(["t_c", "t_half", "f_peak"])},
+                                {"features": predicted},
+                                {"features": (predicted - 1.0, predicted + 1.0)}))
+        rows.append(ComparisonRow(rank, f"fit{rank}", f"fit{rank}", "biomimetic", (), "ok", 3, 4,
+                                  -1.0, 1.0, 2.0, 0.0, 0.0, 0.5, 0.1, 0, 100, -1.0, 10.0, 9.0))
+    figure = comparison_figure(ModelComparison(tuple(rows), None, 3), fits[::-1])
+    titles = [ax.get_title() for ax in figure.axes]
+    assert titles == ["t_c (ms)", "t_half (ms)", "f_peak (signal units)"]
+    # the target and two fits in each panel, the first fit's interval as given
+    first = figure.axes[0]
+    assert len(first.containers) == 3
+    segment = first.containers[1].lines[2][0].get_segments()[0]
+    assert segment[:, 1] == pytest.approx([35.2, 37.2], rel=1e-12)
