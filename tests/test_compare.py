@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 from scipy.stats import norm
 
+from spec_writers import ORDER, RATES
 from test_model_interface import SPEC, Fuglevand
 from twitchfit.cli import main
 from twitchfit.errors import DataError
@@ -35,35 +36,14 @@ from twitchfit.results.folder import write_result
 TRUTH = {"contraction_time": 42.0, "peak_force": 1.3}
 NOISE_SD = 0.01
 
-CASCADE = '''
-[parameters.k1]
-value = 0.1
-min = 0.001
-max = 10.0
-prior = { dist = "loguniform", lower = 0.001, upper = 10.0 }
-
-[parameters.k2]
-value = 0.05
-min = 0.001
-max = 10.0
-prior = { dist = "loguniform", lower = 0.001, upper = 10.0 }
-
-[parameters.k3]
-value = 0.02
-min = 0.001
-max = 10.0
-prior = { dist = "loguniform", lower = 0.001, upper = 10.0 }
-
+#: The cascade: the shared small specs' rates and order, and a free amplitude.
+CASCADE = RATES.format() + """
 [parameters.amplitude]
 value = 0.02
 min = 0.0001
 max = 10.0
 prior = { dist = "loguniform", lower = 0.0001, upper = 10.0 }
-
-[constraints]
-order = ["k1", "k2", "k3"]
-
-'''
+""" + ORDER + "\n"
 
 AR1_NOISE = '''
 [parameters.noise_sd]
