@@ -359,6 +359,7 @@ PATH_COMMANDS = [
     ("fit-spec", lambda path, tmp: ["fit", path, "--out", tmp / "out", "--no-progress"], None),
     ("report-folder", lambda path, tmp: ["report", path], "RESULT_DIR"),
     ("export-folder", lambda path, tmp: ["export", path, "--db", tmp / "p.sqlite"], "RESULT_DIR"),
+    ("compare-folder", lambda path, tmp: ["compare", _copied_result_of(tmp), path], "RESULT_DIR"),
     ("simulate-out", lambda path, tmp: ["simulate", "--out", path], "--out"),
     ("export-db", lambda path, tmp: ["export", _copied_result_of(tmp), "--db", path], "--db"),
 ]
