@@ -7,9 +7,9 @@ A comparison that cannot be made (a fit's ``posterior.nc`` unreadable, the same 
 another window) is a note with the reason, not a failed report. A folder with no other fit of its
 data gets no section, so its report is as it was.
 
-Rankings are cached per set of folders and the state (size, modification time) of their
-``summary.json`` and ``posterior.nc``: ``report --index`` of n fits of one data set ranks them once,
-not n times.
+Rankings (and each folder's data key) are cached per set of folders and the state (size,
+modification time) of their ``summary.json`` and ``posterior.nc``: ``report --index`` of n fits of
+one data set ranks them once, not n times.
 """
 from __future__ import annotations
 
@@ -56,19 +56,26 @@ def ranking(folders):
     return _ranked(tuple(_state(Path(folder)) for folder in folders))
 
 
+@functools.lru_cache(maxsize=1024)
+def _data_key_of(state: tuple):
+    """:func:`data_key` of the summary in the folder ``state[0]`` in that state (cached: every
+    report of a results folder looks at every other fit in it)."""
+    return data_key(read_summary(Path(state[0])))
+
+
 def same_data_folders(result_dir) -> list[Path]:
     """The result folders beside ``result_dir`` (in its parent) that fit the same data, itself
     included, sorted by name; empty where it is the only one (or its summary is unreadable)."""
     folder = Path(result_dir)
     try:
-        key = data_key(read_summary(folder))
+        key = _data_key_of(_state(folder))
         siblings = find_result_dirs(folder.parent)
     except TwitchfitError:
         return []
     out = []
     for sibling in siblings:
         try:
-            if sibling.resolve() == folder.resolve() or data_key(read_summary(sibling)) == key:
+            if sibling.resolve() == folder.resolve() or _data_key_of(_state(sibling)) == key:
                 out.append(sibling)
         except TwitchfitError:
             continue
