@@ -30,7 +30,7 @@ COMMANDS = (
     ("literature", "model"),
     ("fit", "fit"),
     ("report", "results"),
-    ("compare", "compare"),
+    ("compare", "results"),
     ("export", "results"),
     ("db", "results"),
     ("validate", "validate"),

@@ -1,7 +1,9 @@
-"""Sub-commands on finished fits: ``twitchfit report``, ``twitchfit export`` and ``twitchfit db``.
+"""Sub-commands on finished fits: ``twitchfit report``, ``twitchfit compare``, ``twitchfit export``
+and ``twitchfit db``.
 
 Registered by :data:`twitchfit.cli.main.COMMANDS`. Each is a thin layer over
-:mod:`twitchfit.results.report` and :mod:`twitchfit.results.database`; errors are
+:mod:`twitchfit.results.report`, :mod:`twitchfit.results.compare` and
+:mod:`twitchfit.results.database`; errors are
 :class:`~twitchfit.errors.TwitchfitError` and become one line and exit status 2 in
 :func:`twitchfit.cli.main`.
 """
@@ -15,7 +17,14 @@ from pathlib import Path
 from ..errors import DataError
 from ..files import resolve_path
 from ..model.vocabulary import STATUSES
-from .arguments import EXIT_FAILED, EXIT_OK, output_file, output_folder
+from .arguments import (
+    EXIT_FAILED,
+    EXIT_OK,
+    check_plot_option,
+    output_file,
+    output_folder,
+    print_json,
+)
 
 
 def _result_dirs(paths) -> list[Path]:
@@ -132,6 +141,34 @@ def _command_report(args) -> int:
     return EXIT_OK
 
 
+def _command_compare(args) -> int:
+    from ..files import write_json
+    from ..results.compare import load_fits, rank_fits
+    from ..results.compare.text import format_comparison
+
+    if args.out:
+        output_file(args.out, "--out")
+    check_plot_option(args)
+    folders = _result_dirs(args.result_dirs)
+    _refuse_inputs_as_outputs([(option, path) for option, path in
+                               (("--out", args.out), ("--plot", args.plot)) if path], folders)
+    fits = load_fits(folders)
+    comparison = rank_fits(fits)
+    if args.json:
+        print_json(comparison.summary())
+    else:
+        print(format_comparison(comparison))
+    if args.out:
+        write_json(comparison.summary(), args.out)
+        print(f"wrote {args.out}")
+    if args.plot:
+        from ..plots import save_figure
+        from ..results.compare.figure import comparison_figure
+
+        print(f"wrote {save_figure(comparison_figure(comparison, fits), args.plot)}")
+    return EXIT_OK
+
+
 @_naming_db_option
 def _command_export(args) -> int:
     from ..results.database import (
@@ -220,6 +257,22 @@ def _add_report(commands) -> None:
     report.set_defaults(handler=_command_report)
 
 
+def _add_compare(commands) -> None:
+    compare = commands.add_parser(
+        "compare", help="rank fits of the same data by PSIS-LOO (with AIC and BIC)",
+        description="Rank fits of the same data (different models, noise models or varied "
+        "parameters) by PSIS-LOO from each posterior.nc (arviz.loo, arviz.compare), with AIC and "
+        "BIC of the least-squares stage. Fits of different data are refused.")
+    compare.add_argument("result_dirs", nargs="+", metavar="RESULT_DIR",
+                         help="result folders DIR/<name> (at least two), or a folder holding them")
+    compare.add_argument("--json", action="store_true",
+                         help="print the rows, best first, as plain JSON")
+    compare.add_argument("--out", metavar="FILE", help="also write the JSON rows to FILE")
+    compare.add_argument("--plot", metavar="FILE",
+                         help="figure of the fits over the data and their residuals")
+    compare.set_defaults(handler=_command_compare)
+
+
 def _add_export(commands) -> None:
     export = commands.add_parser("export", help="put finished fits into the parameter database")
     export.add_argument("result_dirs", nargs="+", metavar="RESULT_DIR",
@@ -255,4 +308,5 @@ def _add_db(commands) -> None:
 
 
 #: The sub-commands of this module: name -> function adding its parser to the sub-parser collection.
-PARSERS = {"report": _add_report, "export": _add_export, "db": _add_db}
+PARSERS = {"report": _add_report, "compare": _add_compare, "export": _add_export,
+           "db": _add_db}
