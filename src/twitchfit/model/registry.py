@@ -45,6 +45,8 @@ def get_model(name: str) -> TwitchModel:
 #: Imported on first use, so that ``import twitchfit`` stays quick.
 BUILTIN_MODELS: dict[str, tuple[str, str]] = {
     "biomimetic": ("cascade", "Cascade"),
+    "cooperative": ("cooperative", "Cooperative"),
+    "ding2003": ("ding2003", "Ding2003"),
 }
 
 
