@@ -65,7 +65,7 @@ def _arrays(values):
 @pytest.mark.parametrize("overrides", [{}, {"k2": 0.3}, {"n_hill": 1.0, "c50": 1e-3},
                                         {"n_hill": 8.0, "k3": 2.0}])
 def test_cooperative_train_matches_radau(overrides):
-    """Through a doublet and a train, including k1 = k2 and a saturating c50, to 1e-9 of the peak."""
+    """Through a doublet and a train, including k1 = k2 and a saturating c50: 1e-9 of the peak."""
     values = dict(COOPERATIVE, **overrides)
     stimuli = [0.0, 7.0, 30.0, 45.0]
     time = np.linspace(-5.0, 250.0, 511)

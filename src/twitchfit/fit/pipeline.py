@@ -103,6 +103,7 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
     from ..inputs.traces import preprocess, read_trace
     from ..inputs.traces.normalise import to_stress
     from ..inputs.traces.preprocess import BASELINE_NONE_HINT
+    from ..inputs.traces.stimuli import train_times
 
     features = []
     traces = []
@@ -143,14 +144,18 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
         except ValueError as error:
             raise SpecError(str(error), file=str(spec.path), field=f"targets[{index}].noise",
                             value=target.noise) from None
+        stimuli = train_times(ready, target.stimuli, field=f"targets[{index}].stimuli")
         traces.append(TraceData(ready.time_ms[keep], ready.signal[keep], target.noise_sd,
                                 kind=target.signal, label=f"targets[{index}]",
                                 noise=choice["model"],
-                                ar_coefficients=tuple(choice.get("coefficients", ()))))
+                                ar_coefficients=tuple(choice.get("coefficients", ())),
+                                stimuli=stimuli if len(stimuli) > 1 else ()))
         prepared.append(ready)
         entry = target.summary()
         entry["noise"] = choice
         entry["data"] = ready.summary()
+        if len(stimuli) > 1:
+            entry["data"]["stimuli_ms"] = list(stimuli)
         if trace.metadata.get("format") == "ddf":
             entry["data"]["calibration"] = {
                 "formula": trace.metadata.get("calibration_formula"),
@@ -458,11 +463,6 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
         # Preprocessing steps that dropped samples or changed what was asked for say so.
         warnings.extend(f"{trace.label}: {step['warning']}" for step in ready.steps
                         if step.get("warning"))
-        pulses = ready.trace.metadata.get("stimulus_times_ms") or []
-        if len(pulses) > 1:
-            warnings.append(f"{trace.label}: the record has {len(pulses)} stimulus pulses (at "
-                            f"{', '.join(f'{p:g}' for p in pulses[:5])} ms); the first is time "
-                            "zero, but the model describes a single twitch")
     timings["prepare_s"] = prepare_s + time.perf_counter() - start
 
     start = time.perf_counter()

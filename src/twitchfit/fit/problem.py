@@ -68,6 +68,10 @@ class TraceData:
         ``"ar"`` (AR(p) with the fixed ``ar_coefficients``).
     ar_coefficients : tuple of float
         ``a_1 .. a_p`` of AR(p) noise, per sample of ``time_ms`` (dimensionless); empty otherwise.
+    stimuli : tuple of float, ms
+        A pulse train's stimulus times after the first (0 first): the model's response to all of
+        them is fitted (:meth:`~twitchfit.model.base.TwitchModel.train_matrix`); empty or ``(0,)``
+        for a single twitch.
     """
 
     time_ms: np.ndarray
@@ -77,6 +81,12 @@ class TraceData:
     label: str = "trace"
     noise: str = "white"
     ar_coefficients: tuple = ()
+    stimuli: tuple = ()
+
+    @property
+    def is_train(self) -> bool:
+        """More than one stimulus."""
+        return len(self.stimuli) > 1
 
     def ar_process(self) -> ARProcess | None:
         """The AR(p) process of an ``"ar"`` trace, else None."""
@@ -252,7 +262,10 @@ class Problem:
         """
         m = _ensemble_size(full)
         onset = np.broadcast_to(full["onset"], (m,))
-        if step is None:
+        if trace.is_train:
+            shape = self.model.train_matrix(trace.time_ms, full, onset, trace.stimuli,
+                                            signal=trace.kind)
+        elif step is None:
             shape = self.model.shape_matrix(trace.time_ms, full, onset, signal=trace.kind)
         else:
             shape = self.model.shape_matrix_uniform(trace.time_ms, step, full, onset,
@@ -408,9 +421,14 @@ class Problem:
         buffer = self._index["buffers"].get(index)
         if buffer is None or buffer.size < n * m:
             buffer = self._index["buffers"][index] = np.empty(n * m)
-        shape = self.model.shape_matrix_uniform(trace.time_ms, self._index["steps"][index], full,
-                                                per_set(full["onset"], m), signal=trace.kind,
-                                                out=buffer[:n * m].reshape(n, m))
+        if trace.is_train:
+            shape = self.model.train_matrix(trace.time_ms, full, per_set(full["onset"], m),
+                                            trace.stimuli, signal=trace.kind)
+        else:
+            shape = self.model.shape_matrix_uniform(trace.time_ms, self._index["steps"][index],
+                                                    full, per_set(full["onset"], m),
+                                                    signal=trace.kind,
+                                                    out=buffer[:n * m].reshape(n, m))
         gain = self.model.gain(full, trace.kind) * full["scale"]
         sigma, phi = self.trace_noise(full, trace, m=m)
         baseline = full["baseline"]

@@ -538,6 +538,7 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
         if not start < end:
             reader.fail(f"window = {raw!r}: start must be less than end", key, raw)
         window = (start, end)
+    stimuli = _stimuli(reader, table, where)
     signal = reader.string(table, "signal", where, choices=_SIGNALS)
     normalise = reader.string(table, "normalise", where, required=False, choices=_NORMALISATIONS)
     area = reader.number(table, "reference_area_mm2", where, required=False, positive=True)
@@ -571,8 +572,26 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
         noise_sd=reader.number(table, "noise_sd", where, required=False, positive=True),
         noise=noise,
         noise_order=_noise_order(reader, table, where, noise),
-        normalise=normalise, reference_area_mm2=area,
+        normalise=normalise, reference_area_mm2=area, stimuli=stimuli,
     )
+
+
+def _stimuli(reader, table: dict, where: str) -> tuple | None:
+    """The optional ``stimuli`` of a trace target: 0 first, strictly increasing, ms."""
+    if "stimuli" not in table:
+        return None
+    key = reader.key(where, "stimuli")
+    raw = table["stimuli"]
+    if not isinstance(raw, list) or not raw:
+        reader.fail("must be a non-empty array of stimulus times (ms after the first, which is 0),"
+                    f" got {raw!r}", key, raw)
+    times = [reader.as_number(item, key) for item in raw]
+    if times[0] != 0.0:
+        reader.fail(f"the first stimulus is time zero: stimuli must start with 0, got {raw!r}",
+                    key, raw)
+    if any(later <= earlier for earlier, later in zip(times, times[1:])):
+        reader.fail(f"stimulus times must increase strictly, got {raw!r}", key, raw)
+    return tuple(times)
 
 
 def _noise_order(reader, table: dict, where: str, noise: str) -> int | None:

@@ -97,6 +97,9 @@ SPEC_KEYS = (
     _K("targets.trace", "signal", "string", "", "required", "`\"force\"` or `\"calcium\"`"),
     _K("targets.trace", "stimulus_time", "float", "ms", "the marker's",
        "the stimulus time on the record's clock; overrides the marker, required without one"),
+    _K("targets.trace", "stimuli", "array of floats", "ms", "the file's stimuli",
+       "a pulse train: stimulus times after the first (which is time zero), starting with 0 and "
+       "strictly increasing; overrides the file's markers (`[0]`: fit one twitch)"),
     _K("targets.trace", "window", "array of 2 floats", "ms", "the whole record",
        "`[start, end]` after the stimulus, start < end; a window past the record is clipped to "
        "it (with a warning); without it pre-stimulus samples are fitted too"),

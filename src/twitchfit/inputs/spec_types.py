@@ -167,6 +167,9 @@ class TraceTarget:
     reference_area_mm2 : float or None, mm^2
         The cross-sectional area of a CSV target with ``normalise = "stress"`` (a ``.ddf`` file's
         header gives its own).
+    stimuli : tuple of float or None, ms
+        Stimulus times after the first (0 first): a pulse train fitted as the model's response to
+        all of them; None: the file's stimulus markers.
     """
 
     path: Path
@@ -187,6 +190,7 @@ class TraceTarget:
     noise_order: int | None = None
     normalise: str | None = None
     reference_area_mm2: float | None = None
+    stimuli: tuple | None = None
     kind: ClassVar[str] = "trace"
 
     @property
@@ -209,6 +213,8 @@ class TraceTarget:
                     "normalise": self.normalise, "reference_area_mm2": self.reference_area_mm2})}
         if self.noise_order is not None:
             out["noise_order"] = self.noise_order
+        if self.stimuli is not None:
+            out["stimuli"] = list(self.stimuli)
         return out
 
 

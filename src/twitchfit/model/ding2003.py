@@ -26,8 +26,13 @@ import numpy as np
 
 from .base import ParameterInfo, Reachability, TwitchModel
 from .ding2003_equations import ROW, horizon
-from .pulse_integration import DING2003, ensemble_size, stack_parameters, train_shape, \
-    twitch_features
+from .pulse_integration import (
+    DING2003,
+    ensemble_size,
+    stack_parameters,
+    train_shape,
+    twitch_features,
+)
 
 #: Published values (Ding et al. 2003, as cocofest's DingModelFrequency defaults), ms and N.
 PUBLISHED = {"scaling_factor": 3.009, "tau1": 50.957, "tau2": 60.0, "km": 0.103, "tau_c": 20.0,
