@@ -19,13 +19,15 @@ _NODES = np.array([0.5 - 0.5 * 0.9061798459386640, 0.5 - 0.5 * 0.538469310105683
                    0.5 + 0.5 * 0.5384693101056831, 0.5 + 0.5 * 0.9061798459386640])
 _WEIGHTS = np.array([0.2369268850561891, 0.4786286704993665, 0.5688888888888889,
                      0.4786286704993665, 0.2369268850561891]) / 2.0
+#: An activation integral below this fraction of the force is negligible.
+_NEGLIGIBLE = 1e-17
 #: Largest sub-step, in units of 1 / ((k2 + k1 min(1, P / (k1 q))) max(1, n_hill / 2)).
 _SUB_STEP = 0.25
 # State layout: 0 P, 1 q, 2 s, 3 last stimulus, 4 cached sub-step, 5.. coefficients.
 _CACHE = 4
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _calcium_step(k1, k2, tau):
     """``(e^(-k1 tau), e^(-k2 tau), (e^(-k2 tau) - e^(-k1 tau)) / (k1 - k2))``;
     exact at k1 = k2."""
@@ -35,7 +37,7 @@ def _calcium_step(k1, k2, tau):
     return math.exp(-k1 * tau), e2, tau * e2 * ratio
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def hill(x, n):
     """``x^n / (1 + x^n)`` for ``x >= 0``, without overflow."""
     if x <= 0.0:
@@ -46,7 +48,7 @@ def hill(x, n):
     return 1.0 / (1.0 + x ** (-n))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _coefficients(state, h, k1, k2, k3):
     for j in range(5):
         tau = _NODES[j] * h
@@ -63,14 +65,18 @@ def _coefficients(state, h, k1, k2, k3):
     state[_CACHE] = h
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _steps(state, duration, parameters):
     k1, k2, k3, c50, n = parameters[0], parameters[1], parameters[2], parameters[3], parameters[4]
     # The activation varies at about k2 plus k1 while release lasts (P comparable to k1 q).
     p, q = state[0], state[1]
-    release = 1.0 if q <= 0.0 else min(1.0, p / (k1 * q))
+    release = 1.0 if p >= k1 * q else p / (k1 * q)
     rate = (k2 + k1 * release) * max(1.0, 0.5 * n)
     count = max(1, int(math.ceil(duration * rate / _SUB_STEP)))
+    if p <= k2 * q and duration * c50 * hill(q / c50, n) <= _NEGLIGIBLE * state[2]:
+        # Calcium falling and its activation negligible over the whole step: one step (its
+        # quadrature error is far below the force's rounding).
+        count = 1
     h = duration / count
     if state[_CACHE] != h:
         _coefficients(state, h, k1, k2, k3)
@@ -86,7 +92,7 @@ def _steps(state, duration, parameters):
     state[0], state[1], state[2] = p, q, s
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def advance(state, duration, parameters):
     """The state ``duration`` ms later, with no stimulus in between (at rest: graded by
     :mod:`.pulse_integration`)."""
@@ -94,14 +100,14 @@ def advance(state, duration, parameters):
         _steps(state, duration, parameters)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def stimulate(state, parameters, time):
     """One stimulus: the SR permeability P gains one release."""
     state[0] += 1.0
     state[3] = time
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def force_rate(state, parameters):
     """``s' = c50 h(q / c50) - k3 s``."""
     c50 = parameters[3]

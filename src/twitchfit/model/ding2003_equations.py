@@ -19,30 +19,36 @@ import numpy as np
 
 #: The kernels' parameter row.
 ROW = ("tau_c", "tau1", "tau2", "km", "r0_offset")
+#: A binding CN / km below this is negligible.
+_NEGLIGIBLE = 1e-17
 #: Largest sub-step, in units of min(tau_c, tau1).
 _SUB_STEP = 1.0 / 64.0
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _force_slope(cn, s, tau1, tau2, km):
     bound = cn / (km + cn)
     return bound - s / (tau1 + tau2 * bound)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def advance(state, duration, parameters):
     """The state ``duration`` ms later, with no stimulus in between."""
     if duration <= 0.0:
         return
     tau_c, tau1, tau2, km = parameters[0], parameters[1], parameters[2], parameters[3]
-    count = max(1, int(math.ceil(duration / (_SUB_STEP * min(tau_c, tau1)))))
+    e, cn = state[0], state[1]
+    # Once CN has decayed to a negligible binding (over the whole step: it only falls, with E
+    # spent), the force relaxes at 1 / tau1 and only tau1 limits the step.
+    quiet = e <= cn and (cn + e * duration / tau_c) / km <= _NEGLIGIBLE
+    count = max(1, int(math.ceil(duration / (_SUB_STEP * (tau1 if quiet else min(tau_c, tau1))))))
     h = duration / count
     if state[4] != h:
         state[5] = math.exp(-0.5 * h / tau_c)
         state[6] = math.exp(-h / tau_c)
         state[4] = h
     half, full = state[5], state[6]
-    e, cn, s = state[0], state[1], state[2]
+    s = state[2]
     for _ in range(count):
         cn_half = half * (cn + e * 0.5 * h / tau_c)
         cn_full = full * (cn + e * h / tau_c)
@@ -56,7 +62,7 @@ def advance(state, duration, parameters):
     state[0], state[1], state[2] = e, cn, s
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def stimulate(state, parameters, time):
     """One stimulus: ``E += R_i``, ``R_i = 1 + (R0 - 1) exp(-(t_i - t_(i-1)) / tau_c)``,
     ``R_1 = 1``, ``R0 = km + r0_offset``."""
@@ -69,7 +75,7 @@ def stimulate(state, parameters, time):
     state[3] = time
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def force_rate(state, parameters):
     """``s' = CN / (km + CN) - s / (tau1 + tau2 CN / (km + CN))``."""
     return _force_slope(state[1], state[2], parameters[1], parameters[2], parameters[3])

@@ -38,12 +38,14 @@ GRADING_LEVELS = 30
 #: Length of every model's state vector (physical state and cache).
 STATE_SIZE = 40
 #: Coarse grid points per walker for the features.
-COARSE_POINTS = 1024
+COARSE_POINTS = 513
+#: Evenly spaced blocks of the coarse grid.
+_BLOCKS = 4
 #: Fine sub-intervals of a coarse interval where a feature is refined.
 REFINE_POINTS = 256
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _stimulate(kind, state, parameters, time):
     if kind == COOPERATIVE:
         cooperative_equations.stimulate(state, parameters, time)
@@ -51,7 +53,7 @@ def _stimulate(kind, state, parameters, time):
         ding2003_equations.stimulate(state, parameters, time)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _advance_model(kind, state, duration, parameters):
     if kind == COOPERATIVE:
         cooperative_equations.advance(state, duration, parameters)
@@ -59,7 +61,7 @@ def _advance_model(kind, state, duration, parameters):
         ding2003_equations.advance(state, duration, parameters)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _advance(kind, state, duration, parameters):
     """Advance; the first step after a stimulus from rest (release, no calcium yet) is graded in
     pieces halving towards the stimulus, where the activation is least smooth (``t^n`` with a
@@ -77,7 +79,7 @@ def _advance(kind, state, duration, parameters):
     _advance_model(kind, state, duration, parameters)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _force_rate(kind, state, parameters):
     if kind == COOPERATIVE:
         return cooperative_equations.force_rate(state, parameters)
@@ -85,7 +87,7 @@ def _force_rate(kind, state, parameters):
 
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _walker(time, parameters, onset, stimuli, kind, force, calcium, column):
     """One walker's force and calcium shape at the sorted ``time`` into column ``column``."""
     state = np.zeros(STATE_SIZE)
@@ -111,7 +113,7 @@ def _walker(time, parameters, onset, stimuli, kind, force, calcium, column):
         calcium[i, column] = state[1] if started else 0.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _train_kernel(time, parameters, onset, stimuli, kind, force, calcium):
     for column in range(parameters.shape[0]):
         _walker(time, parameters[column], onset[column], stimuli, kind, force, calcium, column)
@@ -158,7 +160,7 @@ def train_shape(kind, time, parameters, onset, stimuli, out=None):
     return force.T, calcium.T
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _hermite(f0, d0, f1, d1, h, x):
     """Cubic Hermite interpolant on [0, h] with values f and slopes d at the ends, at x."""
     s = x / h
@@ -169,14 +171,14 @@ def _hermite(f0, d0, f1, d1, h, x):
     return h00 * f0 + h10 * h * d0 + h01 * f1 + h11 * h * d1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _hermite_slope(f0, d0, f1, d1, h, x):
     s = x / h
     return (6.0 * s * s - 6.0 * s) * (f0 - f1) / h + (3.0 * s * s - 4.0 * s + 1.0) * d0 \
         + (3.0 * s * s - 2.0 * s) * d1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _fine(state, width, parameters, kind, values, slopes):
     """Re-integrate from ``state`` (copied) over ``width`` ms in REFINE_POINTS steps."""
     work = state.copy()
@@ -190,7 +192,7 @@ def _fine(state, width, parameters, kind, values, slopes):
     return step
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _bisect_hermite(f0, d0, f1, d1, h, level, slope):
     """Root in [0, h] of the interpolant minus ``level`` (``slope``: of its derivative instead)."""
     low, high = 0.0, h
@@ -211,14 +213,22 @@ def _bisect_hermite(f0, d0, f1, d1, h, level, slope):
     return 0.5 * (low + high)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _features_walker(parameters, horizon, kind, out):
     """t_c, t_half, f_peak, impulse of one walker's single twitch into ``out[0:4]``."""
     n = COARSE_POINTS
-    # Quadratically spaced: fine near the start (the rise), coarser in the tail.
+    # Evenly spaced blocks, each 8 times as long as the one before (fine over the rise, coarser in
+    # the tail); the steps of a block share their coefficients.
     times = np.empty(n)
-    for i in range(n):
-        times[i] = horizon * (i / (n - 1.0)) ** 2
+    block = (n - 1) // _BLOCKS
+    start = 0.0
+    for b in range(_BLOCKS):
+        end = horizon * 8.0 ** (b + 1 - _BLOCKS)
+        for j in range(block):
+            times[b * block + j] = start + (end - start) * j / block
+        start = end
+    for i in range(_BLOCKS * block, n):
+        times[i] = horizon
     states = np.zeros((n, STATE_SIZE))
     state = np.zeros(STATE_SIZE)
     state[3] = -np.inf
@@ -281,7 +291,7 @@ def _features_walker(parameters, horizon, kind, out):
     out[3] = impulse
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _features_kernel(parameters, horizons, kind, out):
     for column in range(parameters.shape[0]):
         _features_walker(parameters[column], horizons[column], kind, out[column])
