@@ -13,7 +13,6 @@ from twitchfit.fit.pipeline import build_problem, run_fit
 from twitchfit.inputs.spec import load_spec
 from twitchfit.model.registry import get_model
 
-
 REPO_ROOT = Path(__file__).resolve().parents[1]
 TETANUS_SPEC = REPO_ROOT / "fits" / "synthetic_tetanus_cooperative.toml"
 

@@ -182,7 +182,7 @@ def draw_feasibility_map(ax, table=None, points=None, label_rows=True, model=Non
         (inside the reachable region), or nowhere.
     """
     model = get_model("biomimetic") if model is None else model
-    minimum_ratio = model.reachable_boundary()[0]
+    minimum_ratio, maximum_ratio = model.reachable_boundary()
     values = []
     if table is not None and len(table):
         values += list(table["t_c_ms"]) + list(table["t_half_ms"])
@@ -192,10 +192,14 @@ def draw_feasibility_map(ax, table=None, points=None, label_rows=True, model=Non
     high = max(values + [100.0]) * 2.0
     grid = np.geomspace(low, high, 200)
     if minimum_ratio is not None:
-        ax.fill_between(grid, minimum_ratio * grid, high * 10, color="tab:green", alpha=0.12,
+        top = high * 10 if maximum_ratio is None else maximum_ratio * grid
+        ax.fill_between(grid, minimum_ratio * grid, top, color="tab:green", alpha=0.12,
                         label=f"reachable by the {model.short_title}")
         ax.plot(grid, minimum_ratio * grid, color="tab:green", lw=1.2,
                 label=f"boundary t_1/2 = {minimum_ratio:.4f} t_c ({model.boundary_description})")
+        if maximum_ratio is not None:
+            ax.plot(grid, maximum_ratio * grid, color="tab:green", lw=1.2, ls="--",
+                    label=f"boundary t_1/2 = {maximum_ratio:.4g} t_c")
     ax.plot(grid, grid, color="0.6", lw=0.7, ls=":", label="t_1/2 = t_c")
     number = 0
     if table is not None and len(table):
@@ -235,7 +239,7 @@ def draw_feasibility_map(ax, table=None, points=None, label_rows=True, model=Non
     _log_axis_ticks(ax.yaxis)
     ax.set_xlabel("contraction time t_c (ms)")
     ax.set_ylabel("half-relaxation time t_1/2 (ms)")
-    ax.set_title("What the linear cascade can reach")
+    ax.set_title(f"What the {model.short_title} can reach")
     if legend == "outside":
         handles, _ = ax.get_legend_handles_labels()
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False,
@@ -244,17 +248,19 @@ def draw_feasibility_map(ax, table=None, points=None, label_rows=True, model=Non
         ax.legend(fontsize=7, loc="upper left", frameon=False)
 
 
-def feasibility_figure(table=None, points=None) -> Figure:
+def feasibility_figure(table=None, points=None, model=None) -> Figure:
     """:func:`draw_feasibility_map` with its legend (the rows by muscle, species and temperature)
     to the right of the map.
 
     A point with ``landed`` (where its fit ended) is drawn twice: filled at the target, hollow
-    where the fit landed; the figure's note says so.
+    where the fit landed; the figure's note says so. ``model``: whose region (default the
+    cascade's; the table's ``feasible`` column should then be that model's).
     """
     figure = Figure(figsize=(13, 8))
     ax = figure.add_axes([0.07, 0.08, 0.55, 0.86])
-    draw_feasibility_map(ax, table, points)
-    notes = ["hollow Table 1 markers: not reachable by the linear cascade"]
+    draw_feasibility_map(ax, table, points, model=model)
+    title = "linear cascade" if model is None else model.short_title
+    notes = [f"hollow Table 1 markers: not reachable by the {title}"]
     if any(point.get("landed") is not None for point in points or []):
         notes.append("a fit's filled marker: its target; hollow, joined by a dotted line: where "
                      "the fit landed")

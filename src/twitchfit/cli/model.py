@@ -86,6 +86,10 @@ def _print_features(payload) -> None:
 
 
 def _command_simulate(args) -> int:
+    from .train import command_train, wants_train
+
+    if wants_train(args):
+        return command_train(args)
     import numpy as np
 
     from ..files import atomic_path
@@ -182,6 +186,11 @@ def _command_mechanics(args) -> int:
 
 def _command_feasibility(args) -> int:
     from ..model.feasibility import describe, feasibility, latency_needed, latency_needed_within
+
+    if args.model != "biomimetic":
+        from .train import command_feasibility
+
+        return command_feasibility(args)
 
     if (args.t_c is None) != (args.t_half is None):
         raise UsageError("twitchfit feasibility: give both --t-c and --t-half, "
@@ -288,6 +297,9 @@ def _add_simulate(commands) -> None:
     simulate.add_argument("--plot", metavar="FILE",
                           help="write Fig. 4 and Fig. 5 of the paper to FILE")
     simulate.add_argument("--json", action="store_true", help="print plain JSON")
+    from .train import add_train_options
+
+    add_train_options(simulate)
     simulate.set_defaults(handler=_command_simulate)
 
 
@@ -322,6 +334,8 @@ def _add_feasibility(commands) -> None:
     feasible.add_argument("--plot", metavar="FILE",
                           help="draw the reachable region with Table 1 on it")
     feasible.add_argument("--json", action="store_true", help="print plain JSON")
+    feasible.add_argument("--model", default="biomimetic",
+                          help="whose reachable region (default biomimetic)")
     feasible.set_defaults(handler=_command_feasibility)
 
 

@@ -87,6 +87,8 @@ class Cooperative(TwitchModel):
     order_names = ("k1", "k2", "k3")
     derived_units = {"tetanic_force": "model force units"}
     derived_meanings = {"tetanic_force": "saturated force amplitude c50 / k3 (per unit scale)"}
+    #: Example values (``twitchfit simulate --model cooperative``; the shipped tetanus's rates).
+    example = {"k1": 0.3, "k2": 0.1, "k3": 0.05, "c50": 1.0, "n_hill": 3.0, "amplitude": 0.05}
     short_title = "cooperative model"
     boundary_description = "the grid's extreme parameter sets"
 

@@ -77,6 +77,8 @@ class Ding2003(TwitchModel):
                       default=PUBLISHED["r0_offset"]),
     )
     order_names = ("tau1", "tau2", "tau_c")
+    #: Example values (``twitchfit simulate --model ding2003``): the published ones.
+    example = PUBLISHED
     short_title = "Ding 2003 model"
     boundary_description = "the grid's extreme parameter sets"
 
