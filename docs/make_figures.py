@@ -3,7 +3,7 @@
 Usage (from the repository root)::
 
     python docs/make_figures.py            # all figures
-    python docs/make_figures.py latency    # one of: latency, noise, status, fits
+    python docs/make_figures.py latency    # one of: latency, noise, status, tetanus, fits
 
 - ``latency.png``: Table 1 on the linear cascade's reachable cone, each unreachable row with the
   latency it would need (the shift of its t_c), and those latencies against the 2-4 ms measured for
@@ -13,6 +13,10 @@ Usage (from the repository root)::
   each noise model, and the posterior 90 % intervals of the two fits.
 - ``status_check.png``: a fit whose prior fights its data ends ``check``: the target against its
   prior and posterior predictive distributions.
+
+- ``tetanus.png``: the shipped synthetic tetanus (the cooperative model through 15 stimuli at
+  100 Hz) with the model's response, and the force-frequency curves of the cooperative model and
+  the linear cascade.
 
 - ``fit_times_only.png``, ``fit_trace.png`` and ``corner_trace.png`` (``fits``): the figures a fit
   writes, for a times-only fit (cat soleus) and the shipped synthetic trace.
@@ -268,6 +272,57 @@ FIT_FIGURES = {"table1_cat_soleus_37c_hatcher1985": ("fit.png", "fit_times_only.
                "frog_tibialis_10C_trace": ("fit.png", "fit_trace.png")}
 
 
+def tetanus_figure():
+    """The shipped tetanus with its model, and force-frequency curves of two models."""
+    import importlib.util
+
+    from matplotlib.figure import Figure
+
+    from twitchfit.inputs.traces import read_csv_trace
+    from twitchfit.model.parameters import PAPER_PARAMETERS
+    from twitchfit.model.registry import get_model
+    from twitchfit.model.trains import force_frequency
+
+    location = ROOT / "data" / "make_synthetic_tetanus.py"
+    spec = importlib.util.spec_from_file_location("make_synthetic_tetanus", location)
+    generator = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(generator)
+    trace = read_csv_trace(ROOT / "data" / f"{generator.NAME}.csv", "time_ms", "force",
+                           "stimulus")
+    time = trace.time_ms - trace.stimulus_ms
+    dense = np.arange(time[0], time[-1], 0.1)
+    truth = generator.amplitude() * generator.noiseless(dense)
+    figure = Figure(figsize=(11.0, 3.8))
+    left = figure.add_subplot(1, 2, 1)
+    left.plot(time, trace.signal, ".", ms=2.5, color="0.5", label="synthetic record (AR(1) noise)")
+    left.plot(dense, truth, color="tab:red", lw=1.3, label="cooperative model through the train")
+    stimuli = generator.stimuli()
+    left.plot(stimuli, np.full(stimuli.size, -0.08), "|", color="black", ms=8,
+              label="15 stimuli, 100 Hz")
+    left.set_xlabel("time after the first stimulus (ms)")
+    left.set_ylabel("force (peak 1)")
+    left.set_title("data/synthetic_tetanus_cooperative.csv", fontsize=9)
+    left.legend(fontsize=7, frameon=False)
+    right = figure.add_subplot(1, 2, 2)
+    frequencies = [1, 2, 5, 10, 20, 30, 50, 70, 100, 150, 200]
+    cooperative = get_model("cooperative")
+    values = cooperative.complete(dict(generator.PARAMETERS, amplitude=1.0))
+    cascade = get_model("biomimetic")
+    for model, parameters, colour in (
+            (cooperative, values, "tab:red"),
+            (cascade, cascade.complete(PAPER_PARAMETERS.as_dict()), "tab:blue")):
+        curve = force_frequency(model, parameters, frequencies, 500.0, step_ms=0.5)
+        ratio = np.array(curve.peak_force) / curve.twitch_peak
+        right.semilogx(frequencies, ratio, "o-", ms=4, color=colour,
+                       label=f"{model.short_title} ({model.name})")
+    right.set_xlabel("stimulation frequency (Hz), 500 ms trains")
+    right.set_ylabel("peak force / twitch peak force")
+    right.set_title("force-frequency: saturation against linear summation", fontsize=9)
+    right.legend(fontsize=7, frameon=False)
+    figure.tight_layout()
+    return figure
+
+
 def fit_figures() -> list[Path]:
     """A times-only fit (cat soleus: F / F_peak with the targets) and a trace fit (with its
     residual panel) and the trace fit's corner plot (log axes for the rates), as the fit writes
@@ -293,7 +348,8 @@ def fit_figures() -> list[Path]:
 
 FIGURES = {"latency": ("latency.png", latency_figure),
            "noise": ("noise_models.png", noise_figure),
-           "status": ("status_check.png", status_figure)}
+           "status": ("status_check.png", status_figure),
+           "tetanus": ("tetanus.png", tetanus_figure)}
 
 
 def main(argv=None) -> int:

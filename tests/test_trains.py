@@ -209,3 +209,44 @@ def test_ding2003_fits_a_trace_and_reports(tmp_path):
     value, error = result.least_squares.values[index], result.least_squares.stderr[index]
     assert abs(value - values["tau1"]) < 4.0 * error < 0.05 * values["tau1"]
     assert result.posterior is not None
+
+
+def test_simulate_a_train_from_the_command_line(tmp_path, capsys):
+    """``simulate --stimuli`` for the cascade writes the superposition of the closed-form twitch
+    (paper parameters) shifted to each stimulus, to 1e-11 of the peak (the CSV keeps 12 digits); ``--frequencies`` for the
+    cooperative model reports a curve that rises and stays below amplitude c50 / k3."""
+    import json
+
+    import pandas as pd
+
+    from twitchfit.model.closed_form import force
+    from twitchfit.model.parameters import PAPER_PARAMETERS
+
+    out = tmp_path / "train.csv"
+    assert main(["simulate", "--stimuli", "0,15,40", "--t-max", "300", "--dt", "0.5",
+                 "--out", str(out)]) == 0
+    frame = pd.read_csv(out)
+    expected = sum(force(np.clip(frame["t"].to_numpy() - start, 0.0, None),
+                         **PAPER_PARAMETERS.as_dict()) for start in (0.0, 15.0, 40.0))
+    assert np.max(np.abs(frame["F"] - expected)) < 1e-11 * np.max(expected)
+    capsys.readouterr()
+    assert main(["simulate", "--model", "cooperative", "--frequencies", "1,20,100,200",
+                 "--train-ms", "300", "--json", "--out", str(tmp_path / "c.csv")]) == 0
+    curve = json.loads(capsys.readouterr().out)["force_frequency"]
+    peaks = np.array(curve["peak_force"])
+    example = get_model("cooperative").example
+    assert np.all(np.diff(peaks) > 0)
+    assert peaks[-1] < example["amplitude"] * example["c50"] / example["k3"]
+
+
+@pytest.mark.parametrize("arguments, words", [
+    (["--model", "cooperative", "--set", "k9=1"], "no parameter 'k9'"),
+    (["--model", "cooperative", "--set", "c50=-1"], "positive"),
+    (["--stimuli", "0,5,5"], "increase strictly"),
+    (["--model", "nope"], "--model must be one of")])
+def test_simulate_bad_options_are_one_line(tmp_path, capsys, arguments, words):
+    out = tmp_path / "x.csv"
+    assert main(["simulate", *arguments, "--out", str(out)]) == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and words in error[0], error
+    assert not out.exists()
