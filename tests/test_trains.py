@@ -213,8 +213,9 @@ def test_ding2003_fits_a_trace_and_reports(tmp_path):
 
 def test_simulate_a_train_from_the_command_line(tmp_path, capsys):
     """``simulate --stimuli`` for the cascade writes the superposition of the closed-form twitch
-    (paper parameters) shifted to each stimulus, to 1e-11 of the peak (the CSV keeps 12 digits); ``--frequencies`` for the
-    cooperative model reports a curve that rises and stays below amplitude c50 / k3."""
+    (paper parameters) shifted to each stimulus, to 1e-11 of the peak (the CSV keeps 12 digits);
+    ``--frequencies`` for the cooperative model reports a curve that rises and stays below
+    amplitude c50 / k3."""
     import json
 
     import pandas as pd
