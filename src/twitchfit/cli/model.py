@@ -86,7 +86,7 @@ def _print_features(payload) -> None:
 
 
 def _command_simulate(args) -> int:
-    from .train import command_train, wants_train
+    from ..train_commands import command_train, wants_train
 
     if wants_train(args):
         return command_train(args)
@@ -188,7 +188,7 @@ def _command_feasibility(args) -> int:
     from ..model.feasibility import describe, feasibility, latency_needed, latency_needed_within
 
     if args.model != "biomimetic":
-        from .train import command_feasibility
+        from ..train_commands import command_feasibility
 
         return command_feasibility(args)
 
@@ -297,7 +297,7 @@ def _add_simulate(commands) -> None:
     simulate.add_argument("--plot", metavar="FILE",
                           help="write Fig. 4 and Fig. 5 of the paper to FILE")
     simulate.add_argument("--json", action="store_true", help="print plain JSON")
-    from .train import add_train_options
+    from ..train_commands import add_train_options
 
     add_train_options(simulate)
     simulate.set_defaults(handler=_command_simulate)

@@ -1,7 +1,9 @@
 """``twitchfit simulate`` with ``--model``, ``--stimuli`` or ``--frequencies``: any registered
 model, a pulse train, and the force-frequency curve; ``twitchfit feasibility --model``.
 
-:mod:`twitchfit.cli.model` adds these options to ``simulate`` and hands over here when one is given;
+:mod:`twitchfit.cli.model` (the cascade's commands) adds these options to ``simulate`` and
+``feasibility`` and hands over here when one is given (a module of its own, outside
+:mod:`twitchfit.cli`, whose command modules import only :mod:`twitchfit.cli.arguments`);
 the work is :meth:`~twitchfit.model.base.TwitchModel.train_matrix` and
 :func:`twitchfit.model.trains.force_frequency`. Parameters: the model's example values (the paper's
 for ``biomimetic``, from its ``--k1 ...`` options), each overridden by ``--set NAME=VALUE``.
@@ -10,15 +12,15 @@ from __future__ import annotations
 
 import math
 
-from ..errors import DataError, ParameterError
-from .arguments import EXIT_OK, UsageError, check_plot_option, output_file, print_json
+from .cli.arguments import EXIT_OK, UsageError, check_plot_option, output_file, print_json
+from .errors import DataError, ParameterError
 
 
 def add_train_options(parser) -> None:
     """The options of ``simulate`` that this module serves."""
     group = parser.add_argument_group("models and pulse trains")
     group.add_argument("--model", default="biomimetic",
-                       help="a registered model (default biomimetic: the --k1 ... options)")
+                       help="a registered model (default biomimetic: the rate options above)")
     group.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                        help="a parameter of --model (repeatable); others take its example values")
     group.add_argument("--stimuli", metavar="T0,T1,...",
@@ -54,10 +56,10 @@ def model_values(args, model) -> dict:
     UsageError
         For a ``--set`` that is not ``NAME=VALUE`` with a parameter of the model and a number.
     """
-    from .model import _model_parameters
+    from .model.parameters import PARAMETER_NAMES
 
     if model.name == "biomimetic":
-        values = dict(_model_parameters(args))
+        values = {name: getattr(args, name) for name in PARAMETER_NAMES}
     else:
         values = {**model.defaults(), **getattr(model, "example", {})}
     for item in args.set:
@@ -87,9 +89,9 @@ def command_train(args) -> int:
     import numpy as np
     import pandas as pd
 
-    from ..files import atomic_path
-    from ..model.registry import get_model, model_names
-    from ..model.trains import check_stimuli, force_frequency
+    from .files import atomic_path
+    from .model.registry import get_model, model_names
+    from .model.trains import check_stimuli, force_frequency
 
     if args.model not in model_names():
         raise UsageError(f"twitchfit simulate: --model must be one of {', '.join(model_names())},"
@@ -130,7 +132,7 @@ def command_train(args) -> int:
         payload["force_frequency"] = curve.summary()
     figure = None
     if args.plot:
-        from ..train_plots import train_figure
+        from .train_plots import train_figure
 
         figure = train_figure(model, values, time, force, stimuli, curve)
     if args.out:
@@ -138,7 +140,7 @@ def command_train(args) -> int:
             frame.to_csv(temporary, index=False, float_format="%.12g")
         payload["csv"] = str(args.out)
     if figure is not None:
-        from ..plots import save_figure
+        from .plots import save_figure
 
         save_figure(figure, args.plot)
         payload["plot"] = str(args.plot)
@@ -162,7 +164,7 @@ def command_train(args) -> int:
 
 def command_feasibility(args) -> int:
     """``feasibility --model NAME``: the model's reachable region, a pair's place in it, the map."""
-    from ..model.registry import get_model, model_names
+    from .model.registry import get_model, model_names
 
     if args.model not in model_names():
         raise UsageError(f"twitchfit feasibility: --model must be one of "
@@ -184,8 +186,8 @@ def command_feasibility(args) -> int:
             point["landed"] = (result.summary["closest_t_c"], result.summary["closest_t_half"])
         points.append(point)
     if args.plot:
-        from ..inputs.literature import load_literature
-        from ..plots import feasibility_figure, save_figure
+        from .inputs.literature import load_literature
+        from .plots import feasibility_figure, save_figure
 
         table = load_literature().copy()
         table["feasible"] = [bool(model.reachability(t_c, t_half).feasible)
