@@ -39,6 +39,7 @@ def _tetanus_spec(tmp_path, extra: str = "") -> str:
     return str(path)
 
 
+@pytest.mark.slow
 def test_file_markers_are_the_trains_stimuli():
     """The CSV's stimulus column marks 15 stimuli at 100 Hz: all reach the trace, 0 first, and the
     model's prediction is the response to the whole train (it differs from one twitch's)."""
@@ -116,6 +117,7 @@ order = ["k1", "k2"]
 """
 
 
+@pytest.mark.slow
 def test_cooperative_fits_from_twitch_times(tmp_path):
     """A features target (times of a cooperative twitch of known rates) through run_fit: the
     least-squares stage reproduces both times, and the posterior's t_c covers the target."""
@@ -149,6 +151,7 @@ def test_cooperative_fits_from_twitch_times(tmp_path):
     assert np.quantile(samples, 0.01) < t_c < np.quantile(samples, 0.99)
 
 
+@pytest.mark.slow
 def test_ding2003_fits_a_trace_and_reports(tmp_path):
     """A noisy Ding twitch (published parameters) as a CSV through the pipeline: the summary names
     the model, and least squares recovers tau1 within 4 of its standard errors (which are
@@ -211,6 +214,7 @@ def test_ding2003_fits_a_trace_and_reports(tmp_path):
     assert result.posterior is not None
 
 
+@pytest.mark.slow
 def test_simulate_a_train_from_the_command_line(tmp_path, capsys):
     """``simulate --stimuli`` for the cascade writes the superposition of the closed-form twitch
     (paper parameters) shifted to each stimulus, to 1e-11 of the peak (the CSV keeps 12 digits);
