@@ -89,7 +89,6 @@ def test_ding_train_matches_radau(overrides):
     assert np.max(np.abs(predicted - reference)) < 1e-6 * np.max(reference)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name, values", [("cooperative", COOPERATIVE), ("ding2003", DING)])
 def test_features_match_root_finding_on_radau(name, values):
     """t_c (root of dF/dt), t_half (root of F - F_peak/2) and the impulse (quadrature) of the LSODA
@@ -146,7 +145,6 @@ def test_cooperative_tends_to_the_cascade():
     assert features["t_half"][0] == pytest.approx(exact.t_half, rel=1e-7)
 
 
-@pytest.mark.slow
 def test_cooperative_saturates_in_a_tetanus_and_the_cascade_does_not():
     """Peak force of 500 ms trains: the cooperative model's plateaus (under 1 % from 200 to 400 Hz)
     just below its bound amplitude c50 / k3, at 2.5 times the twitch; the linear cascade's doubles
@@ -166,7 +164,6 @@ def test_cooperative_saturates_in_a_tetanus_and_the_cascade_does_not():
     assert linear_curve.peak_force[1] / linear_curve.peak_force[0] > 1.9
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", ["cooperative", "ding2003"])
 def test_ratio_cone_is_the_grids_extremes(name):
     """The stored reachable ratio range against a recomputation on the 5-point grid (whose extreme

@@ -39,7 +39,6 @@ def _tetanus_spec(tmp_path, extra: str = "") -> str:
     return str(path)
 
 
-@pytest.mark.slow
 def test_file_markers_are_the_trains_stimuli():
     """The CSV's stimulus column marks 15 stimuli at 100 Hz: all reach the trace, 0 first, and the
     model's prediction is the response to the whole train (it differs from one twitch's)."""
@@ -214,7 +213,6 @@ def test_ding2003_fits_a_trace_and_reports(tmp_path):
     assert result.posterior is not None
 
 
-@pytest.mark.slow
 def test_simulate_a_train_from_the_command_line(tmp_path, capsys):
     """``simulate --stimuli`` for the cascade writes the superposition of the closed-form twitch
     (paper parameters) shifted to each stimulus, to 1e-11 of the peak (the CSV keeps 12 digits);
