@@ -20,7 +20,9 @@ the crossing (a root of the interpolant minus half the peak) are solved on it.
 
 The kernels name the model by an index (:data:`COOPERATIVE`, :data:`DING2003`) and call its
 functions through :func:`_stimulate`, :func:`_advance` and :func:`_force_rate`: compiled code that
-takes functions as arguments is not cached by numba, and this is.
+takes functions as arguments is not cached by numba, and this is. Numba's cache checks only this
+file's time stamp: after editing an equations module, touch this file (or clear ``__pycache__``)
+or the cached kernels keep the old equations.
 """
 from __future__ import annotations
 
