@@ -41,6 +41,7 @@ from ..model.registry import get_model
 from ..model.uniform_grid import uniform_step
 from ..model.vocabulary import FEATURE_UNITS, NUISANCE_PARAMETERS
 from .autoregressive import ARProcess
+from .ensemble_prior import EnsemblePrior
 from .noise import ar1_pointwise_log_likelihood, simulate_ar1, whiten
 from .trace_likelihood import per_set, whitened_sum_of_squares
 
@@ -164,6 +165,8 @@ class Problem:
             "initial": np.array([p.value for p in varied], dtype=float),
             "priors": priors,
         })
+        self._index["ensemble_prior"] = EnsemblePrior.build(
+            varied, self._index["order_columns"], self._index["order_fixed"])
 
     # -- parameter bookkeeping -------------------------------------------------------------------
     @property
@@ -434,9 +437,13 @@ class Problem:
         there.
         """
         u = np.atleast_2d(np.asarray(u, dtype=float))
-        theta = self.to_natural(u)
-        out = self.log_prior(theta)
-        jacobian = np.sum(u[:, self._index["log_mask"]], axis=1)
+        compiled = self._index["ensemble_prior"]
+        if compiled is not None:  # one compiled pass (fit/ensemble_prior.py), the same numbers
+            theta, out, jacobian = compiled.evaluate(u)
+        else:
+            theta = self.to_natural(u)
+            out = self.log_prior(theta)
+            jacobian = np.sum(u[:, self._index["log_mask"]], axis=1)
         good = np.isfinite(out)
         if good.all():  # the same sums, without copying the ensemble
             out += jacobian + self.log_likelihood(theta)

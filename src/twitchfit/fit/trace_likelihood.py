@@ -22,6 +22,8 @@ def per_set(value, m: int) -> np.ndarray:
     if (isinstance(value, np.ndarray) and value.shape == (m,) and value.dtype == np.float64
             and value.flags.c_contiguous):
         return value
+    if isinstance(value, float):
+        return np.full(m, value)
     return np.ascontiguousarray(np.broadcast_to(np.asarray(value, dtype=np.float64), (m,)))
 
 

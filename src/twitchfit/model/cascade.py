@@ -13,7 +13,7 @@ import numpy as np
 from .base import ModelDefinitionError, ParameterInfo, Reachability, TwitchModel
 from .closed_form import shape_matrix
 from .feasibility import MINIMUM_RATIO, describe, feasibility
-from .features import twitch_features
+from .features import shape_features_of_rates
 from .mechanics import viscoelastic_constants_array
 from .parameters import PAPER_PARAMETERS, PARAMETER_UNITS
 from .uniform_grid import shape_matrix_uniform
@@ -116,9 +116,7 @@ class Cascade(TwitchModel):
         return shape_matrix_uniform(time, step, *rates, onset, signal=signal, out=out)
 
     def shape_features(self, values: dict) -> dict:
-        shape = twitch_features(values["k1"], 1.0, values["k2"], 1.0, values["k3"], 1.0)
-        return {"t_c": shape.t_c, "t_half": shape.t_half, "f_peak": shape.f_peak,
-                "impulse": shape.impulse}
+        return shape_features_of_rates(values["k1"], values["k2"], values["k3"])
 
     def reachability(self, t_c, t_half, t_c_sd=None, t_half_sd=None) -> Reachability:
         """Reachable exactly when ``t_half / t_c >= MINIMUM_RATIO`` (see :mod:`.feasibility`)."""

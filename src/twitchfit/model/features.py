@@ -263,6 +263,43 @@ def twitch_features(parameters=None, *rates, **overrides) -> TwitchFeatures:
     return TwitchFeatures(*(a.reshape(shape) for a in out), parameters=used)
 
 
+def shape_features_of_rates(k1, k2, k3) -> dict:
+    """The features of the unit-amplitude shape (``k1_star = k2_star = p0 = 1``) of an ensemble.
+
+    The fitting loop's form of :func:`twitch_features`: the same compiled kernel and the same
+    numbers, without resolving a parameter set by name (which costs more than the kernel for an
+    emcee ensemble).
+
+    Parameters
+    ----------
+    k1, k2, k3 : float or ndarray, shape (m,), 1/ms
+        Rates; floats broadcast against the arrays.
+
+    Returns
+    -------
+    dict of str to ndarray, shape (m,)
+        ``t_c`` and ``t_half`` in ms, ``f_peak`` (model force units per unit amplitude) and
+        ``impulse`` (times ms); floats where all three rates are floats.
+
+    Raises
+    ------
+    ParameterError
+        If a rate is not a finite positive number.
+    """
+    rates = (k1, k2, k3)
+    if not any(isinstance(rate, np.ndarray) and rate.ndim == 1 for rate in rates):
+        return twitch_features(k1, 1.0, k2, 1.0, k3, 1.0).as_dict()
+    m = max(rate.shape[0] for rate in rates if isinstance(rate, np.ndarray) and rate.ndim == 1)
+    flat = [np.ascontiguousarray(rate, dtype=np.float64) if np.shape(rate) == (m,)
+            else np.full(m, rate, dtype=np.float64) for rate in rates]
+    ones = np.ones(m)
+    out = [np.empty(m) for _ in range(4)]
+    column, index = _features_kernel(flat[0], ones, flat[1], ones, flat[2], ones, *out)
+    if column >= 0:
+        raise_invalid([flat[0], ones, flat[1], ones, flat[2], ones], column, index)
+    return dict(zip(FEATURE_NAMES, out))
+
+
 def force_shape_factor(k1, k2, k3):
     """Return ``F_peak / (p0 k1_star k2_star)`` for rates in 1/ms (for normalising)."""
     features = twitch_features(k1, 1.0, k2, 1.0, k3, 1.0)
@@ -270,4 +307,4 @@ def force_shape_factor(k1, k2, k3):
 
 
 __all__ = ["FEATURE_NAMES", "FEATURE_UNITS", "ParameterError", "TwitchFeatures",
-           "force_shape_factor", "twitch_features"]
+           "force_shape_factor", "shape_features_of_rates", "twitch_features"]
