@@ -1,7 +1,7 @@
 """Stage 2: the Bayesian posterior with emcee, run until converged by emcee's own rule.
 
 The ensemble is evaluated all at once (``vectorize=True``) with the exact model. Walkers start in a
-small ball around the least-squares optimum, inside the bounds and constraints. Every
+small ball around the least-squares optimum, inside the bounds and constraints (:data:`START`). Every
 ``check_every`` steps the integrated autocorrelation time ``tau`` is estimated; the run is converged
 when the chain is longer than ``min_tau_multiple * tau`` for every parameter and the estimate
 changed by less than ``tau_rtol`` since the previous check (the rule of emcee's documentation,
@@ -23,6 +23,7 @@ from ..errors import FitError
 from ..files import finite_or_none
 from .problem import Problem
 from .progress import end_bar, step_bar
+from .start_ball import gaussian_ball
 from .workers import stop_on_interrupt, stop_requested
 
 #: emcee's affine-invariant stretch move: on the frog spec it needs fewer seconds to convergence
@@ -30,6 +31,31 @@ from .workers import stop_on_interrupt, stop_requested
 MOVES = emcee.moves.StretchMove
 #: Relative size of the ball of walker starts around the optimum.
 BALL_SCALE = 1e-3
+#: Where the walkers start: ``"ball"``, the small ball of :func:`initial_ball`; or ``"gaussian"``,
+#: drawn from the Gaussian approximation of the posterior at the optimum
+#: (:func:`twitchfit.fit.start_ball.gaussian_ball`), falling back to the ball where there is none.
+#: On the three frog specs the Gaussian start did not lower the steps to convergence
+#: (benchmarks/bench_sampler.py), so the ball stays.
+START = "ball"
+
+
+class EnsembleSampler(emcee.EnsembleSampler):
+    """emcee's sampler for a vectorised log-probability without blobs.
+
+    emcee's :meth:`~emcee.EnsembleSampler.compute_log_prob` handles per-walker results that may
+    carry blobs: it tries ``len()`` of every walker's value and converts them one by one, which
+    costs as much per call as the frog fit's whole log posterior. The log posterior of a
+    :class:`Problem` returns one float array and no blobs, so the result is used as it is; the
+    checks of the coordinates are emcee's.
+    """
+
+    def compute_log_prob(self, coords):
+        """The log posterior of every walker in ``coords`` (m, ndim), and no blobs."""
+        if np.any(np.isinf(coords)):
+            raise ValueError("At least one parameter value was infinite")
+        if np.any(np.isnan(coords)):
+            raise ValueError("At least one parameter value was NaN")
+        return np.asarray(self.log_prob_fn(coords), dtype=float).reshape(-1), None
 
 
 @dataclass(frozen=True)
@@ -177,12 +203,17 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     # A restored checkpoint holds the chain so far and the random state after its last step: the
     # sampler continues from there. Otherwise the backend (the checkpoint, or emcee's in-memory
     # default) is reset.
-    sampler = emcee.EnsembleSampler(settings.nwalkers, problem.ndim, problem.log_posterior,
+    sampler = EnsembleSampler(settings.nwalkers, problem.ndim, problem.log_posterior,
                                     vectorize=True, moves=MOVES(), backend=checkpoint)
     if saved is None:
         sampler.reset()  # a checkpoint object that already held steps starts empty too
-        rng = np.random.default_rng(settings.seed)
-        initial, widened = initial_ball(problem, centre, settings.nwalkers, rng)
+        initial = (gaussian_ball(problem, centre, settings.nwalkers,
+                                 np.random.default_rng(settings.seed))
+                   if START == "gaussian" else None)
+        widened = False
+        if initial is None:
+            rng = np.random.default_rng(settings.seed)
+            initial, widened = initial_ball(problem, centre, settings.nwalkers, rng)
         sampler.random_state = np.random.RandomState(settings.seed).get_state()
         history = []
     else:
