@@ -80,7 +80,8 @@ def main(argv=None) -> None:
             taus = ", ".join(f"{name} {tau:.0f}" for name, tau in zip(post.names, post.tau))
             print(f"  {start:8s} {moves:10s} steps {post.n_steps:6d} "
                   f"({baseline[0] / post.n_steps:4.2f}x fewer) converged {post.converged!s:5s} "
-                  f"acceptance {np.mean(post.acceptance_fraction):.2f}  sampling {sampling_s:5.2f} s "
+                  f"acceptance {np.mean(post.acceptance_fraction):.2f}  "
+                  f"sampling {sampling_s:5.2f} s "
                   f"({per_sample:5.1f} us/sample)  fit {seconds:5.2f} s "
                   f"({baseline[1] / seconds:4.2f}x)  tau: {taus}")
 

@@ -16,8 +16,13 @@ from scipy import stats
 
 from twitchfit.fit.ensemble_prior import EnsemblePrior
 from twitchfit.fit.problem import Problem
-from twitchfit.inputs.priors import (LogNormalPrior, LogUniformPrior, NormalPrior,
-                                     TruncNormalPrior, UniformPrior)
+from twitchfit.inputs.priors import (
+    LogNormalPrior,
+    LogUniformPrior,
+    NormalPrior,
+    TruncNormalPrior,
+    UniformPrior,
+)
 from twitchfit.inputs.spec import FeaturesTarget, ParameterSpec
 from twitchfit.model.features import shape_features_of_rates, twitch_features
 

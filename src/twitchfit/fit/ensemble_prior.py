@@ -20,8 +20,13 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from ..inputs.priors import (LogNormalPrior, LogUniformPrior, NormalPrior, TruncNormalPrior,
-                             UniformPrior)
+from ..inputs.priors import (
+    LogNormalPrior,
+    LogUniformPrior,
+    NormalPrior,
+    TruncNormalPrior,
+    UniformPrior,
+)
 
 #: Prior families of the compiled pass (column ``_KIND`` of the table).
 _NONE, _CONSTANT, _LOG_UNIFORM, _NORMAL, _LOG_NORMAL = 0.0, 1.0, 2.0, 3.0, 4.0

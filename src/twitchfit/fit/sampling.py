@@ -1,12 +1,12 @@
 """Stage 2: the Bayesian posterior with emcee, run until converged by emcee's own rule.
 
 The ensemble is evaluated all at once (``vectorize=True``) with the exact model. Walkers start in a
-small ball around the least-squares optimum, inside the bounds and constraints (:data:`START`). Every
-``check_every`` steps the integrated autocorrelation time ``tau`` is estimated; the run is converged
-when the chain is longer than ``min_tau_multiple * tau`` for every parameter and the estimate
-changed by less than ``tau_rtol`` since the previous check (the rule of emcee's documentation,
-"Saving & monitoring progress"). Otherwise it stops at ``max_steps`` and is flagged as not
-converged.
+small ball around the least-squares optimum, inside the bounds and constraints (:data:`START`).
+Every ``check_every`` steps the integrated autocorrelation time ``tau`` is estimated; the run is
+converged when the chain is longer than ``min_tau_multiple * tau`` for every parameter and the
+estimate changed by less than ``tau_rtol`` since the previous check (the rule of emcee's
+documentation, "Saving & monitoring progress"). Otherwise it stops at ``max_steps`` and is flagged
+as not converged.
 
 Burn-in is ``2 max(tau)`` and thinning ``max(1, min(tau) / 2)``; the effective sample size of each
 parameter is ``nwalkers * (n_steps - burn) / tau``.

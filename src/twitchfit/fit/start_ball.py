@@ -1,4 +1,4 @@
-"""Walker starts drawn from the Gaussian approximation of the posterior at the least-squares optimum.
+"""Walker starts drawn from the Gaussian approximation of the posterior at the least-squares fit.
 
 emcee's walkers need a start with a finite posterior. A tiny ball around the optimum
 (:func:`twitchfit.fit.sampling.initial_ball`) makes the ensemble spend its first few autocorrelation
