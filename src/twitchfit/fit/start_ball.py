@@ -55,11 +55,12 @@ def posterior_curvature(problem: Problem, centre) -> np.ndarray:
     values = -problem.log_posterior(np.array(points))
     f0 = values[0]
     hessian = np.empty((n, n))
-    for i in range(n):
-        hessian[i, i] = (values[1 + 2 * i] - 2.0 * f0 + values[2 + 2 * i]) / h[i] ** 2
-    for k, (i, j) in enumerate(pairs):
-        pp, pm, mp, mm = values[1 + 2 * n + 4 * k: 5 + 2 * n + 4 * k]
-        hessian[i, j] = hessian[j, i] = (pp - pm - mp + mm) / (4.0 * h[i] * h[j])
+    with np.errstate(invalid="ignore"):  # inf - inf where a point is outside: NaN, as documented
+        for i in range(n):
+            hessian[i, i] = (values[1 + 2 * i] - 2.0 * f0 + values[2 + 2 * i]) / h[i] ** 2
+        for k, (i, j) in enumerate(pairs):
+            pp, pm, mp, mm = values[1 + 2 * n + 4 * k: 5 + 2 * n + 4 * k]
+            hessian[i, j] = hessian[j, i] = (pp - pm - mp + mm) / (4.0 * h[i] * h[j])
     return hessian
 
 
