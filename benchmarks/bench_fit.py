@@ -15,6 +15,10 @@ Figures, all measured in this run:
     driving a ``solve_ivp`` residual on the same spec (RK45 at ode45's default tolerances, features
     read off a 0.1 ms grid: what a port of the paper's MATLAB script would do), extrapolated from a
     short run of the baseline; and the ratio (target: at least 100x).
+(c2) the same against ``Minimizer.emcee`` driving a NumPy closed-form residual (the force on a
+    0.1 ms grid, features read off it: what a user with the closed form writes; target: at least
+    60x).
+(d) the frog fit without and with the chain checkpoint.
 """
 from __future__ import annotations
 
@@ -102,6 +106,50 @@ def lmfit_baseline_seconds_per_sample(n_steps: int = 6, nwalkers: int = 32) -> f
     return (time.perf_counter() - start) / (n_steps * nwalkers)
 
 
+def lmfit_numpy_baseline_seconds_per_sample(n_steps: int = 20, nwalkers: int = 32) -> float:
+    """lmfit Minimizer.emcee with a NumPy closed-form residual on the frog spec: seconds per
+    posterior sample.
+
+    The residual is what a user writes with the closed form at hand: the force as a sum of three
+    exponentials on a 0.1 ms grid over 0-400 ms, t_c at its largest sample, t_half where it
+    falls below half the peak (linear interpolation between the two samples around it).
+    """
+    import lmfit
+
+    from twitchfit.inputs.spec import load_spec
+
+    spec = load_spec(FROG)
+    target = spec.features_targets[0]
+    data = np.array([target.t_c, target.t_half, target.f_peak])
+    spread = np.array([target.t_c_sd, target.t_half_sd, target.f_peak_sd])
+    params = lmfit.Parameters()
+    for name in ("k1", "k2", "k3", "amplitude"):
+        p = spec.parameters[name]
+        params.add(name, value=p.value, min=p.min, max=p.max)
+    time_ms = np.arange(0.0, 400.0, 0.1)
+
+    def residual(values):
+        v = values.valuesdict()
+        k1, k2, k3 = v["k1"], v["k2"], v["k3"]
+        force = v["amplitude"] * (np.exp(-k1 * time_ms) / ((k2 - k1) * (k3 - k1))
+                                  + np.exp(-k2 * time_ms) / ((k1 - k2) * (k3 - k2))
+                                  + np.exp(-k3 * time_ms) / ((k1 - k3) * (k2 - k3)))
+        peak = int(np.argmax(force))
+        below = peak + int(np.argmax(force[peak:] <= 0.5 * force[peak]))
+        f0, f1 = force[below - 1], force[below]
+        t_half_point = time_ms[below - 1] + 0.1 * (f0 - 0.5 * force[peak]) / (f0 - f1)
+        model = np.array([time_ms[peak], t_half_point - time_ms[peak], force[peak]])
+        return (model - data) / spread
+
+    minimizer = lmfit.Minimizer(residual, params)
+    start = time.perf_counter()
+    with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+        warnings.simplefilter("ignore")  # a short chain, and rates that may coincide
+        minimizer.emcee(steps=n_steps, nwalkers=nwalkers, burn=0, thin=1, progress=False,
+                        seed=1234)
+    return (time.perf_counter() - start) / (n_steps * nwalkers)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="skip the all-specs batch")
@@ -126,6 +174,10 @@ def main(argv=None) -> int:
     baseline = lmfit_baseline_seconds_per_sample()
     print(f"(c) per posterior sample: twitchfit {ours * 1e6:.1f} us, lmfit Minimizer.emcee + "
           f"solve_ivp {baseline * 1e6:.0f} us; speed-up {baseline / ours:.0f}x; target >= 100x")
+    numpy_baseline = lmfit_numpy_baseline_seconds_per_sample()
+    print(f"(c2) per posterior sample: twitchfit {ours * 1e6:.1f} us, lmfit Minimizer.emcee + "
+          f"NumPy closed form {numpy_baseline * 1e6:.0f} us; speed-up "
+          f"{numpy_baseline / ours:.0f}x; target >= 60x")
     plain, checkpointed = checkpoint_overhead()
     print(f"(d) frog fit without / with the chain checkpoint (fit --out): {plain:.2f} s / "
           f"{checkpointed:.2f} s, ratio {checkpointed / plain:.3f}")

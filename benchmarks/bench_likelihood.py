@@ -20,7 +20,10 @@ in which the three take turns, of the mean of 20 consecutive calls:
     switched off in the same process;
 (c) ``Problem.log_posterior`` now (the transition-matrix recurrence and one compiled pass over the
     residuals; target: at least 5 times cheaper than (a));
-and the ratios (a)/(c), (b)/(c), plus the largest relative difference between (b) and (c).
+(d) ``Problem.log_posterior`` as (c) but with the prior, bounds and order checks in NumPy, one
+    parameter at a time, as before the compiled ensemble prior (``fit/ensemble_prior.py``);
+and the ratios (a)/(c), (b)/(c), (d)/(c), plus the largest relative difference between (b) and (c).
+(b) and (c) both use the compiled prior.
 The numba kernels are warmed up first; on Linux the script pins itself to one CPU.
 """
 from __future__ import annotations
@@ -126,6 +129,17 @@ def _switched(problem: Problem, walkers, fast: bool):
         problem._index["steps"] = steps
 
 
+def _numpy_prior(problem: Problem, walkers):
+    """``problem.log_posterior(walkers)`` with the fast trace path but the prior, bounds and order
+    in NumPy, one parameter at a time (before fit/ensemble_prior.py)."""
+    compiled = problem._index["ensemble_prior"]
+    problem._index["ensemble_prior"] = None
+    try:
+        return problem.log_posterior(walkers)
+    finally:
+        problem._index["ensemble_prior"] = compiled
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=100)
@@ -140,13 +154,16 @@ def main(argv=None) -> None:
         problem, walkers = build(noise, rng)
         functions = [functools.partial(naive_log_likelihood, problem, walkers, noise),
                      functools.partial(_switched, problem, walkers, False),
-                     functools.partial(_switched, problem, walkers, True)]
-        naive, before, now = median_us_per_sample(functions, args.rounds, walkers.shape[0])
+                     functools.partial(_switched, problem, walkers, True),
+                     functools.partial(_numpy_prior, problem, walkers)]
+        naive, before, now, numpy_prior = median_us_per_sample(functions, args.rounds,
+                                                               walkers.shape[0])
         before_values, fast_values = functions[1](), functions[2]()
         difference = np.max(np.abs(fast_values - before_values) / np.abs(before_values))
         print(f"{noise:5s}: (a) naive NumPy {naive:6.2f} us   (b) before {before:6.2f} us   "
               f"(c) now {now:6.2f} us per sample;   (a)/(c) {naive / now:4.1f}x,   "
-              f"(b)/(c) {before / now:4.1f}x;   largest relative difference {difference:.1e}")
+              f"(b)/(c) {before / now:4.1f}x;   largest relative difference {difference:.1e};   "
+              f"(d) NumPy prior {numpy_prior:6.2f} us, (d)/(c) {numpy_prior / now:4.2f}x")
 
 if __name__ == "__main__":
     main()
