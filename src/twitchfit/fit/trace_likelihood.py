@@ -46,6 +46,18 @@ def _ar1_sums(shape, gain, baseline, signal, phi, previous, out):
 
 
 @numba.njit(cache=True)
+def _white_sums(shape, gain, baseline, signal, out):
+    # As _ar1_sums with phi = 0, without the previous residual.
+    n, walkers = shape.shape
+    for m in range(walkers):
+        out[m] = 0.0
+    for i in range(n):
+        for m in range(walkers):
+            e = signal[i] - (gain[m] * shape[i, m] + baseline[m])
+            out[m] += e * e
+
+
+@numba.njit(cache=True)
 def _ar_sums(shape, gain, baseline, signal, coefficients, start, residuals, out):
     n, walkers = shape.shape
     p = coefficients.shape[0]
@@ -99,6 +111,8 @@ def whitened_sum_of_squares(shape, gain, baseline, signal, phi=None, process=Non
                  np.asarray(process.coefficients, dtype=np.float64), process.start_matrix(),
                  np.empty_like(time_major), out)
         return out
-    phi = np.zeros(m) if phi is None else per_set(phi, m)
-    _ar1_sums(time_major, gain, baseline, signal, phi, np.empty(m), out)
+    if phi is None:
+        _white_sums(time_major, gain, baseline, signal, out)
+    else:
+        _ar1_sums(time_major, gain, baseline, signal, per_set(phi, m), np.empty(m), out)
     return out
