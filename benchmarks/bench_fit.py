@@ -74,13 +74,11 @@ def all_specs_seconds(jobs: int) -> tuple[float, list]:
         return time.perf_counter() - start, items
 
 
-def lmfit_baseline_seconds_per_sample(n_steps: int = 6, nwalkers: int = 32) -> float:
-    """lmfit Minimizer.emcee with a solve_ivp residual on the frog spec: seconds per posterior
-    sample."""
+def _frog_lmfit_parameters():
+    """The frog spec's targets, spreads and lmfit Parameters of its four varied parameters."""
     import lmfit
 
     from twitchfit.inputs.spec import load_spec
-    from twitchfit.model.reference import features_from_grid
 
     spec = load_spec(FROG)
     target = spec.features_targets[0]
@@ -90,6 +88,28 @@ def lmfit_baseline_seconds_per_sample(n_steps: int = 6, nwalkers: int = 32) -> f
     for name in ("k1", "k2", "k3", "amplitude"):
         p = spec.parameters[name]
         params.add(name, value=p.value, min=p.min, max=p.max)
+    return data, spread, params
+
+
+def _lmfit_emcee_seconds_per_sample(residual, params, n_steps: int, nwalkers: int) -> float:
+    """Seconds per posterior sample of ``lmfit.Minimizer(residual, params).emcee``."""
+    import lmfit
+
+    minimizer = lmfit.Minimizer(residual, params)
+    start = time.perf_counter()
+    with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+        # lmfit warns (and prints) that a short chain is short: it is
+        warnings.simplefilter("ignore")
+        minimizer.emcee(steps=n_steps, nwalkers=nwalkers, burn=0, thin=1, progress=False, seed=1234)
+    return (time.perf_counter() - start) / (n_steps * nwalkers)
+
+
+def lmfit_baseline_seconds_per_sample(n_steps: int = 6, nwalkers: int = 32) -> float:
+    """lmfit Minimizer.emcee with a solve_ivp residual on the frog spec: seconds per posterior
+    sample."""
+    from twitchfit.model.reference import features_from_grid
+
+    data, spread, params = _frog_lmfit_parameters()
 
     def residual(values):
         v = values.valuesdict()
@@ -97,13 +117,7 @@ def lmfit_baseline_seconds_per_sample(n_steps: int = 6, nwalkers: int = 32) -> f
                                                  1.0)
         return (np.array([t_c, t_half, f_peak]) - data) / spread
 
-    minimizer = lmfit.Minimizer(residual, params)
-    start = time.perf_counter()
-    with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
-        # lmfit warns (and prints) that a 6-step chain is short: it is
-        warnings.simplefilter("ignore")
-        minimizer.emcee(steps=n_steps, nwalkers=nwalkers, burn=0, thin=1, progress=False, seed=1234)
-    return (time.perf_counter() - start) / (n_steps * nwalkers)
+    return _lmfit_emcee_seconds_per_sample(residual, params, n_steps, nwalkers)
 
 
 def lmfit_numpy_baseline_seconds_per_sample(n_steps: int = 20, nwalkers: int = 32) -> float:
@@ -114,18 +128,7 @@ def lmfit_numpy_baseline_seconds_per_sample(n_steps: int = 20, nwalkers: int = 3
     exponentials on a 0.1 ms grid over 0-400 ms, t_c at its largest sample, t_half where it
     falls below half the peak (linear interpolation between the two samples around it).
     """
-    import lmfit
-
-    from twitchfit.inputs.spec import load_spec
-
-    spec = load_spec(FROG)
-    target = spec.features_targets[0]
-    data = np.array([target.t_c, target.t_half, target.f_peak])
-    spread = np.array([target.t_c_sd, target.t_half_sd, target.f_peak_sd])
-    params = lmfit.Parameters()
-    for name in ("k1", "k2", "k3", "amplitude"):
-        p = spec.parameters[name]
-        params.add(name, value=p.value, min=p.min, max=p.max)
+    data, spread, params = _frog_lmfit_parameters()
     time_ms = np.arange(0.0, 400.0, 0.1)
 
     def residual(values):
@@ -141,13 +144,7 @@ def lmfit_numpy_baseline_seconds_per_sample(n_steps: int = 20, nwalkers: int = 3
         model = np.array([time_ms[peak], t_half_point - time_ms[peak], force[peak]])
         return (model - data) / spread
 
-    minimizer = lmfit.Minimizer(residual, params)
-    start = time.perf_counter()
-    with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
-        warnings.simplefilter("ignore")  # a short chain, and rates that may coincide
-        minimizer.emcee(steps=n_steps, nwalkers=nwalkers, burn=0, thin=1, progress=False,
-                        seed=1234)
-    return (time.perf_counter() - start) / (n_steps * nwalkers)
+    return _lmfit_emcee_seconds_per_sample(residual, params, n_steps, nwalkers)
 
 
 def main(argv=None) -> int:
