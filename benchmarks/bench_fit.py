@@ -18,6 +18,8 @@ Figures, all measured in this run:
 (c2) the same against ``Minimizer.emcee`` driving a NumPy closed-form residual (the force on a
     0.1 ms grid, features read off it: what a user with the closed form writes; target: at least
     60x).
+(c3) (c2) measured in turns, 7 rounds of each (twitchfit: 300 emcee steps on the frog problem,
+    without the fit's convergence checks), medians: the ratio holds when the load changes.
 (d) the frog fit without and with the chain checkpoint.
 """
 from __future__ import annotations
@@ -147,6 +149,33 @@ def lmfit_numpy_baseline_seconds_per_sample(n_steps: int = 20, nwalkers: int = 3
     return _lmfit_emcee_seconds_per_sample(residual, params, n_steps, nwalkers)
 
 
+def interleaved_per_sample(rounds: int = 7, our_steps: int = 300) -> tuple[float, float]:
+    """Seconds per posterior sample of twitchfit's sampler and of the NumPy lmfit baseline,
+    measured in turns (``rounds`` rounds; medians), so that a change of the machine's load
+    affects both alike.
+
+    twitchfit's figure is emcee with :class:`twitchfit.fit.sampling.EnsembleSampler` on the frog
+    problem's log posterior, ``our_steps`` steps of 32 walkers from the least-squares optimum's
+    ball: the sampling of the fit without its convergence checks.
+    """
+    from twitchfit.fit.least_squares import fit_least_squares
+    from twitchfit.fit.pipeline import build_problem
+    from twitchfit.fit.sampling import EnsembleSampler, initial_ball
+    from twitchfit.inputs.spec import load_spec
+
+    problem = build_problem(load_spec(FROG)).problem
+    least = fit_least_squares(problem, n_starts=2, seed=1)
+    start, _ = initial_ball(problem, least.coordinates, 32, np.random.default_rng(1))
+    ours, theirs = [], []
+    for _ in range(rounds):
+        sampler = EnsembleSampler(32, problem.ndim, problem.log_posterior, vectorize=True)
+        begin = time.perf_counter()
+        sampler.run_mcmc(start, our_steps, progress=False)
+        ours.append((time.perf_counter() - begin) / (our_steps * 32))
+        theirs.append(lmfit_numpy_baseline_seconds_per_sample(n_steps=3))
+    return float(np.median(ours)), float(np.median(theirs))
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="skip the all-specs batch")
@@ -175,6 +204,10 @@ def main(argv=None) -> int:
     print(f"(c2) per posterior sample: twitchfit {ours * 1e6:.1f} us, lmfit Minimizer.emcee + "
           f"NumPy closed form {numpy_baseline * 1e6:.0f} us; speed-up "
           f"{numpy_baseline / ours:.0f}x; target >= 60x")
+    ours_turns, numpy_turns = interleaved_per_sample()
+    print(f"(c3) per posterior sample, in turns: twitchfit's sampler {ours_turns * 1e6:.1f} us, "
+          f"lmfit Minimizer.emcee + NumPy closed form {numpy_turns * 1e6:.0f} us; speed-up "
+          f"{numpy_turns / ours_turns:.0f}x; target >= 60x")
     plain, checkpointed = checkpoint_overhead()
     print(f"(d) frog fit without / with the chain checkpoint (fit --out): {plain:.2f} s / "
           f"{checkpointed:.2f} s, ratio {checkpointed / plain:.3f}")
