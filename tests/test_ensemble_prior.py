@@ -156,3 +156,13 @@ def test_ensemble_features_equal_twitch_features():
         np.testing.assert_array_equal(fast[name], values)
     assert shape_features_of_rates(0.1578, 0.0628, 0.0172) == twitch_features(
         0.1578, 1.0, 0.0628, 1.0, 0.0172, 1.0).as_dict()
+
+
+def test_features_log_likelihood_equals_standardised_residuals():
+    problem = _problem()
+    u = _walkers(problem)
+    theta = problem.to_natural(u)[np.isfinite(problem.log_posterior(u))]
+    log_2pi = math.log(2 * math.pi)
+    expected = sum(-0.5 * np.sum(z * z, axis=1) - log_sigma - 0.5 * z.shape[1] * log_2pi
+                   for z, log_sigma in problem._standardised(theta))
+    np.testing.assert_allclose(problem.log_likelihood(theta), expected, rtol=RTOL)

@@ -324,7 +324,8 @@ class Problem:
             out[trace.label] = e
         return out
 
-    def _standardised(self, theta, noise_sd=None, skip_traces=(), uniform=False):
+    def _standardised(self, theta, noise_sd=None, skip_traces=(), uniform=False,
+                      skip_features=False):
         """Standardised residuals ``(model - data) / sigma`` of every target, for natural values
         (m, ndim).
 
@@ -334,7 +335,8 @@ class Problem:
         are the whitened residuals over the innovation sd and ``log_sigma`` includes ``-1/2 log(1 -
         phi^2)``; for an AR(p) trace likewise, with ``1/2 sum log v_k`` of its first p samples.
         ``noise_sd`` overrides the fitted noise level of traces that fit it (least squares holds
-        it fixed). Traces whose indices are in ``skip_traces`` are left out; with ``uniform``,
+        it fixed). Traces whose indices are in ``skip_traces`` are left out, and the features
+        targets with ``skip_features``; with ``uniform``,
         evenly spaced traces are predicted as in :meth:`log_likelihood` (the recurrence), so that
         the pointwise terms sum to it.
         """
@@ -342,7 +344,7 @@ class Problem:
         full = self.full_parameters(theta)
         m = theta.shape[0]
         parts = []
-        if self.features:
+        if self.features and not skip_features:
             predicted = self.predicted_features(full)
             for target, (values, spreads, log_sigma) in zip(self.features, self._index["features"]):
                 columns = [predicted["t_c"], predicted["t_half"]]
@@ -388,13 +390,28 @@ class Problem:
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         total = np.zeros(theta.shape[0])
         uniform = [i for i, step in enumerate(self._index["steps"]) if step is not None]
-        if self.features or len(uniform) < len(self.traces):
-            for z, log_sigma in self._standardised(theta, skip_traces=uniform):
+        full = self.full_parameters(theta) if self.features or uniform else None
+        if len(uniform) < len(self.traces):
+            for z, log_sigma in self._standardised(theta, skip_traces=uniform, skip_features=True):
                 total += -0.5 * np.sum(z * z, axis=1) - log_sigma - 0.5 * z.shape[1] * _LOG_2PI
-        if uniform:
-            full = self.full_parameters(theta)
-            for index in uniform:
-                total += self._uniform_trace_log_likelihood(full, index, theta.shape[0])
+        if self.features:
+            total += self._features_log_likelihood(full)
+        for index in uniform:
+            total += self._uniform_trace_log_likelihood(full, index, theta.shape[0])
+        return total
+
+    def _features_log_likelihood(self, full) -> np.ndarray:
+        """The log-likelihood of the features targets, shape (m,): the terms of
+        :meth:`_standardised`, added column by column instead of stacked."""
+        predicted = self.predicted_features(full)
+        total = 0.0
+        for values, spreads, log_sigma in self._index["features"]:
+            names = ("t_c", "t_half", "f_peak")[:len(values)]
+            squares = 0.0
+            for name, value, spread in zip(names, values, spreads):
+                z = (predicted[name] - value) / spread
+                squares = squares + z * z
+            total = total + (-0.5 * squares - log_sigma - 0.5 * len(values) * _LOG_2PI)
         return total
 
     def _uniform_trace_log_likelihood(self, full, index: int, m: int) -> np.ndarray:
