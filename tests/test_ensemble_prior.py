@@ -4,7 +4,8 @@ References: ``scipy.stats`` log densities (an independent implementation of ever
 the natural values ``exp(u)`` and the log-Jacobian ``sum(u)`` by hand, and the NumPy path of
 :meth:`Problem.log_posterior` (the compiled prior switched off), which must agree to 1e-12
 relative with -inf at exactly the same walkers. Also the ensemble features of the cascade against
-:func:`twitchfit.twitch_features` (the same kernel: equal bit for bit). No timing.
+:func:`twitchfit.twitch_features` (the same kernel: equal bit for bit), and the features targets'
+log-likelihood against the stacked standardised residuals it replaces (1e-12). No timing.
 """
 from __future__ import annotations
 
