@@ -154,13 +154,14 @@ def interleaved_per_sample(rounds: int = 7, our_steps: int = 300) -> tuple[float
     measured in turns (``rounds`` rounds; medians), so that a change of the machine's load
     affects both alike.
 
-    twitchfit's figure is emcee with :class:`twitchfit.fit.sampling.EnsembleSampler` on the frog
-    problem's log posterior, ``our_steps`` steps of 32 walkers from the least-squares optimum's
-    ball: the sampling of the fit without its convergence checks.
+    twitchfit's figure is emcee with :class:`twitchfit.fit.sampling.EnsembleSampler` and
+    :data:`twitchfit.fit.sampling.MOVES` on the frog problem's log posterior, ``our_steps``
+    steps of 32 walkers from the least-squares optimum's ball: the sampling of the fit without
+    its convergence checks.
     """
     from twitchfit.fit.least_squares import fit_least_squares
     from twitchfit.fit.pipeline import build_problem
-    from twitchfit.fit.sampling import EnsembleSampler, initial_ball
+    from twitchfit.fit.sampling import MOVES, EnsembleSampler, initial_ball
     from twitchfit.inputs.spec import load_spec
 
     problem = build_problem(load_spec(FROG)).problem
@@ -168,7 +169,8 @@ def interleaved_per_sample(rounds: int = 7, our_steps: int = 300) -> tuple[float
     start, _ = initial_ball(problem, least.coordinates, 32, np.random.default_rng(1))
     ours, theirs = [], []
     for _ in range(rounds):
-        sampler = EnsembleSampler(32, problem.ndim, problem.log_posterior, vectorize=True)
+        sampler = EnsembleSampler(32, problem.ndim, problem.log_posterior, vectorize=True,
+                                  moves=MOVES())
         begin = time.perf_counter()
         sampler.run_mcmc(start, our_steps, progress=False)
         ours.append((time.perf_counter() - begin) / (our_steps * 32))

@@ -11,7 +11,7 @@ combination of
 - the walkers' start: ``ball``, the small ball around the least-squares optimum
   (:func:`twitchfit.fit.sampling.initial_ball`, the start before), or ``gaussian``, drawn from the
   Gaussian approximation of the posterior at the optimum (:mod:`twitchfit.fit.start_ball`);
-- emcee's moves: ``stretch`` (``StretchMove``) or ``DE+snooker``
+- emcee's moves: ``stretch`` (``StretchMove``, twitchfit's default) or ``DE+snooker``
   (``[(DEMove(), 0.8), (DESnookerMove(), 0.2)]``),
 
 taking turns: the integrated autocorrelation time tau of every varied parameter (steps), the steps
@@ -38,7 +38,7 @@ SPECS = tuple(ROOT / "fits" / name for name in ("frog_tibialis_10C.toml",
                                                 "frog_tibialis_10C_trace.toml",
                                                 "frog_tibialis_10C_trace_ar1.toml"))
 MOVES = {
-    "stretch": emcee.moves.StretchMove,
+    "stretch": sampling.MOVES,
     "DE+snooker": lambda: [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)],
 }
 COMBINATIONS = (("ball", "stretch"), ("gaussian", "stretch"), ("ball", "DE+snooker"),

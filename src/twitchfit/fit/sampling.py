@@ -24,11 +24,13 @@ from ..files import finite_or_none
 from .problem import Problem
 from .progress import end_bar, step_bar
 from .start_ball import gaussian_ball
+from .stretch import StretchMove
 from .workers import stop_on_interrupt, stop_requested
 
-#: emcee's affine-invariant stretch move: on the frog spec it needs fewer seconds to convergence
-#: than differential evolution with a snooker share, whose proposals cost more per step.
-MOVES = emcee.moves.StretchMove
+#: emcee's affine-invariant stretch move (its acceptance vectorised, :mod:`.stretch`): on the frog
+#: spec it needs fewer seconds to convergence than differential evolution with a snooker share,
+#: whose proposals cost more per step.
+MOVES = StretchMove
 #: Relative size of the ball of walker starts around the optimum.
 BALL_SCALE = 1e-3
 #: Where the walkers start: ``"ball"``, the small ball of :func:`initial_ball`; or ``"gaussian"``,

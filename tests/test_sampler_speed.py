@@ -1,10 +1,11 @@
-"""The Gaussian start (fit/start_ball.py) and the blob-free sampler (fit/sampling.py).
+"""The Gaussian start (fit/start_ball.py), the blob-free sampler (fit/sampling.py) and the
+vectorised stretch move (fit/stretch.py).
 
 References: a problem whose posterior is exactly Gaussian (amplitude and baseline of a trace with
 fixed rates, normal priors, sampled as they are), whose curvature is ``X^T X / sigma^2`` plus the
 prior precisions by hand; draws from it against that covariance at a tolerance that follows from
-their number; and emcee's own ``EnsembleSampler``, whose chain the subclass must reproduce bit for
-bit. No timing.
+their number; and emcee's own ``EnsembleSampler`` and ``StretchMove``, whose chain the subclasses
+must reproduce bit for bit. No timing.
 """
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import numpy as np
 from twitchfit.fit.problem import Problem, TraceData
 from twitchfit.fit.sampling import EnsembleSampler
 from twitchfit.fit.start_ball import gaussian_ball, posterior_curvature
+from twitchfit.fit.stretch import StretchMove
 from twitchfit.inputs.priors import LogNormalPrior, LogUniformPrior, NormalPrior
 from twitchfit.inputs.spec import FeaturesTarget, ParameterSpec
 from twitchfit.model.closed_form import shape_matrix
@@ -88,10 +90,13 @@ def test_sampler_reproduces_emcee_chain():
     centre = problem.initial_coordinates()
     start = centre + 1e-3 * np.random.default_rng(2).standard_normal((16, centre.size))
     chains = []
-    for sampler_class in (emcee.EnsembleSampler, EnsembleSampler):
-        sampler = sampler_class(16, problem.ndim, problem.log_posterior, vectorize=True)
+    for sampler_class, move in ((emcee.EnsembleSampler, emcee.moves.StretchMove),
+                                (EnsembleSampler, StretchMove)):
+        sampler = sampler_class(16, problem.ndim, problem.log_posterior, vectorize=True,
+                                moves=move())
         sampler.random_state = np.random.RandomState(7).get_state()
         sampler.run_mcmc(start, 40, progress=False)
         chains.append((sampler.get_chain(), sampler.get_log_prob()))
     np.testing.assert_array_equal(chains[0][0], chains[1][0])
     np.testing.assert_array_equal(chains[0][1], chains[1][1])
+    assert 0.2 < np.mean(np.diff(chains[1][1], axis=0) != 0) < 0.9  # both outcomes occur
