@@ -15,6 +15,12 @@ Figures, all measured in this run:
     driving a ``solve_ivp`` residual on the same spec (RK45 at ode45's default tolerances, features
     read off a 0.1 ms grid: what a port of the paper's MATLAB script would do), extrapolated from a
     short run of the baseline; and the ratio (target: at least 100x).
+(c2) the same against ``Minimizer.emcee`` driving a NumPy closed-form residual (the force on a
+    0.1 ms grid, features read off it: what a user with the closed form writes; target: at least
+    60x).
+(c3) (c2) measured in turns, 7 rounds of each (twitchfit: 300 emcee steps on the frog problem,
+    without the fit's convergence checks), medians: the ratio holds when the load changes.
+(d) the frog fit without and with the chain checkpoint.
 """
 from __future__ import annotations
 
@@ -70,13 +76,11 @@ def all_specs_seconds(jobs: int) -> tuple[float, list]:
         return time.perf_counter() - start, items
 
 
-def lmfit_baseline_seconds_per_sample(n_steps: int = 6, nwalkers: int = 32) -> float:
-    """lmfit Minimizer.emcee with a solve_ivp residual on the frog spec: seconds per posterior
-    sample."""
+def _frog_lmfit_parameters():
+    """The frog spec's targets, spreads and lmfit Parameters of its four varied parameters."""
     import lmfit
 
     from twitchfit.inputs.spec import load_spec
-    from twitchfit.model.reference import features_from_grid
 
     spec = load_spec(FROG)
     target = spec.features_targets[0]
@@ -86,6 +90,28 @@ def lmfit_baseline_seconds_per_sample(n_steps: int = 6, nwalkers: int = 32) -> f
     for name in ("k1", "k2", "k3", "amplitude"):
         p = spec.parameters[name]
         params.add(name, value=p.value, min=p.min, max=p.max)
+    return data, spread, params
+
+
+def _lmfit_emcee_seconds_per_sample(residual, params, n_steps: int, nwalkers: int) -> float:
+    """Seconds per posterior sample of ``lmfit.Minimizer(residual, params).emcee``."""
+    import lmfit
+
+    minimizer = lmfit.Minimizer(residual, params)
+    start = time.perf_counter()
+    with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+        # lmfit warns (and prints) that a short chain is short: it is
+        warnings.simplefilter("ignore")
+        minimizer.emcee(steps=n_steps, nwalkers=nwalkers, burn=0, thin=1, progress=False, seed=1234)
+    return (time.perf_counter() - start) / (n_steps * nwalkers)
+
+
+def lmfit_baseline_seconds_per_sample(n_steps: int = 6, nwalkers: int = 32) -> float:
+    """lmfit Minimizer.emcee with a solve_ivp residual on the frog spec: seconds per posterior
+    sample."""
+    from twitchfit.model.reference import features_from_grid
+
+    data, spread, params = _frog_lmfit_parameters()
 
     def residual(values):
         v = values.valuesdict()
@@ -93,13 +119,63 @@ def lmfit_baseline_seconds_per_sample(n_steps: int = 6, nwalkers: int = 32) -> f
                                                  1.0)
         return (np.array([t_c, t_half, f_peak]) - data) / spread
 
-    minimizer = lmfit.Minimizer(residual, params)
-    start = time.perf_counter()
-    with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
-        # lmfit warns (and prints) that a 6-step chain is short: it is
-        warnings.simplefilter("ignore")
-        minimizer.emcee(steps=n_steps, nwalkers=nwalkers, burn=0, thin=1, progress=False, seed=1234)
-    return (time.perf_counter() - start) / (n_steps * nwalkers)
+    return _lmfit_emcee_seconds_per_sample(residual, params, n_steps, nwalkers)
+
+
+def lmfit_numpy_baseline_seconds_per_sample(n_steps: int = 20, nwalkers: int = 32) -> float:
+    """lmfit Minimizer.emcee with a NumPy closed-form residual on the frog spec: seconds per
+    posterior sample.
+
+    The residual is what a user writes with the closed form at hand: the force as a sum of three
+    exponentials on a 0.1 ms grid over 0-400 ms, t_c at its largest sample, t_half where it
+    falls below half the peak (linear interpolation between the two samples around it).
+    """
+    data, spread, params = _frog_lmfit_parameters()
+    time_ms = np.arange(0.0, 400.0, 0.1)
+
+    def residual(values):
+        v = values.valuesdict()
+        k1, k2, k3 = v["k1"], v["k2"], v["k3"]
+        force = v["amplitude"] * (np.exp(-k1 * time_ms) / ((k2 - k1) * (k3 - k1))
+                                  + np.exp(-k2 * time_ms) / ((k1 - k2) * (k3 - k2))
+                                  + np.exp(-k3 * time_ms) / ((k1 - k3) * (k2 - k3)))
+        peak = int(np.argmax(force))
+        below = peak + int(np.argmax(force[peak:] <= 0.5 * force[peak]))
+        f0, f1 = force[below - 1], force[below]
+        t_half_point = time_ms[below - 1] + 0.1 * (f0 - 0.5 * force[peak]) / (f0 - f1)
+        model = np.array([time_ms[peak], t_half_point - time_ms[peak], force[peak]])
+        return (model - data) / spread
+
+    return _lmfit_emcee_seconds_per_sample(residual, params, n_steps, nwalkers)
+
+
+def interleaved_per_sample(rounds: int = 7, our_steps: int = 300) -> tuple[float, float]:
+    """Seconds per posterior sample of twitchfit's sampler and of the NumPy lmfit baseline,
+    measured in turns (``rounds`` rounds; medians), so that a change of the machine's load
+    affects both alike.
+
+    twitchfit's figure is emcee with :class:`twitchfit.fit.sampling.EnsembleSampler` and
+    :data:`twitchfit.fit.sampling.MOVES` on the frog problem's log posterior, ``our_steps``
+    steps of 32 walkers from the least-squares optimum's ball: the sampling of the fit without
+    its convergence checks.
+    """
+    from twitchfit.fit.least_squares import fit_least_squares
+    from twitchfit.fit.pipeline import build_problem
+    from twitchfit.fit.sampling import MOVES, EnsembleSampler, initial_ball
+    from twitchfit.inputs.spec import load_spec
+
+    problem = build_problem(load_spec(FROG)).problem
+    least = fit_least_squares(problem, n_starts=2, seed=1)
+    start, _ = initial_ball(problem, least.coordinates, 32, np.random.default_rng(1))
+    ours, theirs = [], []
+    for _ in range(rounds):
+        sampler = EnsembleSampler(32, problem.ndim, problem.log_posterior, vectorize=True,
+                                  moves=MOVES())
+        begin = time.perf_counter()
+        sampler.run_mcmc(start, our_steps, progress=False)
+        ours.append((time.perf_counter() - begin) / (our_steps * 32))
+        theirs.append(lmfit_numpy_baseline_seconds_per_sample(n_steps=3))
+    return float(np.median(ours)), float(np.median(theirs))
 
 
 def main(argv=None) -> int:
@@ -126,6 +202,14 @@ def main(argv=None) -> int:
     baseline = lmfit_baseline_seconds_per_sample()
     print(f"(c) per posterior sample: twitchfit {ours * 1e6:.1f} us, lmfit Minimizer.emcee + "
           f"solve_ivp {baseline * 1e6:.0f} us; speed-up {baseline / ours:.0f}x; target >= 100x")
+    numpy_baseline = lmfit_numpy_baseline_seconds_per_sample()
+    print(f"(c2) per posterior sample: twitchfit {ours * 1e6:.1f} us, lmfit Minimizer.emcee + "
+          f"NumPy closed form {numpy_baseline * 1e6:.0f} us; speed-up "
+          f"{numpy_baseline / ours:.0f}x; target >= 60x")
+    ours_turns, numpy_turns = interleaved_per_sample()
+    print(f"(c3) per posterior sample, in turns: twitchfit's sampler {ours_turns * 1e6:.1f} us, "
+          f"lmfit Minimizer.emcee + NumPy closed form {numpy_turns * 1e6:.0f} us; speed-up "
+          f"{numpy_turns / ours_turns:.0f}x; target >= 60x")
     plain, checkpointed = checkpoint_overhead()
     print(f"(d) frog fit without / with the chain checkpoint (fit --out): {plain:.2f} s / "
           f"{checkpointed:.2f} s, ratio {checkpointed / plain:.3f}")
