@@ -49,7 +49,9 @@ SPEC_KEYS = (
        "1-200 characters from A-Z a-z 0-9 _ . -; names the output folder"),
     _K("", "title", "string", "", "required", "a title for reports"),
     _K("", "model", "string", "", "required",
-       "a registered model: `biomimetic`"),
+       "a registered model: `biomimetic`; the linear `chain_2` ... `chain_8` (a chain of n "
+       "stages, n in the name: declare `rate_1` ... `rate_n`), `two_component`, `raikova`, "
+       "`fuglevand`"),
     _K("", "description", "string", "", "optional", "free text, kept in the summary"),
     _K("", "condition", "table", "", "optional", "the experimental condition, `[condition]`"),
     _K("", "targets", "array of tables", "", "required",

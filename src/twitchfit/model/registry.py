@@ -45,6 +45,10 @@ def get_model(name: str) -> TwitchModel:
 #: Imported on first use, so that ``import twitchfit`` stays quick.
 BUILTIN_MODELS: dict[str, tuple[str, str]] = {
     "biomimetic": ("cascade", "Cascade"),
+    **{f"chain_{n}": ("chain", f"Chain{n}") for n in range(2, 9)},
+    "two_component": ("two_component", "TwoComponent"),
+    "raikova": ("raikova", "Raikova"),
+    "fuglevand": ("fuglevand", "Fuglevand"),
 }
 
 
