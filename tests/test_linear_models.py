@@ -260,3 +260,66 @@ def test_two_component_matches_the_ode():
     assert np.max(np.abs(predicted - reference)) < 1e-8 * reference.max()
     uniform = model.gain(values) * model.shape_matrix_uniform(time, 0.1, arrays, np.zeros(1))[0]
     assert np.allclose(uniform[1:], predicted[1:], rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("name", ["chain_2", "chain_4", "chain_8", "two_component", "raikova"])
+def test_features_are_finite_over_the_whole_rate_range(name):
+    """Rates log-uniform over the command line's 1e-4..1e3 1/ms (powers 1e-3..1e3, amplitudes
+    e^-20..e^20; seed 5): every feature finite and positive, t_c + t_half a crossing of half the
+    peak (the shape there is F_peak / 2 to 1e-9), where the states themselves underflow."""
+    model = get_model(name)
+    rng = np.random.default_rng(5)
+    count = 2000
+    values = {}
+    for info in model.parameters:
+        low, high = ((1e-4, 1e3) if info.unit == "1/ms" else (1e-3, 1e3) if info.unit == "1"
+                     else (math.exp(-20), math.exp(20)))
+        values[info.name] = np.exp(rng.uniform(math.log(low), math.log(high), count))
+    features = model.shape_features(values)
+    for key, array in features.items():
+        assert np.all(np.isfinite(array) & (array > 0)), key
+    half_point = features["t_c"] + features["t_half"]
+    at_half = np.array([model.shape_matrix(half_point[i:i + 1], {k: v[i:i + 1] for k, v in
+                                                                 values.items()},
+                                           np.zeros(1))[0, 0] for i in range(0, count, 50)])
+    assert np.allclose(at_half, 0.5 * features["f_peak"][::50], rtol=1e-9, atol=0)
+
+
+@pytest.mark.parametrize("name", ["chain_2", "chain_4", "chain_8", "two_component", "raikova",
+                                  "fuglevand"])
+def test_reference_values_give_the_asked_contraction_time(name):
+    """The starter specs' prior medians (reference_values): t_c exactly (1e-9) and, for a ratio
+    the model reaches, t_half too (1e-6; two_component and fuglevand scale one shape by one
+    factor, as the cascade's reference does, which matches the product t_c t_half)."""
+    model = get_model(name)
+    t_c, t_half = 40.0, 70.0
+
+    def features(values):
+        values = {**values, **model.gain_for_peak(values, 1.0)}
+        return model.shape_features({k: np.array([v]) for k, v in values.items()})
+
+    alone = features(model.reference_values(t_c))
+    assert alone["t_c"][0] == pytest.approx(t_c, rel=1e-9)
+    both = features(model.reference_values(t_c, t_half))
+    if name in ("two_component", "fuglevand"):
+        assert both["t_c"][0] * both["t_half"][0] == pytest.approx(t_c * t_half, rel=1e-9)
+    else:
+        assert both["t_c"][0] == pytest.approx(t_c, rel=1e-6)
+        assert both["t_half"][0] == pytest.approx(t_half, rel=1e-6)
+
+
+@pytest.mark.parametrize("name", ["chain_4", "two_component", "raikova", "fuglevand"])
+def test_init_writes_a_spec_of_the_model_that_loads(name, tmp_path, capsys):
+    """twitchfit init --times and --literature with --model NAME: the spec names exactly the
+    model's parameters (and the latency) and loads."""
+    from twitchfit.cli import main
+    from twitchfit.inputs.spec import load_spec
+
+    model = get_model(name)
+    for option in (["--times", "40", "70"], ["--literature", "cat_anterior_tibialis_37c_ruch1965"]):
+        out = tmp_path / f"{name}_{option[0][2:]}.toml"
+        assert main(["init", *option, "--model", name, "--out", str(out)]) == 0
+        spec = load_spec(out)
+        assert spec.model == name
+        assert set(spec.parameters) == set(model.parameter_names) | {"onset"}
+    capsys.readouterr()

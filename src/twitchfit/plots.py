@@ -307,15 +307,19 @@ def corner_figure(posterior, least_squares_values=None, units=None, log_scale=No
     quiet, handler = _CornerContourFilter(), logging.NullHandler()
     root.addFilter(quiet)
     root.addHandler(handler)
+    truths = None if least_squares_values is None else list(least_squares_values)
     try:
+        # corner cannot mark truths on a single parameter (its 1 x 1 grid is not an array)
         corner.corner(flat, labels=_labels(posterior.names, units or {}), fig=figure,
-                      truths=None if least_squares_values is None else list(least_squares_values),
+                      truths=truths if ndim > 1 else None,
                       truth_color="tab:red", quantiles=[0.05, 0.5, 0.95], show_titles=True,
                       title_fmt=".3g", title_kwargs={"fontsize": 8}, label_kwargs={"fontsize": 8},
                       axes_scale=["log" if use else "linear" for use in logs])
     finally:
         root.removeFilter(quiet)
         root.removeHandler(handler)
+    if ndim == 1 and truths is not None:
+        figure.axes[0].axvline(truths[0], color="tab:red")
     grid = np.array(figure.axes).reshape(ndim, ndim)
     for i in range(ndim):
         for j in range(i + 1):

@@ -58,7 +58,7 @@ def _reported(sd) -> bool:
     return sd is not None and not (isinstance(sd, float) and (math.isnan(sd) or sd <= 0))
 
 
-def literature_priors(row, classes=None) -> LiteraturePriors:
+def literature_priors(row, classes=None, model=None) -> LiteraturePriors:
     """The priors and assumed spreads of a literature row's spec.
 
     Parameters
@@ -67,6 +67,10 @@ def literature_priors(row, classes=None) -> LiteraturePriors:
         A row of :func:`~twitchfit.inputs.literature.load_literature`.
     classes : sequence of PriorClass, optional
         Default: the shipped classes.
+    model : TwitchModel, optional
+        Whose shape parameters get the medians (its
+        :meth:`~twitchfit.model.base.TwitchModel.reference_values` at the class's typical t_c);
+        default the paper's cascade.
 
     Returns
     -------
@@ -83,7 +87,9 @@ def literature_priors(row, classes=None) -> LiteraturePriors:
                for quantity in ("t_c", "t_half") if not _reported(row[f"{quantity}_sd_ms"])}
     return LiteraturePriors(
         prior_class=prior_class,
-        rate_medians=reference_rates_for_contraction_time(prior_class.typical_cascade_t_c_ms),
+        rate_medians=(reference_rates_for_contraction_time(prior_class.typical_cascade_t_c_ms)
+                      if model is None
+                      else model.reference_values(prior_class.typical_cascade_t_c_ms)),
         rate_sigma=prior_class.rate_sigma, onset_mu_ms=prior_class.onset_mu_ms,
         onset_sigma_ms=prior_class.onset_sigma_ms, onset_max_ms=onset_max,
         onset_start_ms=min(prior_class.onset_mu_ms, 0.5 * onset_max), assumed_sd=assumed)

@@ -10,10 +10,11 @@ beside it, so the user can see and change it:
   priors are log-normal (sigma(log) :data:`RATE_SIGMA`) around the paper's twitch shape stretched to
   the recording's model-free time to peak and half-relaxation time
   (:func:`twitchfit.inputs.traces.timing.trace_timing`,
-  :func:`twitchfit.model.scaled.reference_rates_for_times`); the amplitude's around the value
-  that gives the recorded peak; the noise sd's around the pre-stimulus sd; the baseline's normal
-  around 0 (the pre-stimulus mean is subtracted); the latency ``onset`` truncated normal on
-  ``[0, t_peak / 3]``. ``noise = "auto"``, the model's order constraint.
+  :meth:`twitchfit.model.base.TwitchModel.reference_values` of the spec's model); the force
+  scale's around the value that gives the recorded peak (``gain_for_peak``); the noise sd's
+  around the pre-stimulus sd; the baseline's normal around 0 (the pre-stimulus mean is
+  subtracted); the latency ``onset`` truncated normal on ``[0, t_peak / 3]``. ``noise = "auto"``,
+  the model's order constraint.
 - :func:`times_starter`: a contraction and half-relaxation time with spreads (features target).
 - :func:`literature_starter`: a Table 1 row, with its prior class's priors
   (:mod:`twitchfit.inputs.literature_priors`, as ``fits/make_table1_specs.py``).
@@ -34,7 +35,6 @@ import numpy as np
 
 from ..errors import DataError
 from ..model.registry import get_model
-from ..model.scaled import amplitude_for_peak, reference_rates_for_times
 from .literature import get_literature_row
 from .literature_priors import ASSUMED_RELATIVE_SPREAD, RATE_MAX, RATE_MIN, literature_priors
 from .prior_classes import LATENCY_FRACTION_OF_T_C
@@ -103,11 +103,32 @@ def _lognormal(median: float, sigma: float) -> str:
     return f'{{ dist = "lognormal", median = {_number(median)}, sigma = {sigma:g} }}'
 
 
-def _rates(rates: dict, sigma: float, low: float, high: float, why: str) -> str:
-    return "".join(_parameter(name, value, low, high, _lognormal(value, sigma),
-                              f"{why}; log-normal, sigma(log) {sigma:g} (a factor "
-                              f"{math.exp(sigma):.3g} per sd), 1/ms")
-                   for name, value in rates.items())
+def _rates(rates: dict, sigma: float, low: float, high: float, why: str, model: str) -> str:
+    """The shape parameters: log-normal priors; a rate (1/ms) within ``[low, high]``, any other
+    parameter within a factor :data:`SCALE_RANGE` of its median."""
+    text = ""
+    for name, value in rates.items():
+        unit = get_model(model).info(name).unit
+        bounds = (low, high) if unit == "1/ms" else (value / SCALE_RANGE, value * SCALE_RANGE)
+        text += _parameter(name, value, *bounds, _lognormal(value, sigma),
+                           f"{why}; log-normal, sigma(log) {sigma:g} (a factor "
+                           f"{math.exp(sigma):.3g} per sd), {unit}")
+    return text
+
+
+def _reference(model: str, t_c: float, t_half: float | None = None) -> dict:
+    return get_model(model).reference_values(t_c, t_half)
+
+
+def _force_unit(model_unit: str, unit: str) -> str:
+    """A force-scale parameter's unit in the recording's force unit (``1/ms^2`` -> ``mN/ms^2``)."""
+    if model_unit.startswith("1/"):
+        return unit + model_unit[1:]
+    return model_unit.replace("force units", unit)
+
+
+def _words(model: str) -> str:
+    return get_model(model).reference_words
 
 
 def _onset(start, mu, sigma, upper, why, lower=0.0) -> str:
@@ -128,10 +149,13 @@ def _head(name, title, model, description, notes) -> str:
 
 
 def _tail(model: str, nwalkers: int = 32) -> str:
-    order = json.dumps(list(get_model(model).default_order))
-    return (f"\n[constraints]\n# the paper's order (release fastest, force decay slowest): removes "
-            f"the six\n# permutation copies of every mode of the force shape\norder = {order}\n"
-            "\n[least_squares]\nmethod = \"least_squares\"\nn_starts = 8                  # seeded "
+    order = get_model(model).default_order
+    constraints = "" if len(order) < 2 else (
+        f"\n[constraints]\n# the paper's order (release fastest, force decay slowest): removes "
+        f"the\n# permutation copies of every mode of the force shape\norder = "
+        f"{json.dumps(list(order))}\n")
+    return (constraints + "\n[least_squares]\nmethod = \"least_squares\"\n"
+            "n_starts = 8                  # seeded "
             "multi-start inside the bounds\nseed = 1\n"
             f"\n[mcmc]\nnwalkers = {nwalkers}\nmax_steps = 30000\nseed = 1234\n"
             "min_tau_multiple = 50          # converged: chain > 50 autocorrelation times ...\n"
@@ -229,8 +253,8 @@ def trace_starter(path, out, model="biomimetic", name=None, time_column=None,
               f"{t_half:.4g} ms after the peak (model-free, workloopR definitions)", window_note,
               f"noise sd {noise:.3g} ({noise_note}); peak {height:.4g} above the pre-stimulus "
               "level"]
-    rates = reference_rates_for_times(t_peak, t_half)
-    amplitude = amplitude_for_peak(rates, height)
+    rates = _reference(model, t_peak, t_half)
+    gains = get_model(model).gain_for_peak(rates, height)
     onset_max = LATENCY_FRACTION_OF_T_C * t_peak
     spec_folder = Path(out).parent
     target = {"kind": "trace", "path": _relative(path, spec_folder), "format": file_format}
@@ -252,14 +276,19 @@ window = [0.0, {_number(end)}]   # ms after the stimulus (see above)
 noise = "auto"           # white, AR(1) or AR(p), chosen from the pre-stimulus segment
 # no noise_sd: the noise level is fitted ([parameters.noise_sd])
 '''
-    text += _rates(rates, RATE_SIGMA, min(rates.values()) / SCALE_RANGE,
-                   max(rates.values()) * SCALE_RANGE,
-                   f"median: the paper's twitch shape stretched to t_c {t_peak:.4g} ms, t_half "
-                   f"{t_half:.4g} ms")
-    text += _parameter("amplitude", amplitude, amplitude / SCALE_RANGE, amplitude * SCALE_RANGE,
-                       _lognormal(amplitude, RATE_SIGMA),
-                       f"force scale, {unit}/ms^2: the value whose twitch peaks at "
-                       f"{height:.4g} {unit}; log-normal, sigma(log) {RATE_SIGMA:g}")
+    rate_values = [value for key, value in rates.items()
+                   if get_model(model).info(key).unit == "1/ms"] or [1.0]
+    text += _rates(rates, RATE_SIGMA, min(rate_values) / SCALE_RANGE,
+                   max(rate_values) * SCALE_RANGE,
+                   f"median: {_words(model)} to t_c {t_peak:.4g} ms, t_half {t_half:.4g} ms",
+                   model)
+    for gain_name, gain in gains.items():
+        gain_unit = _force_unit(get_model(model).info(gain_name).unit, unit)
+        text += _parameter(gain_name, gain, gain / SCALE_RANGE, gain * SCALE_RANGE,
+                           _lognormal(gain, RATE_SIGMA),
+                           f"force scale, {gain_unit}"
+                           f": the value whose twitch peaks at {height:.4g} {unit}; log-normal, "
+                           f"sigma(log) {RATE_SIGMA:g}")
     text += _parameter("baseline", 0.0, -10 * noise, 10 * noise,
                        f'{{ dist = "normal", mu = 0.0, sigma = {_number(2 * noise)} }}',
                        f"in {unit}: the offset left after the pre-stimulus mean is subtracted: "
@@ -276,10 +305,11 @@ noise = "auto"           # white, AR(1) or AR(p), chosen from the pre-stimulus s
     return Starter(text + _tail(model), tuple(notes))
 
 
-def _fixed_amplitude(rates: dict) -> str:
-    return ("\n[parameters.amplitude]\n# the force scale: the times do not depend on it, so it "
-            "is fixed (at the value\n# whose twitch peaks at 1)\n"
-            f"value = {_number(amplitude_for_peak(rates, 1.0))}\nvary = false\n")
+def _fixed_amplitude(rates: dict, model: str) -> str:
+    return "".join(
+        f"\n[parameters.{name}]\n# the force scale: the times do not depend on it, so it is "
+        f"fixed (at the value\n# whose twitch peaks at 1)\nvalue = {_number(value)}\n"
+        "vary = false\n" for name, value in get_model(model).gain_for_peak(rates, 1.0).items())
 
 
 def times_starter(t_c, t_half, sd=None, model="biomimetic", name=None) -> Starter:
@@ -318,7 +348,7 @@ def times_starter(t_c, t_half, sd=None, model="biomimetic", name=None) -> Starte
     onset_max = LATENCY_FRACTION_OF_T_C * t_c
     notes.append(f"latency prior: truncated normal {mu:.3g} +- {sigma:.3g} ms on [0, "
                  f"{onset_max:.4g}] (t_c / 12, t_c / 24, at most t_c / 3)")
-    rates = reference_rates_for_times(t_c - mu, t_half)
+    rates = _reference(model, t_c - mu, t_half)
     name = name or _safe_name(f"twitch_{t_c:g}_{t_half:g}")
     text = _head(name, f"A twitch with t_c {t_c:g} ms, t_half {t_half:g} ms", model,
                  "Starter spec written by twitchfit init from two twitch times.", notes)
@@ -331,11 +361,11 @@ t_half = {_number(t_half)}         # half-relaxation time, peak to half of peak
 t_half_sd = {_number(sd[1])}
 '''
     text += _rates(rates, RATE_SIGMA, RATE_MIN, RATE_MAX,
-                   f"median: the paper's twitch shape stretched to t_c {t_c - mu:.4g} ms (t_c less "
-                   f"the latency's prior mean), t_half {t_half:.4g} ms")
+                   f"median: {_words(model)} to t_c {t_c - mu:.4g} ms (t_c less "
+                   f"the latency's prior mean), t_half {t_half:.4g} ms", model)
     text += _onset(min(mu, 0.5 * onset_max), mu, sigma, onset_max,
                    "its prior mean is part of t_c")
-    return Starter(text + _fixed_amplitude(rates) + _tail(model), tuple(notes))
+    return Starter(text + _fixed_amplitude(rates, model) + _tail(model), tuple(notes))
 
 
 def literature_starter(row_id, model="biomimetic", name=None) -> Starter:
@@ -359,7 +389,7 @@ def literature_starter(row_id, model="biomimetic", name=None) -> Starter:
         If the id is unknown (naming the nearest ids) or the row has no single prior class.
     """
     row = get_literature_row(row_id)
-    priors = literature_priors(row)
+    priors = literature_priors(row, model=get_model(model))
     item = priors.prior_class
     notes = [f"prior class {item.name} ({item.description}; data/table1_prior_classes.csv)"]
     notes += [f"{quantity}_sd assumed {ASSUMED_RELATIVE_SPREAD:.0%} (Table 1 reports none)"
@@ -386,9 +416,11 @@ literature = {_string(row_id)}
 # Table 1: t_c {row["t_c_ms"]:g} ms, t_half {row["t_half_ms"]:g} ms
 {spreads}'''
     rates = priors.rate_medians
+    words = "the paper's rates scaled" if model == "biomimetic" else _words(model)
     text += _rates(rates, priors.rate_sigma, RATE_MIN, RATE_MAX,
-                   f"median: the paper's rates scaled to the class's typical cascade t_c "
-                   f"{item.typical_cascade_t_c_ms:.4g} ms (class-level values, not this row's)")
+                   f"median: {words} to the class's typical cascade t_c "
+                   f"{item.typical_cascade_t_c_ms:.4g} ms (class-level values, not this row's)",
+                   model)
     text += _onset(priors.onset_start_ms, priors.onset_mu_ms, priors.onset_sigma_ms,
                    priors.onset_max_ms, "the class's prior, at most t_c / 3")
-    return Starter(text + _fixed_amplitude(rates) + _tail(model), tuple(notes))
+    return Starter(text + _fixed_amplitude(rates, model) + _tail(model), tuple(notes))

@@ -124,6 +124,8 @@ class TwitchModel:
     mechanics: bool = False
     short_title: str = "model"
     boundary_description: str = ""
+    #: How starter specs describe :meth:`reference_values` (``"... to t_c 36 ms"``).
+    reference_words: str = "the model's reference shape"
 
     # -- vocabulary --------------------------------------------------------------------------------
     @property
@@ -245,6 +247,24 @@ class TwitchModel:
         """The reachable region's boundary as ``(minimum, maximum)`` of ``t_half / t_c``, for plots
         (``None`` where unknown or unbounded)."""
         return (None, None)
+
+    def reference_values(self, t_c: float, t_half: float | None = None) -> dict:
+        """Values of the shape parameters whose twitch has contraction time ``t_c`` (ms, from the
+        model's start) and, where given, half-relaxation time ``t_half`` (as nearly as the model
+        reaches it): the medians of the log-normal priors ``twitchfit init`` and the Table 1
+        specs give them (:mod:`twitchfit.inputs.starter`).
+
+        Returns
+        -------
+        dict of str to float
+            Every shape parameter (not the force scale, see :meth:`gain_for_peak`).
+        """
+        raise NotImplementedError(f"model {self.name!r} has no reference shape")
+
+    def gain_for_peak(self, values: dict, f_peak: float) -> dict:
+        """Values of the force-scale parameters whose twitch with the shape ``values`` peaks at
+        ``f_peak`` (the force is linear in them)."""
+        raise NotImplementedError(f"model {self.name!r} has no force scale for a peak")
 
     def derived(self, values: dict, mechanics: dict | None = None) -> dict:
         """The model's own derived quantities (beyond the twitch features), arrays (m,)."""

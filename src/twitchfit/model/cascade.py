@@ -129,6 +129,22 @@ class Cascade(TwitchModel):
     def reachable_boundary(self):
         return (MINIMUM_RATIO, None)
 
+    reference_words = "the paper's twitch shape stretched"
+
+    def reference_values(self, t_c: float, t_half: float | None = None) -> dict:
+        """The paper's rates scaled to ``t_c`` (or by the factor that matches both times as well
+        as one factor can, :mod:`.scaled`)."""
+        from .scaled import reference_rates_for_contraction_time, reference_rates_for_times
+
+        return (reference_rates_for_contraction_time(t_c) if t_half is None
+                else reference_rates_for_times(t_c, t_half))
+
+    def gain_for_peak(self, values: dict, f_peak: float) -> dict:
+        """The amplitude ``p0 k1_star k2_star`` whose twitch peaks at ``f_peak``."""
+        from .scaled import amplitude_for_peak
+
+        return {"amplitude": amplitude_for_peak(values, f_peak)}
+
     def derived(self, values: dict, mechanics: dict | None = None) -> dict:
         """The viscoelastic constants (paper eqs. 9-29) where the spec gives ``[mechanics]``."""
         if not mechanics:

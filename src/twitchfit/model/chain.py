@@ -28,7 +28,7 @@ import numpy as np
 
 from .base import ModelDefinitionError, ParameterInfo, TwitchModel
 from .cone import ratio_reachability
-from .divided_differences import MAX_POINTS, chain_stage, workspace
+from .divided_differences import MAX_POINTS, chain_stage, log_chain_stage, workspace
 from .gamma_shape import half_relaxation_ratio
 from .roots import MAX_ITERATIONS, newton_step
 
@@ -52,13 +52,14 @@ def _shape_kernel(time, rates, onset, out):
 
 @numba.njit(cache=True)
 def _peak_function(t, rates, n, work):
-    """``log x_(n-1) - log x_n - log k_n`` (F'/F = 0 at the peak) and its derivative in t."""
-    last = chain_stage(rates, n, t, work)
-    before = chain_stage(rates, n - 1, t, work)
-    value = math.log(before) - math.log(last) - math.log(rates[n - 1])
-    slope_last = before / last - rates[n - 1]
+    """``log x_(n-1) - log x_n - log k_n`` (F'/F = 0 at the peak) and its derivative in t, from
+    the logarithms of the states (no underflow far out on the tail)."""
+    log_last = log_chain_stage(rates, n, t, work)
+    log_before = log_chain_stage(rates, n - 1, t, work)
+    value = log_before - log_last - math.log(rates[n - 1])
+    slope_last = math.exp(log_before - log_last) - rates[n - 1]
     if n > 2:
-        slope_before = chain_stage(rates, n - 2, t, work) / before - rates[n - 2]
+        slope_before = math.exp(log_chain_stage(rates, n - 2, t, work) - log_before) - rates[n - 2]
     else:
         slope_before = -rates[0]
     return value, slope_before - slope_last
@@ -67,9 +68,9 @@ def _peak_function(t, rates, n, work):
 @numba.njit(cache=True)
 def _half_function(t, rates, n, log_half_peak, work):
     """``log F(t) - log(F_peak / 2)`` and its derivative."""
-    last = chain_stage(rates, n, t, work)
-    return (math.log(last) - log_half_peak,
-            chain_stage(rates, n - 1, t, work) / last - rates[n - 1])
+    log_last = log_chain_stage(rates, n, t, work)
+    return (log_last - log_half_peak,
+            math.exp(log_chain_stage(rates, n - 1, t, work) - log_last) - rates[n - 1])
 
 
 @numba.njit(cache=True)
@@ -96,8 +97,8 @@ def _features_kernel(rates, t_c, t_half, f_peak, impulse):
             if done:
                 break
         peak = x
-        height = chain_stage(k, n, peak, work)
-        log_half_peak = math.log(0.5 * height)
+        log_peak = log_chain_stage(k, n, peak, work)
+        log_half_peak = log_peak - _LN2
         # the half point: log F falls no faster than the slowest rate, so not before ln 2 / slowest
         low = peak + _LN2 / slowest
         high = peak + 2.0 * _LN2 / slowest
@@ -111,7 +112,7 @@ def _features_kernel(rates, t_c, t_half, f_peak, impulse):
                 break
         t_c[m] = peak
         t_half[m] = x - peak
-        f_peak[m] = height
+        f_peak[m] = math.exp(log_peak)
         impulse[m] = 1.0 / product
 
 

@@ -113,6 +113,19 @@ def workspace():
 
 
 @numba.njit(cache=True)
+def log_chain_stage(rates, count, t, work):
+    """``log`` of :func:`chain_stage` at ``t > 0``: finite where the state itself underflows
+    (the scaled divided difference is at least about ``1 / spread^(count-1)``)."""
+    points, table, h = work
+    slowest = rates[0]
+    for i in range(count):
+        points[i] = -rates[i] * t
+        slowest = min(slowest, rates[i])
+    return ((count - 1) * math.log(t) - slowest * t
+            + math.log(scaled_divided_difference(points, count, table, h)))
+
+
+@numba.njit(cache=True)
 def chain_stage(rates, count, t, work):
     """State of stage ``count`` of a unit chain at ``t`` (ms): ``t^(count-1) e[-k_1 t .. -k_count
     t]``, zero for ``t <= 0``.
@@ -122,10 +135,4 @@ def chain_stage(rates, count, t, work):
     """
     if t <= 0.0:
         return 0.0
-    points, table, h = work
-    slowest = rates[0]
-    for i in range(count):
-        points[i] = -rates[i] * t
-        slowest = min(slowest, rates[i])
-    return math.exp((count - 1) * math.log(t) - slowest * t) * scaled_divided_difference(
-        points, count, table, h)
+    return math.exp(log_chain_stage(rates, count, t, work))

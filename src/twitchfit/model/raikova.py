@@ -1,9 +1,13 @@
 """Raikova & Aladjov's (2002) motor-unit twitch ``F = p t^m exp(-k t)`` as a :class:`TwitchModel`.
 
 A baseline of the motor-unit-pool literature: the power ``m`` (dimensionless) sets the shape, the
-rate ``k`` (1/ms) the time scale, ``p`` the force scale. Everything is closed form
-(:mod:`.gamma_shape`): ``t_c = m / k``, ``t_half = u(m) t_c`` with ``u`` the root of ``log1p(u) -
-u + log(2) / m = 0``, ``f_peak = (m / k)^m exp(-m)``, ``impulse = Gamma(m + 1) / k^(m + 1)``. The
+rate ``k`` (1/ms) the time scale. The force scale is the peak force ``peak_force = p (m / k)^m
+exp(-m)`` rather than ``p`` itself (``p = peak_force (e k / m)^m``): ``p`` spans hundreds of
+decades as m varies (the unit shape ``t^m exp(-k t)`` overflows for m ~ 100) and is strongly
+correlated with m and k, while the peak force is what a trace determines. So ``F = peak_force
+((t / t_c) exp(1 - t / t_c))^m`` with ``t_c = m / k``. Everything is closed form
+(:mod:`.gamma_shape`): ``t_half = u(m) t_c`` with ``u`` the root of ``log1p(u) - u + log(2) / m =
+0``, ``f_peak = 1`` per unit gain, ``impulse = Gamma(m + 1) exp(m) / (k m^m)``. The
 ratio ``t_half / t_c = u(m)`` falls from infinity (m -> 0) to 0 (m -> infinity) and takes every
 value once: every (t_c, t_half) pair is reachable, by exactly one (m, k)
 (:meth:`Raikova.shape_for`); m = 1 is Fuglevand's twitch (:mod:`.fuglevand`), m = n - 1 a chain
@@ -20,23 +24,25 @@ from .gamma_shape import half_relaxation_ratio, power_for_ratio
 
 
 class Raikova(TwitchModel):
-    """``F = amplitude t^power exp(-rate t)`` (Raikova & Aladjov 2002)."""
+    """``F = p t^power exp(-rate t)`` (Raikova & Aladjov 2002), scaled by its peak force."""
 
     name = "raikova"
     title = "the motor-unit twitch of Raikova & Aladjov (2002), F = p t^m exp(-k t)"
     short_title = "Raikova twitch"
-    equations = "F(t) = amplitude t^power exp(\u2212rate t), time in ms"
+    equations = ("F(t) = p t^power exp(\u2212rate t) = peak_force ((t / t_c) exp(1 \u2212 t / t_c))"
+                 "^power, t_c = power / rate, time in ms")
     parameters = (
         ParameterInfo("power", "1", "power m of the rise (the shape: t_half / t_c falls as m "
                                     "grows)"),
         ParameterInfo("rate", "1/ms", "decay rate k (t_c = power / rate)"),
-        ParameterInfo("amplitude", "force units/ms^power", "force scale p"),
+        ParameterInfo("peak_force", "force units",
+                      "peak force (Raikova's p = peak_force (e rate / power)^power)"),
     )
     symmetric = {"force": frozenset()}
     boundary_description = "every ratio, one power m each"
 
     def gain(self, values: dict, signal: str = "force"):
-        return values["amplitude"]
+        return values["peak_force"]
 
     def shape_matrix(self, time, values: dict, onset, signal: str = "force") -> np.ndarray:
         onset = np.atleast_1d(np.asarray(onset, dtype=float))
@@ -44,16 +50,16 @@ class Raikova(TwitchModel):
         rate = np.broadcast_to(np.asarray(values["rate"], dtype=float), onset.shape)[:, None]
         s = np.asarray(time, dtype=float)[None, :] - onset[:, None]
         positive = s > 0.0
-        safe = np.where(positive, s, 1.0)
-        return np.where(positive, np.exp(power * np.log(safe) - rate * safe), 0.0)
+        x = np.where(positive, s, 1.0) * (rate / power)  # t / t_c
+        return np.where(positive, np.exp(power * (np.log(x) + 1.0 - x)), 0.0)
 
     def shape_features(self, values: dict) -> dict:
         power, rate = np.broadcast_arrays(np.atleast_1d(np.asarray(values["power"], float)),
                                           np.atleast_1d(np.asarray(values["rate"], float)))
         t_c = power / rate
         return {"t_c": t_c, "t_half": np.atleast_1d(half_relaxation_ratio(power)) * t_c,
-                "f_peak": np.exp(power * np.log(t_c) - power),
-                "impulse": np.exp(gammaln(power + 1.0) - (power + 1.0) * np.log(rate))}
+                "f_peak": np.ones_like(t_c),
+                "impulse": np.exp(gammaln(power + 1.0) + power - power * np.log(power)) / rate}
 
     def shape_for(self, t_c: float, t_half: float) -> dict:
         """The one ``power`` and ``rate`` whose twitch has these times (ms)."""
@@ -77,4 +83,4 @@ class Raikova(TwitchModel):
         return self.shape_for(t_c, t_half)
 
     def gain_for_peak(self, values: dict, f_peak: float) -> dict:
-        return {"amplitude": f_peak / float(self.shape_features(values)["f_peak"][0])}
+        return {"peak_force": f_peak}

@@ -48,9 +48,30 @@ def _parameter_dict(parameters):
                          field="parameters", value=parameters)
 
 
+def _model_parameters(model, parameters):
+    """The model object and its complete parameter values (floats) for :func:`synthetic_twitch`."""
+    from .registry import get_model, model_names
+
+    if isinstance(model, str):
+        if model not in model_names():
+            raise ParameterError(f"unknown model (expected one of {', '.join(model_names())})",
+                                 field="model", value=model)
+        model = get_model(model)
+    if not isinstance(parameters, Mapping):
+        raise ParameterError("must be a mapping of the model's parameter names to values",
+                             field="parameters", value=parameters)
+    values = {**model.defaults()}
+    for name, value in parameters.items():
+        if model.info(name) is None:
+            raise ParameterError(f"unknown parameter of model {model.name} (expected "
+                                 f"{', '.join(model.parameter_names)})", field=name, value=value)
+        values[name] = check_number(value, name, error=ParameterError)
+    return model, model.complete(values)
+
+
 def synthetic_twitch(parameters=PAPER_PARAMETERS, sample_rate_hz=1000.0, duration_ms=400.0,
                      pre_stimulus_ms=20.0, onset_ms=0.0, scale=1.0, baseline=0.0, noise_sd=0.01,
-                     seed=DEFAULT_SEED, noise_ar1=0.0) -> pd.DataFrame:
+                     seed=DEFAULT_SEED, noise_ar1=0.0, model=None) -> pd.DataFrame:
     """Sample a model twitch with baseline and Gaussian noise, as an instrument would record it.
 
     The force at record time ``t`` is ``F(t - stimulus - onset) * scale + baseline + noise``, where
@@ -83,6 +104,9 @@ def synthetic_twitch(parameters=PAPER_PARAMETERS, sample_rate_hz=1000.0, duratio
     noise_ar1 : float
         Lag-1 coefficient of stationary AR(1) noise per sample, ``-1 < noise_ar1 < 1``; 0 (the
         default) gives independent noise, drawn exactly as without it.
+    model : str or TwitchModel, optional
+        Another registered model (e.g. ``"raikova"``): ``parameters`` is then a mapping of its
+        parameters and the force is its ``gain * shape`` (:mod:`twitchfit.model.base`).
 
     Returns
     -------
@@ -98,7 +122,17 @@ def synthetic_twitch(parameters=PAPER_PARAMETERS, sample_rate_hz=1000.0, duratio
         If a parameter or argument is not a finite number in its allowed range, or the durations are
         not whole numbers of sampling intervals.
     """
-    rates = _parameter_dict(parameters)
+    if model is None:
+        rates = _parameter_dict(parameters)
+
+        def force_at(time):
+            return model_force(time, **rates)
+    else:
+        model, rates = _model_parameters(model, parameters)
+
+        def force_at(time):
+            values = {name: np.array([value]) for name, value in rates.items()}
+            return model.gain(rates) * model.shape_matrix(time, values, np.zeros(1))[0]
     sample_rate_hz = check_number(sample_rate_hz, "sample_rate_hz", positive=True,
                                   error=ParameterError)
     duration_ms = check_number(duration_ms, "duration_ms", positive=True, error=ParameterError)
@@ -124,7 +158,7 @@ def synthetic_twitch(parameters=PAPER_PARAMETERS, sample_rate_hz=1000.0, duratio
     interval_ms = 1000.0 / sample_rate_hz
     time_ms = np.arange(before + after + 1) * interval_ms
     stimulus_ms = before * interval_ms
-    values = model_force(time_ms - stimulus_ms - onset_ms, **rates) * scale + baseline
+    values = force_at(time_ms - stimulus_ms - onset_ms) * scale + baseline
     if noise_sd > 0.0 and noise_ar1 == 0.0:
         values = values + generator.normal(0.0, noise_sd, size=time_ms.shape[0])
     elif noise_sd > 0.0:

@@ -22,6 +22,8 @@ only.
 """
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -170,15 +172,22 @@ class TwoComponent(TwitchModel):
     def reachable_boundary(self):
         return (MINIMUM_RATIO, None)
 
-    def reference_values(self, t_c: float, t_half: float | None = None) -> dict:
-        """The paper's rates stretched to the times, its k3 as the fast component's and a slow
-        component relaxing three times slower."""
-        from .scaled import reference_rates_for_contraction_time, reference_rates_for_times
+    reference_words = "the paper's rates with a slow component (k3 / 3, equal amplitudes) stretched"
 
-        rates = (reference_rates_for_contraction_time(t_c) if t_half is None
-                 else reference_rates_for_times(t_c, t_half))
-        k1, k2, k3 = rates.values()
-        return {"k1": k1, "k2": k2, "k3_fast": k3, "k3_slow": k3 / 3.0}
+    def reference_values(self, t_c: float, t_half: float | None = None) -> dict:
+        """The paper's rates, its k3 as the fast component's and a slow component relaxing three
+        times slower (equal amplitudes, :meth:`gain_for_peak`), all scaled by the one factor
+        that gives ``t_c`` (or, with ``t_half``, the product ``t_c t_half``)."""
+        from .parameters import PAPER_PARAMETERS
+
+        paper = PAPER_PARAMETERS
+        rates = {"k1": paper.k1, "k2": paper.k2, "k3_fast": paper.k3, "k3_slow": paper.k3 / 3.0}
+        shape = self.shape_features({**{k: np.array([v]) for k, v in rates.items()},
+                                     "amplitude_fast": 1.0, "amplitude_slow": 1.0})
+        factor = float(shape["t_c"][0]) / t_c
+        if t_half is not None:
+            factor = math.sqrt(factor * float(shape["t_half"][0]) / t_half)
+        return {name: value * factor for name, value in rates.items()}
 
     def gain_for_peak(self, values: dict, f_peak: float) -> dict:
         """Equal amplitudes whose sum peaks at ``f_peak``."""
