@@ -323,3 +323,27 @@ def test_init_writes_a_spec_of_the_model_that_loads(name, tmp_path, capsys):
         assert spec.model == name
         assert set(spec.parameters) == set(model.parameter_names) | {"onset"}
     capsys.readouterr()
+
+
+def test_feasibility_command_takes_a_model(tmp_path, capsys):
+    """twitchfit feasibility --model: the model's reachability in the JSON (Fuglevand's
+    distance in spreads as the hand projection above), its map drawn (a PNG), and an unknown
+    model one line with exit 2."""
+    import json
+
+    from twitchfit.cli import main
+
+    assert main(["feasibility", "--t-c", "30", "--t-half", "40", "--t-c-sd", "1",
+                 "--t-half-sd", "1", "--model", "fuglevand", "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    ratio = get_model("fuglevand").reachable_boundary()[0]
+    assert payload["model"] == "fuglevand" and not payload["feasible"]
+    assert payload["distance_sd"] == pytest.approx(abs(ratio * 30 - 40) / math.hypot(1, ratio),
+                                                   rel=1e-12)
+    plot = tmp_path / "map.png"
+    assert main(["feasibility", "--model", "raikova", "--plot", str(plot)]) == 0
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    capsys.readouterr()
+    assert main(["feasibility", "--model", "nope"]) == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and "--model" in error[0] and "nope" in error[0]

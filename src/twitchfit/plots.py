@@ -191,11 +191,27 @@ def draw_feasibility_map(ax, table=None, points=None, label_rows=True, model=Non
     low = min(values + [10.0]) / 2.0
     high = max(values + [100.0]) * 2.0
     grid = np.geomspace(low, high, 200)
-    if minimum_ratio is not None:
-        ax.fill_between(grid, minimum_ratio * grid, high * 10, color="tab:green", alpha=0.12,
+    maximum_ratio = model.reachable_boundary()[1]
+    if minimum_ratio is not None and minimum_ratio == maximum_ratio:  # a single ray
+        ax.plot(grid, minimum_ratio * grid, color="tab:green", lw=2.0,
+                label=f"reachable by the {model.short_title}: t_1/2 = {minimum_ratio:.4f} t_c "
+                      "only")
+    elif minimum_ratio is not None or maximum_ratio is not None:
+        lower = grid * (minimum_ratio if minimum_ratio is not None else low / high / 10)
+        upper = grid * (maximum_ratio if maximum_ratio is not None else high / low * 10)
+        ax.fill_between(grid, lower, upper, color="tab:green", alpha=0.12,
                         label=f"reachable by the {model.short_title}")
-        ax.plot(grid, minimum_ratio * grid, color="tab:green", lw=1.2,
-                label=f"boundary t_1/2 = {minimum_ratio:.4f} t_c ({model.boundary_description})")
+        for ratio in (minimum_ratio, maximum_ratio):
+            if ratio is not None:
+                ax.plot(grid, ratio * grid, color="tab:green", lw=1.2,
+                        label=f"boundary t_1/2 = {ratio:.4f} t_c ({model.boundary_description})")
+    else:  # every ratio: the whole plane, with the model's own lines of constant shape
+        ax.fill_between(grid, low / 10, high * 10, color="tab:green", alpha=0.12,
+                        label=f"reachable by the {model.short_title} (every ratio)")
+    for label, ratio in model.ratio_lines().items():
+        ax.plot(grid, ratio * grid, color="tab:green", lw=0.7, ls="--")
+        ax.annotate(label, (grid[-40], ratio * grid[-40]), fontsize=7, color="tab:green",
+                    xytext=(2, 2), textcoords="offset points")
     ax.plot(grid, grid, color="0.6", lw=0.7, ls=":", label="t_1/2 = t_c")
     number = 0
     if table is not None and len(table):
@@ -235,7 +251,7 @@ def draw_feasibility_map(ax, table=None, points=None, label_rows=True, model=Non
     _log_axis_ticks(ax.yaxis)
     ax.set_xlabel("contraction time t_c (ms)")
     ax.set_ylabel("half-relaxation time t_1/2 (ms)")
-    ax.set_title("What the linear cascade can reach")
+    ax.set_title(f"What the {model.short_title} can reach")
     if legend == "outside":
         handles, _ = ax.get_legend_handles_labels()
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False,
@@ -244,7 +260,7 @@ def draw_feasibility_map(ax, table=None, points=None, label_rows=True, model=Non
         ax.legend(fontsize=7, loc="upper left", frameon=False)
 
 
-def feasibility_figure(table=None, points=None) -> Figure:
+def feasibility_figure(table=None, points=None, model=None) -> Figure:
     """:func:`draw_feasibility_map` with its legend (the rows by muscle, species and temperature)
     to the right of the map.
 
@@ -253,8 +269,9 @@ def feasibility_figure(table=None, points=None) -> Figure:
     """
     figure = Figure(figsize=(13, 8))
     ax = figure.add_axes([0.07, 0.08, 0.55, 0.86])
-    draw_feasibility_map(ax, table, points)
-    notes = ["hollow Table 1 markers: not reachable by the linear cascade"]
+    draw_feasibility_map(ax, table, points, model=model)
+    words = "the linear cascade" if model is None else f"the {model.short_title}"
+    notes = [f"hollow Table 1 markers: not reachable by {words}"]
     if any(point.get("landed") is not None for point in points or []):
         notes.append("a fit's filled marker: its target; hollow, joined by a dotted line: where "
                      "the fit landed")

@@ -180,6 +180,30 @@ def _command_mechanics(args) -> int:
     return EXIT_OK
 
 
+def _feasibility_model(args):
+    """The model of ``--model`` (None: the paper's cascade); one line and exit 2 if unknown."""
+    if args.model in (None, "biomimetic"):
+        return None
+    from ..model.registry import get_model, model_names
+
+    if args.model not in model_names():
+        raise DataError(f"unknown model {args.model!r}; choose from {', '.join(model_names())}",
+                        field="--model", value=args.model)
+    return get_model(args.model)
+
+
+def _model_literature(model):
+    """Table 1 with ``feasible`` for ``model`` (the cascade's column where model is None)."""
+    from ..inputs.literature import load_literature
+
+    table = load_literature()
+    if model is not None:
+        table["feasible"] = [
+            model.reachability(float(row["t_c_ms"]), float(row["t_half_ms"])).feasible
+            for _, row in table.iterrows()]
+    return table
+
+
 def _command_feasibility(args) -> int:
     from ..model.feasibility import describe, feasibility, latency_needed, latency_needed_within
 
@@ -187,9 +211,19 @@ def _command_feasibility(args) -> int:
         raise UsageError("twitchfit feasibility: give both --t-c and --t-half, "
                          "or neither (map only)")
     check_plot_option(args)
+    model = _feasibility_model(args)
     payload = {}
     points = []
-    if args.t_c is not None:
+    if args.t_c is not None and model is not None:
+        reach = model.reachability(args.t_c, args.t_half, args.t_c_sd, args.t_half_sd)
+        payload = {**reach.summary, "description": reach.description, "model": model.name}
+        point = {"t_c": args.t_c, "t_half": args.t_half, "label": "your twitch", "marker": "*",
+                 "color": "black"}
+        if not reach.feasible and payload.get("closest_t_c") is not None:
+            point["landed"] = (payload["closest_t_c"], payload["closest_t_half"])
+            point["label"] = "your twitch (hollow: the closest reachable twitch)"
+        points.append(point)
+    elif args.t_c is not None:
         result = feasibility(args.t_c, args.t_half, args.t_c_sd, args.t_half_sd)
         payload = result.summary()
         payload["description"] = describe(result)
@@ -205,23 +239,28 @@ def _command_feasibility(args) -> int:
             point["label"] = "your twitch (hollow: the closest reachable twitch)"
         points.append(point)
     if args.plot:
-        from ..inputs.literature import load_literature
         from ..plots import feasibility_figure, save_figure
 
-        save_figure(feasibility_figure(load_literature(), points), args.plot)
+        save_figure(feasibility_figure(_model_literature(model), points, model=model), args.plot)
         payload["plot"] = str(args.plot)
     if args.json:
         print_json(payload)
     else:
         if "description" in payload:
             print(f"t_c = {args.t_c} ms, t_half = {args.t_half} ms: {payload['description']}")
-            if payload["latency_needed_ms"] > 0.0:
+            if payload.get("latency_needed_ms", 0.0) > 0.0:
                 text = (f"an electromechanical latency of {payload['latency_needed_ms']:.3g} ms "
                         "(t_c - t_half / minimum ratio) would make it reachable")
                 if payload["latency_needed_2sd_ms"] is not None:
                     text += (f"; {payload['latency_needed_2sd_ms']:.3g} ms within 2 reported "
                              "spreads")
                 print(text)
+        elif model is not None:
+            low, high = model.reachable_boundary()
+            print(f"the {model.short_title} reaches t_half / t_c in "
+                  f"[{'0' if low is None else f'{low:.6f}'}, "
+                  f"{'infinity' if high is None else f'{high:.6f}'}]"
+                  + (f" ({model.boundary_description})" if model.boundary_description else ""))
         else:
             from ..model.feasibility import MINIMUM_RATIO
 
@@ -321,6 +360,8 @@ def _add_feasibility(commands) -> None:
     feasible.add_argument("--t-half-sd", type=finite_positive, help="spread of t_half, ms")
     feasible.add_argument("--plot", metavar="FILE",
                           help="draw the reachable region with Table 1 on it")
+    feasible.add_argument("--model", metavar="NAME",
+                          help="a registered model (default biomimetic, the paper's cascade)")
     feasible.add_argument("--json", action="store_true", help="print plain JSON")
     feasible.set_defaults(handler=_command_feasibility)
 

@@ -266,6 +266,11 @@ class TwitchModel:
         ``f_peak`` (the force is linear in them)."""
         raise NotImplementedError(f"model {self.name!r} has no force scale for a peak")
 
+    def ratio_lines(self) -> dict:
+        """Lines of constant ``t_half / t_c`` worth drawing on the reachability map, ``{label:
+        ratio}`` (e.g. a power of the Raikova twitch); none by default."""
+        return {}
+
     def derived(self, values: dict, mechanics: dict | None = None) -> dict:
         """The model's own derived quantities (beyond the twitch features), arrays (m,)."""
         return {}

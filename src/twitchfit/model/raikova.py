@@ -75,6 +75,10 @@ class Raikova(TwitchModel):
         return Reachability(True, summary, f"reachable by the Raikova twitch: t_half/t_c = "
                             f"{t_half / t_c:.4g} with power m = {shape['power']:.4g}", 0.0)
 
+    def ratio_lines(self) -> dict:
+        """The ratio of a few powers (m = 1 is Fuglevand's, 2 the cascade's equal-rate twitch)."""
+        return {f"m = {power:g}": half_relaxation_ratio(power) for power in (0.5, 1, 2, 5, 20)}
+
     def reference_values(self, t_c: float, t_half: float | None = None) -> dict:
         """The twitch with these times; without ``t_half``, power 2 (the cascade's equal-rate
         shape)."""
