@@ -3,11 +3,13 @@
 Usage (from the repository root)::
 
     python docs/make_figures.py            # all figures
-    python docs/make_figures.py latency    # one of: latency, noise, status, fits
+    python docs/make_figures.py latency    # one of: latency, family, noise, status, fits
 
 - ``latency.png``: Table 1 on the linear cascade's reachable cone, each unreachable row with the
   latency it would need (the shift of its t_c), and those latencies against the 2-4 ms measured for
   real twitches.
+- ``model_family.png`` (``family``): each linear model's normalised twitch at the same t_c, and
+  the t_half / t_c ratios each model reaches against those of Table 1.
 - ``noise_models.png``: the two shipped synthetic traces (white and AR(1) noise): the pre-stimulus
   autocorrelation behind ``noise = "auto"``, the residual autocorrelation of the AR(1) trace under
   each noise model, and the posterior 90 % intervals of the two fits.
@@ -291,7 +293,85 @@ def fit_figures() -> list[Path]:
     return written
 
 
+#: The shapes of docs/model_family.png: (label, model, parameters before scaling to the common t_c).
+FAMILY_SHAPES = (
+    ("biomimetic (the paper's frog twitch)", "biomimetic",
+     {"k1": 0.1578, "k2": 0.0628, "k3": 0.0172, "amplitude": 1.0}),
+    ("chain_2, unequal rates (0.2, 0.02)", "chain_2", {"rate_1": 0.2, "rate_2": 0.02,
+                                                       "amplitude": 1.0}),
+    ("chain_8, equal rates (its narrowest)", "chain_8",
+     {**{f"rate_{i}": 0.1 for i in range(1, 9)}, "amplitude": 1.0}),
+    ("two_component (reference: slow k3 / 3)", "two_component", None),
+    ("raikova, m = 5", "raikova", {"power": 5.0, "rate": 0.1, "peak_force": 1.0}),
+    ("fuglevand (its only shape)", "fuglevand", {"contraction_time": 40.0, "peak_force": 1.0}),
+)
+FAMILY_T_C_MS = 40.0
+
+
+def family_figure():
+    """Each linear model's normalised twitch at the same t_c, and the t_half / t_c each reaches
+    against Table 1's ratios."""
+    from matplotlib.figure import Figure
+
+    from twitchfit.inputs.literature import load_literature
+    from twitchfit.model.registry import get_model
+
+    figure = Figure(figsize=(13, 5.2))
+    left = figure.add_axes([0.06, 0.11, 0.42, 0.8])
+    right = figure.add_axes([0.62, 0.11, 0.36, 0.8])
+    time = np.linspace(0.0, 6.0 * FAMILY_T_C_MS, 1201)
+    for label, name, values in FAMILY_SHAPES:
+        model = get_model(name)
+        if values is None:
+            values = model.reference_values(FAMILY_T_C_MS)
+            values.update(model.gain_for_peak(values, 1.0))
+        arrays = {key: np.array([value], dtype=float) for key, value in values.items()}
+        features = model.shape_features(arrays)
+        # every linear shape scales in time: stretch it to the common t_c
+        scaled = dict(arrays)
+        stretch = features["t_c"][0] / FAMILY_T_C_MS
+        for info in model.parameters:
+            if info.name not in arrays:
+                continue
+            if info.unit == "1/ms":
+                scaled[info.name] = arrays[info.name] * stretch
+            elif info.unit == "ms":
+                scaled[info.name] = arrays[info.name] / stretch
+        shape = model.shape_matrix(time, scaled, np.zeros(1))[0]
+        left.plot(time, shape / shape.max(), lw=1.4, label=label)
+    left.axvline(FAMILY_T_C_MS, color="0.6", lw=0.7, ls=":")
+    left.set_xlabel("time after the model's start (ms)")
+    left.set_ylabel("F / F_peak")
+    left.set_title(f"The linear model family at t_c = {FAMILY_T_C_MS:g} ms")
+    left.legend(fontsize=8, frameon=False)
+    rows = [(f"chain_{n}", f"chain_{n}") for n in range(2, 9)] + [
+        ("biomimetic, two_component", "biomimetic"), ("fuglevand", "fuglevand"),
+        ("raikova", "raikova")]
+    for position, (_, name) in enumerate(rows):
+        low, high = get_model(name).reachable_boundary()
+        low = 0.3 if low is None else low
+        high = 4.0 if high is None else high
+        if low == high:  # a single ratio
+            right.plot([low], [position], "d", color="tab:green", ms=8)
+        else:
+            right.plot([low, high], [position, position], lw=8, color="tab:green",
+                       solid_capstyle="butt")
+    ratios = load_literature()["ratio"].to_numpy(dtype=float)
+    for ratio in ratios:
+        right.axvline(ratio, color="tab:red", lw=0.6, alpha=0.6)
+    right.set_yticks(range(len(rows)), [label for label, _ in rows], fontsize=8)
+    right.set_xscale("log")
+    right.set_xlim(0.3, 4.0)
+    ticks = [0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0]
+    right.set_xticks(ticks, [f"{tick:g}" for tick in ticks])
+    right.minorticks_off()
+    right.set_xlabel("t_1/2 / t_c reached (green; red: the 18 rows of Table 1)")
+    right.set_title("Reachable ratios")
+    return figure
+
+
 FIGURES = {"latency": ("latency.png", latency_figure),
+           "family": ("model_family.png", family_figure),
            "noise": ("noise_models.png", noise_figure),
            "status": ("status_check.png", status_figure)}
 
