@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from spec_writers import CSV_TARGET, STAGES
 from twitchfit.cli import main
 from twitchfit.fit.pipeline import run_fit
 from twitchfit.inputs.traces import write_trace_csv
@@ -23,33 +24,12 @@ from twitchfit.results.folder import write_result
 
 pytestmark = pytest.mark.slow
 
-STAGES = '''
-[least_squares]
-n_starts = 4
-seed = 1
+TRACE_TARGET = {**CSV_TARGET, "noise": "white", "noise_sd": 0.01}
 
-[mcmc]
-nwalkers = 16
-max_steps = {max_steps}
-seed = 1234
-check_every = 500
-tau_rtol = 0.05
-progress = false
-'''
 
-TRACE_TARGET = '''
-[[targets]]
-kind = "trace"
-path = "{path}"
-format = "csv"
-time_column = "time_ms"
-signal_column = "force"
-stimulus_column = "stimulus"
-time_unit = "ms"
-signal = "force"
-noise = "white"
-noise_sd = 0.01
-'''
+def _stages(max_steps: int) -> str:
+    return STAGES.format(n_starts=4, max_steps=max_steps, check_every=500)
+
 
 #: model -> (truth, {parameter: (start, min, max)} of the trace fit, order, trace max_steps).
 CASES = {
@@ -95,10 +75,12 @@ def trace_spec(folder: Path, model: str) -> Path:
     frame = synthetic_twitch(truth, model=model, sample_rate_hz=1000.0, duration_ms=300.0,
                              pre_stimulus_ms=20.0, noise_sd=0.01, seed=7)
     write_trace_csv(frame, folder / f"{model}.csv")
-    text = _head(f"{model}_trace", model) + TRACE_TARGET.format(path=f"{model}.csv")
+    target = {"kind": "trace", "path": f"{model}.csv", **TRACE_TARGET}
+    text = _head(f"{model}_trace", model) + "\n[[targets]]\n" + "".join(
+        f"{key} = {json.dumps(value)}\n" for key, value in target.items())
     text += "".join(_parameter(name, *bound) for name, bound in bounds.items())
     path = folder / f"{model}_trace.toml"
-    path.write_text(text + _order(order) + STAGES.format(max_steps=max_steps))
+    path.write_text(text + _order(order) + _stages(max_steps))
     return path
 
 
@@ -122,7 +104,7 @@ def times_spec(folder: Path, model: str) -> tuple[Path, dict]:
         else:
             text += _parameter(name, truth[name])
     path = folder / f"{model}_times.toml"
-    path.write_text(text + _order(order) + STAGES.format(max_steps=600))
+    path.write_text(text + _order(order) + _stages(600))
     return path, {"t_c": t_c, "t_half": t_half}
 
 
