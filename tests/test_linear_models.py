@@ -347,3 +347,37 @@ def test_feasibility_command_takes_a_model(tmp_path, capsys):
     assert main(["feasibility", "--model", "nope"]) == 2
     error = capsys.readouterr().err.strip().splitlines()
     assert len(error) == 1 and "--model" in error[0] and "nope" in error[0]
+
+
+@pytest.mark.slow
+def test_table1_model_specs_are_current_and_load():
+    """fits/models/ holds exactly what fits/make_table1_model_specs.py writes (a raikova spec
+    for every Table 1 row, the shortest reaching chain, two_component where the cascade reaches
+    the row with latency), and one of each model loads with a finite log posterior at its
+    start and the row feasible."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    from twitchfit.fit.pipeline import _check_feasibility, build_problem
+    from twitchfit.inputs.spec import load_spec
+
+    fits = Path(__file__).resolve().parents[1] / "fits"
+    sys.path.insert(0, str(fits))
+    try:
+        spec = importlib.util.spec_from_file_location("make_table1_model_specs",
+                                                      fits / "make_table1_model_specs.py")
+        generator = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(generator)
+        expected = generator.specs()
+    finally:
+        sys.path.remove(str(fits))
+    committed = {path.name: path.read_text(encoding="utf-8")
+                 for path in (fits / "models").glob("*.toml")}
+    assert committed == expected
+    assert sum(name.endswith("_raikova.toml") for name in committed) == 18
+    for suffix in ("_raikova.toml", "_chain_8.toml", "_two_component.toml"):
+        name = next(name for name in sorted(committed) if name.endswith(suffix))
+        problem = build_problem(load_spec(fits / "models" / name)).problem
+        assert np.isfinite(problem.log_posterior(problem.initial_coordinates()[None, :])[0])
+        assert all(check["feasible"] for check in _check_feasibility(problem))
