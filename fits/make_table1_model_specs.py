@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from make_table1_specs import _number, _wrapped
+from make_table1_specs import STAGES, _number, _wrapped
 
 from twitchfit.inputs.literature import load_literature
 from twitchfit.inputs.literature_priors import RATE_MAX, RATE_MIN, literature_priors
@@ -110,19 +110,7 @@ max = {_number(onset_max)}
 prior = {{ dist = "truncnormal", mu = {priors.onset_mu_ms:g}, sigma = \
 {priors.onset_sigma_ms:g}, lower = 0.0, upper = {_number(onset_max)} }}
 {gains}{constraints}
-[least_squares]
-method = "least_squares"
-n_starts = 8
-seed = 1
-
-[mcmc]
-nwalkers = 32
-max_steps = 20000
-seed = 1234
-min_tau_multiple = 50
-tau_rtol = 0.01
-check_every = 500
-'''
+{STAGES}'''
 
 
 def specs(classes=None) -> dict[str, str]:

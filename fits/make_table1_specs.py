@@ -33,6 +33,21 @@ from twitchfit.inputs.literature_priors import (
 from twitchfit.inputs.prior_classes import load_prior_classes
 from twitchfit.model.parameters import PAPER_PARAMETERS
 
+#: The [least_squares] and [mcmc] sections of every Table 1 spec.
+STAGES = """[least_squares]
+method = "least_squares"
+n_starts = 8
+seed = 1
+
+[mcmc]
+nwalkers = 32
+max_steps = 20000
+seed = 1234
+min_tau_multiple = 50
+tau_rtol = 0.01
+check_every = 500
+"""
+
 
 def _number(value: float) -> str:
     return f"{value:.6g}"
@@ -139,19 +154,7 @@ vary = false
 [constraints]
 order = ["k1", "k2", "k3"]
 
-[least_squares]
-method = "least_squares"
-n_starts = 8
-seed = 1
-
-[mcmc]
-nwalkers = 32
-max_steps = 20000
-seed = 1234
-min_tau_multiple = 50
-tau_rtol = 0.01
-check_every = 500
-'''
+{STAGES}'''
     return text.replace("\n\n\n", "\n\n")
 
 
