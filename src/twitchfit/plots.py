@@ -191,15 +191,26 @@ def draw_feasibility_map(ax, table=None, points=None, label_rows=True, model=Non
     low = min(values + [10.0]) / 2.0
     high = max(values + [100.0]) * 2.0
     grid = np.geomspace(low, high, 200)
-    if minimum_ratio is not None:
-        top = high * 10 if maximum_ratio is None else maximum_ratio * grid
-        ax.fill_between(grid, minimum_ratio * grid, top, color="tab:green", alpha=0.12,
+    if minimum_ratio is not None and minimum_ratio == maximum_ratio:  # a single ray
+        ax.plot(grid, minimum_ratio * grid, color="tab:green", lw=2.0,
+                label=f"reachable by the {model.short_title}: t_1/2 = {minimum_ratio:.4f} t_c "
+                      "only")
+    elif minimum_ratio is not None or maximum_ratio is not None:
+        lower = grid * (minimum_ratio if minimum_ratio is not None else low / high / 10)
+        upper = grid * (maximum_ratio if maximum_ratio is not None else high / low * 10)
+        ax.fill_between(grid, lower, upper, color="tab:green", alpha=0.12,
                         label=f"reachable by the {model.short_title}")
-        ax.plot(grid, minimum_ratio * grid, color="tab:green", lw=1.2,
-                label=f"boundary t_1/2 = {minimum_ratio:.4f} t_c ({model.boundary_description})")
-        if maximum_ratio is not None:
-            ax.plot(grid, maximum_ratio * grid, color="tab:green", lw=1.2, ls="--",
-                    label=f"boundary t_1/2 = {maximum_ratio:.4g} t_c")
+        for ratio in (minimum_ratio, maximum_ratio):
+            if ratio is not None:
+                ax.plot(grid, ratio * grid, color="tab:green", lw=1.2,
+                        label=f"boundary t_1/2 = {ratio:.4f} t_c ({model.boundary_description})")
+    else:  # every ratio: the whole plane, with the model's own lines of constant shape
+        ax.fill_between(grid, low / 10, high * 10, color="tab:green", alpha=0.12,
+                        label=f"reachable by the {model.short_title} (every ratio)")
+    for label, ratio in model.ratio_lines().items():
+        ax.plot(grid, ratio * grid, color="tab:green", lw=0.7, ls="--")
+        ax.annotate(label, (grid[-40], ratio * grid[-40]), fontsize=7, color="tab:green",
+                    xytext=(2, 2), textcoords="offset points")
     ax.plot(grid, grid, color="0.6", lw=0.7, ls=":", label="t_1/2 = t_c")
     number = 0
     if table is not None and len(table):
@@ -259,8 +270,8 @@ def feasibility_figure(table=None, points=None, model=None) -> Figure:
     figure = Figure(figsize=(13, 8))
     ax = figure.add_axes([0.07, 0.08, 0.55, 0.86])
     draw_feasibility_map(ax, table, points, model=model)
-    title = "linear cascade" if model is None else model.short_title
-    notes = [f"hollow Table 1 markers: not reachable by the {title}"]
+    words = "the linear cascade" if model is None else f"the {model.short_title}"
+    notes = [f"hollow Table 1 markers: not reachable by {words}"]
     if any(point.get("landed") is not None for point in points or []):
         notes.append("a fit's filled marker: its target; hollow, joined by a dotted line: where "
                      "the fit landed")
@@ -313,15 +324,19 @@ def corner_figure(posterior, least_squares_values=None, units=None, log_scale=No
     quiet, handler = _CornerContourFilter(), logging.NullHandler()
     root.addFilter(quiet)
     root.addHandler(handler)
+    truths = None if least_squares_values is None else list(least_squares_values)
     try:
+        # corner cannot mark truths on a single parameter (its 1 x 1 grid is not an array)
         corner.corner(flat, labels=_labels(posterior.names, units or {}), fig=figure,
-                      truths=None if least_squares_values is None else list(least_squares_values),
+                      truths=truths if ndim > 1 else None,
                       truth_color="tab:red", quantiles=[0.05, 0.5, 0.95], show_titles=True,
                       title_fmt=".3g", title_kwargs={"fontsize": 8}, label_kwargs={"fontsize": 8},
                       axes_scale=["log" if use else "linear" for use in logs])
     finally:
         root.removeFilter(quiet)
         root.removeHandler(handler)
+    if ndim == 1 and truths is not None:
+        figure.axes[0].axvline(truths[0], color="tab:red")
     grid = np.array(figure.axes).reshape(ndim, ndim)
     for i in range(ndim):
         for j in range(i + 1):

@@ -47,6 +47,10 @@ BUILTIN_MODELS: dict[str, tuple[str, str]] = {
     "biomimetic": ("cascade", "Cascade"),
     "cooperative": ("cooperative", "Cooperative"),
     "ding2003": ("ding2003", "Ding2003"),
+    **{f"chain_{n}": ("chain", f"Chain{n}") for n in range(2, 9)},
+    "two_component": ("two_component", "TwoComponent"),
+    "raikova": ("raikova", "Raikova"),
+    "fuglevand": ("fuglevand", "Fuglevand"),
 }
 
 
