@@ -1,8 +1,8 @@
 """``twitchfit simulate`` with ``--model``, ``--stimuli`` or ``--frequencies``: any registered
-model, a pulse train, and the force-frequency curve; ``twitchfit feasibility --model``.
+model, a pulse train, and the force-frequency curve.
 
 :mod:`twitchfit.cli.model` (the cascade's commands) adds these options to ``simulate`` and
-``feasibility`` and hands over here when one is given (a module of its own, outside
+hands over here when one is given (a module of its own, outside
 :mod:`twitchfit.cli`, whose command modules import only :mod:`twitchfit.cli.arguments`);
 the work is :meth:`~twitchfit.model.base.TwitchModel.train_matrix` and
 :func:`twitchfit.model.trains.force_frequency`. Parameters: the model's example values (the paper's
@@ -157,51 +157,6 @@ def command_train(args) -> int:
             print(f"  {frequency:8g} {peak:14.6g} {peak / curve.twitch_peak:10.4f}")
     if args.out:
         print(f"wrote {args.out} ({len(frame)} rows: t, F)")
-    if args.plot:
-        print(f"wrote {args.plot}")
-    return EXIT_OK
-
-
-def command_feasibility(args) -> int:
-    """``feasibility --model NAME``: the model's reachable region, a pair's place in it, the map."""
-    from .model.registry import get_model, model_names
-
-    if args.model not in model_names():
-        raise UsageError(f"twitchfit feasibility: --model must be one of "
-                         f"{', '.join(model_names())}, got {args.model!r}")
-    if (args.t_c is None) != (args.t_half is None):
-        raise UsageError("twitchfit feasibility: give both --t-c and --t-half, "
-                         "or neither (map only)")
-    check_plot_option(args)
-    model = get_model(args.model)
-    low, high = model.reachable_boundary()
-    payload = {"model": model.name, "minimum_ratio": low, "maximum_ratio": high}
-    points = []
-    if args.t_c is not None:
-        result = model.reachability(args.t_c, args.t_half, args.t_c_sd, args.t_half_sd)
-        payload.update(result.summary, description=result.description)
-        point = {"t_c": args.t_c, "t_half": args.t_half, "label": "your twitch", "marker": "*",
-                 "color": "black"}
-        if not result.feasible and result.summary.get("closest_t_c") is not None:
-            point["landed"] = (result.summary["closest_t_c"], result.summary["closest_t_half"])
-        points.append(point)
-    if args.plot:
-        from .inputs.literature import load_literature
-        from .plots import feasibility_figure, save_figure
-
-        table = load_literature().copy()
-        table["feasible"] = [bool(model.reachability(t_c, t_half).feasible)
-                             for t_c, t_half in zip(table["t_c_ms"], table["t_half_ms"])]
-        save_figure(feasibility_figure(table, points, model=model), args.plot)
-        payload["plot"] = str(args.plot)
-    if args.json:
-        print_json(payload)
-        return EXIT_OK
-    if "description" in payload:
-        print(f"t_c = {args.t_c} ms, t_half = {args.t_half} ms: {payload['description']}")
-    else:
-        print(f"{model.name} reaches t_half / t_c from {low:.4g} to {high:.4g} (over the grid of "
-              "its parameters)")
     if args.plot:
         print(f"wrote {args.plot}")
     return EXIT_OK

@@ -211,21 +211,19 @@ def _model_literature(model):
 def _command_feasibility(args) -> int:
     from ..model.feasibility import describe, feasibility, latency_needed, latency_needed_within
 
-    if args.model != "biomimetic":
-        from ..train_commands import command_feasibility
-
-        return command_feasibility(args)
-
     if (args.t_c is None) != (args.t_half is None):
         raise UsageError("twitchfit feasibility: give both --t-c and --t-half, "
                          "or neither (map only)")
     check_plot_option(args)
     model = _feasibility_model(args)
     payload = {}
+    if model is not None:
+        low, high = model.reachable_boundary()
+        payload = {"model": model.name, "minimum_ratio": low, "maximum_ratio": high}
     points = []
     if args.t_c is not None and model is not None:
         reach = model.reachability(args.t_c, args.t_half, args.t_c_sd, args.t_half_sd)
-        payload = {**reach.summary, "description": reach.description, "model": model.name}
+        payload.update(reach.summary, description=reach.description)
         point = {"t_c": args.t_c, "t_half": args.t_half, "label": "your twitch", "marker": "*",
                  "color": "black"}
         if not reach.feasible and payload.get("closest_t_c") is not None:
@@ -375,8 +373,6 @@ def _add_feasibility(commands) -> None:
     feasible.add_argument("--model", metavar="NAME",
                           help="a registered model (default biomimetic, the paper's cascade)")
     feasible.add_argument("--json", action="store_true", help="print plain JSON")
-    feasible.add_argument("--model", default="biomimetic",
-                          help="whose reachable region (default biomimetic)")
     feasible.set_defaults(handler=_command_feasibility)
 
 
