@@ -362,6 +362,7 @@ def fit_figure(problem, prepared_traces, least_values, posterior=None, title="",
     posterior : PosteriorResult, optional
         Without it only the least-squares curve is drawn.
     """
+    from .fit.predictive_curves import band_draws, features_grid
     from .fit.problem import TraceData
 
     # A features panel, then per trace its data panel and, under it, its residuals.
@@ -370,21 +371,13 @@ def fit_figure(problem, prepared_traces, least_values, posterior=None, title="",
     figure = Figure(figsize=(7.5, 1.4 * sum(ratios)))
     grid = figure.add_gridspec(len(ratios), 1, height_ratios=ratios)
     axes = [figure.add_subplot(grid[row, 0]) for row in range(len(ratios))]
-    rng = np.random.default_rng(seed)
-    draws = None
-    if posterior is not None:
-        flat = posterior.flat_samples()
-        draws = flat[rng.choice(flat.shape[0], size=min(n_draws, flat.shape[0]), replace=False)]
+    draws = band_draws(posterior, n_draws, seed)
     panel = 0
     if problem.features:
         ax = axes[panel]
         panel += 1
         best = problem.full_parameters(least_values[None, :])
-        predicted = problem.predicted_features(best)
-        t_end = 3.0 * float(predicted["t_c"][0] + predicted["t_half"][0])
-        for target in problem.features:
-            t_end = max(t_end, 2.5 * (target.t_c + target.t_half))
-        grid = np.linspace(0.0, t_end, 600)
+        grid = features_grid(problem, least_values)
         probe = TraceData(grid, np.zeros_like(grid), 1.0)
         # Twitch times alone say nothing of the force's size: draw every twitch over its own peak
         # (F / F_peak), where the targets sit at 1 and 1/2 whatever the amplitude's posterior.
@@ -431,16 +424,12 @@ def fit_figure(problem, prepared_traces, least_values, posterior=None, title="",
 def _draw_band(ax, problem, trace, least_values, draws, normalise: bool = False) -> None:
     """Posterior predictive band and median and the least-squares curve at ``trace``'s times;
     with ``normalise`` every curve is divided by its own peak (F / F_peak, dimensionless)."""
-    def curves_of(theta):
-        curves = problem.predicted_trace(problem.full_parameters(theta), trace)
-        if normalise:
-            peaks = np.max(curves, axis=1, keepdims=True)
-            curves = np.divide(curves, peaks, out=np.full_like(curves, np.nan), where=peaks > 0)
-        return curves
+    from .fit.predictive_curves import band_curves
 
-    best = curves_of(least_values[None, :])[0]
+    curves = band_curves(problem, trace, least_values, draws, normalise=normalise)
+    best = curves["least_squares"]
     if draws is not None:
-        low, median, high = np.nanquantile(curves_of(draws), [0.05, 0.5, 0.95], axis=0)
+        low, median, high = curves["q05"], curves["median"], curves["q95"]
         ax.fill_between(trace.time_ms, low, high, color="tab:red", alpha=0.25,
                         label="posterior predictive 5-95 %")
         ax.plot(trace.time_ms, median, color="tab:red", lw=1.2, label="posterior median")

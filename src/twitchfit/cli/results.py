@@ -99,12 +99,14 @@ def _naming_db_option(command):
 def _command_report(args) -> int:
     from ..files import write_text_atomic
     from ..results.report import REPORT_FILE, render_report, write_reports_and_index
+    from ..results.report.document import prepare_report
 
+    javascript = "inline" if args.inline_js else "shared"
     if args.index:
         if len(args.result_dirs) != 1:
             raise DataError("--index takes one RESULTS_DIR (the --out folder of twitchfit fit)",
                             field="--index", value=" ".join(args.result_dirs))
-        written = write_reports_and_index(args.result_dirs[0])
+        written = write_reports_and_index(args.result_dirs[0], javascript)
         for failure_folder, message in written.failures:
             print(f"twitchfit: error: could not write the report of {failure_folder}: {message}",
                   file=sys.stderr)
@@ -125,8 +127,12 @@ def _command_report(args) -> int:
     _refuse_shared_targets(targets, folders, "--out" if args.out else "RESULT_DIR")
     _refuse_inputs_as_outputs([("--out", target) for target in targets], folders,
                               besides=(REPORT_FILE,))
-    # Every report is rendered before the first is written, so a bad folder leaves nothing behind.
-    texts = [render_report(folder) for folder in folders]
+    # Every report is rendered before the first is written, so a bad folder leaves nothing behind
+    # (but the draws.csv and assets/plotly.min.js the interactive reports load).
+    texts = [render_report(folder, prepare_report(folder, target.parent.parent if not args.out
+                                                  else target.parent, 1 if not args.out else 0,
+                                                  javascript))
+             for folder, target in zip(folders, targets)]
     for target, text in zip(targets, texts):
         print(f"wrote {write_text_atomic(target, text)}")
     return EXIT_OK
@@ -217,6 +223,10 @@ def _add_report(commands) -> None:
     report.add_argument("--index", action="store_true",
                         help="RESULT_DIR is a results folder: write every fit's report and "
                         "index.html")
+    report.add_argument("--inline-js", action="store_true",
+                        help="put plotly.js inside every page written (one file to e-mail, "
+                        "4.8 MB more) instead of one shared assets/plotly.min.js beside the "
+                        "results")
     report.set_defaults(handler=_command_report)
 
 

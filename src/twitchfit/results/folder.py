@@ -5,8 +5,10 @@ its contents are :class:`twitchfit.results.summary.Summary`),
 ``posterior.nc`` (ArviZ InferenceData in NetCDF, see :mod:`twitchfit.results.posterior`: posterior,
 prior, observed data, pointwise log-likelihood, posterior predictive and sample stats), and the
 figures ``fit.png``, ``corner.png`` and ``chains.png`` (and ``residuals.png`` for a fit with a
-trace). Everything is written into a temporary folder that is renamed into place when complete, so
-a result folder that exists is always whole.
+trace), and ``predictive.csv``, the curves of ``fit.png``
+(:func:`twitchfit.fit.predictive_curves.predictive_table`). Everything is written into a
+temporary folder that is renamed into place when complete, so a result folder that exists is
+always whole.
 """
 from __future__ import annotations
 
@@ -35,6 +37,7 @@ def write_result(result, out_dir) -> Path:
     out_dir : path
         The parent folder (created if missing).
     """
+    from ..fit.predictive_curves import PREDICTIVE_FILE, predictive_table
     from ..plots import chains_figure, corner_figure, fit_figure, residuals_figure, save_figure
 
     final = Path(out_dir) / result.spec.name
@@ -49,6 +52,9 @@ def write_result(result, out_dir) -> Path:
                                result.posterior, title=f"{result.spec.title} [{result.status}]"),
                     partial / "fit.png")
         files["figures"]["fit"] = "fit.png"
+        # the numbers of fit.png, for the report's zoomable twitch and its CSV download
+        predictive_table(problem, result.prepared.prepared_traces, least.values,
+                         result.posterior).to_csv(partial / PREDICTIVE_FILE, index=False)
         if problem.traces:
             save_figure(residuals_figure(problem, least.values), partial / "residuals.png")
             files["figures"]["residuals"] = "residuals.png"

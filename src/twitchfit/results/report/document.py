@@ -12,12 +12,14 @@ from .figures import section_figures
 from .fitted import section_fitted, section_warnings
 from .freshness import inputs_digest, is_current, stamped
 from .html import document_html
+from .interactive import section_interactive, write_draws_csv
+from .javascript import INLINE, JAVASCRIPT_CHOICES, Scripts, shared, write_plotly_asset
 
 #: File name of a fit's report inside its result folder.
 REPORT_FILE = "report.html"
 
 
-def render_report(result_dir) -> str:
+def render_report(result_dir, scripts=None) -> str:
     """The HTML report of one result folder, as text.
 
     Parameters
@@ -25,6 +27,10 @@ def render_report(result_dir) -> str:
     result_dir : path
         A folder written by :func:`twitchfit.results.folder.write_result` (``summary.json``,
         figures, and ``posterior.nc`` where a posterior was sampled).
+    scripts : twitchfit.results.report.javascript.Scripts, optional
+        Where the page gets plotly.js from. With it the report has its interactive section
+        (``interactive``, after ``posterior``: zoomable twitch, marginals, pair plot, CSV files,
+        :mod:`.interactive`) and sortable tables; without it, it is static, with no script at all.
 
     Returns
     -------
@@ -45,13 +51,38 @@ def render_report(result_dir) -> str:
         warnings.simplefilter("ignore", FutureWarning)
         sections = [section_warnings(summary), section_fitted(summary),
                     section_least_squares(summary),
-                    section_posterior(summary), section_figures(summary, folder),
+                    section_posterior(summary)]
+        if scripts is not None:
+            sections.append(section_interactive(summary, folder))
+        sections += [section_figures(summary, folder),
                     section_diagnostics(summary), section_provenance(summary)]
     title = f"twitchfit report: {summary.title or summary.name} [{summary.status}]"
-    return document_html(title, "\n".join(sections))
+    return document_html(title, "\n".join(sections), scripts)
 
 
-def write_report(result_dir, out_file=None) -> Path:
+def prepare_report(result_dir, assets_parent: Path, depth: int,
+                   javascript: str | None) -> Scripts | None:
+    """Write what an interactive report needs and say where it finds plotly.js: ``draws.csv`` in
+    the result folder and, for ``"shared"``, ``assets_parent/assets/plotly.min.js``, which the
+    report, ``depth`` folders below ``assets_parent``, loads by a relative URL.
+
+    Parameters
+    ----------
+    javascript : {"shared", "inline"} or None
+        None: a static report (nothing written).
+    """
+    if javascript is None:
+        return None
+    if javascript not in JAVASCRIPT_CHOICES:
+        raise ValueError(f"javascript must be one of {JAVASCRIPT_CHOICES} or None: {javascript!r}")
+    write_draws_csv(result_dir)
+    if javascript == INLINE:
+        return Scripts(inline=True)
+    write_plotly_asset(assets_parent)
+    return shared(depth)
+
+
+def write_report(result_dir, out_file=None, javascript: str | None = "shared") -> Path:
     """Write the report of one result folder and return its path.
 
     Parameters
@@ -61,23 +92,32 @@ def write_report(result_dir, out_file=None) -> Path:
     out_file : path, optional
         Where to write; default ``result_dir/report.html``. Written to a temporary file in the same
         folder and renamed into place, so a report that exists is always whole.
+    javascript : {"shared", "inline"} or None
+        ``shared`` (default): interactive, loading plotly.js from ``assets/plotly.min.js`` in the
+        folder holding the result folder (for ``out_file``, in the folder holding the file),
+        written once (:func:`.javascript.write_plotly_asset`); ``inline``: interactive, with
+        plotly.js inside the file (one file to e-mail); None: static, no script. An interactive
+        report also writes ``draws.csv`` into the result folder.
 
     Raises
     ------
     DataError
         As :func:`render_report`.
     """
-    text = render_report(result_dir)
     path = Path(result_dir) / REPORT_FILE if out_file is None else Path(out_file)
+    scripts = (prepare_report(result_dir, path.parent.parent, 1, javascript) if out_file is None
+               else prepare_report(result_dir, path.parent, 0, javascript))
+    text = render_report(result_dir, scripts)
     return write_text_atomic(path, text)
 
 
-def write_report_if_stale(result_dir) -> tuple[Path, bool]:
+def write_report_if_stale(result_dir, javascript: str | None = "shared") -> tuple[Path, bool]:
     """Write ``result_dir/report.html`` unless the one there is current; return its path and
     whether it was written.
 
     The report is :func:`render_report`'s text with the digest of its inputs as its second line
-    (:func:`.freshness.stamped`); :func:`write_report` writes it without.
+    (:func:`.freshness.stamped`); :func:`write_report` writes it without. ``javascript`` is as
+    for :func:`write_report` (and part of the digest).
 
     Current means it carries the digest of the folder, twitchfit's code and the plotting
     libraries as they are now (:mod:`.freshness`): the report that would be written is, byte for
@@ -91,14 +131,15 @@ def write_report_if_stale(result_dir) -> tuple[Path, bool]:
     """
     path = Path(result_dir) / REPORT_FILE
     try:
-        digest = inputs_digest(result_dir, REPORT_FILE)
+        digest = inputs_digest(result_dir, REPORT_FILE, variant=str(javascript))
     except OSError:  # an unreadable folder: render_report says what is wrong with it
         digest = None
     if digest is not None and is_current(path, digest):
+        if javascript == "shared":
+            write_plotly_asset(path.parent.parent)
         return path, False
-    text = render_report(result_dir)
+    text = render_report(result_dir, prepare_report(result_dir, path.parent.parent, 1,
+                                                    javascript))
     if digest is None:
-        digest = inputs_digest(result_dir, REPORT_FILE)
+        digest = inputs_digest(result_dir, REPORT_FILE, variant=str(javascript))
     return write_text_atomic(path, stamped(text, digest)), True
-
-

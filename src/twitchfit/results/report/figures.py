@@ -76,8 +76,8 @@ def _unit_of(summary, name: str) -> str:
             or get_field(summary, f"parameters.{name}.unit") or "")
 
 
-def marginals_figure(summary, draws: dict, file: str = "summary.json"):
-    """Prior density and posterior histogram of every varied parameter, one panel each.
+def marginal_curves(summary, draws: dict, file: str = "summary.json") -> list[dict]:
+    """What the prior-versus-posterior figure draws, per varied parameter (prepared, not drawn).
 
     Positive parameters are drawn on a logarithmic axis, with both densities per unit of ``ln x``
     (the prior density times ``x``), so the areas compare; others on a linear axis.
@@ -85,8 +85,7 @@ def marginals_figure(summary, draws: dict, file: str = "summary.json"):
     Parameters
     ----------
     summary : Summary or dict
-        The fit's summary (priors, bounds, least-squares values, prior-versus-posterior widths), or
-        the part of its plain JSON holding them (at least ``parameters``).
+        As for :func:`marginals_figure`.
     draws : dict of str to ndarray
         Posterior draws per parameter (natural units).
     file : str
@@ -94,19 +93,16 @@ def marginals_figure(summary, draws: dict, file: str = "summary.json"):
 
     Returns
     -------
-    matplotlib.figure.Figure
+    list of dict
+        Per parameter in ``draws`` that the summary declares: ``name``, ``positive`` (log axis),
+        ``edges`` and ``density`` of the posterior histogram (41 edges, natural units; None
+        without finite draws), ``prior_grid`` and ``prior_density`` (600 points; None without a
+        prior), ``span`` (the axis range, natural units), ``least_squares`` and ``median`` (or
+        None), ``title`` (name, unit and the 90 % width ratio), ``axis_title``.
     """
-    from matplotlib.figure import Figure
-
     declared = get_field(summary, "parameters") or {}
-    names = [name for name in draws if name in declared]
-    columns = min(3, max(1, len(names)))
-    rows = max(1, math.ceil(len(names) / columns))
-    figure = Figure(figsize=(4.3 * columns, 3.3 * rows))
-    axes = figure.subplots(rows, columns, squeeze=False).ravel()
-    for ax in axes[len(names):]:
-        ax.set_visible(False)
-    for ax, name in zip(axes, names):
+    curves = []
+    for name in (name for name in draws if name in declared):
         values = draws[name][np.isfinite(draws[name])]
         parameter = declared[name]
         where = f"parameters.{name}.prior"
@@ -131,39 +127,84 @@ def marginals_figure(summary, draws: dict, file: str = "summary.json"):
                 span_low = max(span_low, float(transform(bound)))
             else:
                 span_high = min(span_high, float(transform(bound)))
+        curve = {"name": name, "positive": positive, "edges": None, "density": None,
+                 "prior_grid": None, "prior_density": None,
+                 "span": (float(inverse(span_low)), float(inverse(span_high)))}
         if values.size:
             edges = (np.linspace(low, high, 41) if high > low
                      else np.linspace(low - 0.5, low + 0.5, 41))
             density, edges = np.histogram(transform(values), bins=edges, density=True)
-            ax.stairs(density, inverse(edges), fill=True, color="tab:red", alpha=0.35,
-                      label="posterior draws")
+            curve["edges"], curve["density"] = inverse(edges), density
         if prior is not None:
-            grid_u = np.linspace(span_low, span_high, 600)
-            grid = inverse(grid_u)
+            grid = inverse(np.linspace(span_low, span_high, 600))
             prior_density = np.exp(prior.log_pdf(grid))
-            if positive:
-                prior_density = prior_density * grid
-            ax.plot(grid, prior_density, color="tab:green", lw=2.0, label="prior")
-        if positive:
-            ax.set_xscale("log")
-            _log_ticks(ax, (span_high - span_low) / math.log(10.0))
-        ax.set_xlim(inverse(span_low), inverse(span_high))
+            curve["prior_grid"] = grid
+            curve["prior_density"] = prior_density * grid if positive else prior_density
         least = get_field(summary, f"least_squares.parameters.{name}.value")
-        if is_number(least):
-            ax.axvline(least, color="tab:blue", ls="--", lw=1.0, label="least squares")
         median = get_field(summary, f"posterior.parameters.{name}.median")
-        if is_number(median):
-            ax.axvline(median, color="tab:red", lw=1.0, label="posterior median")
+        curve["least_squares"] = float(least) if is_number(least) else None
+        curve["median"] = float(median) if is_number(median) else None
         ratio = get_field(summary, f"prior_vs_posterior.{name}.width_ratio")
         unit = _unit_of(summary, name)
-        title = f"{name} ({unit})" if unit else name
-        if is_number(ratio):
-            title += f"\n90 % width posterior/prior = {ratio:.3g}"
-        ax.set_title(title, fontsize=9)
-        ax.set_ylabel("density per unit ln x" if positive else "density", fontsize=8)
+        curve["axis_title"] = f"{name} ({unit})" if unit else name
+        curve["title"] = curve["axis_title"] + (
+            f"\n90 % width posterior/prior = {ratio:.3g}" if is_number(ratio) else "")
+        curves.append(curve)
+    return curves
+
+
+def marginals_figure(summary, draws: dict, file: str = "summary.json"):
+    """Prior density and posterior histogram of every varied parameter, one panel each.
+
+    Positive parameters are drawn on a logarithmic axis, with both densities per unit of ``ln x``
+    (the prior density times ``x``), so the areas compare; others on a linear axis
+    (:func:`marginal_curves` prepares the numbers).
+
+    Parameters
+    ----------
+    summary : Summary or dict
+        The fit's summary (priors, bounds, least-squares values, prior-versus-posterior widths), or
+        the part of its plain JSON holding them (at least ``parameters``).
+    draws : dict of str to ndarray
+        Posterior draws per parameter (natural units).
+    file : str
+        For error messages.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.figure import Figure
+
+    curves = marginal_curves(summary, draws, file)
+    columns = min(3, max(1, len(curves)))
+    rows = max(1, math.ceil(len(curves) / columns))
+    figure = Figure(figsize=(4.3 * columns, 3.3 * rows))
+    axes = figure.subplots(rows, columns, squeeze=False).ravel()
+    for ax in axes[len(curves):]:
+        ax.set_visible(False)
+    for ax, curve in zip(axes, curves):
+        if curve["edges"] is not None:
+            ax.stairs(curve["density"], curve["edges"], fill=True, color="tab:red", alpha=0.35,
+                      label="posterior draws")
+        if curve["prior_grid"] is not None:
+            ax.plot(curve["prior_grid"], curve["prior_density"], color="tab:green", lw=2.0,
+                    label="prior")
+        low, high = curve["span"]
+        if curve["positive"]:
+            ax.set_xscale("log")
+            _log_ticks(ax, math.log10(high / low))
+        ax.set_xlim(low, high)
+        if curve["least_squares"] is not None:
+            ax.axvline(curve["least_squares"], color="tab:blue", ls="--", lw=1.0,
+                       label="least squares")
+        if curve["median"] is not None:
+            ax.axvline(curve["median"], color="tab:red", lw=1.0, label="posterior median")
+        ax.set_title(curve["title"], fontsize=9)
+        ax.set_ylabel("density per unit ln x" if curve["positive"] else "density", fontsize=8)
         ax.set_ylim(bottom=0.0)
         ax.tick_params(labelsize=7)
-    if names:
+    if curves:
         axes[0].legend(fontsize=7, frameon=False)
     figure.tight_layout()
     return figure

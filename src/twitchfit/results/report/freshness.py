@@ -3,7 +3,8 @@ from, written into the report and compared before it is made again.
 
 A report is a pure function of its result folder (``summary.json``, ``posterior.nc``, the
 figures), of twitchfit's code and of the plotting library that draws its figures. The digest is a
-SHA-256 over all of them: every entry of the folder but the report itself (a regular file by name
+SHA-256 over all of them: every entry of the folder but the report itself and the draws it
+writes beside it (a regular file by name
 and bytes, a symbolic link by name and target, never followed), the source of every module of the
 installed twitchfit package and its shipped data, and the versions of matplotlib, numpy and
 Python. ``report --index`` of a folder whose reports carry the digest of their folder as it is now
@@ -23,6 +24,8 @@ import stat
 from importlib import metadata
 from pathlib import Path
 
+#: What a report writes beside itself (:data:`.interactive.DRAWS_FILE`), not one of its inputs.
+REPORT_OUTPUT = "draws.csv"
 _PREFIX = "<!-- twitchfit report inputs sha256:"
 _SUFFIX = " -->"
 #: Bytes of a report read to find its digest (the doctype line and the comment).
@@ -41,7 +44,7 @@ def _code_digest() -> str:
     import twitchfit
 
     digest = hashlib.sha256()
-    for name in ("matplotlib", "numpy"):
+    for name in ("matplotlib", "numpy", "plotly"):
         digest.update(f"{name} {metadata.version(name)}\n".encode())
     digest.update(f"python {platform.python_version()}\n".encode())
     root = Path(twitchfit.__file__).resolve().parent
@@ -52,7 +55,7 @@ def _code_digest() -> str:
     return digest.hexdigest()
 
 
-def inputs_digest(result_dir, report_name: str) -> str:
+def inputs_digest(result_dir, report_name: str, variant: str = "") -> str:
     """The digest of what the report of ``result_dir`` is made from.
 
     Parameters
@@ -60,7 +63,10 @@ def inputs_digest(result_dir, report_name: str) -> str:
     result_dir : path
         A result folder.
     report_name : str
-        The report's file name in the folder (left out of the digest).
+        The report's file name in the folder (left out of the digest, as is ``draws.csv``, which
+        the report writes beside itself).
+    variant : str
+        How the report is made (where it gets its JavaScript), part of the digest.
 
     Returns
     -------
@@ -68,9 +74,10 @@ def inputs_digest(result_dir, report_name: str) -> str:
         64 lowercase hexadecimal digits.
     """
     digest = hashlib.sha256(_code_digest().encode())
+    digest.update(f"variant {variant}\n".encode())
     folder = Path(result_dir)
     for entry in sorted(os.scandir(folder), key=lambda item: item.name):
-        if entry.name == report_name:
+        if entry.name in (report_name, REPORT_OUTPUT):
             continue
         status = entry.stat(follow_symlinks=False)
         if stat.S_ISLNK(status.st_mode):

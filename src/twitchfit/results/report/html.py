@@ -62,7 +62,17 @@ dl.facts { display: grid; grid-template-columns: max-content 1fr; gap: 0.15em 1e
 dl.facts dt { font-weight: 600; }
 dl.facts dd { margin: 0; }
 ol.steps li, ul.targets li { margin: 0.2em 0; }
+figure.interactive { border: 1px solid var(--line); padding: 0.3em; }
+.marginals { display: grid; grid-template-columns: repeat(auto-fill, minmax(320px, 1fr)); gap: 0.6em; }
+.marginals figure { margin: 0; }
+th.sort-key { cursor: pointer; }
+th[aria-sort="ascending"]::after { content: " \25B2"; }
+th[aria-sort="descending"]::after { content: " \25BC"; }
+tr.highlighted td { background: #fff3b0 !important; }
+.controls { margin: 0.4em 0; display: flex; gap: 1em; align-items: center; flex-wrap: wrap; }
+.controls input, .controls select { font: inherit; padding: 0.15em 0.4em; }
 @media print {
+  .interactive, .controls { display: none !important; }
   body { font-size: 10pt; max-width: none; padding: 0; }
   h2 { page-break-after: avoid; break-after: avoid; }
   h3 { page-break-after: avoid; break-after: avoid; }
@@ -156,7 +166,8 @@ def table_html(header: list[str], rows: list[str], caption: str | None = None,
     body = "".join(f"<tr>{row}</tr>" for row in rows)
     identifier = f' id="{escape_html(table_id)}"' if table_id else ""
     cap = f"<caption class=\"note\">{escape_html(caption)}</caption>" if caption else ""
-    return f"<table{identifier}>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+    return (f"<table class=\"sortable\"{identifier}>{cap}<thead><tr>{head}</tr></thead>"
+            f"<tbody>{body}</tbody></table>")
 
 
 def badge_html(status: str) -> str:
@@ -194,7 +205,11 @@ def _weights_text(weights: dict, minimum: float = 0.1, log_scale=None) -> str:
     return " ".join(terms) if terms else "(no weight above 0.1)"
 
 
-def document_html(title: str, body: str) -> str:
+def document_html(title: str, body: str, scripts=None) -> str:
+    """The page: ``body`` (HTML) with the inline CSS and, with ``scripts`` (a
+    :class:`.javascript.Scripts`), plotly.js and the page's own script at the end of the body."""
+    tail = "" if scripts is None else scripts.html() + "\n"
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
-            f"<title>{escape_html(title)}</title><style>{_CSS}</style></head>\n<body>\n{body}\n</body></html>\n")
+            f"<title>{escape_html(title)}</title><style>{_CSS}</style></head>\n<body>\n{body}\n"
+            f"{tail}</body></html>\n")

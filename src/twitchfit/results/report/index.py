@@ -8,13 +8,30 @@ from pathlib import Path
 from urllib.parse import quote
 
 from ...errors import DataError, TwitchfitError
-from ...files import write_text_atomic
+from ...files import atomic_path, write_text_atomic
 from ..folder import find_result_dirs
 from ..summary import Summary, read_summary
 from ..summary.file import SUMMARY_FILE
+from .across import (
+    FITS_CSV,
+    fit_row,
+    fits_frame,
+    map_figure,
+    report_link,
+    section_comparison,
+    section_temperature,
+)
 from .document import REPORT_FILE, write_report_if_stale
-from .figures import feasibility_png, feature_targets, fit_map_points, predicted_quantity
+from .figures import (
+    _shipped_literature,
+    feasibility_png,
+    feature_targets,
+    fit_map_points,
+    predicted_quantity,
+)
 from .html import badge_html, document_html, escape_html, figure_html, text_cell, value_html
+from .javascript import INLINE, SHARED, Scripts, shared, write_plotly_asset
+from .plotly_figures import figure_block
 
 #: File name of the index of a results folder.
 INDEX_FILE = "index.html"
@@ -43,8 +60,15 @@ def _times_cell(summary: Summary, quantity: str) -> str:
     return f'<td class="num">{text}</td>'
 
 
-def render_index(results_dir) -> str:
+def render_index(results_dir, scripts=None) -> str:
     """An HTML index of every fit in the sub-folders of ``results_dir``, as text.
+
+    With ``scripts`` (a :class:`.javascript.Scripts`) the index is interactive: the table sorts
+    (click a header) and filters (words, status), links both ways with an interactive
+    feasibility map (hover names the fit, click opens its report; clicking a row highlights its
+    points), and is followed by the plots across fits (:mod:`.across`: rates and times against
+    temperature, the fits of the same data side by side) and a link to ``fits.csv``. Without it
+    the index is static, with no script.
 
     One row per sub-folder holding a ``summary.json``, sorted by folder name: the name (linking to
     the fit's ``report.html``, or to its ``summary.json`` where no report has been written yet),
@@ -62,15 +86,18 @@ def render_index(results_dir) -> str:
     entries = [_index_entry(folder) for folder in find_result_dirs(root, field="results_dir")]
     rows = []
     points = []
+    across = []
+    literature = _shipped_literature() if scripts is not None else None
     titles = [entry["summary"].title for entry in entries if entry["summary"] is not None]
     for entry in entries:
         name = entry["name"]
         summary = entry["summary"]
         if summary is None:
             link = f'<a href="{escape_html(quote(name))}/{SUMMARY_FILE}">{escape_html(name)}</a>'
-            rows.append(f'<tr data-fit="{escape_html(name)}" class="unreadable"><td>{link}</td>'
+            rows.append(f'<tr data-fit="{escape_html(name)}" class="unreadable" '
+                        f'data-status="unreadable"><td>{link}</td>'
                         f'<td colspan="4">{escape_html(entry["error"])}</td>'
-                        f'<td>{badge_html("unreadable")}</td><td colspan="3"></td></tr>')
+                        f'<td></td><td>{badge_html("unreadable")}</td><td colspan="3"></td></tr>')
             continue
         target_file = REPORT_FILE if (entry["folder"] / REPORT_FILE).is_file() else SUMMARY_FILE
         link = f'<a href="{escape_html(quote(name))}/{target_file}">{escape_html(name)}</a>'
@@ -83,10 +110,12 @@ def render_index(results_dir) -> str:
                        + escape_html(", ".join(f"{entry.name} {entry.subject}"
                                                for entry in failed)) + "</span>")
         rows.append(f'<tr data-fit="{escape_html(name)}" '
-                    f'class="status-{escape_html(summary.status)}"><td>{link}<br>'
+                    f'class="status-{escape_html(summary.status)}" '
+                    f'data-status="{escape_html(summary.status)}"><td>{link}<br>'
                     f'<span class="note">{escape_html(summary.title or "")}</span></td>'
                     f'{text_cell(condition.muscle or "")}{text_cell(condition.species or "")}'
-                    f'{temperature}<td class="num">{len(summary.warnings)}</td>'
+                    f'{temperature}{text_cell(summary.model)}'
+                    f'<td class="num">{len(summary.warnings)}</td>'
                     f'<td>{badge_html(summary.status)}{failed_note}</td>'
                     f'{_times_cell(summary, "t_c")}{_times_cell(summary, "t_half")}</tr>')
         # the legend names the muscle (the fit's title, e.g. "Soleus, Cat, 37 °C (Table 1)"), not
@@ -95,18 +124,24 @@ def render_index(results_dir) -> str:
         if titles.count(summary.title) > 1:
             label = f"{label} [{name}]"
         points += fit_map_points(summary, label)
+        if scripts is not None:
+            across.append(fit_row(summary, report_link(name, target_file), literature))
     header = "".join(f"<th>{escape_html(text)}</th>" for text in (
-        "fit", "muscle", "species", "temperature (\u00b0C)", "warnings", "status",
+        "fit", "muscle", "species", "temperature (\u00b0C)", "model", "warnings", "status",
         "t_c (ms): predicted vs target", "t_1/2 (ms): predicted vs target"))
     # the folder once ("twitchfit results: results" named the default --out folder twice)
     where = escape_html(f"{root.name}/")
+    sortable = ' class="sortable"' if scripts is not None else ""
     parts = ['<section id="fits">', f"<h1>{len(entries)} fit{'s' if len(entries) != 1 else ''} "
              f"in <code>{where}</code></h1>",
              ("<p class=\"lead\">Predicted times are posterior medians, or the least-squares "
               "values (LS) where no posterior was sampled.</p>"),
-             f'<table id="fits-table"><thead><tr>{header}</tr></thead>'
-             f'<tbody>{"".join(rows)}</tbody></table>',
+             (_controls(entries) if scripts is not None else ""),
+             f'<table id="fits-table"{sortable}>'
+             f'<thead><tr>{header}</tr></thead><tbody>{"".join(rows)}</tbody></table>',
              "</section>"]
+    if scripts is not None:
+        parts.append(_interactive_sections(across, literature))
     if points:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", FutureWarning)
@@ -120,15 +155,72 @@ def render_index(results_dir) -> str:
                                     "not reachable).",
                                     "figure-feasibility")
                      + "</section>")
-    return document_html(f"twitchfit: the fits in {root.name}/", "\n".join(parts))
+    return document_html(f"twitchfit: the fits in {root.name}/", "\n".join(parts), scripts)
 
 
-def write_index(results_dir, out_file=None) -> Path:
+def _controls(entries) -> str:
+    """The filter above the index table: words in any cell, and the status."""
+    statuses = sorted({entry["summary"].status if entry["summary"] is not None else "unreadable"
+                       for entry in entries})
+    options = "".join(f'<option value="{escape_html(status)}">{escape_html(status)}</option>'
+                      for status in statuses)
+    return ('<div class="controls"><label>filter <input type="search" id="fits-filter" '
+            'placeholder="words in any column"></label><label>status <select id="status-filter">'
+            f'<option value="">any</option>{options}</select></label>'
+            '<span id="fits-shown" class="note"></span>'
+            f'<a href="{FITS_CSV}" download>fit table as CSV (<code>{FITS_CSV}</code>)</a>'
+            "</div>")
+
+
+def _interactive_sections(rows: list[dict], literature) -> str:
+    """The interactive map and the sections across fits."""
+    from ...model.registry import get_model
+
+    minimum_ratio = get_model("biomimetic").reachable_boundary()[0]
+    map_block = figure_block(
+        "fits-map", map_figure(rows, literature, minimum_ratio),
+        "Every fit's target (filled star) and prediction (hollow star, joined by a dotted line) "
+        "on the region the paper's cascade can reach, with the rows of Table 1 (grey; hollow: "
+        "not reachable). Hover names the fit, a click opens its report, a click on a table row "
+        "highlights its points.", height=560)
+    return ('<section id="fits-map-section" class="interactive"><h2>The fits on the '
+            f"feasibility map</h2>{map_block}</section>"
+            + section_temperature(rows) + section_comparison(rows))
+
+
+def write_index(results_dir, out_file=None, javascript: str | None = SHARED) -> Path:
     """Write the index of ``results_dir`` (default ``results_dir/index.html``) atomically; return
-    its path."""
-    text = render_index(results_dir)
+    its path.
+
+    ``javascript`` as for :func:`.document.write_report`: ``shared`` (default) writes
+    ``assets/plotly.min.js`` beside the index, ``inline`` puts plotly.js inside it, None writes
+    the static index. An interactive index also writes the fit table, ``fits.csv``, beside
+    itself.
+    """
     path = Path(results_dir) / INDEX_FILE if out_file is None else Path(out_file)
+    scripts = None
+    if javascript == INLINE:
+        scripts = Scripts(inline=True)
+    elif javascript is not None:
+        write_plotly_asset(path.parent)
+        scripts = shared(0)
+    text = render_index(results_dir, scripts)
+    if scripts is not None:
+        write_fits_csv(results_dir, path.parent / FITS_CSV)
     return write_text_atomic(path, text)
+
+
+def write_fits_csv(results_dir, path) -> Path:
+    """Write the fit table of ``results_dir`` (:func:`.across.fits_frame`, readable summaries
+    only) to ``path`` atomically."""
+    rows = []
+    for entry in map(_index_entry, find_result_dirs(Path(results_dir), field="results_dir")):
+        if entry["summary"] is not None:
+            rows.append(fit_row(entry["summary"], report_link(entry["name"], REPORT_FILE),
+                                _shipped_literature()))
+    with atomic_path(path) as temporary:
+        fits_frame(rows).to_csv(temporary, index=False, float_format="%.17g")
+    return Path(path)
 
 
 @dataclass(frozen=True)
@@ -161,7 +253,7 @@ class ReportsWritten:
                 "unchanged": [str(path) for path in self.unchanged]}
 
 
-def write_reports_and_index(results_dir) -> ReportsWritten:
+def write_reports_and_index(results_dir, javascript: str | None = SHARED) -> ReportsWritten:
     """Write ``report.html`` in every result folder of ``results_dir``, then the index.
 
     A report that is already current (it carries the digest of its folder, twitchfit's code and
@@ -180,11 +272,12 @@ def write_reports_and_index(results_dir) -> ReportsWritten:
     unchanged = []
     for folder in find_result_dirs(root, field="results_dir"):
         try:
-            path, written = write_report_if_stale(folder)
+            path, written = write_report_if_stale(folder, javascript)
         except DataError as error:
             failures.append((folder, error.one_line()))
         else:
             (reports if written else unchanged).append(path)
-    return ReportsWritten(tuple(reports), write_index(root), tuple(failures), tuple(unchanged))
+    return ReportsWritten(tuple(reports), write_index(root, javascript=javascript),
+                          tuple(failures), tuple(unchanged))
 
 
