@@ -51,6 +51,7 @@ KINDS = {
     "netcdf": FileKind("a NetCDF (HDF5) file",
                        (b"\x89HDF\r\n\x1a\n", b"CDF\x01", b"CDF\x02", b"CDF\x05")),
     "json": FileKind("a JSON file", (), 64 * _MiB),
+    "csv": FileKind("a CSV file", (), 256 * _MiB),
 }
 
 
@@ -64,7 +65,7 @@ def result_member(folder, name, kind: str, field: str, *, in_summary: bool = Fal
         The result folder.
     name : str
         The file's name as the folder gives it (relative to the folder).
-    kind : {"png", "netcdf", "json"}
+    kind : {"png", "netcdf", "json", "csv"}
         What the file must be (:data:`KINDS`).
     field : str
         What names the file, for messages: a key of ``summary.json`` (``files.figures.fit``) or the

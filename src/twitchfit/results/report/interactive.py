@@ -30,7 +30,7 @@ from .plotly_figures import figure_block, marginal_figure, pairs_figure, twitch_
 #: The posterior draws as CSV, beside the report (one column per variable, one row per draw).
 DRAWS_FILE = REPORT_OUTPUT
 #: Draws drawn in the pair plot at most (every k-th draw; the CSV holds them all).
-PAIR_DRAWS = 2000
+PAIR_DRAWS = 1000
 
 
 def posterior_names(summary: Summary) -> list[str]:
@@ -77,14 +77,16 @@ def read_predictive(folder: Path):
     Raises
     ------
     DataError
-        If the file is there but is not the table :mod:`twitchfit.fit.predictive_curves` writes.
+        If the file is there but leads outside the result folder
+        (:func:`twitchfit.results.contents.result_member`) or is not the table
+        :mod:`twitchfit.fit.predictive_curves` writes.
     """
     import pandas as pd
 
     from ...fit.predictive_curves import COLUMNS
 
-    path = folder / PREDICTIVE_FILE
-    if not path.is_file() or path.is_symlink():
+    path = result_member(folder, PREDICTIVE_FILE, "csv", PREDICTIVE_FILE)
+    if path is None:
         return None
     try:
         frame = pd.read_csv(path)

@@ -93,6 +93,14 @@ def band_traces(time, low, median, high, least, x_axis="x", y_axis="y", legend=T
     return traces
 
 
+#: Points from which a scatter is drawn with WebGL (faster for many, slower to start for few).
+WEBGL_POINTS = 5000
+
+
+def _scatter_type(values) -> str:
+    return "scattergl" if len(values) > WEBGL_POINTS else "scatter"
+
+
 def twitch_figure(panel: dict) -> dict:
     """One panel of the fit's twitch: band, median, least squares, the data or the targets and,
     for a trace, the residuals below on a shared (zoomable) time axis.
@@ -107,7 +115,8 @@ def twitch_figure(panel: dict) -> dict:
     traces = []
     is_trace = panel["is_trace"]
     if is_trace:
-        traces.append({"type": "scattergl", "x": panel["time"], "y": panel["data"],
+        traces.append({"type": _scatter_type(panel["time"]), "x": panel["time"],
+                       "y": panel["data"],
                        "mode": "markers", "marker": {"size": 3, "color": "#888"},
                        "name": "data (baseline subtracted)"})
     traces += band_traces(panel["time"], panel["q05"], panel["median"], panel["q95"],
@@ -124,7 +133,8 @@ def twitch_figure(panel: dict) -> dict:
                          yaxis=axis(panel["signal_label"],
                                     domain=[0.32, 1.0] if is_trace else [0.0, 1.0]))
     if is_trace:
-        traces.append({"type": "scattergl", "x": panel["time"], "y": panel["residual"],
+        traces.append({"type": _scatter_type(panel["time"]), "x": panel["time"],
+                       "y": panel["residual"],
                        "mode": "markers", "marker": {"size": 3, "color": COLOURS[0]},
                        "name": "residual (data - least squares)", "yaxis": "y2"})
         layout["yaxis2"] = axis("residual", domain=[0.0, 0.24], anchor="x")
