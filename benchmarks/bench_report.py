@@ -22,12 +22,16 @@ are not timed):
 (d) this code after one fit's ``report.html`` was removed: one report drawn;
 with the ratios (a)/(b), (a)/(c), (b)/(c), and the cost of drawing one report, ((b) - (c)) / N.
 With ``--before`` the outputs of (a) and (b) are also compared: each ``report.html`` of (b) without
-its digest line must equal (a)'s byte for byte, and the ``index.html`` files must be equal.
+its digest line must equal (a)'s byte for byte, and the ``index.html`` files must be equal (they
+differ, as they should, when (a) is code from before the interactive reports). Each figure is
+printed as wall time and as CPU time (user + system of the ``report`` process): on a shared
+machine the wall time measures the other work too.
 """
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -47,12 +51,21 @@ def _environment(source: str | None) -> dict:
     return environment
 
 
+#: CPU seconds (user + system) of the last :func:`_report_index`: on a machine shared with other
+#: work the wall time mostly measures the others, the CPU time this process.
+LAST_CPU = {"seconds": 0.0}
+
+
 def _report_index(folder: Path, source: str | None) -> float:
-    """Wall time of one ``report --index folder``, seconds."""
+    """Wall time of one ``report --index folder``, seconds (its CPU time in ``LAST_CPU``)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     subprocess.run([sys.executable, "-m", "twitchfit", "report", "--index", str(folder)],
                    check=True, stdout=subprocess.DEVNULL, env=_environment(source))
-    return time.perf_counter() - start
+    elapsed = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    LAST_CPU["seconds"] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return elapsed
 
 
 def _fresh_copy(pristine: Path, work: Path, name: str) -> Path:
@@ -113,29 +126,34 @@ def main(argv=None) -> None:
         print(f"report --index of {n} result folders in {pristine}; wall time of a fresh process, "
               f"best of {args.repeats}")
         times = {}
+        cpu = {}
+
+        def timed(key, folder, source):
+            seconds = _report_index(folder, source)
+            if seconds < times.get(key, float("inf")):
+                times[key] = seconds
+            cpu[key] = min(cpu.get(key, float("inf")), LAST_CPU["seconds"])
+
         cases = ([("a", args.before)] if args.before else []) + [("b", None)]
         for key, source in cases:
-            best = float("inf")
             for _ in range(args.repeats):
-                folder = _fresh_copy(pristine, work, key)
-                best = min(best, _report_index(folder, source))
-            times[key] = best
+                timed(key, _fresh_copy(pristine, work, key), source)
         drawn = work / "b" / pristine.name
-        times["c"] = min(_report_index(drawn, None) for _ in range(args.repeats))
-        best = float("inf")
+        for _ in range(args.repeats):
+            timed("c", drawn, None)
         first = sorted(drawn.glob("*/report.html"))[0]
         for _ in range(args.repeats):
             first.unlink()
-            best = min(best, _report_index(drawn, None))
-        times["d"] = best
+            timed("d", drawn, None)
         labels = {"a": "(a) previous code, no reports yet",
                   "b": "(b) this code, no reports yet (all drawn)",
                   "c": "(c) this code, all reports current (none drawn)",
                   "d": "(d) this code, one report to draw"}
         for key, seconds in times.items():
-            print(f"{labels[key]:<50s} {seconds:8.2f} s")
+            print(f"{labels[key]:<50s} {seconds:8.2f} s wall, {cpu[key]:8.2f} s CPU")
         if "a" in times:
-            print(f"(a)/(b) {times['a'] / times['b']:.2f}   (a)/(c) {times['a'] / times['c']:.2f}")
+            print(f"(a)/(b) {times['a'] / times['b']:.2f}   (a)/(c) {times['a'] / times['c']:.2f}"
+                  f"   CPU (a)/(b) {cpu['a'] / cpu['b']:.2f}")
         print(f"(b)/(c) {times['b'] / times['c']:.2f}   one report drawn: "
               f"{(times['b'] - times['c']) / n:.2f} s")
         if args.before:

@@ -206,8 +206,10 @@ def test_the_uncorrupted_inputs_of_the_other_commands_are_accepted(capsys, tmp_p
                  ["db", "list", "--db", tmp_path / "params.sqlite"]):
         assert main([str(arg) for arg in argv]) == 0, capsys.readouterr().err
     capsys.readouterr()
+    # the report's plotly.js is written once beside it (assets/plotly.min.js)
     assert {path.name for path in tmp_path.iterdir()} == {"valid.toml", "table.csv", "report.html",
-                                                          "params.sqlite", "tables", "all.json"}
+                                                          "assets", "params.sqlite", "tables",
+                                                          "all.json"}
 
 
 # -- spec files: twitchfit fit SPEC ----------------------------------------------------------------

@@ -29,8 +29,9 @@ import pytest
 from twitchfit.cli import main
 
 ROOT = Path(__file__).parents[1]
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMEDRIVER = Path("/usr/bin/chromedriver")
+#: The browser and its driver, from Debian's packages chromium and chromium-driver (or None).
+CHROMIUM = shutil.which("chromium")
+CHROMEDRIVER = shutil.which("chromedriver")
 #: How long a page may take to draw its figures, s (a loaded 2-core machine).
 DRAW_TIMEOUT = 60.0
 
@@ -262,20 +263,20 @@ def test_index_figures_name_every_fit_and_link_its_report(results):
 def browser():
     webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed "
                                     "(pip install '.[test]')")
-    if not CHROMIUM.is_file() or not CHROMEDRIVER.is_file():
-        pytest.skip(f"no browser: {CHROMIUM} and {CHROMEDRIVER} are needed "
+    if CHROMIUM is None or CHROMEDRIVER is None:
+        pytest.skip("no browser: chromium and chromedriver are not on PATH "
                     "(apt-get install chromium chromium-driver)")
     from selenium.webdriver.chrome.options import Options
     from selenium.webdriver.chrome.service import Service
 
     options = Options()
-    options.binary_location = str(CHROMIUM)
+    options.binary_location = CHROMIUM
     for argument in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage",
                      "--enable-unsafe-swiftshader", "--window-size=1280,1000",
                      "--disable-background-networking", "--no-first-run"):
         options.add_argument(argument)
     options.set_capability("goog:loggingPrefs", {"browser": "ALL", "performance": "ALL"})
-    driver = webdriver.Chrome(service=Service(str(CHROMEDRIVER)), options=options)
+    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
     driver.set_page_load_timeout(DRAW_TIMEOUT)
     yield driver
     driver.quit()

@@ -127,11 +127,13 @@ def test_a_malformed_field_is_one_data_error(tmp_path):
 
 # -- reports and exports of 0.1 folders ------------------------------------------------------------
 def test_twitchfit_report_of_format1_folders(old_results, capsys):
+    from twitchfit.results.report.javascript import shared
+
     assert main(["report", str(old_results / FROG), str(old_results / SOLEUS)]) == 0
     for name, status in ((FROG, "ok"), (SOLEUS, "infeasible")):
         text = (old_results / name / "report.html").read_text(encoding="utf-8")
         assert f"badge-{status}" in text and 'id="provenance"' in text
-        assert text == render_report(old_results / name)
+        assert text == render_report(old_results / name, shared(1))
     frog = (old_results / FROG / "report.html").read_text(encoding="utf-8")
     # the figures and draws of the 0.1 folder were not kept: the report says so instead of failing
     assert "posterior.nc missing" in frog and "is missing from the result folder" in frog

@@ -41,7 +41,8 @@ def posterior_names(summary: Summary) -> list[str]:
 
 def write_draws_csv(result_dir) -> Path | None:
     """Write ``result_dir/draws.csv`` (every posterior draw of every variable the summary lists,
-    natural units) atomically; None where there is no posterior.
+    natural units) atomically; None where there is no posterior (or ``posterior.nc`` is missing
+    or unreadable).
 
     Columns: ``draw`` (0..n-1, walkers then steps as in ``posterior.nc``), then the varied
     parameters and the derived quantities.
@@ -49,7 +50,8 @@ def write_draws_csv(result_dir) -> Path | None:
     Raises
     ------
     DataError
-        As :func:`.figures.read_posterior_draws`, or if the file cannot be written.
+        If the summary cannot be read, ``posterior.nc`` leads outside the folder or is no NetCDF
+        file (:func:`twitchfit.results.contents.result_member`), or the CSV cannot be written.
     """
     import pandas as pd
 
@@ -60,7 +62,14 @@ def write_draws_csv(result_dir) -> Path | None:
     names = posterior_names(summary)
     if summary.posterior is None or not names:
         return None
-    draws = read_posterior_draws(folder, names)
+    # a posterior.nc that leaves the folder or is no NetCDF file refuses the report; a missing or
+    # unreadable one leaves out the CSV (the report says why its posterior figures are missing)
+    if result_member(folder, POSTERIOR_FILE, "netcdf", POSTERIOR_FILE) is None:
+        return None
+    try:
+        draws = read_posterior_draws(folder, names)
+    except DataError:
+        return None
     if not draws:
         return None
     frame = pd.DataFrame(draws)
