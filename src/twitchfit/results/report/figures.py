@@ -82,18 +82,7 @@ def marginal_curves(summary, draws: dict, file: str = "summary.json") -> list[di
     Positive parameters are drawn on a logarithmic axis, with both densities per unit of ``ln x``
     (the prior density times ``x``), so the areas compare; others on a linear axis.
 
-    Parameters
-    ----------
-    summary : Summary or dict
-        As for :func:`marginals_figure`.
-    draws : dict of str to ndarray
-        Posterior draws per parameter (natural units).
-    file : str
-        For error messages.
-
-    Returns
-    -------
-    list of dict
+    The arguments are those of :func:`marginals_figure`. Returns a list of dict:
         Per parameter in ``draws`` that the summary declares: ``name``, ``positive`` (log axis),
         ``edges`` and ``density`` of the posterior histogram (41 edges, natural units; None
         without finite draws), ``prior_grid`` and ``prior_density`` (600 points; None without a
@@ -268,6 +257,27 @@ def feasibility_png(points: list[dict]) -> bytes:
     return figure_png(feasibility_figure(table=_shipped_literature(), points=points))
 
 
+def varied_draws(summary: Summary, folder: Path, what: str) -> tuple[dict, str]:
+    """The posterior draws of the varied parameters (:func:`read_posterior_draws`), or None and a
+    note saying why ``what`` is not drawn (HTML; empty when there are draws or no posterior).
+
+    Raises
+    ------
+    DataError
+        If ``posterior.nc`` leads outside the folder or is no NetCDF file (that refuses the
+        report; a missing or unreadable one is a note).
+    """
+    varied = list((summary.posterior or {}).get("parameters") or {})
+    if summary.posterior is None or not varied:
+        return None, ""
+    result_member(folder, POSTERIOR_FILE, "netcdf", POSTERIOR_FILE)
+    try:
+        return read_posterior_draws(folder, varied), ""
+    except DataError as error:
+        return None, (f"<p class=\"note\">{escape_html(what)} not drawn: "
+                    f"{escape_html(error.one_line())}</p>")
+
+
 def section_figures(summary: Summary, folder: Path) -> str:
     parts = ['<section id="figures">', "<h2>Figures</h2>"]
     captions = {
@@ -309,26 +319,17 @@ def section_figures(summary: Summary, folder: Path) -> str:
                        "sampled, so there is no posterior band.")
         parts.append(figure_html(path.read_bytes(), f"{key} figure", caption, f"figure-{key}"))
 
-    posterior = summary.posterior
-    varied = [name for name in (posterior or {}).get("parameters") or {}]
-    if posterior is not None and varied:
-        # a posterior.nc that leaves the folder or is no NetCDF file refuses the report; a missing
-        # or unreadable one is a note
-        result_member(folder, POSTERIOR_FILE, "netcdf", POSTERIOR_FILE)
-        try:
-            draws = read_posterior_draws(folder, varied)
-        except DataError as error:
-            parts.append(f"<p class=\"note\">Prior-versus-posterior figure not drawn: "
-                         f"{escape_html(error.one_line())}</p>")
-        else:
-            png = figure_png(marginals_figure(summary, draws, file=str(folder / SUMMARY_FILE)))
-            parts.append(figure_html(
-                png, "prior versus posterior marginals",
-                "Prior versus posterior, per varied parameter: the prior density (green) and a "
-                "histogram of the posterior draws (red), with the least-squares value (dashed "
-                "blue) and the posterior median (red line). A posterior much narrower than its "
-                "prior was determined by the data; one that follows its prior was not. Positive "
-                "parameters on a log axis, both densities per unit of ln x.", "figure-marginals"))
+    draws, note = varied_draws(summary, folder, "Prior-versus-posterior figure")
+    parts.append(note)
+    if draws is not None:
+        png = figure_png(marginals_figure(summary, draws, file=str(folder / SUMMARY_FILE)))
+        parts.append(figure_html(
+            png, "prior versus posterior marginals",
+            "Prior versus posterior, per varied parameter: the prior density (green) and a "
+            "histogram of the posterior draws (red), with the least-squares value (dashed "
+            "blue) and the posterior median (red line). A posterior much narrower than its "
+            "prior was determined by the data; one that follows its prior was not. Positive "
+            "parameters on a log axis, both densities per unit of ln x.", "figure-marginals"))
 
     points = fit_map_points(summary, "this fit", marker="*", color="black")
     if points:

@@ -22,7 +22,7 @@ from ..contents import result_member
 from ..folder import POSTERIOR_FILE
 from ..summary import Summary
 from ..summary.file import SUMMARY_FILE
-from .figures import feature_targets, marginal_curves, read_posterior_draws
+from .figures import feature_targets, marginal_curves, read_posterior_draws, varied_draws
 from .freshness import REPORT_OUTPUT
 from .html import escape_html
 from .plotly_figures import figure_block, marginal_figure, pairs_figure, twitch_figure
@@ -174,15 +174,8 @@ def section_interactive(summary: Summary, folder: Path) -> str:
             parts.append(figure_block(f"twitch-{number}", twitch_figure(panel),
                                       f"Twitch, {escape_html(panel['name'])}: {what}.",
                                       height=520 if panel["is_trace"] else 420))
-    varied = list((summary.posterior or {}).get("parameters") or {})
-    draws = {}
-    if summary.posterior is not None and varied:
-        result_member(folder, POSTERIOR_FILE, "netcdf", POSTERIOR_FILE)
-        try:
-            draws = read_posterior_draws(folder, varied)
-        except DataError as error:
-            parts.append(f'<p class="note">Posterior figures not drawn: '
-                         f"{escape_html(error.one_line())}</p>")
+    draws, note = varied_draws(summary, folder, "Posterior figures")
+    parts.append(note)
     if draws:
         curves = marginal_curves(summary, draws, file=str(folder / SUMMARY_FILE))
         parts.append('<div class="marginals">')

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from ...files import json_ready
 from .html import escape_html
 
 #: Colours of series in the order they are used (plotly's default cycle).
@@ -23,31 +24,13 @@ SYMBOLS = ("circle", "square", "diamond", "triangle-up", "cross", "x", "star", "
 BAND_FILL = "rgba(214, 39, 40, 0.22)"
 
 
-def plain(value):
-    """``value`` with numpy arrays and numbers as lists and floats, non-finite floats as None."""
-    if isinstance(value, dict):
-        return {key: plain(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [plain(item) for item in value]
-    if isinstance(value, np.ndarray):
-        return plain(value.tolist())
-    if isinstance(value, (np.floating, float)):
-        number = float(value)
-        return number if math.isfinite(number) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
-
-
 def figure_block(figure_id: str, figure: dict, caption: str, height: int = 420) -> str:
     """A ``<figure class="interactive">`` drawing ``figure`` (hidden when printing).
 
     The specification is a ``<script type="application/json">`` element (``</`` escaped, so no
     text of a summary can end it early); ``caption`` is HTML.
     """
-    text = json.dumps(plain(figure), allow_nan=False, separators=(",", ":"))
+    text = json.dumps(json_ready(figure), allow_nan=False, separators=(",", ":"))
     text = text.replace("</", "<\\/")
     identifier = escape_html(figure_id)
     return (f'<figure class="interactive" id="figure-{identifier}">'
