@@ -99,7 +99,7 @@ def _naming_db_option(command):
 def _command_report(args) -> int:
     from ..files import write_text_atomic
     from ..results.report import REPORT_FILE, render_report, write_reports_and_index
-    from ..results.report.document import prepare_report
+    from ..results.report.document import report_scripts, write_report_files
 
     javascript = "inline" if args.inline_js else "shared"
     if args.index:
@@ -128,12 +128,11 @@ def _command_report(args) -> int:
     _refuse_inputs_as_outputs([("--out", target) for target in targets], folders,
                               besides=(REPORT_FILE,))
     # Every report is rendered before the first is written, so a bad folder leaves nothing behind
-    # (but the draws.csv and assets/plotly.min.js the interactive reports load).
-    texts = [render_report(folder, prepare_report(folder, target.parent.parent if not args.out
-                                                  else target.parent, 1 if not args.out else 0,
-                                                  javascript))
-             for folder, target in zip(folders, targets)]
-    for target, text in zip(targets, texts):
+    # (nor the draws.csv and assets/plotly.min.js the interactive reports load).
+    depth = 0 if args.out else 1
+    texts = [render_report(folder, report_scripts(javascript, depth)) for folder in folders]
+    for folder, target, text in zip(folders, targets, texts):
+        write_report_files(folder, target.parent.parent if depth else target.parent, javascript)
         print(f"wrote {write_text_atomic(target, text)}")
     return EXIT_OK
 

@@ -12,7 +12,7 @@ from .figures import section_figures
 from .fitted import section_fitted, section_warnings
 from .freshness import inputs_digest, is_current, stamped
 from .html import document_html
-from .interactive import section_interactive, write_draws_csv
+from .interactive import DRAWS_FILE, section_interactive, write_draws_csv
 from .javascript import INLINE, JAVASCRIPT_CHOICES, Scripts, shared, write_plotly_asset
 
 #: File name of a fit's report inside its result folder.
@@ -60,26 +60,34 @@ def render_report(result_dir, scripts=None) -> str:
     return document_html(title, "\n".join(sections), scripts)
 
 
-def prepare_report(result_dir, assets_parent: Path, depth: int,
-                   javascript: str | None) -> Scripts | None:
-    """Write what an interactive report needs and say where it finds plotly.js: ``draws.csv`` in
-    the result folder and, for ``"shared"``, ``assets_parent/assets/plotly.min.js``, which the
-    report, ``depth`` folders below ``assets_parent``, loads by a relative URL.
+def report_scripts(javascript: str | None, depth: int) -> Scripts | None:
+    """Where a report ``depth`` folders below the shared ``assets/`` folder gets plotly.js.
 
     Parameters
     ----------
     javascript : {"shared", "inline"} or None
-        None: a static report (nothing written).
+        None: a static report.
     """
     if javascript is None:
         return None
     if javascript not in JAVASCRIPT_CHOICES:
         raise ValueError(f"javascript must be one of {JAVASCRIPT_CHOICES} or None: {javascript!r}")
-    write_draws_csv(result_dir)
-    if javascript == INLINE:
-        return Scripts(inline=True)
-    write_plotly_asset(assets_parent)
-    return shared(depth)
+    return Scripts(inline=True) if javascript == INLINE else shared(depth)
+
+
+def write_report_files(result_dir, assets_parent: Path, javascript: str | None,
+                       refresh: bool = True) -> None:
+    """Write what an interactive report loads: ``draws.csv`` in the result folder (with
+    ``refresh`` False only where it is missing) and, for ``"shared"``,
+    ``assets_parent/assets/plotly.min.js``. Nothing for a static report. Called after the report
+    is rendered, so that a report that cannot be made leaves nothing behind.
+    """
+    if javascript is None:
+        return
+    if refresh or not (Path(result_dir) / DRAWS_FILE).exists():
+        write_draws_csv(result_dir)
+    if javascript != INLINE:
+        write_plotly_asset(assets_parent)
 
 
 def write_report(result_dir, out_file=None, javascript: str | None = "shared") -> Path:
@@ -105,9 +113,9 @@ def write_report(result_dir, out_file=None, javascript: str | None = "shared") -
         As :func:`render_report`.
     """
     path = Path(result_dir) / REPORT_FILE if out_file is None else Path(out_file)
-    scripts = (prepare_report(result_dir, path.parent.parent, 1, javascript) if out_file is None
-               else prepare_report(result_dir, path.parent, 0, javascript))
-    text = render_report(result_dir, scripts)
+    depth = 1 if out_file is None else 0
+    text = render_report(result_dir, report_scripts(javascript, depth))
+    write_report_files(result_dir, path.parent.parent if depth else path.parent, javascript)
     return write_text_atomic(path, text)
 
 
@@ -135,11 +143,10 @@ def write_report_if_stale(result_dir, javascript: str | None = "shared") -> tupl
     except OSError:  # an unreadable folder: render_report says what is wrong with it
         digest = None
     if digest is not None and is_current(path, digest):
-        if javascript == "shared":
-            write_plotly_asset(path.parent.parent)
+        write_report_files(result_dir, path.parent.parent, javascript, refresh=False)
         return path, False
-    text = render_report(result_dir, prepare_report(result_dir, path.parent.parent, 1,
-                                                    javascript))
+    text = render_report(result_dir, report_scripts(javascript, 1))
+    write_report_files(result_dir, path.parent.parent, javascript)
     if digest is None:
         digest = inputs_digest(result_dir, REPORT_FILE, variant=str(javascript))
     return write_text_atomic(path, stamped(text, digest)), True

@@ -202,9 +202,10 @@ def write_index(results_dir, out_file=None, javascript: str | None = SHARED) -> 
     if javascript == INLINE:
         scripts = Scripts(inline=True)
     elif javascript is not None:
-        write_plotly_asset(path.parent)
         scripts = shared(0)
     text = render_index(results_dir, scripts)
+    if javascript not in (None, INLINE):
+        write_plotly_asset(path.parent)
     if scripts is not None:
         write_fits_csv(results_dir, path.parent / FITS_CSV)
     return write_text_atomic(path, text)

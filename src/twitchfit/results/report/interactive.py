@@ -200,7 +200,7 @@ def section_interactive(summary: Summary, folder: Path) -> str:
         downloads.append(_link(folder, PREDICTIVE_FILE, "the twitch's curves: per panel and "
                                "time (ms), the data, the least-squares curve, the posterior "
                                "5 %, 50 % and 95 % curves and the residuals"))
-    if (folder / DRAWS_FILE).is_file():
+    if draws:  # written beside the report by write_draws_csv
         downloads.append(_link(folder, DRAWS_FILE, "every posterior draw of the varied "
                                "parameters and derived quantities (natural units)"))
     downloads.append(_link(folder, SUMMARY_FILE, "every number of this report (plain JSON)"))
