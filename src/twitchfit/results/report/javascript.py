@@ -110,7 +110,9 @@ def shared(depth: int) -> Scripts:
 
 
 #: The page's own script: figures from ``<script type="application/json" class="figure-data">``,
-#: sortable tables (``table.sortable``: click a header), the index's filter and its linked map.
+#: sortable tables (``table.sortable``: click a header), the index's filter and its linked figures
+#: (every trace with ``meta: "fits"`` and ``customdata`` ``[name, link]``: hover highlights the
+#: fit's row, click opens its report; a click on a row highlights its points on the map).
 PAGE_SCRIPT = r"""
 (function () {
   "use strict";
@@ -218,7 +220,8 @@ PAGE_SCRIPT = r"""
     Array.prototype.forEach.call(document.querySelectorAll("div.plot[data-figure]"),
       function (element) {
         pending.push(draw(element).then(function () {
-          if (element.id === "plot-fits-map") { linkMap(element); }
+          var linked = element.data.some(function (trace) { return trace.meta === "fits"; });
+          if (linked) { linkMap(element); }
         }));
       });
     var table = document.getElementById("fits-table");
