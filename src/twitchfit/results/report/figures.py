@@ -42,6 +42,21 @@ def read_posterior_draws(result_dir, names) -> dict[str, np.ndarray]:
     if path is None:
         raise DataError("no posterior draws (posterior.nc missing)", file=str(Path(result_dir)),
                         field=POSTERIOR_FILE, value=None)
+    names = tuple(names)
+    status = path.stat()
+    key = (str(path), status.st_size, status.st_mtime_ns, status.st_ino, names)
+    if key not in _DRAWS_READ:
+        _DRAWS_READ.clear()  # one folder at a time: its report's sections and draws.csv
+        _DRAWS_READ[key] = _read_draws(path, names)
+    return dict(_DRAWS_READ[key])
+
+
+#: The draws last read (a report reads them for its static figure, its interactive figures and
+#: draws.csv): ``{(path, size, mtime, inode, names): draws}``. Callers must not modify the arrays.
+_DRAWS_READ: dict = {}
+
+
+def _read_draws(path: Path, names: tuple) -> dict[str, np.ndarray]:
     # only the posterior group, through xarray alone: arviz's import (about 4 s on a loaded
     # 2-core machine) and its opening of every group cost more than the report's figures
     with warnings.catch_warnings():
@@ -267,12 +282,15 @@ def varied_draws(summary: Summary, folder: Path, what: str) -> tuple[dict, str]:
         If ``posterior.nc`` leads outside the folder or is no NetCDF file (that refuses the
         report; a missing or unreadable one is a note).
     """
-    varied = list((summary.posterior or {}).get("parameters") or {})
+    posterior = summary.posterior or {}
+    varied = list(posterior.get("parameters") or {})
     if summary.posterior is None or not varied:
         return None, ""
     result_member(folder, POSTERIOR_FILE, "netcdf", POSTERIOR_FILE)
     try:
-        return read_posterior_draws(folder, varied), ""
+        # the derived quantities too: the same read serves draws.csv
+        everything = read_posterior_draws(folder, varied + list(posterior.get("derived") or {}))
+        return {name: everything[name] for name in varied if name in everything}, ""
     except DataError as error:
         return None, (f"<p class=\"note\">{escape_html(what)} not drawn: "
                     f"{escape_html(error.one_line())}</p>")

@@ -33,12 +33,6 @@ DRAWS_FILE = REPORT_OUTPUT
 PAIR_DRAWS = 1000
 
 
-def posterior_names(summary: Summary) -> list[str]:
-    """The varied parameters, then the derived quantities, of the summary's posterior."""
-    posterior = summary.posterior or {}
-    return list(posterior.get("parameters") or {}) + list(posterior.get("derived") or {})
-
-
 def write_draws_csv(result_dir) -> Path | None:
     """Write ``result_dir/draws.csv`` (every posterior draw of every variable the summary lists,
     natural units) atomically; None where there is no posterior (or ``posterior.nc`` is missing
@@ -59,7 +53,8 @@ def write_draws_csv(result_dir) -> Path | None:
 
     folder = Path(result_dir)
     summary = read_summary(folder)
-    names = posterior_names(summary)
+    posterior = summary.posterior or {}
+    names = list(posterior.get("parameters") or {}) + list(posterior.get("derived") or {})
     if summary.posterior is None or not names:
         return None
     # a posterior.nc that leaves the folder or is no NetCDF file refuses the report; a missing or
