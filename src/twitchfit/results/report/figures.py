@@ -102,7 +102,8 @@ def marginal_curves(summary, draws: dict, file: str = "summary.json") -> list[di
         ``edges`` and ``density`` of the posterior histogram (41 edges, natural units; None
         without finite draws), ``prior_grid`` and ``prior_density`` (600 points; None without a
         prior), ``span`` (the axis range, natural units), ``least_squares`` and ``median`` (or
-        None), ``title`` (name, unit and the 90 % width ratio), ``axis_title``.
+        None), ``title`` (name, unit and, on a second line, the 90 % width ratio), ``title_line``
+        (the same on one line), ``axis_title``.
     """
     declared = get_field(summary, "parameters") or {}
     curves = []
@@ -153,6 +154,7 @@ def marginal_curves(summary, draws: dict, file: str = "summary.json") -> list[di
         curve["axis_title"] = f"{name} ({unit})" if unit else name
         curve["title"] = curve["axis_title"] + (
             f"\n90 % width posterior/prior = {ratio:.3g}" if is_number(ratio) else "")
+        curve["title_line"] = curve["title"].replace("\n", ", ")
         curves.append(curve)
     return curves
 

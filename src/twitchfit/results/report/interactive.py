@@ -176,9 +176,9 @@ def section_interactive(summary: Summary, folder: Path) -> str:
         parts.append('<div class="marginals">')
         for curve in curves:
             parts.append(figure_block(f"marginal-{curve['name']}", marginal_figure(curve),
-                                      f"Prior (green) and posterior (red) of "
-                                      f"{escape_html(curve['name'])}; least squares dashed "
-                                      "blue, posterior median red.", height=300))
+                                      f"<b>{escape_html(curve['title_line'])}</b>: prior (green) "
+                                      "and posterior (red); least squares dashed blue, "
+                                      "posterior median red.", height=300))
         parts.append("</div>")
         names = [curve["name"] for curve in curves]
         step = max(1, int(np.ceil(len(draws[names[0]]) / PAIR_DRAWS))) if names else 1

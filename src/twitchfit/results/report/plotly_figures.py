@@ -51,9 +51,9 @@ def base_layout(**layout) -> dict:
 
 
 def axis(title: str, log: bool = False, **extra) -> dict:
-    return {"title": {"text": title}, "type": "log" if log else "linear", "showline": True,
-            "linecolor": "#444", "gridcolor": "#e6e6e6", "zeroline": False, "mirror": True,
-            **extra}
+    ticks = {"type": "log", "dtick": "D2"} if log else {"type": "linear"}
+    return {"title": {"text": title}, **ticks, "showline": True, "linecolor": "#444",
+            "gridcolor": "#e6e6e6", "zeroline": False, "mirror": True, **extra}
 
 
 def band_traces(time, low, median, high, least, x_axis="x", y_axis="y", legend=True) -> list:
@@ -150,11 +150,10 @@ def marginal_figure(marginal: dict) -> dict:
     low, high = marginal["span"]
     x_range = ([math.log10(low), math.log10(high)] if marginal["positive"] else [low, high])
     layout = base_layout(
-        title={"text": marginal["title"], "font": {"size": 12}},
         xaxis=axis(marginal["axis_title"], log=marginal["positive"], range=x_range),
         yaxis=axis("density per unit ln x" if marginal["positive"] else "density",
                    rangemode="tozero"),
-        shapes=shapes, showlegend=False, bargap=0, margin={"l": 55, "r": 10, "t": 45, "b": 45})
+        shapes=shapes, showlegend=False, bargap=0, margin={"l": 55, "r": 10, "t": 25, "b": 45})
     return {"data": traces, "layout": layout}
 
 
