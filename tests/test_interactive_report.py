@@ -35,9 +35,6 @@ CHROMEDRIVER = shutil.which("chromedriver")
 #: How long a page may take to draw its figures, s (a loaded 2-core machine).
 DRAW_TIMEOUT = 60.0
 
-pytestmark = pytest.mark.slow
-
-
 def _short_spec(source: Path, folder: Path) -> Path:
     """``source`` with a short chain (the pages, not the posterior, are under test)."""
     text = source.read_text(encoding="utf-8")
@@ -105,6 +102,7 @@ def _summary(folder: Path) -> dict:
 
 # -- the files beside the pages --------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_plotly_js_is_written_once_beside_the_results(results):
     from importlib import resources
 
@@ -133,6 +131,7 @@ def inline_page(results):
     return results.parent / "mail" / "frog.html"
 
 
+@pytest.mark.slow
 def test_inline_js_makes_one_file_to_email(results, inline_page):
     text = inline_page.read_text(encoding="utf-8")
     shipped = (results / "assets" / "plotly.min.js").read_text(encoding="utf-8")
@@ -140,6 +139,7 @@ def test_inline_js_makes_one_file_to_email(results, inline_page):
     assert sorted(path.name for path in inline_page.parent.iterdir()) == ["frog.html"]
 
 
+@pytest.mark.slow
 def test_draws_csv_holds_every_posterior_draw(results):
     import pandas as pd
     import xarray as xr
@@ -176,6 +176,7 @@ def _cascade_force(time, k1, k2, k3, amplitude, onset=0.0):
     return force
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["frog_tibialis_10C", "frog_tibialis_10C_trace"])
 def test_predictive_csv_least_squares_twitch_matches_an_ode_solution(results, name):
     import pandas as pd
@@ -208,6 +209,7 @@ def test_predictive_csv_least_squares_twitch_matches_an_ode_solution(results, na
         np.testing.assert_array_equal(table["residual"], table["data"] - table["least_squares"])
 
 
+@pytest.mark.slow
 def test_fits_csv_is_the_summaries(results):
     import pandas as pd
 
@@ -235,6 +237,7 @@ def test_fits_csv_is_the_summaries(results):
     assert table.loc["frog_tibialis_10C", "data"] != table.loc["frog_tibialis_10C_trace", "data"]
 
 
+@pytest.mark.slow
 def test_index_figures_name_every_fit_and_link_its_report(results):
     import re
 
@@ -316,6 +319,7 @@ def _column(driver, number: int) -> list[str]:
         ".map(function (row) { return row.cells[column].innerText.trim(); });", number)
 
 
+@pytest.mark.slow
 def test_index_in_a_browser_sorts_filters_and_links_table_and_map(results, browser):
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
@@ -371,6 +375,7 @@ def test_index_in_a_browser_sorts_filters_and_links_table_and_map(results, brows
     assert browser.current_url == (results / name / "report.html").as_uri()
 
 
+@pytest.mark.slow
 def test_report_in_a_browser_draws_zooms_and_sorts(results, browser):
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
@@ -422,8 +427,25 @@ def test_report_in_a_browser_draws_zooms_and_sorts(results, browser):
     assert _problems(browser) == ([], [])
 
 
+@pytest.mark.slow
 def test_inline_report_draws_without_the_assets_folder(inline_page, browser):
     _open(browser, inline_page)
     assert _problems(browser) == ([], [])
     assert browser.execute_script(
         "return document.querySelectorAll('div.plot[data-drawn=\"yes\"]').length") >= 2
+
+
+def test_fibre_type_of_the_literature_rows():
+    from twitchfit.inputs.literature import load_literature
+    from twitchfit.results.report.across import fibre_class
+
+    classes = {row["id"]: fibre_class(row) for row in load_literature().to_dict("records")}
+    # fractions (0.81 fast; 0.5 and 0.5; 1.0 slow; only a slow share of 0.8) and unit classes
+    assert classes["cat_anterior_tibialis_37c_ruch1965"] == "fast"
+    assert classes["human_gastrocnemius_37c_marieb1989"] == "mixed"
+    assert classes["cat_soleus_37c_hatcher1985"] == "slow"
+    assert classes["human_soleus_37c_marieb1989"] == "slow"
+    assert classes["cat_peroneus_longus_slow_37_38c_kernell1983"] == "slow"
+    assert classes["cat_peroneus_longus_ff_37_38c_kernell1983"] == "fast"
+    assert classes["frog_sartorius_0c_carlson1974"] == "unspecified"
+    assert fibre_class(None) == "unspecified"
