@@ -142,21 +142,25 @@ def _hover(row: dict) -> str:
             f"<br>status {escape_html(row['status'])}, model {escape_html(row['model'])}")
 
 
-def map_figure(rows: list[dict], literature, minimum_ratio: float | None) -> dict:
-    """The fits on the feasibility map: the reachable region, the rows of Table 1, each fit's
-    target and where it landed (hover names the fit; ``customdata`` is ``[name, link]``)."""
+def map_figure(rows: list[dict], literature, boundaries: dict) -> dict:
+    """The fits on the feasibility map: the reachable regions, the rows of Table 1, each fit's
+    target and where it landed (hover names the fit; ``customdata`` is ``[name, link]``).
+
+    ``boundaries`` maps a model's short title to the smallest ``t_half / t_c`` it can reach
+    (:meth:`twitchfit.model.base.TwitchModel.reachable_boundary`).
+    """
     values = [value for row in rows for value in (row["t_c"], row["t_half"], row["t_c_target"],
                                                   row["t_half_target"]) if value]
     if literature is not None and len(literature):
         values += list(literature["t_c_ms"]) + list(literature["t_half_ms"])
     low, high = min(values + [10.0]) / 2.0, max(values + [100.0]) * 2.0
     traces = []
-    if minimum_ratio is not None:
+    for title, minimum_ratio in boundaries.items():
         traces.append({"type": "scatter", "x": [low, high, high, low],
                        "y": [minimum_ratio * low, minimum_ratio * high, high * 10, high * 10],
                        "fill": "toself", "fillcolor": "rgba(44, 160, 44, 0.12)",
                        "line": {"color": "rgba(44, 160, 44, 0.9)", "width": 1},
-                       "name": f"reachable (t_1/2 >= {minimum_ratio:.4f} t_c)",
+                       "name": f"reachable by the {title} (t_1/2 >= {minimum_ratio:.4f} t_c)",
                        "hoverinfo": "skip"})
     if literature is not None and len(literature):
         traces.append({"type": "scatter", "x": list(literature["t_c_ms"]),

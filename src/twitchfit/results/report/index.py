@@ -97,7 +97,7 @@ def render_index(results_dir, scripts=None) -> str:
             rows.append(f'<tr data-fit="{escape_html(name)}" class="unreadable" '
                         f'data-status="unreadable"><td>{link}</td>'
                         f'<td colspan="4">{escape_html(entry["error"])}</td>'
-                        f'<td></td><td>{badge_html("unreadable")}</td><td colspan="3"></td></tr>')
+                        f'<td></td><td>{badge_html("unreadable")}</td><td colspan="2"></td></tr>')
             continue
         target_file = REPORT_FILE if (entry["folder"] / REPORT_FILE).is_file() else SUMMARY_FILE
         link = f'<a href="{escape_html(quote(name))}/{target_file}">{escape_html(name)}</a>'
@@ -176,13 +176,22 @@ def _interactive_sections(rows: list[dict], literature) -> str:
     """The interactive map and the sections across fits."""
     from ...model.registry import get_model
 
-    minimum_ratio = get_model("biomimetic").reachable_boundary()[0]
+    boundaries = {}
+    for model_name in sorted({row["model"] for row in rows} or {"biomimetic"}):
+        try:
+            model = get_model(model_name)
+        except KeyError:  # a model this twitchfit does not know: no region to draw
+            continue
+        minimum_ratio = model.reachable_boundary()[0]
+        if minimum_ratio is not None:
+            boundaries[model.short_title] = minimum_ratio
     map_block = figure_block(
-        "fits-map", map_figure(rows, literature, minimum_ratio),
+        "fits-map", map_figure(rows, literature, boundaries),
         "Every fit's target (filled star) and prediction (hollow star, joined by a dotted line) "
-        "on the region the paper's cascade can reach, with the rows of Table 1 (grey; hollow: "
-        "not reachable). Hover names the fit, a click opens its report, a click on a table row "
-        "highlights its points.", height=560)
+        "on the region its model can reach (green, one per model with a bounded region), with "
+        "the rows of Table 1 (grey; hollow: not reachable by the paper's cascade). Hover names "
+        "the fit, a click opens its report, a click on a table row highlights its points.",
+        height=560)
     return ('<section id="fits-map-section" class="interactive"><h2>The fits on the '
             f"feasibility map</h2>{map_block}</section>"
             + section_temperature(rows) + section_comparison(rows))
