@@ -152,7 +152,7 @@ def test_draws_csv_holds_every_posterior_draw(results):
     with xr.open_dataset(folder / "posterior.nc", engine="h5netcdf", group="posterior") as data:
         for name in names:
             expected = np.asarray(data[name].values, dtype=float).ravel()
-            np.testing.assert_array_equal(table[name].to_numpy(), expected)  # %.17g round-trips
+            np.testing.assert_array_equal(table[name].to_numpy(), expected)  # repr round-trips
     assert np.array_equal(table["draw"], np.arange(len(table)))
     report = (folder / "report.html").read_text(encoding="utf-8")
     assert 'href="draws.csv" download' in report and 'href="predictive.csv" download' in report

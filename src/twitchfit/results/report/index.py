@@ -229,7 +229,7 @@ def write_fits_csv(results_dir, path) -> Path:
             rows.append(fit_row(entry["summary"], report_link(entry["name"], REPORT_FILE),
                                 _shipped_literature()))
     with atomic_path(path) as temporary:
-        fits_frame(rows).to_csv(temporary, index=False, float_format="%.17g")
+        fits_frame(rows).to_csv(temporary, index=False)
     return Path(path)
 
 

@@ -71,7 +71,7 @@ def write_draws_csv(result_dir) -> Path | None:
     frame.insert(0, "draw", np.arange(len(frame)))
     path = folder / DRAWS_FILE
     with atomic_path(path) as temporary:
-        frame.to_csv(temporary, index=False, float_format="%.17g")
+        frame.to_csv(temporary, index=False)
     return path
 
 
