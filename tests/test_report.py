@@ -33,6 +33,7 @@ from twitchfit.results.report import (
     write_report,
     write_reports_and_index,
 )
+from twitchfit.results.report.javascript import shared
 
 ROOT = Path(__file__).parents[1]
 FROG_SPEC = ROOT / "fits" / "frog_tibialis_10C.toml"
@@ -354,9 +355,15 @@ def test_write_report_default_and_explicit_path(fits, tmp_path):
     shutil.copytree(fits["infeasible"]["folder"], folder)
     path = write_report(folder)
     assert path == folder / REPORT_FILE
-    assert path.read_text(encoding="utf-8") == fits["infeasible"]["html"]
+    # interactive: the static report's text with the interactive section and the scripts, which
+    # load plotly.js from the folder above (../assets) or beside an explicit path (assets)
+    assert path.read_text(encoding="utf-8") == render_report(folder, shared(1))
     other = write_report(folder, tmp_path / "elsewhere" / "cat.html")
-    assert other.read_text(encoding="utf-8") == fits["infeasible"]["html"]
+    assert other.read_text(encoding="utf-8") == render_report(folder, shared(0))
+    assert (tmp_path / "assets" / "plotly.min.js").is_file()
+    assert (tmp_path / "elsewhere" / "assets" / "plotly.min.js").is_file()
+    assert write_report(folder, javascript=None).read_text(encoding="utf-8") == (
+        fits["infeasible"]["html"])
     assert sorted(p.name for p in folder.iterdir() if p.name.startswith(".")) == []
 
 
@@ -373,8 +380,8 @@ def test_index_draws_again_only_reports_whose_inputs_changed(fits, tmp_path):
     for key, path in (("ok", ok), ("infeasible", infeasible)):
         lines = path.read_text(encoding="utf-8").split("\n")
         assert re.fullmatch(r"<!-- twitchfit report inputs sha256:[0-9a-f]{64} -->", lines[1])
-        # the digest line is the only addition to the report
-        assert "\n".join(lines[:1] + lines[2:]) == fits[key]["html"]
+        # the digest line is the only addition to the (interactive) report
+        assert "\n".join(lines[:1] + lines[2:]) == render_report(folders[key], shared(1))
     before = {path: path.read_bytes() for path in (ok, infeasible)}
     second = write_reports_and_index(root)
     assert second.reports == () and sorted(second.unchanged) == sorted([ok, infeasible])
