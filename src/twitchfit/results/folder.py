@@ -5,8 +5,10 @@ its contents are :class:`twitchfit.results.summary.Summary`),
 ``posterior.nc`` (ArviZ InferenceData in NetCDF, see :mod:`twitchfit.results.posterior`: posterior,
 prior, observed data, pointwise log-likelihood, posterior predictive and sample stats), and the
 figures ``fit.png``, ``corner.png`` and ``chains.png`` (and ``residuals.png`` for a fit with a
-trace). Everything is written into a temporary folder that is renamed into place when complete, so
-a result folder that exists is always whole.
+trace), and ``predictive.csv``, the curves of ``fit.png``
+(:func:`twitchfit.fit.predictive_curves.predictive_table`). Everything is written into a
+temporary folder that is renamed into place when complete, so a result folder that exists is
+always whole.
 """
 from __future__ import annotations
 
@@ -38,6 +40,7 @@ def write_result(result, out_dir, figures: bool = True) -> Path:
         Draw the figures; False writes ``summary.json`` and ``posterior.nc`` alone (what
         ``twitchfit compare`` and the database read), for studies that fit many times.
     """
+    from ..fit.predictive_curves import PREDICTIVE_FILE, predictive_table
     from ..plots import chains_figure, corner_figure, fit_figure, residuals_figure, save_figure
 
     final = Path(out_dir) / result.spec.name
@@ -54,6 +57,9 @@ def write_result(result, out_dir, figures: bool = True) -> Path:
                                    title=f"{result.spec.title} [{result.status}]"),
                         partial / "fit.png")
             files["figures"]["fit"] = "fit.png"
+            # the numbers of fit.png, for the report's zoomable twitch and its CSV download
+            predictive_table(problem, result.prepared.prepared_traces, least.values,
+                             result.posterior).to_csv(partial / PREDICTIVE_FILE, index=False)
         if figures and problem.traces:
             save_figure(residuals_figure(problem, least.values), partial / "residuals.png")
             files["figures"]["residuals"] = "residuals.png"

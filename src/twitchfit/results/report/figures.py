@@ -42,6 +42,21 @@ def read_posterior_draws(result_dir, names) -> dict[str, np.ndarray]:
     if path is None:
         raise DataError("no posterior draws (posterior.nc missing)", file=str(Path(result_dir)),
                         field=POSTERIOR_FILE, value=None)
+    names = tuple(names)
+    status = path.stat()
+    key = (str(path), status.st_size, status.st_mtime_ns, status.st_ino, names)
+    if key not in _DRAWS_READ:
+        _DRAWS_READ.clear()  # one folder at a time: its report's sections and draws.csv
+        _DRAWS_READ[key] = _read_draws(path, names)
+    return dict(_DRAWS_READ[key])
+
+
+#: The draws last read (a report reads them for its static figure, its interactive figures and
+#: draws.csv): ``{(path, size, mtime, inode, names): draws}``. Callers must not modify the arrays.
+_DRAWS_READ: dict = {}
+
+
+def _read_draws(path: Path, names: tuple) -> dict[str, np.ndarray]:
     # only the posterior group, through xarray alone: arviz's import (about 4 s on a loaded
     # 2-core machine) and its opening of every group cost more than the report's figures
     with warnings.catch_warnings():
@@ -76,37 +91,23 @@ def _unit_of(summary, name: str) -> str:
             or get_field(summary, f"parameters.{name}.unit") or "")
 
 
-def marginals_figure(summary, draws: dict, file: str = "summary.json"):
-    """Prior density and posterior histogram of every varied parameter, one panel each.
+def marginal_curves(summary, draws: dict, file: str = "summary.json") -> list[dict]:
+    """What the prior-versus-posterior figure draws, per varied parameter (prepared, not drawn).
 
     Positive parameters are drawn on a logarithmic axis, with both densities per unit of ``ln x``
     (the prior density times ``x``), so the areas compare; others on a linear axis.
 
-    Parameters
-    ----------
-    summary : Summary or dict
-        The fit's summary (priors, bounds, least-squares values, prior-versus-posterior widths), or
-        the part of its plain JSON holding them (at least ``parameters``).
-    draws : dict of str to ndarray
-        Posterior draws per parameter (natural units).
-    file : str
-        For error messages.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
+    The arguments are those of :func:`marginals_figure`. Returns a list of dict:
+        Per parameter in ``draws`` that the summary declares: ``name``, ``positive`` (log axis),
+        ``edges`` and ``density`` of the posterior histogram (41 edges, natural units; None
+        without finite draws), ``prior_grid`` and ``prior_density`` (600 points; None without a
+        prior), ``span`` (the axis range, natural units), ``least_squares`` and ``median`` (or
+        None), ``title`` (name, unit and, on a second line, the 90 % width ratio), ``title_line``
+        (the same on one line), ``axis_title``.
     """
-    from matplotlib.figure import Figure
-
     declared = get_field(summary, "parameters") or {}
-    names = [name for name in draws if name in declared]
-    columns = min(3, max(1, len(names)))
-    rows = max(1, math.ceil(len(names) / columns))
-    figure = Figure(figsize=(4.3 * columns, 3.3 * rows))
-    axes = figure.subplots(rows, columns, squeeze=False).ravel()
-    for ax in axes[len(names):]:
-        ax.set_visible(False)
-    for ax, name in zip(axes, names):
+    curves = []
+    for name in (name for name in draws if name in declared):
         values = draws[name][np.isfinite(draws[name])]
         parameter = declared[name]
         where = f"parameters.{name}.prior"
@@ -131,39 +132,85 @@ def marginals_figure(summary, draws: dict, file: str = "summary.json"):
                 span_low = max(span_low, float(transform(bound)))
             else:
                 span_high = min(span_high, float(transform(bound)))
+        curve = {"name": name, "positive": positive, "edges": None, "density": None,
+                 "prior_grid": None, "prior_density": None,
+                 "span": (float(inverse(span_low)), float(inverse(span_high)))}
         if values.size:
             edges = (np.linspace(low, high, 41) if high > low
                      else np.linspace(low - 0.5, low + 0.5, 41))
             density, edges = np.histogram(transform(values), bins=edges, density=True)
-            ax.stairs(density, inverse(edges), fill=True, color="tab:red", alpha=0.35,
-                      label="posterior draws")
+            curve["edges"], curve["density"] = inverse(edges), density
         if prior is not None:
-            grid_u = np.linspace(span_low, span_high, 600)
-            grid = inverse(grid_u)
+            grid = inverse(np.linspace(span_low, span_high, 600))
             prior_density = np.exp(prior.log_pdf(grid))
-            if positive:
-                prior_density = prior_density * grid
-            ax.plot(grid, prior_density, color="tab:green", lw=2.0, label="prior")
-        if positive:
-            ax.set_xscale("log")
-            _log_ticks(ax, (span_high - span_low) / math.log(10.0))
-        ax.set_xlim(inverse(span_low), inverse(span_high))
+            curve["prior_grid"] = grid
+            curve["prior_density"] = prior_density * grid if positive else prior_density
         least = get_field(summary, f"least_squares.parameters.{name}.value")
-        if is_number(least):
-            ax.axvline(least, color="tab:blue", ls="--", lw=1.0, label="least squares")
         median = get_field(summary, f"posterior.parameters.{name}.median")
-        if is_number(median):
-            ax.axvline(median, color="tab:red", lw=1.0, label="posterior median")
+        curve["least_squares"] = float(least) if is_number(least) else None
+        curve["median"] = float(median) if is_number(median) else None
         ratio = get_field(summary, f"prior_vs_posterior.{name}.width_ratio")
         unit = _unit_of(summary, name)
-        title = f"{name} ({unit})" if unit else name
-        if is_number(ratio):
-            title += f"\n90 % width posterior/prior = {ratio:.3g}"
-        ax.set_title(title, fontsize=9)
-        ax.set_ylabel("density per unit ln x" if positive else "density", fontsize=8)
+        curve["axis_title"] = f"{name} ({unit})" if unit else name
+        curve["title"] = curve["axis_title"] + (
+            f"\n90 % width posterior/prior = {ratio:.3g}" if is_number(ratio) else "")
+        curve["title_line"] = curve["title"].replace("\n", ", ")
+        curves.append(curve)
+    return curves
+
+
+def marginals_figure(summary, draws: dict, file: str = "summary.json"):
+    """Prior density and posterior histogram of every varied parameter, one panel each.
+
+    Positive parameters are drawn on a logarithmic axis, with both densities per unit of ``ln x``
+    (the prior density times ``x``), so the areas compare; others on a linear axis
+    (:func:`marginal_curves` prepares the numbers).
+
+    Parameters
+    ----------
+    summary : Summary or dict
+        The fit's summary (priors, bounds, least-squares values, prior-versus-posterior widths), or
+        the part of its plain JSON holding them (at least ``parameters``).
+    draws : dict of str to ndarray
+        Posterior draws per parameter (natural units).
+    file : str
+        For error messages.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.figure import Figure
+
+    curves = marginal_curves(summary, draws, file)
+    columns = min(3, max(1, len(curves)))
+    rows = max(1, math.ceil(len(curves) / columns))
+    figure = Figure(figsize=(4.3 * columns, 3.3 * rows))
+    axes = figure.subplots(rows, columns, squeeze=False).ravel()
+    for ax in axes[len(curves):]:
+        ax.set_visible(False)
+    for ax, curve in zip(axes, curves):
+        if curve["edges"] is not None:
+            ax.stairs(curve["density"], curve["edges"], fill=True, color="tab:red", alpha=0.35,
+                      label="posterior draws")
+        if curve["prior_grid"] is not None:
+            ax.plot(curve["prior_grid"], curve["prior_density"], color="tab:green", lw=2.0,
+                    label="prior")
+        low, high = curve["span"]
+        if curve["positive"]:
+            ax.set_xscale("log")
+            _log_ticks(ax, math.log10(high / low))
+        ax.set_xlim(low, high)
+        if curve["least_squares"] is not None:
+            ax.axvline(curve["least_squares"], color="tab:blue", ls="--", lw=1.0,
+                       label="least squares")
+        if curve["median"] is not None:
+            ax.axvline(curve["median"], color="tab:red", lw=1.0, label="posterior median")
+        ax.set_title(curve["title"], fontsize=9)
+        ax.set_ylabel("density per unit ln x" if curve["positive"] else "density", fontsize=8)
         ax.set_ylim(bottom=0.0)
         ax.tick_params(labelsize=7)
-    if names:
+    if curves:
         axes[0].legend(fontsize=7, frameon=False)
     figure.tight_layout()
     return figure
@@ -227,6 +274,30 @@ def feasibility_png(points: list[dict]) -> bytes:
     return figure_png(feasibility_figure(table=_shipped_literature(), points=points))
 
 
+def varied_draws(summary: Summary, folder: Path, what: str) -> tuple[dict, str]:
+    """The posterior draws of the varied parameters (:func:`read_posterior_draws`), or None and a
+    note saying why ``what`` is not drawn (HTML; empty when there are draws or no posterior).
+
+    Raises
+    ------
+    DataError
+        If ``posterior.nc`` leads outside the folder or is no NetCDF file (that refuses the
+        report; a missing or unreadable one is a note).
+    """
+    posterior = summary.posterior or {}
+    varied = list(posterior.get("parameters") or {})
+    if summary.posterior is None or not varied:
+        return None, ""
+    result_member(folder, POSTERIOR_FILE, "netcdf", POSTERIOR_FILE)
+    try:
+        # the derived quantities too: the same read serves draws.csv
+        everything = read_posterior_draws(folder, varied + list(posterior.get("derived") or {}))
+        return {name: everything[name] for name in varied if name in everything}, ""
+    except DataError as error:
+        return None, (f"<p class=\"note\">{escape_html(what)} not drawn: "
+                    f"{escape_html(error.one_line())}</p>")
+
+
 def section_figures(summary: Summary, folder: Path) -> str:
     parts = ['<section id="figures">', "<h2>Figures</h2>"]
     captions = {
@@ -268,26 +339,17 @@ def section_figures(summary: Summary, folder: Path) -> str:
                        "sampled, so there is no posterior band.")
         parts.append(figure_html(path.read_bytes(), f"{key} figure", caption, f"figure-{key}"))
 
-    posterior = summary.posterior
-    varied = [name for name in (posterior or {}).get("parameters") or {}]
-    if posterior is not None and varied:
-        # a posterior.nc that leaves the folder or is no NetCDF file refuses the report; a missing
-        # or unreadable one is a note
-        result_member(folder, POSTERIOR_FILE, "netcdf", POSTERIOR_FILE)
-        try:
-            draws = read_posterior_draws(folder, varied)
-        except DataError as error:
-            parts.append(f"<p class=\"note\">Prior-versus-posterior figure not drawn: "
-                         f"{escape_html(error.one_line())}</p>")
-        else:
-            png = figure_png(marginals_figure(summary, draws, file=str(folder / SUMMARY_FILE)))
-            parts.append(figure_html(
-                png, "prior versus posterior marginals",
-                "Prior versus posterior, per varied parameter: the prior density (green) and a "
-                "histogram of the posterior draws (red), with the least-squares value (dashed "
-                "blue) and the posterior median (red line). A posterior much narrower than its "
-                "prior was determined by the data; one that follows its prior was not. Positive "
-                "parameters on a log axis, both densities per unit of ln x.", "figure-marginals"))
+    draws, note = varied_draws(summary, folder, "Prior-versus-posterior figure")
+    parts.append(note)
+    if draws is not None:
+        png = figure_png(marginals_figure(summary, draws, file=str(folder / SUMMARY_FILE)))
+        parts.append(figure_html(
+            png, "prior versus posterior marginals",
+            "Prior versus posterior, per varied parameter: the prior density (green) and a "
+            "histogram of the posterior draws (red), with the least-squares value (dashed "
+            "blue) and the posterior median (red line). A posterior much narrower than its "
+            "prior was determined by the data; one that follows its prior was not. Positive "
+            "parameters on a log axis, both densities per unit of ln x.", "figure-marginals"))
 
     points = fit_map_points(summary, "this fit", marker="*", color="black")
     if points:
