@@ -29,6 +29,7 @@ COMMANDS = (
     ("feasibility", "model"),
     ("literature", "model"),
     ("fit", "fit"),
+    ("predict", "predict"),
     ("report", "results"),
     ("export", "results"),
     ("db", "results"),

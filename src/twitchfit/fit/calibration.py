@@ -137,9 +137,8 @@ def simulated_features(problem, full, rng) -> list:
     """
     if not problem.features:
         return []
-    predicted = problem.predicted_features(full)
     features = []
-    for target in problem.features:
+    for target, predicted in zip(problem.features, problem.features_per_target(full)):
         t_c = float(predicted["t_c"][0]) + target.t_c_sd * rng.standard_normal()
         t_half = float(predicted["t_half"][0]) + target.t_half_sd * rng.standard_normal()
         f_peak = None

@@ -170,9 +170,17 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
     parameters = list((effective or spec.parameters).values())
     mechanics = None if spec.mechanics is None else {
         "stiffness": spec.mechanics.stiffness, "dforce_dcalcium": spec.mechanics.dforce_dcalcium}
+    conditions = {}
+    if spec.temperature is not None:  # a multi-condition spec: each target at its temperature
+        from .conditions import TemperatureProblem
+
+        conditions = {"temperature": spec.temperature, "target_temperatures": {
+            f"targets[{index}]": value
+            for index, value in enumerate(spec.temperature.target_temperatures)}}
     try:
-        problem = Problem(tuple(parameters), tuple(features), tuple(traces),
-                          tuple(spec.constraints), mechanics, model)
+        problem = (TemperatureProblem if conditions else Problem)(
+            tuple(parameters), tuple(features), tuple(traces), tuple(spec.constraints), mechanics,
+            model, **conditions)
     except SpecError as error:
         raise SpecError(error.message, file=str(spec.path), field=error.field,
                         value=error.value) from None
@@ -590,9 +598,9 @@ def _features_checks(problem: Problem, least) -> list[str]:
     spreads."""
     if not problem.features:
         return []
-    predicted = problem.predicted_features(problem.full_parameters(least.values[None, :]))
+    full = problem.full_parameters(least.values[None, :])
     out = []
-    for target in problem.features:
+    for target, predicted in zip(problem.features, problem.features_per_target(full)):
         quantities = [("t_c", target.t_c, target.t_c_sd),
                       ("t_half", target.t_half, target.t_half_sd)]
         if target.f_peak is not None:

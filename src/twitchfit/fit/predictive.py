@@ -116,11 +116,12 @@ def predictive_quantiles(draws, spread: float, probabilities=(0.05, 0.5, 0.95)) 
 
 
 def _predictive_checks(problem, predicted: dict, name: str) -> list[CheckResult]:
-    """One check per stated quantity of every features target, from draws of the features."""
+    """One check per stated quantity of every features target, from draws of the features
+    (``predicted``: one dict of draws per target, :meth:`Problem.features_per_target`)."""
     out = []
-    for target in problem.features:
+    for target, drawn in zip(problem.features, predicted):
         for quantity, value, spread in _quantities(target):
-            position = predictive_position(predicted[quantity], value, spread)
+            position = predictive_position(drawn[quantity], value, spread)
             subject = f"{target.label}.{quantity}"
             tail, z = position["tail_probability"], position["z"]
             details = {key: position[key] for key in ("z", "mean", "sd", "n_draws", "n_non_finite")}
@@ -178,7 +179,13 @@ def posterior_predictive_checks(problem, posterior) -> list[CheckResult]:
     """
     if posterior is None or not problem.features:
         return []
-    return _predictive_checks(problem, posterior.derived, "posterior_predictive")
+    if not problem.multi_condition:
+        predicted = [posterior.derived] * len(problem.features)  # the draws' own features
+    else:  # each target at its own condition
+        with np.errstate(all="ignore"):
+            predicted = problem.features_per_target(
+                problem.full_parameters(posterior.flat_samples()))
+    return _predictive_checks(problem, predicted, "posterior_predictive")
 
 
 def prior_predictive_checks(problem, mcmc_seed, n_draws: int = PRIOR_DRAWS) -> list[CheckResult]:
@@ -211,7 +218,7 @@ def prior_predictive_checks(problem, mcmc_seed, n_draws: int = PRIOR_DRAWS) -> l
                             f"parameters: the prior predictive distribution cannot be drawn: "
                             f"{error.message}")]
     with np.errstate(all="ignore"):
-        predicted = problem.predicted_features(problem.full_parameters(draws))
-    predicted = {key: np.broadcast_to(np.asarray(values, dtype=float), (draws.shape[0],))
-                 for key, values in predicted.items()}
+        predicted = problem.features_per_target(problem.full_parameters(draws))
+    predicted = [{key: np.broadcast_to(np.asarray(values, dtype=float), (draws.shape[0],))
+                  for key, values in drawn.items()} for drawn in predicted]
     return _predictive_checks(problem, predicted, "prior_predictive")

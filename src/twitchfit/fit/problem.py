@@ -108,6 +108,8 @@ class Problem:
     mechanics: dict | None = None
     model: TwitchModel | str = "biomimetic"
     _index: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    #: True where targets are predicted at conditions of their own (:meth:`features_per_target`).
+    multi_condition = False
 
     def __post_init__(self):
         # A prior narrower than [min, max] narrows the bounds: there the posterior is zero.
@@ -243,6 +245,18 @@ class Problem:
         return {"t_c": shape["t_c"] + full["onset"], "t_half": shape["t_half"],
                 "f_peak": shape["f_peak"] * gain, "impulse": shape["impulse"] * gain}
 
+    def features_per_target(self, full) -> list[dict]:
+        """:meth:`predicted_features` for each features target, in order: one computation shared
+        by all here; a multi-condition problem (:mod:`twitchfit.fit.conditions`) predicts each
+        target at its own condition."""
+        predicted = self.predicted_features(full)
+        return [predicted] * len(self.features)
+
+    @property
+    def extra_derived_units(self) -> dict:
+        """Units of derived quantities beyond the features and the model's own (none here)."""
+        return {}
+
     def predicted_trace(self, full, trace: TraceData, step=None) -> np.ndarray:
         """Model signal at the trace's times, shape (m, n).
 
@@ -340,8 +354,8 @@ class Problem:
         m = theta.shape[0]
         parts = []
         if self.features:
-            predicted = self.predicted_features(full)
-            for target, (values, spreads, log_sigma) in zip(self.features, self._index["features"]):
+            for target, (values, spreads, log_sigma), predicted in zip(
+                    self.features, self._index["features"], self.features_per_target(full)):
                 columns = [predicted["t_c"], predicted["t_half"]]
                 if target.f_peak is not None:
                     columns.append(predicted["f_peak"])
@@ -523,8 +537,7 @@ class Problem:
         keys = iter(self._target_keys())
         out = {}
         if self.features:
-            predicted = self.predicted_features(full)
-            for target in self.features:
+            for target, predicted in zip(self.features, self.features_per_target(full)):
                 names = ["t_c", "t_half"] + (["f_peak"] if target.f_peak is not None else [])
                 mean = np.stack([np.broadcast_to(predicted[name], (m,)) for name in names], axis=1)
                 out[next(keys)] = (mean, np.broadcast_to(target.spreads(), mean.shape))

@@ -167,6 +167,7 @@ from ..model.base import ModelDefinitionError, ParameterInfo, TwitchModel
 from ..model.registry import get_model, model_names
 from ..model.vocabulary import AR_MAX_ORDER, NOISE_MODELS
 from .priors import UniformPrior, make_prior
+from .spec_conditions import check_coefficients, read_temperature
 from .spec_schema import section_keys
 from .spec_types import (
     Condition,
@@ -692,9 +693,9 @@ def _check_prior_numbers(reader: _Reader, table, where: str) -> None:
                         f"{number!r}", key, number)
 
 
-def _read_parameters(reader: _Reader, data: dict, model: TwitchModel) -> dict:
+def _read_parameters(reader: _Reader, data: dict, model: TwitchModel, extra=None) -> dict:
     table = reader.table(data, "parameters", "", required=True)
-    vocabulary = parameter_vocabulary(model)
+    vocabulary = {**parameter_vocabulary(model), **(extra or {})}
     parameters = {}
     kept = len(reader.kept)
     for name, entry in table.items():
@@ -951,9 +952,15 @@ def load_spec(path) -> FitSpec:
     description = attempt(_read_description, reader, data)
     condition = attempt(_read_condition, reader, data)
     targets = attempt(_read_targets, reader, data, path.parent)
-    parameters = _FAILED if model is None else attempt(_read_parameters, reader, data, model)
+    temperature = None  # a multi-condition spec's temperature model (inputs.spec_conditions)
+    if model is not None and targets is not _FAILED:
+        temperature = attempt(read_temperature, reader, data, model, targets)
+    extra = None if temperature in (None, _FAILED) else temperature.vocabulary()
+    parameters = (_FAILED if model is None or temperature is _FAILED
+                  else attempt(_read_parameters, reader, data, model, extra))
     constraints = _FAILED
     if parameters is not _FAILED:
+        attempt(check_coefficients, reader, temperature, parameters)
         if targets is not _FAILED:
             attempt(_check_parameter_set, reader, parameters, targets, model)
         constraints = attempt(_read_constraints, reader, data, parameters, model)
@@ -971,4 +978,4 @@ def load_spec(path) -> FitSpec:
                    condition=condition,
                    targets=targets, parameters=parameters, constraints=constraints,
                    mechanics=mechanics, least_squares=least_squares, mcmc=mcmc, path=path,
-                   sha256=hashlib.sha256(content).hexdigest())
+                   sha256=hashlib.sha256(content).hexdigest(), temperature=temperature)

@@ -60,6 +60,9 @@ SPEC_KEYS = (
     _K("", "mechanics", "table", "", "optional", "`[mechanics]`: the viscoelastic reading"),
     _K("", "least_squares", "table", "", "optional", "`[least_squares]`: the optimiser"),
     _K("", "mcmc", "table", "", "optional", "`[mcmc]`: the emcee sampler"),
+    _K("", "temperature", "table", "", "optional",
+       "`[temperature]`: the rates as functions of each target's temperature (a multi-condition "
+       "fit)"),
     _K("condition", "muscle", "string", "", "optional", "the muscle"),
     _K("condition", "species", "string", "", "optional", "the species"),
     _K("condition", "temperature_c", "float", "degrees C", "optional", "the temperature"),
@@ -79,6 +82,9 @@ SPEC_KEYS = (
     _K("targets.features", "f_peak_sd", "float > 0", "force unit", "optional", "its spread"),
     _K("targets.features", "literature", "string", "", "optional",
        "a literature row id instead of t_c and t_half: times and spreads from the table"),
+    _K("targets.features", "temperature_c", "float", "degrees C",
+       "the literature row's (middle of its range)",
+       "with `[temperature]` only: the temperature of this target"),
     _K("targets.trace", "kind", "string", "", "required", "`\"trace\"`"),
     _K("targets.trace", "path", "string", "", "required",
        "the recording, relative to the spec file's folder"),
@@ -119,6 +125,8 @@ SPEC_KEYS = (
        "amplitude are then in kPa too"),
     _K("targets.trace", "reference_area_mm2", "float > 0", "mm^2", "required with normalise (csv)",
        "csv only: the cross-sectional area"),
+    _K("targets.trace", "temperature_c", "float", "degrees C", "required with [temperature]",
+       "with `[temperature]` only: the temperature of this recording"),
     _K("parameters.NAME", "value", "float", "the parameter's", "required",
        "initial value, or the fixed value with vary = false"),
     _K("parameters.NAME", "min", "float", "the parameter's", "required when varied",
@@ -136,6 +144,17 @@ SPEC_KEYS = (
     _K("mechanics", "stiffness", "float > 0", "force per length", "required",
        "series stiffness k"),
     _K("mechanics", "dforce_dcalcium", "float > 0", "force per calcium unit", "required", "dF/dC"),
+    _K("temperature", "reference_c", "float", "degrees C", "required",
+       "T_ref: the rates declared in `[parameters]` are those at T_ref"),
+    _K("temperature", "form", "string", "", "\"q10\"",
+       "`\"q10\"`: k(T) = k(T_ref) Q10^((T - T_ref)/10), coefficients `q10_RATE` "
+       "(dimensionless); `\"arrhenius\"`: k(T) = k(T_ref) exp(-E_a/R (1/T - 1/T_ref)), "
+       "coefficients `activation_energy_RATE` (kJ/mol)"),
+    _K("temperature", "rates", "array of strings", "", "every varied rate (unit 1/ms)",
+       "the rates that depend on temperature; the others are the same at every temperature"),
+    _K("temperature", "shared", "boolean", "", "false",
+       "one coefficient (`q10` or `activation_energy`) for every rate: the twitch then keeps its "
+       "shape (t_half/t_c) at every temperature"),
     _K("least_squares", "method", "string", "", "",
        "an lmfit method (LEAST_SQUARES_METHODS in twitchfit.inputs.spec)"),
     _K("least_squares", "n_starts", "integer >= 1", "", "", "seeded multi-start inside the bounds"),
@@ -155,7 +174,7 @@ SPEC_KEYS = (
 SECTIONS = {
     "": "Top level", "condition": "[condition]", "targets.features": "[[targets]] features",
     "targets.trace": "[[targets]] trace", "parameters.NAME": "[parameters.NAME]",
-    "constraints": "[constraints]", "mechanics": "[mechanics]",
+    "constraints": "[constraints]", "mechanics": "[mechanics]", "temperature": "[temperature]",
     "least_squares": "[least_squares]", "mcmc": "[mcmc]",
 }
 

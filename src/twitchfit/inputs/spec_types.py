@@ -374,6 +374,8 @@ class FitSpec:
         The spec file, absolute.
     sha256 : str
         SHA-256 of the spec file's bytes, hex.
+    temperature : twitchfit.inputs.spec_conditions.TemperatureSpec or None
+        The temperature model of a multi-condition spec (``[temperature]``), else None.
     """
 
     name: str
@@ -389,6 +391,7 @@ class FitSpec:
     mcmc: McmcSettings
     path: Path
     sha256: str
+    temperature: object = None
 
     @property
     def varied(self) -> tuple[str, ...]:
@@ -422,4 +425,6 @@ class FitSpec:
             "mechanics": None if self.mechanics is None else self.mechanics.summary(),
             "least_squares": self.least_squares.summary(), "mcmc": self.mcmc.summary(),
             "path": str(self.path), "sha256": self.sha256,
+            # Only in multi-condition specs, so every other summary is as before.
+            **({} if self.temperature is None else {"temperature": self.temperature.summary()}),
         }

@@ -21,7 +21,8 @@ def _derived_units(prepared) -> dict:
     """Units of the derived quantities: force in the trace's unit where a force trace was fitted."""
     from ...fit.problem import DERIVED_UNITS
 
-    units = {**DERIVED_UNITS, **prepared.problem.model.derived_units}
+    units = {**DERIVED_UNITS, **prepared.problem.model.derived_units,
+             **prepared.problem.extra_derived_units}
     trace_units = {ready.trace.unit for ready, trace in zip(prepared.prepared_traces,
                                                             prepared.problem.traces)
                    if trace.kind == "force"}

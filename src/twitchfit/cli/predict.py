@@ -1,0 +1,71 @@
+"""The ``predict`` sub-command: a temperature fit's rates and twitch times at any temperature.
+
+The work is :func:`twitchfit.results.prediction.predict_at`; this module parses, checks the
+output path first, and prints.
+"""
+from __future__ import annotations
+
+from .arguments import EXIT_OK, UsageError, check_plot_option, print_json
+
+#: The temperatures ``--temperature`` accepts, degrees C.
+TEMPERATURE_RANGE_C = (-50.0, 100.0)
+
+
+def _temperature(text: str) -> float:
+    from ..checks import parse_number
+
+    try:
+        value = parse_number(text)
+    except (TypeError, ValueError):
+        value = None
+    low, high = TEMPERATURE_RANGE_C
+    if value is None or not low <= value <= high:
+        raise UsageError(f"twitchfit predict: --temperature: must be a number of degrees C from "
+                         f"{low:g} to {high:g}, got {text!r}")
+    return value
+
+
+def _command_predict(args) -> int:
+    from ..results.prediction import predict_at, read_temperature_draws
+
+    temperature = _temperature(args.temperature)
+    check_plot_option(args)
+    prediction = predict_at(args.result_dir, temperature)
+    payload = prediction.summary()
+    if args.plot:
+        from ..plots import save_figure
+        from ..results.prediction_figure import temperature_figure
+
+        draws = read_temperature_draws(args.result_dir)
+        save_figure(temperature_figure(draws, temperature), args.plot)
+        payload["plot"] = str(args.plot)
+    if args.json:
+        print_json(payload)
+        return EXIT_OK
+    print(f"{prediction.name} at {temperature:g} °C (reference {prediction.reference_c:g} °C, "
+          f"{prediction.n_draws} posterior draws):")
+    print(f"  {'':<10} {'mean':>10} {'sd':>10} {'median':>10} {'q05':>10} {'q95':>10}")
+    rows = [(f"{name} (ms)", getattr(prediction, name)) for name in ("t_c", "t_half")]
+    rows += [(f"{rate} (1/ms)", stats) for rate, stats in prediction.rates.items()]
+    for label, stats in rows:
+        print(f"  {label:<10} " + " ".join(f"{stats[key]:>10.4g}" if stats[key] is not None
+                                           else f"{'-':>10}"
+                                           for key in ("mean", "sd", "median", "q05", "q95")))
+    if args.plot:
+        print(f"wrote {args.plot}")
+    return EXIT_OK
+
+
+def _add_predict(commands) -> None:
+    predict = commands.add_parser("predict", help="a temperature fit's twitch at any temperature")
+    predict.add_argument("result_dir", metavar="RESULT_DIR",
+                         help="the result folder of a fit of a spec with [temperature]")
+    predict.add_argument("--temperature", required=True, metavar="T", help="degrees C")
+    predict.add_argument("--plot", metavar="FILE",
+                         help="draw t_c and t_half against temperature with the fitted targets")
+    predict.add_argument("--json", action="store_true", help="print plain JSON")
+    predict.set_defaults(handler=_command_predict)
+
+
+#: The sub-commands of this module.
+PARSERS = {"predict": _add_predict}
