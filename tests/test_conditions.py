@@ -275,3 +275,19 @@ def test_predict_plot_and_bad_input(fitted, tmp_path, capsys):
     (tmp_path / "other").mkdir()
     assert main(["predict", str(tmp_path / "other"), "--temperature", "10"]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_sbc_of_a_two_temperature_spec(tmp_path, capsys):
+    """A small SBC study of the two-temperature spec end to end: data simulated at each target's
+    temperature, every replicate fitted and ranked, the Q10s among the ranked parameters (a smoke
+    test: N = 3 cannot test calibration)."""
+    path = tmp_path / "two_temperatures.toml"
+    path.write_text(_spec_text(mcmc=_SHORT_MCMC), encoding="utf-8")
+    out = tmp_path / "sbc"
+    assert main(["validate", "sbc", str(path), "--n", "3", "--out", str(out), "--no-progress",
+                 "--seed", "5", "--json"]) == 0
+    summary = json.loads((out / "sbc.json").read_text(encoding="utf-8"))
+    assert summary["n_failed"] == 0 and summary["n_ranked"] == 3
+    assert {f"q10_{rate}" for rate in (RATES[0], RATES[2], RATES[4])} <= set(summary["parameters"])
+    capsys.readouterr()

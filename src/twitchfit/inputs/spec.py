@@ -73,6 +73,15 @@ raise :class:`~twitchfit.errors.SpecError` naming the spec file, the key (e.g.
     [constraints]                         # optional
     order = ["k1", "k2", "k3"]            # k1 >= k2 >= k3; varied rates only, no repeats
 
+    [temperature]                         # optional: a multi-condition fit (spec_conditions)
+    reference_c = 10.0                    # required, degrees C: the declared rates are at T_ref
+    form = "q10"                          # optional, "q10" | "arrhenius" (default "q10")
+    rates = ["k1", "k2", "k3"]            # optional, default every varied rate (unit 1/ms)
+    shared = false                        # optional: one coefficient (q10) for every rate
+    # each rate's coefficient is a parameter, [parameters.q10_k1] ... (activation_energy_k1 ...,
+    # kJ/mol, for "arrhenius"); each target gives temperature_c (a literature target defaults to
+    # the middle of its row's range)
+
     [mechanics]                           # optional; both keys required when present
     stiffness = 1.0                       # series stiffness k, force per length, > 0
     dforce_dcalcium = 2.0                 # dF/dC, force per calcium unit, > 0

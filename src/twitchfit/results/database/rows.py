@@ -178,14 +178,29 @@ def _derived_rows(summary: Summary) -> list:
             for name in ordered(set(least) | set(posterior), derived_order([summary.model]))]
 
 
+def target_temperatures(summary_json: dict) -> list:
+    """Each target's temperature (degrees C) in a multi-condition fit's plain-JSON summary (its
+    spec's ``[temperature]``), else an empty list."""
+    provenance = summary_json.get("provenance") if isinstance(summary_json, dict) else None
+    spec = provenance.get("spec") if isinstance(provenance, dict) else None
+    temperature = spec.get("temperature") if isinstance(spec, dict) else None
+    values = temperature.get("target_temperatures_c") if isinstance(temperature, dict) else None
+    if not isinstance(values, list):
+        return []
+    return [float(value) if isinstance(value, (int, float)) and not isinstance(value, bool)
+            else None for value in values]
+
+
 def _target_rows(summary: Summary) -> list:
     units = summary.units.get("derived") or {}
     rows = []
+    temperatures = target_temperatures({"provenance": {"spec": summary.provenance.spec}})
     for index, target in enumerate(summary.targets):
         kind = target["kind"]
         base = {"target_index": index, "kind": kind, "value": None, "sd": None, "sd_origin": None,
                 "unit": None, "signal": None, "literature": None, "source": None, "path": None,
-                "sha256": None}
+                "sha256": None,
+                "temperature_c": temperatures[index] if index < len(temperatures) else None}
         if kind == "features":
             base["literature"] = target.get("literature")
             base["source"] = target.get("source")

@@ -35,8 +35,9 @@ from .connect import short_repr
 #: Version of the table layout; a database written by a newer layout is refused, an older one
 #: upgraded (:func:`upgrade_schema`). 1: twitchfit 0.1. 2: ``fits.least_squares_seed`` and
 #: ``fits.summary_format`` (the ``format_version`` of the summary a row was made from). 3: the table
-#: ``trace_noise`` (each trace target's noise model).
-SCHEMA_VERSION = 3
+#: ``trace_noise`` (each trace target's noise model). 4: ``targets.temperature_c`` (each target's
+#: own temperature in a multi-condition fit; None elsewhere).
+SCHEMA_VERSION = 4
 #: Columns of the statistics a parameter or derived quantity has.
 STATISTICS = ("ls_value", "ls_stderr", "mean", "sd", "median", "q05", "q95")
 _LONG_TEXT = Text().with_variant(LONGTEXT(), "mysql")
@@ -134,6 +135,7 @@ targets = Table(
     Column("source", Text),
     Column("path", Text),
     Column("sha256", String(64)),
+    Column("temperature_c", Float),
     UniqueConstraint("fit_id", "target_index", "quantity", name="uq_targets_fit_index_quantity"),
 )
 
@@ -253,8 +255,29 @@ def _upgrade_2_to_3(connection) -> None:
             connection.execute(insert(trace_noise), [{**row, "fit_id": fit_id} for row in rows])
 
 
+def _upgrade_3_to_4(connection) -> None:
+    """Layout 3 to 4: add ``targets.temperature_c``, filled from each row's stored
+    ``summary_json`` (:func:`~twitchfit.results.database.rows.target_temperatures`; None for a fit
+    without a temperature model, or a summary that cannot be read)."""
+    from .rows import target_temperatures
+
+    if "temperature_c" not in {column["name"] for column in inspect(connection).get_columns(
+            "targets")}:
+        connection.execute(text("ALTER TABLE targets ADD COLUMN temperature_c FLOAT"))
+    for fit_id, summary_json in connection.execute(
+            select(fits.c.fit_id, fits.c.summary_json)).all():
+        try:
+            temperatures = target_temperatures(json.loads(summary_json))
+        except (TypeError, ValueError):
+            continue
+        for index, temperature in enumerate(temperatures):
+            connection.execute(update(targets).where(
+                (targets.c.fit_id == fit_id) & (targets.c.target_index == index)).values(
+                temperature_c=temperature))
+
+
 #: The upgrade from each layout to the next.
-_UPGRADES = {1: _upgrade_1_to_2, 2: _upgrade_2_to_3}
+_UPGRADES = {1: _upgrade_1_to_2, 2: _upgrade_2_to_3, 3: _upgrade_3_to_4}
 
 
 def upgrade_schema(connection, shown: str = "database") -> int:
