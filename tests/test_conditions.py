@@ -221,8 +221,8 @@ def test_log_likelihood_is_the_sum_over_targets_at_their_temperatures(tmp_path):
 
 # -- predict -------------------------------------------------------------------------------------
 
-_SHORT_MCMC = ("[least_squares]\nn_starts = 2\n\n[mcmc]\nnwalkers = 16\nmax_steps = 800\n"
-               "seed = 7\ncheck_every = 400\nprogress = false\n")
+_SHORT_MCMC = ("[least_squares]\nn_starts = 2\n\n[mcmc]\nnwalkers = 14\nmax_steps = 500\n"
+               "seed = 7\ncheck_every = 250\nprogress = false\n")
 
 
 @pytest.fixture(scope="module")

@@ -259,6 +259,25 @@ def _trace_target_html(summary: Summary, index: int, target: dict) -> str:
     return text
 
 
+def _temperature_model_text(temperature: dict) -> str:
+    """One line on a multi-condition fit's temperature model (its spec's ``[temperature]``)."""
+    rates = ", ".join(str(rate) for rate in temperature.get("rates") or [])
+    form = ("k(T) = k(T_ref) Q10^((T - T_ref)/10)" if temperature.get("form") == "q10"
+            else "k(T) = k(T_ref) exp(-E_a/R (1/T - 1/T_ref))")
+    each = "one coefficient shared by" if temperature.get("shared") else "a coefficient for each of"
+    return (f"{form}, {each} {rates}; the fitted rates are those at T_ref = "
+            f"{temperature.get('reference_c')} \u00b0C; twitchfit predict gives them at any "
+            "temperature")
+
+
+def _target_temperature_html(temperature: dict, index: int) -> str:
+    """`` At T °C.`` for a target of a multi-condition fit, else nothing."""
+    values = temperature.get("target_temperatures_c") or []
+    if index >= len(values) or not is_number(values[index]):
+        return ""
+    return f" At {values[index]:g} \u00b0C."
+
+
 def section_fitted(summary: Summary) -> str:
     spec = summary.lookup("provenance.spec") or {}
     condition = summary.condition
@@ -273,6 +292,9 @@ def section_fitted(summary: Summary) -> str:
                   if temperature is not None else "not given"))
     if condition.literature:
         facts.append(("Literature row", f"<code>{escape_html(condition.literature)}</code>"))
+    temperature_model = spec.get("temperature") if isinstance(spec.get("temperature"), dict) else {}
+    if temperature_model:
+        facts.append(("Temperature model", escape_html(_temperature_model_text(temperature_model))))
     model_text = escape_html(model_description(summary))
     facts.append(("Model", model_text))
     order = summary.lookup("constraints.order") or []
@@ -289,7 +311,8 @@ def section_fitted(summary: Summary) -> str:
         if target.get("kind") == "trace":
             parts.append(f"<li>{_trace_target_html(summary, index, target)}</li>")
         else:
-            parts.append(f"<li>{_features_target_html(summary, index, target)}</li>")
+            parts.append(f"<li>{_features_target_html(summary, index, target)}"
+                         f"{_target_temperature_html(temperature_model, index)}</li>")
     parts.append("</ul>")
 
     checks = [entry for entry in summary.feasibility or [] if isinstance(entry, dict)]
