@@ -389,7 +389,11 @@ def fit_figure(problem, prepared_traces, least_values, posterior=None, title="",
         # Twitch times alone say nothing of the force's size: draw every twitch over its own peak
         # (F / F_peak), where the targets sit at 1 and 1/2 whatever the amplitude's posterior.
         normalise = all(target.f_peak is None for target in problem.features)
-        _draw_band(ax, problem, probe, least_values, draws, normalise=normalise)
+        # Targets at conditions of their own (temperatures): one twitch per target, at its own.
+        probes = ([TraceData(grid, np.zeros_like(grid), 1.0, label=target.label)
+                   for target in problem.features] if problem.multi_condition else [probe])
+        for probe in probes:
+            _draw_band(ax, problem, probe, least_values, draws, normalise=normalise)
         for target in problem.features:
             peak = 1.0 if normalise else (target.f_peak if target.f_peak is not None else float(
                 np.max(problem.predicted_trace(best, probe))))

@@ -7,12 +7,10 @@ from __future__ import annotations
 
 from .arguments import EXIT_OK, UsageError, check_plot_option, print_json
 
-#: The temperatures ``--temperature`` accepts, degrees C.
-TEMPERATURE_RANGE_C = (-50.0, 100.0)
-
 
 def _temperature(text: str) -> float:
     from ..checks import parse_number
+    from ..model.temperature import TEMPERATURE_RANGE_C
 
     try:
         value = parse_number(text)

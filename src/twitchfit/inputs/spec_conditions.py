@@ -17,13 +17,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..model.base import ParameterInfo
-from ..model.temperature import FORMS, coefficient_name, rate_names
+from ..model.temperature import FORMS, TEMPERATURE_RANGE_C, coefficient_name, rate_names
 from .spec_schema import section_keys
 from .spec_types import FeaturesTarget
 
 _TEMPERATURE_KEYS = section_keys("temperature")
-#: The range of a temperature in a spec, degrees C (as the ``[condition]``'s).
-TEMPERATURE_RANGE_C = (-50.0, 100.0)
 
 
 @dataclass(frozen=True)

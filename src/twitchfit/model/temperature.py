@@ -24,6 +24,8 @@ ZERO_CELSIUS_K = 273.15
 FORMS = ("q10", "arrhenius")
 #: Unit of a rate.
 RATE_UNIT = "1/ms"
+#: The temperatures a spec or a prediction may name, degrees C (beyond where any muscle works).
+TEMPERATURE_RANGE_C = (-50.0, 100.0)
 
 
 def rate_names(model) -> tuple[str, ...]:
