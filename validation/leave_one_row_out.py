@@ -11,7 +11,9 @@ and a converged posterior, the spec's own settings), and the left-out row is pre
 temperature from the others (:mod:`twitchfit.results.prediction`): the posterior predictive of the
 row's measurement, i.e. each posterior draw's t_c and t_half plus Gaussian noise with the row's
 reported spreads (seeded). Printed: a Markdown table of each row's values, the 90 % predictive
-interval and whether it covers the row; written: ``leave_one_row_out.json`` in ``--out``.
+interval and whether it covers the row; written: ``leave_one_row_out.json`` in ``--out``. With
+``--in-sample RESULT_DIR`` (a result folder of the whole spec) the same table from the fit of every
+row, without fitting.
 """
 from __future__ import annotations
 
@@ -38,40 +40,57 @@ def _without(spec, index: int):
                                temperature=temperature, name=f"{spec.name}_without_{index}")
 
 
+def _predicted_row(folder: Path, index: int, target, temperature_c: float, rng) -> dict:
+    """The posterior predictive of one row's measurement from the fit in ``folder``."""
+    from twitchfit.results.prediction import read_temperature_draws
+
+    draws = read_temperature_draws(folder)
+    with np.errstate(all="ignore"):
+        features = draws.features(temperature_c)
+    row = {"target": f"targets[{index}]", "literature": target.literature,
+           "temperature_c": temperature_c}
+    for name, value, spread in (("t_c", target.t_c, target.t_c_sd),
+                                ("t_half", target.t_half, target.t_half_sd)):
+        model = np.asarray(features[name], dtype=float)
+        model = model[np.isfinite(model)]
+        predictive = model + spread * rng.standard_normal(model.size)
+        low, median, high = np.quantile(predictive, [0.05, 0.5, 0.95])
+        row[name] = {"value": value, "sd": spread, "median": float(median),
+                     "q05": float(low), "q95": float(high),
+                     "covered": bool(low <= value <= high),
+                     "z": float((value - np.mean(predictive)) / np.std(predictive))}
+    return row
+
+
 def leave_one_out(spec_path: Path, out: Path) -> list[dict]:
     from twitchfit.fit.pipeline import run_fit
     from twitchfit.inputs.spec import load_spec
-    from twitchfit.results.prediction import read_temperature_draws
 
     spec = load_spec(spec_path)
     rng = np.random.default_rng(SEED)
     rows = []
     for index, target in enumerate(spec.targets):
-        temperature_c = spec.temperature.target_temperatures[index]
         result = run_fit(_without(spec, index), progress=False)
-        folder = result.write(out)
-        draws = read_temperature_draws(folder)
-        with np.errstate(all="ignore"):
-            features = draws.features(temperature_c)
-        row = {"target": f"targets[{index}]", "literature": target.literature,
-               "temperature_c": temperature_c, "status": result.status,
-               "converged": bool(result.posterior is not None and result.posterior.converged)}
-        for name, value, spread in (("t_c", target.t_c, target.t_c_sd),
-                                    ("t_half", target.t_half, target.t_half_sd)):
-            model = np.asarray(features[name], dtype=float)
-            model = model[np.isfinite(model)]
-            predictive = model + spread * rng.standard_normal(model.size)
-            low, median, high = np.quantile(predictive, [0.05, 0.5, 0.95])
-            row[name] = {"value": value, "sd": spread, "median": float(median),
-                         "q05": float(low), "q95": float(high),
-                         "covered": bool(low <= value <= high),
-                         "z": float((value - np.mean(predictive)) / np.std(predictive))}
+        row = _predicted_row(result.write(out), index, target,
+                             spec.temperature.target_temperatures[index], rng)
+        row.update(status=result.status,
+                   converged=bool(result.posterior is not None and result.posterior.converged))
         rows.append(row)
     return rows
 
 
-def table(rows: list[dict]) -> str:
-    lines = ["| left out | T (°C) | t_c (ms) | predicted t_c, 90 % | covered | t_1/2 (ms) | "
+def in_sample(spec_path: Path, folder: Path) -> list[dict]:
+    """Each row predicted by the fit of all rows (its result folder), for comparison."""
+    from twitchfit.inputs.spec import load_spec
+
+    spec = load_spec(spec_path)
+    rng = np.random.default_rng(SEED)
+    return [_predicted_row(folder, index, target, spec.temperature.target_temperatures[index], rng)
+            for index, target in enumerate(spec.targets)]
+
+
+def table(rows: list[dict], first: str = "left out") -> str:
+    lines = [f"| {first} | T (°C) | t_c (ms) | predicted t_c, 90 % | covered | t_1/2 (ms) | "
              "predicted t_1/2, 90 % | covered |", "|---|---|---|---|---|---|---|---|"]
     for row in rows:
         cells = [row["literature"] or row["target"], f"{row['temperature_c']:g}"]
@@ -88,7 +107,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--spec", type=Path, default=SPEC)
     parser.add_argument("--out", type=Path, default=None, help="folder for the fits and the JSON")
+    parser.add_argument("--in-sample", type=Path, default=None, metavar="RESULT_DIR",
+                        help="instead: predict every row from this fit of all rows (no fitting)")
     args = parser.parse_args()
+    if args.in_sample is not None:
+        print(table(in_sample(args.spec, args.in_sample), first="row (fitted)"))
+        return
     with tempfile.TemporaryDirectory() as scratch:
         out = args.out or Path(scratch)
         rows = leave_one_out(args.spec, out)
