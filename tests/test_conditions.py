@@ -272,6 +272,10 @@ def test_predict_plot_and_bad_input(fitted, tmp_path, capsys):
     assert main(["predict", str(fitted), "--temperature", "hot"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--temperature" in err[0]
+    before = (fitted / "fit.png").read_bytes()
+    assert main(["predict", str(fitted), "--temperature", "10", "--plot",
+                 str(fitted / "fit.png")]) == 2
+    assert "--plot" in capsys.readouterr().err and (fitted / "fit.png").read_bytes() == before
     (tmp_path / "other").mkdir()
     assert main(["predict", str(tmp_path / "other"), "--temperature", "10"]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1

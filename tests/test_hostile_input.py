@@ -361,6 +361,7 @@ PATH_COMMANDS = [
     ("export-folder", lambda path, tmp: ["export", path, "--db", tmp / "p.sqlite"], "RESULT_DIR"),
     ("simulate-out", lambda path, tmp: ["simulate", "--out", path], "--out"),
     ("export-db", lambda path, tmp: ["export", _copied_result_of(tmp), "--db", path], "--db"),
+    ("predict-folder", lambda path, tmp: ["predict", path, "--temperature", "10"], "RESULT_DIR"),
 ]
 
 

@@ -5,7 +5,24 @@ output path first, and prints.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
+from ..errors import DataError
 from .arguments import EXIT_OK, UsageError, check_plot_option, print_json
+
+
+def _result_dir(text: str) -> Path:
+    """The result folder named on the command line (one line naming RESULT_DIR if it is not)."""
+    from ..files import resolve_path
+    from ..results.summary.file import SUMMARY_FILE
+
+    resolve_path(text, "RESULT_DIR")  # a NUL, '~nosuchuser' or a symlink loop: one line
+    path = Path(text)
+    if not (path / SUMMARY_FILE).is_file():
+        what = ("no summary.json: not a result folder" if path.is_dir() else
+                "is a file, not a result folder" if path.exists() else "no such result folder")
+        raise DataError(what, file=str(path), field="RESULT_DIR", value=str(path))
+    return path
 
 
 def _temperature(text: str) -> float:
@@ -27,14 +44,21 @@ def _command_predict(args) -> int:
     from ..results.prediction import predict_at, read_temperature_draws
 
     temperature = _temperature(args.temperature)
+    folder = _result_dir(args.result_dir)
     check_plot_option(args)
-    prediction = predict_at(args.result_dir, temperature)
+    if args.plot:
+        from ..results.contents import files_read
+
+        if Path(args.plot).resolve() in {path.resolve() for path in files_read([folder])}:
+            raise DataError("is a file of the result folder this command reads; choose another "
+                            "name", file=str(args.plot), field="--plot", value=str(args.plot))
+    prediction = predict_at(folder, temperature)
     payload = prediction.summary()
     if args.plot:
         from ..plots import save_figure
         from ..results.prediction_figure import temperature_figure
 
-        draws = read_temperature_draws(args.result_dir)
+        draws = read_temperature_draws(folder)
         save_figure(temperature_figure(draws, temperature), args.plot)
         payload["plot"] = str(args.plot)
     if args.json:
