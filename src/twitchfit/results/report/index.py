@@ -78,6 +78,9 @@ def render_index(results_dir) -> str:
             link += ' <span class="note">(no report yet)</span>'
         condition = summary.condition
         temperature = value_html(summary, "condition.temperature_c", tag="td")
+        several = summary.lookup("provenance.spec.temperature.target_temperatures_c")
+        if condition.temperature_c is None and several:  # a multi-condition fit: its range
+            temperature = text_cell(f"{min(several):g}-{max(several):g} (per target)")
         failed = summary.failed_checks
         failed_note = ("" if not failed else '<br><span class="note failed-checks">failed: '
                        + escape_html(", ".join(f"{entry.name} {entry.subject}"
