@@ -295,3 +295,19 @@ def test_sbc_of_a_two_temperature_spec(tmp_path, capsys):
     assert summary["n_failed"] == 0 and summary["n_ranked"] == 3
     assert {f"q10_{rate}" for rate in (RATES[0], RATES[2], RATES[4])} <= set(summary["parameters"])
     capsys.readouterr()
+
+
+@pytest.mark.slow
+def test_database_has_each_targets_temperature(fitted, tmp_path):
+    """Exported into the parameter database, every target row carries its own temperature."""
+    import sqlite3
+
+    from twitchfit.results import database as db
+
+    path = tmp_path / "params.sqlite"
+    db.export_results([fitted], path)
+    with sqlite3.connect(path) as connection:
+        rows = connection.execute("SELECT target_index, quantity, temperature_c FROM targets "
+                                  "ORDER BY target_index, quantity").fetchall()
+    assert rows == [(0, "t_c", 5.0), (0, "t_half", 5.0), (1, "t_c", 15.0), (1, "t_half", 15.0)]
+    assert {"t_c_q10", "t_half_q10"} <= set(db.derived_table(path)["quantity"])
