@@ -178,7 +178,7 @@ def test_export_into_a_0_1_database_upgrades_it_and_keeps_its_rows(old_results, 
     report = db.export_results([copy, old_results / FROG], database)
     assert report.inserted == ("frog_copy",) and report.unchanged == (FROG,)
     assert dict(_sqlite_rows(database,
-                             "schema_meta"))["schema_version"] == str(db.SCHEMA_VERSION) == "3"
+                             "schema_meta"))["schema_version"] == str(db.SCHEMA_VERSION) == "4"
     after = {table: _sqlite_rows(database, table) for table in before}
     # the old rows are kept, with the new columns filled from their summaries
     old_fits = [row for row in after["fits"] if row[1] in (FROG, SOLEUS)]
@@ -189,7 +189,9 @@ def test_export_into_a_0_1_database_upgrades_it_and_keeps_its_rows(old_results, 
     assert frog["least_squares_seed"] == raw["provenance"]["least_squares_seed"]
     assert frog["summary_format"] == 1
     for table in ("parameters", "derived", "targets"):
-        assert set(before[table]) <= set(after[table]), table
+        # (layout 4 added targets.temperature_c: the old rows are the new ones' first columns)
+        width = len(before[table][0])
+        assert set(before[table]) <= {row[:width] for row in after[table]}, table
         assert len(after[table]) > len(before[table]), table
 
 
