@@ -311,3 +311,25 @@ def test_database_has_each_targets_temperature(fitted, tmp_path):
                                   "ORDER BY target_index, quantity").fetchall()
     assert rows == [(0, "t_c", 5.0), (0, "t_half", 5.0), (1, "t_c", 15.0), (1, "t_half", 15.0)]
     assert {"t_c_q10", "t_half_q10"} <= set(db.derived_table(path)["quantity"])
+
+
+def test_arrhenius_spec_derives_each_rates_q10(tmp_path):
+    """``form = "arrhenius"``: coefficients ``activation_energy_<rate>`` (kJ/mol); the derived Q10
+    of each rate at T_ref equals exp(E_a / R (1/283.15 - 1/293.15)), by hand."""
+    rates = (RATES[0], RATES[2], RATES[4])
+    energies = "".join(f"[parameters.activation_energy_{rate}]\nvalue = 60.0\nmin = 1.0\n"
+                       "max = 300.0\nprior = { dist = \"lognormal\", median = 60.0, sigma = 0.5 }"
+                       "\n\n" for rate in rates)
+    text = _spec_text(temperature="[temperature]\nreference_c = 10.0\nform = \"arrhenius\"\n",
+                      q10=energies)
+    problem = build_problem(load_spec(_write(tmp_path, text))).problem
+    theta = np.array([[0.2, 0.05, 0.01, 40.0, 66.0, 120.0]])
+    derived = problem.derived(theta)
+    for rate, energy in zip(rates, (40.0, 66.0, 120.0)):
+        by_hand = math.exp(energy / 8.314462618e-3 * (1.0 / 283.15 - 1.0 / 293.15))
+        assert derived[f"q10_{rate}"][0] == pytest.approx(by_hand, rel=1e-12)
+    assert problem.extra_derived_units[f"q10_{rates[0]}"] == ""
+    with pytest.raises(SpecError) as caught:  # Q10 coefficients are not the Arrhenius form's
+        load_spec(_write(tmp_path, _spec_text(
+            temperature="[temperature]\nreference_c = 10.0\nform = \"arrhenius\"\n")))
+    assert "q10_" in caught.value.one_line()
