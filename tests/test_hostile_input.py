@@ -364,6 +364,7 @@ PATH_COMMANDS = [
     ("compare-folder", lambda path, tmp: ["compare", _copied_result_of(tmp), path], "RESULT_DIR"),
     ("simulate-out", lambda path, tmp: ["simulate", "--out", path], "--out"),
     ("export-db", lambda path, tmp: ["export", _copied_result_of(tmp), "--db", path], "--db"),
+    ("predict-folder", lambda path, tmp: ["predict", path, "--temperature", "10"], "RESULT_DIR"),
 ]
 
 

@@ -73,6 +73,15 @@ raise :class:`~twitchfit.errors.SpecError` naming the spec file, the key (e.g.
     [constraints]                         # optional
     order = ["k1", "k2", "k3"]            # k1 >= k2 >= k3; varied rates only, no repeats
 
+    [temperature]                         # optional: a multi-condition fit (spec_conditions)
+    reference_c = 10.0                    # required, degrees C: the declared rates are at T_ref
+    form = "q10"                          # optional, "q10" | "arrhenius" (default "q10")
+    rates = ["k1", "k2", "k3"]            # optional, default every varied rate (unit 1/ms)
+    shared = false                        # optional: one coefficient (q10) for every rate
+    # each rate's coefficient is a parameter, [parameters.q10_k1] ... (activation_energy_k1 ...,
+    # kJ/mol, for "arrhenius"); each target gives temperature_c (a literature target defaults to
+    # the middle of its row's range)
+
     [mechanics]                           # optional; both keys required when present
     stiffness = 1.0                       # series stiffness k, force per length, > 0
     dforce_dcalcium = 2.0                 # dF/dC, force per calcium unit, > 0
@@ -167,6 +176,7 @@ from ..model.base import ModelDefinitionError, ParameterInfo, TwitchModel
 from ..model.registry import get_model, model_names
 from ..model.vocabulary import AR_MAX_ORDER, NOISE_MODELS
 from .priors import UniformPrior, make_prior
+from .spec_conditions import check_coefficients, read_temperature
 from .spec_schema import section_keys
 from .spec_types import (
     Condition,
@@ -711,9 +721,9 @@ def _check_prior_numbers(reader: _Reader, table, where: str) -> None:
                         f"{number!r}", key, number)
 
 
-def _read_parameters(reader: _Reader, data: dict, model: TwitchModel) -> dict:
+def _read_parameters(reader: _Reader, data: dict, model: TwitchModel, extra=None) -> dict:
     table = reader.table(data, "parameters", "", required=True)
-    vocabulary = parameter_vocabulary(model)
+    vocabulary = {**parameter_vocabulary(model), **(extra or {})}
     parameters = {}
     kept = len(reader.kept)
     for name, entry in table.items():
@@ -970,9 +980,15 @@ def load_spec(path) -> FitSpec:
     description = attempt(_read_description, reader, data)
     condition = attempt(_read_condition, reader, data)
     targets = attempt(_read_targets, reader, data, path.parent)
-    parameters = _FAILED if model is None else attempt(_read_parameters, reader, data, model)
+    temperature = None  # a multi-condition spec's temperature model (inputs.spec_conditions)
+    if model is not None and targets is not _FAILED:
+        temperature = attempt(read_temperature, reader, data, model, targets)
+    extra = None if temperature in (None, _FAILED) else temperature.vocabulary()
+    parameters = (_FAILED if model is None or temperature is _FAILED
+                  else attempt(_read_parameters, reader, data, model, extra))
     constraints = _FAILED
     if parameters is not _FAILED:
+        attempt(check_coefficients, reader, temperature, parameters)
         if targets is not _FAILED:
             attempt(_check_parameter_set, reader, parameters, targets, model)
         constraints = attempt(_read_constraints, reader, data, parameters, model)
@@ -990,4 +1006,4 @@ def load_spec(path) -> FitSpec:
                    condition=condition,
                    targets=targets, parameters=parameters, constraints=constraints,
                    mechanics=mechanics, least_squares=least_squares, mcmc=mcmc, path=path,
-                   sha256=hashlib.sha256(content).hexdigest())
+                   sha256=hashlib.sha256(content).hexdigest(), temperature=temperature)
