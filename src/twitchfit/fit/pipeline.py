@@ -120,7 +120,7 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
                            unit=target.signal_unit)
         else:
             options.update(channel=target.channel)
-        trace = read_trace(target.path, target.format, **options)
+        trace = read_trace(target.path, target.format, read_window=target.read_window, **options)
         if target.normalise == "stress":
             trace = to_stress(trace, target.reference_area_mm2)
         try:

@@ -233,6 +233,7 @@ RANGES = {
     "temperature_c": (-50.0, 100.0, "degrees C", "beyond where any muscle works"),
     "stimulus_time": (-1e9, 1e9, "ms", "a time on the record's clock, within 11 days"),
     "window": (-1e6, 1e6, "ms", "a time after the stimulus, within 1000 s"),
+    "read_window": (-1e6, 1e6, "ms", "a time after the stimulus, within 1000 s"),
     "downsample": (1, 1_000_000, "", "a factor of the sample spacing"),
     "noise_sd": (1e-12, 1e12, "signal units", "a noise level in any unit"),
     "reference_area_mm2": (1e-6, 1e6, "mm^2", "a cross-sectional area from 1 um^2 to 1 m^2"),
@@ -527,17 +528,21 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
         reader.fail(f"trace file {state}: {str(path)!r} (written {path_text!r}, relative to the "
                     "spec file's folder)", reader.key(where, "path"), path_text)
     csv = file_format == "csv"
-    window = None
-    if "window" in table:
-        key = reader.key(where, "window")
-        raw = table["window"]
-        if not isinstance(raw, list) or len(raw) != 2:
-            reader.fail("must be an array [start, end] of two numbers (ms after the stimulus), "
-                        f"got {raw!r}", key, raw)
-        start, end = (reader.as_number(item, key) for item in raw)
-        if not start < end:
-            reader.fail(f"window = {raw!r}: start must be less than end", key, raw)
-        window = (start, end)
+    window = _ms_pair(reader, table, where, "window")
+    read_window = _ms_pair(reader, table, where, "read_window")
+    if read_window is not None:
+        key = reader.key(where, "read_window")
+        if not read_window[0] < 0.0 < read_window[1]:
+            reader.fail(f"read_window = {table['read_window']!r} must hold the stimulus (start < 0 "
+                        "< end): the samples before it give the baseline", key,
+                        table["read_window"])
+        if csv and "stimulus_column" not in table:
+            reader.fail("read_window counts from the file's first stimulus: give the csv's "
+                        "stimulus_column", key, table["read_window"])
+        if window is not None and not read_window[0] <= window[0] < window[1] <= read_window[1]:
+            reader.fail(f"window = {table['window']!r} must lie within read_window = "
+                        f"{table['read_window']!r}, the rows read", reader.key(where, "window"),
+                        table["window"])
     signal = reader.string(table, "signal", where, choices=_SIGNALS)
     normalise = reader.string(table, "normalise", where, required=False, choices=_NORMALISATIONS)
     area = reader.number(table, "reference_area_mm2", where, required=False, positive=True)
@@ -566,13 +571,28 @@ def _read_trace(reader: _Reader, table: dict, where: str, base: Path) -> TraceTa
         stimulus_column=reader.string(table, "stimulus_column", where, required=False),
         channel=reader.string(table, "channel", where, required=False),
         stimulus_time=reader.number(table, "stimulus_time", where, required=False),
-        window=window,
+        window=window, read_window=read_window,
         downsample=reader.integer(table, "downsample", where, default=1, minimum=1),
         noise_sd=reader.number(table, "noise_sd", where, required=False, positive=True),
         noise=noise,
         noise_order=_noise_order(reader, table, where, noise),
         normalise=normalise, reference_area_mm2=area,
     )
+
+
+def _ms_pair(reader, table: dict, where: str, name: str) -> tuple[float, float] | None:
+    """The optional ``[start, end]`` at ``name`` (ms after the stimulus, ``start < end``)."""
+    if name not in table:
+        return None
+    key = reader.key(where, name)
+    raw = table[name]
+    if not isinstance(raw, list) or len(raw) != 2:
+        reader.fail("must be an array [start, end] of two numbers (ms after the stimulus), "
+                    f"got {raw!r}", key, raw)
+    start, end = (reader.as_number(item, key) for item in raw)
+    if not start < end:
+        reader.fail(f"{name} = {raw!r}: start must be less than end", key, raw)
+    return start, end
 
 
 def _noise_order(reader, table: dict, where: str, noise: str) -> int | None:

@@ -100,6 +100,10 @@ SPEC_KEYS = (
     _K("targets.trace", "window", "array of 2 floats", "ms", "the whole record",
        "`[start, end]` after the stimulus, start < end; a window past the record is clipped to "
        "it (with a warning); without it pre-stimulus samples are fitted too"),
+    _K("targets.trace", "read_window", "array of 2 floats", "ms", "every row",
+       "`[start, end]` after the file's first stimulus, start < 0 < end, holding `window`: only "
+       "these rows are read (in bounded memory, for long records) and the baseline is the mean "
+       "of those before the stimulus; needs the stimulus marker"),
     _K("targets.trace", "downsample", "integer >= 1", "", "1",
        "average blocks of this many samples before fitting"),
     _K("targets.trace", "noise_sd", "float > 0", "signal unit", "optional",

@@ -147,6 +147,9 @@ class TraceTarget:
         Stimulus time, ms on the record's clock.
     window : (float, float) or None
         Fitted span, ms after the stimulus, ``start < end``.
+    read_window : (float, float) or None
+        The rows read from the file, ms after its first stimulus, ``start < 0 < end``, holding
+        ``window``; None reads every row.
     downsample : int
         Keep every ``downsample``-th sample (>= 1).
     noise_sd : float or None
@@ -180,6 +183,7 @@ class TraceTarget:
     channel: str | None = None
     stimulus_time: float | None = None
     window: tuple[float, float] | None = None
+    read_window: tuple[float, float] | None = None
     downsample: int = 1
     noise_sd: float | None = None
     signal_unit: str | None = None
@@ -205,6 +209,7 @@ class TraceTarget:
                 "downsample": self.downsample, "noise_sd": self.noise_sd,
                 "signal_unit": self.signal_unit, "noise": self.noise,
                 # Only where set, so the summaries of targets without them are as before.
+                **({} if self.read_window is None else {"read_window": list(self.read_window)}),
                 **({} if self.normalise is None else {
                     "normalise": self.normalise, "reference_area_mm2": self.reference_area_mm2})}
         if self.noise_order is not None:

@@ -16,7 +16,8 @@ down-sampling by block averaging. The writers :func:`write_trace_csv` and :func:
 test data and the shipped examples.
 
 The modules: :mod:`.types` (the trace types and signal units), :mod:`.text` (what the readers
-share), :mod:`.csv`, :mod:`.ddf`, :mod:`.preprocess` and :mod:`.timing` (model-free set-point
+share), :mod:`.csv`, :mod:`.ddf`, :mod:`.windowed` (a window of a long record, in bounded memory),
+:mod:`.preprocess` and :mod:`.timing` (model-free set-point
 times of a trace as read, with workloopR's ``isometric_timing`` definitions).
 
 Times are in ms. Every problem with a file or an argument raises
@@ -51,7 +52,7 @@ __all__ = [
 TRACE_FORMATS = ("csv", "ddf")
 
 
-def read_trace(path, format=None, **options) -> Trace:
+def read_trace(path, format=None, read_window=None, **options) -> Trace:
     """Read a trace with the reader for ``format``.
 
     Parameters
@@ -60,6 +61,9 @@ def read_trace(path, format=None, **options) -> Trace:
         The file.
     format : {"csv", "ddf"}, optional
         The file format; by default taken from the file's suffix (``.csv`` or ``.ddf``).
+    read_window : (float, float), optional, ms
+        Keep only the rows within ``[start, end]`` ms of the file's first stimulus (``start < 0 <
+        end``), read in bounded memory (:func:`~.windowed.read_trace_window`); by default every row.
     **options
         Passed on to :func:`read_csv_trace` (``time_column``, ``signal_column``, ...) or
         :func:`read_ddf` (``channel``, ``signal``, ``stimulus_column``).
@@ -82,4 +86,8 @@ def read_trace(path, format=None, **options) -> Trace:
     except TypeError as error:
         raise DataError(f"bad options for the {format} reader: {error}", file=label,
                         field="options", value=sorted(options)) from None
+    if read_window is not None:
+        from .windowed import read_trace_window
+
+        return read_trace_window(path, format, read_window, **options)
     return reader(path, **options)

@@ -103,6 +103,15 @@ def read_csv_trace(path, time_column, signal_column, stimulus_column=None, time_
         raise DataError("time unit must be 'ms' or 's'", file=label, field="time_unit",
                         value=time_unit)
     label, text, digest = read_text(path)
+    return csv_trace_from_text(label, text, digest, time_column, signal_column, stimulus_column,
+                               time_unit, signal, unit)
+
+
+def csv_trace_from_text(label, text, digest, time_column, signal_column, stimulus_column=None,
+                        time_unit="ms", signal="force", unit=None) -> Trace:
+    """:func:`read_csv_trace` of a file's text already read (``label``, ``text`` and ``digest`` as
+    :func:`~.text.read_text` returns them); the other arguments as for :func:`read_csv_trace`,
+    already checked."""
     if not text.strip():
         raise DataError("the file is empty; expected a CSV header and rows", file=label, value=None)
     _check_delimiter(text, label, time_column)

@@ -253,6 +253,24 @@ def read_ddf(path, channel=None, signal="force", stimulus_column="Stim") -> Trac
     label = str(path)
     check_signal_kind(signal, label)
     label, text, digest = read_text(path)
+    return ddf_trace_from_text(label, text, digest, channel, signal, stimulus_column)
+
+
+def ddf_data_header_line(lines) -> int | None:
+    """Index in ``lines`` of the ``Sample\tAI0\t...`` header of the test data: the first line that
+    is not blank after the ``Test Data`` line; None without one."""
+    calibration_at = _find_line(lines, "Calibration Data")
+    data_at = None if calibration_at is None else _find_line(lines, "Test Data", calibration_at)
+    if data_at is None:
+        return None
+    return next((i for i in range(data_at + 1, len(lines)) if lines[i].strip()), None)
+
+
+def ddf_trace_from_text(label, text, digest, channel=None, signal="force",
+                        stimulus_column="Stim") -> Trace:
+    """:func:`read_ddf` of a file's text already read (``label``, ``text`` and ``digest`` as
+    :func:`~.text.read_text` returns them); the other arguments as for :func:`read_ddf`, the
+    signal kind already checked."""
     lines = text.splitlines()
     header, rows, comments, protocol, data_at = _parse_ddf_sections(lines, label)
     sample_rate = _ddf_sample_rate(header, label)
