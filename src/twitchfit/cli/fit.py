@@ -36,7 +36,8 @@ def _command_fit(args) -> int:
     previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         items = run_batch(args.specs, args.out, jobs=args.jobs, dask_scheduler=args.dask_scheduler,
-                          progress=progress_option(args), resume=args.resume)
+                          progress=progress_option(args), resume=args.resume,
+                          report=args.report)
     except KeyboardInterrupt:
         print(f"twitchfit: interrupted; {_kept_chains(args.out)}", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -207,6 +208,9 @@ def _add_fit(commands) -> None:
     fit.add_argument("--resume", action="store_true",
                      help="continue interrupted chains (OUT/<name>.chain.h5) and keep result "
                      "folders that are up to date with their spec and data")
+    fit.add_argument("--report", action="store_true",
+                     help="also write each fit's report.html (as twitchfit report would; "
+                     "report --index then finds it current)")
     fit.add_argument("--json", action="store_true", help="print a plain-JSON list of outcomes")
     fit.set_defaults(handler=_command_fit)
 

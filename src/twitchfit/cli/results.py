@@ -15,7 +15,7 @@ from pathlib import Path
 from ..errors import DataError
 from ..files import resolve_path
 from ..model.vocabulary import STATUSES
-from .arguments import EXIT_FAILED, EXIT_OK, output_file, output_folder
+from .arguments import EXIT_FAILED, EXIT_OK, output_file, output_folder, positive_int
 
 
 def _result_dirs(paths) -> list[Path]:
@@ -100,11 +100,14 @@ def _command_report(args) -> int:
     from ..files import write_text_atomic
     from ..results.report import REPORT_FILE, render_report, write_reports_and_index
 
+    if args.jobs > 1 and not args.index:
+        raise DataError("--jobs is for --index (the reports of a results folder)", field="--jobs",
+                        value=args.jobs)
     if args.index:
         if len(args.result_dirs) != 1:
             raise DataError("--index takes one RESULTS_DIR (the --out folder of twitchfit fit)",
                             field="--index", value=" ".join(args.result_dirs))
-        written = write_reports_and_index(args.result_dirs[0])
+        written = write_reports_and_index(args.result_dirs[0], jobs=args.jobs)
         for failure_folder, message in written.failures:
             print(f"twitchfit: error: could not write the report of {failure_folder}: {message}",
                   file=sys.stderr)
@@ -217,6 +220,8 @@ def _add_report(commands) -> None:
     report.add_argument("--index", action="store_true",
                         help="RESULT_DIR is a results folder: write every fit's report and "
                         "index.html")
+    report.add_argument("--jobs", type=positive_int, default=1,
+                        help="with --index: worker processes drawing the reports (1)")
     report.set_defaults(handler=_command_report)
 
 

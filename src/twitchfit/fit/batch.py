@@ -62,14 +62,16 @@ class BatchItem:
                 if name != "fit_summary"}
 
 
-def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) -> BatchItem:
+def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False,
+            report: bool = False) -> BatchItem:
     """Load, fit and write one spec; report failures instead of raising.
 
     The chain is checkpointed next to the result folder while sampling (``out_dir/<name>.chain.h5``)
     and removed once the folder is written. With ``resume``, an interrupted chain is continued, and
     a result folder that is complete and was made from the same spec, data files and twitchfit
     version is kept as it is. A changed input is never mixed with old results: it is fitted afresh
-    (or, for a saved chain, refused with one line).
+    (or, for a saved chain, refused with one line). With ``report``, the folder also holds its
+    ``report.html`` (:func:`~twitchfit.results.folder.write_result`).
     """
     from ..inputs.spec import load_spec
     from ..results.folder import write_result
@@ -92,7 +94,7 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
                                  time.perf_counter() - start, "up_to_date", kept)
         action = "resumed" if resume and chain.exists() else "fitted"
         result = run_fit(spec, progress=progress, checkpoint_dir=out_dir, resume=resume)
-        folder = write_result(result, out_dir)
+        folder = write_result(result, out_dir, report=report)
         chain.unlink(missing_ok=True)
         # an interrupt that came as the chain finished: this fit is done, stop now
         if stop_requested():
@@ -200,7 +202,8 @@ def _check_unique_names(spec_paths) -> dict[int, BatchItem]:
 
 
 def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = None,
-              progress: bool = True, on_done=None, resume: bool = False) -> list[BatchItem]:
+              progress: bool = True, on_done=None, resume: bool = False,
+              report: bool = False) -> list[BatchItem]:
     """Fit every spec and write its result folder under ``out_dir``.
 
     Parameters
@@ -221,6 +224,8 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
         Called with each :class:`BatchItem` as it completes.
     resume : bool
         Continue interrupted chains and keep up-to-date result folders (see :func:`fit_one`).
+    report : bool
+        Write each fit's ``report.html`` with its folder (see :func:`fit_one`).
 
     Returns
     -------
@@ -262,21 +267,22 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
                             "(tcp://HOST:PORT) and that the scheduler runs",
                             field="--dask-scheduler", value=dask_scheduler) from None
         with client:
-            futures = {client.submit(fit_one, path, out_dir, False, resume, pure=False): position
+            futures = {client.submit(fit_one, path, out_dir, False, resume, report,
+                                     pure=False): position
                        for position, path in todo}
             for future in dask_completed(list(futures)):
                 finish(futures[future], future.result())
     elif jobs <= 1 or len(todo) <= 1:
         for position, path in todo:
             finish(position, fit_one(path, out_dir, progress=progress if single else False,
-                                     resume=resume))
+                                     resume=resume, report=report))
     else:
         from .workers import WorkerPool
 
         # A Ctrl-C or SIGTERM stops every running fit after its current step, with its chain saved,
         # and starts nothing new (see twitchfit.fit.workers).
         with WorkerPool(min(jobs, len(todo), os.cpu_count() or 1)) as pool:
-            arguments = [(path, out_dir, False, resume) for _, path in todo]
+            arguments = [(path, out_dir, False, resume, report) for _, path in todo]
             for index, item in pool.completed(fit_one, arguments, on_lost=_lost_fit):
                 finish(todo[index][0], item)
     if bar is not None:

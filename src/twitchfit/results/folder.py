@@ -26,7 +26,7 @@ POSTERIOR_FILE = "posterior.nc"
 FIGURES = ("fit.png", "corner.png", "chains.png")
 
 
-def write_result(result, out_dir) -> Path:
+def write_result(result, out_dir, report: bool = False) -> Path:
     """Write ``out_dir/<name>/`` atomically and return its path.
 
     Parameters
@@ -34,6 +34,12 @@ def write_result(result, out_dir) -> Path:
     result : twitchfit.fit.pipeline.FitResult
     out_dir : path
         The parent folder (created if missing).
+    report : bool
+        Also write the fit's ``report.html``
+        (:func:`twitchfit.results.report.write_report_if_stale`, stamped with the digest of the
+        folder's inputs), so that ``twitchfit report --index`` finds it current and does not draw
+        it again. It is the report ``twitchfit report`` would write,
+        byte for byte.
     """
     from ..plots import chains_figure, corner_figure, fit_figure, residuals_figure, save_figure
 
@@ -64,6 +70,10 @@ def write_result(result, out_dir) -> Path:
                           final / POSTERIOR_FILE)
             files["posterior"] = POSTERIOR_FILE
         write_json(summary.with_files(files).to_json(), partial / SUMMARY_FILE)
+        if report:
+            from .report.document import write_report_if_stale
+
+            write_report_if_stale(partial)
         publish_folder(partial, final)
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)

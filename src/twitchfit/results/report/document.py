@@ -72,6 +72,14 @@ def write_report(result_dir, out_file=None) -> Path:
     return write_text_atomic(path, text)
 
 
+def report_is_current(result_dir) -> bool:
+    """Whether ``result_dir/report.html`` is current (see :func:`write_report_if_stale`)."""
+    try:
+        return is_current(Path(result_dir) / REPORT_FILE, inputs_digest(result_dir, REPORT_FILE))
+    except OSError:
+        return False
+
+
 def write_report_if_stale(result_dir) -> tuple[Path, bool]:
     """Write ``result_dir/report.html`` unless the one there is current; return its path and
     whether it was written.

@@ -3,12 +3,14 @@ from, written into the report and compared before it is made again.
 
 A report is a pure function of its result folder (``summary.json``, ``posterior.nc``, the
 figures), of twitchfit's code and of the plotting library that draws its figures. The digest is a
-SHA-256 over all of them: every entry of the folder but the report itself (a regular file by name
-and bytes, a symbolic link by name and target, never followed), the source of every module of the
-installed twitchfit package and its shipped data, and the versions of matplotlib, numpy and
-Python. ``report --index`` of a folder whose reports carry the digest of their folder as it is now
-skips them: the report it would write is the one already there, byte for byte. Any change to an
-input, to twitchfit's code or to those versions makes a new digest, and the report is made again.
+SHA-256 over all of them: every entry of the folder (a regular file by name and bytes, a symbolic
+link by name and target, never followed) but the report itself and the owner record of a folder
+being written (:data:`twitchfit.files.OWNER_FILE`, removed when it is published), the source of
+every module of the installed twitchfit package and its shipped data, and the versions of
+matplotlib, numpy and Python. ``report --index`` of a folder whose reports carry the digest of
+their folder as it is now skips them: the report it would write is the one already there, byte
+for byte. Any change to an input, to twitchfit's code or to those versions makes a new digest, and
+the report is made again.
 
 The digest is an HTML comment on the report's second line, ``<!-- twitchfit report inputs
 sha256:<64 hex digits> -->``; nothing else in the report depends on it.
@@ -67,10 +69,13 @@ def inputs_digest(result_dir, report_name: str) -> str:
     str
         64 lowercase hexadecimal digits.
     """
+    from ...files import OWNER_FILE
+
     digest = hashlib.sha256(_code_digest().encode())
     folder = Path(result_dir)
     for entry in sorted(os.scandir(folder), key=lambda item: item.name):
-        if entry.name == report_name:
+        # the owner record of a folder being written goes when it is published
+        if entry.name in (report_name, OWNER_FILE):
             continue
         status = entry.stat(follow_symlinks=False)
         if stat.S_ISLNK(status.st_mode):

@@ -12,7 +12,7 @@ from ...files import write_text_atomic
 from ..folder import find_result_dirs
 from ..summary import Summary, read_summary
 from ..summary.file import SUMMARY_FILE
-from .document import REPORT_FILE, write_report_if_stale
+from .document import REPORT_FILE, report_is_current, write_report_if_stale
 from .figures import feasibility_png, feature_targets, fit_map_points, predicted_quantity
 from .html import badge_html, document_html, escape_html, figure_html, text_cell, value_html
 
@@ -161,7 +161,21 @@ class ReportsWritten:
                 "unchanged": [str(path) for path in self.unchanged]}
 
 
-def write_reports_and_index(results_dir) -> ReportsWritten:
+def _report_of(folder: Path) -> tuple:
+    """``write_report_if_stale(folder)`` as ``(path, written, None)``, or ``(None, False, why)``
+    (one line) when the report cannot be made; module-level, so worker processes can run it."""
+    try:
+        path, written = write_report_if_stale(folder)
+    except DataError as error:
+        return None, False, error.one_line()
+    return path, written, None
+
+
+def _report_lost(arguments, why: str) -> tuple:
+    return None, False, f"the worker process drawing it died twice ({why})"
+
+
+def write_reports_and_index(results_dir, jobs: int = 1) -> ReportsWritten:
     """Write ``report.html`` in every result folder of ``results_dir``, then the index.
 
     A report that is already current (it carries the digest of its folder, twitchfit's code and
@@ -169,20 +183,43 @@ def write_reports_and_index(results_dir) -> ReportsWritten:
     folder whose report cannot be made (unreadable summary, broken prior) is listed in
     ``failures`` and skipped; the others are still written.
 
+    Parameters
+    ----------
+    results_dir : path
+    jobs : int
+        Worker processes drawing the reports that are not current
+        (:class:`twitchfit.fit.workers.WorkerPool`); 1 draws them in this process. The reports are
+        the same either way.
+
     Raises
     ------
     DataError
         If ``results_dir`` is not a folder.
     """
     root = Path(results_dir)
-    reports = []
-    failures = []
-    unchanged = []
-    for folder in find_result_dirs(root, field="results_dir"):
-        try:
-            path, written = write_report_if_stale(folder)
-        except DataError as error:
-            failures.append((folder, error.one_line()))
+    folders = find_result_dirs(root, field="results_dir")
+    outcomes = [None] * len(folders)
+    stale = []
+    for position, folder in enumerate(folders):
+        if jobs <= 1:
+            outcomes[position] = _report_of(folder)
+        elif report_is_current(folder):
+            outcomes[position] = (folder / REPORT_FILE, False, None)
+        else:
+            stale.append(position)
+    if len(stale) == 1:
+        outcomes[stale[0]] = _report_of(folders[stale[0]])
+    elif stale:
+        from ...fit.workers import WorkerPool
+
+        with WorkerPool(min(jobs, len(stale))) as pool:
+            for index, outcome in pool.completed(_report_of, [(folders[i],) for i in stale],
+                                                 on_lost=_report_lost):
+                outcomes[stale[index]] = outcome
+    reports, failures, unchanged = [], [], []
+    for folder, (path, written, why) in zip(folders, outcomes):
+        if why is not None:
+            failures.append((folder, why))
         else:
             (reports if written else unchanged).append(path)
     return ReportsWritten(tuple(reports), write_index(root), tuple(failures), tuple(unchanged))
