@@ -108,7 +108,7 @@ def _command_validate(args) -> int:
     if args.study == "recovery":
         truth = default_truth(spec.path, dict(args.truth or []))
     replicates = run_study(spec.path, args.n, args.seed, truth=truth, jobs=args.jobs,
-                           progress=not args.no_progress)
+                           progress=not args.no_progress, dask_scheduler=args.dask_scheduler)
     if args.study == "sbc":
         summary = sbc_summary(replicates, spec.path, args.seed)
     else:
@@ -214,6 +214,9 @@ def _add_validate(commands) -> None:
                             help="study folder: JSON summary, figure and report.html")
         parser.add_argument("--seed", type=non_negative_int, default=1, help="study seed (1)")
         parser.add_argument("--jobs", type=positive_int, default=1, help="worker processes (1)")
+        parser.add_argument("--dask-scheduler", metavar="ADDRESS",
+                            help="run the replicates on the Dask cluster of this scheduler "
+                            "(tcp://HOST:PORT) instead of --jobs")
         parser.add_argument("--no-progress", action="store_true", help="no progress bar")
         parser.add_argument("--json", action="store_true", help="print the summary as plain JSON")
         parser.set_defaults(handler=_command_validate)

@@ -14,11 +14,12 @@ import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import DataError, FitError, TwitchfitError
+from ..errors import FitError, TwitchfitError
+from . import cluster
 from .progress import show_progress
 
 #: Seconds a batch waits for a Dask scheduler (``--dask-scheduler``) before it gives up.
-DASK_CONNECT_TIMEOUT_S = 10.0
+DASK_CONNECT_TIMEOUT_S = cluster.DASK_CONNECT_TIMEOUT_S
 
 
 @dataclass(frozen=True)
@@ -256,22 +257,10 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
             on_done(item)
 
     if dask_scheduler is not None:
-        from distributed import Client
-        from distributed import as_completed as dask_completed
-
-        try:
-            client = Client(dask_scheduler, timeout=DASK_CONNECT_TIMEOUT_S)
-        except (OSError, ValueError, TypeError) as error:
-            raise DataError(f"cannot reach the Dask scheduler within {DASK_CONNECT_TIMEOUT_S:g} s "
-                            f"({type(error).__name__}: {error}); check the address "
-                            "(tcp://HOST:PORT) and that the scheduler runs",
-                            field="--dask-scheduler", value=dask_scheduler) from None
-        with client:
-            futures = {client.submit(fit_one, path, out_dir, False, resume, report,
-                                     pure=False): position
-                       for position, path in todo}
-            for future in dask_completed(list(futures)):
-                finish(futures[future], future.result())
+        arguments = [(path, out_dir, False, resume, report) for _, path in todo]
+        for index, item in cluster.dask_completed(dask_scheduler, fit_one, arguments,
+                                                  timeout=DASK_CONNECT_TIMEOUT_S):
+            finish(todo[index][0], item)
     elif jobs <= 1 or len(todo) <= 1:
         for position, path in todo:
             finish(position, fit_one(path, out_dir, progress=progress if single else False,

@@ -322,17 +322,19 @@ def run_replicate(spec_path, seed: int, index: int, truth=None) -> Replicate:
 
 
 def run_study(spec_path, n: int, seed: int, truth=None, jobs: int = 1,
-              progress: bool = True) -> list:
-    """Run ``n`` replicates (in ``jobs`` processes) and return them in index order.
+              progress: bool = True, dask_scheduler: str | None = None) -> list:
+    """Run ``n`` replicates (in ``jobs`` processes, or on the Dask cluster of ``dask_scheduler``)
+    and return them in index order.
 
-    The numbers do not depend on ``jobs``: every replicate's random numbers come from
-    ``(seed, index)``.
+    The numbers do not depend on ``jobs`` or the cluster: every replicate's random numbers come
+    from ``(seed, index)``.
     """
     from .workers import run_all
 
     arguments = [(str(spec_path), seed, index, truth) for index in range(n)]
     label = "recovery" if truth is not None else "SBC"
-    return run_all(run_replicate, arguments, jobs, f"{label} replicates", progress)
+    return run_all(run_replicate, arguments, jobs, f"{label} replicates", progress,
+                   dask_scheduler=dask_scheduler)
 
 
 # -- statistics ------------------------------------------------------------------------------------

@@ -268,7 +268,7 @@ class WorkerPool:
 
 
 def run_all(function, argument_tuples, jobs: int = 1, description: str = "",
-            progress: bool = True) -> list:
+            progress: bool = True, dask_scheduler: str | None = None) -> list:
     """``function(*arguments)`` for every tuple, in this process or in ``jobs`` workers, with a
     progress bar.
 
@@ -284,6 +284,9 @@ def run_all(function, argument_tuples, jobs: int = 1, description: str = "",
         The bar's label.
     progress : bool or "always"
         Show the bar (tqdm, one tick per finished task; True: only when stderr is a terminal).
+    dask_scheduler : str, optional
+        Address of a Dask distributed scheduler: the tasks run on its cluster instead
+        (:func:`twitchfit.fit.cluster.dask_completed`), ``jobs`` is not used.
 
     Returns
     -------
@@ -299,7 +302,13 @@ def run_all(function, argument_tuples, jobs: int = 1, description: str = "",
     bar = tqdm(total=len(argument_tuples), desc=description, unit="fit",
                disable=not show_progress(progress))
     try:
-        if jobs <= 1:
+        if dask_scheduler is not None:
+            from .cluster import dask_completed
+
+            for index, result in dask_completed(dask_scheduler, function, argument_tuples):
+                results[index] = result
+                bar.update(1)
+        elif jobs <= 1:
             for index, arguments in enumerate(argument_tuples):
                 results[index] = function(*arguments)
                 bar.update(1)
