@@ -3,21 +3,21 @@
 Usage (from the repository root)::
 
     python benchmarks/bench_big_inputs.py                 # 10 minutes at 10 kHz: 6 million rows
-    python benchmarks/bench_big_inputs.py --minutes 1     # quicker
-    python benchmarks/bench_big_inputs.py --no-baseline   # skip the whole-file reads
+    python benchmarks/bench_big_inputs.py --minutes 2 --baseline-minutes 0.5   # quicker
 
 It writes a CSV and a ``.ddf`` record of ``--minutes`` minutes at 10 kHz (a twitch every second on a
-noisy baseline; neither is shipped) to a temporary folder, and then reads each in a fresh
-interpreter, two ways:
+noisy baseline; neither is shipped), and a shorter one of ``--baseline-minutes`` (1), to a
+temporary folder, and then reads each in a fresh interpreter:
 
-(a) the baseline: ``read_trace(path)``, every row (the reader's checks on every cell);
+(a) the baseline, on the shorter record only: ``read_trace(path)``, every row (the reader's checks
+    on every cell; about 50 us a row on this machine, so minutes and gigabytes for 6 million);
 (b) ``read_trace(path, read_window=(-50, 300))``: the rows within 50 ms before and 300 ms after the
-    first stimulus (:mod:`twitchfit.inputs.traces.windowed`);
+    first stimulus (:mod:`twitchfit.inputs.traces.windowed`), on both records;
 
-each with its wall time (best of ``--repeats``) and the child's peak resident memory
-(``resource.getrusage(RUSAGE_SELF).ru_maxrss``), against that of a child that only imports
-twitchfit's trace readers, and the ratios (a)/(b). It also checks that (b)'s samples equal (a)'s in
-the window.
+each with its wall time after the imports (best of ``--repeats``) and the child's peak resident
+memory (``resource.getrusage(RUSAGE_SELF).ru_maxrss``, imports included: compare with the child
+that only imports the readers), and the ratios (a)/(b) on the shorter record. It also checks that
+(b)'s samples equal (a)'s in the window.
 """
 from __future__ import annotations
 
@@ -88,47 +88,60 @@ def _child(path, fmt, window, save=None) -> dict:
     return json.loads(done.stdout)
 
 
+def _best(path, fmt, window, repeats) -> dict:
+    """The quickest of ``repeats`` children reading ``path``."""
+    return min((_child(path, fmt, window) for _ in range(repeats)), key=lambda run: run["seconds"])
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--minutes", type=float, default=10.0)
+    parser.add_argument("--minutes", type=float, default=10.0, help="the long record (10)")
+    parser.add_argument("--baseline-minutes", type=float, default=1.0,
+                        help="the record the whole-file read is timed on (1); 0 skips it")
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--seed", type=int, default=7)
-    parser.add_argument("--no-baseline", action="store_true", help="skip the whole-file reads")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="twitchfit-bench-big-") as work:
         folder = Path(work)
-        start = time.perf_counter()
-        paths = _write(folder, args.minutes, args.seed)
-        rows = int(round(args.minutes * 60.0 * RATE_HZ))
-        print(f"{rows:,} rows at 10 kHz written in {time.perf_counter() - start:.1f} s: "
-              + ", ".join(f"{fmt} {path.stat().st_size / 1e6:.0f} MB"
-                          for fmt, path in paths.items()))
-        imported = _child(paths["csv"], "csv", "none")
-        print(f"importing the readers alone: peak RSS {imported['peak_mb']:.0f} MB")
-        print("| format | read | rows kept | time | peak RSS | time ratio | memory ratio |")
+        records = [("long", args.minutes)]
+        if args.baseline_minutes > 0:
+            records.insert(0, ("short", args.baseline_minutes))
+        files = {}
+        for name, minutes in records:
+            start = time.perf_counter()
+            (folder / name).mkdir()
+            files[name] = _write(folder / name, minutes, args.seed)
+            rows = int(round(minutes * 60.0 * RATE_HZ))
+            print(f"{name}: {minutes:g} min, {rows:,} rows at 10 kHz, written in "
+                  f"{time.perf_counter() - start:.0f} s: " + ", ".join(
+                      f"{fmt} {path.stat().st_size / 1e6:.0f} MB"
+                      for fmt, path in files[name].items()))
+        imported = _child(files["long"]["csv"], "csv", "none")
+        print(f"a child that only imports the readers: peak RSS {imported['peak_mb']:.0f} MB")
+        print("| record | format | read | rows kept | time | peak RSS | whole / window |")
         print("|---|---|---|---|---|---|---|")
-        for fmt, path in paths.items():
-            _child(path, fmt, list(WINDOW_MS), folder / f"{fmt}_w.npz")
-            run = min((_child(path, fmt, list(WINDOW_MS)) for _ in range(args.repeats)),
-                      key=lambda run: run["seconds"])
-            if not args.no_baseline:
-                whole = min((_child(path, fmt, None) for _ in range(args.repeats)),
-                            key=lambda run: run["seconds"])
-                _child(path, fmt, None, folder / f"{fmt}_all.npz")
-                kept, every = np.load(folder / f"{fmt}_w.npz"), np.load(folder / f"{fmt}_all.npz")
-                relative = every["time"] - every["stimulus"]
-                inside = (relative >= WINDOW_MS[0]) & (relative <= WINDOW_MS[1])
-                equal = (np.array_equal(kept["time"], every["time"][inside])
-                         and np.array_equal(kept["signal"], every["signal"][inside]))
-                print(f"| {fmt} | (a) every row | {whole['rows']:,} | {whole['seconds']:.2f} s "
-                      f"| {whole['peak_mb']:.0f} MB | | |")
-            ratios = ("| |" if args.no_baseline else
-                      f"| {whole['seconds'] / run['seconds']:.0f}x "
-                      f"| {whole['peak_mb'] / run['peak_mb']:.1f}x |")
-            print(f"| {fmt} | (b) read_window {list(WINDOW_MS)} | {run['rows']:,} "
-                  f"| {run['seconds']:.2f} s | {run['peak_mb']:.0f} MB {ratios}")
-            if not args.no_baseline:
-                print(f"  {fmt}: the window's samples equal the whole read's: {equal}")
+        for name, minutes in records:
+            for fmt, path in files[name].items():
+                run = _best(path, fmt, list(WINDOW_MS), args.repeats)
+                label = f"{minutes:g} min"
+                if name == "short":
+                    whole = _best(path, fmt, None, args.repeats)
+                    _child(path, fmt, list(WINDOW_MS), folder / f"{fmt}_w.npz")
+                    _child(path, fmt, None, folder / f"{fmt}_all.npz")
+                    kept = np.load(folder / f"{fmt}_w.npz")
+                    every = np.load(folder / f"{fmt}_all.npz")
+                    relative = every["time"] - every["stimulus"]
+                    inside = (relative >= WINDOW_MS[0]) & (relative <= WINDOW_MS[1])
+                    equal = (np.array_equal(kept["time"], every["time"][inside])
+                             and np.array_equal(kept["signal"], every["signal"][inside]))
+                    print(f"| {label} | {fmt} | (a) every row | {whole['rows']:,} "
+                          f"| {whole['seconds']:.2f} s | {whole['peak_mb']:.0f} MB | |")
+                    ratio = (f"{whole['seconds'] / run['seconds']:.0f}x time, "
+                             f"{whole['peak_mb'] / run['peak_mb']:.2f}x memory; equal: {equal}")
+                else:
+                    ratio = ""
+                print(f"| {label} | {fmt} | (b) read_window {list(WINDOW_MS)} | {run['rows']:,} "
+                      f"| {run['seconds']:.2f} s | {run['peak_mb']:.0f} MB | {ratio} |")
     return 0
 
 

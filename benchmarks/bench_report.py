@@ -7,7 +7,8 @@ Usage (from the repository root)::
     git archive 25fc53e src | tar -x -C /tmp/before          # the code before this change
     python benchmarks/bench_report.py --results /tmp/idx_results --before /tmp/before/src
 
-Without ``--results`` the script fits ``fits/frog_tibialis_10C.toml`` once (about half a minute)
+Without ``--results`` the script fits ``fits/frog_tibialis_10C.toml`` once with ``--report``
+(about half a minute)
 and copies the result folder ``--n`` times (default 20) under different names: every copy is drawn
 in full, so the timing is that of 20 fits.
 
@@ -20,6 +21,10 @@ are not timed):
 (c) this code again on the folder (b) wrote: every report current, none drawn (target: under 5 s
     for 20 fits);
 (d) this code after one fit's ``report.html`` was removed: one report drawn;
+(e) this code with ``--jobs 2`` (two worker processes), no report there yet;
+(f) without ``--results``: the copies as ``twitchfit fit --report`` left them (each with its
+    report, which the index finds current; the target, under 5 s for 20 fits, for a user who
+    fits with ``--report``);
 with the ratios (a)/(b), (a)/(c), (b)/(c), and the cost of drawing one report, ((b) - (c)) / N.
 With ``--before`` the outputs of (a) and (b) are also compared: each ``report.html`` of (b) without
 its digest line must equal (a)'s byte for byte, and the ``index.html`` files must be equal.
@@ -47,20 +52,20 @@ def _environment(source: str | None) -> dict:
     return environment
 
 
-def _report_index(folder: Path, source: str | None) -> float:
-    """Wall time of one ``report --index folder``, seconds."""
+def _report_index(folder: Path, source: str | None, *options: str) -> float:
+    """Wall time of one ``report --index folder [options]``, seconds."""
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "twitchfit", "report", "--index", str(folder)],
+    subprocess.run([sys.executable, "-m", "twitchfit", "report", "--index", str(folder), *options],
                    check=True, stdout=subprocess.DEVNULL, env=_environment(source))
     return time.perf_counter() - start
 
 
-def _fresh_copy(pristine: Path, work: Path, name: str) -> Path:
+def _fresh_copy(pristine: Path, work: Path, name: str, keep_reports: bool = False) -> Path:
     target = work / name / pristine.name  # the same folder name, so index.html compares
     if target.parent.exists():
         shutil.rmtree(target.parent)
     shutil.copytree(pristine, target, symlinks=True)
-    for report in target.glob("*/report.html"):
+    for report in [] if keep_reports else target.glob("*/report.html"):
         report.unlink()
     for index in target.glob("index.html"):
         index.unlink()
@@ -70,8 +75,8 @@ def _fresh_copy(pristine: Path, work: Path, name: str) -> Path:
 def _made_results(work: Path, n: int) -> Path:
     """``n`` copies of one small fit's result folder, in ``work/results``."""
     fitted = work / "fitted"
-    subprocess.run([sys.executable, "-m", "twitchfit", "fit", str(SPEC), "--out", str(fitted)],
-                   check=True, stdout=subprocess.DEVNULL, env=_environment(None))
+    subprocess.run([sys.executable, "-m", "twitchfit", "fit", str(SPEC), "--out", str(fitted),
+                    "--report"], check=True, stdout=subprocess.DEVNULL, env=_environment(None))
     (single,) = [path for path in fitted.iterdir() if (path / "summary.json").is_file()]
     results = work / "results"
     for index in range(n):
@@ -86,11 +91,13 @@ def _without_digest(text: bytes) -> bytes:
     return first + b"\n" + rest
 
 
-def _compare(before: Path, after: Path) -> str:
+def _compare(before: Path, after: Path, strip: bool = True) -> str:
+    """Whether the reports and index in ``after`` equal those in ``before`` (with ``strip``: once
+    the digest line of ``after``'s reports is removed)."""
     different = []
     for report in sorted(before.glob("*/report.html")):
-        mine = after / report.parent.name / "report.html"
-        if _without_digest(mine.read_bytes()) != report.read_bytes():
+        mine = (after / report.parent.name / "report.html").read_bytes()
+        if (_without_digest(mine) if strip else mine) != report.read_bytes():
             different.append(report.parent.name)
     if (before / "index.html").read_bytes() != (after / "index.html").read_bytes():
         different.append("index.html")
@@ -128,16 +135,27 @@ def main(argv=None) -> None:
             first.unlink()
             best = min(best, _report_index(drawn, None))
         times["d"] = best
+        times["e"] = min(_report_index(_fresh_copy(pristine, work, "e"), None, "--jobs", "2")
+                         for _ in range(args.repeats))
+        with_reports = list(pristine.glob("*/report.html"))
+        if with_reports:
+            times["f"] = min(_report_index(_fresh_copy(pristine, work, "f", keep_reports=True),
+                                           None) for _ in range(args.repeats))
         labels = {"a": "(a) previous code, no reports yet",
                   "b": "(b) this code, no reports yet (all drawn)",
                   "c": "(c) this code, all reports current (none drawn)",
-                  "d": "(d) this code, one report to draw"}
+                  "d": "(d) this code, one report to draw",
+                  "e": "(e) this code, --jobs 2, no reports yet",
+                  "f": f"(f) folders of fit --report ({len(with_reports)} reports)"}
         for key, seconds in times.items():
             print(f"{labels[key]:<50s} {seconds:8.2f} s")
         if "a" in times:
             print(f"(a)/(b) {times['a'] / times['b']:.2f}   (a)/(c) {times['a'] / times['c']:.2f}")
         print(f"(b)/(c) {times['b'] / times['c']:.2f}   one report drawn: "
-              f"{(times['b'] - times['c']) / n:.2f} s")
+              f"{(times['b'] - times['c']) / n:.2f} s   (b)/(e) {times['b'] / times['e']:.2f}"
+              + (f"   (b)/(f) {times['b'] / times['f']:.2f}" if "f" in times else ""))
+        print("(e) against (b): " + _compare(drawn, work / "e" / pristine.name, strip=False)
+              .replace(" (but its digest line)", ""))
         if args.before:
             print(_compare(work / "a" / pristine.name, drawn))
 
