@@ -62,6 +62,23 @@ _TIME_TOLERANCE_MS = 1e-6
 BASELINE_NONE_HINT = "; pass baseline=None to subtract none"
 
 
+def time_pair(value, field: str, label: str) -> tuple[float, float]:
+    """``value`` as a pair ``(start, end)`` of finite numbers (ms after the stimulus).
+
+    Raises
+    ------
+    DataError
+        Naming ``label`` (the file), ``field`` and the value, if it is not such a pair.
+    """
+    try:
+        start, end = value
+    except (TypeError, ValueError):
+        raise DataError(f"{field} must be a pair [start, end] in ms after the stimulus",
+                        file=label, field=field, value=value) from None
+    return (check_number(start, field, file=label, error=DataError),
+            check_number(end, field, file=label, error=DataError))
+
+
 def _check_twitch(trace: Trace, relative, values, baseline_sd: float, min_rise_sd: float) -> None:
     """The twitch check of :func:`preprocess`: DataError when the record holds no twitch."""
     after = values[relative >= 0.0]
@@ -282,13 +299,7 @@ def preprocess(trace: Trace, stimulus_time=None, window=None, baseline="pre_stim
     values = signal - baseline_value
 
     if window is not None:
-        try:
-            start, end = window
-        except (TypeError, ValueError):
-            raise DataError("window must be a pair [start, end] in ms after the stimulus",
-                            file=label, field="window", value=window) from None
-        start = check_number(start, "window", file=label, error=DataError)
-        end = check_number(end, "window", file=label, error=DataError)
+        start, end = time_pair(window, "window", label)
         if not start < end:
             raise DataError(f"window start must be below its end, got [{start!r}, {end!r}]",
                             file=label, field="window", value=[start, end])

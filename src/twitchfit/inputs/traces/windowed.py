@@ -38,6 +38,7 @@ import numpy as np
 from ...errors import DataError
 from .csv import csv_trace_from_text, read_csv_trace
 from .ddf import ddf_data_header_line, ddf_trace_from_text, read_ddf
+from .preprocess import time_pair
 from .text import uniform_rate_hz
 from .types import Trace, check_signal_kind
 
@@ -63,15 +64,7 @@ def check_read_window(read_window, label: str) -> tuple[float, float]:
     DataError
         Naming ``read_window`` and the value, if it is not such a pair of finite numbers.
     """
-    from ...checks import check_number
-
-    try:
-        start, end = read_window
-    except (TypeError, ValueError):
-        raise DataError("read_window must be a pair [start, end] in ms after the stimulus",
-                        file=label, field="read_window", value=read_window) from None
-    start = check_number(start, "read_window", file=label, error=DataError)
-    end = check_number(end, "read_window", file=label, error=DataError)
+    start, end = time_pair(read_window, "read_window", label)
     if not start < 0.0 < end:
         raise DataError(f"read_window must hold the stimulus (start < 0 < end, in ms after it; the "
                         f"samples before it give the baseline), got [{start!r}, {end!r}]",
