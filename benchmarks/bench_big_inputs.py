@@ -50,8 +50,20 @@ if window != "none":  # "none": import only; null: every row
         import numpy as np
         np.savez(sys.argv[4], time=trace.time_ms, signal=trace.signal, stimulus=trace.stimulus_ms)
 done = time.perf_counter()
-print(json.dumps({"seconds": done - imported, "rows": rows,
+# ru_maxrss survives fork and exec on Linux (a child starts at its parent's peak), so the files are
+# written in another child; VmHWM, the peak of this process's own memory map, says the same here
+high_water = next((int(line.split()[1]) / 1024.0 for line in open("/proc/self/status")
+                   if line.startswith("VmHWM:")), None)
+print(json.dumps({"seconds": done - imported, "rows": rows, "vmhwm_mb": high_water,
                   "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))
+"""
+
+_WRITER = r"""
+import sys
+sys.path.insert(0, sys.argv[1])
+from pathlib import Path
+from bench_big_inputs import _write
+_write(Path(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]))
 """
 
 
@@ -110,14 +122,18 @@ def main(argv=None) -> int:
         for name, minutes in records:
             start = time.perf_counter()
             (folder / name).mkdir()
-            files[name] = _write(folder / name, minutes, args.seed)
+            # in a child, so that this process (whose peak RSS its children inherit) stays small
+            subprocess.run([sys.executable, "-c", _WRITER, str(Path(__file__).parent),
+                            str(folder / name), repr(minutes), str(args.seed)], check=True)
+            files[name] = {"csv": folder / name / "long.csv", "ddf": folder / name / "long.ddf"}
             rows = int(round(minutes * 60.0 * RATE_HZ))
             print(f"{name}: {minutes:g} min, {rows:,} rows at 10 kHz, written in "
                   f"{time.perf_counter() - start:.0f} s: " + ", ".join(
                       f"{fmt} {path.stat().st_size / 1e6:.0f} MB"
                       for fmt, path in files[name].items()))
         imported = _child(files["long"]["csv"], "csv", "none")
-        print(f"a child that only imports the readers: peak RSS {imported['peak_mb']:.0f} MB")
+        print(f"a child that only imports the readers: peak RSS {imported['peak_mb']:.0f} MB "
+              f"(VmHWM {imported['vmhwm_mb']:.0f} MB)")
         print("| record | format | read | rows kept | time | peak RSS | whole / window |")
         print("|---|---|---|---|---|---|---|")
         for name, minutes in records:

@@ -72,7 +72,7 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False,
     a result folder that is complete and was made from the same spec, data files and twitchfit
     version is kept as it is. A changed input is never mixed with old results: it is fitted afresh
     (or, for a saved chain, refused with one line). With ``report``, the folder also holds its
-    ``report.html`` (:func:`~twitchfit.results.folder.write_result`).
+    ``report.html``, written before it is published, as ``twitchfit report`` would write it.
     """
     from ..inputs.spec import load_spec
     from ..results.folder import write_result
@@ -95,7 +95,7 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False,
                                  time.perf_counter() - start, "up_to_date", kept)
         action = "resumed" if resume and chain.exists() else "fitted"
         result = run_fit(spec, progress=progress, checkpoint_dir=out_dir, resume=resume)
-        folder = write_result(result, out_dir, report=report)
+        folder = write_result(result, out_dir, before_publish=_write_report if report else None)
         chain.unlink(missing_ok=True)
         # an interrupt that came as the chain finished: this fit is done, stop now
         if stop_requested():
@@ -110,6 +110,13 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False,
         text = f"{type(error).__name__}: {error} (at {Path(where.filename).name}:{where.lineno})"
         return BatchItem(str(spec_path), name, "failed", None, text, False,
                          time.perf_counter() - start)
+
+
+def _write_report(folder) -> None:
+    """The ``report.html`` of a result folder about to be published (``fit --report``)."""
+    from ..results.report.document import write_report_if_stale
+
+    write_report_if_stale(folder)
 
 
 def _up_to_date_summary(folder: Path, spec):

@@ -26,7 +26,7 @@ POSTERIOR_FILE = "posterior.nc"
 FIGURES = ("fit.png", "corner.png", "chains.png")
 
 
-def write_result(result, out_dir, report: bool = False) -> Path:
+def write_result(result, out_dir, before_publish=None) -> Path:
     """Write ``out_dir/<name>/`` atomically and return its path.
 
     Parameters
@@ -34,12 +34,11 @@ def write_result(result, out_dir, report: bool = False) -> Path:
     result : twitchfit.fit.pipeline.FitResult
     out_dir : path
         The parent folder (created if missing).
-    report : bool
-        Also write the fit's ``report.html``
-        (:func:`twitchfit.results.report.write_report_if_stale`, stamped with the digest of the
-        folder's inputs), so that ``twitchfit report --index`` finds it current and does not draw
-        it again. It is the report ``twitchfit report`` would write,
-        byte for byte.
+    before_publish : callable, optional
+        Called with the complete temporary folder just before it is renamed into place, to add a
+        file made from the others: ``twitchfit fit --report`` passes
+        :func:`twitchfit.results.report.document.write_report_if_stale`, so the folder appears
+        with its ``report.html``.
     """
     from ..plots import chains_figure, corner_figure, fit_figure, residuals_figure, save_figure
 
@@ -70,10 +69,8 @@ def write_result(result, out_dir, report: bool = False) -> Path:
                           final / POSTERIOR_FILE)
             files["posterior"] = POSTERIOR_FILE
         write_json(summary.with_files(files).to_json(), partial / SUMMARY_FILE)
-        if report:
-            from .report.document import write_report_if_stale
-
-            write_report_if_stale(partial)
+        if before_publish is not None:
+            before_publish(partial)
         publish_folder(partial, final)
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)
