@@ -58,6 +58,7 @@ def main(argv=None) -> int:
         start = time.perf_counter()
         replicates = run_study(args.spec, args.n, args.seed, progress=False, **options)
         rows.append((label, time.perf_counter() - start, replicates))
+        print(f"  {label}: {rows[-1][1]:.1f} s", flush=True)  # as it goes; the table follows
         return rows[-1]
 
     baseline = timed("(a) one process, --jobs 1")
