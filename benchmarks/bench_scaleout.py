@@ -67,7 +67,7 @@ def main(argv=None) -> int:
     for workers in args.workers:
         start = time.perf_counter()
         with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                      dashboard_address=None) as cluster:
+                                      dashboard_address=":0") as cluster:
             startups[workers] = time.perf_counter() - start
             timed(f"(c) Dask LocalCluster, {workers} worker process{'es' * (workers > 1)}",
                   dask_scheduler=cluster.scheduler_address)

@@ -21,7 +21,7 @@ def test_run_all_on_a_cluster_equals_run_all_here():
     arguments = [(float(base), 0.5 + index) for index, base in enumerate(range(2, 14))]
     here = run_all(math.pow, arguments, jobs=1, progress=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=":0") as cluster:
         there = run_all(math.pow, arguments, progress=False,
                         dask_scheduler=cluster.scheduler_address)
     assert there == here == [math.pow(*pair) for pair in arguments]
