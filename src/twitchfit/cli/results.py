@@ -23,6 +23,7 @@ from .arguments import (
     check_plot_option,
     output_file,
     output_folder,
+    positive_int,
     print_json,
 )
 
@@ -111,11 +112,14 @@ def _command_report(args) -> int:
     from ..results.report.document import report_scripts, write_report_files
 
     javascript = "inline" if args.inline_js else "shared"
+    if args.jobs > 1 and not args.index:
+        raise DataError("--jobs is for --index (the reports of a results folder)", field="--jobs",
+                        value=args.jobs)
     if args.index:
         if len(args.result_dirs) != 1:
             raise DataError("--index takes one RESULTS_DIR (the --out folder of twitchfit fit)",
                             field="--index", value=" ".join(args.result_dirs))
-        written = write_reports_and_index(args.result_dirs[0], javascript)
+        written = write_reports_and_index(args.result_dirs[0], javascript, jobs=args.jobs)
         for failure_folder, message in written.failures:
             print(f"twitchfit: error: could not write the report of {failure_folder}: {message}",
                   file=sys.stderr)
@@ -263,6 +267,8 @@ def _add_report(commands) -> None:
                         help="put plotly.js inside every page written (one file to e-mail, "
                         "4.8 MB more) instead of one shared assets/plotly.min.js beside the "
                         "results")
+    report.add_argument("--jobs", type=positive_int, default=1,
+                        help="with --index: worker processes drawing the reports (1)")
     report.set_defaults(handler=_command_report)
 
 

@@ -14,11 +14,12 @@ import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import DataError, FitError, TwitchfitError
+from ..errors import FitError, TwitchfitError
+from . import cluster
 from .progress import show_progress
 
 #: Seconds a batch waits for a Dask scheduler (``--dask-scheduler``) before it gives up.
-DASK_CONNECT_TIMEOUT_S = 10.0
+DASK_CONNECT_TIMEOUT_S = cluster.DASK_CONNECT_TIMEOUT_S
 
 
 @dataclass(frozen=True)
@@ -62,14 +63,16 @@ class BatchItem:
                 if name != "fit_summary"}
 
 
-def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) -> BatchItem:
+def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False,
+            report: bool = False) -> BatchItem:
     """Load, fit and write one spec; report failures instead of raising.
 
     The chain is checkpointed next to the result folder while sampling (``out_dir/<name>.chain.h5``)
     and removed once the folder is written. With ``resume``, an interrupted chain is continued, and
     a result folder that is complete and was made from the same spec, data files and twitchfit
     version is kept as it is. A changed input is never mixed with old results: it is fitted afresh
-    (or, for a saved chain, refused with one line).
+    (or, for a saved chain, refused with one line). With ``report``, the folder also holds its
+    ``report.html``, written before it is published, as ``twitchfit report`` would write it.
     """
     from ..inputs.spec import load_spec
     from ..results.folder import write_result
@@ -92,7 +95,7 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
                                  time.perf_counter() - start, "up_to_date", kept)
         action = "resumed" if resume and chain.exists() else "fitted"
         result = run_fit(spec, progress=progress, checkpoint_dir=out_dir, resume=resume)
-        folder = write_result(result, out_dir)
+        folder = write_result(result, out_dir, before_publish=_write_report if report else None)
         chain.unlink(missing_ok=True)
         # an interrupt that came as the chain finished: this fit is done, stop now
         if stop_requested():
@@ -107,6 +110,13 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False) ->
         text = f"{type(error).__name__}: {error} (at {Path(where.filename).name}:{where.lineno})"
         return BatchItem(str(spec_path), name, "failed", None, text, False,
                          time.perf_counter() - start)
+
+
+def _write_report(folder) -> None:
+    """The ``report.html`` of a result folder about to be published (``fit --report``)."""
+    from ..results.report.document import write_report_if_stale
+
+    write_report_if_stale(folder)
 
 
 def _up_to_date_summary(folder: Path, spec):
@@ -200,7 +210,8 @@ def _check_unique_names(spec_paths) -> dict[int, BatchItem]:
 
 
 def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = None,
-              progress: bool = True, on_done=None, resume: bool = False) -> list[BatchItem]:
+              progress: bool = True, on_done=None, resume: bool = False,
+              report: bool = False) -> list[BatchItem]:
     """Fit every spec and write its result folder under ``out_dir``.
 
     Parameters
@@ -221,6 +232,8 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
         Called with each :class:`BatchItem` as it completes.
     resume : bool
         Continue interrupted chains and keep up-to-date result folders (see :func:`fit_one`).
+    report : bool
+        Write each fit's ``report.html`` with its folder (see :func:`fit_one`).
 
     Returns
     -------
@@ -251,32 +264,21 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
             on_done(item)
 
     if dask_scheduler is not None:
-        from distributed import Client
-        from distributed import as_completed as dask_completed
-
-        try:
-            client = Client(dask_scheduler, timeout=DASK_CONNECT_TIMEOUT_S)
-        except (OSError, ValueError, TypeError) as error:
-            raise DataError(f"cannot reach the Dask scheduler within {DASK_CONNECT_TIMEOUT_S:g} s "
-                            f"({type(error).__name__}: {error}); check the address "
-                            "(tcp://HOST:PORT) and that the scheduler runs",
-                            field="--dask-scheduler", value=dask_scheduler) from None
-        with client:
-            futures = {client.submit(fit_one, path, out_dir, False, resume, pure=False): position
-                       for position, path in todo}
-            for future in dask_completed(list(futures)):
-                finish(futures[future], future.result())
+        arguments = [(path, out_dir, False, resume, report) for _, path in todo]
+        for index, item in cluster.dask_completed(dask_scheduler, fit_one, arguments,
+                                                  timeout=DASK_CONNECT_TIMEOUT_S):
+            finish(todo[index][0], item)
     elif jobs <= 1 or len(todo) <= 1:
         for position, path in todo:
             finish(position, fit_one(path, out_dir, progress=progress if single else False,
-                                     resume=resume))
+                                     resume=resume, report=report))
     else:
         from .workers import WorkerPool
 
         # A Ctrl-C or SIGTERM stops every running fit after its current step, with its chain saved,
         # and starts nothing new (see twitchfit.fit.workers).
         with WorkerPool(min(jobs, len(todo), os.cpu_count() or 1)) as pool:
-            arguments = [(path, out_dir, False, resume) for _, path in todo]
+            arguments = [(path, out_dir, False, resume, report) for _, path in todo]
             for index, item in pool.completed(fit_one, arguments, on_lost=_lost_fit):
                 finish(todo[index][0], item)
     if bar is not None:

@@ -28,7 +28,7 @@ POSTERIOR_FILE = "posterior.nc"
 FIGURES = ("fit.png", "corner.png", "chains.png")
 
 
-def write_result(result, out_dir, figures: bool = True) -> Path:
+def write_result(result, out_dir, figures: bool = True, before_publish=None) -> Path:
     """Write ``out_dir/<name>/`` atomically and return its path.
 
     Parameters
@@ -39,6 +39,11 @@ def write_result(result, out_dir, figures: bool = True) -> Path:
     figures : bool
         Draw the figures; False writes ``summary.json`` and ``posterior.nc`` alone (what
         ``twitchfit compare`` and the database read), for studies that fit many times.
+    before_publish : callable, optional
+        Called with the complete temporary folder just before it is renamed into place, to add a
+        file made from the others: ``twitchfit fit --report`` passes
+        :func:`twitchfit.results.report.document.write_report_if_stale`, so the folder appears
+        with its ``report.html``.
     """
     from ..fit.predictive_curves import PREDICTIVE_FILE, predictive_table
     from ..plots import chains_figure, corner_figure, fit_figure, residuals_figure, save_figure
@@ -76,6 +81,8 @@ def write_result(result, out_dir, figures: bool = True) -> Path:
                           final / POSTERIOR_FILE)
             files["posterior"] = POSTERIOR_FILE
         write_json(summary.with_files(files).to_json(), partial / SUMMARY_FILE)
+        if before_publish is not None:
+            before_publish(partial)
         publish_folder(partial, final)
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)

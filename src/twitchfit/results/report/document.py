@@ -132,6 +132,14 @@ def report_digest(result_dir, javascript: str | None = "shared") -> str:
                          for other in comparison_folders(result_dir)])
 
 
+def report_is_current(result_dir, javascript: str | None = "shared") -> bool:
+    """Whether ``result_dir/report.html`` is current (see :func:`write_report_if_stale`)."""
+    try:
+        return is_current(Path(result_dir) / REPORT_FILE, report_digest(result_dir, javascript))
+    except OSError:
+        return False
+
+
 def write_report_if_stale(result_dir, javascript: str | None = "shared") -> tuple[Path, bool]:
     """Write ``result_dir/report.html`` unless the one there is current; return its path and
     whether it was written.

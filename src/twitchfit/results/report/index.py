@@ -22,7 +22,7 @@ from .across import (
     section_temperature,
 )
 from .comparison import section_index_comparisons
-from .document import REPORT_FILE, write_report_if_stale
+from .document import REPORT_FILE, report_is_current, write_report_if_stale
 from .figures import (
     _shipped_literature,
     feasibility_png,
@@ -270,7 +270,22 @@ class ReportsWritten:
                 "unchanged": [str(path) for path in self.unchanged]}
 
 
-def write_reports_and_index(results_dir, javascript: str | None = SHARED) -> ReportsWritten:
+def _report_of(folder: Path, javascript: str | None = SHARED) -> tuple:
+    """``write_report_if_stale(folder)`` as ``(path, written, None)``, or ``(None, False, why)``
+    (one line) when the report cannot be made; module-level, so worker processes can run it."""
+    try:
+        path, written = write_report_if_stale(folder, javascript)
+    except DataError as error:
+        return None, False, error.one_line()
+    return path, written, None
+
+
+def _report_lost(arguments, why: str) -> tuple:
+    return None, False, f"the worker process drawing it died twice ({why})"
+
+
+def write_reports_and_index(results_dir, javascript: str | None = SHARED,
+                            jobs: int = 1) -> ReportsWritten:
     """Write ``report.html`` in every result folder of ``results_dir``, then the index.
 
     A report that is already current (it carries the digest of its folder, twitchfit's code and
@@ -278,20 +293,45 @@ def write_reports_and_index(results_dir, javascript: str | None = SHARED) -> Rep
     folder whose report cannot be made (unreadable summary, broken prior) is listed in
     ``failures`` and skipped; the others are still written.
 
+    Parameters
+    ----------
+    results_dir : path
+    javascript : {"shared", "inline"} or None
+        How the pages load plotly.js (None: static pages).
+    jobs : int
+        Worker processes drawing the reports that are not current
+        (:class:`twitchfit.fit.workers.WorkerPool`); 1 draws them in this process. The reports are
+        the same either way.
+
     Raises
     ------
     DataError
         If ``results_dir`` is not a folder.
     """
     root = Path(results_dir)
-    reports = []
-    failures = []
-    unchanged = []
-    for folder in find_result_dirs(root, field="results_dir"):
-        try:
-            path, written = write_report_if_stale(folder, javascript)
-        except DataError as error:
-            failures.append((folder, error.one_line()))
+    folders = find_result_dirs(root, field="results_dir")
+    outcomes = [None] * len(folders)
+    stale = []
+    for position, folder in enumerate(folders):
+        if jobs <= 1:
+            outcomes[position] = _report_of(folder, javascript)
+        elif report_is_current(folder, javascript):
+            outcomes[position] = (folder / REPORT_FILE, False, None)
+        else:
+            stale.append(position)
+    if len(stale) == 1:
+        outcomes[stale[0]] = _report_of(folders[stale[0]], javascript)
+    elif stale:
+        from ...fit.workers import WorkerPool
+
+        with WorkerPool(min(jobs, len(stale))) as pool:
+            tasks = [(folders[i], javascript) for i in stale]
+            for index, outcome in pool.completed(_report_of, tasks, on_lost=_report_lost):
+                outcomes[stale[index]] = outcome
+    reports, failures, unchanged = [], [], []
+    for folder, (path, written, why) in zip(folders, outcomes):
+        if why is not None:
+            failures.append((folder, why))
         else:
             (reports if written else unchanged).append(path)
     return ReportsWritten(tuple(reports), write_index(root, javascript=javascript),
