@@ -62,7 +62,7 @@ LAST_CPU = {"seconds": 0.0}
 
 
 def _report_index(folder: Path, source: str | None, *options: str) -> float:
-    """Wall time of one ``report --index folder [options]``, seconds (its CPU time in ``LAST_CPU``)."""
+    """Wall time of one ``report --index folder [options]``, seconds (CPU time in ``LAST_CPU``)."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     subprocess.run([sys.executable, "-m", "twitchfit", "report", "--index", str(folder), *options],
