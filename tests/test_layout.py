@@ -128,3 +128,16 @@ def test_only_the_model_names_the_cascades_parameters():
             if text and pattern.search(text):
                 found.append(f"{path.relative_to(PACKAGE)}:{node.lineno}")
     assert found == []
+
+
+def test_every_subpackage_is_installed():
+    """pyproject.toml lists every package of src/twitchfit (a package missing from the list is
+    left out of a non-editable install, as CI's, while an editable one still finds it)."""
+    import tomllib
+
+    root = Path(__file__).resolve().parents[1]
+    listed = set(tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
+                 ["packages"])
+    found = {".".join(path.parent.relative_to(root / "src").parts)
+             for path in (root / "src" / "twitchfit").rglob("__init__.py")}
+    assert found - listed == set()
