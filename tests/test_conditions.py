@@ -264,6 +264,40 @@ def test_predict_json_matches_the_posterior_moved_by_hand(fitted, capsys):
 
 
 @pytest.mark.slow
+def test_index_draws_the_temperature_models_curves(fitted):
+    """The interactive index's t_c and t_half against temperature carry the fit's predictive
+    curve: at each temperature the 5/50/95 % of t_c over 400 posterior draws, within sampling
+    error of the same quantiles over every draw moved there by hand (k Q10^((T - 10)/10))."""
+    import xarray as xr
+
+    from twitchfit.model.features import twitch_features
+    from twitchfit.results.report.across import CURVE_DRAWS, temperature_curve
+    from twitchfit.results.report.index import render_index
+    from twitchfit.results.report.javascript import shared
+
+    curve = temperature_curve(fitted)
+    assert [target["temperature_c"] for target in curve["targets"]] == [5.0, 15.0]
+    with xr.open_dataset(fitted / "posterior.nc", engine="h5netcdf", group="posterior") as data:
+        draws = {name: data[name].values.ravel() for name in data.data_vars}
+    rates = (RATES[0], RATES[2], RATES[4])
+    for column in (0, len(curve["temperatures"]) // 2, len(curve["temperatures"]) - 1):
+        temperature = curve["temperatures"][column]
+        moved = {rate: draws[rate] * draws[f"q10_{rate}"] ** ((temperature - 10.0) / 10.0)
+                 for rate in rates}
+        moved.update({name: PAPER[name] for name in (RATES[1], RATES[3], "p0")})
+        t_c = np.asarray(twitch_features(**moved).t_c)
+        t_c_from_stimulus = t_c + (draws["onset"] if "onset" in draws else 0.0)
+        spread = float(np.std(t_c_from_stimulus))
+        expected = np.quantile(t_c_from_stimulus, [0.05, 0.5, 0.95])
+        got = [curve["t_c"][quantile][column] for quantile in range(3)]
+        # the standard error of a quantile of CURVE_DRAWS draws is below 2 sd / sqrt(draws)
+        assert np.allclose(got, expected, atol=5 * 2 * spread / math.sqrt(CURVE_DRAWS))
+    page = render_index(fitted.parent, shared(0))
+    assert f"{fitted.name} (temperature model), median" in page
+    assert render_index(fitted.parent).count("temperature model") == 0  # the static index
+
+
+@pytest.mark.slow
 def test_predict_plot_and_bad_input(fitted, tmp_path, capsys):
     figure = tmp_path / "temperature.png"
     assert main(["predict", str(fitted), "--temperature", "10", "--plot", str(figure)]) == 0

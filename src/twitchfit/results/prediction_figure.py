@@ -22,10 +22,12 @@ def temperature_grid(draws, temperature_c: float, n: int = 61) -> np.ndarray:
     return np.linspace(min(points) - 2.0, max(points) + 2.0, n)
 
 
-def temperature_band(draws, temperatures, seed: int = 0) -> dict[str, np.ndarray]:
-    """5 %, 50 % and 95 % quantiles of t_c and t_half at each temperature, arrays (3, n)."""
+def temperature_band(draws, temperatures, seed: int = 0,
+                     n_draws: int = BAND_DRAWS) -> dict[str, np.ndarray]:
+    """5 %, 50 % and 95 % quantiles of t_c and t_half at each temperature, arrays (3, n), from
+    ``n_draws`` posterior draws chosen at random (all of them where there are fewer)."""
     rng = np.random.default_rng(seed)
-    keep = rng.choice(draws.n_draws, size=min(BAND_DRAWS, draws.n_draws), replace=False)
+    keep = rng.choice(draws.n_draws, size=min(n_draws, draws.n_draws), replace=False)
     subset = type(draws)(draws.name, draws.model, draws.temperature,
                          {name: (value[keep] if np.ndim(value) else value)
                           for name, value in draws.values.items()}, draws.targets)

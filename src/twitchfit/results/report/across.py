@@ -12,6 +12,8 @@ import hashlib
 import math
 from urllib.parse import quote
 
+import numpy as np
+
 from ..fingerprint import combined_data_sha256, target_data_items
 from ..summary import Summary
 from .figures import feature_targets, predicted_quantity
@@ -215,12 +217,74 @@ def _species(row: dict) -> str:
     return str(row["species"] or "unspecified").strip().lower()
 
 
+#: Posterior draws and temperatures behind a temperature fit's curves on the index.
+CURVE_DRAWS, CURVE_TEMPERATURES = 400, 41
+
+
+def temperature_curve(result_dir) -> dict | None:
+    """The 5/50/95 % curves of t_c and t_half against temperature of a fit with a temperature
+    model (:mod:`twitchfit.results.prediction`), with its targets; None for any other fit.
+
+    Returns
+    -------
+    dict or None
+        ``temperatures`` (degrees C), ``t_c`` and ``t_half``: three lists (q05, median, q95, ms)
+        over them, and ``targets``: ``temperature_c``, ``t_c``, ``t_half`` (ms) of each fitted
+        twitch-times target.
+    """
+    from ...errors import DataError
+    from ..prediction import read_temperature_draws
+    from ..prediction_figure import temperature_band
+
+    try:
+        draws = read_temperature_draws(result_dir)
+    except DataError:  # no temperature model, or no posterior: no curve
+        return None
+    points = [draws.temperature.reference_c,
+              *(target["temperature_c"] for target in draws.targets)]
+    temperatures = np.linspace(min(points) - 2.0, max(points) + 2.0, CURVE_TEMPERATURES)
+    band = temperature_band(draws, temperatures, n_draws=CURVE_DRAWS)
+    return {"temperatures": temperatures.tolist(),
+            **{name: band[name].tolist() for name in ("t_c", "t_half")},
+            "targets": [{key: target[key] for key in ("temperature_c", "t_c", "t_half")}
+                        for target in draws.targets]}
+
+
+def _curve_traces(row: dict, name: str, colour: str) -> list[dict]:
+    """A temperature fit's band (5-95 %), median and targets for ``t_c`` or ``t_half``."""
+    curve = row["temperature_curve"]
+    low, median, high = curve[name]
+    label = f"{row['name']} (temperature model)"
+    temperatures = curve["temperatures"]
+    targets = [target for target in curve["targets"] if is_number(target[name])]
+    return [
+        {"type": "scatter", "mode": "lines", "x": temperatures + temperatures[::-1],
+         "y": high + low[::-1], "fill": "toself", "fillcolor": "rgba(31,119,180,0.15)",
+         "line": {"width": 0}, "hoverinfo": "skip", "name": f"{label}, 90 % band",
+         "legendgroup": label},
+        {"type": "scatter", "mode": "lines", "x": temperatures, "y": median,
+         "line": {"color": colour, "width": 2}, "name": f"{label}, median",
+         "legendgroup": label,
+         "hovertemplate": f"{escape_html(row['name'])}<br>%{{x:.3g}} \u00b0C: %{{y:.4g}} ms"
+                          "<extra></extra>"},
+        {"type": "scatter", "mode": "markers", "name": f"{label}: its targets",
+         "x": [target["temperature_c"] for target in targets],
+         "y": [target[name] for target in targets], "legendgroup": label,
+         "marker": {"size": 9, "color": "white", "line": {"color": colour, "width": 2}},
+         "customdata": [[row["name"], row["link"]] for _ in targets],
+         "hovertemplate": "target %{x:.3g} \u00b0C: %{y:.4g} ms<extra></extra>"}]
+
+
 def temperature_figure(rows: list[dict], group: str, name: str, unit: str) -> dict:
     """One quantity (a rate, or t_c or t_half) against temperature: one series per species
-    (colour) and fibre type (symbol), with the 90 % posterior intervals as error bars."""
+    (colour) and fibre type (symbol), with the 90 % posterior intervals as error bars, and, for
+    t_c and t_half, each temperature fit's predictive curve (:func:`temperature_curve`)."""
     species = sorted({_species(row) for row in rows})
     fibres = sorted({row["fibre"] for row in rows})
     traces = []
+    if group == "times":
+        for number, row in enumerate(row for row in rows if row.get("temperature_curve")):
+            traces += _curve_traces(row, name, COLOURS[(number + 3) % len(COLOURS)])
     for row_species in species:
         for fibre in fibres:
             chosen = [row for row in rows if _species(row) == row_species
@@ -256,7 +320,8 @@ def temperature_figure(rows: list[dict], group: str, name: str, unit: str) -> di
 
 def section_temperature(rows: list[dict]) -> str:
     """Rates and twitch times against temperature, one figure per quantity."""
-    with_temperature = [row for row in rows if is_number(row["temperature_c"])]
+    with_temperature = [row for row in rows
+                        if is_number(row["temperature_c"]) or row.get("temperature_curve")]
     parts = ['<section id="across-temperature" class="interactive">',
              "<h2>Rates and twitch times against temperature</h2>"]
     if not with_temperature:
@@ -270,7 +335,10 @@ def section_temperature(rows: list[dict]) -> str:
                  "without a posterior), one colour per species and one symbol per fibre type "
                  "(from the literature row's fibre fractions: fast or slow where at least 75 % "
                  "are, else mixed; unspecified without a row). Rates are each model's varied "
-                 "parameters in 1/ms. Click a point to open its report.</p>"
+                 "parameters in 1/ms. A fit with a temperature model adds its predictive curve "
+                 "of t_c and t_half (median and 90 % band, from the posterior moved to each "
+                 "temperature) with its targets as hollow circles. Click a point to open its "
+                 "report.</p>"
                  '<div class="marginals">')
     for group, name, unit in ([("times", "t_c", "ms"), ("times", "t_half", "ms")]
                               + [("rates", name, RATE_UNIT) for name in rate_names]):

@@ -20,6 +20,7 @@ from .across import (
     report_link,
     section_comparison,
     section_temperature,
+    temperature_curve,
 )
 from .comparison import section_index_comparisons
 from .document import REPORT_FILE, report_is_current, write_report_if_stale
@@ -129,7 +130,9 @@ def render_index(results_dir, scripts=None) -> str:
             label = f"{label} [{name}]"
         points += fit_map_points(summary, label)
         if scripts is not None:
-            across.append(fit_row(summary, report_link(name, target_file), literature))
+            row = fit_row(summary, report_link(name, target_file), literature)
+            row["temperature_curve"] = temperature_curve(entry["folder"])
+            across.append(row)
     header = "".join(f"<th>{escape_html(text)}</th>" for text in (
         "fit", "muscle", "species", "temperature (\u00b0C)", "model", "warnings", "status",
         "t_c (ms): predicted vs target", "t_1/2 (ms): predicted vs target"))
