@@ -109,11 +109,13 @@ def test_the_cycle_finder_finds_a_cycle():
 
 def test_only_the_model_names_the_cascades_parameters():
     """Outside model/, no code (docstrings aside) names k1, k2, k3, k1_star or k2_star: a second
-    model needs no edit there."""
+    model needs no edit there. The generators of the shipped data (``twitchfit.data``, in an
+    installed package) are exempt: like a spec, they name the true values of the model they
+    simulate."""
     pattern = re.compile(r"\bk[123](_star)?\b")
     found = []
     for path in _modules().values():
-        if "model" in path.relative_to(PACKAGE).parts[:1] or path == CASCADE_COMMANDS:
+        if path.relative_to(PACKAGE).parts[0] in ("model", "data") or path == CASCADE_COMMANDS:
             continue
         tree = ast.parse(path.read_text())
         docstrings = {id(node.body[0].value) for node in ast.walk(tree)

@@ -377,7 +377,8 @@ def test_rewriting_replaces_the_folder_whole(frog_result, far_result, tmp_path):
     again = write_result(renamed, tmp_path)
     assert again == folder
     assert sorted(p.name for p in tmp_path.iterdir()) == [frog_result.spec.name]
-    assert sorted(p.name for p in folder.iterdir()) == ["fit.png", "summary.json"]
+    assert sorted(p.name for p in folder.iterdir()) == ["fit.png", "predictive.csv",
+                                                        "summary.json"]
     summary = read_summary(folder)
     assert summary["status"] == "infeasible"
     assert summary["files"]["posterior"] is None
