@@ -175,15 +175,28 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
     parameters = list((effective or spec.parameters).values())
     mechanics = None if spec.mechanics is None else {
         "stiffness": spec.mechanics.stiffness, "dforce_dcalcium": spec.mechanics.dforce_dcalcium}
-    conditions = {}
+    conditions, kind = {}, Problem
     if spec.temperature is not None:  # a multi-condition spec: each target at its temperature
         from .conditions import TemperatureProblem
 
+        kind = TemperatureProblem
         conditions = {"temperature": spec.temperature, "target_temperatures": {
             f"targets[{index}]": value
             for index, value in enumerate(spec.temperature.target_temperatures)}}
+    if spec.pooling is not None:  # several recordings: each target with its recording's rates
+        from .pooling import PooledProblem, pooled_parameters
+
+        kind, conditions = PooledProblem, {"pooling": spec.pooling, "target_recordings": {
+            f"targets[{index}]": value
+            for index, value in enumerate(spec.pooling.target_recordings)}}
+        try:
+            parameters = list(pooled_parameters(effective or spec.parameters,
+                                                spec.pooling).values())
+        except SpecError as error:
+            raise SpecError(error.message, file=str(spec.path), field=error.field,
+                            value=error.value) from None
     try:
-        problem = (TemperatureProblem if conditions else Problem)(
+        problem = kind(
             tuple(parameters), tuple(features), tuple(traces), tuple(spec.constraints), mechanics,
             model, **conditions)
     except SpecError as error:

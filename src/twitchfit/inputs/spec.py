@@ -82,6 +82,12 @@ raise :class:`~twitchfit.errors.SpecError` naming the spec file, the key (e.g.
     # kJ/mol, for "arrhenius"); each target gives temperature_c (a literature target defaults to
     # the middle of its row's range)
 
+    [pooling]                             # optional: several recordings (spec_pooling)
+    mode = "partial"                      # required, "partial" | "none" | "complete"
+    rates = ["k1", "k2", "k3"]            # optional, default every varied rate (unit 1/ms)
+    spread_prior_sd = 0.3                 # optional, log units: half-normal scale of each spread
+    # each target gives recording = "twitch_1" (an id)
+
     [mechanics]                           # optional; both keys required when present
     stiffness = 1.0                       # series stiffness k, force per length, > 0
     dforce_dcalcium = 2.0                 # dF/dC, force per calcium unit, > 0
@@ -177,6 +183,7 @@ from ..model.registry import get_model, model_names
 from ..model.vocabulary import AR_MAX_ORDER, NOISE_MODELS
 from .priors import UniformPrior, make_prior
 from .spec_conditions import check_coefficients, read_temperature
+from .spec_pooling import read_pooling
 from .spec_schema import section_keys
 from .spec_types import (
     Condition,
@@ -983,6 +990,9 @@ def load_spec(path) -> FitSpec:
     temperature = None  # a multi-condition spec's temperature model (inputs.spec_conditions)
     if model is not None and targets is not _FAILED:
         temperature = attempt(read_temperature, reader, data, model, targets)
+    pooling = None  # several recordings, rates pooled across them (inputs.spec_pooling)
+    if model is not None:
+        pooling = attempt(read_pooling, reader, data, model)
     extra = None if temperature in (None, _FAILED) else temperature.vocabulary()
     parameters = (_FAILED if model is None or temperature is _FAILED
                   else attempt(_read_parameters, reader, data, model, extra))
@@ -1006,4 +1016,5 @@ def load_spec(path) -> FitSpec:
                    condition=condition,
                    targets=targets, parameters=parameters, constraints=constraints,
                    mechanics=mechanics, least_squares=least_squares, mcmc=mcmc, path=path,
-                   sha256=hashlib.sha256(content).hexdigest(), temperature=temperature)
+                   sha256=hashlib.sha256(content).hexdigest(), temperature=temperature,
+                   pooling=pooling)

@@ -65,6 +65,8 @@ SPEC_KEYS = (
     _K("", "temperature", "table", "", "optional",
        "`[temperature]`: the rates as functions of each target's temperature (a multi-condition "
        "fit)"),
+    _K("", "pooling", "table", "", "optional",
+       "`[pooling]`: rates per recording, pooled across the targets' recordings"),
     _K("condition", "muscle", "string", "", "optional", "the muscle"),
     _K("condition", "species", "string", "", "optional", "the species"),
     _K("condition", "temperature_c", "float", "degrees C", "optional", "the temperature"),
@@ -87,6 +89,8 @@ SPEC_KEYS = (
     _K("targets.features", "temperature_c", "float", "degrees C",
        "the literature row's (middle of its range)",
        "with `[temperature]` only: the temperature of this target"),
+    _K("targets.features", "recording", "string", "", "required with [pooling]",
+       "with `[pooling]` only: the recording (or animal) these times come from"),
     _K("targets.trace", "kind", "string", "", "required", "`\"trace\"`"),
     _K("targets.trace", "path", "string", "", "required",
        "the recording, relative to the spec file's folder"),
@@ -132,6 +136,8 @@ SPEC_KEYS = (
        "csv only: the cross-sectional area"),
     _K("targets.trace", "temperature_c", "float", "degrees C", "required with [temperature]",
        "with `[temperature]` only: the temperature of this recording"),
+    _K("targets.trace", "recording", "string", "", "required with [pooling]",
+       "with `[pooling]` only: the recording's (or animal's) id, letters, digits and _"),
     _K("parameters.NAME", "value", "float", "the parameter's", "required",
        "initial value, or the fixed value with vary = false"),
     _K("parameters.NAME", "min", "float", "the parameter's", "required when varied",
@@ -160,6 +166,15 @@ SPEC_KEYS = (
     _K("temperature", "shared", "boolean", "", "false",
        "one coefficient (`q10` or `activation_energy`) for every rate: the twitch then keeps its "
        "shape (t_half/t_c) at every temperature"),
+    _K("pooling", "mode", "string", "", "required",
+       "`\"partial\"`: log k_r = log k + spread_k z_r, z_r standard normal (non-centred), "
+       "spread_k fitted; `\"none\"`: independent rates per recording; `\"complete\"`: one set "
+       "of rates for all"),
+    _K("pooling", "rates", "array of strings", "", "every varied rate (unit 1/ms)",
+       "the rates that differ between recordings; the others are shared"),
+    _K("pooling", "spread_prior_sd", "float > 0", "log units", "0.3",
+       "partial only: scale of the half-normal prior on each spread (sd of log k between "
+       "recordings)"),
     _K("least_squares", "method", "string", "", "",
        "an lmfit method (LEAST_SQUARES_METHODS in twitchfit.inputs.spec)"),
     _K("least_squares", "n_starts", "integer >= 1", "", "", "seeded multi-start inside the bounds"),
@@ -180,6 +195,7 @@ SECTIONS = {
     "": "Top level", "condition": "[condition]", "targets.features": "[[targets]] features",
     "targets.trace": "[[targets]] trace", "parameters.NAME": "[parameters.NAME]",
     "constraints": "[constraints]", "mechanics": "[mechanics]", "temperature": "[temperature]",
+    "pooling": "[pooling]",
     "least_squares": "[least_squares]", "mcmc": "[mcmc]",
 }
 

@@ -382,6 +382,8 @@ class FitSpec:
         SHA-256 of the spec file's bytes, hex.
     temperature : twitchfit.inputs.spec_conditions.TemperatureSpec or None
         The temperature model of a multi-condition spec (``[temperature]``), else None.
+    pooling : twitchfit.inputs.spec_pooling.PoolingSpec or None
+        How the rates are pooled across recordings (``[pooling]``), else None.
     """
 
     name: str
@@ -398,6 +400,7 @@ class FitSpec:
     path: Path
     sha256: str
     temperature: object = None
+    pooling: object = None
 
     @property
     def varied(self) -> tuple[str, ...]:
@@ -433,4 +436,5 @@ class FitSpec:
             "path": str(self.path), "sha256": self.sha256,
             # Only in multi-condition specs, so every other summary is as before.
             **({} if self.temperature is None else {"temperature": self.temperature.summary()}),
+            **({} if self.pooling is None else {"pooling": self.pooling.summary()}),
         }

@@ -1,0 +1,165 @@
+"""Pooling across recordings: the spec's [pooling] table, the non-centred map of partial pooling,
+no and complete pooling, and a short pooled fit of the shipped recordings
+(data/make_synthetic_recordings.py)."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from twitchfit.cli.main import main
+from twitchfit.errors import SpecError
+from twitchfit.fit.pipeline import build_problem
+from twitchfit.fit.pooling import PooledProblem
+from twitchfit.fit.problem import Problem
+from twitchfit.inputs.spec import load_spec
+from twitchfit.model.temperature import rate_names
+
+ROOT = Path(__file__).resolve().parents[1]
+PARTIAL = ROOT / "fits" / "frog_tibialis_pooled.toml"
+NONE = ROOT / "validation" / "pooling_none.toml"
+COMPLETE = ROOT / "validation" / "pooling_complete.toml"
+RECORDINGS = ("twitch_1", "twitch_2", "twitch_3", "twitch_4")
+
+
+def _declared():
+    """The spec's own parameters (the same in all three specs)."""
+    return tuple(load_spec(PARTIAL).parameters.values())
+
+
+def _shared_problem(prepared):
+    """The same traces and the spec's own parameters, without any pooling."""
+    problem = prepared.problem
+    return Problem(_declared(), (), problem.traces, problem.order, None, problem.model)
+
+
+def _single(problem, trace):
+    return Problem(_declared(), (), (trace,), problem.order, None, problem.model)
+
+
+# -- the objective -------------------------------------------------------------------------------
+
+def test_partial_pooling_is_the_non_centred_map_by_hand():
+    """k_r = k exp(spread z_r) with math.exp, and the log-likelihood is the sum of each
+    recording's own single-trace likelihood at those rates."""
+    prepared = build_problem(load_spec(PARTIAL))
+    problem = prepared.problem
+    assert isinstance(problem, PooledProblem)
+    names = problem.varied_names
+    rates = rate_names(problem.model)
+    pooled = [name for name in names[:3]]
+    assert set(pooled) <= set(rates) and names[3:6] == ("amplitude", "baseline", "noise_sd")
+    rng = np.random.default_rng(5)
+    theta = np.array([0.16, 0.06, 0.018, 0.0166, 0.001, 0.011, 0.2, 0.1, 0.3,
+                      *rng.uniform(-1.0, 1.0, 12)])
+    full = problem.full_parameters(theta[None, :])
+    expected = 0.0
+    for r, (recording, trace) in enumerate(zip(RECORDINGS, problem.traces)):
+        by_hand = [theta[j] * math.exp(theta[6 + j] * theta[9 + 4 * j + r]) for j in range(3)]
+        got = problem.recording_rates(full, recording)
+        for j, rate in enumerate(pooled):
+            assert got[rate][0] == pytest.approx(by_hand[j], rel=1e-14)
+        own = np.array([*by_hand, *theta[3:6]])
+        expected += _single(problem, trace).log_likelihood(own[None, :])[0]
+        derived = problem.derived(theta[None, :])
+        assert derived[f"{pooled[0]}_{recording}"][0] == pytest.approx(by_hand[0], rel=1e-14)
+    assert problem.log_likelihood(theta[None, :])[0] == pytest.approx(expected, rel=1e-12)
+    pointwise = problem.pointwise_log_likelihood(theta[None, :])
+    assert sorted(pointwise) == [f"targets[{i}]" for i in range(4)]
+    assert sum(v.sum() for v in pointwise.values()) == pytest.approx(expected, rel=1e-10)
+
+
+def test_partial_pooling_priors_and_order_per_recording():
+    problem = build_problem(load_spec(PARTIAL)).problem
+    spreads = [p for p in problem.varied if p.name.startswith("spread_")]
+    offsets = [p for p in problem.varied if p.name.startswith("offset_")]
+    assert len(spreads) == 3 and len(offsets) == 12
+    # half-normal of scale 0.3: log density ratio between sigma 0 and 0.3 is -1/2
+    prior = spreads[0].prior
+    assert prior.log_pdf(np.array([0.3]))[0] - prior.log_pdf(np.array([1e-9]))[0] == \
+        pytest.approx(-0.5, abs=1e-9)
+    assert offsets[0].prior.log_pdf(np.array([1.0]))[0] == pytest.approx(
+        -0.5 - 0.5 * math.log(2 * math.pi), rel=1e-14)
+    theta = np.array([0.16, 0.06, 0.018, 0.0166, 0.0, 0.011, 0.5, 0.5, 0.5, *np.zeros(12)])
+    assert problem.inside(theta[None, :])[0]
+    theta[9] = -5.0  # twitch_1's k1 = 0.16 e^-2.5 = 0.013 < its k2 = 0.06
+    assert not problem.inside(theta[None, :])[0]
+    assert problem.log_posterior(problem.to_coordinates(theta)[None, :])[0] == -np.inf
+
+
+def test_complete_pooling_equals_one_shared_fit_exactly():
+    prepared = build_problem(load_spec(COMPLETE))
+    problem = prepared.problem
+    assert isinstance(problem, PooledProblem) and problem.ndim == 6
+    theta = np.array([[0.16, 0.06, 0.018, 0.0166, 0.001, 0.011],
+                      [0.2, 0.05, 0.02, 0.02, -0.002, 0.02]])
+    shared = _shared_problem(prepared)
+    assert np.array_equal(problem.log_likelihood(theta), shared.log_likelihood(theta))
+    u = problem.to_coordinates(theta)
+    assert np.array_equal(problem.log_posterior(u), shared.log_posterior(u))
+
+
+def test_no_pooling_gives_each_recording_its_own_rates():
+    problem = build_problem(load_spec(NONE)).problem
+    names = problem.varied_names
+    assert problem.ndim == 15 and names[:4] == tuple(f"{rate_names(problem.model)[0]}_{r}"
+                                                     for r in RECORDINGS)
+    rng = np.random.default_rng(3)
+    rates = np.column_stack([rng.uniform(0.14, 0.2, 4), rng.uniform(0.05, 0.07, 4),
+                             rng.uniform(0.015, 0.02, 4)])  # (recording, rate)
+    theta = np.array([*rates.T.ravel(), 0.0166, 0.001, 0.011])
+    expected = sum(_single(problem, trace).log_likelihood(
+        np.array([[*rates[r], 0.0166, 0.001, 0.011]]))[0]
+        for r, trace in enumerate(problem.traces))
+    assert problem.log_likelihood(theta[None, :])[0] == pytest.approx(expected, rel=1e-12)
+    full = problem.full_parameters(theta[None, :])  # the reported rate: the geometric mean
+    first = rate_names(problem.model)[0]
+    assert full[first][0] == pytest.approx(math.exp(np.mean(np.log(rates[:, 0]))), rel=1e-14)
+
+
+# -- the spec ------------------------------------------------------------------------------------
+
+def _variant(tmp_path, old, new, count=1):
+    text = PARTIAL.read_text(encoding="utf-8")
+    assert old in text
+    path = tmp_path / "pooled.toml"
+    path.write_text(text.replace(old, new, count).replace("../data/", f"{ROOT / 'data'}/"),
+                    encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize("old, new, field", [
+    ('mode = "partial"', 'mode = "some"', "pooling.mode"),
+    ('rates = ["k1", "k2", "k3"]\nspread', 'rates = ["k1", "amplitude"]\nspread', "pooling.rates"),
+    ('spread_prior_sd = 0.3', 'spread_prior_sd = -1.0', "pooling.spread_prior_sd"),
+    ('spread_prior_sd = 0.3', 'spread_prior_sd = 0.3\nshrink = true', "pooling.shrink"),
+    ('recording = "twitch_2"\n', '', "targets[1].recording"),
+    ('recording = "twitch_2"', 'recording = "2 b"', "targets[1].recording"),
+    ('[pooling]\nmode = "partial"\nrates = ["k1", "k2", "k3"]\nspread_prior_sd = 0.3\n', '',
+     "targets[0].recording"),
+])
+def test_bad_pooling_specs_name_the_key(tmp_path, old, new, field):
+    with pytest.raises(SpecError) as caught:
+        load_spec(_variant(tmp_path, old, new))
+    fields = [getattr(error, "field", None) for error in getattr(caught.value, "errors", [])]
+    assert field in [caught.value.field, *fields], caught.value.one_line()
+
+
+def test_one_recording_is_not_pooling(tmp_path):
+    text = PARTIAL.read_text(encoding="utf-8")
+    for n in (2, 3, 4):
+        text = text.replace(f'recording = "twitch_{n}"', 'recording = "twitch_1"')
+    path = tmp_path / "one.toml"
+    path.write_text(text.replace("../data/", f"{ROOT / 'data'}/"), encoding="utf-8")
+    with pytest.raises(SpecError, match="at least two recordings"):
+        load_spec(path)
+
+
+def test_bad_pooling_spec_is_one_line_and_status_2(tmp_path, capsys):
+    path = _variant(tmp_path, 'mode = "partial"', 'mode = "all"')
+    assert main(["fit", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pooling.mode" in err[0] and err[0].startswith("twitchfit: error:")
+    assert not (tmp_path / "out").exists()
