@@ -163,3 +163,74 @@ def test_bad_pooling_spec_is_one_line_and_status_2(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pooling.mode" in err[0] and err[0].startswith("twitchfit: error:")
     assert not (tmp_path / "out").exists()
+
+
+# -- a short pooled fit: recovery, predict, write and export --------------------------------------
+
+#: The population the shipped recordings were drawn from: the paper's rates, sd 0.15 in log units.
+POPULATION = {"k1": 0.1578, "k2": 0.0628, "k3": 0.0172}
+POPULATION_SPREAD = 0.15
+
+
+@pytest.fixture(scope="module")
+def pooled_fit(tmp_path_factory):
+    """The shipped partial-pooling spec with a 10000-step chain and one least-squares start
+    (emcee does not meet its convergence rule here; see README, "Pooling recordings")."""
+    from twitchfit.fit.pipeline import run_fit
+
+    folder = tmp_path_factory.mktemp("pooled")
+    text = (PARTIAL.read_text(encoding="utf-8").replace("../data/", f"{ROOT / 'data'}/")
+            .replace("max_steps = 40000", "max_steps = 10000").replace("n_starts = 4",
+                                                                        "n_starts = 1")
+            .replace("check_every = 1000", "check_every = 1000\nprogress = false"))
+    path = folder / "pooled.toml"
+    path.write_text(text, encoding="utf-8")
+    from twitchfit.results.folder import write_result
+
+    result = run_fit(path)
+    return result, write_result(result, folder / "results", figures=False)
+
+
+@pytest.mark.slow
+def test_short_pooled_fit_covers_the_population_and_each_recording(pooled_fit):
+    import sys
+
+    sys.path.insert(0, str(ROOT / "data"))
+    from make_synthetic_recordings import recording_rates
+
+    result, _ = pooled_fit
+    posterior = result.posterior
+    for name, truth in (*POPULATION.items(),
+                        *((f"spread_{rate}", POPULATION_SPREAD) for rate in POPULATION)):
+        draws = posterior.samples[..., posterior.names.index(name)].ravel()
+        low, high = np.quantile(draws, [0.05, 0.95])
+        assert low <= truth <= high, (name, truth, low, high)
+    for recording, rates in recording_rates().items():  # each twitch's own rates
+        for rate, truth in rates.items():
+            draws = posterior.derived[f"{rate}_{recording}"]
+            low, high = np.quantile(draws, [0.05, 0.95])
+            assert low <= truth <= high, (recording, rate, truth, low, high)
+
+
+@pytest.mark.slow
+def test_pooled_fit_predicts_exports_and_reports_each_recording(pooled_fit, tmp_path, capsys):
+    import json
+
+    result, folder = pooled_fit
+    summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    assert summary["provenance"]["spec"]["pooling"]["recordings"] == list(RECORDINGS)
+    assert main(["predict", str(folder), "--condition", "recording=twitch_2", "--json"]) == 0
+    own = json.loads(capsys.readouterr().out)
+    draws = result.posterior.derived[f"{rate_names(result.prepared.problem.model)[0]}_twitch_2"]
+    first = rate_names(result.prepared.problem.model)[0]
+    assert own["rates"][first]["median"] == pytest.approx(float(np.median(draws)), rel=1e-12)
+    assert set(own) >= {"t_c", "t_half"} and own["population"] is False
+    assert main(["predict", str(folder), "--json"]) == 0  # a new recording from the population
+    new = json.loads(capsys.readouterr().out)
+    assert new["population"] is True and new["seed"] is not None
+    assert new["t_c"]["sd"] > own["t_c"]["sd"]  # the spread between recordings, not one's noise
+    assert main(["predict", str(folder), "--condition", "recording=twitch_9"]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert main(["export", str(folder), "--db", str(tmp_path / "params.sqlite")]) == 0
+    assert main(["report", str(folder), "--out", str(tmp_path / "report.html")]) == 0
+    assert (tmp_path / "report.html").stat().st_size > 0

@@ -1,6 +1,8 @@
-"""The ``predict`` sub-command: a temperature fit's rates and twitch times at any temperature.
+"""The ``predict`` sub-command: a temperature fit's rates and twitch times at any temperature,
+or a pooled fit's for one recording (``--condition recording=ID``) or a new one.
 
-The work is :func:`twitchfit.results.prediction.predict_at`; this module parses, checks the
+The work is :func:`twitchfit.results.prediction.predict_at` and
+:func:`twitchfit.results.pooled_prediction.predict_pooled`; this module parses, checks the
 output path first, and prints.
 """
 from __future__ import annotations
@@ -43,6 +45,8 @@ def _temperature(text: str) -> float:
 def _command_predict(args) -> int:
     from ..results.prediction import predict_at, read_temperature_draws
 
+    if args.temperature is None or args.condition is not None:
+        return _command_predict_pooled(args)
     temperature = _temperature(args.temperature)
     folder = _result_dir(args.result_dir)
     check_plot_option(args)
@@ -66,6 +70,42 @@ def _command_predict(args) -> int:
         return EXIT_OK
     print(f"{prediction.name} at {temperature:g} °C (reference {prediction.reference_c:g} °C, "
           f"{prediction.n_draws} posterior draws):")
+    _print_table(prediction)
+    if args.plot:
+        print(f"wrote {args.plot}")
+    return EXIT_OK
+
+
+def _command_predict_pooled(args) -> int:
+    """``predict`` of a pooled fit: one recording's twitch, or a new recording's."""
+    from ..results.pooled_prediction import parse_condition, predict_pooled
+
+    if args.temperature is not None:
+        raise UsageError("twitchfit predict: --condition: a pooled fit has one temperature; give "
+                         "--temperature or --condition, not both")
+    if args.plot:
+        raise UsageError("twitchfit predict: --plot: draws a temperature fit only")
+    recording = None
+    if args.condition is not None:
+        try:
+            recording = parse_condition(args.condition)[1]
+        except ValueError as error:
+            raise UsageError(f"twitchfit predict: --condition: {error}") from None
+    prediction = predict_pooled(_result_dir(args.result_dir), recording)
+    if args.json:
+        print_json(prediction.summary())
+        return EXIT_OK
+    what = (f"recording {recording}" if recording is not None
+            else f"a new recording drawn from the population (seed {prediction.seed})"
+            if prediction.seed is not None else "every recording (complete pooling)")
+    print(f"{prediction.name}, {what} ({prediction.mode} pooling, {prediction.n_draws} "
+          "posterior draws):")
+    _print_table(prediction)
+    return EXIT_OK
+
+
+def _print_table(prediction) -> None:
+    """The twitch times and rates of a prediction, one row each."""
     print(f"  {'':<10} {'mean':>10} {'sd':>10} {'median':>10} {'q05':>10} {'q95':>10}")
     rows = [(f"{name} (ms)", getattr(prediction, name)) for name in ("t_c", "t_half")]
     rows += [(f"{rate} (1/ms)", stats) for rate, stats in prediction.rates.items()]
@@ -73,16 +113,19 @@ def _command_predict(args) -> int:
         print(f"  {label:<10} " + " ".join(f"{stats[key]:>10.4g}" if stats[key] is not None
                                            else f"{'-':>10}"
                                            for key in ("mean", "sd", "median", "q05", "q95")))
-    if args.plot:
-        print(f"wrote {args.plot}")
-    return EXIT_OK
 
 
 def _add_predict(commands) -> None:
-    predict = commands.add_parser("predict", help="a temperature fit's twitch at any temperature")
+    predict = commands.add_parser("predict", help="a temperature fit's twitch at any "
+                                  "temperature, or a pooled fit's for one recording")
     predict.add_argument("result_dir", metavar="RESULT_DIR",
-                         help="the result folder of a fit of a spec with [temperature]")
-    predict.add_argument("--temperature", required=True, metavar="T", help="degrees C")
+                         help="the result folder of a fit of a spec with [temperature] or "
+                              "[pooling]")
+    predict.add_argument("--temperature", metavar="T",
+                         help="degrees C (a temperature fit; required there)")
+    predict.add_argument("--condition", metavar="KEY=VALUE",
+                         help="a pooled fit: recording=ID for that recording's twitch; without "
+                              "it, a new recording drawn from the population")
     predict.add_argument("--plot", metavar="FILE",
                          help="draw t_c and t_half against temperature with the fitted targets")
     predict.add_argument("--json", action="store_true", help="print plain JSON")

@@ -190,8 +190,8 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
             f"targets[{index}]": value
             for index, value in enumerate(spec.pooling.target_recordings)}}
         try:
-            parameters = list(pooled_parameters(effective or spec.parameters,
-                                                spec.pooling).values())
+            effective = pooled_parameters(effective or spec.parameters, spec.pooling)
+            parameters = list(effective.values())
         except SpecError as error:
             raise SpecError(error.message, file=str(spec.path), field=error.field,
                             value=error.value) from None

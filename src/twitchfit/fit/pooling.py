@@ -213,6 +213,14 @@ class PooledProblem(Problem):
             out[~self._recordings_in_order(self.to_natural(np.atleast_2d(u)))] = -np.inf
         return out
 
+    @property
+    def figure_parameters(self) -> tuple[str, ...]:
+        """The varied parameters without the standard-normal offsets (their recordings' rates
+        are in the summary): a corner plot of 21 parameters is 47 inches wide."""
+        offsets = {offset_name(rate, recording) for rate in self.pooling.rates
+                   for recording in self.pooling.recordings}
+        return tuple(name for name in self.varied_names if name not in offsets)
+
     # -- derived -----------------------------------------------------------------------------------
     @property
     def extra_derived_units(self) -> dict:

@@ -192,6 +192,11 @@ class Problem:
         return tuple(p.name for p in self.varied)
 
     @property
+    def figure_parameters(self) -> tuple[str, ...]:
+        """The varied parameters the corner and chain figures draw (here all of them)."""
+        return self.varied_names
+
+    @property
     def ndim(self) -> int:
         """Number of varied parameters."""
         return len(self._index["column"])

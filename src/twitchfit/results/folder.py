@@ -66,11 +66,11 @@ def write_result(result, out_dir, figures: bool = True) -> Path:
         if result.posterior is not None:
             if figures:
                 log_scale = {parameter.name: parameter.log_scale for parameter in problem.varied}
-                save_figure(corner_figure(result.posterior, least.values, units,
-                                          [log_scale.get(name, False)
-                                           for name in result.posterior.names]),
+                drawn, values = _figure_columns(result.posterior, problem, least.values)
+                save_figure(corner_figure(drawn, values, units,
+                                          [log_scale.get(name, False) for name in drawn.names]),
                             partial / "corner.png")
-                save_figure(chains_figure(result.posterior, units), partial / "chains.png")
+                save_figure(chains_figure(drawn, units), partial / "chains.png")
                 files["figures"].update({"corner": "corner.png", "chains": "chains.png"})
             _write_netcdf(inference_data(result, summary.units), partial / POSTERIOR_FILE,
                           final / POSTERIOR_FILE)
@@ -114,3 +114,19 @@ def find_result_dirs(parent, field: str = "result folder") -> list[Path]:
                   and (child / SUMMARY_FILE).is_file())
 
 
+def _figure_columns(posterior, problem, least_squares_values):
+    """The posterior and the least-squares values restricted to ``problem.figure_parameters``."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    shown = set(problem.figure_parameters)
+    columns = [j for j, name in enumerate(posterior.names) if name in shown]
+    if len(columns) == len(posterior.names):
+        return posterior, least_squares_values
+    return replace(posterior, names=tuple(posterior.names[j] for j in columns),
+                   samples=posterior.samples[..., columns],
+                   full_chain=posterior.full_chain[..., columns],
+                   tau=np.asarray(posterior.tau)[columns],
+                   ess=np.asarray(posterior.ess)[columns]), \
+        np.asarray(least_squares_values)[columns]
