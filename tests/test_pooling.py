@@ -234,3 +234,15 @@ def test_pooled_fit_predicts_exports_and_reports_each_recording(pooled_fit, tmp_
     assert main(["export", str(folder), "--db", str(tmp_path / "params.sqlite")]) == 0
     assert main(["report", str(folder), "--out", str(tmp_path / "report.html")]) == 0
     assert (tmp_path / "report.html").stat().st_size > 0
+
+
+def test_the_shipped_recordings_are_what_the_generator_writes(tmp_path):
+    import subprocess
+    import sys
+
+    script = ROOT / "data" / "make_synthetic_recordings.py"
+    subprocess.run([sys.executable, str(script), "--output-dir", str(tmp_path)], check=True,
+                   capture_output=True)
+    for recording in RECORDINGS:
+        name = f"synthetic_frog_tibialis_{recording}.csv"
+        assert (tmp_path / name).read_bytes() == (ROOT / "data" / name).read_bytes()

@@ -19,14 +19,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.temperature import at_temperature, coefficient_name, q10_from_activation_energy
-from .problem import Problem, TraceData
+from .per_target import PerTargetParameters
+from .problem import Problem
 
 #: The twitch times whose own Q10 a temperature fit derives.
 TIME_Q10_NAMES = ("t_c_q10", "t_half_q10")
 
 
 @dataclass(frozen=True)
-class TemperatureProblem(Problem):
+class TemperatureProblem(PerTargetParameters, Problem):
     """A :class:`Problem` with a temperature per target (see the module docstring).
 
     Attributes
@@ -39,7 +40,6 @@ class TemperatureProblem(Problem):
 
     temperature: object = None
     target_temperatures: dict = None
-    multi_condition = True
 
     def __post_init__(self):
         super().__post_init__()
@@ -60,19 +60,6 @@ class TemperatureProblem(Problem):
         if label not in self.target_temperatures:
             return full
         return self.at(full, self.target_temperatures[label])
-
-    def features_per_target(self, full) -> list[dict]:
-        """The features of each features target at its own temperature."""
-        return [self.predicted_features(self.target_parameters(full, target.label))
-                for target in self.features]
-
-    def predicted_trace(self, full, trace: TraceData, step=None) -> np.ndarray:
-        """The model signal of a trace at its own temperature."""
-        return super().predicted_trace(self.target_parameters(full, trace.label), trace, step)
-
-    def _uniform_trace_log_likelihood(self, full, index: int, m: int) -> np.ndarray:
-        label = self.traces[index].label
-        return super()._uniform_trace_log_likelihood(self.target_parameters(full, label), index, m)
 
     # -- derived -------------------------------------------------------------------------------
     @property

@@ -29,7 +29,8 @@ import numpy as np
 from ..errors import SpecError
 from ..inputs.priors import NormalPrior, TruncNormalPrior
 from ..inputs.spec_types import ParameterSpec
-from .problem import Problem, TraceData
+from .per_target import PerTargetParameters
+from .problem import Problem
 
 #: Bounds of a spread (sd of log k between recordings): up to a factor e^3 = 20 per sd.
 SPREAD_BOUNDS = (1e-3, 3.0)
@@ -112,7 +113,7 @@ def pooled_parameters(parameters: dict, pooling) -> dict:
 
 
 @dataclass(frozen=True)
-class PooledProblem(Problem):
+class PooledProblem(PerTargetParameters, Problem):
     """A :class:`Problem` with a recording per target (see the module docstring).
 
     Attributes
@@ -125,7 +126,6 @@ class PooledProblem(Problem):
 
     pooling: object = None
     target_recordings: dict = None
-    multi_condition = True
 
     def __post_init__(self):
         super().__post_init__()
@@ -175,19 +175,6 @@ class PooledProblem(Problem):
                                        for recording in self.pooling.recordings], axis=0))
                  for rate in self.pooling.rates}
         return self.with_rates(full, means)
-
-    def features_per_target(self, full) -> list[dict]:
-        """The features of each features target with its recording's rates."""
-        return [self.predicted_features(self.target_parameters(full, target.label))
-                for target in self.features]
-
-    def predicted_trace(self, full, trace: TraceData, step=None) -> np.ndarray:
-        """The model signal of a trace with its recording's rates."""
-        return super().predicted_trace(self.target_parameters(full, trace.label), trace, step)
-
-    def _uniform_trace_log_likelihood(self, full, index: int, m: int) -> np.ndarray:
-        label = self.traces[index].label
-        return super()._uniform_trace_log_likelihood(self.target_parameters(full, label), index, m)
 
     # -- prior: the order holds for every recording ------------------------------------------------
     def _recordings_in_order(self, theta) -> np.ndarray:

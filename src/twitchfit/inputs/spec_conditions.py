@@ -128,23 +128,8 @@ def read_temperature(reader, data: dict, model, targets: tuple) -> TemperatureSp
                              "temperature.reference_c")
     form = reader.string(table, "form", "temperature", required=False, default="q10",
                          choices=FORMS)
-    model_rates = rate_names(model)
-    declared = data.get("parameters") if isinstance(data.get("parameters"), dict) else {}
-    rates = table.get("rates")
-    if rates is None:
-        rates = [name for name in model_rates if isinstance(declared.get(name), dict)
-                 and declared[name].get("vary", True) is not False]
-    if not isinstance(rates, list) or not rates or not all(isinstance(r, str) for r in rates):
-        reader.fail(f"must be a non-empty array of rate names ({', '.join(model_rates)}), got "
-                    f"{rates!r}", "temperature.rates", rates)
-    for name in rates:
-        if name not in model_rates:
-            reader.fail(f"{name!r} is not a rate of model {model.name!r} (its rates, unit 1/ms: "
-                        f"{', '.join(model_rates)})", "temperature.rates", rates)
-    if len(set(rates)) != len(rates):
-        reader.fail(f"names a rate twice: {rates!r}", "temperature.rates", rates)
+    rates = read_rates(reader, table, "temperature", data, model)
     shared = reader.boolean(table, "shared", "temperature", default=False)
-    rates = tuple(name for name in model_rates if name in rates)
     coefficients = {rate: coefficient_name(form, None if shared else rate) for rate in rates}
     temperatures = []
     for index, (target, entry) in enumerate(zip(targets, raw_targets)):
@@ -157,6 +142,34 @@ def read_temperature(reader, data: dict, model, targets: tuple) -> TemperatureSp
             reader.fail("with [temperature] every target needs its temperature_c (degrees C)",
                         key, None)
     return TemperatureSpec(reference, form, rates, coefficients, tuple(temperatures))
+
+
+def read_rates(reader, table: dict, section: str, data: dict, model) -> tuple[str, ...]:
+    """The ``rates`` of a section (``temperature`` or ``pooling``), in the model's order;
+    default every varied rate (unit 1/ms) declared in ``[parameters]``.
+
+    Raises
+    ------
+    SpecError
+        Not a non-empty array of names, a name that is not a rate of the model, or a repeat.
+    """
+    model_rates = rate_names(model)
+    declared = data.get("parameters") if isinstance(data.get("parameters"), dict) else {}
+    rates = table.get("rates")
+    key = f"{section}.rates"
+    if rates is None:
+        rates = [name for name in model_rates if isinstance(declared.get(name), dict)
+                 and declared[name].get("vary", True) is not False]
+    if not isinstance(rates, list) or not rates or not all(isinstance(r, str) for r in rates):
+        reader.fail(f"must be a non-empty array of rate names ({', '.join(model_rates)}), got "
+                    f"{rates!r}", key, rates)
+    for name in rates:
+        if name not in model_rates:
+            reader.fail(f"{name!r} is not a rate of model {model.name!r} (its rates, unit 1/ms: "
+                        f"{', '.join(model_rates)})", key, rates)
+    if len(set(rates)) != len(rates):
+        reader.fail(f"names a rate twice: {rates!r}", key, rates)
+    return tuple(name for name in model_rates if name in rates)
 
 
 def _literature_temperature(reader, row_id: str, key: str) -> float:

@@ -23,7 +23,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from ..model.temperature import rate_names
+from .spec_conditions import read_rates
 from .spec_schema import section_keys
 
 _POOLING_KEYS = section_keys("pooling")
@@ -110,25 +110,13 @@ def read_pooling(reader, data: dict, model) -> PoolingSpec | None:
     mode = reader.string(table, "mode", "pooling", choices=MODES)
     spread = reader.number(table, "spread_prior_sd", "pooling", required=False,
                            default=DEFAULT_SPREAD_PRIOR_SD, positive=True)
-    model_rates = rate_names(model)
+    rates = read_rates(reader, table, "pooling", data, model)
     declared = data.get("parameters") if isinstance(data.get("parameters"), dict) else {}
-    rates = table.get("rates")
-    if rates is None:
-        rates = [name for name in model_rates if isinstance(declared.get(name), dict)
-                 and declared[name].get("vary", True) is not False]
-    if not isinstance(rates, list) or not rates or not all(isinstance(r, str) for r in rates):
-        reader.fail(f"must be a non-empty array of rate names ({', '.join(model_rates)}), got "
-                    f"{rates!r}", "pooling.rates", rates)
     for name in rates:
-        if name not in model_rates:
-            reader.fail(f"{name!r} is not a rate of model {model.name!r} (its rates, unit 1/ms: "
-                        f"{', '.join(model_rates)})", "pooling.rates", rates)
         entry = declared.get(name)
         if not isinstance(entry, dict) or entry.get("vary", True) is False:
             reader.fail(f"the pooled rate {name} must be declared and varied in [parameters]",
-                        "pooling.rates", rates)
-    if len(set(rates)) != len(rates):
-        reader.fail(f"names a rate twice: {rates!r}", "pooling.rates", rates)
+                        "pooling.rates", list(rates))
     recordings = []
     for index, entry in enumerate(raw_targets):
         key = f"targets[{index}].recording"
@@ -143,5 +131,4 @@ def read_pooling(reader, data: dict, model) -> PoolingSpec | None:
     if len(set(recordings)) < 2:
         reader.fail(f"pooling needs targets from at least two recordings, got "
                     f"{sorted(set(recordings))!r}", "pooling", mode)
-    rates = tuple(name for name in model_rates if name in rates)
     return PoolingSpec(mode, rates, spread, tuple(recordings))
