@@ -236,6 +236,7 @@ def test_pooled_fit_predicts_exports_and_reports_each_recording(pooled_fit, tmp_
     assert (tmp_path / "report.html").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_the_shipped_recordings_are_what_the_generator_writes(tmp_path):
     import subprocess
     import sys
