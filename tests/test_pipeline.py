@@ -614,7 +614,12 @@ def test_every_shipped_spec_loads_and_is_consistent(path):
     # got AR(1) noise without declaring it.
     parameters = prepared.parameters or spec.parameters
     assert problem.varied_names == tuple(name for name, p in parameters.items() if p.vary)
-    assert set(problem.varied_names) - set(varied) <= {"noise_ar1"}
+    added = {"noise_ar1"}
+    if spec.pooling is not None:  # and the parameters a [pooling] mode adds (fit/pooling.py)
+        from twitchfit.fit.pooling import pooled_parameters
+
+        added |= set(pooled_parameters(spec.parameters, spec.pooling)) - set(spec.parameters)
+    assert set(problem.varied_names) - set(varied) <= added
     assert np.isfinite(problem.log_posterior(problem.initial_coordinates()[None, :])[0])
     checks = _check_feasibility(problem)
     assert len(checks) == sum(isinstance(t, FeaturesTarget) for t in spec.targets)

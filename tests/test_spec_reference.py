@@ -58,7 +58,7 @@ def test_the_reader_accepts_exactly_the_documented_keys(tmp_path, table, where):
 def test_docstring_example_names_only_table_keys():
     sections = {"": "", "condition": "condition", "targets": None, "constraints": "constraints",
                 "mechanics": "mechanics", "least_squares": "least_squares", "mcmc": "mcmc",
-                "temperature": "temperature"}
+                "temperature": "temperature", "pooling": "pooling"}
     known = {entry.key for entry in SPEC_KEYS}
     current, seen = "", set()
     for line in spec_module.__doc__.split("Parameters (")[0].splitlines():
