@@ -229,8 +229,11 @@ def test_pooled_fit_predicts_exports_and_reports_each_recording(pooled_fit, tmp_
     new = json.loads(capsys.readouterr().out)
     assert new["population"] is True and new["seed"] is not None
     assert new["t_c"]["sd"] > own["t_c"]["sd"]  # the spread between recordings, not one's noise
-    assert main(["predict", str(folder), "--condition", "recording=twitch_9"]) == 2
-    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    for bad in (["--condition", "recording=twitch_9"], ["--condition", "animal=1"],
+                ["--condition", "recording"], ["--condition", "recording=twitch_1",
+                                               "--temperature", "10"]):
+        assert main(["predict", str(folder), *bad]) == 2
+        assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert main(["export", str(folder), "--db", str(tmp_path / "params.sqlite")]) == 0
     assert main(["report", str(folder), "--out", str(tmp_path / "report.html")]) == 0
     assert (tmp_path / "report.html").stat().st_size > 0

@@ -113,9 +113,11 @@ def predict_pooled(result_dir, recording: str | None = None, seed: int = DEFAULT
     summary = read_summary(result_dir)
     spec = summary.provenance.spec or {}
     if not isinstance(spec.get("pooling"), dict):
-        raise DataError("this fit pools no recordings (its spec has no [pooling]) and has no "
-                        "temperature model; predict needs --temperature with a temperature fit",
-                        file=folder, field="summary.json: provenance.spec.pooling", value=None)
+        what = ("a temperature fit: give --temperature T" if isinstance(spec.get("temperature"),
+                                                                        dict)
+                else "this fit has neither [pooling] nor [temperature]: nothing to predict at")
+        raise DataError(what, file=folder, field="summary.json: provenance.spec.pooling",
+                        value=None)
     if summary.posterior is None:
         raise DataError(f"fit status {summary.status!r}: no posterior was sampled, so there is "
                         "nothing to predict from", file=folder, field="summary.json: posterior",
