@@ -12,7 +12,14 @@ from __future__ import annotations
 
 import math
 
-from .cli.arguments import EXIT_OK, UsageError, check_plot_option, output_file, print_json
+from .cli.arguments import (
+    EXIT_OK,
+    UsageError,
+    check_plot_option,
+    output_file,
+    print_json,
+    write_simulation,
+)
 from .errors import DataError, ParameterError
 
 
@@ -89,7 +96,6 @@ def command_train(args) -> int:
     import numpy as np
     import pandas as pd
 
-    from .files import atomic_path
     from .model.registry import get_model, model_names
     from .model.trains import check_stimuli, force_frequency
 
@@ -135,15 +141,7 @@ def command_train(args) -> int:
         from .train_plots import train_figure
 
         figure = train_figure(model, values, time, force, stimuli, curve)
-    if args.out:
-        with atomic_path(args.out) as temporary:
-            frame.to_csv(temporary, index=False, float_format="%.12g")
-        payload["csv"] = str(args.out)
-    if figure is not None:
-        from .plots import save_figure
-
-        save_figure(figure, args.plot)
-        payload["plot"] = str(args.plot)
+    write_simulation(args, frame, figure, payload)
     if args.json:
         print_json(payload)
         return EXIT_OK

@@ -107,3 +107,30 @@ def print_json(payload) -> None:
     from ..files import json_ready
 
     print(json.dumps(json_ready(payload), indent=2, allow_nan=False))
+
+
+def write_simulation(args, frame, figure, payload: dict) -> None:
+    """Write a simulated twitch's CSV (``args.out``) and figure (``args.plot``), each atomically
+    and only after everything is computed, and name them in ``payload`` (``csv``, ``plot``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        With ``out`` and ``plot`` (paths or None).
+    frame : pandas.DataFrame
+        The samples, written with 12 significant digits.
+    figure : matplotlib.figure.Figure or None
+    payload : dict
+        The command's JSON, updated in place.
+    """
+    from ..files import atomic_path
+
+    if args.out:
+        with atomic_path(args.out) as temporary:
+            frame.to_csv(temporary, index=False, float_format="%.12g")
+        payload["csv"] = str(args.out)
+    if figure is not None:
+        from ..plots import save_figure
+
+        save_figure(figure, args.plot)
+        payload["plot"] = str(args.plot)

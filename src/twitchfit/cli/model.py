@@ -23,6 +23,7 @@ from .arguments import (
     output_file,
     positive_between,
     print_json,
+    write_simulation,
 )
 
 #: The range of each rate on the command line, 1/ms (time constants from 1 us to 10 s): beyond it
@@ -92,7 +93,6 @@ def _command_simulate(args) -> int:
         return command_train(args)
     import numpy as np
 
-    from ..files import atomic_path
     from ..model.closed_form import simulate
     from ..model.features import twitch_features
 
@@ -112,17 +112,11 @@ def _command_simulate(args) -> int:
     payload = _features_payload(parameters)
     figure = None
     if args.plot:
-        from ..plots import save_figure, twitch_figure
+        from ..plots import twitch_figure
 
         figure = twitch_figure(frame, twitch_features(**parameters), payload.get("paper"))
     # Everything is computed before the first file is written; each file is written atomically.
-    if args.out:
-        with atomic_path(args.out) as temporary:
-            frame.to_csv(temporary, index=False, float_format="%.12g")
-        payload["csv"] = str(args.out)
-    if figure is not None:
-        save_figure(figure, args.plot)
-        payload["plot"] = str(args.plot)
+    write_simulation(args, frame, figure, payload)
     if args.json:
         print_json(payload)
     else:
