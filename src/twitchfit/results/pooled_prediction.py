@@ -105,8 +105,7 @@ def predict_pooled(result_dir, recording: str | None = None, seed: int = DEFAULT
     from ..fit.sampling import describe_distribution
     from ..inputs.spec_pooling import PoolingSpec
     from ..model.registry import get_model
-    from ..model.vocabulary import NUISANCE_PARAMETERS
-    from .report.figures import read_posterior_draws
+    from .prediction import posterior_values, require_posterior
     from .summary import read_summary
 
     folder = str(Path(result_dir))
@@ -118,10 +117,7 @@ def predict_pooled(result_dir, recording: str | None = None, seed: int = DEFAULT
                 else "this fit has neither [pooling] nor [temperature]: nothing to predict at")
         raise DataError(what, file=folder, field="summary.json: provenance.spec.pooling",
                         value=None)
-    if summary.posterior is None:
-        raise DataError(f"fit status {summary.status!r}: no posterior was sampled, so there is "
-                        "nothing to predict from", file=folder, field="summary.json: posterior",
-                        value=None)
+    require_posterior(summary, result_dir)
     pooling = PoolingSpec.from_summary(spec["pooling"])
     if recording is not None and recording not in pooling.recordings:
         raise DataError(f"no recording {recording!r} in this fit (its recordings: "
@@ -132,17 +128,7 @@ def predict_pooled(result_dir, recording: str | None = None, seed: int = DEFAULT
                         f"recording=ID (one of {', '.join(pooling.recordings)})", file=folder,
                         field="--condition", value=None)
     model = get_model(summary.model)
-    values = dict(model.defaults())
-    values.update({p.name: p.default for p in NUISANCE_PARAMETERS if p.default is not None})
-    values.update({name: entry.value for name, entry in summary.parameters.items()
-                   if not entry.vary})
-    varied = [name for name, entry in summary.parameters.items() if entry.vary]
-    draws = read_posterior_draws(result_dir, varied)
-    missing = [name for name in varied if name not in draws]
-    if missing:
-        raise DataError(f"posterior.nc has no draws of {', '.join(missing)}", file=folder,
-                        field="posterior.nc", value=missing)
-    values.update(draws)
+    values = posterior_values(result_dir, summary, model)
     n = max(int(np.size(value)) for value in values.values())
     used_seed = None
     if pooling.mode == "partial":

@@ -102,37 +102,27 @@ class Prediction:
                           "temperature_c": "degrees C"}}
 
 
-def read_temperature_draws(result_dir) -> TemperatureDraws:
-    """The posterior draws of a temperature fit's result folder.
-
-    Raises
-    ------
-    DataError
-        The folder has no summary or posterior, or its fit has no temperature model (one line
-        naming the folder and the field).
-    """
-    from ..inputs.spec_conditions import TemperatureSpec
-    from ..model.registry import get_model
-    from ..model.vocabulary import NUISANCE_PARAMETERS
-    from .report.figures import read_posterior_draws
-    from .summary import read_summary
-
-    summary = read_summary(result_dir)
-    spec = summary.provenance.spec or {}
-    if not isinstance(spec.get("temperature"), dict):
-        raise DataError("this fit has no temperature model (its spec has no [temperature]); "
-                        "predict needs one", file=str(Path(result_dir)),
-                        field="summary.json: provenance.spec.temperature", value=None)
+def require_posterior(summary, result_dir) -> None:
+    """A DataError (one line naming the folder) unless the fit of ``summary`` was sampled."""
     if summary.posterior is None:
         raise DataError(f"fit status {summary.status!r}: no posterior was sampled, so there is "
                         "nothing to predict from", file=str(Path(result_dir)),
                         field="summary.json: posterior", value=None)
-    try:
-        temperature = TemperatureSpec.from_summary(spec["temperature"])
-    except (KeyError, TypeError, ValueError) as error:
-        raise DataError(f"unreadable temperature model ({error})", file=str(Path(result_dir)),
-                        field="summary.json: provenance.spec.temperature", value=None) from None
-    model = get_model(summary.model)
+
+
+def posterior_values(result_dir, summary, model) -> dict:
+    """Every parameter of a sampled fit, as a prediction moves it: the model's and the nuisance
+    parameters' defaults, the fit's fixed values, and the posterior draws of the varied ones
+    (arrays (n,)) from ``result_dir/posterior.nc``.
+
+    Raises
+    ------
+    DataError
+        ``posterior.nc`` lacks a varied parameter (one line naming the folder).
+    """
+    from ..model.vocabulary import NUISANCE_PARAMETERS
+    from .report.figures import read_posterior_draws
+
     values = dict(model.defaults())
     values.update({p.name: p.default for p in NUISANCE_PARAMETERS if p.default is not None})
     varied = [name for name, entry in summary.parameters.items() if entry.vary]
@@ -144,6 +134,36 @@ def read_temperature_draws(result_dir) -> TemperatureDraws:
         raise DataError(f"posterior.nc has no draws of {', '.join(missing)}",
                         file=str(Path(result_dir)), field="posterior.nc", value=missing)
     values.update(draws)
+    return values
+
+
+def read_temperature_draws(result_dir) -> TemperatureDraws:
+    """The posterior draws of a temperature fit's result folder.
+
+    Raises
+    ------
+    DataError
+        The folder has no summary or posterior, or its fit has no temperature model (one line
+        naming the folder and the field).
+    """
+    from ..inputs.spec_conditions import TemperatureSpec
+    from ..model.registry import get_model
+    from .summary import read_summary
+
+    summary = read_summary(result_dir)
+    spec = summary.provenance.spec or {}
+    if not isinstance(spec.get("temperature"), dict):
+        raise DataError("this fit has no temperature model (its spec has no [temperature]); "
+                        "predict needs one", file=str(Path(result_dir)),
+                        field="summary.json: provenance.spec.temperature", value=None)
+    require_posterior(summary, result_dir)
+    try:
+        temperature = TemperatureSpec.from_summary(spec["temperature"])
+    except (KeyError, TypeError, ValueError) as error:
+        raise DataError(f"unreadable temperature model ({error})", file=str(Path(result_dir)),
+                        field="summary.json: provenance.spec.temperature", value=None) from None
+    model = get_model(summary.model)
+    values = posterior_values(result_dir, summary, model)
     targets = []
     for index, (target, temperature_c) in enumerate(zip(summary.targets,
                                                         temperature.target_temperatures)):
