@@ -22,7 +22,11 @@ in which the three take turns, of the mean of 20 consecutive calls:
     residuals; target: at least 5 times cheaper than (a));
 (d) ``Problem.log_posterior`` as (c) but with the prior, bounds and order checks in NumPy, one
     parameter at a time, as before the compiled ensemble prior (``fit/ensemble_prior.py``);
-and the ratios (a)/(c), (b)/(c), (d)/(c), plus the largest relative difference between (b) and (c).
+(e) ``Problem.log_posterior`` as (c) but with the model's shape stored in an (n, 32) buffer and
+    summed in a second compiled pass (before the fused pass of
+    :func:`twitchfit.model.uniform_grid.sum_of_squares_uniform`);
+and the ratios (a)/(c), (b)/(c), (d)/(c), (e)/(c), plus the largest relative difference between
+(b) and (c) and whether (c) equals (e) bit for bit.
 (b) and (c) both use the compiled prior.
 The numba kernels are warmed up first; on Linux the script pins itself to one CPU.
 """
@@ -140,6 +144,16 @@ def _numpy_prior(problem: Problem, walkers):
         problem._index["ensemble_prior"] = compiled
 
 
+def _stored_shape(problem: Problem, walkers):
+    """``problem.log_posterior(walkers)`` with the shape stored and summed in a second pass (the
+    model's fused pass switched off on this instance)."""
+    problem.model.sum_of_squares_uniform = lambda *arguments, **keywords: None
+    try:
+        return problem.log_posterior(walkers)
+    finally:
+        del problem.model.sum_of_squares_uniform
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=100)
@@ -155,15 +169,18 @@ def main(argv=None) -> None:
         functions = [functools.partial(naive_log_likelihood, problem, walkers, noise),
                      functools.partial(_switched, problem, walkers, False),
                      functools.partial(_switched, problem, walkers, True),
-                     functools.partial(_numpy_prior, problem, walkers)]
-        naive, before, now, numpy_prior = median_us_per_sample(functions, args.rounds,
-                                                               walkers.shape[0])
+                     functools.partial(_numpy_prior, problem, walkers),
+                     functools.partial(_stored_shape, problem, walkers)]
+        naive, before, now, numpy_prior, stored = median_us_per_sample(
+            functions, args.rounds, walkers.shape[0])
         before_values, fast_values = functions[1](), functions[2]()
         difference = np.max(np.abs(fast_values - before_values) / np.abs(before_values))
         print(f"{noise:5s}: (a) naive NumPy {naive:6.2f} us   (b) before {before:6.2f} us   "
               f"(c) now {now:6.2f} us per sample;   (a)/(c) {naive / now:4.1f}x,   "
               f"(b)/(c) {before / now:4.1f}x;   largest relative difference {difference:.1e};   "
-              f"(d) NumPy prior {numpy_prior:6.2f} us, (d)/(c) {numpy_prior / now:4.2f}x")
+              f"(d) NumPy prior {numpy_prior:6.2f} us, (d)/(c) {numpy_prior / now:4.2f}x;   "
+              f"(e) stored shape {stored:6.2f} us, (e)/(c) {stored / now:4.2f}x, (c) equals (e) "
+              f"bit for bit: {np.array_equal(functions[2](), functions[4]())}")
 
 if __name__ == "__main__":
     main()

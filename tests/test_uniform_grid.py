@@ -19,7 +19,12 @@ from twitchfit.fit.trace_likelihood import whitened_sum_of_squares
 from twitchfit.inputs.priors import LogUniformPrior, NormalPrior, UniformPrior
 from twitchfit.inputs.spec import FeaturesTarget, ParameterSpec
 from twitchfit.model.closed_form import shape_matrix
-from twitchfit.model.uniform_grid import ANCHOR_EVERY, shape_matrix_uniform, uniform_step
+from twitchfit.model.uniform_grid import (
+    ANCHOR_EVERY,
+    shape_matrix_uniform,
+    sum_of_squares_uniform,
+    uniform_step,
+)
 
 RTOL = 1e-12
 #: Rate triples (1/ms): the paper's, equal, nearly equal at 1e-9 and 1e-6, two equal, decades
@@ -183,3 +188,45 @@ def test_an_uneven_trace_takes_the_closed_form_path():
     expected = (-0.5 * np.sum((e / sigma[:, None]) ** 2, axis=1) - time.size * np.log(sigma)
                 - 0.5 * time.size * math.log(2.0 * math.pi))
     assert np.allclose(uneven.log_likelihood(theta), expected, rtol=RTOL, atol=0.0)
+
+
+@pytest.mark.parametrize("signal", ["force", "calcium"])
+@pytest.mark.parametrize("ar1", [False, True])
+def test_the_fused_sums_equal_the_sums_of_the_stored_shape(signal, ar1):
+    """One pass without storing the shape: bit for bit the stored shape's sums (the same
+    operations in the same order), and within 1e-12 of the closed form's residuals."""
+    time = _grid(3 * ANCHOR_EVERY + 7)
+    rates, onsets = _ensemble()
+    rng = np.random.default_rng(3)
+    m = onsets.size
+    gain, baseline = rng.random(m) + 0.5, rng.normal(0.0, 0.01, m)
+    phi = rng.uniform(-0.9, 0.9, m) if ar1 else None
+    data = rng.normal(0.0, 0.05, time.size)
+    k1, k2, k3 = (np.ascontiguousarray(column) for column in rates.T)
+    fused = sum_of_squares_uniform(time, 0.1, k1, k2, k3, onsets, gain, baseline, data, phi=phi,
+                                   signal=signal)
+    stored = shape_matrix_uniform(time, 0.1, k1, k2, k3, onsets, signal)
+    assert np.array_equal(fused, whitened_sum_of_squares(stored, gain, baseline, data, phi=phi))
+    exact = shape_matrix(time, *rates.T, onsets, signal)
+    residuals = data - (gain[:, None] * exact + baseline[:, None])
+    w = residuals if phi is None else whiten(residuals, phi)
+    # the model moves by at most RTOL relative; its effect on each sum, to first order
+    bound = 2.0 * RTOL * 4.0 * np.sum(np.abs(w) * gain[:, None] * np.abs(exact), axis=1)
+    assert np.all(np.abs(fused - np.sum(w * w, axis=1)) <= bound + 1e-14 * np.sum(w * w, axis=1))
+
+
+@pytest.mark.parametrize("noise", ["white", "ar1"])
+def test_the_problem_takes_the_fused_pass_and_it_changes_nothing(noise):
+    problem, theta = _problem(noise)
+    model = problem.model
+    assert model.sum_of_squares_uniform(
+        problem.traces[0].time_ms, 0.1, problem.full_parameters(theta),
+        np.ascontiguousarray(theta[:, 4]), np.ones(32), np.zeros(32),
+        problem.traces[0].signal) is not None
+    fused = problem.log_likelihood(theta)
+    model.sum_of_squares_uniform = lambda *arguments, **keywords: None  # the stored shape
+    try:
+        stored = problem.log_likelihood(theta)
+    finally:
+        del model.sum_of_squares_uniform
+    assert np.array_equal(fused, stored)

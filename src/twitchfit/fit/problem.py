@@ -457,31 +457,46 @@ class Problem:
         """
         trace, process = self.traces[index], self._index["ar"][index]
         n = trace.signal.size
-        buffer = self._index["buffers"].get(index)
-        if buffer is None or buffer.size < n * m:
-            buffer = self._index["buffers"][index] = np.empty(n * m)
-        if trace.is_train:
-            shape = self.model.train_matrix(trace.time_ms, full, per_set(full["onset"], m),
-                                            trace.stimuli, signal=trace.kind)
-        else:
-            shape = self.model.shape_matrix_uniform(trace.time_ms, self._index["steps"][index],
-                                                    full, per_set(full["onset"], m),
-                                                    signal=trace.kind,
-                                                    out=buffer[:n * m].reshape(n, m))
+        onset = per_set(full["onset"], m)
         gain = self.model.gain(full, trace.kind) * full["scale"]
         sigma, phi = self.trace_noise(full, trace, m=m)
         baseline = full["baseline"]
         log_sigma = n * np.log(sigma)
-        if process is not None:
-            squares = whitened_sum_of_squares(shape, gain, baseline, trace.signal,
-                                              process=process)
-            log_sigma = log_sigma + process.log_determinant_term(n)
-        elif trace.noise == "ar1":
-            squares = whitened_sum_of_squares(shape, gain, baseline, trace.signal, phi=phi)
+        if trace.noise == "ar1":
             log_sigma = log_sigma - 0.5 * np.log1p(-phi * phi)
-        else:
-            squares = whitened_sum_of_squares(shape, gain, baseline, trace.signal)
+        elif process is not None:
+            log_sigma = log_sigma + process.log_determinant_term(n)
+        squares = None
+        if process is None and not trace.is_train:  # the shape is never stored (cascade)
+            squares = self.model.sum_of_squares_uniform(
+                trace.time_ms, self._index["steps"][index], full, onset, per_set(gain, m),
+                per_set(baseline, m), np.ascontiguousarray(trace.signal, dtype=np.float64),
+                phi=per_set(phi, m) if trace.noise == "ar1" else None, signal=trace.kind)
+        if squares is None:
+            squares = self._stored_shape_sum_of_squares(full, index, m, onset, gain, baseline,
+                                                        phi)
         return -0.5 * squares / (sigma * sigma) - log_sigma - 0.5 * n * _LOG_2PI
+
+    def _stored_shape_sum_of_squares(self, full, index, m, onset, gain, baseline, phi):
+        """The whitened sums of squares of trace ``index`` from its shape stored in a buffer
+        kept between calls (:func:`twitchfit.fit.trace_likelihood.whitened_sum_of_squares`)."""
+        trace, process = self.traces[index], self._index["ar"][index]
+        n = trace.signal.size
+        buffer = self._index["buffers"].get(index)
+        if buffer is None or buffer.size < n * m:
+            buffer = self._index["buffers"][index] = np.empty(n * m)
+        if trace.is_train:
+            shape = self.model.train_matrix(trace.time_ms, full, onset, trace.stimuli,
+                                            signal=trace.kind)
+        else:
+            shape = self.model.shape_matrix_uniform(trace.time_ms, self._index["steps"][index],
+                                                    full, onset, signal=trace.kind,
+                                                    out=buffer[:n * m].reshape(n, m))
+        if process is not None:
+            return whitened_sum_of_squares(shape, gain, baseline, trace.signal, process=process)
+        if trace.noise == "ar1":
+            return whitened_sum_of_squares(shape, gain, baseline, trace.signal, phi=phi)
+        return whitened_sum_of_squares(shape, gain, baseline, trace.signal)
 
     def log_posterior(self, u) -> np.ndarray:
         """Log posterior in fitting coordinates ``u`` (m, ndim), for emcee with ``vectorize=True``.

@@ -217,6 +217,32 @@ class TwitchModel:
         """
         return self.shape_matrix(time, values, onset, signal)
 
+    def sum_of_squares_uniform(self, time, step, values: dict, onset, gain, baseline, data,
+                               phi=None, signal: str = "force"):
+        """Sums of the squared residuals ``data - (gain shape + baseline)`` of
+        :meth:`shape_matrix_uniform`'s shape, whitened for AR(1) noise, in one pass without
+        storing the shape, where a model has such a pass.
+
+        Parameters
+        ----------
+        time, step, values, onset, signal
+            As for :meth:`shape_matrix_uniform` (``onset``: a C-contiguous float64 array (m,)).
+        gain, baseline : array (m,)
+            Signal units (gain: per unit shape); C-contiguous float64.
+        data : array (n,)
+            The recorded signal at ``time``, C-contiguous float64.
+        phi : array (m,), optional
+            AR(1) coefficients (:func:`twitchfit.fit.noise.whiten`); None: white noise.
+
+        Returns
+        -------
+        array (m,) or None
+            Signal units squared, equal to the sums over the stored shape to rounding (the
+            cascade's: bit for bit). This default returns None: the caller stores the shape and
+            sums it.
+        """
+        return None
+
     def shape_features(self, values: dict) -> dict:
         """``t_c`` (ms from the model's start), ``t_half`` (ms after the peak), ``f_peak`` and
         ``impulse`` (per unit gain) of the force, arrays (m,)."""

@@ -16,7 +16,7 @@ from .feasibility import MINIMUM_RATIO, describe, feasibility
 from .features import shape_features_of_rates
 from .mechanics import viscoelastic_constants_array
 from .parameters import PAPER_PARAMETERS, PARAMETER_UNITS
-from .uniform_grid import shape_matrix_uniform
+from .uniform_grid import shape_matrix_uniform, sum_of_squares_uniform
 
 #: Factors of the cascade's force amplitude.
 AMPLITUDE_FACTORS = ("p0", "k1_star", "k2_star")
@@ -114,6 +114,15 @@ class Cascade(TwitchModel):
         rates = [values[name] if np.shape(values[name]) == (m,)
                  else np.broadcast_to(values[name], (m,)) for name in ("k1", "k2", "k3")]
         return shape_matrix_uniform(time, step, *rates, onset, signal=signal, out=out)
+
+    def sum_of_squares_uniform(self, time, step, values: dict, onset, gain, baseline, data,
+                               phi=None, signal: str = "force"):
+        """The recurrence of :mod:`.uniform_grid` with the residual sums in the same pass."""
+        m = onset.shape[0]
+        rates = [np.ascontiguousarray(np.broadcast_to(values[name], (m,)), dtype=np.float64)
+                 for name in ("k1", "k2", "k3")]
+        return sum_of_squares_uniform(time, step, *rates, onset, gain, baseline, data, phi=phi,
+                                      signal=signal)
 
     def shape_features(self, values: dict) -> dict:
         return shape_features_of_rates(values["k1"], values["k2"], values["k3"])

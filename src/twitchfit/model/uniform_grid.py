@@ -35,18 +35,32 @@ from .closed_form import scaled_dd2, scaled_dd3, state_at
 ANCHOR_EVERY = 512
 
 
+#: What :func:`_uniform_kernel` does with the shape: store it, or add up the squared residuals
+#: of white or AR(1) noise.
+_STORE, _WHITE_SUMS, _AR1_SUMS = 0, 1, 2
+_NO_STORE = np.empty((0, 0))
+
+
 @numba.njit(cache=True)
-def _shape_time_major_kernel(time, step, k1, k2, k3, onset, calcium, out):
-    # out has shape (n, m): at each time all walkers advance together, a loop over contiguous
-    # arrays that the compiler vectorises. Before its onset a walker's state is zero, which the
-    # recurrence keeps zero; its anchors (the first sample after the onset, then every
-    # ANCHOR_EVERY samples) are events applied after the step of their sample.
+def _uniform_kernel(time, step, k1, k2, k3, onset, calcium, mode, out, gain, baseline, data, phi,
+                    sums):
+    # At each time all walkers advance together, a loop over contiguous arrays that the compiler
+    # vectorises (the state arrays are this function's own, so they alias nothing). Before its
+    # onset a walker's state is zero, which the recurrence keeps zero; its anchors (the first
+    # sample after the onset, then every ANCHOR_EVERY samples) are events applied after the step
+    # of their sample. mode _STORE writes the shape to out (n, m), time-major; the others leave
+    # out alone and add each sample's residual e = data - (gain shape + baseline), whitened
+    # (AR(1): w = e - phi e_previous, the first scaled by sqrt(1 - phi^2); white: w = e), squared,
+    # to the walker's sum in time order: the operations of fit/trace_likelihood.py's kernels on
+    # the stored shape, in the same order, so the sums are theirs bit for bit.
     walkers, n = k1.shape[0], time.shape[0]
     a, b, c = np.empty(walkers), np.empty(walkers), np.empty(walkers)
     d, e, f = np.empty(walkers), np.empty(walkers), np.empty(walkers)
     permeability = np.zeros(walkers)
     calcium_state = np.zeros(walkers)
     force = np.zeros(walkers)
+    total = np.zeros(walkers)
+    previous = np.zeros(walkers)
     event_sample = np.empty(walkers * (n // ANCHOR_EVERY + 1), dtype=np.int64)
     event_walker = np.empty_like(event_sample)
     events = 0
@@ -79,12 +93,34 @@ def _shape_time_major_kernel(time, step, k1, k2, k3, onset, calcium, out):
             permeability[m], calcium_state[m], force[m] = state_at(
                 time[i] - onset[m], k1[m], 1.0, k2[m], 1.0, k3[m], 1.0)
             next_event += 1
-        if calcium:
+        if mode == _STORE:
+            if calcium:
+                for m in range(walkers):
+                    out[i, m] = calcium_state[m]
+            else:
+                for m in range(walkers):
+                    out[i, m] = force[m]
+            continue
+        state = calcium_state if calcium else force
+        if mode == _WHITE_SUMS:
             for m in range(walkers):
-                out[i, m] = calcium_state[m]
+                residual = data[i] - (gain[m] * state[m] + baseline[m])
+                total[m] += residual * residual
+        elif i == 0:
+            for m in range(walkers):
+                residual = data[0] - (gain[m] * state[m] + baseline[m])
+                whitened = math.sqrt(1.0 - phi[m] * phi[m]) * residual
+                previous[m] = residual
+                total[m] = whitened * whitened
         else:
             for m in range(walkers):
-                out[i, m] = force[m]
+                residual = data[i] - (gain[m] * state[m] + baseline[m])
+                whitened = residual - phi[m] * previous[m]
+                previous[m] = residual
+                total[m] += whitened * whitened
+    if mode != _STORE:
+        for m in range(walkers):
+            sums[m] = total[m]
 
 
 def uniform_step(time, rtol: float = 1e-9) -> float | None:
@@ -141,5 +177,37 @@ def shape_matrix_uniform(time, step, k1, k2, k3, onset, signal="force", out=None
     arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (k1, k2, k3, onset)]
     if out is None:
         out = np.empty((time.shape[0], arrays[0].shape[0]))
-    _shape_time_major_kernel(time, float(step), *arrays, signal == "calcium", out)
+    empty = np.empty(0)
+    _uniform_kernel(time, float(step), *arrays, signal == "calcium", _STORE, out, empty, empty,
+                    empty, empty, empty)
     return out.T
+
+
+def sum_of_squares_uniform(time, step, k1, k2, k3, onset, gain, baseline, data, phi=None,
+                           signal="force") -> np.ndarray:
+    """``sum_t w_t^2`` of the residuals ``data - (gain shape + baseline)`` of
+    :func:`shape_matrix_uniform`'s shape, whitened for AR(1) noise, without storing the shape.
+
+    Parameters
+    ----------
+    time, step, k1, k2, k3, onset, signal
+        As for :func:`shape_matrix_uniform` (``k1 .. onset``: C-contiguous float64 arrays (m,)).
+    gain, baseline : ndarray, shape (m,), signal units (gain: per unit shape)
+        C-contiguous float64.
+    data : ndarray, shape (n,), signal units
+        The recorded signal at ``time``, C-contiguous float64.
+    phi : ndarray, shape (m,), optional
+        AR(1) coefficients (whitening of :func:`twitchfit.fit.noise.whiten`); None: white noise.
+
+    Returns
+    -------
+    ndarray, shape (m,), signal units squared
+        Bit for bit :func:`twitchfit.fit.trace_likelihood.whitened_sum_of_squares` of the shape
+        of :func:`shape_matrix_uniform` (the same operations in the same order); the shape's
+        n x m array is never written.
+    """
+    sums = np.empty(k1.shape[0])
+    _uniform_kernel(np.ascontiguousarray(time, dtype=np.float64), float(step), k1, k2, k3, onset,
+                    signal == "calcium", _WHITE_SUMS if phi is None else _AR1_SUMS, _NO_STORE,
+                    gain, baseline, data, k1 if phi is None else phi, sums)
+    return sums
