@@ -24,6 +24,7 @@ from ..files import finite_or_none
 from .problem import Problem
 from .progress import end_bar, step_bar
 from .start_ball import gaussian_ball
+from .step_loop import sample_steps
 from .stretch import StretchMove
 from .workers import stop_on_interrupt, stop_requested
 
@@ -53,11 +54,15 @@ class EnsembleSampler(emcee.EnsembleSampler):
 
     def compute_log_prob(self, coords):
         """The log posterior of every walker in ``coords`` (m, ndim), and no blobs."""
-        if np.any(np.isinf(coords)):
-            raise ValueError("At least one parameter value was infinite")
-        if np.any(np.isnan(coords)):
+        if not np.isfinite(coords).all():  # one test of every step; emcee's messages
+            if np.any(np.isinf(coords)):
+                raise ValueError("At least one parameter value was infinite")
             raise ValueError("At least one parameter value was NaN")
         return np.asarray(self.log_prob_fn(coords), dtype=float).reshape(-1), None
+
+    def sample(self, initial_state, **options):
+        """emcee's loop without a copy of the random state at every step (:mod:`.step_loop`)."""
+        return sample_steps(self, initial_state, **options)
 
 
 @dataclass(frozen=True)
