@@ -349,16 +349,28 @@ def corner_figure(posterior, least_squares_values=None, units=None, log_scale=No
     return figure
 
 
+#: Most steps of a walker :func:`chains_figure` draws: about one per pixel of its axes.
+CHAIN_POINTS = 1200
+
+
 def chains_figure(posterior, units=None):
-    """Trace of every walker for every parameter; burn-in shaded."""
+    """Trace of every walker for every parameter; burn-in shaded.
+
+    A chain longer than :data:`CHAIN_POINTS` steps is drawn at every k-th step (k the smallest
+    that keeps it under that, the last step always drawn): about one point per pixel, what the
+    figure can show, at a fraction of the drawing time of every step.
+    """
     chain = posterior.full_chain
     ndim = chain.shape[2]
     figure = Figure(figsize=(9, 1.8 * ndim + 0.6))
     axes = figure.subplots(ndim, 1, sharex=True, squeeze=False)[:, 0]
-    steps = np.arange(chain.shape[0])
+    stride = max(1, -(-chain.shape[0] // CHAIN_POINTS))
+    steps = np.arange(chain.shape[0])[::stride]
+    if steps.size and steps[-1] != chain.shape[0] - 1:
+        steps = np.append(steps, chain.shape[0] - 1)
     labels = _labels(posterior.names, units or {})
     for j, ax in enumerate(axes):
-        ax.plot(steps, chain[:, :, j], color="k", alpha=0.15, lw=0.4)
+        ax.plot(steps, chain[steps, :, j], color="k", alpha=0.15, lw=0.4)
         ax.axvspan(0, posterior.burn, color="tab:orange", alpha=0.15)
         ax.set_ylabel(labels[j], fontsize=8)
     axes[0].set_title(f"{chain.shape[1]} walkers, {chain.shape[0]} steps; burn-in {posterior.burn} "

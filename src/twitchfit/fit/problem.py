@@ -42,6 +42,7 @@ from ..model.uniform_grid import uniform_step
 from ..model.vocabulary import FEATURE_UNITS, NUISANCE_PARAMETERS
 from .autoregressive import ARProcess
 from .ensemble_prior import EnsemblePrior
+from .features_likelihood import add_features_target
 from .noise import ar1_pointwise_log_likelihood, simulate_ar1, whiten
 from .trace_likelihood import per_set, whitened_sum_of_squares
 
@@ -427,23 +428,22 @@ class Problem:
             for z, log_sigma in self._standardised(theta, skip_traces=uniform, skip_features=True):
                 total += -0.5 * np.sum(z * z, axis=1) - log_sigma - 0.5 * z.shape[1] * _LOG_2PI
         if self.features:
-            total += self._features_log_likelihood(full)
+            total += self._features_log_likelihood(full, theta.shape[0])
         for index in uniform:
             total += self._uniform_trace_log_likelihood(full, index, theta.shape[0])
         return total
 
-    def _features_log_likelihood(self, full) -> np.ndarray:
+    def _features_log_likelihood(self, full, m=None) -> np.ndarray:
         """The log-likelihood of the features targets, shape (m,): the terms of
         :meth:`_standardised`, added column by column instead of stacked."""
-        total = 0.0
+        m = _ensemble_size(full) if m is None else m
+        total = np.zeros(m)
         for (values, spreads, log_sigma), predicted in zip(self._index["features"],
                                                            self.features_per_target(full)):
-            names = ("t_c", "t_half", "f_peak")[:len(values)]
-            squares = 0.0
-            for name, value, spread in zip(names, values, spreads):
-                z = (predicted[name] - value) / spread
-                squares = squares + z * z
-            total = total + (-0.5 * squares - log_sigma - 0.5 * len(values) * _LOG_2PI)
+            columns = {name: per_set(predicted[name], m)
+                       for name in ("t_c", "t_half", "f_peak")[:len(values)]}
+            add_features_target(total, columns, values, spreads, log_sigma,
+                                0.5 * len(values) * _LOG_2PI)  # compiled, the same sums
         return total
 
     def _uniform_trace_log_likelihood(self, full, index: int, m: int) -> np.ndarray:
