@@ -21,6 +21,9 @@ Figures, all measured in this run:
 (c3) (c2) measured in turns, 7 rounds of each (twitchfit: 300 emcee steps on the frog problem,
     without the fit's convergence checks), medians: the ratio holds when the load changes.
 (d) the frog fit without and with the chain checkpoint.
+(e) writing the frog fit's result folder (``write_result``: figures, ``predictive.csv``,
+    ``posterior.nc``, ``summary.json``) with every chain step drawn in ``chains.png`` (before
+    :data:`twitchfit.plots.CHAIN_POINTS`) and now, best of 2 interleaved runs, and the ratio.
 """
 from __future__ import annotations
 
@@ -64,6 +67,25 @@ def checkpoint_overhead(repeats: int = 3) -> tuple[float, float]:
             run_fit(FROG, progress=False, checkpoint_dir=folder)
             checkpointed.append(time.perf_counter() - start)
     return min(plain), min(checkpointed)
+
+
+def write_seconds(result, repeats: int = 2) -> tuple[float, float]:
+    """Best of ``repeats`` interleaved ``write_result`` calls with every chain step drawn and with
+    :data:`twitchfit.plots.CHAIN_POINTS`, seconds."""
+    import twitchfit.plots as plots
+    from twitchfit.results.folder import write_result
+
+    points = plots.CHAIN_POINTS
+    every, now = [], []
+    for _ in range(repeats):
+        for store, value in ((every, 10**9), (now, points)):
+            plots.CHAIN_POINTS = value
+            with tempfile.TemporaryDirectory() as folder:
+                start = time.perf_counter()
+                write_result(result, folder)
+                store.append(time.perf_counter() - start)
+    plots.CHAIN_POINTS = points
+    return min(every), min(now)
 
 
 def all_specs_seconds(jobs: int) -> tuple[float, list]:
@@ -213,6 +235,9 @@ def main(argv=None) -> int:
     plain, checkpointed = checkpoint_overhead()
     print(f"(d) frog fit without / with the chain checkpoint (fit --out): {plain:.2f} s / "
           f"{checkpointed:.2f} s, ratio {checkpointed / plain:.3f}")
+    every, now = write_seconds(result)
+    print(f"(e) writing the frog fit's result folder: {every:.2f} s with every chain step drawn, "
+          f"{now:.2f} s now, ratio {every / now:.2f}x")
     return 0
 
 

@@ -62,3 +62,28 @@ def test_other_options_take_emcee_s_loop():
     states = list(sample_steps(sampler, start, iterations=4, thin_by=2))
     assert len(states) == 4 and sampler.iteration == 4
     assert all(state.random_state is not None for state in states)  # emcee's: every step
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("max_steps", [300, 350])
+def test_the_posterior_s_tau_is_emcee_s_estimate_of_the_whole_chain(max_steps):
+    """At a check (300 steps) the check's estimate is reused; after it (350) it is computed."""
+    from emcee.autocorr import integrated_time
+
+    from twitchfit.fit.problem import Problem
+    from twitchfit.fit.sampling import sample_posterior
+    from twitchfit.inputs.priors import LogUniformPrior
+    from twitchfit.inputs.spec import FeaturesTarget, McmcSettings, ParameterSpec
+
+    parameters = tuple(ParameterSpec(name, value, 1e-4, 10.0, True, LogUniformPrior(1e-4, 10.0))
+                       for name, value in (("k1", 0.158), ("k2", 0.0628), ("k3", 0.0172),
+                                           ("amplitude", 0.0166)))
+    problem = Problem(parameters, features=(FeaturesTarget(36.2, 0.5, 58.4, 0.5, 1.0, 0.05),),
+                      order=("k1", "k2", "k3"))
+    settings = McmcSettings(nwalkers=16, max_steps=max_steps, seed=5, check_every=100,
+                            progress=False)
+    posterior = sample_posterior(problem, problem.initial_coordinates(), settings)
+    assert posterior.n_steps == max_steps and not posterior.converged
+    chain = problem.to_coordinates(posterior.full_chain)
+    expected = integrated_time(chain, tol=0, quiet=True)
+    np.testing.assert_allclose(posterior.tau, expected, rtol=1e-12, atol=0.0)

@@ -273,7 +273,9 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     finally:
         end_bar(bar, sampler.iteration)  # an interrupted run's bar stays where it stopped
     n_steps = sampler.iteration
-    tau = sampler.get_autocorr_time(tol=0)
+    # The last check's estimate is of this very chain (a converged run stops at a check): reused.
+    tau = (np.array(history[-1][1]) if history and history[-1][0] == n_steps
+           else sampler.get_autocorr_time(tol=0))
     tau_max = float(np.max(tau)) if np.all(np.isfinite(tau)) else n_steps / 2.0
     tau_min = float(np.min(tau)) if np.all(np.isfinite(tau)) else 1.0
     burn = int(min(n_steps // 2, math.ceil(2.0 * tau_max)))
