@@ -324,7 +324,8 @@ class Problem:
         elif noise_sd is not None:
             sigma = np.full(m, noise_sd)
         else:
-            sigma = np.broadcast_to(full["noise_sd"], (m,))
+            sigma = full["noise_sd"]
+            sigma = sigma if np.shape(sigma) == (m,) else np.broadcast_to(sigma, (m,))
         phi = (np.broadcast_to(np.asarray(full["noise_ar1"], dtype=float), (m,))
                if trace.noise == "ar1" else np.zeros(m))
         return sigma, phi

@@ -19,9 +19,10 @@ import numpy as np
 def per_set(value, m: int) -> np.ndarray:
     """``value`` (a float or an array (m,)) as a contiguous float64 array (m,); no copy when it
     already is one (this runs once per likelihood call and argument)."""
-    if (isinstance(value, np.ndarray) and value.shape == (m,) and value.dtype == np.float64
-            and value.flags.c_contiguous):
-        return value
+    if isinstance(value, np.ndarray) and value.shape == (m,) and value.dtype == np.float64:
+        # a column of the ensemble is strided: one copy, no broadcasting (np.broadcast_to costs
+        # several times the copy)
+        return value if value.flags.c_contiguous else np.ascontiguousarray(value)
     if isinstance(value, float):
         return np.full(m, value)
     return np.ascontiguousarray(np.broadcast_to(np.asarray(value, dtype=np.float64), (m,)))

@@ -119,7 +119,8 @@ class Cascade(TwitchModel):
                                phi=None, signal: str = "force"):
         """The recurrence of :mod:`.uniform_grid` with the residual sums in the same pass."""
         m = onset.shape[0]
-        rates = [np.ascontiguousarray(np.broadcast_to(values[name], (m,)), dtype=np.float64)
+        rates = [np.ascontiguousarray(values[name] if np.shape(values[name]) == (m,)
+                                      else np.broadcast_to(values[name], (m,)), dtype=np.float64)
                  for name in ("k1", "k2", "k3")]
         return sum_of_squares_uniform(time, step, *rates, onset, gain, baseline, data, phi=phi,
                                       signal=signal)
