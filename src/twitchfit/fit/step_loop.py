@@ -49,7 +49,8 @@ def sample_steps(sampler, initial_state, iterations=1, skip_initial_state_check=
     Yields
     ------
     emcee.state.State
-        The ensemble after each step; its ``random_state`` is set in the last one only.
+        The ensemble after each step; its ``random_state`` is set in the last one only with
+        emcee's in-memory backend, in every one with any other (as emcee does).
     """
     if (progress or iterations is None or sampler.pool is not None
             or any(not _is_default(name, value) for name, value in options.items())):
