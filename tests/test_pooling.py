@@ -24,6 +24,11 @@ COMPLETE = ROOT / "validation" / "pooling_complete.toml"
 RECORDINGS = ("twitch_1", "twitch_2", "twitch_3", "twitch_4")
 
 
+def _non_centred(tmp_path) -> Path:
+    """The shipped partial-pooling spec, non-centred."""
+    return _variant(tmp_path, '[pooling]\n', '[pooling]\nparameterisation = "non_centred"\n')
+
+
 def _declared():
     """The spec's own parameters (the same in all three specs)."""
     return tuple(load_spec(PARTIAL).parameters.values())
@@ -41,10 +46,10 @@ def _single(problem, trace):
 
 # -- the objective -------------------------------------------------------------------------------
 
-def test_partial_pooling_is_the_non_centred_map_by_hand():
+def test_partial_pooling_is_the_non_centred_map_by_hand(tmp_path):
     """k_r = k exp(spread z_r) with math.exp, and the log-likelihood is the sum of each
     recording's own single-trace likelihood at those rates."""
-    prepared = build_problem(load_spec(PARTIAL))
+    prepared = build_problem(load_spec(_non_centred(tmp_path)))
     problem = prepared.problem
     assert isinstance(problem, PooledProblem)
     names = problem.varied_names
@@ -71,8 +76,8 @@ def test_partial_pooling_is_the_non_centred_map_by_hand():
     assert sum(v.sum() for v in pointwise.values()) == pytest.approx(expected, rel=1e-10)
 
 
-def test_partial_pooling_priors_and_order_per_recording():
-    problem = build_problem(load_spec(PARTIAL)).problem
+def test_partial_pooling_priors_and_order_per_recording(tmp_path):
+    problem = build_problem(load_spec(_non_centred(tmp_path))).problem
     spreads = [p for p in problem.varied if p.name.startswith("spread_")]
     offsets = [p for p in problem.varied if p.name.startswith("offset_")]
     assert len(spreads) == 3 and len(offsets) == 12

@@ -1,5 +1,6 @@
 """Draws from the prior a fit's posterior uses: the product of the parameters' priors restricted to
-the bounds and the order constraint.
+the bounds and the order constraint (or a hierarchical prior a problem draws itself,
+:meth:`twitchfit.fit.pooling.PooledProblem.draw_prior`).
 
 Each parameter is drawn from its own prior; candidates outside the bounds or the order constraint
 are rejected, which gives exactly the product prior restricted to the allowed region. Used by
@@ -94,7 +95,11 @@ def draws_from_prior(problem, rng, n: int, max_tries: int = MAX_PRIOR_TRIES) -> 
 
 
 def _candidates(problem, rng) -> np.ndarray:
-    """A batch of candidates, each parameter from its own prior, shape (_BATCH, ndim)."""
+    """A batch of candidates, each parameter from its own prior, shape (_BATCH, ndim); a problem
+    whose prior is not a product (centred partial pooling) draws them with its ``draw_prior``."""
+    draw = getattr(problem, "draw_prior", None)
+    if draw is not None:
+        return draw(rng, _BATCH)
     return np.stack([parameter.prior.sample(rng, size=_BATCH) for parameter in problem.varied],
                     axis=1)
 

@@ -6,9 +6,11 @@ says how the rates named in ``rates`` (default: every varied rate of the model, 
 between recordings:
 
 - ``mode = "partial"``: each recording's rate is log-normal around the population value declared
-  in ``[parameters]``, non-centred: ``log k_r = log k + spread_k * z_r`` with ``z_r`` standard
-  normal and the spread ``spread_k`` (sd of ``log k`` between recordings) fitted under a
-  half-normal prior of scale ``spread_prior_sd`` (log units, default 0.3);
+  in ``[parameters]`` with the spread ``spread_k`` (sd of ``log k`` between recordings) fitted
+  under a half-normal prior of scale ``spread_prior_sd`` (log units, default 0.3).
+  ``parameterisation`` says what is sampled: ``"centred"`` (default) each recording's rate
+  ``k_r`` itself, ``log k_r ~ Normal(log k, spread_k)``; ``"non_centred"`` standard-normal
+  offsets ``z_r`` with ``log k_r = log k + spread_k * z_r``. Both are the same model;
 - ``mode = "none"``: independent rates per recording, each with the declared rate's bounds and
   prior;
 - ``mode = "complete"``: one set of rates for every recording.
@@ -31,6 +33,12 @@ _POOLING_KEYS = section_keys("pooling")
 MODES = ("partial", "none", "complete")
 #: Default scale of the half-normal prior on a spread, log units (see :class:`PoolingSpec`).
 DEFAULT_SPREAD_PRIOR_SD = 0.3
+#: What partial pooling samples: each recording's rates, or standard-normal offsets.
+PARAMETERISATIONS = ("centred", "non_centred")
+#: The default: with well-measured recordings (each twitch pins its rates far tighter than the
+#: spread between them) the centred form mixes and the non-centred one does not (README,
+#: "Pooling recordings", measured on fits/frog_tibialis_pooled.toml).
+DEFAULT_PARAMETERISATION = "centred"
 _RECORDING = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,39}$")
 
 
@@ -51,12 +59,20 @@ class PoolingSpec:
         typically 0.1-0.3 in log units.
     target_recordings : tuple of str
         One recording id per target, in file order.
+    parameterisation : str
+        ``"centred"`` or ``"non_centred"`` (what partial pooling samples; the same model).
     """
 
     mode: str
     rates: tuple
     spread_prior_sd: float
     target_recordings: tuple
+    parameterisation: str = DEFAULT_PARAMETERISATION
+
+    @property
+    def centred(self) -> bool:
+        """Partial pooling sampling each recording's rates themselves."""
+        return self.mode == "partial" and self.parameterisation == "centred"
 
     @property
     def recordings(self) -> tuple[str, ...]:
@@ -67,13 +83,16 @@ class PoolingSpec:
         """Plain-JSON summary."""
         return {"mode": self.mode, "rates": list(self.rates),
                 "spread_prior_sd": self.spread_prior_sd, "recordings": list(self.recordings),
-                "target_recordings": list(self.target_recordings)}
+                "target_recordings": list(self.target_recordings),
+                "parameterisation": self.parameterisation}
 
     @classmethod
     def from_summary(cls, summary: dict) -> PoolingSpec:
-        """The object whose :meth:`summary` is ``summary`` (as a result folder stores it)."""
+        """The object whose :meth:`summary` is ``summary`` (as a result folder stores it; one
+        written before ``parameterisation`` existed was non-centred)."""
         return cls(summary["mode"], tuple(summary["rates"]), float(summary["spread_prior_sd"]),
-                   tuple(summary["target_recordings"]))
+                   tuple(summary["target_recordings"]),
+                   summary.get("parameterisation", "non_centred"))
 
 
 def read_pooling(reader, data: dict, model) -> PoolingSpec | None:
@@ -90,7 +109,8 @@ def read_pooling(reader, data: dict, model) -> PoolingSpec | None:
     Raises
     ------
     SpecError
-        An unknown key or mode, a name in ``rates`` that is not a rate of the model, a target
+        An unknown key, mode or parameterisation (or one with a mode other than partial), a name
+        in ``rates`` that is not a rate of the model, a target
         without a recording (or with one but no ``[pooling]``), a malformed recording id, fewer
         than two recordings, or ``[pooling]`` together with ``[temperature]``.
     """
@@ -110,6 +130,11 @@ def read_pooling(reader, data: dict, model) -> PoolingSpec | None:
     mode = reader.string(table, "mode", "pooling", choices=MODES)
     spread = reader.number(table, "spread_prior_sd", "pooling", required=False,
                            default=DEFAULT_SPREAD_PRIOR_SD, positive=True)
+    parameterisation = reader.string(table, "parameterisation", "pooling", required=False,
+                                     default=DEFAULT_PARAMETERISATION, choices=PARAMETERISATIONS)
+    if "parameterisation" in table and mode != "partial":
+        reader.fail(f"only partial pooling has a parameterisation (mode is {mode!r})",
+                    "pooling.parameterisation", parameterisation)
     rates = read_rates(reader, table, "pooling", data, model)
     declared = data.get("parameters") if isinstance(data.get("parameters"), dict) else {}
     for name in rates:
@@ -131,4 +156,4 @@ def read_pooling(reader, data: dict, model) -> PoolingSpec | None:
     if len(set(recordings)) < 2:
         reader.fail(f"pooling needs targets from at least two recordings, got "
                     f"{sorted(set(recordings))!r}", "pooling", mode)
-    return PoolingSpec(mode, rates, spread, tuple(recordings))
+    return PoolingSpec(mode, rates, spread, tuple(recordings), parameterisation)

@@ -171,9 +171,12 @@ SPEC_KEYS = (
        "one coefficient (`q10` or `activation_energy`) for every rate: the twitch then keeps its "
        "shape (t_half/t_c) at every temperature"),
     _K("pooling", "mode", "string", "", "required",
-       "`\"partial\"`: log k_r = log k + spread_k z_r, z_r standard normal (non-centred), "
-       "spread_k fitted; `\"none\"`: independent rates per recording; `\"complete\"`: one set "
-       "of rates for all"),
+       "`\"partial\"`: log k_r ~ Normal(log k, spread_k), spread_k fitted; `\"none\"`: "
+       "independent rates per recording; `\"complete\"`: one set of rates for all"),
+    _K("pooling", "parameterisation", "string", "", "\"centred\"",
+       "partial only: `\"centred\"` samples each recording's k_r; `\"non_centred\"` "
+       "standard-normal offsets z_r, log k_r = log k + spread_k z_r (the same model; centred "
+       "mixes where each recording pins its rates, README \"Pooling recordings\")"),
     _K("pooling", "rates", "array of strings", "", "every varied rate (unit 1/ms)",
        "the rates that differ between recordings; the others are shared"),
     _K("pooling", "spread_prior_sd", "float > 0", "log units", "0.3",
