@@ -26,7 +26,7 @@ RECORDINGS = ("twitch_1", "twitch_2", "twitch_3", "twitch_4")
 
 def _non_centred(tmp_path) -> Path:
     """The shipped partial-pooling spec, non-centred."""
-    return _variant(tmp_path, '[pooling]\n', '[pooling]\nparameterisation = "non_centred"\n')
+    return _variant(tmp_path, 'parameterisation = "centred"', 'parameterisation = "non_centred"')
 
 
 def _declared():
@@ -142,7 +142,8 @@ def _variant(tmp_path, old, new, count=1):
     ('spread_prior_sd = 0.3', 'spread_prior_sd = 0.3\nshrink = true', "pooling.shrink"),
     ('recording = "twitch_2"\n', '', "targets[1].recording"),
     ('recording = "twitch_2"', 'recording = "2 b"', "targets[1].recording"),
-    ('[pooling]\nmode = "partial"\nrates = ["k1", "k2", "k3"]\nspread_prior_sd = 0.3\n', '',
+    ('[pooling]\nmode = "partial"\nparameterisation = "centred"\nrates = ["k1", "k2", "k3"]\n'
+     'spread_prior_sd = 0.3\n', '',
      "targets[0].recording"),
 ])
 def test_bad_pooling_specs_name_the_key(tmp_path, old, new, field):
@@ -179,8 +180,9 @@ POPULATION_SPREAD = 0.15
 
 @pytest.fixture(scope="module")
 def pooled_fit(tmp_path_factory):
-    """The shipped partial-pooling spec with a 10000-step chain and one least-squares start
-    (emcee does not meet its convergence rule here; see README, "Pooling recordings")."""
+    """The shipped partial-pooling spec (centred) with a 10000-step chain and one least-squares
+    start: shorter than the 22000 steps emcee's rule needs (README, "Pooling recordings"), long
+    enough for the 90 % intervals and the outputs."""
     from twitchfit.fit.pipeline import run_fit
 
     folder = tmp_path_factory.mktemp("pooled")

@@ -25,8 +25,10 @@ RECORDINGS = ("twitch_1", "twitch_2", "twitch_3", "twitch_4")
 def _spec(tmp_path, parameterisation: str | None, mode: str = "partial") -> Path:
     text = PARTIAL.read_text(encoding="utf-8").replace("../data/", f"{ROOT / 'data'}/")
     text = text.replace('mode = "partial"', f'mode = "{mode}"')
-    if parameterisation is not None:
-        text = text.replace("[pooling]\n", f'[pooling]\nparameterisation = "{parameterisation}"\n')
+    shipped = 'parameterisation = "centred"\n'
+    assert shipped in text
+    text = text.replace(shipped, "" if parameterisation is None
+                        else f'parameterisation = "{parameterisation}"\n')
     path = tmp_path / f"pooled_{parameterisation}_{mode}.toml"
     path.write_text(text, encoding="utf-8")
     return path
@@ -53,8 +55,9 @@ def _point(problem, rng):
     return np.array([values[name] for name in problem.varied_names])
 
 
-def test_the_shipped_spec_is_centred_and_the_default_says_so(problems):
+def test_the_shipped_spec_is_centred_and_the_default_says_so(problems, tmp_path):
     centred, non_centred = problems
+    assert load_spec(_spec(tmp_path, None)).pooling.parameterisation == "centred"
     assert centred.pooling.parameterisation == "centred"
     assert non_centred.pooling.parameterisation == "non_centred"
     assert centred.ndim == non_centred.ndim == 21
@@ -206,3 +209,22 @@ def test_a_parameterisation_needs_partial_pooling_and_a_known_name(tmp_path):
         load_spec(_spec(tmp_path, "centered"))
     assert "pooling.parameterisation" in caught.value.one_line()
     assert "'centred', 'non_centred'" in caught.value.one_line()
+
+
+def test_pooling_with_a_temperature_model_is_refused_in_one_line(tmp_path, capsys):
+    """[pooling] and [temperature] in one spec are not built: one line naming [pooling]."""
+    from twitchfit.cli.main import main
+
+    text = _spec(tmp_path, None).read_text(encoding="utf-8").replace(
+        "[pooling]\n", '[temperature]\nreference_c = 10.0\nform = "q10"\nrates = ["k1", "k2", '
+        '"k3"]\n\n[pooling]\n')
+    path = tmp_path / "pooled_temperature.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(SpecError) as caught:
+        load_spec(path)
+    messages = [error.one_line() for error in getattr(caught.value, "errors", [caught.value])]
+    assert any("pooling" in line and "cannot be combined with [temperature]" in line
+               for line in messages), messages
+    assert main(["fit", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert not (tmp_path / "out").exists()
+    assert "cannot be combined with [temperature]" in capsys.readouterr().err

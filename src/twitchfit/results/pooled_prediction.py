@@ -5,8 +5,8 @@
 the twitch times (:class:`PooledPrediction`):
 
 - for a recording (``recording = "twitch_1"``): that recording's own rates in every posterior
-  draw (partial pooling: ``k exp(spread_k offset_k_r)``; no pooling: its own parameters;
-  complete pooling: the shared rates);
+  draw (partial pooling: its ``k_r``, sampled (centred) or ``k exp(spread_k offset_k_r)``
+  (non-centred); no pooling: its own parameters; complete pooling: the shared rates);
 - without one, a new recording drawn from the population: for partial pooling every draw's
   ``k exp(spread_k z)`` with ``z`` a fresh standard-normal draw (seeded, recorded); complete
   pooling: the shared rates; no pooling has no population (an error says so).
@@ -131,7 +131,7 @@ def predict_pooled(result_dir, recording: str | None = None, seed: int = DEFAULT
     values = posterior_values(result_dir, summary, model)
     n = max(int(np.size(value)) for value in values.values())
     used_seed = None
-    if pooling.mode == "partial":
+    if pooling.mode == "partial" and (recording is None or not pooling.centred):
         if recording is None:
             used_seed = int(seed)
             offsets = np.random.default_rng(used_seed).standard_normal((len(pooling.rates), n))
@@ -139,7 +139,7 @@ def predict_pooled(result_dir, recording: str | None = None, seed: int = DEFAULT
             offsets = [values[offset_name(rate, recording)] for rate in pooling.rates]
         for rate, offset in zip(pooling.rates, offsets):
             values[rate] = values[rate] * np.exp(values[spread_name(rate)] * offset)
-    elif pooling.mode == "none":
+    elif pooling.mode == "none" or pooling.centred:  # the recording's rates are parameters
         for rate in pooling.rates:
             values[rate] = values[recording_rate_name(rate, recording)]
     full = model.complete(values)
