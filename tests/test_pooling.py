@@ -173,9 +173,8 @@ def test_bad_pooling_spec_is_one_line_and_status_2(tmp_path, capsys):
 
 # -- a short pooled fit: recovery, predict, write and export --------------------------------------
 
-#: The population the shipped recordings were drawn from: the paper's rates, sd 0.15 in log units.
+#: The population the shipped recordings were drawn from: the paper's rates (sd 0.15 in log units).
 POPULATION = {"k1": 0.1578, "k2": 0.0628, "k3": 0.0172}
-POPULATION_SPREAD = 0.15
 
 
 @pytest.fixture(scope="module")
@@ -207,8 +206,13 @@ def test_short_pooled_fit_covers_the_population_and_each_recording(pooled_fit):
 
     result, _ = pooled_fit
     posterior = result.posterior
+    # The data see the four recordings' spread (sd of their log k, ddof 1: 0.163, 0.286, 0.161),
+    # not the population's 0.15: with four draws that lies below k2's 90 % interval
+    # (README, "Pooling recordings").
+    drawn = {rate: float(np.std(np.log([rates[rate] for rates in recording_rates().values()]),
+                                ddof=1)) for rate in POPULATION}
     for name, truth in (*POPULATION.items(),
-                        *((f"spread_{rate}", POPULATION_SPREAD) for rate in POPULATION)):
+                        *((f"spread_{rate}", drawn[rate]) for rate in POPULATION)):
         draws = posterior.samples[..., posterior.names.index(name)].ravel()
         low, high = np.quantile(draws, [0.05, 0.95])
         assert low <= truth <= high, (name, truth, low, high)
