@@ -21,25 +21,19 @@ import argparse
 import json
 import os
 import tempfile
-import time
 from pathlib import Path
 
-import emcee
 import numpy as np
+from bench_sampler import MOVES, fit_with  # this folder: the same moves, swapped the same way
 
 from twitchfit.fit import sampling
-from twitchfit.fit.pipeline import run_fit
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "fits" / "frog_tibialis_pooled.toml"
-MOVES = {
-    "stretch": sampling.MOVES,
-    "DE+snooker": lambda: [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)],
-}
 
 
-def spec_copy(folder: Path, parameterisation: str, max_steps: int | None, spec: Path = SPEC,
-              sampler: str | None = None) -> Path:
+def spec_copy(folder: Path, parameterisation: str, max_steps: int | None,
+              spec: Path = SPEC) -> Path:
     """The pooled spec with the given parameterisation (and max_steps), data paths absolute."""
     text = spec.read_text(encoding="utf-8").replace("../data/", f"{ROOT / 'data'}/")
     lines = [line for line in text.splitlines() if not line.startswith("parameterisation")]
@@ -48,10 +42,6 @@ def spec_copy(folder: Path, parameterisation: str, max_steps: int | None, spec: 
     if max_steps is not None:
         text = "\n".join(f"max_steps = {max_steps}" if line.startswith("max_steps") else line
                          for line in text.splitlines()) + "\n"
-    if sampler is not None:
-        text = "\n".join(line for line in text.splitlines()
-                         if not line.startswith("sampler")) + "\n"
-        text = text.replace("[mcmc]\n", f'[mcmc]\nsampler = "{sampler}"\n')
     path = folder / "pooled.toml"
     path.write_text(text, encoding="utf-8")
     return path
@@ -66,16 +56,9 @@ def main(argv=None) -> None:
     parser.add_argument("--json", type=Path, default=None, help="also write the numbers here")
     args = parser.parse_args(argv)
     print(f"load average {os.getloadavg()[0]:.1f}; {args.parameterisation}, {args.moves}")
-    default = sampling.MOVES
-    sampling.MOVES = MOVES[args.moves]
-    try:
-        with tempfile.TemporaryDirectory() as folder:
-            path = spec_copy(Path(folder), args.parameterisation, args.max_steps)
-            begin = time.perf_counter()
-            result = run_fit(path, progress=False)
-            wall = time.perf_counter() - begin
-    finally:
-        sampling.MOVES = default
+    with tempfile.TemporaryDirectory() as folder:
+        path = spec_copy(Path(folder), args.parameterisation, args.max_steps)
+        wall, result = fit_with(path, sampling.START, args.moves)
     post = result.posterior
     acceptance = float(np.mean(post.acceptance_fraction))
     print(f"status {result.status}; steps {post.n_steps}; converged {post.converged}; "

@@ -197,6 +197,14 @@ def pooled_fit(tmp_path_factory):
     return result, write_result(result, folder / "results", figures=False)
 
 
+def _draws(posterior, name):
+    """Posterior draws of a sampled parameter or of a derived quantity (centred pooling samples
+    the recordings' rates, non-centred derives them)."""
+    if name in posterior.names:
+        return posterior.samples[..., posterior.names.index(name)].ravel()
+    return posterior.derived[name].ravel()
+
+
 @pytest.mark.slow
 def test_short_pooled_fit_covers_the_population_and_each_recording(pooled_fit):
     import sys
@@ -218,7 +226,7 @@ def test_short_pooled_fit_covers_the_population_and_each_recording(pooled_fit):
         assert low <= truth <= high, (name, truth, low, high)
     for recording, rates in recording_rates().items():  # each twitch's own rates
         for rate, truth in rates.items():
-            draws = posterior.derived[f"{rate}_{recording}"]
+            draws = _draws(posterior, f"{rate}_{recording}")
             low, high = np.quantile(draws, [0.05, 0.95])
             assert low <= truth <= high, (recording, rate, truth, low, high)
 
@@ -232,7 +240,7 @@ def test_pooled_fit_predicts_exports_and_reports_each_recording(pooled_fit, tmp_
     assert summary["provenance"]["spec"]["pooling"]["recordings"] == list(RECORDINGS)
     assert main(["predict", str(folder), "--condition", "recording=twitch_2", "--json"]) == 0
     own = json.loads(capsys.readouterr().out)
-    draws = result.posterior.derived[f"{rate_names(result.prepared.problem.model)[0]}_twitch_2"]
+    draws = _draws(result.posterior, f"{rate_names(result.prepared.problem.model)[0]}_twitch_2")
     first = rate_names(result.prepared.problem.model)[0]
     assert own["rates"][first]["median"] == pytest.approx(float(np.median(draws)), rel=1e-12)
     assert set(own) >= {"t_c", "t_half"} and own["population"] is False
