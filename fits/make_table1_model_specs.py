@@ -14,10 +14,14 @@ the rows lies on it, so it gets none.
 Priors as in ``fits/make_table1_specs.py`` (:mod:`twitchfit.inputs.literature_priors`), from the
 model: the shape parameters log-normal with the class's sigma(log) around the model's reference
 shape at the class's typical cascade t_c
-(:meth:`~twitchfit.model.base.TwitchModel.reference_values`;
-rates within 1e-4..50 1/ms, other shape parameters within a factor 100 of their median), the
-latency ``onset`` with the class's truncated-normal prior capped at t_c / 3, the force scale fixed
-at the value whose twitch peaks at 1 (the times do not depend on it), the model's order constraint.
+(:meth:`~twitchfit.model.base.TwitchModel.reference_values`; rates within 1e-4..50 1/ms, other
+shape parameters within a factor 100 of their median), the latency ``onset`` with the class's
+truncated-normal prior capped at t_c / 3, the force scale fixed at the value whose twitch peaks at
+1 (the times do not depend on it), the model's order constraint. The sampler settings are the
+cascade's but for ``max_steps`` (:data:`MAX_STEPS`): the chain of eight stages (nine varied
+parameters, two of their combinations fixed by the times) and two_component on the slowest row need
+autocorrelation times of 420-540 steps, so 20000 steps are 37-47 of them where the convergence rule
+asks 50; fits that converge earlier stop there, unchanged.
 """
 from __future__ import annotations
 
@@ -34,6 +38,10 @@ HERE = Path(__file__).resolve().parent
 FOLDER = HERE / "models"
 #: Factor within which a shape parameter that is not a rate is bounded around its median.
 SHAPE_RANGE = 100.0
+#: The most steps sampled (the cascade's specs: 20000; see the module docstring).
+MAX_STEPS = 40000
+#: The [least_squares] and [mcmc] sections of every spec.
+MODEL_STAGES = STAGES.replace("max_steps = 20000", f"max_steps = {MAX_STEPS}")
 
 
 def models_for(row, classes=None) -> list[str]:
@@ -110,7 +118,7 @@ max = {_number(onset_max)}
 prior = {{ dist = "truncnormal", mu = {priors.onset_mu_ms:g}, sigma = \
 {priors.onset_sigma_ms:g}, lower = 0.0, upper = {_number(onset_max)} }}
 {gains}{constraints}
-{STAGES}'''
+{MODEL_STAGES}'''
 
 
 def specs(classes=None) -> dict[str, str]:

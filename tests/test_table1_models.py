@@ -88,10 +88,12 @@ def test_reach_table_agrees_with_reachability_by_hand(reach_rows):
 def test_generator_makes_a_spec_for_every_reaching_model(reach_rows):
     """fits/make_table1_model_specs.py chooses, per row, Raikova's twitch, the reach table's
     shortest chain and two_component exactly where the cascade reaches the row with latency, and
-    makes the same texts twice (deterministic); every row has at least one spec."""
+    makes the same texts twice (deterministic), each with its own sampler budget; every row has
+    at least one spec."""
     generator = _load(ROOT / "fits" / "make_table1_model_specs.py")
     first, second = generator.specs(), generator.specs()
     assert first == second
+    assert all(f"\nmax_steps = {generator.MAX_STEPS}\n" in text for text in first.values())
     for row in reach_rows:
         expected = {"raikova", row["chain"]} | ({"two_component"} if row["cascade_latency"]
                                                 else set())
@@ -132,3 +134,18 @@ def test_reached_needs_ok_and_both_medians_within_a_spread():
     assert not script.reached({**fit, "status": "check"})
     assert not script.reached({**fit, "t_half_inside": False})
     assert script.cell({**fit, "t_half_inside": False}) == "ok, off"
+
+
+def test_a_row_no_model_reaches_names_each_reason():
+    """The reason column: a failed check by name, an ok fit off by which time, an unreachable
+    model by its ratio or Fuglevand's distance."""
+    script = _load(ROOT / "validation" / "table1_models.py")
+    reach = {"ratio": 0.75, "fuglevand_sd": 5.7}
+    fit = {"model": "chain_6", "status": "check", "failed": "prior_predictive t_c",
+           "t_c_inside": True, "t_half_inside": True}
+    assert script._failure("chain", fit, reach) == "chain_6: check (prior_predictive t_c)"
+    assert script._failure("raikova", {**fit, "model": "raikova", "status": "ok",
+                                       "t_c_inside": False}, reach) == "raikova: ok but t_c off"
+    assert script._failure("fuglevand", None, reach) == ("fuglevand 5.7 spreads off its ratio "
+                                                         "1.678")
+    assert "0.750 < 1.078" in script._failure("two_component", None, reach)
