@@ -155,14 +155,15 @@ def interleaved_per_sample(rounds: int = 7, our_steps: int = 300) -> tuple[float
     affects both alike.
 
     twitchfit's figure is emcee with :class:`twitchfit.fit.sampling.EnsembleSampler` and
-    :data:`twitchfit.fit.sampling.MOVES` on the frog problem's log posterior, ``our_steps``
-    steps of 32 walkers from the least-squares optimum's ball: the sampling of the fit without
-    its convergence checks.
+    the default ``[mcmc] moves`` (:mod:`twitchfit.fit.moves`) on the frog problem's log
+    posterior, ``our_steps`` steps of 32 walkers from the least-squares optimum's ball: the
+    sampling of the fit without its convergence checks.
     """
     from twitchfit.fit.least_squares import fit_least_squares
+    from twitchfit.fit.moves import make_moves
     from twitchfit.fit.pipeline import build_problem
-    from twitchfit.fit.sampling import MOVES, EnsembleSampler, initial_ball
-    from twitchfit.inputs.spec import load_spec
+    from twitchfit.fit.sampling import EnsembleSampler, initial_ball
+    from twitchfit.inputs.spec import McmcSettings, load_spec
 
     problem = build_problem(load_spec(FROG)).problem
     least = fit_least_squares(problem, n_starts=2, seed=1)
@@ -170,7 +171,7 @@ def interleaved_per_sample(rounds: int = 7, our_steps: int = 300) -> tuple[float
     ours, theirs = [], []
     for _ in range(rounds):
         sampler = EnsembleSampler(32, problem.ndim, problem.log_posterior, vectorize=True,
-                                  moves=MOVES())
+                                  moves=make_moves(McmcSettings().moves))
         begin = time.perf_counter()
         sampler.run_mcmc(start, our_steps, progress=False)
         ours.append((time.perf_counter() - begin) / (our_steps * 32))

@@ -11,57 +11,56 @@ combination of
 - the walkers' start: ``ball``, the small ball around the least-squares optimum
   (:func:`twitchfit.fit.sampling.initial_ball`, the start before), or ``gaussian``, drawn from the
   Gaussian approximation of the posterior at the optimum (:mod:`twitchfit.fit.start_ball`);
-- emcee's moves: ``stretch`` (``StretchMove``, twitchfit's default) or ``DE+snooker``
-  (``[(DEMove(), 0.8), (DESnookerMove(), 0.2)]``),
+- emcee's moves, the spec key ``[mcmc] moves``: ``stretch`` (``StretchMove``, twitchfit's
+  default) or ``de_snooker`` (``[(DEMove(), 0.8), (DESnookerMove(), 0.2)]``),
 
 taking turns: the integrated autocorrelation time tau of every varied parameter (steps), the steps
 to convergence by the spec's own rule, whether it converged, the acceptance fraction, the sampling
 time, the wall time of ``run_fit`` and the cost per posterior sample (sampling time over steps
 times walkers). The first combination, ``ball`` with ``stretch``, is the baseline of the ratios.
-Only this process is changed (``sampling.START`` and ``sampling.MOVES``).
+Only this process is changed (``sampling.START``, and the moves of the spec read from the file).
 """
 from __future__ import annotations
 
 import argparse
 import os
 import time
+from dataclasses import replace
 from pathlib import Path
 
-import emcee
 import numpy as np
 
 from twitchfit.fit import sampling
 from twitchfit.fit.pipeline import run_fit
+from twitchfit.inputs.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = tuple(ROOT / "fits" / name for name in ("frog_tibialis_10C.toml",
                                                 "frog_tibialis_10C_trace.toml",
                                                 "frog_tibialis_10C_trace_ar1.toml"))
-MOVES = {
-    "stretch": sampling.MOVES,
-    "DE+snooker": lambda: [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)],
-}
-COMBINATIONS = (("ball", "stretch"), ("gaussian", "stretch"), ("ball", "DE+snooker"),
-                ("gaussian", "DE+snooker"))
+COMBINATIONS = (("ball", "stretch"), ("gaussian", "stretch"), ("ball", "de_snooker"),
+                ("gaussian", "de_snooker"))
 
 
 def fit_with(spec, start: str, moves: str):
     """``run_fit(spec)`` with the given start and moves; (wall seconds, FitResult)."""
-    defaults = sampling.START, sampling.MOVES
-    sampling.START, sampling.MOVES = start, MOVES[moves]
+    default = sampling.START
+    sampling.START = start
+    checked = load_spec(spec)
+    checked = replace(checked, mcmc=replace(checked.mcmc, moves=moves))
     try:
         begin = time.perf_counter()
-        result = run_fit(spec, progress=False)
+        result = run_fit(checked, progress=False)
         return time.perf_counter() - begin, result
     finally:
-        sampling.START, sampling.MOVES = defaults
+        sampling.START = default
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--specs", nargs="+", default=[str(s) for s in SPECS])
     parser.add_argument("--combinations", nargs="+", default=None,
-                        help="start:moves pairs, e.g. ball:stretch gaussian:DE+snooker")
+                        help="start:moves pairs, e.g. ball:stretch gaussian:de_snooker")
     args = parser.parse_args(argv)
     combinations = (COMBINATIONS if args.combinations is None
                     else [tuple(c.split(":")) for c in args.combinations])

@@ -1,5 +1,5 @@
 """The Gaussian start (fit/start_ball.py), the blob-free sampler (fit/sampling.py) and the
-vectorised stretch move (fit/stretch.py).
+vectorised stretch move (fit/moves.py).
 
 References: a problem whose posterior is exactly Gaussian (amplitude and baseline of a trace with
 fixed rates, normal priors, sampled as they are), whose curvature is ``X^T X / sigma^2`` plus the
@@ -12,10 +12,10 @@ from __future__ import annotations
 import emcee
 import numpy as np
 
+from twitchfit.fit.moves import StretchMove
 from twitchfit.fit.problem import Problem, TraceData
 from twitchfit.fit.sampling import EnsembleSampler
 from twitchfit.fit.start_ball import gaussian_ball, posterior_curvature
-from twitchfit.fit.stretch import StretchMove
 from twitchfit.inputs.priors import LogNormalPrior, LogUniformPrior, NormalPrior
 from twitchfit.inputs.spec import FeaturesTarget, ParameterSpec
 from twitchfit.model.closed_form import shape_matrix

@@ -1,12 +1,12 @@
 """Stage 2: the Bayesian posterior with emcee, run until converged by emcee's own rule.
 
 The ensemble is evaluated all at once (``vectorize=True``) with the exact model. Walkers start in a
-small ball around the least-squares optimum, inside the bounds and constraints (:data:`START`).
-Every ``check_every`` steps the integrated autocorrelation time ``tau`` is estimated; the run is
-converged when the chain is longer than ``min_tau_multiple * tau`` for every parameter and the
-estimate changed by less than ``tau_rtol`` since the previous check (the rule of emcee's
-documentation, "Saving & monitoring progress"). Otherwise it stops at ``max_steps`` and is flagged
-as not converged.
+small ball around the least-squares optimum, inside the bounds and constraints (:data:`START`);
+they move by the spec's ``[mcmc] moves`` (:mod:`twitchfit.fit.moves`). Every ``check_every``
+steps the integrated autocorrelation time ``tau`` is estimated; the run is converged when the
+chain is longer than ``min_tau_multiple * tau`` for every parameter and the estimate changed by
+less than ``tau_rtol`` since the previous check (the rule of emcee's documentation, "Saving &
+monitoring progress"). Otherwise it stops at ``max_steps`` and is flagged as not converged.
 
 Burn-in is ``2 max(tau)`` and thinning ``max(1, min(tau) / 2)``; the effective sample size of each
 parameter is ``nwalkers * (n_steps - burn) / tau``.
@@ -21,16 +21,12 @@ import numpy as np
 
 from ..errors import FitError
 from ..files import finite_or_none
+from .moves import make_moves
 from .problem import Problem
 from .progress import end_bar, step_bar
 from .start_ball import gaussian_ball
-from .stretch import StretchMove
 from .workers import stop_on_interrupt, stop_requested
 
-#: emcee's affine-invariant stretch move (its acceptance vectorised, :mod:`.stretch`): on the frog
-#: spec it needs fewer seconds to convergence than differential evolution with a snooker share,
-#: whose proposals cost more per step.
-MOVES = StretchMove
 #: Relative size of the ball of walker starts around the optimum.
 BALL_SCALE = 1e-3
 #: Where the walkers start: ``"ball"``, the small ball of :func:`initial_ball`; or ``"gaussian"``,
@@ -175,7 +171,8 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     centre : ndarray, shape (ndim,)
         The least-squares optimum in fitting coordinates.
     settings : twitchfit.inputs.spec.McmcSettings
-        ``nwalkers, max_steps, seed, min_tau_multiple, tau_rtol, check_every, progress``.
+        ``nwalkers, max_steps, seed, min_tau_multiple, tau_rtol, check_every, progress`` and
+        ``moves`` (:func:`twitchfit.fit.moves.make_moves`).
     progress : bool or "always", optional
         Show a bar of the steps (:func:`twitchfit.fit.progress.show_progress`: by default only
         when stderr is a terminal); default ``settings.progress``.
@@ -206,7 +203,8 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     # sampler continues from there. Otherwise the backend (the checkpoint, or emcee's in-memory
     # default) is reset.
     sampler = EnsembleSampler(settings.nwalkers, problem.ndim, problem.log_posterior,
-                                    vectorize=True, moves=MOVES(), backend=checkpoint)
+                              vectorize=True, moves=make_moves(settings.moves),
+                              backend=checkpoint)
     if saved is None:
         sampler.reset()  # a checkpoint object that already held steps starts empty too
         initial = (gaussian_ball(problem, centre, settings.nwalkers,

@@ -105,6 +105,7 @@ raise :class:`~twitchfit.errors.SpecError` naming the spec file, the key (e.g.
     tau_rtol = 0.01                       # ... and tau changed by less than this fraction
     check_every = 500                     # steps between convergence checks, <= max_steps
     progress = true
+    moves = "stretch"                     # emcee's moves: "stretch" or "de_snooker"
 
 Ranges. Every numeric setting lies in a range, checked when the spec is read (:data:`RANGES`, by
 key; far wider than any experiment needs, so that only a slip of the keyboard reaches an end):
@@ -210,6 +211,9 @@ LEAST_SQUARES_METHODS = (
     "slsqp", "trust-constr", "differential_evolution", "basinhopping", "ampgo", "shgo",
     "dual_annealing",
 )
+
+#: emcee's move sets a spec may name (``[mcmc] moves``; built by :mod:`twitchfit.fit.moves`).
+MCMC_MOVES = ("stretch", "de_snooker")
 
 #: Allowed spec file name / output folder name characters.
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_.-]+")
@@ -906,6 +910,8 @@ def _read_mcmc(reader: _Reader, data: dict, varied: tuple[str, ...]) -> McmcSett
                                positive=True),
         check_every=check_every,
         progress=reader.boolean(table, "progress", where, default=defaults.progress),
+        moves=reader.string(table, "moves", where, required=False, default=defaults.moves,
+                            choices=MCMC_MOVES),
     )
 
 

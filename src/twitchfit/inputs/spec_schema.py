@@ -192,6 +192,9 @@ SPEC_KEYS = (
     _K("mcmc", "check_every", "integer >= 1", "", "",
        "steps between convergence checks, <= max_steps"),
     _K("mcmc", "progress", "boolean", "", "", "show a progress bar"),
+    _K("mcmc", "moves", "string", "", "",
+       "emcee's moves: `\"stretch\"` (the affine-invariant stretch move) or `\"de_snooker\"` "
+       "(differential evolution 0.8 and its snooker variant 0.2)"),
 )
 
 #: The sections in the reference's order, with their headings.

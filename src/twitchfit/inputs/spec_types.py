@@ -338,6 +338,9 @@ class McmcSettings:
         Steps between convergence checks (<= max_steps).
     progress : bool
         Whether to show a progress bar.
+    moves : str
+        emcee's moves, a set of :data:`twitchfit.fit.moves.MOVE_SETS`: ``"stretch"`` or
+        ``"de_snooker"``.
     """
 
     nwalkers: int = 32
@@ -347,12 +350,14 @@ class McmcSettings:
     tau_rtol: float = 0.01
     check_every: int = 500
     progress: bool = True
+    moves: str = "stretch"
 
     def summary(self) -> dict:
         """Plain-JSON summary."""
         return {"nwalkers": self.nwalkers, "max_steps": self.max_steps, "seed": self.seed,
                 "min_tau_multiple": self.min_tau_multiple, "tau_rtol": self.tau_rtol,
-                "check_every": self.check_every, "progress": self.progress}
+                "check_every": self.check_every, "progress": self.progress,
+                "moves": self.moves}
 
 
 @dataclass(frozen=True)

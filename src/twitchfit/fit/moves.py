@@ -1,0 +1,94 @@
+"""The emcee moves a spec can choose (``[mcmc] moves``), each with vectorised acceptance.
+
+emcee's :class:`~emcee.moves.RedBlueMove` accepts or rejects the walkers of a half-ensemble in a
+Python loop, one ``random.rand()`` per walker; for the frog times fit that loop costs about as much
+as the log posterior it follows. Here the same uniform numbers are drawn in one
+``random.rand(n)`` call (the same stream, in the same order) and compared in one array operation,
+so the chain is emcee's bit for bit (``tests/test_sampler_speed.py``, ``tests/test_moves.py``).
+Everything else is emcee's own: the proposals of :class:`~emcee.moves.StretchMove`,
+:class:`~emcee.moves.DEMove` and :class:`~emcee.moves.DESnookerMove`, the split, the update, and
+the choice of a move from a weighted mixture (by the sampler's random state, so a resumed chain
+continues the same stream).
+
+The named sets (:data:`MOVE_SETS`):
+
+- ``"stretch"``: the affine-invariant stretch move (Goodman & Weare 2010), emcee's default.
+- ``"de_snooker"``: differential evolution 80 % and its snooker variant 20 % (ter Braak & Vrugt
+  2008; the mixture of emcee's documentation, "Using different moves"). Its autocorrelation times
+  are about a third of the stretch move's on the frog fits (``benchmarks/bench_moves.py``).
+"""
+from __future__ import annotations
+
+import emcee
+import numpy as np
+from emcee.state import State
+
+
+class VectorisedAcceptance:
+    """Mixin for an :class:`emcee.moves.RedBlueMove`: its ``propose`` with the acceptance of each
+    half-ensemble decided in one array operation (see the module docstring)."""
+
+    def propose(self, model, state):
+        """One step of both half-ensembles; returns the new state and the accepted walkers."""
+        nwalkers, ndim = state.coords.shape
+        if nwalkers < 2 * ndim and not self.live_dangerously:
+            raise RuntimeError("It is unadvisable to use a red-blue move with fewer walkers than "
+                               "twice the number of dimensions.")
+        self.setup(state.coords)
+        accepted = np.zeros(nwalkers, dtype=bool)
+        all_indices = np.arange(nwalkers)
+        indices = all_indices % self.nsplits
+        if self.randomize_split:
+            model.random.shuffle(indices)
+        for split in range(self.nsplits):
+            chosen = indices == split
+            sets = [state.coords[indices == j] for j in range(self.nsplits)]
+            proposal, factors = self.get_proposal(sets[split], sets[:split] + sets[split + 1:],
+                                                  model.random)
+            new_log_probs, new_blobs = model.compute_log_prob_fn(proposal)
+            walkers = all_indices[chosen]
+            difference = factors + new_log_probs - state.log_prob[walkers]
+            accepted[walkers] = difference > np.log(model.random.rand(walkers.size))
+            state = self.update(state, State(proposal, log_prob=new_log_probs, blobs=new_blobs),
+                                accepted, chosen)
+        return state, accepted
+
+
+class StretchMove(VectorisedAcceptance, emcee.moves.StretchMove):
+    """:class:`emcee.moves.StretchMove` with vectorised acceptance."""
+
+
+class DEMove(VectorisedAcceptance, emcee.moves.DEMove):
+    """:class:`emcee.moves.DEMove` with vectorised acceptance."""
+
+
+class DESnookerMove(VectorisedAcceptance, emcee.moves.DESnookerMove):
+    """:class:`emcee.moves.DESnookerMove` with vectorised acceptance."""
+
+
+#: The move sets by their spec name (:data:`twitchfit.inputs.spec.MCMC_MOVES`): each a tuple of
+#: ``(move class, weight)``.
+MOVE_SETS = {
+    "stretch": ((StretchMove, 1.0),),
+    "de_snooker": ((DEMove, 0.8), (DESnookerMove, 0.2)),
+}
+
+
+def make_moves(name: str):
+    """The ``moves`` argument of :class:`emcee.EnsembleSampler` for the set ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`MOVE_SETS` (the spec reader has checked it).
+
+    Returns
+    -------
+    emcee.moves.Move or list of (emcee.moves.Move, float)
+        A single move where the set has one (how emcee's default is given), else the weighted
+        list.
+    """
+    moves = MOVE_SETS[name]
+    if len(moves) == 1:
+        return moves[0][0]()
+    return [(move(), weight) for move, weight in moves]

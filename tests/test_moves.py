@@ -1,0 +1,168 @@
+"""The spec key ``[mcmc] moves`` (inputs/spec.py) and the move sets it names (fit/moves.py).
+
+References: emcee's own ``EnsembleSampler`` with emcee's own ``DEMove`` and ``DESnookerMove`` in
+the weighted mixture of its documentation, whose chain the vectorised moves must reproduce bit for
+bit (from the same start and random state), both in a bare sampler and through
+:func:`twitchfit.fit.sampling.sample_posterior` as a spec drives it; and, for a resumed chain, the
+same spec sampled without interruption in the same test (equal sample for sample).
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import emcee
+import numpy as np
+import pytest
+
+from spec_writers import features_spec
+from twitchfit.cli import main
+from twitchfit.errors import DataError, SpecError
+from twitchfit.fit.checkpoint import Checkpoint
+from twitchfit.fit.moves import MOVE_SETS, make_moves
+from twitchfit.fit.pipeline import build_problem, chain_fingerprint
+from twitchfit.fit.sampling import EnsembleSampler, initial_ball, sample_posterior
+from twitchfit.inputs.spec import MCMC_MOVES, McmcSettings, load_spec
+
+NWALKERS = 16
+SEED = 1234
+
+
+def _emcee_de_snooker():
+    """The mixture of emcee's documentation, with emcee's own moves."""
+    return [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
+
+
+def _spec_path(folder, name="moves_frog", moves=None, max_steps=300, check_every=100):
+    """The paper's twitch times as a small features spec, with ``moves`` when given."""
+    path = features_spec(folder, name, 36.2, 0.5, 58.4, 0.5, max_steps=max_steps,
+                         check_every=check_every, n_starts=1)
+    if moves is not None:
+        text = path.read_text(encoding="utf-8")
+        path.write_text(text.replace("progress = false\n", f"progress = false\nmoves = {moves}\n"),
+                        encoding="utf-8")
+    return path
+
+
+@pytest.fixture(scope="module")
+def frog(tmp_path_factory):
+    """The spec (de_snooker), its problem and a start point inside the order constraint."""
+    spec = load_spec(_spec_path(tmp_path_factory.mktemp("moves"), moves='"de_snooker"'))
+    prepared = build_problem(spec)
+    centre = prepared.problem.initial_coordinates()
+    return spec, prepared, centre
+
+
+def test_move_sets_are_the_names_a_spec_may_give():
+    assert tuple(MOVE_SETS) == MCMC_MOVES
+    assert McmcSettings().moves == "stretch"
+    assert isinstance(make_moves("stretch"), emcee.moves.StretchMove)
+    mixture = make_moves("de_snooker")
+    assert [weight for _, weight in mixture] == [0.8, 0.2]
+    assert isinstance(mixture[0][0], emcee.moves.DEMove)
+    assert isinstance(mixture[1][0], emcee.moves.DESnookerMove)
+
+
+def test_vectorised_mixture_reproduces_emcee_chain(frog):
+    _, prepared, centre = frog
+    problem = prepared.problem
+    start = centre + 1e-3 * np.random.default_rng(2).standard_normal((NWALKERS, centre.size))
+    chains = []
+    for sampler_class, moves in ((emcee.EnsembleSampler, _emcee_de_snooker()),
+                                 (EnsembleSampler, make_moves("de_snooker"))):
+        sampler = sampler_class(NWALKERS, problem.ndim, problem.log_posterior, vectorize=True,
+                                moves=moves)
+        sampler.random_state = np.random.RandomState(7).get_state()
+        sampler.run_mcmc(start, 60, progress=False)
+        chains.append((sampler.get_chain(), sampler.get_log_prob()))
+    np.testing.assert_array_equal(chains[0][0], chains[1][0])
+    np.testing.assert_array_equal(chains[0][1], chains[1][1])
+    assert 0.1 < np.mean(np.diff(chains[1][1], axis=0) != 0) < 0.9  # both outcomes occur
+
+
+@pytest.mark.slow
+def test_spec_key_reaches_emcee(frog):
+    spec, prepared, centre = frog
+    problem = prepared.problem
+    settings = replace(spec.mcmc, progress=False)
+    assert settings.moves == "de_snooker"
+    posterior = sample_posterior(problem, centre, settings, progress=False)
+    # The same run with emcee's own sampler and moves from the start sample_posterior documents.
+    initial, _ = initial_ball(problem, centre, NWALKERS, np.random.default_rng(SEED))
+    reference = emcee.EnsembleSampler(NWALKERS, problem.ndim, problem.log_posterior,
+                                      vectorize=True, moves=_emcee_de_snooker())
+    reference.random_state = np.random.RandomState(SEED).get_state()
+    reference.run_mcmc(initial, posterior.n_steps, progress=False)
+    np.testing.assert_array_equal(posterior.full_chain,
+                                  problem.to_natural(reference.get_chain()))
+    again = sample_posterior(problem, centre, settings, progress=False)
+    np.testing.assert_array_equal(again.full_chain, posterior.full_chain)
+    stretch = sample_posterior(problem, centre, replace(settings, moves="stretch"),
+                               progress=False)
+    assert stretch.full_chain.shape[1:] == posterior.full_chain.shape[1:]
+    assert not np.any(stretch.full_chain[0] == posterior.full_chain[0])  # other moves
+
+
+def test_moves_are_read_and_recorded(tmp_path, frog):
+    assert load_spec(_spec_path(tmp_path, "default")).mcmc.moves == "stretch"
+    spec, prepared, _ = frog
+    assert spec.summary()["mcmc"]["moves"] == "de_snooker"
+    assert chain_fingerprint(spec, prepared)["mcmc"]["moves"] == "de_snooker"
+
+
+@pytest.mark.parametrize("value, shown", [('"de"', "'de'"), ('"Stretch"', "'Stretch'"),
+                                          ("1", "got 1 "), ('["stretch"]', "['stretch']")])
+def test_bad_moves_are_one_line_naming_the_key(tmp_path, capsys, value, shown):
+    path = _spec_path(tmp_path, moves=value)
+    with pytest.raises(SpecError) as info:
+        load_spec(path)
+    message = str(info.value)
+    assert len(message.splitlines()) == 1
+    assert str(path) in message and "mcmc.moves" in message and shown in message
+    assert main(["fit", str(path), "--out", str(tmp_path / "out"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("twitchfit: error:")
+    assert "mcmc.moves" in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+class _InterruptAfter:
+    """The problem, but Ctrl-C arrives during the ``calls``-th evaluation of the log posterior."""
+
+    def __init__(self, problem, calls):
+        self._problem = problem
+        self._left = calls
+
+    def __getattr__(self, name):
+        return getattr(self._problem, name)
+
+    def log_posterior(self, u):
+        self._left -= 1
+        if self._left <= 0:
+            raise KeyboardInterrupt
+        return self._problem.log_posterior(u)
+
+
+@pytest.mark.slow
+def test_de_snooker_chain_resumes_to_the_uninterrupted_result_and_refuses_other_moves(
+        frog, tmp_path):
+    spec, prepared, centre = frog
+    problem = prepared.problem
+    settings = replace(spec.mcmc, max_steps=600, progress=False)
+    whole = sample_posterior(problem, centre, settings, progress=False)
+    checkpoint = Checkpoint(tmp_path / "chain.h5", chain_fingerprint(spec, prepared))
+    # Two evaluations per step (the half-ensembles): this one is in the middle of step 237.
+    with pytest.raises(KeyboardInterrupt):
+        sample_posterior(_InterruptAfter(problem, 2 * 237 + 1), centre, settings,
+                         progress=False, checkpoint=checkpoint)
+    assert 0 < checkpoint.load().n_steps < 237
+    resumed = sample_posterior(problem, centre, settings, progress=False, checkpoint=checkpoint,
+                               resume=True)
+    np.testing.assert_array_equal(resumed.full_chain, whole.full_chain)
+    np.testing.assert_array_equal(resumed.acceptance_fraction, whole.acceptance_fraction)
+    assert resumed.tau_history == whole.tau_history
+    # The same chain under other moves is refused, naming the sampler settings.
+    stretch = replace(spec, mcmc=replace(spec.mcmc, moves="stretch"))
+    other = Checkpoint(checkpoint.path, chain_fingerprint(stretch, prepared))
+    with pytest.raises(DataError) as info:
+        other.load()
+    assert "mcmc changed" in str(info.value) and "'moves': 'de_snooker'" in str(info.value)
