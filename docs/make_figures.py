@@ -16,9 +16,9 @@ Usage (from the repository root)::
 - ``status_check.png``: a fit whose prior fights its data ends ``check``: the target against its
   prior and posterior predictive distributions.
 
-- ``tetanus.png``: the shipped synthetic tetanus (the cooperative model through 15 stimuli at
-  100 Hz) with the model's response, and the force-frequency curves of the cooperative model and
-  the linear cascade.
+- ``tetanus.png``: the shipped synthetic tetanus (the cooperative model through a twitch and 15
+  stimuli at 100 Hz) with the model's response, and the force-frequency curves of the cooperative
+  model and the linear cascade.
 
 - ``fit_times_only.png``, ``fit_trace.png`` and ``corner_trace.png`` (``fits``): the figures a fit
   writes, for a times-only fit (cat soleus) and the shipped synthetic trace.
@@ -300,7 +300,7 @@ def tetanus_figure():
     left.plot(dense, truth, color="tab:red", lw=1.3, label="cooperative model through the train")
     stimuli = generator.stimuli()
     left.plot(stimuli, np.full(stimuli.size, -0.08), "|", color="black", ms=8,
-              label="15 stimuli, 100 Hz")
+              label="a twitch, then 15 stimuli at 100 Hz")
     left.set_xlabel("time after the first stimulus (ms)")
     left.set_ylabel("force (peak 1)")
     left.set_title("data/synthetic_tetanus_cooperative.csv", fontsize=9)

@@ -40,15 +40,15 @@ def _tetanus_spec(tmp_path, extra: str = "") -> str:
 
 
 def test_file_markers_are_the_trains_stimuli():
-    """The CSV's stimulus column marks 15 stimuli at 100 Hz: all reach the trace, 0 first, and the
-    model's prediction is the response to the whole train (it differs from one twitch's)."""
+    """The CSV's stimulus column marks a twitch's stimulus and, from 100 ms, 15 stimuli at 100 Hz:
+    all reach the trace, 0 first, and the model's prediction is the response to the whole train."""
     prepared = build_problem(load_spec(TETANUS_SPEC))
     trace = prepared.problem.traces[0]
-    assert trace.stimuli == pytest.approx(np.arange(0.0, 141.0, 10.0), abs=1e-9)
-    assert prepared.targets[0]["data"]["stimuli_ms"][:3] == [0.0, 10.0, 20.0]
+    assert trace.stimuli == pytest.approx(np.r_[0.0, np.arange(100.0, 241.0, 10.0)], abs=1e-9)
+    assert prepared.targets[0]["data"]["stimuli_ms"][:3] == [0.0, 100.0, 110.0]
     problem = prepared.problem
     truth = {"k1": 0.3, "k2": 0.1, "k3": 0.05, "c50": 1.0, "n_hill": 3.0,
-             "amplitude": 0.051433905, "baseline": 0.0, "noise_sd": 0.006, "noise_ar1": 0.8}
+             "amplitude": 0.0514336337, "baseline": 0.0, "noise_sd": 0.006, "noise_ar1": 0.8}
     theta = np.array([[truth[name] for name in problem.varied_names]])
     full = problem.full_parameters(theta)
     train = problem.predicted_trace(full, trace)[0]
