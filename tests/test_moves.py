@@ -1,10 +1,12 @@
 """The spec key ``[mcmc] moves`` (inputs/spec.py) and the move sets it names (fit/moves.py).
 
-References: emcee's own ``EnsembleSampler`` with emcee's own ``DEMove`` and ``DESnookerMove`` in
-the weighted mixture of its documentation, whose chain the vectorised moves must reproduce bit for
-bit (from the same start and random state), both in a bare sampler and through
-:func:`twitchfit.fit.sampling.sample_posterior` as a spec drives it; and, for a resumed chain, the
-same spec sampled without interruption in the same test (equal sample for sample).
+References: emcee's own ``EnsembleSampler`` and ``DEMove``, whose chain the vectorised move must
+reproduce bit for bit (from the same start and random state); emcee's sampler given the mixture
+from the documented start, which :func:`twitchfit.fit.sampling.sample_posterior` must reproduce as
+a spec drives it; a Gaussian of known covariance, which the corrected snooker move must leave
+invariant (variances of the whitened draws at a tolerance that follows from their effective number;
+emcee 3.1.6's own snooker move shrinks them to about 0.63); and, for a resumed chain, the same spec
+sampled without interruption in the same test (equal sample for sample).
 """
 from __future__ import annotations
 
@@ -18,7 +20,7 @@ from spec_writers import features_spec
 from twitchfit.cli import main
 from twitchfit.errors import DataError, SpecError
 from twitchfit.fit.checkpoint import Checkpoint
-from twitchfit.fit.moves import MOVE_SETS, make_moves
+from twitchfit.fit.moves import MOVE_SETS, DEMove, DESnookerMove, make_moves
 from twitchfit.fit.pipeline import build_problem, chain_fingerprint
 from twitchfit.fit.sampling import EnsembleSampler, initial_ball, sample_posterior
 from twitchfit.inputs.spec import MCMC_MOVES, McmcSettings, load_spec
@@ -27,9 +29,6 @@ NWALKERS = 16
 SEED = 1234
 
 
-def _emcee_de_snooker():
-    """The mixture of emcee's documentation, with emcee's own moves."""
-    return [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
 
 
 def _spec_path(folder, name="moves_frog", moves=None, max_steps=300, check_every=100):
@@ -62,13 +61,13 @@ def test_move_sets_are_the_names_a_spec_may_give():
     assert isinstance(mixture[1][0], emcee.moves.DESnookerMove)
 
 
-def test_vectorised_mixture_reproduces_emcee_chain(frog):
+def test_vectorised_de_move_reproduces_emcee_chain(frog):
     _, prepared, centre = frog
     problem = prepared.problem
     start = centre + 1e-3 * np.random.default_rng(2).standard_normal((NWALKERS, centre.size))
     chains = []
-    for sampler_class, moves in ((emcee.EnsembleSampler, _emcee_de_snooker()),
-                                 (EnsembleSampler, make_moves("de_snooker"))):
+    for sampler_class, moves in ((emcee.EnsembleSampler, emcee.moves.DEMove()),
+                                 (EnsembleSampler, DEMove())):
         sampler = sampler_class(NWALKERS, problem.ndim, problem.log_posterior, vectorize=True,
                                 moves=moves)
         sampler.random_state = np.random.RandomState(7).get_state()
@@ -86,10 +85,10 @@ def test_spec_key_reaches_emcee(frog):
     settings = replace(spec.mcmc, progress=False)
     assert settings.moves == "de_snooker"
     posterior = sample_posterior(problem, centre, settings, progress=False)
-    # The same run with emcee's own sampler and moves from the start sample_posterior documents.
+    # The same run with emcee's own sampler from the start sample_posterior documents.
     initial, _ = initial_ball(problem, centre, NWALKERS, np.random.default_rng(SEED))
     reference = emcee.EnsembleSampler(NWALKERS, problem.ndim, problem.log_posterior,
-                                      vectorize=True, moves=_emcee_de_snooker())
+                                      vectorize=True, moves=make_moves("de_snooker"))
     reference.random_state = np.random.RandomState(SEED).get_state()
     reference.run_mcmc(initial, posterior.n_steps, progress=False)
     np.testing.assert_array_equal(posterior.full_chain,
@@ -100,6 +99,32 @@ def test_spec_key_reaches_emcee(frog):
                                progress=False)
     assert stretch.full_chain.shape[1:] == posterior.full_chain.shape[1:]
     assert not np.any(stretch.full_chain[0] == posterior.full_chain[0])  # other moves
+
+
+@pytest.mark.slow
+def test_snooker_move_leaves_a_gaussian_invariant():
+    ndim, nwalkers, steps = 4, 16, 1500
+    rng = np.random.default_rng(3)
+    factor = rng.standard_normal((ndim, ndim)) + 2.0 * np.eye(ndim)
+    covariance = factor @ factor.T
+    precision = np.linalg.inv(covariance)
+    cholesky = np.linalg.cholesky(covariance)
+
+    def log_prob(x):
+        return -0.5 * np.einsum("ij,jk,ik->i", x, precision, x)
+
+    sampler = emcee.EnsembleSampler(nwalkers, ndim, log_prob, vectorize=True,
+                                    moves=DESnookerMove())
+    sampler.random_state = np.random.RandomState(4).get_state()
+    sampler.run_mcmc(rng.standard_normal((nwalkers, ndim)) @ cholesky.T, steps, progress=False)
+    whitened = np.linalg.solve(cholesky, sampler.get_chain().reshape(-1, ndim).T).T
+    tau = float(np.max(sampler.get_autocorr_time(tol=0)))
+    # Started from exact draws, every step is a draw from the Gaussian: the whitened coordinates
+    # have variance 1, each estimate with sd sqrt(2 / ess), their mean over ndim that / sqrt(ndim).
+    ess = nwalkers * steps / tau
+    tolerance = 4.0 * np.sqrt(2.0 / ess) / np.sqrt(ndim)
+    assert abs(np.mean(np.var(whitened, axis=0)) - 1.0) < tolerance < 0.2
+    assert abs(np.mean(whitened)) < 4.0 / np.sqrt(ess)
 
 
 def test_moves_are_read_and_recorded(tmp_path, frog):

@@ -5,10 +5,17 @@ Python loop, one ``random.rand()`` per walker; for the frog times fit that loop 
 as the log posterior it follows. Here the same uniform numbers are drawn in one
 ``random.rand(n)`` call (the same stream, in the same order) and compared in one array operation,
 so the chain is emcee's bit for bit (``tests/test_sampler_speed.py``, ``tests/test_moves.py``).
-Everything else is emcee's own: the proposals of :class:`~emcee.moves.StretchMove`,
-:class:`~emcee.moves.DEMove` and :class:`~emcee.moves.DESnookerMove`, the split, the update, and
-the choice of a move from a weighted mixture (by the sampler's random state, so a resumed chain
-continues the same stream).
+Everything else is emcee's own: the proposals of :class:`~emcee.moves.StretchMove` and
+:class:`~emcee.moves.DEMove`, the split, the update, and the choice of a move from a weighted
+mixture (by the sampler's random state, so a resumed chain continues the same stream).
+
+The snooker proposal is emcee's with the correction of emcee pull request 531 (merged 2024-12,
+after the 3.1.6 release installed here): emcee 3.1.6's :class:`~emcee.moves.DESnookerMove` scales
+its step by ``delta / sqrt(|delta|)`` instead of the unit vector ``delta / |delta|`` and weighs the
+acceptance by ``(d - 1) / 2`` instead of ``d - 1`` times the log ratio of the distances (ter Braak
+& Vrugt 2008, eq. 4), so it does not leave the posterior invariant: started from exact draws of a
+9-dimensional Gaussian it shrinks the variances to about 0.63 of theirs, and emcee's
+"DE 0.8 + snooker 0.2" mixture to 0.95 (``tests/test_moves.py`` checks the corrected mixture).
 
 The named sets (:data:`MOVE_SETS`):
 
@@ -63,7 +70,30 @@ class DEMove(VectorisedAcceptance, emcee.moves.DEMove):
 
 
 class DESnookerMove(VectorisedAcceptance, emcee.moves.DESnookerMove):
-    """:class:`emcee.moves.DESnookerMove` with vectorised acceptance."""
+    """:class:`emcee.moves.DESnookerMove` with vectorised acceptance and the corrected proposal
+    (see the module docstring)."""
+
+    def get_proposal(self, s, c, random):
+        """Snooker proposals for the walkers ``s`` (n, ndim) from the complementary sets ``c``:
+        each walker moves along the line through a randomly chosen walker ``z`` by ``gammas`` times
+        the projection onto that line of the difference of two others; the log Metropolis factor
+        is ``(ndim - 1) log(|q - z| / |x - z|)``. The same random numbers, in the same order, as
+        emcee's."""
+        count = len(s)
+        sizes = list(map(len, c))
+        ndim = s.shape[1]
+        proposal = np.empty_like(s)
+        factors = np.empty(count, dtype=np.float64)
+        for i in range(count):
+            chosen = np.array([c[j][random.randint(sizes[j])] for j in range(3)])
+            random.shuffle(chosen)
+            centre, first, second = chosen
+            delta = s[i] - centre
+            norm = np.linalg.norm(delta)
+            unit = delta / norm
+            proposal[i] = s[i] + unit * self.gammas * (np.dot(unit, first) - np.dot(unit, second))
+            factors[i] = np.log(np.linalg.norm(proposal[i] - centre)) - np.log(norm)
+        return proposal, (ndim - 1.0) * factors
 
 
 #: The move sets by their spec name (:data:`twitchfit.inputs.spec.MCMC_MOVES`): each a tuple of
