@@ -1,12 +1,12 @@
 """The spec key ``[mcmc] moves`` (inputs/spec.py) and the move sets it names (fit/moves.py).
 
-References: emcee's own ``EnsembleSampler`` and ``DEMove``, whose chain the vectorised move must
-reproduce bit for bit (from the same start and random state); emcee's sampler given the mixture
-from the documented start, which :func:`twitchfit.fit.sampling.sample_posterior` must reproduce as
-a spec drives it; a Gaussian of known covariance, which the corrected snooker move must leave
-invariant (variances of the whitened draws at a tolerance that follows from their effective number;
-emcee 3.1.6's own snooker move shrinks them to about 0.63); and, for a resumed chain, the same spec
-sampled without interruption in the same test (equal sample for sample).
+References (that the vectorised moves reproduce emcee's own chains bit for bit is
+``tests/test_sampler_speed.py``'s): emcee's sampler given the mixture from the documented start,
+which :func:`twitchfit.fit.sampling.sample_posterior` must reproduce as a spec drives it; a
+Gaussian of known covariance, which the corrected snooker move must leave invariant (variances of
+the whitened draws at a tolerance that follows from their effective number; emcee 3.1.6's own
+snooker move shrinks them to about 0.63); and, for a resumed chain, the same spec sampled without
+interruption in the same test (equal sample for sample).
 """
 from __future__ import annotations
 
@@ -16,13 +16,14 @@ import emcee
 import numpy as np
 import pytest
 
+from interrupts import InterruptAfter
 from spec_writers import features_spec
 from twitchfit.cli import main
 from twitchfit.errors import DataError, SpecError
 from twitchfit.fit.checkpoint import Checkpoint
-from twitchfit.fit.moves import MOVE_SETS, DEMove, DESnookerMove, make_moves
+from twitchfit.fit.moves import MOVE_SETS, DESnookerMove, make_moves
 from twitchfit.fit.pipeline import build_problem, chain_fingerprint
-from twitchfit.fit.sampling import EnsembleSampler, initial_ball, sample_posterior
+from twitchfit.fit.sampling import initial_ball, sample_posterior
 from twitchfit.inputs.spec import MCMC_MOVES, McmcSettings, load_spec
 
 NWALKERS = 16
@@ -59,23 +60,6 @@ def test_move_sets_are_the_names_a_spec_may_give():
     assert [weight for _, weight in mixture] == [0.8, 0.2]
     assert isinstance(mixture[0][0], emcee.moves.DEMove)
     assert isinstance(mixture[1][0], emcee.moves.DESnookerMove)
-
-
-def test_vectorised_de_move_reproduces_emcee_chain(frog):
-    _, prepared, centre = frog
-    problem = prepared.problem
-    start = centre + 1e-3 * np.random.default_rng(2).standard_normal((NWALKERS, centre.size))
-    chains = []
-    for sampler_class, moves in ((emcee.EnsembleSampler, emcee.moves.DEMove()),
-                                 (EnsembleSampler, DEMove())):
-        sampler = sampler_class(NWALKERS, problem.ndim, problem.log_posterior, vectorize=True,
-                                moves=moves)
-        sampler.random_state = np.random.RandomState(7).get_state()
-        sampler.run_mcmc(start, 60, progress=False)
-        chains.append((sampler.get_chain(), sampler.get_log_prob()))
-    np.testing.assert_array_equal(chains[0][0], chains[1][0])
-    np.testing.assert_array_equal(chains[0][1], chains[1][1])
-    assert 0.1 < np.mean(np.diff(chains[1][1], axis=0) != 0) < 0.9  # both outcomes occur
 
 
 @pytest.mark.slow
@@ -150,23 +134,6 @@ def test_bad_moves_are_one_line_naming_the_key(tmp_path, capsys, value, shown):
     assert not (tmp_path / "out").exists()
 
 
-class _InterruptAfter:
-    """The problem, but Ctrl-C arrives during the ``calls``-th evaluation of the log posterior."""
-
-    def __init__(self, problem, calls):
-        self._problem = problem
-        self._left = calls
-
-    def __getattr__(self, name):
-        return getattr(self._problem, name)
-
-    def log_posterior(self, u):
-        self._left -= 1
-        if self._left <= 0:
-            raise KeyboardInterrupt
-        return self._problem.log_posterior(u)
-
-
 @pytest.mark.slow
 def test_de_snooker_chain_resumes_to_the_uninterrupted_result_and_refuses_other_moves(
         frog, tmp_path):
@@ -177,7 +144,7 @@ def test_de_snooker_chain_resumes_to_the_uninterrupted_result_and_refuses_other_
     checkpoint = Checkpoint(tmp_path / "chain.h5", chain_fingerprint(spec, prepared))
     # Two evaluations per step (the half-ensembles): this one is in the middle of step 237.
     with pytest.raises(KeyboardInterrupt):
-        sample_posterior(_InterruptAfter(problem, 2 * 237 + 1), centre, settings,
+        sample_posterior(InterruptAfter(problem, 2 * 237 + 1), centre, settings,
                          progress=False, checkpoint=checkpoint)
     assert 0 < checkpoint.load().n_steps < 237
     resumed = sample_posterior(problem, centre, settings, progress=False, checkpoint=checkpoint,

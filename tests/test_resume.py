@@ -18,6 +18,7 @@ import h5py
 import numpy as np
 import pytest
 
+from interrupts import InterruptAfter
 from spec_writers import features_spec, trace_spec
 from twitchfit.cli import main
 from twitchfit.fit.checkpoint import Checkpoint, checkpoint_path
@@ -60,23 +61,6 @@ def uninterrupted(prepared):
     return sample_posterior(ready.problem, least.coordinates, spec.mcmc, progress=False)
 
 
-class _InterruptAfter:
-    """The problem, but Ctrl-C arrives during the ``calls``-th evaluation of the log posterior."""
-
-    def __init__(self, problem, calls):
-        self._problem = problem
-        self._left = calls
-
-    def __getattr__(self, name):
-        return getattr(self._problem, name)
-
-    def log_posterior(self, u):
-        self._left -= 1
-        if self._left <= 0:
-            raise KeyboardInterrupt
-        return self._problem.log_posterior(u)
-
-
 def _interrupted(prepared, folder, problem=None, progress_callback=None) -> Checkpoint:
     """Sample ``problem`` (default: the spec's) with a checkpoint in ``folder`` until it is
     interrupted."""
@@ -111,7 +95,7 @@ def _assert_same_posterior(first, second):
 def test_interrupted_chain_resumes_to_the_uninterrupted_result(prepared, uninterrupted, tmp_path,
                                                                calls):
     ready = prepared[1]
-    checkpoint = _interrupted(prepared, tmp_path, problem=_InterruptAfter(ready.problem, calls))
+    checkpoint = _interrupted(prepared, tmp_path, problem=InterruptAfter(ready.problem, calls))
     saved = checkpoint.load()
     assert 0 < saved.n_steps < calls // 2 and saved.n_steps % CHECK_EVERY
     np.testing.assert_array_equal(ready.problem.to_natural(saved.chain),
@@ -137,7 +121,7 @@ def test_checkpoint_is_readable_by_emcee(prepared, uninterrupted, tmp_path):
 
     ready = prepared[1]
     checkpoint = _interrupted(prepared, tmp_path,
-                              problem=_InterruptAfter(ready.problem, 2 * 700 + 1))
+                              problem=InterruptAfter(ready.problem, 2 * 700 + 1))
     backend = emcee.backends.HDFBackend(str(checkpoint.path), read_only=True)
     assert backend.iteration == checkpoint.load().n_steps > 0
     np.testing.assert_array_equal(ready.problem.to_natural(backend.get_chain()),

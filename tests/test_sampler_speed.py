@@ -1,18 +1,19 @@
 """The Gaussian start (fit/start_ball.py), the blob-free sampler (fit/sampling.py) and the
-vectorised stretch move (fit/moves.py).
+vectorised stretch and differential-evolution moves (fit/moves.py).
 
 References: a problem whose posterior is exactly Gaussian (amplitude and baseline of a trace with
 fixed rates, normal priors, sampled as they are), whose curvature is ``X^T X / sigma^2`` plus the
 prior precisions by hand; draws from it against that covariance at a tolerance that follows from
-their number; and emcee's own ``EnsembleSampler`` and ``StretchMove``, whose chain the subclasses
-must reproduce bit for bit. No timing.
+their number; and emcee's own ``EnsembleSampler``, ``StretchMove`` and ``DEMove``, whose chain the
+subclasses must reproduce bit for bit. No timing.
 """
 from __future__ import annotations
 
 import emcee
 import numpy as np
+import pytest
 
-from twitchfit.fit.moves import StretchMove
+from twitchfit.fit.moves import DEMove, StretchMove
 from twitchfit.fit.problem import Problem, TraceData
 from twitchfit.fit.sampling import EnsembleSampler
 from twitchfit.fit.start_ball import gaussian_ball, posterior_curvature
@@ -85,13 +86,14 @@ def _frog_problem():
     return Problem(parameters, features=(target,), order=("k1", "k2", "k3"))
 
 
-def test_sampler_reproduces_emcee_chain():
+@pytest.mark.parametrize("theirs, ours", [(emcee.moves.StretchMove, StretchMove),
+                                           (emcee.moves.DEMove, DEMove)])
+def test_sampler_reproduces_emcee_chain(theirs, ours):
     problem = _frog_problem()
     centre = problem.initial_coordinates()
     start = centre + 1e-3 * np.random.default_rng(2).standard_normal((16, centre.size))
     chains = []
-    for sampler_class, move in ((emcee.EnsembleSampler, emcee.moves.StretchMove),
-                                (EnsembleSampler, StretchMove)):
+    for sampler_class, move in ((emcee.EnsembleSampler, theirs), (EnsembleSampler, ours)):
         sampler = sampler_class(16, problem.ndim, problem.log_posterior, vectorize=True,
                                 moves=move())
         sampler.random_state = np.random.RandomState(7).get_state()
