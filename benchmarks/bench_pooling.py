@@ -8,8 +8,8 @@ Usage (from the repository root)::
 
 The whole fit (``run_fit``) of ``fits/frog_tibialis_pooled.toml`` with ``[pooling]
 parameterisation`` set as asked (a copy of the spec in a temporary folder) and emcee's moves:
-``stretch`` (twitchfit's default) or ``DE+snooker`` (``[(DEMove(), 0.8), (DESnookerMove(), 0.2)]``,
-swapped in this process only, ``sampling.MOVES``). Prints the steps, whether the spec's rule
+``stretch`` (twitchfit's default) or ``de_snooker`` (the spec key ``[mcmc] moves``, replaced in
+the loaded spec). Prints the steps, whether the spec's rule
 (``min_tau_multiple`` autocorrelation times and a settled estimate) held, the mean acceptance, tau
 and ESS (``nwalkers (steps - burn) / tau``) of every varied parameter, the sampling and wall time,
 and tau at every check. One combination per run (each is up to ``max_steps`` = 40000 steps, about
@@ -24,9 +24,10 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from bench_sampler import MOVES, fit_with  # this folder: the same moves, swapped the same way
+from bench_sampler import fit_with  # this folder: the spec's moves replaced the same way
 
 from twitchfit.fit import sampling
+from twitchfit.fit.moves import MOVE_SETS
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "fits" / "frog_tibialis_pooled.toml"
@@ -51,7 +52,7 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--parameterisation", choices=("centred", "non_centred"),
                         default="centred")
-    parser.add_argument("--moves", choices=tuple(MOVES), default="stretch")
+    parser.add_argument("--moves", choices=tuple(MOVE_SETS), default="stretch")
     parser.add_argument("--max-steps", type=int, default=None)
     parser.add_argument("--json", type=Path, default=None, help="also write the numbers here")
     args = parser.parse_args(argv)

@@ -9,7 +9,8 @@ Usage (from the repository root)::
 
 Each round runs, in a fresh interpreter per checkout (this one's ``src`` and ``--before``, in
 turns, each taking each place in turn), emcee with :class:`twitchfit.fit.sampling.EnsembleSampler`
-and :data:`twitchfit.fit.sampling.MOVES` on ``fits/frog_tibialis_10C.toml``'s problem: ``--steps``
+and the stretch move (``make_moves("stretch")``; ``sampling.MOVES`` before that key) on
+``fits/frog_tibialis_10C.toml``'s problem: ``--steps``
 steps of 32 walkers from the least-squares optimum's ball (the fit's sampling without its
 convergence checks), after a warm-up of 50 steps; and 2,000 calls of ``Problem.log_posterior`` on
 16 walkers (one half-ensemble, what the stretch move evaluates). Figures: medians over
@@ -34,7 +35,12 @@ import hashlib, json, sys, time
 import numpy as np
 from twitchfit.fit.least_squares import fit_least_squares
 from twitchfit.fit.pipeline import build_problem
-from twitchfit.fit.sampling import MOVES, EnsembleSampler, initial_ball
+from twitchfit.fit.sampling import EnsembleSampler, initial_ball
+try:  # the [mcmc] moves key; a checkout from before it has sampling.MOVES
+    from twitchfit.fit.moves import make_moves
+    MOVES = lambda: make_moves("stretch")  # noqa: E731
+except ImportError:
+    from twitchfit.fit.sampling import MOVES
 from twitchfit.inputs.spec import load_spec
 steps = int(sys.argv[1])
 problem = build_problem(load_spec(sys.argv[2])).problem
