@@ -111,7 +111,7 @@ def test_layout_2_database_is_upgraded_from_its_summaries(database):
         connection.execute("DROP TABLE trace_noise")
         connection.execute("UPDATE schema_meta SET value = '2' WHERE key = 'schema_version'")
     assert set(db.list_fits(database)["name"]) == {AR1, WHITE}  # reading upgrades
-    assert dict(_rows(database, "schema_meta"))["schema_version"] == str(db.SCHEMA_VERSION) == "4"
+    assert dict(_rows(database, "schema_meta"))["schema_version"] == str(db.SCHEMA_VERSION) == "5"
     assert _rows(database, "trace_noise") == before
 
 
@@ -125,13 +125,13 @@ def test_layout_3_without_the_table_is_refused(database):
 
 
 def test_layout_1_database_is_upgraded_and_takes_trace_fits(folders, tmp_path):
-    """The twitchfit 0.1 database (no trace fits): upgraded to layout 4 with an empty
+    """The twitchfit 0.1 database (no trace fits): upgraded to layout 5 with an empty
     ``trace_noise``, its rows kept; a trace fit exported into it afterwards has its noise row."""
     path = tmp_path / "old.sqlite"
     shutil.copyfile(OLD_DATABASE, path)
     fits_before = _rows(path, "fits")
     assert db.noise_table(path).empty
-    assert dict(_rows(path, "schema_meta"))["schema_version"] == "4"
+    assert dict(_rows(path, "schema_meta"))["schema_version"] == "5"
     assert [new[:len(old)] for new, old in zip(_rows(path, "fits"), fits_before)] == fits_before
     db.export_results([folders[AR1]], path)
     assert list(db.noise_table(path)["model"]) == ["ar1"]

@@ -180,7 +180,7 @@ def test_export_into_a_0_1_database_upgrades_it_and_keeps_its_rows(old_results, 
     report = db.export_results([copy, old_results / FROG], database)
     assert report.inserted == ("frog_copy",) and report.unchanged == (FROG,)
     assert dict(_sqlite_rows(database,
-                             "schema_meta"))["schema_version"] == str(db.SCHEMA_VERSION) == "4"
+                             "schema_meta"))["schema_version"] == str(db.SCHEMA_VERSION) == "5"
     after = {table: _sqlite_rows(database, table) for table in before}
     # the old rows are kept, with the new columns filled from their summaries
     old_fits = [row for row in after["fits"] if row[1] in (FROG, SOLEUS)]

@@ -195,6 +195,13 @@ def build_problem(spec: FitSpec) -> PreparedProblem:
         except SpecError as error:
             raise SpecError(error.message, file=str(spec.path), field=error.field,
                             value=error.value) from None
+    if spec.per_condition is not None:  # parameters with a copy per target, temperature, ...
+        from .per_condition import per_condition_kind, per_condition_parameters
+
+        kind, conditions = per_condition_kind(kind), {**conditions,
+                                                      "per_condition": spec.per_condition}
+        effective = per_condition_parameters(effective or spec.parameters, spec.per_condition)
+        parameters = list(effective.values())
     try:
         problem = kind(
             tuple(parameters), tuple(features), tuple(traces), tuple(spec.constraints), mechanics,

@@ -121,6 +121,8 @@ class Problem:
     _index: dict = field(default_factory=dict, init=False, repr=False, compare=False)
     #: True where targets are predicted at conditions of their own (:meth:`features_per_target`).
     multi_condition = False
+    #: Declared parameters fitted as copies per condition (:mod:`twitchfit.fit.per_condition`).
+    copied_parameters = frozenset()
 
     def __post_init__(self):
         # A prior narrower than [min, max] narrows the bounds: there the posterior is zero.
@@ -130,7 +132,9 @@ class Problem:
         names = [p.name for p in self.parameters]
         if len(set(names)) != len(names):
             raise SpecError("parameter declared twice", field="parameters", value=names)
-        if self.traces and any(t.noise_sd is None for t in self.traces) and "noise_sd" not in names:
+        declared = set(names) | self.copied_parameters  # a parameter with copies is declared
+        if (self.traces and any(t.noise_sd is None for t in self.traces)
+                and "noise_sd" not in declared):
             raise SpecError("a trace without noise_sd needs a noise_sd parameter",
                             field="parameters", value=None)
         for trace in self.traces:
@@ -144,7 +148,7 @@ class Problem:
                 except ValueError as error:
                     raise SpecError(str(error), field=f"{trace.label}.noise",
                                     value=list(trace.ar_coefficients)) from None
-        if any(t.noise == "ar1" for t in self.traces) and "noise_ar1" not in names:
+        if any(t.noise == "ar1" for t in self.traces) and "noise_ar1" not in declared:
             raise SpecError("a trace with AR(1) noise needs a noise_ar1 parameter",
                             field="parameters", value=None)
         varied = [p for p in self.parameters if p.vary]

@@ -183,6 +183,7 @@ from ..model.registry import get_model, model_names
 from ..model.vocabulary import AR_MAX_ORDER, NOISE_MODELS
 from .priors import UniformPrior, make_prior
 from .spec_conditions import check_coefficients, read_temperature
+from .spec_per_condition import read_per_condition
 from .spec_pooling import read_pooling
 from .spec_schema import section_keys
 from .spec_types import (
@@ -1022,6 +1023,11 @@ def load_spec(path) -> FitSpec:
         if targets is not _FAILED:
             attempt(_check_parameter_set, reader, parameters, targets, model)
         constraints = attempt(_read_constraints, reader, data, parameters, model)
+    per_condition = None  # parameters with a copy per target (inputs.spec_per_condition)
+    if parameters is not _FAILED and targets is not _FAILED and _FAILED not in (temperature,
+                                                                              pooling):
+        per_condition = attempt(read_per_condition, reader, data, parameters, len(targets),
+                                temperature, pooling)
     mechanics = attempt(_read_mechanics, reader, data)
     if mechanics not in (None, _FAILED) and model is not None and not model.mechanics:
         attempt(reader.fail, f"model {model.name!r} has no viscoelastic reading; drop "
@@ -1030,6 +1036,9 @@ def load_spec(path) -> FitSpec:
     mcmc = _FAILED
     if parameters is not _FAILED:
         varied = tuple(name for name, parameter in parameters.items() if parameter.vary)
+        if per_condition not in (None, _FAILED):  # each copy is a varied parameter
+            varied = tuple(copy for name in varied for copy in (
+                per_condition.copies(name) if name in per_condition.per else (name,)))
         mcmc = attempt(_read_mcmc, reader, data, varied)
     reader.raise_kept()
     return FitSpec(name=name, title=title, model=model_name, description=description,
@@ -1037,4 +1046,4 @@ def load_spec(path) -> FitSpec:
                    targets=targets, parameters=parameters, constraints=constraints,
                    mechanics=mechanics, least_squares=least_squares, mcmc=mcmc, path=path,
                    sha256=hashlib.sha256(content).hexdigest(), temperature=temperature,
-                   pooling=pooling)
+                   pooling=pooling, per_condition=per_condition)

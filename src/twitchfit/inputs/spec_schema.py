@@ -153,6 +153,11 @@ SPEC_KEYS = (
        "uniform over [min, max], with a warning (summary: prior_defaulted)",
        "e.g. `{ dist = \"lognormal\", median = 0.16, sigma = 0.5 }`; see "
        "twitchfit.inputs.priors"),
+    _K("parameters.NAME", "per", "string", "", "shared by every target",
+       "`\"target\"`, `\"temperature\"` (with `[temperature]`) or `\"recording\"` (with "
+       "`[pooling]`): one copy per target, temperature or recording, named `NAME_target0`, "
+       "`NAME_5c` (`4p5c` for 4.5 degrees C) or `NAME_<recording>`, each with this table's value, "
+       "bounds and prior; varied parameters only, not a rate of `[temperature]` or `[pooling]`"),
     _K("constraints", "order", "array of strings", "", "optional",
        "rate names, fastest first: e.g. `{order}` means {inequality}; varied rates only, no "
        "repeats; without it every mode has six permutation copies (the fit warns)"),

@@ -389,6 +389,8 @@ class FitSpec:
         The temperature model of a multi-condition spec (``[temperature]``), else None.
     pooling : twitchfit.inputs.spec_pooling.PoolingSpec or None
         How the rates are pooled across recordings (``[pooling]``), else None.
+    per_condition : twitchfit.inputs.spec_per_condition.PerConditionSpec or None
+        The parameters with a copy per target, temperature or recording (``per``), else None.
     """
 
     name: str
@@ -406,6 +408,7 @@ class FitSpec:
     sha256: str
     temperature: object = None
     pooling: object = None
+    per_condition: object = None
 
     @property
     def varied(self) -> tuple[str, ...]:
@@ -442,4 +445,6 @@ class FitSpec:
             # Only in multi-condition specs, so every other summary is as before.
             **({} if self.temperature is None else {"temperature": self.temperature.summary()}),
             **({} if self.pooling is None else {"pooling": self.pooling.summary()}),
+            **({} if self.per_condition is None
+               else {"per_condition": self.per_condition.summary()}),
         }

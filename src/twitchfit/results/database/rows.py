@@ -191,16 +191,55 @@ def target_temperatures(summary_json: dict) -> list:
             else None for value in values]
 
 
+#: The condition columns of a ``targets`` row (layout 5), each the target's own or the fit's.
+TARGET_CONDITION_COLUMNS = ("temperature_c", "recording", "species", "muscle")
+
+
+def target_conditions(summary_json: dict) -> list:
+    """The condition of each target of a plain-JSON summary: a dict of
+    :data:`TARGET_CONDITION_COLUMNS` per target, in order.
+
+    ``temperature_c`` (degrees C) is the target's own in a multi-condition fit
+    (:func:`target_temperatures`), else the fit's ``[condition]`` one; ``recording`` the target's
+    recording id in a pooled fit, else None; ``species`` and ``muscle`` the fit's ``[condition]``.
+    Any of them may be None; a summary without a list of targets gives an empty list.
+    """
+    targets = summary_json.get("targets") if isinstance(summary_json, dict) else None
+    if not isinstance(targets, list):
+        return []
+    condition = summary_json.get("condition")
+    condition = condition if isinstance(condition, dict) else {}
+    spec = (summary_json.get("provenance") or {}).get("spec")
+    pooling = spec.get("pooling") if isinstance(spec, dict) else None
+    recordings = pooling.get("target_recordings") if isinstance(pooling, dict) else None
+    recordings = recordings if isinstance(recordings, list) else []
+    temperatures = target_temperatures(summary_json)
+    fit_temperature = condition.get("temperature_c")
+    if not isinstance(fit_temperature, (int, float)) or isinstance(fit_temperature, bool):
+        fit_temperature = None
+    out = []
+    for index in range(len(targets)):
+        own = temperatures[index] if index < len(temperatures) else None
+        recording = recordings[index] if index < len(recordings) else None
+        out.append({
+            "temperature_c": own if own is not None else fit_temperature,
+            "recording": recording if isinstance(recording, str) else None,
+            **{key: condition.get(key) if isinstance(condition.get(key), str) else None
+               for key in ("species", "muscle")}})
+    return out
+
+
 def _target_rows(summary: Summary) -> list:
     units = summary.units.get("derived") or {}
     rows = []
-    temperatures = target_temperatures({"provenance": {"spec": summary.provenance.spec}})
+    conditions = target_conditions({"targets": list(summary.targets),
+                                    "condition": summary.condition.to_json(),
+                                    "provenance": {"spec": summary.provenance.spec}})
     for index, target in enumerate(summary.targets):
         kind = target["kind"]
         base = {"target_index": index, "kind": kind, "value": None, "sd": None, "sd_origin": None,
                 "unit": None, "signal": None, "literature": None, "source": None, "path": None,
-                "sha256": None,
-                "temperature_c": temperatures[index] if index < len(temperatures) else None}
+                "sha256": None, **conditions[index]}
         if kind == "features":
             base["literature"] = target.get("literature")
             base["source"] = target.get("source")

@@ -36,8 +36,11 @@ from .connect import short_repr
 #: upgraded (:func:`upgrade_schema`). 1: twitchfit 0.1. 2: ``fits.least_squares_seed`` and
 #: ``fits.summary_format`` (the ``format_version`` of the summary a row was made from). 3: the table
 #: ``trace_noise`` (each trace target's noise model). 4: ``targets.temperature_c`` (each target's
-#: own temperature in a multi-condition fit; None elsewhere).
-SCHEMA_VERSION = 4
+#: own temperature in a multi-condition fit; None elsewhere). 5: ``targets.recording``,
+#: ``targets.species`` and ``targets.muscle``, and ``targets.temperature_c`` the fit's own where
+#: the target has none (each row its target's condition,
+#: :func:`~twitchfit.results.database.rows.target_conditions`).
+SCHEMA_VERSION = 5
 #: Columns of the statistics a parameter or derived quantity has.
 STATISTICS = ("ls_value", "ls_stderr", "mean", "sd", "median", "q05", "q95")
 _LONG_TEXT = Text().with_variant(LONGTEXT(), "mysql")
@@ -136,6 +139,9 @@ targets = Table(
     Column("path", Text),
     Column("sha256", String(64)),
     Column("temperature_c", Float),
+    Column("recording", String(64)),
+    Column("species", String(255)),
+    Column("muscle", String(255)),
     UniqueConstraint("fit_id", "target_index", "quantity", name="uq_targets_fit_index_quantity"),
 )
 
@@ -276,8 +282,32 @@ def _upgrade_3_to_4(connection) -> None:
                 temperature_c=temperature))
 
 
+def _upgrade_4_to_5(connection) -> None:
+    """Layout 4 to 5: add ``targets.recording``, ``species`` and ``muscle``, and fill them and
+    ``temperature_c`` from each row's stored ``summary_json``
+    (:func:`~twitchfit.results.database.rows.target_conditions`; a summary that cannot be read
+    leaves its rows' new columns None)."""
+    from .rows import target_conditions
+
+    present = {column["name"] for column in inspect(connection).get_columns("targets")}
+    for name, kind in (("recording", "VARCHAR(64)"), ("species", "VARCHAR(255)"),
+                       ("muscle", "VARCHAR(255)")):
+        if name not in present:
+            connection.execute(text(f"ALTER TABLE targets ADD COLUMN {name} {kind}"))
+    for fit_id, summary_json in connection.execute(
+            select(fits.c.fit_id, fits.c.summary_json)).all():
+        try:
+            conditions = target_conditions(json.loads(summary_json))
+        except (TypeError, ValueError, AttributeError):
+            continue
+        for index, condition in enumerate(conditions):
+            connection.execute(update(targets).where(
+                (targets.c.fit_id == fit_id) & (targets.c.target_index == index)).values(
+                **condition))
+
+
 #: The upgrade from each layout to the next.
-_UPGRADES = {1: _upgrade_1_to_2, 2: _upgrade_2_to_3, 3: _upgrade_3_to_4}
+_UPGRADES = {1: _upgrade_1_to_2, 2: _upgrade_2_to_3, 3: _upgrade_3_to_4, 4: _upgrade_4_to_5}
 
 
 def upgrade_schema(connection, shown: str = "database") -> int:

@@ -270,12 +270,31 @@ def _temperature_model_text(temperature: dict) -> str:
             "temperature")
 
 
-def _target_temperature_html(temperature: dict, index: int) -> str:
-    """`` At T °C.`` for a target of a multi-condition fit, else nothing."""
-    values = temperature.get("target_temperatures_c") or []
-    if index >= len(values) or not is_number(values[index]):
-        return ""
-    return f" At {values[index]:g} \u00b0C."
+def _target_condition_html(spec: dict, index: int) -> str:
+    """`` At T °C. Recording R. Own parameters: ...`` for a target of a multi-condition fit (its
+    temperature, recording and per-condition copies), else nothing."""
+    def entry(key: str) -> dict:
+        return spec.get(key) if isinstance(spec.get(key), dict) else {}
+
+    text = ""
+    values = entry("temperature").get("target_temperatures_c") or []
+    if index < len(values) and is_number(values[index]):
+        text += f" At {values[index]:g} \u00b0C."
+    recordings = entry("pooling").get("target_recordings") or []
+    if index < len(recordings) and isinstance(recordings[index], str):
+        text += f" Recording <code>{escape_html(recordings[index])}</code>."
+    own = [copies["target_copies"][index] for copies in entry("per_condition").values()
+           if isinstance(copies, dict) and index < len(copies.get("target_copies") or [])]
+    if own:
+        text += " Own parameters: " + ", ".join(f"<code>{escape_html(str(name))}</code>"
+                                                for name in own) + "."
+    return text
+
+
+def _per_condition_text(per_condition: dict) -> str:
+    """One line on a fit's per-condition parameters (its spec's ``per``)."""
+    return "; ".join(f"{name}: one per {entry.get('per')} ({', '.join(entry.get('copies') or [])})"
+                     for name, entry in per_condition.items() if isinstance(entry, dict))
 
 
 def section_fitted(summary: Summary) -> str:
@@ -295,6 +314,8 @@ def section_fitted(summary: Summary) -> str:
     temperature_model = spec.get("temperature") if isinstance(spec.get("temperature"), dict) else {}
     if temperature_model:
         facts.append(("Temperature model", escape_html(_temperature_model_text(temperature_model))))
+    if isinstance(spec.get("per_condition"), dict):
+        facts.append(("Per condition", escape_html(_per_condition_text(spec["per_condition"]))))
     model_text = escape_html(model_description(summary))
     facts.append(("Model", model_text))
     order = summary.lookup("constraints.order") or []
@@ -308,11 +329,9 @@ def section_fitted(summary: Summary) -> str:
     for index, target in enumerate(summary.targets):
         if not isinstance(target, dict):
             continue
-        if target.get("kind") == "trace":
-            parts.append(f"<li>{_trace_target_html(summary, index, target)}</li>")
-        else:
-            parts.append(f"<li>{_features_target_html(summary, index, target)}"
-                         f"{_target_temperature_html(temperature_model, index)}</li>")
+        described = (_trace_target_html(summary, index, target) if target.get("kind") == "trace"
+                     else _features_target_html(summary, index, target))
+        parts.append(f"<li>{described}{_target_condition_html(spec, index)}</li>")
     parts.append("</ul>")
 
     checks = [entry for entry in summary.feasibility or [] if isinstance(entry, dict)]
