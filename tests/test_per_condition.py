@@ -271,7 +271,7 @@ def test_each_copy_is_in_the_summary_posterior_report_and_database(fitted, tmp_p
     import xarray as xr
 
     from twitchfit.results import database as db
-    from twitchfit.results.report import render_report
+    from twitchfit.results.report import render_index, render_report
 
     copies = ["onset_5c", "onset_15c"]
     summary = json.loads((fitted / "summary.json").read_text(encoding="utf-8"))
@@ -283,6 +283,7 @@ def test_each_copy_is_in_the_summary_posterior_report_and_database(fitted, tmp_p
     html = render_report(fitted)
     assert "onset: one per temperature (onset_5c, onset_15c)" in html
     assert "At 5 \u00b0C. Own parameters: <code>onset_5c</code>." in html
+    assert "per temperature (per temperature: onset)</span>" in render_index(fitted.parent)
     path = tmp_path / "params.sqlite"
     db.export_results([fitted], path)
     with sqlite3.connect(path) as connection:

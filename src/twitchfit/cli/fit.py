@@ -148,12 +148,13 @@ def _one_fit_text(summary, item, brief: bool = False) -> str:
         lines.extend(f"  warning: {warning}" for warning in summary.warnings)
     least = summary.least_squares["parameters"]
     posterior = (summary.posterior or {}).get("parameters", {})
-    lines.append(f"  {'parameter':12s} {'least sq.':>11s} {'stderr':>10s} {'post. median':>13s} "
-                 f"{'90 % interval':>25s}")
+    width = max([12, *(len(name) for name in least)])  # copies per condition have long names
+    lines.append(f"  {'parameter':{width}s} {'least sq.':>11s} {'stderr':>10s} "
+                 f"{'post. median':>13s} {'90 % interval':>25s}")
     for name, entry in least.items():
         post = posterior.get(name)
         interval = "" if not post else f"[{_fmt(post['q05'])}, {_fmt(post['q95'])}]"
-        lines.append(f"  {name:12s} {_fmt(entry['value']):>11s} {_fmt(entry['stderr']):>10s} "
+        lines.append(f"  {name:{width}s} {_fmt(entry['value']):>11s} {_fmt(entry['stderr']):>10s} "
                      f"{_fmt(post['median']) if post else '-':>13s} {interval:>25s}")
     footnote = _dash_footnote(least, posterior)
     derived = (summary.posterior or {}).get("derived", {})
@@ -161,7 +162,7 @@ def _one_fit_text(summary, item, brief: bool = False) -> str:
         if name in derived:
             d = derived[name]
             interval = "[" + _fmt(d["q05"]) + ", " + _fmt(d["q95"]) + "]"
-            lines.append(f"  {name:12s} {_fmt(summary.least_squares_derived.get(name)):>11s} "
+            lines.append(f"  {name:{width}s} {_fmt(summary.least_squares_derived.get(name)):>11s} "
                          f"{'':>10s} {_fmt(d['median']):>13s} {interval:>25s}")
     if footnote:
         lines.append(f"  {footnote}")

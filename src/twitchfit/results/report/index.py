@@ -62,6 +62,23 @@ def _times_cell(summary: Summary, quantity: str) -> str:
     return f'<td class="num">{text}</td>'
 
 
+
+def _conditions_note(summary) -> str:
+    """What a multi-condition fit's targets differ in: its recordings and its parameters per
+    condition (`` (2 recordings; per target: amplitude)``), else ""."""
+    spec = summary.lookup("provenance.spec") or {}
+    parts = []
+    pooling = spec.get("pooling") if isinstance(spec.get("pooling"), dict) else {}
+    if isinstance(pooling.get("recordings"), list):
+        parts.append(f"{len(pooling['recordings'])} recordings, pooling {pooling.get('mode')}")
+    per_condition = spec.get("per_condition") if isinstance(spec.get("per_condition"), dict) else {}
+    for per in dict.fromkeys(entry.get("per") for entry in per_condition.values()
+                             if isinstance(entry, dict)):
+        names = [name for name, entry in per_condition.items()
+                 if isinstance(entry, dict) and entry.get("per") == per]
+        parts.append(f"per {per}: {', '.join(names)}")
+    return f" ({'; '.join(parts)})" if parts else ""
+
 def render_index(results_dir, scripts=None) -> str:
     """An HTML index of every fit in the sub-folders of ``results_dir``, as text.
 
@@ -117,7 +134,8 @@ def render_index(results_dir, scripts=None) -> str:
         rows.append(f'<tr data-fit="{escape_html(name)}" '
                     f'class="status-{escape_html(summary.status)}" '
                     f'data-status="{escape_html(summary.status)}"><td>{link}<br>'
-                    f'<span class="note">{escape_html(summary.title or "")}</span></td>'
+                    f'<span class="note">{escape_html(summary.title or "")}'
+                    f'{escape_html(_conditions_note(summary))}</span></td>'
                     f'{text_cell(condition.muscle or "")}{text_cell(condition.species or "")}'
                     f'{temperature}{text_cell(summary.model)}'
                     f'<td class="num">{len(summary.warnings)}</td>'
