@@ -277,7 +277,8 @@ def test_each_copy_is_in_the_summary_posterior_report_and_database(fitted, tmp_p
     summary = json.loads((fitted / "summary.json").read_text(encoding="utf-8"))
     assert set(copies) <= set(summary["parameters"]) and "onset" not in summary["parameters"]
     assert summary["provenance"]["spec"]["per_condition"] == {
-        "onset": {"per": "temperature", "copies": copies, "target_copies": copies}}
+        "onset": {"per": "temperature", "copies": copies, "target_copies": copies,
+                  "mean": "arithmetic"}}
     with xr.open_dataset(fitted / "posterior.nc", group="posterior") as posterior:
         assert set(copies) <= set(posterior.data_vars)
     html = render_report(fitted)
@@ -337,3 +338,25 @@ def test_a_layout_4_database_is_upgraded_to_5_with_each_targets_condition(tmp_pa
         ("layout4_temperature", 0, "t_half", 5.0, None, *frog),
         ("layout4_temperature", 1, "t_c", 15.0, None, *frog),
         ("layout4_temperature", 1, "t_half", 15.0, None, *frog)]
+
+
+@pytest.mark.slow
+def test_predict_uses_the_mean_onset_of_the_copies(fitted, capsys):
+    """``twitchfit predict --temperature 10`` (the reference temperature, where the rates are the
+    fitted ones) of the fit with the onset per temperature: t_c of each draw is the twitch's own
+    t_c plus the arithmetic mean of onset_5c and onset_15c."""
+    import xarray as xr
+
+    from twitchfit.model.registry import get_model
+
+    assert main(["predict", str(fitted), "--temperature", "10", "--json"]) == 0
+    predicted = json.loads(capsys.readouterr().out)
+    model = get_model("biomimetic")
+    with xr.open_dataset(fitted / "posterior.nc", group="posterior") as posterior:
+        draws = {name: posterior[name].values.ravel() for name in posterior.data_vars}
+    values = model.complete({**model.defaults(), **{name: draws[name] for name in draws
+                                                    if name in model.parameter_names},
+                             "amplitude": 0.0166})
+    t_c = model.shape_features(values)["t_c"] + 0.5 * (draws["onset_5c"] + draws["onset_15c"])
+    assert predicted["t_c"]["median"] == pytest.approx(float(np.median(t_c)), rel=1e-12)
+

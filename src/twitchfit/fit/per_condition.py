@@ -50,6 +50,18 @@ def per_condition_parameters(parameters: dict, per_condition) -> dict:
     return out
 
 
+def copy_means(values: dict, per_condition) -> dict:
+    """What stands for each per-condition parameter outside any one target: the geometric mean
+    of its copies in ``values`` (for a parameter fitted in its logarithm) or the arithmetic mean
+    (arrays (m,) or floats, as the copies)."""
+    out = {}
+    for name in per_condition.per:
+        copies = np.array([values[copy] for copy in per_condition.copies(name)], dtype=float)
+        out[name] = (np.exp(np.mean(np.log(copies), axis=0)) if per_condition.geometric[name]
+                     else np.mean(copies, axis=0))
+    return out
+
+
 class _Copies:
     """Each target's copies in place of the declared parameters (see the module docstring);
     mixed in before a problem with per-target parameters."""
@@ -59,13 +71,11 @@ class _Copies:
         spec = self.per_condition
         by_label = {f"targets[{index}]": spec.target_parameters(index)
                     for index in range(len(next(iter(spec.target_copies.values()))))}
-        log_scale = {p.name: p.log_scale for p in self.parameters}
         raw_keys = self._index.get("raw_keys",
                                    set(self._index["fixed"]) | set(self._index["column"]))
         sample = {name: 1.0 for name in (*self._index["fixed"], *self._index["column"], *spec.per)}
         self._index.update({
             "copies_by_label": by_label,
-            "copy_log_scale": {name: log_scale[spec.copies(name)[0]] for name in spec.per},
             "raw_keys": raw_keys | set(spec.per),
             "completed": set(self.model.complete(dict(sample))) - set(sample),
             "copy_order": [(a, b) for a, b in zip(self.order[:-1], self.order[1:])
@@ -93,15 +103,10 @@ class _Copies:
         return self._with_values(full, {name: full[copy] for name, copy in copies.items()})
 
     def full_parameters(self, theta) -> dict:
-        """The parent's, with each per-condition parameter the mean of its copies (geometric
-        for one fitted in its logarithm)."""
+        """The parent's, with each per-condition parameter the mean of its copies
+        (:func:`copy_means`)."""
         full = super().full_parameters(theta)
-        means = {}
-        for name in self.per_condition.per:
-            values = np.array([full[copy] for copy in self.per_condition.copies(name)])
-            means[name] = (np.exp(np.mean(np.log(values), axis=0))
-                           if self._index["copy_log_scale"][name] else np.mean(values, axis=0))
-        return self._with_values(full, means)
+        return self._with_values(full, copy_means(full, self.per_condition))
 
     def target_parameters(self, full: dict, label: str) -> dict:
         """The target's copies, then the parent's mapping (its temperature or recording)."""

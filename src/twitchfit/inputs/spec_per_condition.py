@@ -47,10 +47,15 @@ class PerConditionSpec:
     target_copies : dict of str to tuple of str
         For each such parameter, the name of the copy each target uses, in target order
         (targets of one temperature or recording share their copy).
+    geometric : dict of str to bool
+        For each such parameter, whether what stands for it outside any one target (the
+        features a fit reports) is the geometric mean of its copies (a parameter fitted in its
+        logarithm) or the arithmetic mean.
     """
 
     per: dict
     target_copies: dict
+    geometric: dict = None
 
     def copies(self, name: str) -> tuple[str, ...]:
         """The distinct copies of ``name``, in the order of their first target."""
@@ -68,13 +73,16 @@ class PerConditionSpec:
     def summary(self) -> dict:
         """Plain-JSON summary: per parameter, what it is per, its copies and each target's."""
         return {name: {"per": self.per[name], "copies": list(self.copies(name)),
-                       "target_copies": list(self.target_copies[name])} for name in self.per}
+                       "target_copies": list(self.target_copies[name]),
+                       "mean": "geometric" if self.geometric[name] else "arithmetic"}
+                for name in self.per}
 
     @classmethod
     def from_summary(cls, summary: dict) -> PerConditionSpec:
         """The object whose :meth:`summary` is ``summary`` (as a result folder stores it)."""
         return cls({name: entry["per"] for name, entry in summary.items()},
-                   {name: tuple(entry["target_copies"]) for name, entry in summary.items()})
+                   {name: tuple(entry["target_copies"]) for name, entry in summary.items()},
+                   {name: entry["mean"] == "geometric" for name, entry in summary.items()})
 
 
 def _suffixes(per: str, n_targets: int, temperature, pooling) -> list[str]:
@@ -153,4 +161,5 @@ def read_per_condition(reader, data: dict, parameters: dict, n_targets: int, tem
     if len(set(every)) != len(every):
         reader.fail("two per-condition parameters make copies of the same name: "
                     f"{', '.join(every)}", "parameters", sorted(per))
-    return PerConditionSpec(per, target_copies)
+    return PerConditionSpec(per, target_copies,
+                            {name: parameters[name].log_scale for name in per})

@@ -113,7 +113,8 @@ def require_posterior(summary, result_dir) -> None:
 def posterior_values(result_dir, summary, model) -> dict:
     """Every parameter of a sampled fit, as a prediction moves it: the model's and the nuisance
     parameters' defaults, the fit's fixed values, and the posterior draws of the varied ones
-    (arrays (n,)) from ``result_dir/posterior.nc``.
+    (arrays (n,)) from ``result_dir/posterior.nc``; a parameter with copies per condition is
+    their mean (:func:`twitchfit.fit.per_condition.copy_means`), as in the fit's features.
 
     Raises
     ------
@@ -134,6 +135,12 @@ def posterior_values(result_dir, summary, model) -> dict:
         raise DataError(f"posterior.nc has no draws of {', '.join(missing)}",
                         file=str(Path(result_dir)), field="posterior.nc", value=missing)
     values.update(draws)
+    per_condition = (summary.provenance.spec or {}).get("per_condition")
+    if isinstance(per_condition, dict):  # the declared name of copies per condition: their mean
+        from ..fit.per_condition import copy_means
+        from ..inputs.spec_per_condition import PerConditionSpec
+
+        values.update(copy_means(values, PerConditionSpec.from_summary(per_condition)))
     return values
 
 
