@@ -100,9 +100,9 @@ def read_per_condition(reader, data: dict, parameters: dict, n_targets: int, tem
     Parameters
     ----------
     reader : twitchfit.inputs.spec._Reader
-        The spec's reader (its checks name the file and the key).
+        Fails naming the file, the key (``parameters.NAME.per``) and the value.
     data : dict
-        The parsed TOML.
+        The spec file's TOML, where ``per`` is read.
     parameters : dict of str to ParameterSpec
         The checked parameters.
     n_targets : int
