@@ -208,13 +208,13 @@ BAD_DECLARATIONS = [
     ("noise_sd", _GOOD.replace("min = 0.0001\nmax = 1.0\n",
                                'min = 0.0001\nmax = 1.0\nper = "target"\n'),
      "parameters.noise_sd.per", "noise_sd"),
-    ("one target", _trace_spec(_trace(1)), "parameters.k3.per", "same target"),
+    ("one target", _trace_spec(_trace(1)), "parameters.k3.per", "only one target"),
     ("a function of temperature", _temperature_spec(
         _features(50.0, 75.0, 5.0) + _features(30.0, 40.0, 15.0), per=None).replace(
         "[parameters.q10]\nvalue = 2.5", "[parameters.q10]\nper = \"temperature\"\nvalue = 2.5"),
      "parameters.q10.per", "a function of temperature"),
     ("same temperature", _temperature_spec(_features(50.0, 75.0, 5.0) + _features(52.0, 76.0, 5.0)),
-     "parameters.onset.per", "same temperature"),
+     "parameters.onset.per", "only one temperature"),
     ("pooled rate", _POOLED.replace('[parameters.k3]\nvalue = 0.02\nmin = 0.001\nmax = 10.0\n',
                                     '[parameters.k3]\nvalue = 0.02\nmin = 0.001\nmax = 10.0\n'
                                     'per = "recording"\n'),

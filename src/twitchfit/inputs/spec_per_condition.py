@@ -147,8 +147,8 @@ def read_per_condition(reader, data: dict, parameters: dict, n_targets: int, tem
         copies = tuple(f"{name}_{suffix}"
                        for suffix in _suffixes(value, n_targets, temperature, pooling))
         if len(set(copies)) < 2:
-            reader.fail(f"every target has the same {value}: one copy of {name} is the shared "
-                        "parameter; drop per", key, value)
+            reader.fail(f"the targets have only one {value} between them: one copy of {name} is "
+                        "the shared parameter; drop per", key, value)
         for copy in copies:
             if copy in parameters:
                 reader.fail(f"the copy {copy} of {name} is already a parameter of the spec",
