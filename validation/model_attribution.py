@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import os
 import re
 import sys
 import tempfile
@@ -38,27 +39,79 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED = ROOT / "data" / "synthetic_frog_tibialis_10C_ar1.csv"
 CASCADE_SPEC = ROOT / "fits" / "frog_tibialis_10C_trace_ar1.toml"
-#: The shipped file's noise (data/make_synthetic_trace.py): AR(1), coefficient and innovation sd.
+#: The shipped file's noise (data/make_synthetic_trace.py): AR(1), coefficient and innovation sd
+#: (marginal sd 0.01), per sample of the grid below.
 NOISE_AR1, NOISE_SD = 0.9, 0.004359
-#: The Fuglevand test model's parameters, in place of the cascade's rates and amplitude.
-FUGLEVAND_PARAMETERS = '''
-[parameters.contraction_time]
-value = 30.0
-min = 1.0
-max = 500.0
-prior = { dist = "loguniform", lower = 1.0, upper = 500.0 }
+#: The time grid of every synthetic trace: 1 kHz, 50 ms before the stimulus, 250 ms after (ms).
+SAMPLE_MS, PRE_MS, POST_MS = 1.0, 50.0, 250.0
 
-[parameters.peak_force]
-value = 0.5
-min = 0.01
-max = 10.0
-prior = { dist = "loguniform", lower = 0.01, upper = 10.0 }
+#: Each model's free parameters (besides the baseline and the noise): starting values shared by
+#: every trace (generic twitch values, not a truth), bounds and wide log-uniform priors.
+PARAMETERS = {
+    "biomimetic": {"k1": (0.2, 0.001, 10.0), "k2": (0.05, 0.001, 10.0),
+                   "k3": (0.02, 0.001, 10.0), "amplitude": (0.02, 1e-5, 10.0)},
+    "chain_3": {"rate_1": (0.2, 0.001, 10.0), "rate_2": (0.05, 0.001, 10.0),
+                "rate_3": (0.02, 0.001, 10.0), "amplitude": (0.02, 1e-5, 10.0)},
+    "chain_4": {"rate_1": (0.3, 0.001, 10.0), "rate_2": (0.15, 0.001, 10.0),
+                "rate_3": (0.06, 0.001, 10.0), "rate_4": (0.02, 0.001, 10.0),
+                "amplitude": (0.005, 1e-7, 100.0)},
+    "two_component": {"k1": (0.2, 0.001, 10.0), "k2": (0.05, 0.001, 10.0),
+                      "k3_fast": (0.03, 0.001, 10.0), "k3_slow": (0.01, 0.0001, 10.0),
+                      "amplitude_fast": (0.02, 1e-5, 10.0),
+                      "amplitude_slow": (0.002, 1e-7, 10.0)},
+    "cooperative": {"k1": (0.2, 0.001, 10.0), "k2": (0.05, 0.001, 10.0),
+                    "k3": (0.03, 0.001, 10.0), "c50": (2.0, 0.001, 1000.0),
+                    "n_hill": (2.0, 0.5, 10.0), "amplitude": (0.03, 1e-5, 100.0)},
+    "ding2003": {"scaling_factor": (0.05, 1e-4, 100.0), "tau1": (50.0, 1.0, 1000.0),
+                 "tau2": (50.0, 0.1, 1000.0), "km": (0.1, 0.001, 100.0),
+                 "tau_c": (20.0, 1.0, 200.0)},
+    "raikova": {"power": (2.0, 0.3, 20.0), "rate": (0.05, 0.001, 2.0),
+                "peak_force": (1.0, 0.01, 10.0)},
+    "fuglevand": {"contraction_time": (50.0, 1.0, 500.0), "peak_force": (1.0, 0.01, 10.0)},
+    "fuglevand_test": {"contraction_time": (30.0, 1.0, 500.0), "peak_force": (0.5, 0.01, 10.0)},
+}
+#: Order constraints (the models' label-switching symmetries).
+ORDER = {"biomimetic": ("k1", "k2", "k3"), "chain_3": ("rate_1", "rate_2", "rate_3"),
+         "chain_4": ("rate_1", "rate_2", "rate_3", "rate_4"),
+         "two_component": ("k1", "k2", "k3_fast", "k3_slow"), "cooperative": ("k1", "k2")}
 
-'''
+#: The generating truths (times in ms, rates in 1/ms); each amplitude is then scaled so that the
+#: noise-free peak is 1.0. Chosen so that each shows its model's own physiology at a twitch of
+#: the frog's timing (contraction time 30-80 ms): see the module docstring.
+TRUTHS = {
+    "biomimetic": {"k1": 0.1578, "k2": 0.0628, "k3": 0.0172, "amplitude": 1.0},
+    "chain_3": {"rate_1": 0.1578, "rate_2": 0.0628, "rate_3": 0.0172, "amplitude": 1.0},
+    "chain_4": {"rate_1": 0.12, "rate_2": 0.1, "rate_3": 0.08, "rate_4": 0.03, "amplitude": 1.0},
+    "two_component": {"k1": 0.1578, "k2": 0.0628, "k3_fast": 0.03, "k3_slow": 0.006,
+                      "amplitude_fast": 1.0, "amplitude_slow": 0.25},
+    "cooperative": {"k1": 0.1, "k2": 0.04, "k3": 0.03, "c50": 5.0, "n_hill": 4.0,
+                    "amplitude": 1.0},
+    "ding2003": {"scaling_factor": 1.0, "tau1": 50.957, "tau2": 60.0, "km": 0.103,
+                 "tau_c": 20.0},
+    "raikova": {"power": 4.5, "rate": 0.09, "peak_force": 1.0},
+    "fuglevand": {"contraction_time": 50.0, "peak_force": 1.0},
+    "fuglevand_test": {"contraction_time": 50.0, "peak_force": 1.0},
+}
+#: Which models each model contains as a special case or a limit inside its bounds (closed under
+#: nesting): the cascade is chain_3, chain_4 with one rate -> infinity, two_component with
+#: amplitude_slow -> 0, cooperative with n_hill = 1 and c50 -> infinity; Fuglevand's t e^(-t/T)
+#: is Raikova's power 1 and the cascade with k1 -> infinity and k2 = k3.
+NESTS = {
+    "biomimetic": {"chain_3", "fuglevand"},
+    "chain_3": {"biomimetic", "fuglevand"},
+    "chain_4": {"biomimetic", "chain_3", "fuglevand"},
+    "two_component": {"biomimetic", "chain_3", "fuglevand"},
+    "cooperative": {"biomimetic", "chain_3", "fuglevand"},
+    "raikova": {"fuglevand"},
+    "ding2003": set(),
+    "fuglevand": set(),
+}
+#: The rule's tolerance: a nested model within this many standard errors of the best counts.
+TOLERANCE_SE = 1.0
 FIELDS = ("generator", "seed", "fitted", "rank", "elpd_loo", "elpd_loo_se", "elpd_diff",
-          "elpd_diff_se", "p_loo", "n_pareto_k_high", "aic", "bic", "status")
+          "elpd_diff_se", "p_loo", "n_pareto_k_high", "n_parameters", "aic", "bic", "status",
+          "seconds")
 
 
 def register_test_model() -> None:
@@ -71,130 +124,240 @@ def register_test_model() -> None:
         register_model(Fuglevand())
 
 
-def template(model: str) -> str:
-    """A trace spec of ``model`` (see the module docstring), its trace path still the shipped
-    one's."""
+def parameter_blocks(model: str) -> str:
+    """The ``[parameters.*]`` and ``[constraints]`` tables of ``model`` (:data:`PARAMETERS`)."""
+    blocks = []
+    for name, (value, lower, upper) in PARAMETERS[model].items():
+        blocks.append(f"[parameters.{name}]\nvalue = {value!r}\nmin = {lower!r}\nmax = {upper!r}\n"
+                      f'prior = {{ dist = "loguniform", lower = {lower!r}, upper = {upper!r} }}\n')
+    blocks.append('[parameters.baseline]\nvalue = 0.0\nmin = -0.1\nmax = 0.1\n'
+                  'prior = { dist = "normal", mu = 0.0, sigma = 0.02 }\n')
+    blocks.append("[parameters.onset]\nvalue = 0.0\nmin = 0.0\nmax = 10.0\nvary = false\n")
+    blocks.append('[parameters.noise_sd]\nvalue = 0.02\nmin = 0.0001\nmax = 1.0\n'
+                  'prior = { dist = "loguniform", lower = 0.0001, upper = 1.0 }\n')
+    if model in ORDER:
+        blocks.append("[constraints]\norder = [" + ", ".join(f'"{name}"' for name in ORDER[model])
+                      + "]\n")
+    return "\n".join(blocks)
+
+
+def spec_text(model: str, name: str, trace: Path, nwalkers: int, max_steps: int,
+              n_starts: int = 4) -> str:
+    """``model``'s spec on ``trace``: AR(1) noise, the whole grid, ``n_starts`` least-squares
+    starts, the given sampler (the shipped AR(1) trace spec with this model's parameters)."""
     cascade = CASCADE_SPEC.read_text(encoding="utf-8")
-    if model == "biomimetic":
-        return cascade
-    if model == "fuglevand_test":
-        head, _, rest = cascade.partition("[parameters.k1]")
-        nuisance = rest[rest.index("[parameters.baseline]"):rest.index("[constraints]")]
-        settings = rest[rest.index("[least_squares]"):]
-        return (head.replace('model = "biomimetic"', 'model = "fuglevand_test"')
-                + FUGLEVAND_PARAMETERS.lstrip() + nuisance + settings)
-    for path in sorted((ROOT / "fits").glob("*.toml")):
-        text = path.read_text(encoding="utf-8")
-        if re.search(rf'^model = "{re.escape(model)}"', text, re.M) and 'kind = "trace"' in text:
-            return text
-    raise SystemExit(f"model_attribution: no trace spec of model {model!r} in fits/; add one")
+    head = cascade[:cascade.index("[parameters.")]
+    head = head.replace('model = "biomimetic"', f'model = "{model}"')
+    head = re.sub(r'^name = ".*"$', f'name = "{name}"', head, count=1, flags=re.M)
+    head = re.sub(r'^path = ".*"$', f'path = "{trace.as_posix()}"', head, count=1, flags=re.M)
+    head = re.sub(r'^noise = ".*"$', 'noise = "ar1"', head, flags=re.M)
+    head = re.sub(r"^window = .*$", f"window = [0.0, {PRE_MS + POST_MS!r}]", head, flags=re.M)
+    return (head + parameter_blocks(model)
+            + f'\n[least_squares]\nmethod = "least_squares"\nn_starts = {n_starts}\nseed = 1\n'
+            + f"\n[mcmc]\nnwalkers = {nwalkers}\nmax_steps = {max_steps}\nseed = 1234\n"
+              f"check_every = {min(500, max_steps)}\nprogress = false\n")
 
 
-def spec_text(model: str, name: str, trace: Path, nwalkers: int, max_steps: int) -> str:
-    """``model``'s spec on ``trace``: AR(1) noise, few least-squares starts, the given sampler."""
-    text = template(model)
-    text = re.sub(r'^name = ".*"$', f'name = "{name}"', text, count=1, flags=re.M)
-    text = re.sub(r'^path = ".*"$', f'path = "{trace.as_posix()}"', text, count=1, flags=re.M)
-    text = re.sub(r'^noise = ".*"$', 'noise = "ar1"', text, flags=re.M)
-    text = re.sub(r"^n_starts = \d+$", "n_starts = 3", text, flags=re.M)
-    text = text[:text.index("[mcmc]")]
-    return text + (f"[mcmc]\nnwalkers = {nwalkers}\nmax_steps = {max_steps}\nseed = 1234\n"
-                   f"check_every = {min(500, max_steps)}\nprogress = false\n")
+def grid() -> tuple:
+    """Sample times (ms, the stimulus at ``PRE_MS``) and the stimulus column."""
+    time_ms = np.arange(0.0, PRE_MS + POST_MS, SAMPLE_MS)
+    stimulus = (np.abs(time_ms - PRE_MS) < SAMPLE_MS / 2).astype(int)
+    return time_ms, stimulus
 
 
-def read_grid(path: Path):
-    """Time (ms), force and stimulus columns of a trace CSV."""
-    table = np.genfromtxt(path, delimiter=",", names=True)
-    return table["time_ms"], table["force"], table["stimulus"].astype(int)
+def clean_twitch(model: str) -> tuple:
+    """``model``'s noise-free twitch at :data:`TRUTHS` on :func:`grid`, peak 1.0, and the factor
+    its amplitude was multiplied by to get there."""
+    from twitchfit.model.registry import get_model
+
+    definition = get_model(model)
+    values = definition.complete({**TRUTHS[model], "onset": 0.0, **{
+        name: value for name, value in definition.defaults().items()
+        if name not in TRUTHS[model]}})
+    time_ms, _ = grid()
+    t = time_ms - PRE_MS
+    shape = definition.shape_matrix(t, values, np.zeros(1))[0]
+    force = np.where(t >= 0.0, np.nan_to_num(shape), 0.0) * float(
+        np.atleast_1d(definition.gain(values))[0])
+    return force / force.max(), 1.0 / force.max()
 
 
-def truth(model: str, work: Path) -> tuple:
-    """``model``'s least-squares fit to the shipped trace: the model object and its full
-    parameter values."""
-    from twitchfit.fit.least_squares import fit_least_squares
-    from twitchfit.fit.pipeline import build_problem
-    from twitchfit.inputs.spec import load_spec
-
-    spec = work / f"truth_{model}.toml"
-    spec.write_text(spec_text(model, f"truth_{model}", SHIPPED, 16, 100), encoding="utf-8")
-    problem = build_problem(load_spec(spec)).problem
-    least = fit_least_squares(problem, n_starts=8, seed=1)
-    return problem.model, problem.full_parameters(least.values[None, :])
-
-
-def synthetic_trace(model, values, seed: int, path: Path) -> Path:
-    """The model's twitch at ``values`` on the shipped grid plus AR(1) noise (``seed``)."""
+def synthetic_trace(model: str, seed: int, path: Path) -> Path:
+    """``model``'s twitch (:func:`clean_twitch`) plus AR(1) noise drawn with ``seed``."""
     from twitchfit.fit.noise import simulate_ar1
 
-    time_ms, _, stimulus = read_grid(SHIPPED)
-    t = time_ms - time_ms[np.flatnonzero(stimulus)[0]]
-    onset = np.atleast_1d(values["onset"]).astype(float)
-    shape = model.shape_matrix(t, values, onset)[0]
-    clean = np.where(t >= onset[0], np.nan_to_num(shape), 0.0) * float(
-        np.atleast_1d(model.gain(values))[0] * np.atleast_1d(values.get("scale", 1.0))[0])
-    noise = simulate_ar1(np.random.default_rng(seed).standard_normal(t.size), NOISE_SD,
+    time_ms, stimulus = grid()
+    clean, _ = clean_twitch(model)
+    noise = simulate_ar1(np.random.default_rng(seed).standard_normal(time_ms.size), NOISE_SD,
                          NOISE_AR1)[0]
     rows = "\n".join(f"{a:g},{b:.9f},{c}" for a, b, c in zip(time_ms, clean + noise, stimulus))
     path.write_text("time_ms,force,stimulus\n" + rows + "\n", encoding="utf-8")
     return path
 
 
-def run(models, seeds, first_seed, nwalkers, max_steps, work: Path) -> list[dict]:
+def attributed(group, nests=None, tolerance_se: float = TOLERANCE_SE) -> str:
+    """The model the stated rule picks for one trace (blind to which model made it).
+
+    The rule: take the model ranked first by PSIS-LOO; among it and the models it nests
+    (``nests[first]``) whose ``elpd_diff`` to it is at most ``tolerance_se`` times that
+    difference's standard error, pick the one with the fewest free parameters (ties: the better
+    LOO rank). A nested model that the data do not prefer by more than the noise of the LOO
+    difference is the parsimonious answer; a non-nested model never wins on a tie.
+
+    Parameters
+    ----------
+    group : list of dict
+        The rows of one trace: ``fitted``, ``rank`` (1 = best by LOO), ``elpd_diff`` (>= 0, the
+        best's elpd minus this one's), ``elpd_diff_se`` and ``n_parameters``.
+    nests : dict, optional
+        Model -> models it contains (default :data:`NESTS`).
+    tolerance_se : float
+        How many standard errors of the difference count as a tie.
+    """
+    nests = NESTS if nests is None else nests
+    first = min(group, key=lambda row: row["rank"])
+    inside = nests.get(first["fitted"], set())
+    candidates = [first] + [row for row in group if row["fitted"] in inside
+                            and row["elpd_diff"] <= tolerance_se * row["elpd_diff_se"]]
+    return min(candidates, key=lambda row: (row["n_parameters"], row["rank"]))["fitted"]
+
+
+def fit_trace(generator: str, seed: int, models, nwalkers: int, max_steps: int,
+              work: Path) -> list[dict]:
+    """Fit one synthetic trace of ``generator`` with every model; its comparison rows."""
     import twitchfit
     from twitchfit.results.compare import compare_results
     from twitchfit.results.folder import write_result
 
-    truths = {model: truth(model, work) for model in models}
+    trace = synthetic_trace(generator, seed, work / f"{generator}_{seed}.csv")
+    folders, seconds = [], {}
+    for fitted in models:
+        spec = work / f"{generator}_{seed}_{fitted}.toml"
+        spec.write_text(spec_text(fitted, f"{generator}_{seed}_by_{fitted}", trace, nwalkers,
+                                  max_steps), encoding="utf-8")
+        start = time.perf_counter()
+        result = twitchfit.run_fit(str(spec), progress=False)
+        seconds[fitted] = time.perf_counter() - start
+        folders.append(write_result(result, work / f"{generator}_{seed}", figures=False))
+    comparison = compare_results(folders)
     rows = []
-    for generator in models:
-        model, values = truths[generator]
-        for seed in range(first_seed, first_seed + seeds):
-            trace = synthetic_trace(model, values, seed, work / f"{generator}_{seed}.csv")
-            folders = []
-            for fitted in models:
-                spec = work / f"{generator}_{seed}_{fitted}.toml"
-                spec.write_text(spec_text(fitted, f"{generator}_{seed}_by_{fitted}", trace,
-                                          nwalkers, max_steps), encoding="utf-8")
-                result = twitchfit.run_fit(str(spec), progress=False)
-                folders.append(write_result(result, work / f"{generator}_{seed}", figures=False))
-            comparison = compare_results(folders)
-            for row in comparison.rows:
-                fitted = next(model for model in models if row.name.endswith(f"_by_{model}"))
-                rows.append({"generator": generator, "seed": seed, "fitted": fitted,
-                             **{key: getattr(row, key) for key in FIELDS[3:]}})
-            best = comparison.rows[0]
-            print(f"{generator} seed {seed}: first {best.name} "
-                  f"(next by {comparison.rows[1].elpd_diff:.2f} +- "
-                  f"{comparison.rows[1].elpd_diff_se:.2f})", flush=True)
+    for row in comparison.rows:
+        fitted = next(model for model in models if row.name.endswith(f"_by_{model}"))
+        rows.append({"generator": generator, "seed": seed, "fitted": fitted,
+                     **{key: getattr(row, key) for key in FIELDS[3:-1]},
+                     "seconds": round(seconds[fitted], 1)})
     return rows
 
 
-def tabulate(rows, models, seeds: int) -> str:
-    """Per generating model: how often it ranks first by LOO, AIC and BIC."""
+def run(models, generators, seeds, first_seed, nwalkers, max_steps, work: Path, out: Path):
+    """Every seed (outer, so that a stopped run has whole seeds) of every generator; rows are
+    appended to ``<out>.csv`` as each trace finishes."""
+    csv_path = out.with_suffix(".csv")
+    with open(csv_path, "w", newline="", encoding="utf-8") as handle:
+        csv.DictWriter(handle, FIELDS).writeheader()
+    for seed in range(first_seed, first_seed + seeds):
+        for generator in generators:
+            rows = fit_trace(generator, seed, models, nwalkers, max_steps, work)
+            with open(csv_path, "a", newline="", encoding="utf-8") as handle:
+                csv.DictWriter(handle, FIELDS).writerows(rows)
+            first = min(rows, key=lambda row: row["rank"])
+            second = next(row for row in rows if row["rank"] == 2)
+            print(f"{time.strftime('%H:%M:%S')} {generator} seed {seed}: first {first['fitted']}"
+                  f" (next {second['fitted']} by {second['elpd_diff']:.2f} +- "
+                  f"{second['elpd_diff_se']:.2f}); rule: {attributed(rows)}; "
+                  f"{sum(row['seconds'] for row in rows):.0f} s", flush=True)
+
+
+def read_rows(path: Path) -> list[dict]:
+    """The rows of a ``<out>.csv`` with their numbers parsed."""
+    text_fields = {"generator", "fitted", "status"}
+    with open(path, newline="", encoding="utf-8") as handle:
+        return [{key: (value if key in text_fields else
+                       (float(value) if value not in ("", "None") else None))
+                 for key, value in row.items()} for row in csv.DictReader(handle)]
+
+
+def by_trace(rows) -> dict:
+    """Rows grouped by (generator, seed)."""
+    groups = {}
+    for row in rows:
+        groups.setdefault((row["generator"], int(row["seed"])), []).append(row)
+    return groups
+
+
+def tabulate(rows, generators) -> str:
+    """Per generating model: how often it is first by LOO, AIC, BIC and by :func:`attributed`;
+    then which model the rule picks for each generator's traces."""
+    groups = by_trace(rows)
+    fitted_models = list(dict.fromkeys(row["fitted"] for row in rows))
     lines = ["| generating model | seeds | first by LOO | first by AIC | first by BIC | "
-             "median elpd_diff of the runner-up (se) |", "|---|---|---|---|---|---|"]
-    for generator in models:
-        mine = [row for row in rows if row["generator"] == generator]
-        by_seed = {}
-        for row in mine:
-            by_seed.setdefault(row["seed"], []).append(row)
-        loo = sum(1 for group in by_seed.values()
-                  if min(group, key=lambda row: row["rank"])["fitted"] == generator)
-        aic = sum(1 for group in by_seed.values()
-                  if min(group, key=lambda row: row["aic"])["fitted"] == generator)
-        bic = sum(1 for group in by_seed.values()
-                  if min(group, key=lambda row: row["bic"])["fitted"] == generator)
-        runner = [next(row for row in group if row["rank"] == 2) for group in by_seed.values()]
-        diff = np.median([row["elpd_diff"] for row in runner])
-        se = np.median([row["elpd_diff_se"] for row in runner])
-        lines.append(f"| {generator} | {len(by_seed)} | {loo} | {aic} | {bic} | "
-                     f"{diff:.2f} ({se:.2f}) |")
+             f"attributed by the rule ({TOLERANCE_SE:g} se) | "
+             "LOO runner-up: median elpd_diff (se) | fit statuses |",
+             "|---|---|---|---|---|---|---|---|"]
+    picks = {}
+    for generator in generators:
+        mine = [group for (name, _), group in groups.items() if name == generator]
+        if not mine:
+            continue
+
+        def first_by(key, mine=mine, generator=generator):
+            return sum(1 for group in mine
+                       if min(group, key=lambda entry: entry[key])["fitted"] == generator)
+
+        picks[generator] = [attributed(group) for group in mine]
+        runner = [next(row for row in group if row["rank"] == 2) for group in mine]
+        statuses = {}
+        for group in mine:
+            for row in group:
+                statuses[row["status"]] = statuses.get(row["status"], 0) + 1
+        lines.append(
+            f"| {generator} | {len(mine)} | {first_by('rank')} | {first_by('aic')} | "
+            f"{first_by('bic')} | {picks[generator].count(generator)} | "
+            f"{np.median([row['elpd_diff'] for row in runner]):.2f} "
+            f"({np.median([row['elpd_diff_se'] for row in runner]):.2f}) | "
+            + ", ".join(f"{n} {status}" for status, n in sorted(statuses.items())) + " |")
+    lines += ["", "Which model the rule picks (rows: generating model; columns: picked):", "",
+              "| generating model | " + " | ".join(fitted_models) + " |",
+              "|---|" + "---|" * len(fitted_models)]
+    for generator, chosen in picks.items():
+        lines.append(f"| {generator} | " + " | ".join(str(chosen.count(model))
+                                                     for model in fitted_models) + " |")
     return "\n".join(lines)
+
+
+def truths_table(generators) -> str:
+    """The generating truths, amplitudes scaled to a noise-free peak of 1.0."""
+    lines = ["| generating model | truth (ms, 1/ms; amplitude scaled to peak 1.0) |", "|---|---|"]
+    for generator in generators:
+        if generator not in TRUTHS:
+            continue
+        _, factor = clean_twitch(generator)
+        values = ", ".join(f"{name} {value:g}" for name, value in TRUTHS[generator].items())
+        lines.append(f"| {generator} | {values} (amplitude x {factor:.4g}) |")
+    return "\n".join(lines)
+
+
+def write_markdown(rows, models, generators, out: Path, command: str, note: str) -> str:
+    """``<out>.md``: the command, the settings, the truths, the rule and :func:`tabulate`."""
+    table = tabulate(rows, generators)
+    seeds = sorted({int(row["seed"]) for row in rows})
+    out.with_suffix(".md").write_text(
+        f"# Model attribution by PSIS-LOO\n\n`{command}`\n\n"
+        f"Fitted models {', '.join(models)}; generating models {', '.join(generators)}; "
+        f"seeds {', '.join(map(str, seeds))}; grid {1000 / SAMPLE_MS:g} Hz, {PRE_MS:g} ms before "
+        f"and {POST_MS:g} ms after the stimulus; AR(1) noise phi {NOISE_AR1} per sample, "
+        f"innovation sd {NOISE_SD} (marginal sd 0.01 of a peak of 1.0). {note}\n\n"
+        f"Rule (fixed before the runs): the LOO-best model, or the model with the fewest free "
+        f"parameters among those it nests whose elpd_diff to it is at most {TOLERANCE_SE:g} "
+        f"se of that difference.\n\n{truths_table(generators)}\n\n{table}\n", encoding="utf-8")
+    return table
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--models", nargs="+", help="model names (default: every registered)")
+    parser.add_argument("--models", nargs="+", help="fitted models (default: every in TRUTHS "
+                        "but chain_3 and fuglevand_test)")
+    parser.add_argument("--generators", nargs="+", help="generating models (default: --models)")
     parser.add_argument("--test-model", action="store_true",
                         help="register the Fuglevand model of tests/test_model_interface.py")
     parser.add_argument("--seeds", type=int, default=10)
@@ -204,33 +367,33 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default=str(ROOT / "validation" / "model_attribution_results"
                                              / "attribution"),
                         help="output path without suffix (.csv and .md are written)")
+    parser.add_argument("--tabulate", action="store_true",
+                        help="only rewrite <out>.md from an existing (maybe partial) <out>.csv")
     args = parser.parse_args(argv)
     if args.test_model:
         register_test_model()
-    from twitchfit.model.registry import model_names
-
-    models = args.models or list(model_names())
-    if len(models) < 2:
-        parser.error(f"needs at least two models, got {models}")
-    start = time.perf_counter()
-    with tempfile.TemporaryDirectory() as work:
-        rows = run(models, args.seeds, args.first_seed, args.nwalkers, args.max_steps, Path(work))
+    models = args.models or [name for name in TRUTHS if name not in ("chain_3", "fuglevand_test")]
+    generators = args.generators or models
+    unknown = sorted(set(models + generators) - set(PARAMETERS))
+    if unknown or len(models) < 2:
+        parser.error(f"needs at least two models of {sorted(PARAMETERS)}; got {models}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    with open(out.with_suffix(".csv"), "w", newline="", encoding="utf-8") as handle:
-        writer = csv.DictWriter(handle, FIELDS)
-        writer.writeheader()
-        writer.writerows(rows)
-    table = tabulate(rows, models, args.seeds)
-    statuses = sorted({row["status"] for row in rows})
-    out.with_suffix(".md").write_text(
-        f"# Model attribution by PSIS-LOO\n\n`python validation/model_attribution.py "
-        f"{' '.join(argv if argv is not None else sys.argv[1:])}`\n\n"
-        f"Models {', '.join(models)}; seeds {args.first_seed}-{args.first_seed + args.seeds - 1}; "
-        f"AR(1) noise phi {NOISE_AR1}, innovation sd {NOISE_SD}; {args.nwalkers} walkers, "
-        f"{args.max_steps} steps at most (fit statuses: {', '.join(statuses)}); "
-        f"{time.perf_counter() - start:.0f} s.\n\n{table}\n", encoding="utf-8")
-    print(table)
+    command = "python validation/model_attribution.py " + " ".join(
+        argv if argv is not None else sys.argv[1:])
+    if args.tabulate:
+        rows = read_rows(out.with_suffix(".csv"))
+        print(write_markdown(rows, models, generators, out, command, "Tabulated from the CSV."))
+        return 0
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as work:
+        run(models, generators, args.seeds, args.first_seed, args.nwalkers, args.max_steps,
+            Path(work), out)
+    rows = read_rows(out.with_suffix(".csv"))
+    note = (f"{args.nwalkers} walkers, {args.max_steps} steps at most; "
+            f"{time.perf_counter() - start:.0f} s wall, load average {os.getloadavg()[0]:.1f} "
+            f"at the end.")
+    print(write_markdown(rows, models, generators, out, command, note))
     return 0
 
 
