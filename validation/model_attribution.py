@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import math
 import os
 import re
 import sys
@@ -71,10 +72,12 @@ PARAMETERS = {
     "fuglevand": {"contraction_time": (50.0, 1.0, 500.0), "peak_force": (1.0, 0.01, 10.0)},
     "fuglevand_test": {"contraction_time": (30.0, 1.0, 500.0), "peak_force": (0.5, 0.01, 10.0)},
 }
-#: Order constraints (the models' label-switching symmetries).
+#: Order constraints (the models' label-switching symmetries). None for two_component: its order
+#: k1 >= k2 >= k3_fast >= k3_slow is not a symmetry (a slow relaxation faster than calcium removal
+#: is another twitch), least squares may end outside it and the walkers cannot be placed; PSIS-LOO
+#: does not care which label a mode carries.
 ORDER = {"biomimetic": ("k1", "k2", "k3"), "chain_3": ("rate_1", "rate_2", "rate_3"),
-         "chain_4": ("rate_1", "rate_2", "rate_3", "rate_4"),
-         "two_component": ("k1", "k2", "k3_fast", "k3_slow"), "cooperative": ("k1", "k2")}
+         "chain_4": ("rate_1", "rate_2", "rate_3", "rate_4"), "cooperative": ("k1", "k2")}
 
 #: The generating truths (times in ms, rates in 1/ms); each amplitude is then scaled so that the
 #: noise-free peak is 1.0. Chosen so that each shows its model's own physiology at a twitch of
@@ -224,19 +227,29 @@ def attributed(group, nests=None, tolerance_se: float = TOLERANCE_SE) -> str:
 
 def fit_trace(generator: str, seed: int, models, nwalkers: int, max_steps: int,
               work: Path) -> list[dict]:
-    """Fit one synthetic trace of ``generator`` with every model; its comparison rows."""
+    """Fit one synthetic trace of ``generator`` with every model; its comparison rows (a fit that
+    fails is recorded with status ``failed``, rank 99 and an infinite elpd_diff, AIC and BIC)."""
     import twitchfit
+    from twitchfit.errors import TwitchfitError
     from twitchfit.results.compare import compare_results
     from twitchfit.results.folder import write_result
 
     trace = synthetic_trace(generator, seed, work / f"{generator}_{seed}.csv")
-    folders, seconds = [], {}
+    folders, seconds, failed = [], {}, []
     for fitted in models:
         spec = work / f"{generator}_{seed}_{fitted}.toml"
         spec.write_text(spec_text(fitted, f"{generator}_{seed}_by_{fitted}", trace, nwalkers,
                                   max_steps), encoding="utf-8")
         start = time.perf_counter()
-        result = twitchfit.run_fit(str(spec), progress=False)
+        try:
+            result = twitchfit.run_fit(str(spec), progress=False)
+        except TwitchfitError as error:
+            failed.append({"generator": generator, "seed": seed, "fitted": fitted, "rank": 99,
+                           "elpd_diff": math.inf, "elpd_diff_se": 0.0, "aic": math.inf,
+                           "bic": math.inf, "n_parameters": len(PARAMETERS[fitted]) + 3,
+                           "status": "failed", "seconds": round(time.perf_counter() - start, 1)})
+            print(f"{generator} seed {seed}: the {fitted} fit failed: {error}", flush=True)
+            continue
         seconds[fitted] = time.perf_counter() - start
         folders.append(write_result(result, work / f"{generator}_{seed}", figures=False))
     comparison = compare_results(folders)
@@ -246,7 +259,7 @@ def fit_trace(generator: str, seed: int, models, nwalkers: int, max_steps: int,
         rows.append({"generator": generator, "seed": seed, "fitted": fitted,
                      **{key: getattr(row, key) for key in FIELDS[3:-1]},
                      "seconds": round(seconds[fitted], 1)})
-    return rows
+    return rows + failed
 
 
 def run(models, generators, seeds, first_seed, nwalkers, max_steps, work: Path, out: Path):
