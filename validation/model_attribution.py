@@ -1,29 +1,54 @@
 """Is a synthetic twitch attributed to the model that made it (issue 12)?
 
-For every model in ``--models`` (default: every registered model): its "truth" is its own
-least-squares fit to the shipped trace with correlated noise (``data/synthetic_frog_tibialis_10C_ar1
-.csv``: the paper's twitch at 2 kHz, 50 ms before the stimulus, peak 1.0), so every model makes a
-twitch of the same scale and timing as it best can. For each seed, a synthetic trace is that
-model's noise-free twitch plus stationary AR(1) noise like the shipped file's (lag-1 coefficient
-0.9 per sample, innovation sd 0.004359: marginal sd 0.01), on the same time grid. Every trace is
-fitted with every model (noise = "ar1", least squares then emcee), and the fits are ranked by
-PSIS-LOO with :func:`twitchfit.results.compare.compare_results`. The goal: the generating model
-ranks first in at least 9 of 10 seeds.
+The candidates: ``biomimetic`` (the paper's cascade), ``chain_4`` (a chain with n != 3: ``chain_3``
+*is* the cascade's shape, identical elpd, so it cannot be told apart and is left out;
+``chain_3_vs_biomimetic.md``), ``two_component``, ``cooperative``, ``ding2003``, ``raikova`` and
+``fuglevand``. Each model's truth (:data:`TRUTHS`) is a twitch of the frog's timing (contraction
+time 33-78 ms) that shows the model's own physiology:
 
-A model's spec comes from ``fits/``: ``biomimetic`` uses ``fits/frog_tibialis_10C_trace_ar1.toml``,
-any other the first ``fits/*.toml`` that names it and fits a trace; ``fuglevand_test`` (the test
-model of ``tests/test_model_interface.py``, registered with ``--test-model``) gets that spec with
-its two parameters. The spec's sampler settings are replaced by ``--nwalkers`` and ``--max-steps``
-(a comparison need not wait for the spec's convergence rule; the status of every fit is recorded).
-Run, for instance::
+- biomimetic: the paper's frog tibialis rates at 10 degC (k1 0.1578, k2 0.0628, k3 0.0172 1/ms);
+- chain_4: four comparable rates (0.12, 0.1, 0.08, 0.03 1/ms): a rise that starts as t^3, more
+  sigmoid than the cascade's t^2 (force at t_c/4 is 0.16 of the peak, the cascade's 0.34);
+- two_component: the cascade's calcium stages with a fast (k3 0.03 1/ms) and a clear slow
+  (k3 0.006 1/ms, a quarter of the fast amplitude) fibre population: 10 % of the peak is left
+  250 ms after the stimulus;
+- cooperative: Hill coefficient 4, c50 5 (calcium units of one release), k1 0.1, k2 0.04,
+  k3 0.03 1/ms: a clearly sigmoid rise (0.14 of the peak at t_c/4) and a fast, nearly symmetric
+  relaxation (t_half 33 ms after t_c 33 ms);
+- ding2003: the published values (tau_c 20, tau1 50.957, tau2 60 ms, km 0.103);
+- raikova: power 4.5, rate 0.09 1/ms (t_c 50 ms): narrower than any chain of four or fewer stages;
+- fuglevand: contraction time 50 ms (the broadest shape, t e^(-t/T)).
 
-    python validation/model_attribution.py --test-model --seeds 10
-    python validation/model_attribution.py --models biomimetic fuglevand_test --test-model \\
-        --seeds 3 --out validation/model_attribution_results/biomimetic_fuglevand_3seeds
+Every amplitude is scaled to a noise-free peak of 1.0. The grid is 1 kHz, 50 ms before and 250 ms
+after the stimulus (300 samples); the noise is stationary AR(1) like the shipped file's (lag-1
+coefficient 0.9 per sample, innovation sd 0.004359: marginal sd 0.01). Every trace is fitted with
+every model (noise = "ar1", least squares then emcee with wide log-uniform priors and shared,
+truth-independent starting values) and the fits are ranked by PSIS-LOO with
+:func:`twitchfit.results.compare.compare_results`; AIC and BIC of the least-squares stage beside.
 
-Writes ``<out>.csv`` (one row per generating model, seed and fitted model: rank, elpd_loo and its
-se, elpd_diff and its se, Pareto k > 0.7 count, AIC, BIC, status) and ``<out>.md`` (per generating
-model: how often it ranks first by LOO, by AIC and by BIC).
+The attribution rule, fixed before the runs (:func:`attributed`; it does not know the truth): the
+model ranked first by LOO, unless it nests simpler models (:data:`NESTS`) whose elpd is within
+:data:`TOLERANCE_SE` standard errors of the difference of its own; then the one of those with the
+fewest free parameters. A model nesting the truth fits the truth's data as well and pays for its
+extra parameters only through p_loo, so it can rank first by a fraction of a standard error: a
+careful analyst then keeps the simpler model. A non-nested model never wins on a tie. The goal:
+the generating model is attributed in at least 9 of 10 seeds.
+
+Run, for instance (a stopped run keeps its whole seeds in the CSV; ``--tabulate`` rebuilds the
+table from it)::
+
+    nice -n 10 python validation/model_attribution.py --seeds 10 --nwalkers 20 --max-steps 600 \\
+        --out validation/model_attribution_results/family_10seeds
+    python validation/model_attribution.py --models biomimetic chain_3 --generators biomimetic \\
+        --seeds 2 --nwalkers 20 --max-steps 600 \\
+        --out validation/model_attribution_results/chain_3_vs_biomimetic
+
+Writes ``<out>.csv`` (one row per seed, generating model and fitted model: rank, elpd_loo and its
+se, elpd_diff and its se, p_loo, Pareto k > 0.7 count, free parameters, AIC, BIC, status, seconds)
+and ``<out>.md`` (per generating model: how often it is first by LOO, by AIC, by BIC and by the
+rule, and which model the rule picks). ``--test-model`` still registers the Fuglevand model of
+``tests/test_model_interface.py`` as ``fuglevand_test`` (the earlier run,
+``biomimetic_fuglevand_4seeds``, whose truths were least-squares fits to the shipped trace).
 """
 from __future__ import annotations
 
@@ -302,7 +327,9 @@ def tabulate(rows, generators) -> str:
     """Per generating model: how often it is first by LOO, AIC, BIC and by :func:`attributed`;
     then which model the rule picks for each generator's traces."""
     groups = by_trace(rows)
-    fitted_models = list(dict.fromkeys(row["fitted"] for row in rows))
+    seen = set(row["fitted"] for row in rows)
+    fitted_models = [model for model in generators if model in seen] + sorted(
+        seen - set(generators))
     lines = ["| generating model | seeds | first by LOO | first by AIC | first by BIC | "
              f"attributed by the rule ({TOLERANCE_SE:g} se) | "
              "LOO runner-up: median elpd_diff (se) | fit statuses |",
@@ -382,6 +409,8 @@ def main(argv=None) -> int:
                         help="output path without suffix (.csv and .md are written)")
     parser.add_argument("--tabulate", action="store_true",
                         help="only rewrite <out>.md from an existing (maybe partial) <out>.csv")
+    parser.add_argument("--note", default="Tabulated from the CSV.",
+                        help="with --tabulate: the settings, wall time and load to state")
     args = parser.parse_args(argv)
     if args.test_model:
         register_test_model()
@@ -396,7 +425,7 @@ def main(argv=None) -> int:
         argv if argv is not None else sys.argv[1:])
     if args.tabulate:
         rows = read_rows(out.with_suffix(".csv"))
-        print(write_markdown(rows, models, generators, out, command, "Tabulated from the CSV."))
+        print(write_markdown(rows, models, generators, out, command, args.note))
         return 0
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as work:
