@@ -78,7 +78,8 @@ def test_the_table_counts_first_places_and_the_rule():
         row["seed"] = 2
     table = study.tabulate(first + second, ["biomimetic"])
     # Seeds 2; first by LOO once (seed 2), by AIC and BIC once; the rule twice.
-    assert "| biomimetic | 2 | 1 | 1 | 1 | 2 |" in table
+    # Within 1 se of the first: both times (0.8 <= 1.2; first).
+    assert "| biomimetic | 2 | 1 | 1 | 1 | 2 | 2 |" in table
     # The runner-up's median difference: (0.8 + 1.0) / 2 and median se (1.2 + 0.5) / 2.
     assert "0.90 (0.85)" in table
 

@@ -287,13 +287,13 @@ def fit_trace(generator: str, seed: int, models, nwalkers: int, max_steps: int,
     return rows + failed
 
 
-def run(models, generators, seeds, first_seed, nwalkers, max_steps, work: Path, out: Path):
+def run(models, generators, seeds, nwalkers, max_steps, work: Path, out: Path):
     """Every seed (outer, so that a stopped run has whole seeds) of every generator; rows are
     appended to ``<out>.csv`` as each trace finishes."""
     csv_path = out.with_suffix(".csv")
     with open(csv_path, "w", newline="", encoding="utf-8") as handle:
         csv.DictWriter(handle, FIELDS).writeheader()
-    for seed in range(first_seed, first_seed + seeds):
+    for seed in seeds:
         for generator in generators:
             rows = fit_trace(generator, seed, models, nwalkers, max_steps, work)
             with open(csv_path, "a", newline="", encoding="utf-8") as handle:
@@ -331,9 +331,9 @@ def tabulate(rows, generators) -> str:
     fitted_models = [model for model in generators if model in seen] + sorted(
         seen - set(generators))
     lines = ["| generating model | seeds | first by LOO | first by AIC | first by BIC | "
-             f"attributed by the rule ({TOLERANCE_SE:g} se) | "
-             "LOO runner-up: median elpd_diff (se) | fit statuses |",
-             "|---|---|---|---|---|---|---|---|"]
+             f"attributed by the rule ({TOLERANCE_SE:g} se) | first or within {TOLERANCE_SE:g} se "
+             "of the first | LOO runner-up: median elpd_diff (se) | fit statuses |",
+             "|---|---|---|---|---|---|---|---|---|"]
     picks = {}
     for generator in generators:
         mine = [group for (name, _), group in groups.items() if name == generator]
@@ -345,6 +345,8 @@ def tabulate(rows, generators) -> str:
                        if min(group, key=lambda entry: entry[key])["fitted"] == generator)
 
         picks[generator] = [attributed(group) for group in mine]
+        tied = sum(1 for group in mine for row in group if row["fitted"] == generator
+                   and row["elpd_diff"] <= TOLERANCE_SE * row["elpd_diff_se"])
         runner = [next(row for row in group if row["rank"] == 2) for group in mine]
         statuses = {}
         for group in mine:
@@ -352,7 +354,7 @@ def tabulate(rows, generators) -> str:
                 statuses[row["status"]] = statuses.get(row["status"], 0) + 1
         lines.append(
             f"| {generator} | {len(mine)} | {first_by('rank')} | {first_by('aic')} | "
-            f"{first_by('bic')} | {picks[generator].count(generator)} | "
+            f"{first_by('bic')} | {picks[generator].count(generator)} | {tied} | "
             f"{np.median([row['elpd_diff'] for row in runner]):.2f} "
             f"({np.median([row['elpd_diff_se'] for row in runner]):.2f}) | "
             + ", ".join(f"{n} {status}" for status, n in sorted(statuses.items())) + " |")
@@ -402,6 +404,8 @@ def main(argv=None) -> int:
                         help="register the Fuglevand model of tests/test_model_interface.py")
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--first-seed", type=int, default=1)
+    parser.add_argument("--seed-list", type=int, nargs="+",
+                        help="these seeds instead of --seeds from --first-seed")
     parser.add_argument("--nwalkers", type=int, default=24)
     parser.add_argument("--max-steps", type=int, default=3000)
     parser.add_argument("--out", default=str(ROOT / "validation" / "model_attribution_results"
@@ -429,7 +433,8 @@ def main(argv=None) -> int:
         return 0
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as work:
-        run(models, generators, args.seeds, args.first_seed, args.nwalkers, args.max_steps,
+        seeds = args.seed_list or range(args.first_seed, args.first_seed + args.seeds)
+        run(models, generators, seeds, args.nwalkers, args.max_steps,
             Path(work), out)
     rows = read_rows(out.with_suffix(".csv"))
     note = (f"{args.nwalkers} walkers, {args.max_steps} steps at most; "
