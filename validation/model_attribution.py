@@ -425,8 +425,10 @@ def main(argv=None) -> int:
         parser.error(f"needs at least two models of {sorted(PARAMETERS)}; got {models}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    command = "python validation/model_attribution.py " + " ".join(
-        argv if argv is not None else sys.argv[1:])
+    given = list(argv if argv is not None else sys.argv[1:])
+    if "--note" in given:
+        del given[given.index("--note"):given.index("--note") + 2]
+    command = "python validation/model_attribution.py " + " ".join(given)
     if args.tabulate:
         rows = read_rows(out.with_suffix(".csv"))
         print(write_markdown(rows, models, generators, out, command, args.note))
