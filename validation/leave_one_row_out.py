@@ -10,8 +10,10 @@ For each features target (a Table 1 row) of the spec, the spec is fitted without
 and a converged posterior, the spec's own settings), and the left-out row is predicted at its own
 temperature from the others (:mod:`twitchfit.results.prediction`): the posterior predictive of the
 row's measurement, i.e. each posterior draw's t_c and t_half plus Gaussian noise with the row's
-reported spreads (seeded). Printed: a Markdown table of each row's values, the 90 % predictive
-interval and whether it covers the row; written: ``leave_one_row_out.json`` in ``--out``. With
+reported spreads (seeded), widened by the draw's between-study ``heterogeneity`` where the spec
+declares it (:mod:`twitchfit.fit.heterogeneity`). Printed: a Markdown table of each row's
+values, the 90 % predictive interval and whether it covers the row; written:
+``leave_one_row_out.json`` in ``--out``. With
 ``--in-sample RESULT_DIR`` (a result folder of the whole spec) the same table from the fit of every
 row, without fitting.
 """
@@ -42,18 +44,26 @@ def _without(spec, index: int):
 
 def _predicted_row(folder: Path, index: int, target, temperature_c: float, rng) -> dict:
     """The posterior predictive of one row's measurement from the fit in ``folder``."""
+    from twitchfit.fit.heterogeneity import HETEROGENEITY, total_spreads
     from twitchfit.results.prediction import read_temperature_draws
 
     draws = read_temperature_draws(folder)
     with np.errstate(all="ignore"):
         features = draws.features(temperature_c)
+    heterogeneity = draws.values.get(HETEROGENEITY)
     row = {"target": f"targets[{index}]", "literature": target.literature,
            "temperature_c": temperature_c}
     for name, value, spread in (("t_c", target.t_c, target.t_c_sd),
                                 ("t_half", target.t_half, target.t_half_sd)):
         model = np.asarray(features[name], dtype=float)
-        model = model[np.isfinite(model)]
-        predictive = model + spread * rng.standard_normal(model.size)
+        finite = np.isfinite(model)
+        model = model[finite]
+        if heterogeneity is not None:  # a row of another study: the between-study sd too
+            h = np.broadcast_to(np.asarray(heterogeneity, dtype=float), finite.shape)[finite]
+            noise = total_spreads([spread], model[:, None], h)[:, 0]
+        else:
+            noise = spread
+        predictive = model + noise * rng.standard_normal(model.size)
         low, median, high = np.quantile(predictive, [0.05, 0.5, 0.95])
         row[name] = {"value": value, "sd": spread, "median": float(median),
                      "q05": float(low), "q95": float(high),

@@ -53,6 +53,7 @@ from scipy import stats
 from ..errors import SpecError, TwitchfitError
 from ..files import finite_or_none
 from ..inputs.spec import FitSpec, load_spec
+from .heterogeneity import HETEROGENEITY, total_spreads
 from .noise import simulate_ar1
 from .pipeline import PreparedProblem, build_problem, fit_prepared
 from .prior_draws import draw_from_prior
@@ -133,18 +134,23 @@ def simulated_features(problem, full, rng) -> list:
     -------
     list of twitchfit.inputs.spec.FeaturesTarget
         The exact features at ``full`` plus Gaussian noise with each target's stated spreads (ms;
-        signal units for f_peak).
+        signal units for f_peak), widened by ``heterogeneity`` where the spec declares it
+        (:func:`twitchfit.fit.heterogeneity.total_spreads`).
     """
     if not problem.features:
         return []
     features = []
     for target, predicted in zip(problem.features, problem.features_per_target(full)):
-        t_c = float(predicted["t_c"][0]) + target.t_c_sd * rng.standard_normal()
-        t_half = float(predicted["t_half"][0]) + target.t_half_sd * rng.standard_normal()
+        mean = [float(np.ravel(predicted[name])[0])
+                for name in ("t_c", "t_half", "f_peak")[:len(target.values())]]
+        sd = target.spreads()
+        if HETEROGENEITY in full:  # between-study heterogeneity widens every sd
+            sd = total_spreads(sd, np.array([mean]), np.ravel(full[HETEROGENEITY])[:1])[0]
+        t_c = mean[0] + sd[0] * rng.standard_normal()
+        t_half = mean[1] + sd[1] * rng.standard_normal()
         f_peak = None
         if target.f_peak is not None:
-            f_peak = (float(np.ravel(predicted["f_peak"])[0])
-                      + target.f_peak_sd * rng.standard_normal())
+            f_peak = mean[2] + sd[2] * rng.standard_normal()
         features.append(dataclasses.replace(target, t_c=t_c, t_half=t_half, f_peak=f_peak))
     return features
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..errors import FitError
 from ..files import finite_or_none
+from .heterogeneity import HETEROGENEITY, least_squares_value
 from .problem import Problem
 
 #: 1/s above this (in log units) means the data do not determine a direction.
@@ -120,13 +121,20 @@ class LeastSquaresResult:
         }
 
 
+#: Varied parameters least squares holds fixed: the noise level (estimated from the residuals)
+#: and the between-study heterogeneity of features targets, whose parameter-dependent sd
+#: standardised residuals cannot carry (held at its prior median,
+#: :func:`twitchfit.fit.heterogeneity.least_squares_value`).
+_HELD = ("noise_sd", HETEROGENEITY)
+
+
 def _lmfit_parameters(problem: Problem, start) -> lmfit.Parameters:
     """lmfit parameters ``u0, u1, ...`` in fitting coordinates; the noise level is held fixed."""
     params = lmfit.Parameters()
     for j, p in enumerate(problem.varied):
         lower, upper = p.coordinate_bounds
         value = float(np.clip(start[j], lower, upper))
-        params.add(f"u{j}", value=value, min=lower, max=upper, vary=p.name != "noise_sd")
+        params.add(f"u{j}", value=value, min=lower, max=upper, vary=p.name not in _HELD)
     return params
 
 
@@ -144,6 +152,8 @@ def _start_points(problem: Problem, n_starts: int, seed) -> np.ndarray:
         for j, p in enumerate(problem.varied):
             if p.name == "noise_sd":
                 theta[j] = p.value  # held fixed by least squares (estimated from the residuals)
+            elif p.name == HETEROGENEITY:
+                theta[j] = least_squares_value(p)  # held fixed at its prior median
             elif p.prior is not None:
                 theta[j] = float(p.prior.sample(rng))
             else:
@@ -151,7 +161,12 @@ def _start_points(problem: Problem, n_starts: int, seed) -> np.ndarray:
         theta = _sort_ordered(problem, theta)
         if problem.inside(theta[None, :])[0]:
             starts.append(problem.to_coordinates(theta))
-    return np.array(starts)
+    starts = np.array(starts)
+    if HETEROGENEITY in problem.varied_names:  # the spec's value too gives way to the median
+        j = problem.varied_names.index(HETEROGENEITY)
+        value = least_squares_value(problem.varied[j])
+        starts[:, j] = math.log(value) if problem.varied[j].log_scale else value
+    return starts
 
 
 def _order_is_symmetry(problem: Problem) -> bool:
@@ -189,7 +204,7 @@ def _sort_ordered(problem: Problem, theta) -> np.ndarray:
 
 def _fitted_columns(problem: Problem) -> list[int]:
     """Indices of the varied parameters that least squares fits (all but the noise level)."""
-    return [j for j, name in enumerate(problem.varied_names) if name != "noise_sd"]
+    return [j for j, name in enumerate(problem.varied_names) if name not in _HELD]
 
 
 def _jacobian(problem: Problem, coordinates, noise_sd) -> np.ndarray:

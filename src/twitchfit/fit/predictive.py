@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import SpecError
 from ..results.summary import CheckResult
+from .heterogeneity import HETEROGENEITY, total_spreads
 from .prior_draws import PRIOR_CHECK_STREAM, draws_from_prior, seeded_generator
 
 #: A target further than this many predictive sds from its posterior predictive mean fails.
@@ -51,8 +52,9 @@ def predictive_position(draws, value: float, spread: float) -> dict:
         Draws of the predicted quantity; non-finite ones are left out (and counted).
     value : float
         The observed (target) value.
-    spread : float
-        Sd of the Gaussian noise of the observation (> 0).
+    spread : float or array_like
+        Sd of the Gaussian noise of the observation (> 0): one for all draws, or one per draw
+        (with between-study heterogeneity, :mod:`twitchfit.fit.heterogeneity`).
 
     Returns
     -------
@@ -65,16 +67,29 @@ def predictive_position(draws, value: float, spread: float) -> dict:
     from scipy.special import ndtr
 
     draws = np.ravel(np.asarray(draws, dtype=float))
-    finite = draws[np.isfinite(draws)]
+    keep = np.isfinite(draws)
+    finite = draws[keep]
+    spread, noise_variance = _per_draw(spread, draws.shape, keep)
     out = {"n_draws": int(finite.size), "n_non_finite": int(draws.size - finite.size)}
     if finite.size == 0:
         return {**out, "z": None, "tail_probability": None, "cdf": None, "mean": None, "sd": None}
     mean = float(np.mean(finite))
-    sd = math.sqrt(float(np.var(finite)) + spread * spread)
+    sd = math.sqrt(float(np.var(finite)) + noise_variance)
     cdf = float(np.mean(ndtr((value - finite) / spread)))
     tail = min(1.0, 2.0 * min(cdf, 1.0 - cdf))
     return {**out, "z": (value - mean) / sd, "tail_probability": tail, "cdf": cdf, "mean": mean,
             "sd": sd}
+
+
+def _per_draw(spread, shape, keep):
+    """``spread`` (a float, or one sd per draw) at the finite draws ``keep``, and the mean noise
+    variance (``spread^2`` itself for a float, so that a fixed spread gives the numbers it always
+    gave)."""
+    if np.ndim(spread) == 0:
+        spread = float(spread)
+        return spread, spread * spread
+    spread = np.ravel(np.broadcast_to(np.asarray(spread, dtype=float), shape))[keep]
+    return spread, float(np.mean(spread * spread)) if spread.size else math.nan
 
 
 def predictive_quantiles(draws, spread: float, probabilities=(0.05, 0.5, 0.95)) -> np.ndarray:
@@ -89,8 +104,8 @@ def predictive_quantiles(draws, spread: float, probabilities=(0.05, 0.5, 0.95)) 
     draws : array_like
         Draws of the predicted quantity (e.g. posterior draws of t_c, ms); non-finite ones are left
         out.
-    spread : float
-        Sd of the observation noise (> 0), in the unit of the draws.
+    spread : float or array_like
+        Sd of the observation noise (> 0), in the unit of the draws: one, or one per draw.
     probabilities : sequence of float
         Probabilities in (0, 1).
 
@@ -103,10 +118,13 @@ def predictive_quantiles(draws, spread: float, probabilities=(0.05, 0.5, 0.95)) 
     from scipy.special import ndtr
 
     finite = np.ravel(np.asarray(draws, dtype=float))
-    finite = finite[np.isfinite(finite)]
+    keep = np.isfinite(finite)
+    finite = finite[keep]
+    spread, _ = _per_draw(spread, keep.shape, keep)
     if finite.size == 0:
         return np.full(len(probabilities), np.nan)
-    low, high = finite.min() - 10.0 * spread, finite.max() + 10.0 * spread
+    widest = float(np.max(spread))
+    low, high = finite.min() - 10.0 * widest, finite.max() + 10.0 * widest
 
     def quantile(probability):
         return brentq(lambda y: float(np.mean(ndtr((y - finite) / spread))) - probability, low,
@@ -115,12 +133,21 @@ def predictive_quantiles(draws, spread: float, probabilities=(0.05, 0.5, 0.95)) 
     return np.array([quantile(float(probability)) for probability in probabilities])
 
 
-def _predictive_checks(problem, predicted: dict, name: str) -> list[CheckResult]:
+def _predictive_checks(problem, predicted: dict, name: str, theta=None) -> list[CheckResult]:
     """One check per stated quantity of every features target, from draws of the features
-    (``predicted``: one dict of draws per target, :meth:`Problem.features_per_target`)."""
+    (``predicted``: one dict of draws per target, :meth:`Problem.features_per_target`); ``theta``
+    (the draws' parameters, natural values) gives each draw its own noise sd where the spec
+    declares between-study heterogeneity."""
+    h = None
+    if theta is not None and HETEROGENEITY in problem.varied_names:
+        h = np.asarray(theta, dtype=float)[:, problem.varied_names.index(HETEROGENEITY)]
+    elif HETEROGENEITY in problem._index["fixed"]:  # fixed in the spec
+        h = problem._index["fixed"][HETEROGENEITY]
     out = []
     for target, drawn in zip(problem.features, predicted):
         for quantity, value, spread in _quantities(target):
+            if h is not None:
+                spread = total_spreads([spread], np.reshape(drawn[quantity], (-1, 1)), h)[:, 0]
             position = predictive_position(drawn[quantity], value, spread)
             subject = f"{target.label}.{quantity}"
             tail, z = position["tail_probability"], position["z"]
@@ -128,13 +155,22 @@ def _predictive_checks(problem, predicted: dict, name: str) -> list[CheckResult]
             if name == "posterior_predictive":
                 passed = tail is not None and (abs(z) <= POSTERIOR_Z_LIMIT
                                                and tail >= TAIL_PROBABILITY_LIMIT)
-                sentence = _posterior_sentence(subject, value, spread, position, passed)
+                sentence = _posterior_sentence(subject, value, _typical(spread), position,
+                                               passed)
             else:
                 passed = tail is not None and tail >= TAIL_PROBABILITY_LIMIT
-                sentence = _prior_sentence(subject, value, spread, position, passed)
+                sentence = _prior_sentence(subject, value, _typical(spread), position, passed)
             out.append(CheckResult(name, subject, bool(passed), tail, TAIL_PROBABILITY_LIMIT,
                                    sentence, details))
     return out
+
+
+def _typical(spread) -> float:
+    """A spread to quote: itself, or the median of per-draw spreads (non-finite left out)."""
+    if np.ndim(spread) == 0:
+        return float(spread)
+    finite = np.asarray(spread)[np.isfinite(spread)]
+    return float(np.median(finite)) if finite.size else math.nan
 
 
 def _posterior_sentence(subject, value, spread, position, passed) -> str:
@@ -185,7 +221,8 @@ def posterior_predictive_checks(problem, posterior) -> list[CheckResult]:
         with np.errstate(all="ignore"):
             predicted = problem.features_per_target(
                 problem.full_parameters(posterior.flat_samples()))
-    return _predictive_checks(problem, predicted, "posterior_predictive")
+    return _predictive_checks(problem, predicted, "posterior_predictive",
+                              posterior.flat_samples())
 
 
 def prior_predictive_checks(problem, mcmc_seed, n_draws: int = PRIOR_DRAWS) -> list[CheckResult]:
@@ -221,4 +258,4 @@ def prior_predictive_checks(problem, mcmc_seed, n_draws: int = PRIOR_DRAWS) -> l
         predicted = problem.features_per_target(problem.full_parameters(draws))
     predicted = [{key: np.broadcast_to(np.asarray(values, dtype=float), (draws.shape[0],))
                   for key, values in drawn.items()} for drawn in predicted]
-    return _predictive_checks(problem, predicted, "prior_predictive")
+    return _predictive_checks(problem, predicted, "prior_predictive", draws)

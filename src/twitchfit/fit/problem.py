@@ -43,6 +43,7 @@ from ..model.vocabulary import FEATURE_UNITS, NUISANCE_PARAMETERS
 from .autoregressive import ARProcess
 from .ensemble_prior import EnsemblePrior
 from .features_likelihood import add_features_target
+from .heterogeneity import HETEROGENEITY, total_spreads
 from .noise import ar1_pointwise_log_likelihood, simulate_ar1, whiten
 from .trace_likelihood import per_set, whitened_sum_of_squares
 
@@ -149,6 +150,9 @@ class Problem:
                 except ValueError as error:
                     raise SpecError(str(error), field=f"{trace.label}.noise",
                                     value=list(trace.ar_coefficients)) from None
+        if HETEROGENEITY in declared and not self.features:
+            raise SpecError("heterogeneity widens features targets: declare it only with one",
+                            field=f"parameters.{HETEROGENEITY}", value=None)
         if any(t.noise == "ar1" for t in self.traces) and "noise_ar1" not in declared:
             raise SpecError("a trace with AR(1) noise needs a noise_ar1 parameter",
                             field="parameters", value=None)
@@ -166,6 +170,7 @@ class Problem:
         column = {p.name: j for j, p in enumerate(varied)}
         pairs = list(zip(self.order[:-1], self.order[1:]))
         self._index.update({
+            "declared": frozenset(declared),
             "column": column,
             "order_columns": [(column[a], column[b]) for a, b in pairs
                               if a in column and b in column],
@@ -388,8 +393,13 @@ class Problem:
                 columns = [predicted["t_c"], predicted["t_half"]]
                 if target.f_peak is not None:
                     columns.append(predicted["f_peak"])
-                z = (np.stack(columns, axis=1) - values) / spreads
-                parts.append((z, np.full(m, log_sigma)))
+                mean = np.stack(columns, axis=1)
+                sd = self._features_sd(full, spreads, mean)
+                if sd is None:
+                    z = (mean - values) / spreads
+                    parts.append((z, np.full(m, log_sigma)))
+                else:
+                    parts.append(((mean - values) / sd, np.sum(np.log(sd), axis=1)))
         for index, (trace, process) in enumerate(zip(self.traces, self._index["ar"])):
             if index in skip_traces:
                 continue
@@ -443,6 +453,16 @@ class Problem:
         :meth:`_standardised`, added column by column instead of stacked."""
         m = _ensemble_size(full) if m is None else m
         total = np.zeros(m)
+        if HETEROGENEITY in full:  # a parameter-dependent sd: the terms of _standardised
+            for (values, spreads, _), predicted in zip(self._index["features"],
+                                                        self.features_per_target(full)):
+                mean = np.stack([per_set(predicted[name], m)
+                                 for name in ("t_c", "t_half", "f_peak")[:len(values)]], axis=1)
+                sd = self._features_sd(full, spreads, mean)
+                z = (mean - values) / sd
+                total += (-0.5 * np.sum(z * z, axis=1) - np.sum(np.log(sd), axis=1)
+                          - 0.5 * len(values) * _LOG_2PI)
+            return total
         for (values, spreads, log_sigma), predicted in zip(self._index["features"],
                                                            self.features_per_target(full)):
             columns = {name: per_set(predicted[name], m)
@@ -450,6 +470,21 @@ class Problem:
             add_features_target(total, columns, values, spreads, log_sigma,
                                 0.5 * len(values) * _LOG_2PI)  # compiled, the same sums
         return total
+
+    def _features_mean(self, full, index: int, m: int) -> np.ndarray:
+        """The predicted t_c, t_half[, f_peak] of features target ``index``, shape (m, k)."""
+        predicted = self.features_per_target(full)[index]
+        count = len(self._index["features"][index][0])
+        return np.stack([per_set(predicted[name], m)
+                         for name in ("t_c", "t_half", "f_peak")[:count]], axis=1)
+
+    def _features_sd(self, full, spreads, mean):
+        """The sd of a features target's values, shape (m, k), with between-study heterogeneity
+        (:func:`twitchfit.fit.heterogeneity.total_spreads`); None where it is not declared (the
+        spreads themselves)."""
+        if HETEROGENEITY not in full:
+            return None
+        return total_spreads(spreads, mean, full[HETEROGENEITY])
 
     def _uniform_trace_log_likelihood(self, full, index: int, m: int) -> np.ndarray:
         """The log-likelihood of the evenly spaced trace ``index``, shape (m,).
@@ -578,7 +613,12 @@ class Problem:
                             if process is not None
                             else ar1_pointwise_log_likelihood(residuals, sigma, phi))
                 continue
-            if index < n_features:
+            if index < n_features and HETEROGENEITY in self._index["declared"]:
+                full = self.full_parameters(theta) if full is None else full
+                sd = self._features_sd(full, self._index["features"][index][1],
+                                       self._features_mean(full, index, theta.shape[0]))
+                log_sigma_points = np.log(sd)
+            elif index < n_features:
                 log_sigma_points = np.log(self._index["features"][index][1])[None, :]
             else:
                 log_sigma_points = (log_sigma / z.shape[1])[:, None]
@@ -607,7 +647,9 @@ class Problem:
             for target, predicted in zip(self.features, self.features_per_target(full)):
                 names = ["t_c", "t_half"] + (["f_peak"] if target.f_peak is not None else [])
                 mean = np.stack([np.broadcast_to(predicted[name], (m,)) for name in names], axis=1)
-                out[next(keys)] = (mean, np.broadcast_to(target.spreads(), mean.shape))
+                sd = self._features_sd(full, target.spreads(), mean)
+                out[next(keys)] = (mean, np.broadcast_to(target.spreads(), mean.shape)
+                                   if sd is None else sd)
         for trace in self.traces:
             mean = self.predicted_trace(full, trace)
             sigma = (np.full(m, trace.noise_sd) if trace.noise_sd is not None

@@ -181,8 +181,8 @@ from ..errors import DataError, SpecError, SpecErrors, TwitchfitError
 from ..files import reserved_name_reason, resolve_path
 from ..model.base import ModelDefinitionError, ParameterInfo, TwitchModel
 from ..model.registry import get_model, model_names
-from ..model.vocabulary import AR_MAX_ORDER, NOISE_MODELS
-from .priors import UniformPrior, make_prior
+from ..model.vocabulary import AR_MAX_ORDER, HETEROGENEITY_PRIOR_SCALE, NOISE_MODELS
+from .priors import TruncNormalPrior, UniformPrior, make_prior
 from .spec_conditions import check_coefficients, read_temperature
 from .spec_per_condition import read_per_condition
 from .spec_pooling import read_pooling
@@ -703,6 +703,10 @@ def _read_parameter(reader: _Reader, info: ParameterInfo, table, where: str) -> 
                 reader.fail(f"{name} is positive and sampled in its logarithm: {key} must be at "
                             f"least {SMALLEST_POSITIVE:g}, got {number!r}",
                             reader.key(where, key), number)
+    if name == "heterogeneity" and not (low >= 0.0 and value >= 0.0):
+        key = "min" if vary else "value"
+        reader.fail(f"heterogeneity is a relative sd: {key} must be >= 0, got "
+                    f"{low if vary else value!r}", reader.key(where, key), low if vary else value)
     if not low <= value <= high:
         reader.fail(f"value ({value!r}) is outside [min, max] = [{low!r}, {high!r}]",
                     reader.key(where, "value"), value)
@@ -720,6 +724,8 @@ def _read_parameter(reader: _Reader, info: ParameterInfo, table, where: str) -> 
         if not max(support_low, low) < min(support_high, high):
             reader.fail(f"the prior's support [{support_low!r}, {support_high!r}] does not overlap "
                         f"the bounds [{low!r}, {high!r}] in an interval", prior_where, value)
+    elif vary and name == "heterogeneity":  # half-normal (twitchfit.fit.heterogeneity)
+        prior = TruncNormalPrior(0.0, HETEROGENEITY_PRIOR_SCALE, low, high)  # documented default
     elif vary:
         prior = UniformPrior(low, high)
         prior_defaulted = True

@@ -145,12 +145,13 @@ SPEC_KEYS = (
     _K("parameters.NAME", "value", "float", "the parameter's", "required",
        "initial value, or the fixed value with vary = false"),
     _K("parameters.NAME", "min", "float", "the parameter's", "required when varied",
-       "lower bound; > 0 for rates, p0, amplitude, scale, noise_sd"),
+       "lower bound; > 0 for rates, p0, amplitude, scale, noise_sd; >= 0 for heterogeneity"),
     _K("parameters.NAME", "max", "float", "the parameter's", "required when varied",
        "upper bound, > min"),
     _K("parameters.NAME", "vary", "boolean", "", "true", "fit it (true) or hold it at value"),
     _K("parameters.NAME", "prior", "inline table", "",
-       "uniform over [min, max], with a warning (summary: prior_defaulted)",
+       "uniform over [min, max], with a warning (summary: prior_defaulted); for heterogeneity "
+       "half-normal of scale 0.15 on [min, max]",
        "e.g. `{ dist = \"lognormal\", median = 0.16, sigma = 0.5 }`; see "
        "twitchfit.inputs.priors"),
     _K("parameters.NAME", "per", "string", "", "shared by every target",

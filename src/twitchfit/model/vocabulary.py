@@ -24,8 +24,16 @@ NUISANCE_PARAMETERS = (
     ParameterInfo("noise_ar1", "1",
                   "lag-1 coefficient of AR(1) measurement noise, per sample, in (-1, 1)",
                   positive=False, log_scale=False),
+    ParameterInfo("heterogeneity", "1",
+                  "relative between-study sd of features targets' times: each reported time's sd "
+                  "is sqrt(s^2 + (heterogeneity * predicted)^2) (twitchfit.fit.heterogeneity)",
+                  positive=False, log_scale=False),
 )
 NUISANCE_NAMES = tuple(p.name for p in NUISANCE_PARAMETERS)
+#: The prior of ``heterogeneity`` where a spec declares it without one: half-normal, i.e.
+#: ``truncnormal`` with mu 0 on [0, max], of this scale (a relative sd; see
+#: :mod:`twitchfit.fit.heterogeneity`).
+HETEROGENEITY_PRIOR_SCALE = 0.15
 
 #: The noise models a trace target may name (:mod:`twitchfit.fit.noise`): independent Gaussian,
 #: stationary AR(1), stationary AR(p) with coefficients from the pre-stimulus segment
