@@ -145,3 +145,21 @@ def test_it_needs_a_features_target():
                   ParameterSpec("heterogeneity", 0.1, 0.0, 1.0, True, None))
     with pytest.raises(SpecError, match="heterogeneity widens features targets"):
         Problem(parameters)
+
+
+def test_the_misfit_warning_uses_the_total_sd():
+    from types import SimpleNamespace
+
+    from twitchfit.fit.pipeline import _features_checks
+
+    values = _problem()._index["initial"]  # the paper's twitch, t_c 36.4 ms against 73 +- 2
+    predicted = _problem().features_per_target(_problem().full_parameters(values[None, :]))[1]
+    mu = float(np.ravel(predicted["t_c"])[0])
+    sd = np.hypot(2.0, 0.3 * mu)
+    expected = (f"misses t_c by {(mu - 73.0) / sd:+.1f} spreads (predicted {mu:.4g}, "
+                f"target 73 +- {sd:.3g})")
+    assert any(expected in w for w in _features_checks(_problem(0.3, vary=False),
+                                                        SimpleNamespace(values=values)))
+    expected = (f"misses t_c by {(mu - 73.0) / 2.0:+.1f} spreads (predicted {mu:.4g}, "
+                "target 73 +- 2)")
+    assert any(expected in w for w in _features_checks(_problem(), SimpleNamespace(values=values)))

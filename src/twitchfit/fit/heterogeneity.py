@@ -18,9 +18,10 @@ holds ``h`` fixed at its prior median (:func:`least_squares_value`) and the samp
 
 Default prior (where the spec gives none): half-normal of scale
 :data:`~twitchfit.model.vocabulary.HETEROGENEITY_PRIOR_SCALE` = 0.15 (median 0.10, 95 % below
-0.29): between-laboratory differences of mean twitch times at one temperature taken as 10-20 %
-of the time. This is a judgement, not a measured figure (the project's literature notes give
-none), and the rows a fit uses must not set it.
+0.29): between-study differences of mean twitch times at one temperature of 10-20 % of the
+time, as among the sartorius twitch durations of three Hyla frog species at 25 °C, 29.5, 32.2
+and 38.7 ms (McLister et al. 1995, J Exp Biol 198:1527: an sd of 14 % of their mean). The rows a
+fit uses must not set it.
 """
 from __future__ import annotations
 

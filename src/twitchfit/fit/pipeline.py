@@ -46,6 +46,7 @@ from ..results.summary import (  # noqa: F401
 )
 from ..version import __version__
 from .assumptions import assumption_warnings
+from .heterogeneity import HETEROGENEITY, total_spreads
 from .least_squares import fit_least_squares
 from .noise import AUTO_MIN_SAMPLES, choose_noise_model, pre_stimulus_segment
 from .plausibility import bound_checks, record_checks, trace_residual_checks
@@ -630,6 +631,8 @@ def _features_checks(problem: Problem, least) -> list[str]:
             quantities.append(("f_peak", target.f_peak, target.f_peak_sd))
         for name, value, spread in quantities:
             model = float(np.ravel(predicted[name])[0])
+            if HETEROGENEITY in full:  # the spread widened by the between-study sd
+                spread = float(total_spreads([spread], [[model]], full[HETEROGENEITY])[0, 0])
             z = (model - value) / spread
             if abs(z) > MISFIT_SD:
                 out.append(f"{target.label}: the fit misses {name} by {z:+.1f} spreads (predicted "
