@@ -221,8 +221,8 @@ def posterior_predictive_checks(problem, posterior) -> list[CheckResult]:
         with np.errstate(all="ignore"):
             predicted = problem.features_per_target(
                 problem.full_parameters(posterior.flat_samples()))
-    return _predictive_checks(problem, predicted, "posterior_predictive",
-                              posterior.flat_samples())
+    theta = posterior.flat_samples() if HETEROGENEITY in problem.varied_names else None
+    return _predictive_checks(problem, predicted, "posterior_predictive", theta)
 
 
 def prior_predictive_checks(problem, mcmc_seed, n_draws: int = PRIOR_DRAWS) -> list[CheckResult]:
