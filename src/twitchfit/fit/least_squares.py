@@ -144,7 +144,12 @@ def _coordinates(params: lmfit.Parameters, n: int) -> np.ndarray:
 
 def _start_points(problem: Problem, n_starts: int, seed) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    starts = [problem.initial_coordinates()]
+    first = problem.initial_coordinates()
+    if HETEROGENEITY in problem.varied_names:  # the spec's value too gives way to the median
+        j = problem.varied_names.index(HETEROGENEITY)
+        value = least_squares_value(problem.varied[j])
+        first[j] = math.log(value) if problem.varied[j].log_scale else value
+    starts = [first]
     attempts = 0
     while len(starts) < n_starts and attempts < 1000 * n_starts:
         attempts += 1
@@ -161,12 +166,7 @@ def _start_points(problem: Problem, n_starts: int, seed) -> np.ndarray:
         theta = _sort_ordered(problem, theta)
         if problem.inside(theta[None, :])[0]:
             starts.append(problem.to_coordinates(theta))
-    starts = np.array(starts)
-    if HETEROGENEITY in problem.varied_names:  # the spec's value too gives way to the median
-        j = problem.varied_names.index(HETEROGENEITY)
-        value = least_squares_value(problem.varied[j])
-        starts[:, j] = math.log(value) if problem.varied[j].log_scale else value
-    return starts
+    return np.array(starts)
 
 
 def _order_is_symmetry(problem: Problem) -> bool:

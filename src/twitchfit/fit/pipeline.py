@@ -524,9 +524,7 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
                             "closest to them, not the reported values")
         mcmc = spec.mcmc
         start = time.perf_counter()
-        # A pooled fit's least squares leaves the population values where the data do not see
-        # them: the walkers start from the recordings' (fit.pooling.PooledProblem.sampling_centre).
-        centre = getattr(problem, "sampling_centre", lambda u: u)(least.coordinates)
+        centre = problem.sampling_centre(least.coordinates)
         posterior = sample_posterior(problem, centre, mcmc, progress, progress_callback,
                                      checkpoint=checkpoint, resume=resume)
         timings["sampling_s"] = time.perf_counter() - start

@@ -133,16 +133,12 @@ def predictive_quantiles(draws, spread: float, probabilities=(0.05, 0.5, 0.95)) 
     return np.array([quantile(float(probability)) for probability in probabilities])
 
 
-def _predictive_checks(problem, predicted: dict, name: str, theta=None) -> list[CheckResult]:
+def _predictive_checks(problem, predicted: dict, name: str, full: dict) -> list[CheckResult]:
     """One check per stated quantity of every features target, from draws of the features
-    (``predicted``: one dict of draws per target, :meth:`Problem.features_per_target`); ``theta``
-    (the draws' parameters, natural values) gives each draw its own noise sd where the spec
-    declares between-study heterogeneity."""
-    h = None
-    if theta is not None and HETEROGENEITY in problem.varied_names:
-        h = np.asarray(theta, dtype=float)[:, problem.varied_names.index(HETEROGENEITY)]
-    elif HETEROGENEITY in problem._index["fixed"]:  # fixed in the spec
-        h = problem._index["fixed"][HETEROGENEITY]
+    (``predicted``: one dict of draws per target, :meth:`Problem.features_per_target`); ``full``
+    (the draws' full parameter sets, :meth:`Problem.full_parameters`) gives each draw its own
+    noise sd where the spec declares between-study heterogeneity (varied or fixed)."""
+    h = full.get(HETEROGENEITY)
     out = []
     for target, drawn in zip(problem.features, predicted):
         for quantity, value, spread in _quantities(target):
@@ -215,14 +211,15 @@ def posterior_predictive_checks(problem, posterior) -> list[CheckResult]:
     """
     if posterior is None or not problem.features:
         return []
+    declares_heterogeneity = any(p.name == HETEROGENEITY for p in problem.parameters)
+    full = (problem.full_parameters(posterior.flat_samples())
+            if problem.multi_condition or declares_heterogeneity else {})
     if not problem.multi_condition:
         predicted = [posterior.derived] * len(problem.features)  # the draws' own features
     else:  # each target at its own condition
         with np.errstate(all="ignore"):
-            predicted = problem.features_per_target(
-                problem.full_parameters(posterior.flat_samples()))
-    theta = posterior.flat_samples() if HETEROGENEITY in problem.varied_names else None
-    return _predictive_checks(problem, predicted, "posterior_predictive", theta)
+            predicted = problem.features_per_target(full)
+    return _predictive_checks(problem, predicted, "posterior_predictive", full)
 
 
 def prior_predictive_checks(problem, mcmc_seed, n_draws: int = PRIOR_DRAWS) -> list[CheckResult]:
@@ -254,8 +251,9 @@ def prior_predictive_checks(problem, mcmc_seed, n_draws: int = PRIOR_DRAWS) -> l
         return [CheckResult("prior_predictive", "parameters", False, None, TAIL_PROBABILITY_LIMIT,
                             f"parameters: the prior predictive distribution cannot be drawn: "
                             f"{error.message}")]
+    full = problem.full_parameters(draws)
     with np.errstate(all="ignore"):
-        predicted = problem.features_per_target(problem.full_parameters(draws))
+        predicted = problem.features_per_target(full)
     predicted = [{key: np.broadcast_to(np.asarray(values, dtype=float), (draws.shape[0],))
                   for key, values in drawn.items()} for drawn in predicted]
-    return _predictive_checks(problem, predicted, "prior_predictive", draws)
+    return _predictive_checks(problem, predicted, "prior_predictive", full)

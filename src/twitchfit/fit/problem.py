@@ -211,6 +211,12 @@ class Problem:
         """Number of varied parameters."""
         return len(self._index["column"])
 
+    def sampling_centre(self, u) -> np.ndarray:
+        """Where the sampler starts, from the least-squares optimum ``u`` (fitting coordinates):
+        ``u`` itself (a pooled problem moves the population values least squares does not see,
+        :meth:`twitchfit.fit.pooling.PooledProblem.sampling_centre`)."""
+        return u
+
     def initial_coordinates(self) -> np.ndarray:
         """The spec's initial values of the varied parameters, in fitting coordinates."""
         return self.to_coordinates(self._index["initial"])
