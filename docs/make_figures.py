@@ -8,8 +8,8 @@ Usage (from the repository root)::
 - ``latency.png``: Table 1 on the linear cascade's reachable cone, each unreachable row with the
   latency it would need (the shift of its t_c), and those latencies against the 2-4 ms measured for
   real twitches.
-- ``model_family.png`` (``family``): each linear model's normalised twitch at the same t_c, and
-  the t_half / t_c ratios each model reaches against those of Table 1.
+- ``model_family.png`` (``family``): each model's normalised twitch (linear and nonlinear) at the
+  same t_c, and the t_half / t_c ratios each model reaches against those of Table 1.
 - ``noise_models.png``: the two shipped synthetic traces (white and AR(1) noise): the pre-stimulus
   autocorrelation behind ``noise = "auto"``, the residual autocorrelation of the AR(1) trace under
   each noise model, and the posterior 90 % intervals of the two fits.
@@ -359,13 +359,24 @@ FAMILY_SHAPES = (
     ("two_component (reference: slow k3 / 3)", "two_component", None),
     ("raikova, m = 5", "raikova", {"power": 5.0, "rate": 0.1, "peak_force": 1.0}),
     ("fuglevand (its only shape)", "fuglevand", {"contraction_time": 40.0, "peak_force": 1.0}),
+    ("cooperative, n_hill 4, c50 5 (nonlinear)", "cooperative",
+     {"k1": 0.1, "k2": 0.04, "k3": 0.03, "c50": 5.0, "n_hill": 4.0, "amplitude": 1.0}),
+    ("ding2003, published values (nonlinear)", "ding2003",
+     {"scaling_factor": 1.0, "tau1": 50.957, "tau2": 60.0, "km": 0.103, "tau_c": 20.0,
+      "r0_offset": 1.04}),
 )
 FAMILY_T_C_MS = 40.0
 
 
 def family_figure():
-    """Each linear model's normalised twitch at the same t_c, and the t_half / t_c each reaches
-    against Table 1's ratios."""
+    """Each model's normalised twitch at the same t_c, and the t_half / t_c each reaches against
+    Table 1's ratios.
+
+    Every model's single twitch scales in time: multiplying its 1/ms parameters by s and dividing
+    its ms parameters by s gives the force of time s t (the nonlinear models' Hill or saturating
+    activation acts on levels whose unit carries the same scaling), so each shape is stretched to
+    :data:`FAMILY_T_C_MS` and normalised by its peak.
+    """
     from matplotlib.figure import Figure
 
     from twitchfit.inputs.literature import load_literature
@@ -382,7 +393,7 @@ def family_figure():
             values.update(model.gain_for_peak(values, 1.0))
         arrays = {key: np.array([value], dtype=float) for key, value in values.items()}
         features = model.shape_features(arrays)
-        # every linear shape scales in time: stretch it to the common t_c
+        # every model's twitch scales in time: stretch it to the common t_c
         scaled = dict(arrays)
         stretch = features["t_c"][0] / FAMILY_T_C_MS
         for info in model.parameters:
@@ -397,11 +408,12 @@ def family_figure():
     left.axvline(FAMILY_T_C_MS, color="0.6", lw=0.7, ls=":")
     left.set_xlabel("time after the model's start (ms)")
     left.set_ylabel("F / F_peak")
-    left.set_title(f"The linear model family at t_c = {FAMILY_T_C_MS:g} ms")
+    left.set_title(f"The model family at t_c = {FAMILY_T_C_MS:g} ms")
     left.legend(fontsize=8, frameon=False)
     rows = [(f"chain_{n}", f"chain_{n}") for n in range(2, 9)] + [
         ("biomimetic, two_component", "biomimetic"), ("fuglevand", "fuglevand"),
-        ("raikova", "raikova")]
+        ("raikova", "raikova"), ("cooperative (grid)", "cooperative"),
+        ("ding2003 (grid)", "ding2003")]
     for position, (_, name) in enumerate(rows):
         low, high = get_model(name).reachable_boundary()
         low = 0.3 if low is None else low
