@@ -21,10 +21,10 @@ def _interrupt(signum, frame):
 
 
 def _command_fit(args) -> int:
-    from ..fit.batch import run_batch, unreadable_specs
+    from ..fit.batch import read_specs, run_batch
 
     output_folder(args.out, "--out")
-    unreadable = unreadable_specs(args.specs)
+    specs, unreadable = read_specs(args.specs)  # each spec loaded once, here
     if unreadable:
         # Every spec is checked before the first fit starts: a typo in the last of 20 specs is
         # reported now, and nothing is fitted until all of them are valid.
@@ -37,7 +37,7 @@ def _command_fit(args) -> int:
     try:
         items = run_batch(args.specs, args.out, jobs=args.jobs, dask_scheduler=args.dask_scheduler,
                           progress=progress_option(args), resume=args.resume,
-                          report=args.report)
+                          report=args.report, specs=specs)
     except KeyboardInterrupt:
         print(f"twitchfit: interrupted; {_kept_chains(args.out)}", file=sys.stderr)
         return EXIT_INTERRUPTED

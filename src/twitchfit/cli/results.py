@@ -106,20 +106,33 @@ def _naming_db_option(command):
     return wrapped
 
 
+def default_report_jobs() -> int:
+    """Worker processes of ``report --index`` without ``--jobs``: one per core the process may
+    use (drawing a report's figures is matplotlib work, about a second each; only reports that
+    are not current are drawn, and one alone is drawn in this process)."""
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on every platform
+        return max(1, os.cpu_count() or 1)
+
+
 def _command_report(args) -> int:
     from ..files import write_text_atomic
     from ..results.report import REPORT_FILE, render_report, write_reports_and_index
     from ..results.report.document import report_scripts, write_report_files
 
     javascript = "inline" if args.inline_js else "shared"
-    if args.jobs > 1 and not args.index:
+    if args.jobs is not None and args.jobs > 1 and not args.index:
         raise DataError("--jobs is for --index (the reports of a results folder)", field="--jobs",
                         value=args.jobs)
     if args.index:
         if len(args.result_dirs) != 1:
             raise DataError("--index takes one RESULTS_DIR (the --out folder of twitchfit fit)",
                             field="--index", value=" ".join(args.result_dirs))
-        written = write_reports_and_index(args.result_dirs[0], javascript, jobs=args.jobs)
+        jobs = args.jobs if args.jobs is not None else default_report_jobs()
+        written = write_reports_and_index(args.result_dirs[0], javascript, jobs=jobs)
         for failure_folder, message in written.failures:
             print(f"twitchfit: error: could not write the report of {failure_folder}: {message}",
                   file=sys.stderr)
@@ -267,8 +280,9 @@ def _add_report(commands) -> None:
                         help="put plotly.js inside every page written (one file to e-mail, "
                         "4.8 MB more) instead of one shared assets/plotly.min.js beside the "
                         "results")
-    report.add_argument("--jobs", type=positive_int, default=1,
-                        help="with --index: worker processes drawing the reports (1)")
+    report.add_argument("--jobs", type=positive_int, default=None,
+                        help="with --index: worker processes drawing the reports that are not "
+                        "current (default: one per core; the reports are the same either way)")
     report.set_defaults(handler=_command_report)
 
 

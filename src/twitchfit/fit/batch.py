@@ -154,6 +154,35 @@ def _lost_fit(arguments, why: str) -> BatchItem:
                      "memory?); the other fits were not affected", False, 0.0)
 
 
+def read_specs(spec_paths) -> tuple[dict, list[BatchItem]]:
+    """Load and check every spec once: what :func:`unreadable_specs` and :func:`run_batch` need.
+
+    Parameters
+    ----------
+    spec_paths : sequence of path
+
+    Returns
+    -------
+    specs : dict of str to FitSpec
+        The specs :func:`~twitchfit.inputs.spec.load_spec` accepts, keyed by the path as given.
+    failures : list of BatchItem
+        One failed item (``input_error`` True) per spec it rejects, in the order of
+        ``spec_paths``; its ``error`` has one line per problem, each naming file, key and value.
+    """
+    from ..inputs.spec import load_spec
+
+    specs, failures = {}, []
+    for path in spec_paths:
+        if str(path) in specs:
+            continue
+        try:
+            specs[str(path)] = load_spec(path)
+        except TwitchfitError as error:
+            failures.append(BatchItem(str(path), None, "failed", None, "\n".join(error.lines()),
+                                      True, 0.0))
+    return specs, failures
+
+
 def unreadable_specs(spec_paths) -> list[BatchItem]:
     """Load and check every spec, as ``twitchfit fit`` does before any fit starts.
 
@@ -170,35 +199,25 @@ def unreadable_specs(spec_paths) -> list[BatchItem]:
         One failed item (``input_error`` True) per spec that
         :func:`~twitchfit.inputs.spec.load_spec` rejects, in the order of ``spec_paths``; its
         ``error`` has one line per problem, each naming file, key and value. Empty when every
-        spec is valid.
+        spec is valid. (:func:`read_specs` also returns the specs it loaded, for
+        :func:`run_batch`.)
     """
-    from ..inputs.spec import load_spec
-
-    failures = []
-    for path in spec_paths:
-        try:
-            load_spec(path)
-        except TwitchfitError as error:
-            failures.append(BatchItem(str(path), None, "failed", None, "\n".join(error.lines()),
-                                      True, 0.0))
-    return failures
+    return read_specs(spec_paths)[1]
 
 
-def _check_unique_names(spec_paths) -> dict[int, BatchItem]:
+def _check_unique_names(spec_paths, specs) -> dict[int, BatchItem]:
     """Specs that share a name would overwrite each other's folder: fail the later ones up front.
 
-    Returns the failures keyed by their position in ``spec_paths`` (the same file listed twice is
-    fitted once; its later listings fail).
+    ``specs`` are the loaded specs by path (:func:`read_specs`; a path missing there is reported
+    when it is fitted). Returns the failures keyed by their position in ``spec_paths`` (the same
+    file listed twice is fitted once; its later listings fail).
     """
-    from ..inputs.spec import load_spec
-
     seen = {}
     duplicates = {}
     for position, path in enumerate(spec_paths):
-        try:
-            name = load_spec(path).name
-        except TwitchfitError:
+        if path not in specs:
             continue  # reported when it is fitted
+        name = specs[path].name
         if name in seen:
             duplicates[position] = BatchItem(
                 str(path), name, "failed", None,
@@ -209,9 +228,42 @@ def _check_unique_names(spec_paths) -> dict[int, BatchItem]:
     return duplicates
 
 
+#: Relative cost of a trace target against a features target in :func:`estimated_cost` (a trace's
+#: likelihood sums hundreds of samples per walker and step, a features target a handful of terms).
+TRACE_TARGET_COST = 10
+
+
+def estimated_cost(spec) -> int:
+    """A rough relative cost of fitting ``spec``, used only to start the longest fits first.
+
+    The varied parameters times the targets, a trace target counting :data:`TRACE_TARGET_COST`
+    features targets: on the shipped specs this puts the four fits to traces (the tetanus, the
+    pooled recordings, the two single traces: 10 to 70 s each on an idle 2-core machine) before
+    the fits to twitch times (2 to 20 s). It does not predict seconds: chain lengths are known
+    only once the chains have run.
+    """
+    targets = sum(TRACE_TARGET_COST if getattr(target, "kind", None) == "trace" else 1
+                  for target in spec.targets)
+    return max(1, spec.n_varied) * max(1, targets)
+
+
+def longest_first(todo, specs) -> list:
+    """``todo`` (``(position, path)`` pairs) ordered by :func:`estimated_cost` of their specs,
+    highest first (ties and specs that are not loaded keep their order).
+
+    A batch on ``jobs`` workers can never end before its longest fit; started last, that fit
+    runs alone while the other workers are idle (longest-processing-time-first scheduling).
+    """
+    def cost(entry):
+        spec = specs.get(entry[1])
+        return estimated_cost(spec) if spec is not None else 0
+
+    return sorted(todo, key=cost, reverse=True)  # sorted is stable: ties keep their order
+
+
 def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = None,
               progress: bool = True, on_done=None, resume: bool = False,
-              report: bool = False) -> list[BatchItem]:
+              report: bool = False, specs: dict | None = None) -> list[BatchItem]:
     """Fit every spec and write its result folder under ``out_dir``.
 
     Parameters
@@ -234,17 +286,27 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
         Continue interrupted chains and keep up-to-date result folders (see :func:`fit_one`).
     report : bool
         Write each fit's ``report.html`` with its folder (see :func:`fit_one`).
+    specs : dict of str to FitSpec, optional
+        The specs already loaded by :func:`read_specs` from these ``spec_paths`` (as given), so
+        that they are not loaded again here; by default they are loaded here (once).
 
     Returns
     -------
     list of BatchItem
-        In the order of ``spec_paths``.
+        In the order of ``spec_paths``. With several workers (or a Dask cluster) the fits are
+        started longest first (:func:`longest_first`); each fit is the same whenever it runs.
     """
+    given = [str(p) for p in spec_paths]
+    specs = dict(specs or {})
+    missing = [path for path in given if path not in specs]
+    if missing:  # a spec that cannot be loaded fails in fit_one, with its reasons
+        specs.update(read_specs(missing)[0])
     # Absolute paths, so that workers (local processes or Dask workers in other folders) read and
     # write where the batch was submitted.
-    spec_paths = [str(Path(p).resolve()) if Path(p).exists() else str(p) for p in spec_paths]
+    spec_paths = [str(Path(p).resolve()) if Path(p).exists() else str(p) for p in given]
+    specs = {absolute: specs[path] for path, absolute in zip(given, spec_paths) if path in specs}
     out_dir = str(Path(out_dir).resolve())
-    duplicates = _check_unique_names(spec_paths)
+    duplicates = _check_unique_names(spec_paths, specs)
     todo = [(position, path) for position, path in enumerate(spec_paths)
             if position not in duplicates]
     results = dict(duplicates)
@@ -263,6 +325,8 @@ def run_batch(spec_paths, out_dir, jobs: int = 1, dask_scheduler: str | None = N
         if on_done is not None:
             on_done(item)
 
+    if dask_scheduler is not None or (jobs > 1 and len(todo) > 1):
+        todo = longest_first(todo, specs)
     if dask_scheduler is not None:
         arguments = [(path, out_dir, False, resume, report) for _, path in todo]
         for index, item in cluster.dask_completed(dask_scheduler, fit_one, arguments,

@@ -301,6 +301,33 @@ def _report_of(folder: Path, javascript: str | None = SHARED) -> tuple:
     return path, written, None
 
 
+def import_for_reports() -> None:
+    """Import, in this process, what drawing a report needs (matplotlib's Agg canvas, xarray and
+    h5netcdf for ``posterior.nc``, pandas, the figures, the models), so that worker processes
+    forked from it inherit the modules instead of each importing them again (about 1.5 s a worker
+    on an idle 2-core machine, several seconds under load); the index, drawn here afterwards,
+    needs most of them anyway. Nothing where workers are not forked (they would import afresh).
+    """
+    import multiprocessing
+
+    if multiprocessing.get_start_method() != "fork":
+        return
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        import h5netcdf  # noqa: F401
+        import matplotlib.backends.backend_agg  # noqa: F401
+        import matplotlib.figure  # noqa: F401
+        import pandas  # noqa: F401
+        import xarray  # noqa: F401
+        from PIL import PngImagePlugin  # noqa: F401  (matplotlib writes its PNG files with it)
+
+        from ... import plots  # noqa: F401
+        from ...model.registry import model_names
+
+        model_names()  # the built-in models, imported on first use
+        _shipped_literature()
+
+
 def _report_lost(arguments, why: str) -> tuple:
     return None, False, f"the worker process drawing it died twice ({why})"
 
@@ -345,6 +372,7 @@ def write_reports_and_index(results_dir, javascript: str | None = SHARED,
     elif stale:
         from ...fit.workers import WorkerPool
 
+        import_for_reports()
         with WorkerPool(min(jobs, len(stale))) as pool:
             tasks = [(folders[i], javascript) for i in stale]
             for index, outcome in pool.completed(_report_of, tasks, on_lost=_report_lost):
