@@ -16,16 +16,20 @@ Figures, all measured in this run, wall time of a fresh ``python -m twitchfit re
 fresh copy of the results folder, best of ``--repeats`` (the copy and the first read of the files
 are not timed):
 
-(a) with ``--before SRC``: the previous code (``SRC`` first on ``PYTHONPATH``), no report there yet;
-(b) this code, no report there yet (every report drawn);
+(a) with ``--before SRC``: the previous code (``SRC`` first on ``PYTHONPATH``), no report there yet,
+    ``--jobs 1``;
+(a2) with ``--before SRC``: the previous code with ``--jobs 2``, no report there yet;
+(b) this code, no report there yet (every report drawn), ``--jobs 1``;
 (c) this code again on the folder (b) wrote: every report current, none drawn (target: under 5 s
     for 20 fits);
 (d) this code after one fit's ``report.html`` was removed: one report drawn;
 (e) this code with ``--jobs 2`` (two worker processes), no report there yet;
+(g) this code without ``--jobs`` (one worker per core), no report there yet;
 (f) without ``--results``: the copies as ``twitchfit fit --report`` left them (each with its
     report, which the index finds current; the target, under 5 s for 20 fits, for a user who
     fits with ``--report``);
-with the ratios (a)/(b), (a)/(c), (b)/(c), and the cost of drawing one report, ((b) - (c)) / N.
+with the ratios (a)/(b), (a)/(c), (a2)/(e), (b)/(c), and the cost of drawing one report,
+((b) - (c)) / N. ``--cases`` picks some of them (e.g. ``--cases a2,e`` for the two-worker runs).
 With ``--before`` the outputs of (a) and (b) are also compared: each ``report.html`` of (b) without
 its digest line must equal (a)'s byte for byte, and the ``index.html`` files must be equal (they
 differ, as they should, when (a) is code from before the interactive reports). Each figure is
@@ -110,7 +114,10 @@ def _compare(before: Path, after: Path, strip: bool = True) -> str:
     different = []
     for report in sorted(before.glob("*/report.html")):
         mine = (after / report.parent.name / "report.html").read_bytes()
-        if (_without_digest(mine) if strip else mine) != report.read_bytes():
+        theirs = report.read_bytes()
+        if strip:  # the digest covers the code, which differs between two checkouts
+            mine, theirs = _without_digest(mine), _without_digest(theirs)
+        if mine != theirs:
             different.append(report.parent.name)
     if (before / "index.html").read_bytes() != (after / "index.html").read_bytes():
         different.append("index.html")
@@ -125,7 +132,13 @@ def main(argv=None) -> None:
     parser.add_argument("--n", type=int, default=20, help="copies of the small fit (default 20)")
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--before", metavar="SRC", help="also time the code in SRC")
+    parser.add_argument("--cases", default="a,a2,b,c,d,e,f,g",
+                        help="the cases to run, comma-separated (default all; (c) and (d) "
+                        "need (b))")
     args = parser.parse_args(argv)
+    wanted = set(args.cases.split(","))
+    if wanted & {"c", "d"}:
+        wanted.add("b")
     with tempfile.TemporaryDirectory(prefix="bench_report_") as temporary:
         work = Path(temporary)
         pristine = args.results if args.results else _made_results(work, args.n)
@@ -141,41 +154,58 @@ def main(argv=None) -> None:
                 times[key] = seconds
             cpu[key] = min(cpu.get(key, float("inf")), LAST_CPU["seconds"])
 
-        cases = ([("a", args.before)] if args.before else []) + [("b", None)]
-        for key, source in cases:
+        cases = ([("a", args.before, "1"), ("a2", args.before, "2")] if args.before else []) + [
+            ("b", None, "1"), ("e", None, "2"), ("g", None, None)]
+        for key, source, jobs in cases:
+            if key not in wanted:
+                continue
             for _ in range(args.repeats):
-                timed(key, _fresh_copy(pristine, work, key), source)
+                timed(key, _fresh_copy(pristine, work, key), source,
+                      *(("--jobs", jobs) if jobs else ()))
         drawn = work / "b" / pristine.name
-        for _ in range(args.repeats):
-            timed("c", drawn, None)
-        first = sorted(drawn.glob("*/report.html"))[0]
-        for _ in range(args.repeats):
-            first.unlink()
-            timed("d", drawn, None)
-        for _ in range(args.repeats):
-            timed("e", _fresh_copy(pristine, work, "e"), None, "--jobs", "2")
+        if "b" in wanted:
+            for _ in range(args.repeats):
+                timed("c", drawn, None)
+            first = sorted(drawn.glob("*/report.html"))[0]
+            for _ in range(args.repeats):
+                first.unlink()
+                timed("d", drawn, None, "--jobs", "1")
         with_reports = list(pristine.glob("*/report.html"))
-        if with_reports:
+        if with_reports and "f" in wanted:
             for _ in range(args.repeats):
                 timed("f", _fresh_copy(pristine, work, "f", keep_reports=True), None)
-        labels = {"a": "(a) previous code, no reports yet",
-                  "b": "(b) this code, no reports yet (all drawn)",
+        labels = {"a": "(a) previous code, no reports yet, --jobs 1",
+                  "a2": "(a2) previous code, no reports yet, --jobs 2",
+                  "b": "(b) this code, no reports yet (all drawn), --jobs 1",
                   "c": "(c) this code, all reports current (none drawn)",
                   "d": "(d) this code, one report to draw",
                   "e": "(e) this code, --jobs 2, no reports yet",
+                  "g": "(g) this code, default --jobs, no reports yet",
                   "f": f"(f) folders of fit --report ({len(with_reports)} reports)"}
         for key, seconds in times.items():
             print(f"{labels[key]:<50s} {seconds:8.2f} s wall, {cpu[key]:8.2f} s CPU")
-        if "a" in times:
-            print(f"(a)/(b) {times['a'] / times['b']:.2f}   (a)/(c) {times['a'] / times['c']:.2f}"
-                  f"   CPU (a)/(b) {cpu['a'] / cpu['b']:.2f}")
-        print(f"(b)/(c) {times['b'] / times['c']:.2f}   one report drawn: "
-              f"{(times['b'] - times['c']) / n:.2f} s   (b)/(e) {times['b'] / times['e']:.2f}"
-              + (f"   (b)/(f) {times['b'] / times['f']:.2f}" if "f" in times else ""))
-        print("(e) against (b): " + _compare(drawn, work / "e" / pristine.name, strip=False)
-              .replace(" (but its digest line)", ""))
-        if args.before:
-            print(_compare(work / "a" / pristine.name, drawn))
+        def ratio(top, bottom, what=times):
+            if top in what and bottom in what:
+                print(f"  ({top})/({bottom}) {what[top] / what[bottom]:.2f}", end="")
+
+        for top, bottom in (("a", "b"), ("a", "c"), ("a2", "e"), ("a2", "g"), ("b", "c"),
+                            ("b", "e"), ("b", "f")):
+            ratio(top, bottom)
+        print("   CPU:", end="")
+        for top, bottom in (("a", "b"), ("a2", "e")):
+            ratio(top, bottom, cpu)
+        print()
+        if "b" in times and "c" in times:
+            print(f"one report drawn: {(times['b'] - times['c']) / n:.2f} s")
+        for key in ("e", "g"):
+            if "b" in wanted and key in times:
+                print(f"({key}) against (b): " + _compare(drawn, work / key / pristine.name,
+                                                        strip=False)
+                      .replace(" (but its digest line)", ""))
+        for key, mine in (("a", drawn), ("a2", work / "e" / pristine.name)):
+            if key in times and mine.exists():
+                print(f"({key}) against ({'b' if key == 'a' else 'e'}): "
+                      + _compare(work / key / pristine.name, mine))
 
 
 if __name__ == "__main__":

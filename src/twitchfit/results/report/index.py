@@ -79,7 +79,43 @@ def _conditions_note(summary) -> str:
         parts.append(f"per {per}: {', '.join(names)}")
     return f" ({'; '.join(parts)})" if parts else ""
 
-def render_index(results_dir, scripts=None) -> str:
+def _index_entries(root: Path) -> list[dict]:
+    return [_index_entry(folder) for folder in find_result_dirs(root, field="results_dir")]
+
+
+def _map_label(entry: dict, titles: list) -> str:
+    """The legend label of a fit on the index's map: its title (e.g. "Soleus, Cat, 37 °C (Table
+    1)"), not its folder name, which is added only where two fits share a title."""
+    summary = entry["summary"]
+    label = summary.title or entry["name"]
+    if titles.count(summary.title) > 1:
+        label = f"{label} [{entry['name']}]"
+    return label
+
+
+def _map_points(entries: list[dict]) -> list[dict]:
+    """The points of every readable fit on the index's feasibility map."""
+    titles = [entry["summary"].title for entry in entries if entry["summary"] is not None]
+    return [point for entry in entries if entry["summary"] is not None
+            for point in fit_map_points(entry["summary"], _map_label(entry, titles))]
+
+
+def _map_png(points: list[dict]) -> bytes:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        return feasibility_png(points)
+
+
+def index_map_png(results_dir) -> bytes | None:
+    """The PNG of the index's feasibility map of ``results_dir`` (None without a point on it), as
+    :func:`render_index` draws it; module-level, so that a worker process can draw it while
+    others draw the reports."""
+    points = _map_points(_index_entries(Path(results_dir)))
+    return _map_png(points) if points else None
+
+
+def render_index(results_dir, scripts=None, map_png: bytes | None = None,
+                 entries: list | None = None) -> str:
     """An HTML index of every fit in the sub-folders of ``results_dir``, as text.
 
     With ``scripts`` (a :class:`.javascript.Scripts`) the index is interactive: the table sorts
@@ -94,7 +130,8 @@ def render_index(results_dir, scripts=None) -> str:
     muscle, species, temperature, status (with the failed checks of a ``check``), warnings
     count and t_c, t_half predicted (posterior median, or the least-squares value without a
     posterior) versus target. A summary that cannot be read gets a row marked ``unreadable`` with
-    the reason. Below the table, the feasibility map with every fit's targets.
+    the reason. Below the table, the feasibility map with every fit's targets (``map_png``: that
+    map already drawn, :func:`index_map_png`; ``entries``: the folders' summaries already read).
 
     Raises
     ------
@@ -102,12 +139,10 @@ def render_index(results_dir, scripts=None) -> str:
         If ``results_dir`` is not a folder.
     """
     root = Path(results_dir)
-    entries = [_index_entry(folder) for folder in find_result_dirs(root, field="results_dir")]
+    entries = _index_entries(root) if entries is None else entries
     rows = []
-    points = []
     across = []
     literature = _shipped_literature() if scripts is not None else None
-    titles = [entry["summary"].title for entry in entries if entry["summary"] is not None]
     for entry in entries:
         name = entry["name"]
         summary = entry["summary"]
@@ -141,15 +176,13 @@ def render_index(results_dir, scripts=None) -> str:
                     f'<td class="num">{len(summary.warnings)}</td>'
                     f'<td>{badge_html(summary.status)}{failed_note}</td>'
                     f'{_times_cell(summary, "t_c")}{_times_cell(summary, "t_half")}</tr>')
-        # the legend names the muscle (the fit's title, e.g. "Soleus, Cat, 37 °C (Table 1)"), not
-        # its folder name, which is added only where two fits share a title
-        label = summary.title or name
-        if titles.count(summary.title) > 1:
-            label = f"{label} [{name}]"
-        points += fit_map_points(summary, label)
         if scripts is not None:
             row = fit_row(summary, report_link(name, target_file), literature)
-            row["temperature_curve"] = temperature_curve(entry["folder"])
+            # only a fit with a temperature model has a curve (temperature_curve is None for the
+            # others, after reading their summary once more)
+            spec = summary.lookup("provenance.spec") or {}
+            row["temperature_curve"] = (temperature_curve(entry["folder"])
+                                        if isinstance(spec.get("temperature"), dict) else None)
             across.append(row)
     header = "".join(f"<th>{escape_html(text)}</th>" for text in (
         "fit", "muscle", "species", "temperature (\u00b0C)", "model", "warnings", "status",
@@ -170,10 +203,9 @@ def render_index(results_dir, scripts=None) -> str:
         parts.append(comparisons)
     if scripts is not None:
         parts.append(_interactive_sections(across, literature))
-    if points:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", FutureWarning)
-            png = feasibility_png(points)
+    points = _map_points(entries) if map_png is None else ()
+    if map_png is not None or points:
+        png = map_png if map_png is not None else _map_png(points)
         parts.append('<section id="feasibility-map"><h2>The fits on the feasibility map</h2>'
                      + figure_html(png, "feasibility map of all fits",
                                     "Every fit's target t_c and t_1/2 (filled; for fits to traces "
@@ -225,14 +257,15 @@ def _interactive_sections(rows: list[dict], literature) -> str:
             + section_temperature(rows) + section_comparison(rows))
 
 
-def write_index(results_dir, out_file=None, javascript: str | None = SHARED) -> Path:
+def write_index(results_dir, out_file=None, javascript: str | None = SHARED,
+                map_png: bytes | None = None) -> Path:
     """Write the index of ``results_dir`` (default ``results_dir/index.html``) atomically; return
     its path.
 
     ``javascript`` as for :func:`.document.write_report`: ``shared`` (default) writes
     ``assets/plotly.min.js`` beside the index, ``inline`` puts plotly.js inside it, None writes
     the static index. An interactive index also writes the fit table, ``fits.csv``, beside
-    itself.
+    itself. ``map_png``: the index's feasibility map already drawn (:func:`index_map_png`).
     """
     path = Path(results_dir) / INDEX_FILE if out_file is None else Path(out_file)
     scripts = None
@@ -240,19 +273,20 @@ def write_index(results_dir, out_file=None, javascript: str | None = SHARED) -> 
         scripts = Scripts(inline=True)
     elif javascript is not None:
         scripts = shared(0)
-    text = render_index(results_dir, scripts)
+    entries = _index_entries(Path(results_dir))  # each summary read once, for both files
+    text = render_index(results_dir, scripts, map_png=map_png, entries=entries)
     if javascript not in (None, INLINE):
         write_plotly_asset(path.parent)
     if scripts is not None:
-        write_fits_csv(results_dir, path.parent / FITS_CSV)
+        write_fits_csv(results_dir, path.parent / FITS_CSV, entries)
     return write_text_atomic(path, text)
 
 
-def write_fits_csv(results_dir, path) -> Path:
+def write_fits_csv(results_dir, path, entries: list | None = None) -> Path:
     """Write the fit table of ``results_dir`` (:func:`.across.fits_frame`, readable summaries
-    only) to ``path`` atomically."""
+    only) to ``path`` atomically (``entries``: the folders' summaries already read)."""
     rows = []
-    for entry in map(_index_entry, find_result_dirs(Path(results_dir), field="results_dir")):
+    for entry in _index_entries(Path(results_dir)) if entries is None else entries:
         if entry["summary"] is not None:
             rows.append(fit_row(entry["summary"], report_link(entry["name"], REPORT_FILE),
                                 _shipped_literature()))
@@ -328,8 +362,25 @@ def import_for_reports() -> None:
         _shipped_literature()
 
 
-def _report_lost(arguments, why: str) -> tuple:
+def _call(function, *arguments):
+    """``function(*arguments)``: one task of the pool, which runs one function on every task."""
+    return function(*arguments)
+
+
+def _task_lost(arguments, why: str):
+    if arguments[0] is index_map_png:
+        return None  # drawn again here
     return None, False, f"the worker process drawing it died twice ({why})"
+
+
+def _drawing_cost(folder: Path) -> int:
+    """A rough relative cost of drawing the report of ``folder``: its marginals figure has one
+    panel per varied parameter of the posterior (a report without a posterior draws none)."""
+    try:
+        posterior = read_summary(folder).posterior or {}
+    except TwitchfitError:
+        return 0
+    return 1 + len(posterior.get("parameters") or {})
 
 
 def write_reports_and_index(results_dir, javascript: str | None = SHARED,
@@ -348,7 +399,8 @@ def write_reports_and_index(results_dir, javascript: str | None = SHARED,
         How the pages load plotly.js (None: static pages).
     jobs : int
         Worker processes drawing the reports that are not current
-        (:class:`twitchfit.fit.workers.WorkerPool`); 1 draws them in this process. The reports are
+        (:class:`twitchfit.fit.workers.WorkerPool`), the most costly first, and the index's
+        feasibility map beside them; 1 draws them in this process. The reports and the index are
         the same either way.
 
     Raises
@@ -367,23 +419,28 @@ def write_reports_and_index(results_dir, javascript: str | None = SHARED,
             outcomes[position] = (folder / REPORT_FILE, False, None)
         else:
             stale.append(position)
+    map_png = None
     if len(stale) == 1:
         outcomes[stale[0]] = _report_of(folders[stale[0]], javascript)
     elif stale:
         from ...fit.workers import WorkerPool
 
+        stale.sort(key=lambda position: _drawing_cost(folders[position]), reverse=True)
         import_for_reports()
-        with WorkerPool(min(jobs, len(stale))) as pool:
-            tasks = [(folders[i], javascript) for i in stale]
-            for index, outcome in pool.completed(_report_of, tasks, on_lost=_report_lost):
-                outcomes[stale[index]] = outcome
+        # the index's map first: drawn beside the reports, not after them
+        tasks = [(index_map_png, root)] + [(_report_of, folders[i], javascript) for i in stale]
+        with WorkerPool(min(jobs, len(tasks))) as pool:
+            for task, outcome in pool.completed(_call, tasks, on_lost=_task_lost):
+                if task == 0:
+                    map_png = outcome
+                else:
+                    outcomes[stale[task - 1]] = outcome
     reports, failures, unchanged = [], [], []
     for folder, (path, written, why) in zip(folders, outcomes):
         if why is not None:
             failures.append((folder, why))
         else:
             (reports if written else unchanged).append(path)
-    return ReportsWritten(tuple(reports), write_index(root, javascript=javascript),
+    return ReportsWritten(tuple(reports), write_index(root, javascript=javascript,
+                                                      map_png=map_png),
                           tuple(failures), tuple(unchanged))
-
-
