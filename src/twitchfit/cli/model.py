@@ -7,6 +7,7 @@ Registered by :data:`twitchfit.cli.main.COMMANDS`; the work is in :mod:`twitchfi
 from __future__ import annotations
 
 import math
+import sys
 
 from ..errors import DataError
 from ..model.parameters import (
@@ -129,7 +130,27 @@ def _command_simulate(args) -> int:
     return EXIT_OK
 
 
+def _interpret_kernels_for_one_call() -> None:
+    """Let numba run the feature kernels as the Python they are written in, for ``twitchfit
+    features`` run as its own process.
+
+    One parameter set costs microseconds of interpreted Python, against about 0.3 s (0.5 s under
+    load) for numba to load the compiled kernel from its cache: with ``NUMBA_DISABLE_JIT`` set
+    before numba is imported, its decorators return the functions unchanged, the same code on the
+    same floating-point operations (the printed and ``--json`` numbers are the compiled kernel's,
+    digit for digit: ``tests/test_features_startup.py``). Only where this process is the command
+    itself (``sys.argv`` names it) and numba is not imported yet: inside another program, or a
+    test calling :func:`twitchfit.cli.main.main`, the compiled kernels stay compiled for
+    everything that follows. A ``NUMBA_DISABLE_JIT`` already set is left as it is.
+    """
+    import os
+
+    if sys.argv[1:2] == ["features"] and "numba" not in sys.modules:
+        os.environ.setdefault("NUMBA_DISABLE_JIT", "1")
+
+
 def _command_features(args) -> int:
+    _interpret_kernels_for_one_call()
     payload = _features_payload(_model_parameters(args))
     if args.json:
         print_json(payload)
