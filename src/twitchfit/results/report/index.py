@@ -344,7 +344,9 @@ def import_for_reports() -> None:
     """
     import multiprocessing
 
-    if multiprocessing.get_start_method() != "fork":
+    method = (multiprocessing.get_start_method(allow_none=True)
+              or multiprocessing.get_all_start_methods()[0])  # not set: the platform's default
+    if method != "fork":
         return
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FutureWarning)
@@ -367,8 +369,17 @@ def _call(function, *arguments):
     return function(*arguments)
 
 
+def _index_map_in_worker(results_dir) -> bytes | None:
+    """:func:`index_map_png` in a worker, or None where it fails: the index then draws its map
+    itself, and any error is raised there, after the reports, as without workers."""
+    try:
+        return index_map_png(results_dir)
+    except Exception:  # noqa: BLE001 - drawn (and raised) again by write_index
+        return None
+
+
 def _task_lost(arguments, why: str):
-    if arguments[0] is index_map_png:
+    if arguments[0] is _index_map_in_worker:
         return None  # drawn again here
     return None, False, f"the worker process drawing it died twice ({why})"
 
@@ -428,7 +439,8 @@ def write_reports_and_index(results_dir, javascript: str | None = SHARED,
         stale.sort(key=lambda position: _drawing_cost(folders[position]), reverse=True)
         import_for_reports()
         # the index's map first: drawn beside the reports, not after them
-        tasks = [(index_map_png, root)] + [(_report_of, folders[i], javascript) for i in stale]
+        tasks = [(_index_map_in_worker, root)] + [(_report_of, folders[i], javascript)
+                                                  for i in stale]
         with WorkerPool(min(jobs, len(tasks))) as pool:
             for task, outcome in pool.completed(_call, tasks, on_lost=_task_lost):
                 if task == 0:
