@@ -237,10 +237,10 @@ def estimated_cost(spec) -> int:
     """A rough relative cost of fitting ``spec``, used only to start the longest fits first.
 
     The varied parameters times the targets, a trace target counting :data:`TRACE_TARGET_COST`
-    features targets: on the shipped specs this puts the four fits to traces (the tetanus, the
-    pooled recordings, the two single traces: 10 to 70 s each on an idle 2-core machine) before
-    the fits to twitch times (2 to 20 s). It does not predict seconds: chain lengths are known
-    only once the chains have run.
+    features targets: on the shipped specs this puts the four fits to traces (the pooled
+    recordings, the tetanus, the longest at about 70 s on an idle 2-core machine, and the two
+    single traces) first, then the temperature fit (three targets), then the single twitch
+    times. It does not predict seconds: chain lengths are known only once the chains have run.
     """
     targets = sum(TRACE_TARGET_COST if getattr(target, "kind", None) == "trace" else 1
                   for target in spec.targets)
