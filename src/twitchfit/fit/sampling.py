@@ -3,7 +3,8 @@
 The ensemble is evaluated all at once (``vectorize=True``) with the exact model. Walkers start in a
 small ball around the least-squares optimum, inside the bounds and constraints (:data:`START`);
 they move by the spec's ``[mcmc] moves`` (:mod:`twitchfit.fit.moves`). Every ``check_every``
-steps the integrated autocorrelation time ``tau`` is estimated; the run is converged when the
+steps the integrated autocorrelation time ``tau`` is estimated (emcee's estimator,
+:func:`twitchfit.fit.autocorrelation.integrated_time`); the run is converged when the
 chain is longer than ``min_tau_multiple * tau`` for every parameter and the estimate changed by
 less than ``tau_rtol`` since the previous check (the rule of emcee's documentation, "Saving &
 monitoring progress"). Otherwise it stops at ``max_steps`` and is flagged as not converged.
@@ -21,6 +22,7 @@ import numpy as np
 
 from ..errors import FitError
 from ..files import finite_or_none
+from .autocorrelation import integrated_time
 from .moves import make_moves
 from .problem import Problem
 from .progress import end_bar, step_bar
@@ -233,7 +235,7 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
         if progress_callback is not None:
             progress_callback(step, settings.max_steps)
         previous = np.asarray(history[-1][1]) if history else None
-        tau = sampler.get_autocorr_time(tol=0)
+        tau = integrated_time(sampler.get_chain())
         history.append((step, tuple(float(t) for t in tau)))
         if previous is not None and np.all(np.isfinite(tau)):
             long_enough = np.all(tau * settings.min_tau_multiple < step)
@@ -273,7 +275,7 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
     n_steps = sampler.iteration
     # The last check's estimate is of this very chain (a converged run stops at a check): reused.
     tau = (np.array(history[-1][1]) if history and history[-1][0] == n_steps
-           else sampler.get_autocorr_time(tol=0))
+           else integrated_time(sampler.get_chain()))
     tau_max = float(np.max(tau)) if np.all(np.isfinite(tau)) else n_steps / 2.0
     tau_min = float(np.min(tau)) if np.all(np.isfinite(tau)) else 1.0
     burn = int(min(n_steps // 2, math.ceil(2.0 * tau_max)))
