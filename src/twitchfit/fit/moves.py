@@ -36,33 +36,59 @@ class VectorisedAcceptance:
     half-ensemble decided in one array operation (see the module docstring)."""
 
     def propose(self, model, state):
-        """One step of both half-ensembles; returns the new state and the accepted walkers."""
-        nwalkers, ndim = state.coords.shape
+        """One step of every sub-ensemble; returns the new state and the accepted walkers.
+
+        emcee's :meth:`~emcee.moves.RedBlueMove.propose` with the walkers of each sub-ensemble
+        found once (their indices, in emcee's order) and the accepted proposals written into the
+        state's arrays in place, which is what emcee's ``update`` does through boolean masks and a
+        new :class:`~emcee.state.State` per sub-ensemble. Where the log probability returns blobs,
+        emcee's ``update`` is used.
+        """
+        coords, log_prob = state.coords, state.log_prob
+        nwalkers, ndim = coords.shape
         if nwalkers < 2 * ndim and not self.live_dangerously:
             raise RuntimeError("It is unadvisable to use a red-blue move with fewer walkers than "
                                "twice the number of dimensions.")
-        self.setup(state.coords)
+        self.setup(coords)
+        random = model.random
         accepted = np.zeros(nwalkers, dtype=bool)
-        all_indices = np.arange(nwalkers)
-        indices = all_indices % self.nsplits
+        indices = np.arange(nwalkers) % self.nsplits
         if self.randomize_split:
-            model.random.shuffle(indices)
-        for split in range(self.nsplits):
-            chosen = indices == split
-            sets = [state.coords[indices == j] for j in range(self.nsplits)]
+            random.shuffle(indices)
+        members = [np.flatnonzero(indices == j) for j in range(self.nsplits)]
+        for split, walkers in enumerate(members):
+            sets = [coords[rows] for rows in members]  # after the previous split's update
             proposal, factors = self.get_proposal(sets[split], sets[:split] + sets[split + 1:],
-                                                  model.random)
+                                                  random)
             new_log_probs, new_blobs = model.compute_log_prob_fn(proposal)
-            walkers = all_indices[chosen]
-            difference = factors + new_log_probs - state.log_prob[walkers]
-            accepted[walkers] = difference > np.log(model.random.rand(walkers.size))
-            state = self.update(state, State(proposal, log_prob=new_log_probs, blobs=new_blobs),
-                                accepted, chosen)
+            difference = factors + new_log_probs - log_prob[walkers]
+            taken = difference > np.log(random.rand(walkers.size))
+            if new_blobs is not None:
+                accepted[walkers] = taken
+                state = self.update(state, State(proposal, log_prob=new_log_probs,
+                                                 blobs=new_blobs), accepted, indices == split)
+                coords, log_prob = state.coords, state.log_prob
+                continue
+            moved = walkers[taken]
+            coords[moved] = proposal[taken]
+            log_prob[moved] = new_log_probs[taken]
+            accepted[moved] = True
         return state, accepted
 
 
 class StretchMove(VectorisedAcceptance, emcee.moves.StretchMove):
     """:class:`emcee.moves.StretchMove` with vectorised acceptance."""
+
+    def get_proposal(self, s, c, random):
+        """emcee's stretch proposals for the walkers ``s`` (n, ndim) from the complementary sets
+        ``c``, with the same random numbers and arithmetic; the chosen partners are gathered once
+        (emcee indexes them twice) and a single complementary set is not copied."""
+        c = c[0] if len(c) == 1 else np.concatenate(c, axis=0)
+        count, ndim = s.shape
+        zz = ((self.a - 1.0) * random.rand(count) + 1) ** 2.0 / self.a
+        factors = (ndim - 1.0) * np.log(zz)
+        partners = c[random.randint(len(c), size=(count,))]
+        return partners - (partners - s) * zz[:, None], factors
 
 
 class DEMove(VectorisedAcceptance, emcee.moves.DEMove):
