@@ -5,7 +5,8 @@ Usage (from the repository root)::
 
     git archive main src | tar -x -C /tmp/before       # the code before
     python benchmarks/bench_replicate.py --before /tmp/before/src
-    python benchmarks/bench_replicate.py --before /tmp/before/src --spec fits/frog_tibialis_10C_trace.toml
+    python benchmarks/bench_replicate.py --before /tmp/before/src \
+        --spec fits/frog_tibialis_10C_trace.toml
 
 Each round runs, in a fresh interpreter per checkout (this one's ``src`` and ``--before``, in
 turns, each taking each place in turn), SBC replicates ``--first`` ... ``--first + --replicates -
@@ -54,9 +55,9 @@ cpu, wall = time.process_time() - cpu, time.perf_counter() - begin
 print(json.dumps({"cpu_s": cpu / count, "wall_s": wall / count,
                   "least_squares_s": stages["least_squares_s"] / count,
                   "sampling_s": stages["sampling_s"] / count,
-                  "replicates": [{"status": r.status, "ranks": r.ranks,
-                                  "medians": {k: v["median"] for k, v in (r.posterior or {}).items()}}
-                                 for r in replicates]}))
+                  "replicates": [{"status": r.status, "ranks": r.ranks, "medians": {
+                      name: entry["median"] for name, entry in (r.posterior or {}).items()}}
+                      for r in replicates]}))
 """
 
 

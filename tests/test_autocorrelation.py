@@ -11,7 +11,7 @@ import emcee
 import numpy as np
 import pytest
 
-from twitchfit.fit.autocorrelation import integrated_time
+from twitchfit.fit.autocorrelation import GrowingChainTime, integrated_time
 
 
 def _ar1_chain(n_steps, coefficients, seed, nwalkers=32):
@@ -55,3 +55,13 @@ def test_a_stuck_walker_gives_nan_as_emcee():
         theirs = emcee.autocorr.integrated_time(chain, tol=0)
     assert np.isfinite(ours[0]) and np.isnan(ours[1]) and np.isnan(theirs[1])
     np.testing.assert_allclose(ours[0], theirs[0], rtol=1e-12)
+
+
+def test_a_growing_chain_s_estimates_equal_the_whole_chain_s_bit_for_bit():
+    chain = _ar1_chain(2600, [0.7, 0.9, 0.95], seed=8)
+    growing = GrowingChainTime()
+    for n_steps in (100, 200, 700, 2600):  # the buffer grows twice
+        np.testing.assert_array_equal(growing(chain[:n_steps]), integrated_time(chain[:n_steps]))
+    # a new, shorter chain starts afresh
+    other = _ar1_chain(300, [0.2, 0.4, 0.6], seed=9)
+    np.testing.assert_array_equal(growing(other), integrated_time(other))

@@ -44,14 +44,56 @@ def integrated_time(chain, c: float = WINDOW_FACTOR) -> np.ndarray:
         The estimates; NaN for a parameter where a walker's series is constant (as emcee's).
     """
     chain = np.asarray(chain, dtype=float)
-    n_steps, nwalkers, ndim = chain.shape
-    # (ndim, nwalkers, n_steps), each series contiguous
-    series = np.ascontiguousarray(np.transpose(chain, (2, 1, 0)))
-    series = series - series.mean(axis=2, keepdims=True)
+    return _series_integrated_time(np.ascontiguousarray(np.transpose(chain, (2, 1, 0))), c)
+
+
+class GrowingChainTime:
+    """:func:`integrated_time` of a chain that grows between calls, equal to it bit for bit.
+
+    A sampler's chain only gains steps, so the walkers' series (the chain transposed, each series
+    contiguous: a strided copy that costs as much as the FFT) are kept and only the new steps
+    copied at each call. A chain shorter than the last one starts afresh.
+
+    Parameters
+    ----------
+    c : float
+        As for :func:`integrated_time`.
+    """
+
+    def __init__(self, c: float = WINDOW_FACTOR):
+        self.c = c
+        self._series = None
+        self._n_steps = 0
+
+    def __call__(self, chain) -> np.ndarray:
+        """:func:`integrated_time` of ``chain`` (n_steps, nwalkers, ndim), whose first steps are
+        those of the previous call's chain."""
+        chain = np.asarray(chain, dtype=float)
+        n_steps, nwalkers, ndim = chain.shape
+        series = self._series
+        if (series is None or n_steps < self._n_steps
+                or series.shape[:2] != (ndim, nwalkers)):
+            series, self._n_steps = np.empty((ndim, nwalkers, max(n_steps, 1))), 0
+        if n_steps > series.shape[2]:  # room for as many steps again
+            grown = np.empty((ndim, nwalkers, 2 * n_steps))
+            grown[:, :, :self._n_steps] = series[:, :, :self._n_steps]
+            series = grown
+        series[:, :, self._n_steps:n_steps] = np.transpose(chain[self._n_steps:], (2, 1, 0))
+        self._series, self._n_steps = series, n_steps
+        return _series_integrated_time(series[:, :, :n_steps], self.c)
+
+
+def _series_integrated_time(series, c: float) -> np.ndarray:
+    """:func:`integrated_time` of the walkers' series, shape (ndim, nwalkers, n_steps), each
+    series contiguous."""
+    ndim, nwalkers, n_steps = series.shape
     length = scipy.fft.next_fast_len(2 * n_steps - 1, real=True)
-    spectrum = scipy.fft.rfft(series, n=length, axis=2)
+    padded = np.zeros((ndim, nwalkers, length))
+    centred = padded[:, :, :n_steps]
+    np.subtract(series, series.mean(axis=2, keepdims=True), out=centred)
+    sum_of_squares = np.einsum("dwt,dwt->dw", centred, centred)
+    spectrum = scipy.fft.rfft(padded, axis=2, overwrite_x=True)
     power = spectrum.real ** 2 + spectrum.imag ** 2
-    sum_of_squares = np.einsum("dwt,dwt->dw", series, series)
     # the mean over walkers of each normalised autocorrelation function, by linearity in the
     # spectrum
     mean_power = np.einsum("dwf,dw->df", power, 1.0 / (nwalkers * sum_of_squares))

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import FitError
 from ..files import finite_or_none
-from .autocorrelation import integrated_time
+from .autocorrelation import GrowingChainTime
 from .moves import make_moves
 from .problem import Problem
 from .progress import end_bar, step_bar
@@ -228,6 +228,7 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
         widened = saved.ball_widened
         history = list(saved.tau_history)
     converged = False
+    integrated_time = GrowingChainTime()  # the walkers' series kept between the checks
 
     def check(step) -> bool:
         """emcee's convergence rule at ``step`` against the previous check in ``history``."""
