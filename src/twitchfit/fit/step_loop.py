@@ -12,6 +12,11 @@ backend is emcee's in-memory one: the fits without a checkpoint (``run_fit``, ca
 replicates, benchmarks). A single move is chosen by one uniform draw, which is what ``choice``
 draws for it, so the random stream, the chain and every log posterior are emcee's bit for bit
 (``tests/test_step_loop.py``). Every other case is emcee's own loop.
+
+emcee's in-memory backend makes room for the steps by concatenating its empty chain with an empty
+array of ``max_steps`` steps, which writes all of it (20 MB for 20,000 steps of 32 walkers and four
+parameters, most of which a converged run never uses); for an empty chain the array is made
+directly, so only the steps run are ever written.
 """
 from __future__ import annotations
 
@@ -72,8 +77,13 @@ def sample_steps(sampler, initial_state, iterations=1, skip_initial_state_check=
     if np.any(np.isnan(state.log_prob)):
         raise ValueError("The initial log_prob was NaN")
     backend = sampler.backend
-    backend.grow(iterations, state.blobs)
     copy_each_step = type(backend) is not emcee.backends.Backend  # only emcee's never reads it
+    if copy_each_step or state.blobs is not None or len(backend.chain):
+        backend.grow(iterations, state.blobs)
+    else:  # emcee's grow of an empty chain, without copying it into a new array
+        backend._check_blobs(None)
+        backend.chain = np.empty((iterations, backend.nwalkers, backend.ndim), dtype=backend.dtype)
+        backend.log_prob = np.empty((iterations, backend.nwalkers), dtype=backend.dtype)
     random = sampler._random
     model = Model(sampler.log_prob_fn, sampler.compute_log_prob, map, random)
     moves, weights = sampler._moves, sampler._weights
