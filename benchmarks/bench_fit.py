@@ -24,6 +24,11 @@ Figures, all measured in this run:
 (e) writing the frog fit's result folder (``write_result``: figures, ``predictive.csv``,
     ``posterior.nc``, ``summary.json``) with every chain step drawn in ``chains.png`` (before
     :data:`twitchfit.plots.CHAIN_POINTS`) and now, best of 2 interleaved runs, and the ratio.
+(f) with ``--before SRC`` only (and then alone): the frog fit against another checkout's ``src``,
+    in a fresh interpreter per run, the checkouts in turns (``--rounds``, medians): ``run_fit``
+    after a warm-up fit (least squares and posterior, what (a) times), and ``twitchfit fit --out``
+    as a user runs it (wall time of the whole command: start-up, imports, the fit, the result
+    folder with its figures).
 """
 from __future__ import annotations
 
@@ -201,11 +206,69 @@ def interleaved_per_sample(rounds: int = 7, our_steps: int = 300) -> tuple[float
     return float(np.median(ours)), float(np.median(theirs))
 
 
+_FIT_CHILD = r"""
+import json, sys, time
+from twitchfit.fit.pipeline import run_fit
+run_fit(sys.argv[1], progress=False)
+begin = time.perf_counter()
+result = run_fit(sys.argv[1], progress=False)
+print(json.dumps({"fit_s": time.perf_counter() - begin, "steps": result.posterior.n_steps,
+                  "sampling_s": result.timings["sampling_s"]}))
+"""
+
+
+def against_checkout(before: str, rounds: int) -> dict:
+    """(f): medians over ``rounds`` of the in-process fit and of ``twitchfit fit --out`` with
+    this checkout's ``src`` and ``before``, taking turns; seconds."""
+    import json
+    import os
+    import subprocess
+
+    checkouts = {"before": before, "now": str(ROOT / "src")}
+    rows = {name: {"fit_s": [], "sampling_s": [], "command_s": [], "steps": set()}
+            for name in checkouts}
+    for round_index in range(rounds):
+        order = list(checkouts) if round_index % 2 == 0 else list(reversed(checkouts))
+        for name in order:
+            environment = dict(os.environ, PYTHONPATH=checkouts[name], MPLBACKEND="Agg")
+            output = subprocess.run([sys.executable, "-c", _FIT_CHILD, str(FROG)],
+                                    env=environment, capture_output=True, text=True,
+                                    check=True).stdout
+            figures = json.loads(output.strip().splitlines()[-1])
+            for key in ("fit_s", "sampling_s"):
+                rows[name][key].append(figures[key])
+            rows[name]["steps"].add(figures["steps"])
+            with tempfile.TemporaryDirectory() as out:
+                begin = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "twitchfit", "fit", str(FROG), "--out", out],
+                               env=environment, capture_output=True, check=True)
+                rows[name]["command_s"].append(time.perf_counter() - begin)
+    return {name: {key: (float(np.median(values)) if key != "steps" else sorted(values))
+                   for key, values in row.items()} for name, row in rows.items()}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="skip the all-specs batch")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--before", help="src folder of another checkout: figure (f) alone")
+    parser.add_argument("--rounds", type=int, default=3, help="rounds of (f)")
     args = parser.parse_args(argv)
+    if args.before:
+        import os
+
+        print(f"load average {os.getloadavg()[0]:.1f}")
+        figures = against_checkout(args.before, args.rounds)
+        for name, row in figures.items():
+            print(f"(f) {name:6s}: frog fit in-process {row['fit_s']:.2f} s (posterior "
+                  f"{row['sampling_s']:.2f} s, steps {row['steps']}); twitchfit fit --out "
+                  f"{row['command_s']:.2f} s")
+        before, now = figures["before"], figures["now"]
+        print(f"(f) ratio before/now: in-process {before['fit_s'] / now['fit_s']:.2f}x, "
+              f"posterior {before['sampling_s'] / now['sampling_s']:.2f}x, the command "
+              f"{before['command_s'] / now['command_s']:.2f}x; load average "
+              f"{os.getloadavg()[0]:.1f}")
+        return 0
 
     seconds, result = frog_fit_seconds()
     post = result.posterior

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from twitchfit.fit.checkpoint import Checkpoint
+from twitchfit.fit.moves import DEMove, StretchMove
 from twitchfit.fit.sampling import EnsembleSampler
 from twitchfit.fit.step_loop import sample_steps
 
@@ -87,3 +88,24 @@ def test_the_posterior_s_tau_is_emcee_s_estimate_of_the_whole_chain(max_steps):
     chain = problem.to_coordinates(posterior.full_chain)
     expected = integrated_time(chain, tol=0, quiet=True)
     np.testing.assert_allclose(posterior.tau, expected, rtol=1e-12, atol=0.0)
+
+
+def _gaussian_with_blob(u):
+    """A log probability with a blob (emcee's own sampler, one walker per call)."""
+    return _gaussian(u[None, :])[0], float(u[0] + u[1])
+
+
+@pytest.mark.parametrize("ours, theirs", [
+    (lambda: StretchMove(), lambda: emcee.moves.StretchMove()),
+    (lambda: DEMove(), lambda: emcee.moves.DEMove()),
+])
+def test_the_vectorised_moves_keep_emcee_s_blobs(ours, theirs):
+    chains = []
+    for moves in (ours(), theirs()):
+        start = 0.1 * np.random.default_rng(4).standard_normal((12, 3))
+        sampler = emcee.EnsembleSampler(12, 3, _gaussian_with_blob, moves=moves)
+        sampler.random_state = np.random.RandomState(9).get_state()
+        sampler.run_mcmc(start, 25, progress=False)
+        chains.append((sampler.get_chain(), sampler.get_log_prob(), sampler.get_blobs()))
+    for mine, emcee_s in zip(*chains):
+        np.testing.assert_array_equal(mine, emcee_s)
