@@ -217,34 +217,33 @@ print(json.dumps({"fit_s": time.perf_counter() - begin, "steps": result.posterio
 """
 
 
-def against_checkout(before: str, rounds: int) -> dict:
-    """(f): medians over ``rounds`` of the in-process fit and of ``twitchfit fit --out`` with
-    this checkout's ``src`` and ``before``, taking turns; seconds."""
-    import json
+def _fit_and_command(src: str) -> dict:
+    """One round of (f) for the checkout ``src``: the in-process fit, then the command."""
     import os
     import subprocess
 
-    checkouts = {"before": before, "now": str(ROOT / "src")}
-    rows = {name: {"fit_s": [], "sampling_s": [], "command_s": [], "steps": set()}
-            for name in checkouts}
-    for round_index in range(rounds):
-        order = list(checkouts) if round_index % 2 == 0 else list(reversed(checkouts))
-        for name in order:
-            environment = dict(os.environ, PYTHONPATH=checkouts[name], MPLBACKEND="Agg")
-            output = subprocess.run([sys.executable, "-c", _FIT_CHILD, str(FROG)],
-                                    env=environment, capture_output=True, text=True,
-                                    check=True).stdout
-            figures = json.loads(output.strip().splitlines()[-1])
-            for key in ("fit_s", "sampling_s"):
-                rows[name][key].append(figures[key])
-            rows[name]["steps"].add(figures["steps"])
-            with tempfile.TemporaryDirectory() as out:
-                begin = time.perf_counter()
-                subprocess.run([sys.executable, "-m", "twitchfit", "fit", str(FROG), "--out", out],
-                               env=environment, capture_output=True, check=True)
-                rows[name]["command_s"].append(time.perf_counter() - begin)
-    return {name: {key: (float(np.median(values)) if key != "steps" else sorted(values))
-                   for key, values in row.items()} for name, row in rows.items()}
+    from checkouts import run_child
+
+    figures = run_child(src, _FIT_CHILD, FROG, MPLBACKEND="Agg")
+    environment = dict(os.environ, PYTHONPATH=src, MPLBACKEND="Agg")
+    with tempfile.TemporaryDirectory() as out:
+        begin = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "twitchfit", "fit", str(FROG), "--out", out],
+                       env=environment, capture_output=True, check=True)
+        figures["command_s"] = time.perf_counter() - begin
+    return figures
+
+
+def against_checkout(before: str, rounds: int) -> dict:
+    """(f): medians over ``rounds`` of the in-process fit and of ``twitchfit fit --out`` with
+    this checkout's ``src`` and ``before``, taking turns; seconds."""
+    from checkouts import in_turns
+
+    results = in_turns({"before": before, "now": str(ROOT / "src")}, rounds, _fit_and_command)
+    return {name: {**{key: float(np.median([row[key] for row in rows]))
+                      for key in ("fit_s", "sampling_s", "command_s")},
+                   "steps": sorted({row["steps"] for row in rows})}
+            for name, rows in results.items()}
 
 
 def main(argv=None) -> int:

@@ -19,14 +19,12 @@ replicates are equal (statuses, ranks, posterior medians to 1e-9).
 """
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
+from checkouts import comparison_parser, in_turns, run_child
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -61,13 +59,6 @@ print(json.dumps({"cpu_s": cpu / count, "wall_s": wall / count,
 """
 
 
-def _measure(src: str, spec: str, first: int, count: int) -> dict:
-    environment = dict(os.environ, PYTHONPATH=src)
-    output = subprocess.run([sys.executable, "-c", _CHILD, spec, str(first), str(count)],
-                            env=environment, capture_output=True, text=True, check=True).stdout
-    return json.loads(output.strip().splitlines()[-1])
-
-
 def _same(a: list, b: list) -> bool:
     for x, y in zip(a, b):
         if x["status"] != y["status"] or x["ranks"] != y["ranks"]:
@@ -79,22 +70,16 @@ def _same(a: list, b: list) -> bool:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--before", required=True, help="src folder of the code to compare with")
+    parser = comparison_parser(__doc__.splitlines()[0], rounds=2)
     parser.add_argument("--spec", default=str(ROOT / "fits" / "frog_tibialis_10C.toml"))
-    parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--replicates", type=int, default=8)
     parser.add_argument("--first", type=int, default=0)
     args = parser.parse_args(argv)
     checkouts = {"before": args.before, "now": str(ROOT / "src")}
-    results = {name: [] for name in checkouts}
     print(f"{Path(args.spec).name}: SBC replicates {args.first}-{args.first + args.replicates - 1} "
           f"(study seed 1), {args.rounds} rounds, load average {os.getloadavg()[0]:.1f}")
-    for round_index in range(args.rounds):
-        order = list(checkouts) if round_index % 2 == 0 else list(reversed(checkouts))
-        for name in order:
-            results[name].append(_measure(checkouts[name], args.spec, args.first,
-                                          args.replicates))
+    results = in_turns(checkouts, args.rounds, lambda src: run_child(
+        src, _CHILD, args.spec, args.first, args.replicates))
     keys = ("cpu_s", "wall_s", "least_squares_s", "sampling_s")
     median = {name: {key: float(np.median([r[key] for r in rows])) for key in keys}
               for name, rows in results.items()}

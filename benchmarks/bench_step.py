@@ -19,14 +19,12 @@ checkouts' chains are equal bit for bit (the same seeds).
 """
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
+from checkouts import comparison_parser, in_turns, run_child
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -67,28 +65,16 @@ print(json.dumps({"sample_us": seconds / (steps * 32) * 1e6, "call_us": call * 1
 """
 
 
-def _measure(src: str, steps: int) -> dict:
-    environment = dict(os.environ, PYTHONPATH=src)
-    output = subprocess.run([sys.executable, "-c", _CHILD, str(steps),
-                             str(ROOT / "fits" / "frog_tibialis_10C.toml")],
-                            env=environment, capture_output=True, text=True, check=True).stdout
-    return json.loads(output.strip().splitlines()[-1])
-
-
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--before", required=True, help="src folder of the code to compare with")
-    parser.add_argument("--rounds", type=int, default=5)
+    parser = comparison_parser(__doc__.splitlines()[0], rounds=5)
     parser.add_argument("--steps", type=int, default=500)
     args = parser.parse_args(argv)
     checkouts = {"before": args.before, "now": str(ROOT / "src")}
-    results = {name: [] for name in checkouts}
     print(f"frog times fit, 32 walkers, {args.steps} steps, {args.rounds} rounds, load average "
           f"{os.getloadavg()[0]:.1f}")
-    for round_index in range(args.rounds):
-        order = list(checkouts) if round_index % 2 == 0 else list(reversed(checkouts))
-        for name in order:
-            results[name].append(_measure(checkouts[name], args.steps))
+    frog = ROOT / "fits" / "frog_tibialis_10C.toml"
+    results = in_turns(checkouts, args.rounds,
+                       lambda src: run_child(src, _CHILD, args.steps, frog))
     median = {name: {key: float(np.median([r[key] for r in rows]))
                      for key in ("sample_us", "call_us")} for name, rows in results.items()}
     same = {r["chain"] for rows in results.values() for r in rows}
