@@ -60,7 +60,8 @@ def test_a_stuck_walker_gives_nan_as_emcee():
 def test_a_growing_chain_s_estimates_equal_the_whole_chain_s_bit_for_bit():
     chain = _ar1_chain(2600, [0.7, 0.9, 0.95], seed=8)
     growing = GrowingChainTime()
-    for n_steps in (100, 200, 700, 2600):  # the buffer grows twice
+    for n_steps in (100, 200, 700, 998, 1000, 2600):  # the buffer grows twice; 998 and 1000
+        # share an FFT length (2,000), so the padded buffer is reused
         np.testing.assert_array_equal(growing(chain[:n_steps]), integrated_time(chain[:n_steps]))
     # a new, shorter chain starts afresh
     other = _ar1_chain(300, [0.2, 0.4, 0.6], seed=9)

@@ -64,6 +64,7 @@ class GrowingChainTime:
         self.c = c
         self._series = None
         self._n_steps = 0
+        self._padded = None
 
     def __call__(self, chain) -> np.ndarray:
         """:func:`integrated_time` of ``chain`` (n_steps, nwalkers, ndim), whose first steps are
@@ -74,26 +75,41 @@ class GrowingChainTime:
         if (series is None or n_steps < self._n_steps
                 or series.shape[:2] != (ndim, nwalkers)):
             series, self._n_steps = np.empty((ndim, nwalkers, max(n_steps, 1))), 0
+            self._padded = None
         if n_steps > series.shape[2]:  # room for as many steps again
             grown = np.empty((ndim, nwalkers, 2 * n_steps))
             grown[:, :, :self._n_steps] = series[:, :, :self._n_steps]
             series = grown
         series[:, :, self._n_steps:n_steps] = np.transpose(chain[self._n_steps:], (2, 1, 0))
         self._series, self._n_steps = series, n_steps
-        return _series_integrated_time(series[:, :, :n_steps], self.c)
+        # the zero-padded buffer of the FFT is kept while its length is: the chain only grows, so
+        # its tail beyond the steps is still zero (large fresh arrays cost page faults)
+        length = _padded_length(n_steps)
+        if self._padded is None or self._padded.shape[2] != length:
+            self._padded = np.zeros((ndim, nwalkers, length))
+        return _series_integrated_time(series[:, :, :n_steps], self.c, self._padded)
 
 
-def _series_integrated_time(series, c: float) -> np.ndarray:
+def _padded_length(n_steps: int) -> int:
+    """The FFT length: the smallest fast one at which the circular correlation is the linear."""
+    return scipy.fft.next_fast_len(2 * n_steps - 1, real=True)
+
+
+def _series_integrated_time(series, c: float, padded=None) -> np.ndarray:
     """:func:`integrated_time` of the walkers' series, shape (ndim, nwalkers, n_steps), each
-    series contiguous."""
+    series contiguous; ``padded`` a zero buffer (ndim, nwalkers, FFT length) to use, whose part
+    beyond ``n_steps`` must be zero (it is left so)."""
     ndim, nwalkers, n_steps = series.shape
-    length = scipy.fft.next_fast_len(2 * n_steps - 1, real=True)
-    padded = np.zeros((ndim, nwalkers, length))
+    if padded is None:
+        padded = np.zeros((ndim, nwalkers, _padded_length(n_steps)))
+    length = padded.shape[2]
     centred = padded[:, :, :n_steps]
     np.subtract(series, series.mean(axis=2, keepdims=True), out=centred)
     sum_of_squares = np.einsum("dwt,dwt->dw", centred, centred)
-    spectrum = scipy.fft.rfft(padded, axis=2, overwrite_x=True)
-    power = spectrum.real ** 2 + spectrum.imag ** 2
+    spectrum = scipy.fft.rfft(padded, axis=2)
+    power = spectrum.real  # |X|^2 = re^2 + im^2, written over the spectrum's real parts
+    np.square(power, out=power)
+    power += np.square(spectrum.imag)
     # the mean over walkers of each normalised autocorrelation function, by linearity in the
     # spectrum
     mean_power = np.einsum("dwf,dw->df", power, 1.0 / (nwalkers * sum_of_squares))
