@@ -269,3 +269,23 @@ def test_the_shipped_recordings_are_what_the_generator_writes(tmp_path):
     for recording in RECORDINGS:
         name = f"synthetic_frog_tibialis_{recording}.csv"
         assert (tmp_path / name).read_bytes() == (ROOT / "data" / name).read_bytes()
+
+
+@pytest.mark.slow
+def test_least_squares_column_gives_two_stage_population_values(pooled_fit):
+    """Least squares sees only the recordings' rates; the population values and spreads it
+    reports are their geometric mean and sd of log rate (ddof 1), by hand from the same column,
+    with no standard error, and the warnings say so."""
+    import json
+
+    result, folder = pooled_fit
+    summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    least = summary["least_squares"]["parameters"]
+    for rate in POPULATION:
+        logs = np.log([least[f"{rate}_{recording}"]["value"] for recording in RECORDINGS])
+        assert least[rate]["value"] == pytest.approx(float(np.exp(np.mean(logs))), rel=1e-12)
+        assert least[f"spread_{rate}"]["value"] == pytest.approx(float(np.std(logs, ddof=1)),
+                                                                  rel=1e-12)
+        assert least[rate]["stderr"] is None and least[f"spread_{rate}"]["stderr"] is None
+    assert any(warning.startswith("partial pooling: least squares fits each recording's rates")
+               for warning in summary["warnings"])

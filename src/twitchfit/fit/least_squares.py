@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import lmfit
 import numpy as np
@@ -100,6 +100,15 @@ class LeastSquaresResult:
     identifiability: dict
     residual_diagnostics: tuple = ()
     log_likelihood: float = math.nan
+
+    def moved_to(self, coordinates, values) -> "LeastSquaresResult":
+        """The same optimum with some parameters the data do not see moved to ``coordinates``
+        (natural ``values``): every statistic of the fit is kept (it does not depend on them) and
+        a moved parameter's standard error is NaN (least squares did not estimate it)."""
+        coordinates = np.asarray(coordinates, dtype=float)
+        moved = coordinates != self.coordinates
+        return replace(self, coordinates=coordinates, values=np.asarray(values, dtype=float),
+                       stderr=np.where(moved, np.nan, self.stderr))
 
     def summary(self) -> dict:
         """Plain-JSON form (NaN as None)."""

@@ -501,6 +501,12 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
     timings["least_squares_s"] = time.perf_counter() - start
     if not least.success:
         warnings.append(f"least squares reported: {least.message}")
+    # Parameters the data do not see (a pooled fit's population values and spreads) at values
+    # that mean something, before anything reports the least-squares column or starts there.
+    centre = problem.sampling_centre(least.coordinates)
+    if problem.sampling_centre_note() is not None:
+        least = least.moved_to(centre, problem.to_natural(centre))
+        warnings.append(problem.sampling_centre_note())
     log_scale = {parameter.name: parameter.log_scale for parameter in problem.varied}
     warnings.extend(undetermined_warning(direction, log_scale)
                     for direction in least.identifiability["undetermined"])
@@ -524,7 +530,6 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
                             "closest to them, not the reported values")
         mcmc = spec.mcmc
         start = time.perf_counter()
-        centre = problem.sampling_centre(least.coordinates)
         posterior = sample_posterior(problem, centre, mcmc, progress, progress_callback,
                                      checkpoint=checkpoint, resume=resume)
         timings["sampling_s"] = time.perf_counter() - start

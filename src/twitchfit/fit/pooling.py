@@ -241,6 +241,15 @@ class PooledProblem(PerTargetParameters, Problem):
                     u[column[offset_name(rate, recording)]] = (value - u[column[rate]]) / spread
         return u
 
+    def sampling_centre_note(self) -> str | None:
+        """Partial pooling: the least-squares column's population values and spreads are the
+        two-stage estimates :meth:`sampling_centre` computes."""
+        if self.pooling.mode != "partial":
+            return None
+        return ("partial pooling: least squares fits each recording's rates; its population "
+                "values and spreads are the recordings' geometric mean and sd of log rate "
+                "(two-stage estimates, where the sampler starts), not least-squares estimates")
+
     # -- prior: centred, the recordings' rates around the population -------------------------------
     def population_log_density(self, theta) -> np.ndarray:
         """Centred partial pooling: the log density of the recordings' rates given the population,

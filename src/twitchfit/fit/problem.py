@@ -217,6 +217,11 @@ class Problem:
         :meth:`twitchfit.fit.pooling.PooledProblem.sampling_centre`)."""
         return u
 
+    def sampling_centre_note(self) -> str | None:
+        """What :meth:`sampling_centre` puts in the least-squares column, for the fit's warnings
+        (None: it changes nothing)."""
+        return None
+
     def initial_coordinates(self) -> np.ndarray:
         """The spec's initial values of the varied parameters, in fitting coordinates."""
         return self.to_coordinates(self._index["initial"])
