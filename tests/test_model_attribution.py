@@ -134,3 +134,65 @@ def test_a_failed_fit_is_never_picked():
                   "seed": 1, "status": "failed"})
     assert study.attributed(group) == "two_component"
     assert "1 failed, 2 ok" in study.tabulate(group, ["biomimetic"])
+
+
+def test_the_twitch_train_design_has_its_stimuli_on_the_grid():
+    time_ms, stimulus = study.grid("twitch_train")
+    assert time_ms.size == 650 and time_ms[-1] == 649.0
+    # The first stimulus at 50 ms (PRE_MS), the train 300, 320, 340, 360 ms after it.
+    np.testing.assert_array_equal(np.flatnonzero(stimulus), [50, 350, 370, 390, 410])
+    time_ms, stimulus = study.grid("twitch")
+    assert time_ms.size == 300 and np.flatnonzero(stimulus).tolist() == [50]
+
+
+@pytest.mark.slow
+def test_a_linear_truth_superposes_and_the_cooperative_one_does_not():
+    # The cascade's train is the sum of its closed-form twitches (by hand) at 0, 300, ..., 360 ms,
+    # with the factor that scales the single twitch to a peak of 1.0.
+    train, factor = study.clean_twitch("biomimetic", "twitch_train")
+    _, twitch_factor = study.clean_twitch("biomimetic")
+    assert factor == twitch_factor
+    k1, k2, k3 = (study.TRUTHS["biomimetic"][name] for name in ("k1", "k2", "k3"))
+    t = np.arange(0.0, 650.0) - study.PRE_MS
+
+    def cascade(time):
+        tt = np.clip(time, 0.0, None)
+        return np.where(time >= 0.0, np.exp(-k1 * tt) / ((k2 - k1) * (k3 - k1))
+                        + np.exp(-k2 * tt) / ((k1 - k2) * (k3 - k2))
+                        + np.exp(-k3 * tt) / ((k1 - k3) * (k2 - k3)), 0.0)
+
+    peak = cascade(t).max()
+    expected = sum(cascade(t - start) for start in (0.0, 300.0, 320.0, 340.0, 360.0)) / peak
+    np.testing.assert_allclose(train, expected, rtol=0.0, atol=1e-12)
+    # The cooperative truth's twitch is the one of the single-twitch design (same factor); it has
+    # relaxed to below 1e-3 of its peak before the train, so the train's sum of twitches is the
+    # record up to 300 ms shifted to each stimulus; the integrated train departs from that sum by
+    # more than 50 times the noise's sd (0.01).
+    train, _ = study.clean_twitch("cooperative", "twitch_train")
+    twitch, _ = study.clean_twitch("cooperative")
+    np.testing.assert_allclose(train[:300], twitch, rtol=0.0, atol=1e-12)
+    assert abs(train[349]) < 1e-3
+    single = np.concatenate([train[:350], np.zeros(300)])
+    linear = sum(np.concatenate([np.zeros(int(start)), single[:650 - int(start)]])
+                 for start in (0.0, 300.0, 320.0, 340.0, 360.0))
+    assert np.abs(train - linear).max() > 0.5
+
+
+@pytest.mark.slow
+def test_a_tiny_fit_pair_of_the_train_design_runs_in_two_workers(tmp_path):
+    from twitchfit.fit.pipeline import build_problem
+    from twitchfit.inputs.spec import load_spec
+
+    trace = study.synthetic_trace("fuglevand", 1, tmp_path / "trace.csv", "twitch_train")
+    path = tmp_path / "spec.toml"
+    path.write_text(study.spec_text("fuglevand", "x", trace, 8, 20, design="twitch_train"),
+                    encoding="utf-8")
+    assert tuple(load_spec(path).targets[0].stimuli) == (0.0, 300.0, 320.0, 340.0, 360.0)
+    assert build_problem(load_spec(path)).problem.model.name == "fuglevand"
+    out = tmp_path / "pair"
+    study.run(["fuglevand", "raikova"], ["fuglevand"], [1], 12, 20, tmp_path, out,
+              design="twitch_train", jobs=2)
+    rows = study.read_rows(out.with_suffix(".csv"))
+    assert sorted((int(row["seed"]), row["fitted"]) for row in rows) == [
+        (1, "fuglevand"), (1, "raikova")]
+    assert all(row["rank"] in (1.0, 2.0) and row["status"] != "failed" for row in rows)

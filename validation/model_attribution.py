@@ -19,12 +19,33 @@ time 33-78 ms) that shows the model's own physiology:
 - raikova: power 4.5, rate 0.09 1/ms (t_c 50 ms): narrower than any chain of four or fewer stages;
 - fuglevand: contraction time 50 ms (the broadest shape, t e^(-t/T)).
 
-Every amplitude is scaled to a noise-free peak of 1.0. The grid is 1 kHz, 50 ms before and 250 ms
-after the stimulus (300 samples); the noise is stationary AR(1) like the shipped file's (lag-1
-coefficient 0.9 per sample, innovation sd 0.004359: marginal sd 0.01). Every trace is fitted with
-every model (noise = "ar1", least squares then emcee with wide log-uniform priors and shared,
-truth-independent starting values) and the fits are ranked by PSIS-LOO with
-:func:`twitchfit.results.compare.compare_results`; AIC and BIC of the least-squares stage beside.
+Two experimental designs (``--design``; each trace's stimuli are given to every fit, so each model
+is fitted as its response to the whole record):
+
+- ``twitch`` (the default, the first study): one stimulus, the record 250 ms after it.
+- ``twitch_train``: the same twitch, then 300 ms after it a brief train of four stimuli at 50 Hz
+  (stimuli at 0, 300, 320, 340 and 360 ms), the record to 600 ms after the first stimulus (650
+  samples). Chosen, before any of its fits were run, as the physiologist's test of linearity: a
+  linear model (the cascade, the chains, two_component, Raikova and Fuglevand as impulse responses)
+  answers a train with the exact sum of its shifted twitches, a saturating one (cooperative's Hill
+  activation, Ding's CN/(km + CN) and its pulse facilitation) does not. The interval, 20 ms, is
+  shorter than every truth's contraction time (33-78 ms) and comparable to calcium removal (1/k2
+  16-25 ms), so the responses overlap into a partly fused contraction and calcium accumulates,
+  where the nonlinearity shows most; four pulses instead of a doublet take the force well above the
+  twitch (to 1.8-3.7 times its peak), so the departure from superposition is large against noise
+  of 1 % of the twitch; 50 Hz is inside motor-unit firing rates and the frequencies of the
+  electrical-stimulation protocols Ding's model was built on. The 300 ms gap leaves the twitch,
+  with its relaxation, in the record as it was (the twitch-then-tetanus protocol), and the 240 ms
+  after the last pulse records the train's relaxation.
+
+Every amplitude is scaled so that the noise-free single twitch peaks at 1.0 (in ``twitch_train``
+the train is then taller; the noise keeps its size). The grid is 1 kHz, 50 ms before and 250 ms
+after the stimulus (300 samples; ``twitch_train``: 600 ms, 650 samples); the noise is stationary
+AR(1) like the shipped file's (lag-1 coefficient 0.9 per sample, innovation sd 0.004359:
+marginal sd 0.01). Every trace is fitted with every model (noise = "ar1", least squares then
+emcee with wide log-uniform priors and shared, truth-independent starting values) and the fits
+are ranked by PSIS-LOO with :func:`twitchfit.results.compare.compare_results`; AIC and BIC of
+the least-squares stage beside.
 
 The attribution rule, fixed before the runs (:func:`attributed`; it does not know the truth): the
 model ranked first by LOO, unless it nests simpler models (:data:`NESTS`) whose elpd is within
@@ -69,8 +90,17 @@ CASCADE_SPEC = ROOT / "fits" / "frog_tibialis_10C_trace_ar1.toml"
 #: The shipped file's noise (data/make_synthetic_trace.py): AR(1), coefficient and innovation sd
 #: (marginal sd 0.01), per sample of the grid below.
 NOISE_AR1, NOISE_SD = 0.9, 0.004359
-#: The time grid of every synthetic trace: 1 kHz, 50 ms before the stimulus, 250 ms after (ms).
+#: The time grid of every synthetic trace: 1 kHz, 50 ms before the (first) stimulus, ``POST_MS``
+#: after it for the single twitch (ms); each design's record length after the first stimulus in
+#: :data:`DESIGNS`.
 SAMPLE_MS, PRE_MS, POST_MS = 1.0, 50.0, 250.0
+#: The experimental designs: stimulus times (ms after the first) and the record after the first
+#: stimulus (ms). ``twitch`` is the single twitch of the first study; ``twitch_train`` the same
+#: twitch followed, 300 ms after it, by four stimuli at 50 Hz (see the module docstring for why).
+DESIGNS = {
+    "twitch": {"stimuli": (0.0,), "post_ms": POST_MS},
+    "twitch_train": {"stimuli": (0.0, 300.0, 320.0, 340.0, 360.0), "post_ms": 600.0},
+}
 
 #: Each model's free parameters (besides the baseline and the noise): starting values shared by
 #: every trace (generic twitch values, not a truth), bounds and wide log-uniform priors.
@@ -170,52 +200,67 @@ def parameter_blocks(model: str) -> str:
 
 
 def spec_text(model: str, name: str, trace: Path, nwalkers: int, max_steps: int,
-              n_starts: int = 4) -> str:
+              n_starts: int = 4, design: str = "twitch") -> str:
     """``model``'s spec on ``trace``: AR(1) noise, the whole grid, ``n_starts`` least-squares
-    starts, the given sampler (the shipped AR(1) trace spec with this model's parameters)."""
+    starts, the given sampler (the shipped AR(1) trace spec with this model's parameters); a
+    design with several stimuli lists them (``stimuli``), so the fit is the response to the
+    train."""
     cascade = CASCADE_SPEC.read_text(encoding="utf-8")
     head = cascade[:cascade.index("[parameters.")]
     head = head.replace('model = "biomimetic"', f'model = "{model}"')
     head = re.sub(r'^name = ".*"$', f'name = "{name}"', head, count=1, flags=re.M)
     head = re.sub(r'^path = ".*"$', f'path = "{trace.as_posix()}"', head, count=1, flags=re.M)
     head = re.sub(r'^noise = ".*"$', 'noise = "ar1"', head, flags=re.M)
-    head = re.sub(r"^window = .*$", f"window = [0.0, {PRE_MS + POST_MS!r}]", head, flags=re.M)
+    stimuli = DESIGNS[design]["stimuli"]
+    head = re.sub(r"^window = .*$", f"window = [0.0, {PRE_MS + DESIGNS[design]['post_ms']!r}]"
+                  + (f"\nstimuli = [{', '.join(repr(t) for t in stimuli)}]"
+                     if len(stimuli) > 1 else ""), head, flags=re.M)
     return (head + parameter_blocks(model)
             + f'\n[least_squares]\nmethod = "least_squares"\nn_starts = {n_starts}\nseed = 1\n'
             + f"\n[mcmc]\nnwalkers = {nwalkers}\nmax_steps = {max_steps}\nseed = 1234\n"
               f"check_every = {min(500, max_steps)}\nprogress = false\n")
 
 
-def grid() -> tuple:
-    """Sample times (ms, the stimulus at ``PRE_MS``) and the stimulus column."""
-    time_ms = np.arange(0.0, PRE_MS + POST_MS, SAMPLE_MS)
-    stimulus = (np.abs(time_ms - PRE_MS) < SAMPLE_MS / 2).astype(int)
+def grid(design: str = "twitch") -> tuple:
+    """Sample times (ms, the first stimulus at ``PRE_MS``) and the stimulus column (1 at the
+    sample of each of the design's stimuli)."""
+    time_ms = np.arange(0.0, PRE_MS + DESIGNS[design]["post_ms"], SAMPLE_MS)
+    stimulus = np.zeros(time_ms.size, dtype=int)
+    for start in DESIGNS[design]["stimuli"]:
+        stimulus[np.abs(time_ms - PRE_MS - start) < SAMPLE_MS / 2] = 1
     return time_ms, stimulus
 
 
-def clean_twitch(model: str) -> tuple:
-    """``model``'s noise-free twitch at :data:`TRUTHS` on :func:`grid`, peak 1.0, and the factor
-    its amplitude was multiplied by to get there."""
+def clean_twitch(model: str, design: str = "twitch") -> tuple:
+    """``model``'s noise-free response to the design's stimuli at :data:`TRUTHS` on
+    :func:`grid`, and the factor its amplitude was multiplied by so that the single twitch (the
+    first stimulus alone) peaks at 1.0; the same factor scales the train, so the noise keeps its
+    size relative to the twitch."""
     from twitchfit.model.registry import get_model
 
     definition = get_model(model)
     values = definition.complete({**TRUTHS[model], "onset": 0.0, **{
         name: value for name, value in definition.defaults().items()
         if name not in TRUTHS[model]}})
-    time_ms, _ = grid()
+    gain = float(np.atleast_1d(definition.gain(values))[0])
+    time_ms, _ = grid(design)
     t = time_ms - PRE_MS
-    shape = definition.shape_matrix(t, values, np.zeros(1))[0]
-    force = np.where(t >= 0.0, np.nan_to_num(shape), 0.0) * float(
-        np.atleast_1d(definition.gain(values))[0])
-    return force / force.max(), 1.0 / force.max()
+    twitch = np.where(t >= 0.0, np.nan_to_num(
+        definition.shape_matrix(t, values, np.zeros(1))[0]), 0.0) * gain
+    factor = 1.0 / twitch.max()
+    stimuli = DESIGNS[design]["stimuli"]
+    if len(stimuli) == 1:
+        return twitch * factor, factor
+    train = definition.train_matrix(t, values, np.zeros(1), np.asarray(stimuli))[0]
+    return np.where(t >= 0.0, np.nan_to_num(train), 0.0) * gain * factor, factor
 
 
-def synthetic_trace(model: str, seed: int, path: Path) -> Path:
-    """``model``'s twitch (:func:`clean_twitch`) plus AR(1) noise drawn with ``seed``."""
+def synthetic_trace(model: str, seed: int, path: Path, design: str = "twitch") -> Path:
+    """``model``'s response (:func:`clean_twitch`) plus AR(1) noise drawn with ``seed``."""
     from twitchfit.fit.noise import simulate_ar1
 
-    time_ms, stimulus = grid()
-    clean, _ = clean_twitch(model)
+    time_ms, stimulus = grid(design)
+    clean, _ = clean_twitch(model, design)
     noise = simulate_ar1(np.random.default_rng(seed).standard_normal(time_ms.size), NOISE_SD,
                          NOISE_AR1)[0]
     rows = "\n".join(f"{a:g},{b:.9f},{c}" for a, b, c in zip(time_ms, clean + noise, stimulus))
@@ -251,7 +296,7 @@ def attributed(group, nests=None, tolerance_se: float = TOLERANCE_SE) -> str:
 
 
 def fit_trace(generator: str, seed: int, models, nwalkers: int, max_steps: int,
-              work: Path) -> list[dict]:
+              work: Path, design: str = "twitch") -> list[dict]:
     """Fit one synthetic trace of ``generator`` with every model; its comparison rows (a fit that
     fails is recorded with status ``failed``, rank 99 and an infinite elpd_diff, AIC and BIC)."""
     import twitchfit
@@ -259,12 +304,12 @@ def fit_trace(generator: str, seed: int, models, nwalkers: int, max_steps: int,
     from twitchfit.results.compare import compare_results
     from twitchfit.results.folder import write_result
 
-    trace = synthetic_trace(generator, seed, work / f"{generator}_{seed}.csv")
+    trace = synthetic_trace(generator, seed, work / f"{generator}_{seed}.csv", design)
     folders, seconds, failed = [], {}, []
     for fitted in models:
         spec = work / f"{generator}_{seed}_{fitted}.toml"
         spec.write_text(spec_text(fitted, f"{generator}_{seed}_by_{fitted}", trace, nwalkers,
-                                  max_steps), encoding="utf-8")
+                                  max_steps, design=design), encoding="utf-8")
         start = time.perf_counter()
         try:
             result = twitchfit.run_fit(str(spec), progress=False)
@@ -287,23 +332,40 @@ def fit_trace(generator: str, seed: int, models, nwalkers: int, max_steps: int,
     return rows + failed
 
 
-def run(models, generators, seeds, nwalkers, max_steps, work: Path, out: Path):
+def run(models, generators, seeds, nwalkers, max_steps, work: Path, out: Path,
+        design: str = "twitch", jobs: int = 1):
     """Every seed (outer, so that a stopped run has whole seeds) of every generator; rows are
-    appended to ``<out>.csv`` as each trace finishes."""
+    appended to ``<out>.csv`` as each trace finishes. With ``jobs`` > 1 the traces are fitted in
+    that many worker processes (:class:`twitchfit.fit.workers.WorkerPool`), submitted seed by
+    seed; each trace's rows are still written whole, as it finishes."""
     csv_path = out.with_suffix(".csv")
     with open(csv_path, "w", newline="", encoding="utf-8") as handle:
         csv.DictWriter(handle, FIELDS).writeheader()
-    for seed in seeds:
-        for generator in generators:
-            rows = fit_trace(generator, seed, models, nwalkers, max_steps, work)
-            with open(csv_path, "a", newline="", encoding="utf-8") as handle:
-                csv.DictWriter(handle, FIELDS).writerows(rows)
-            first = min(rows, key=lambda row: row["rank"])
-            second = next(row for row in rows if row["rank"] == 2)
-            print(f"{time.strftime('%H:%M:%S')} {generator} seed {seed}: first {first['fitted']}"
-                  f" (next {second['fitted']} by {second['elpd_diff']:.2f} +- "
-                  f"{second['elpd_diff_se']:.2f}); rule: {attributed(rows)}; "
-                  f"{sum(row['seconds'] for row in rows):.0f} s", flush=True)
+    tasks = [(generator, seed, models, nwalkers, max_steps, work, design)
+             for seed in seeds for generator in generators]
+    if jobs > 1:
+        import arviz  # noqa: F401 (loaded once here, not in every forked worker)
+
+        from twitchfit.fit.workers import WorkerPool
+
+        with WorkerPool(jobs) as pool:
+            for _, rows in pool.completed(fit_trace, tasks):
+                _record(rows, csv_path)
+    else:
+        for task in tasks:
+            _record(fit_trace(*task), csv_path)
+
+
+def _record(rows, csv_path: Path) -> None:
+    """Append one trace's rows to the CSV and print its line."""
+    with open(csv_path, "a", newline="", encoding="utf-8") as handle:
+        csv.DictWriter(handle, FIELDS).writerows(rows)
+    first = min(rows, key=lambda row: row["rank"])
+    second = next(row for row in rows if row["rank"] == 2)
+    print(f"{time.strftime('%H:%M:%S')} {first['generator']} seed {first['seed']}: first "
+          f"{first['fitted']} (next {second['fitted']} by {second['elpd_diff']:.2f} +- "
+          f"{second['elpd_diff_se']:.2f}); rule: {attributed(rows)}; "
+          f"{sum(row['seconds'] for row in rows):.0f} s", flush=True)
 
 
 def read_rows(path: Path) -> list[dict]:
@@ -367,19 +429,33 @@ def tabulate(rows, generators) -> str:
     return "\n".join(lines)
 
 
-def truths_table(generators) -> str:
-    """The generating truths, amplitudes scaled to a noise-free peak of 1.0."""
-    lines = ["| generating model | truth (ms, 1/ms; amplitude scaled to peak 1.0) |", "|---|---|"]
+def truths_table(generators, design: str = "twitch") -> str:
+    """The generating truths, amplitudes scaled to a noise-free twitch peak of 1.0 (with a
+    train: also the train's noise-free peak)."""
+    train = len(DESIGNS[design]["stimuli"]) > 1
+    lines = ["| generating model | truth (ms, 1/ms; amplitude scaled to peak 1.0) |"
+             + (" peak of the train |" if train else ""), "|---|---|" + ("---|" if train else "")]
     for generator in generators:
         if generator not in TRUTHS:
             continue
-        _, factor = clean_twitch(generator)
+        clean, factor = clean_twitch(generator, design)
         values = ", ".join(f"{name} {value:g}" for name, value in TRUTHS[generator].items())
-        lines.append(f"| {generator} | {values} (amplitude x {factor:.4g}) |")
+        lines.append(f"| {generator} | {values} (amplitude x {factor:.4g}) |"
+                     + (f" {clean.max():.3f} |" if train else ""))
     return "\n".join(lines)
 
 
-def write_markdown(rows, models, generators, out: Path, command: str, note: str) -> str:
+def design_text(design: str) -> str:
+    """The record's stimuli and length, one phrase."""
+    stimuli, post_ms = DESIGNS[design]["stimuli"], DESIGNS[design]["post_ms"]
+    if len(stimuli) == 1:
+        return f"{post_ms:g} ms after the stimulus"
+    return (f"{post_ms:g} ms after the first stimulus; stimuli at "
+            f"{', '.join(f'{t:g}' for t in stimuli)} ms (design {design})")
+
+
+def write_markdown(rows, models, generators, out: Path, command: str, note: str,
+                   design: str = "twitch") -> str:
     """``<out>.md``: the command, the settings, the truths, the rule and :func:`tabulate`."""
     table = tabulate(rows, generators)
     seeds = sorted({int(row["seed"]) for row in rows})
@@ -387,11 +463,12 @@ def write_markdown(rows, models, generators, out: Path, command: str, note: str)
         f"# Model attribution by PSIS-LOO\n\n`{command}`\n\n"
         f"Fitted models {', '.join(models)}; generating models {', '.join(generators)}; "
         f"seeds {', '.join(map(str, seeds))}; grid {1000 / SAMPLE_MS:g} Hz, {PRE_MS:g} ms before "
-        f"and {POST_MS:g} ms after the stimulus; AR(1) noise phi {NOISE_AR1} per sample, "
+        f"and {design_text(design)}; AR(1) noise phi {NOISE_AR1} per sample, "
         f"innovation sd {NOISE_SD} (marginal sd 0.01 of a peak of 1.0). {note}\n\n"
         f"Rule (fixed before the runs): the LOO-best model, or the model with the fewest free "
         f"parameters among those it nests whose elpd_diff to it is at most {TOLERANCE_SE:g} "
-        f"se of that difference.\n\n{truths_table(generators)}\n\n{table}\n", encoding="utf-8")
+        f"se of that difference.\n\n{truths_table(generators, design)}\n\n{table}\n",
+        encoding="utf-8")
     return table
 
 
@@ -406,6 +483,10 @@ def main(argv=None) -> int:
     parser.add_argument("--first-seed", type=int, default=1)
     parser.add_argument("--seed-list", type=int, nargs="+",
                         help="these seeds instead of --seeds from --first-seed")
+    parser.add_argument("--design", choices=sorted(DESIGNS), default="twitch",
+                        help="the stimuli of every synthetic record (default: the single twitch)")
+    parser.add_argument("--jobs", type=int, default=1,
+                        help="traces fitted at once, in worker processes (default 1)")
     parser.add_argument("--nwalkers", type=int, default=24)
     parser.add_argument("--max-steps", type=int, default=3000)
     parser.add_argument("--out", default=str(ROOT / "validation" / "model_attribution_results"
@@ -431,18 +512,18 @@ def main(argv=None) -> int:
     command = "python validation/model_attribution.py " + " ".join(given)
     if args.tabulate:
         rows = read_rows(out.with_suffix(".csv"))
-        print(write_markdown(rows, models, generators, out, command, args.note))
+        print(write_markdown(rows, models, generators, out, command, args.note, args.design))
         return 0
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as work:
         seeds = args.seed_list or range(args.first_seed, args.first_seed + args.seeds)
         run(models, generators, seeds, args.nwalkers, args.max_steps,
-            Path(work), out)
+            Path(work), out, design=args.design, jobs=args.jobs)
     rows = read_rows(out.with_suffix(".csv"))
     note = (f"{args.nwalkers} walkers, {args.max_steps} steps at most; "
             f"{time.perf_counter() - start:.0f} s wall, load average {os.getloadavg()[0]:.1f} "
             f"at the end.")
-    print(write_markdown(rows, models, generators, out, command, note))
+    print(write_markdown(rows, models, generators, out, command, note, args.design))
     return 0
 
 
