@@ -250,7 +250,7 @@ def clean_twitch(model: str, design: str = "twitch") -> tuple:
     factor = 1.0 / twitch.max()
     stimuli = DESIGNS[design]["stimuli"]
     if len(stimuli) == 1:
-        return twitch * factor, factor
+        return twitch / twitch.max(), factor
     train = definition.train_matrix(t, values, np.zeros(1), np.asarray(stimuli))[0]
     return np.where(t >= 0.0, np.nan_to_num(train), 0.0) * gain * factor, factor
 
