@@ -55,8 +55,12 @@ extra parameters only through p_loo, so it can rank first by a fraction of a sta
 careful analyst then keeps the simpler model. A non-nested model never wins on a tie. The goal:
 the generating model is attributed in at least 9 of 10 seeds.
 
-Run, for instance (a stopped run keeps its whole seeds in the CSV; ``--tabulate`` rebuilds the
-table from it)::
+Run, for instance (a stopped run keeps its whole traces in the CSV, seed by seed; ``--tabulate``
+rebuilds the table from it)::
+
+    nice -n 19 python validation/model_attribution.py --design twitch_train --jobs 2 --seeds 10 \\
+        --nwalkers 32 --max-steps 1000 \\
+        --out validation/model_attribution_results/family_10seeds_twitch_train
 
     nice -n 10 python validation/model_attribution.py --seeds 10 --nwalkers 20 --max-steps 600 \\
         --out validation/model_attribution_results/family_10seeds
