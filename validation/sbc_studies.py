@@ -9,7 +9,8 @@ and for the synthetic trace (fits/frog_tibialis_10C_trace.toml): truths drawn fr
 prior, data simulated from the spec's noise model, every replicate fitted with the full pipeline.
 Writes the study folders to ``validation/sbc_results/<spec>/`` (sbc.json, sbc_ranks.png,
 report.html), copies the rank histograms to ``docs/sbc_<spec>.png`` and prints a Markdown table for
-the README with the wall time.
+the README with the wall time. The model family's trace specs
+(``validation/sbc_trace_<model>.toml``) are run by ``validation/sbc_model_family.py``.
 """
 from __future__ import annotations
 
