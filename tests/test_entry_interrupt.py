@@ -13,7 +13,8 @@ start after it.
 A ``features`` call can end before the later delays on an idle machine (0.1-0.2 s in all with a
 wheel install): a child that has already exited is not signalled and must have succeeded, and at
 least :data:`MIN_INTERRUPTED` of the delays must have caught it running, so that the test keeps
-its point on any machine.
+its point on any machine. A signal that reaches the child after its whole output, as the
+interpreter exits, leaves exit status 0 and no message: the command had done its work.
 """
 import signal
 import subprocess
@@ -28,6 +29,9 @@ import pytest
 DELAYS = (0.03, 0.045, 0.06, 0.08, 0.1, 0.13, 0.16, 0.2, 0.25, 0.3)
 #: How many of the delays must interrupt a running child (the first ones fall inside its imports).
 MIN_INTERRUPTED = 3
+#: The last line ``features`` prints: a child that printed it and exited 0 had finished its work
+#: when SIGINT arrived (during the interpreter's exit, where CPython no longer raises it).
+COMPLETE_OUTPUT = "impulse (force-time integral)"
 
 
 def _console_script_code() -> str:
@@ -59,6 +63,8 @@ def test_sigint_at_start_is_one_line_and_exit_130():
         if not signalled:  # the command had finished before the delay
             assert done.returncode == 0, (delay, done.returncode, done.stderr)
             continue
+        if done.returncode == 0 and not done.stderr and COMPLETE_OUTPUT in done.stdout:
+            continue  # the signal came as the interpreter exited, after the whole output
         interrupted += 1
         assert done.returncode == 130, (delay, done.returncode, done.stderr)
         assert done.stderr.strip().splitlines() == ["twitchfit: interrupted"], (delay, done.stderr)
