@@ -35,7 +35,7 @@ class BatchItem:
         The fit's status (``ok``, ``infeasible``, ``not_converged``) or ``failed``.
     result_dir : str or None
     error : str or None
-        One line saying why it failed (from :func:`unreadable_specs`: one line per problem).
+        One line saying why it failed (from :func:`read_specs`: one line per problem).
     input_error : bool
         True when the failure was bad input (an invalid spec or data file).
     seconds : float
@@ -155,7 +155,11 @@ def _lost_fit(arguments, why: str) -> BatchItem:
 
 
 def read_specs(spec_paths) -> tuple[dict, list[BatchItem]]:
-    """Load and check every spec once: what :func:`unreadable_specs` and :func:`run_batch` need.
+    """Load and check every spec once, as ``twitchfit fit`` does before any fit starts.
+
+    A missing file, invalid TOML or a broken schema rule in any spec is found in a second, not
+    after the fits listed before it have run (minutes or hours); the specs loaded are handed to
+    :func:`run_batch`, which does not load them again.
 
     Parameters
     ----------
@@ -181,28 +185,6 @@ def read_specs(spec_paths) -> tuple[dict, list[BatchItem]]:
             failures.append(BatchItem(str(path), None, "failed", None, "\n".join(error.lines()),
                                       True, 0.0))
     return specs, failures
-
-
-def unreadable_specs(spec_paths) -> list[BatchItem]:
-    """Load and check every spec, as ``twitchfit fit`` does before any fit starts.
-
-    A missing file, invalid TOML or a broken schema rule in any spec is found in a second, not
-    after the fits listed before it have run (minutes or hours).
-
-    Parameters
-    ----------
-    spec_paths : sequence of path
-
-    Returns
-    -------
-    list of BatchItem
-        One failed item (``input_error`` True) per spec that
-        :func:`~twitchfit.inputs.spec.load_spec` rejects, in the order of ``spec_paths``; its
-        ``error`` has one line per problem, each naming file, key and value. Empty when every
-        spec is valid. (:func:`read_specs` also returns the specs it loaded, for
-        :func:`run_batch`.)
-    """
-    return read_specs(spec_paths)[1]
 
 
 def _check_unique_names(spec_paths, specs) -> dict[int, BatchItem]:

@@ -504,9 +504,10 @@ def fit_prepared(spec: FitSpec, prepared: PreparedProblem, progress=None, progre
     # Parameters the data do not see (a pooled fit's population values and spreads) at values
     # that mean something, before anything reports the least-squares column or starts there.
     centre = problem.sampling_centre(least.coordinates)
-    if problem.sampling_centre_note() is not None:
+    centre_note = problem.sampling_centre_note()
+    if centre_note is not None:
         least = least.moved_to(centre, problem.to_natural(centre))
-        warnings.append(problem.sampling_centre_note())
+        warnings.append(centre_note)
     log_scale = {parameter.name: parameter.log_scale for parameter in problem.varied}
     warnings.extend(undetermined_warning(direction, log_scale)
                     for direction in least.identifiability["undetermined"])

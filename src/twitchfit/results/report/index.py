@@ -80,6 +80,7 @@ def _conditions_note(summary) -> str:
     return f" ({'; '.join(parts)})" if parts else ""
 
 def _index_entries(root: Path) -> list[dict]:
+    """Every result folder under ``root`` with its summary read (:func:`_index_entry`)."""
     return [_index_entry(folder) for folder in find_result_dirs(root, field="results_dir")]
 
 
