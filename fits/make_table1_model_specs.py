@@ -1,4 +1,4 @@
-"""Write a fit spec for each row of the paper's Table 1 and each linear model that reaches it
+"""Write a fit spec for each row of the paper's Table 1 and each model that reaches it
 (fits/models/table1_<id>_<model>.toml).
 
 Run from the repository root: ``python fits/make_table1_model_specs.py``. The specs are committed;
@@ -8,20 +8,24 @@ running time; fit them with ``twitchfit fit fits/models/*.toml --jobs 2``.
 
 Which models: ``raikova`` (every row is reachable, by one power m), the shortest ``chain_n`` that
 reaches the row without latency (``fits/model_reach.py``), and ``two_component`` where the
-cascade reaches the row with its class's latency. ``fuglevand`` reaches one ratio only and none of
-the rows lies on it, so it gets none.
+cascade reaches the row with its class's latency, and the two nonlinear models, ``cooperative``
+and ``ding2003``, where the row's ratio (with a latency from 0 to the class's largest) lies in
+their cone of reachable ratios. ``fuglevand`` reaches one ratio only and none of the rows lies on
+it, so it gets none.
 
 Priors as in ``fits/make_table1_specs.py`` (:mod:`twitchfit.inputs.literature_priors`), from the
 model: the shape parameters log-normal with the class's sigma(log) around the model's reference
 shape at the class's typical cascade t_c
 (:meth:`~twitchfit.model.base.TwitchModel.reference_values`; rates within 1e-4..50 1/ms, other
-shape parameters within a factor 100 of their median), the latency ``onset`` with the class's
-truncated-normal prior capped at t_c / 3, the force scale fixed at the value whose twitch peaks at
-1 (the times do not depend on it), the model's order constraint. The sampler settings are the
-cascade's but for ``max_steps`` (:data:`MAX_STEPS`): the chain of eight stages (nine varied
-parameters, two of their combinations fixed by the times) and two_component on the slowest row need
-autocorrelation times of 420-540 steps, so 20000 steps are 37-47 of them where the convergence rule
-asks 50; fits that converge earlier stop there, unchanged.
+shape parameters within a factor 100 of their median), but a shape parameter that is not a time
+scale (the cooperative model's Hill coefficient, Ding's km) with the model's own spread and
+bounds (:attr:`~twitchfit.model.base.TwitchModel.dimensionless_priors`), the latency ``onset``
+with the class's truncated-normal prior capped at t_c / 3, the force scale fixed at the value
+whose twitch peaks at 1 (the times do not depend on it), the model's order constraint. The
+sampler settings are the cascade's but for ``max_steps`` (:data:`MAX_STEPS`): the chain of eight
+stages (nine varied parameters, two of their combinations fixed by the times) and two_component
+on the slowest row need autocorrelation times of 420-540 steps, so 20000 steps are 37-47 of them
+where the convergence rule asks 50; fits that converge earlier stop there, unchanged.
 """
 from __future__ import annotations
 
@@ -38,6 +42,9 @@ HERE = Path(__file__).resolve().parent
 FOLDER = HERE / "models"
 #: Factor within which a shape parameter that is not a rate is bounded around its median.
 SHAPE_RANGE = 100.0
+#: The nonlinear models, each given a spec for every row its ratio cone reaches with a latency
+#: between 0 and the class's largest.
+NONLINEAR = ("cooperative",)
 #: The most steps sampled (the cascade's specs: 20000; see the module docstring).
 MAX_STEPS = 40000
 #: The [least_squares] and [mcmc] sections of every spec.
@@ -45,7 +52,7 @@ MODEL_STAGES = STAGES.replace("max_steps = 20000", f"max_steps = {MAX_STEPS}")
 
 
 def models_for(row, classes=None) -> list[str]:
-    """The linear models that get a spec for ``row`` (see the module docstring)."""
+    """The models that get a spec for ``row`` (see the module docstring)."""
     from model_reach import shortest_chain
 
     t_c, t_half = float(row["t_c_ms"]), float(row["t_half_ms"])
@@ -56,6 +63,10 @@ def models_for(row, classes=None) -> list[str]:
     latency = literature_priors(row, classes).onset_max_ms
     if get_model("two_component").reachability(t_c - latency, t_half).feasible:
         names.append("two_component")
+    for name in NONLINEAR:
+        if any(get_model(name).reachability(start, t_half).feasible
+               for start in (t_c, t_c - latency)):
+            names.append(name)
     return names
 
 
@@ -69,11 +80,14 @@ def spec_text(row, model_name: str, classes=None) -> str:
     onset_max = priors.onset_max_ms
     name = f"table1_{row['id']}_{model_name}"
     reach = model.reachability(float(row["t_c_ms"]), float(row["t_half_ms"]))
+    own = "".join(f" ({parameter} {spread:g}: not a time scale)"
+                  for parameter, (spread, _, _) in model.dimensionless_priors.items())
     description = _wrapped(
         f"Table 1 row {row['id']} fitted with the {model.short_title} ({model_name}): t_c "
         f"{row['t_c_ms']:g} ms, t_half {row['t_half_ms']:g} ms, t_half/t_c = {row['ratio']:.4f}; "
         f"{reach.description}. Prior class {prior_class.name} ({prior_class.description}); "
-        f"shape parameters log-normal, sigma(log) {sigma:g}, around {model.reference_words} to "
+        f"shape parameters log-normal, sigma(log) {sigma:g}{own}, around "
+        f"{model.reference_words} to "
         f"the class's typical cascade t_c {prior_class.typical_cascade_t_c_ms:.4g} ms; onset "
         f"truncated normal {priors.onset_mu_ms:g} +- {priors.onset_sigma_ms:g} ms on [0, "
         f"{onset_max:.4g}]; the force scale fixed (times do not depend on it). Made by "
@@ -83,9 +97,12 @@ def spec_text(row, model_name: str, classes=None) -> str:
         unit = model.info(parameter).unit
         low, high = ((RATE_MIN, RATE_MAX) if unit == "1/ms"
                      else (value / SHAPE_RANGE, value * SHAPE_RANGE))
+        spread = sigma
+        if parameter in model.dimensionless_priors:
+            spread, low, high = model.dimensionless_priors[parameter]
         shape += (f"\n[parameters.{parameter}]\nvalue = {_number(value)}\nmin = {_number(low)}\n"
                   f"max = {_number(high)}\nprior = {{ dist = \"lognormal\", median = "
-                  f"{_number(value)}, sigma = {sigma:g} }}\n")
+                  f"{_number(value)}, sigma = {spread:g} }}\n")
     gains = "".join(f"\n[parameters.{parameter}]\nvalue = {_number(value)}\nvary = false\n"
                     for parameter, value in model.gain_for_peak(medians, 1.0).items())
     spreads = "".join(f"{quantity}_sd = {_number(sd)}\n"

@@ -1,10 +1,12 @@
-"""Which linear model reaches which row of the paper's Table 1: the README's table.
+"""Which model reaches which row of the paper's Table 1: the README's table.
 
 Run from the repository root: ``python fits/model_reach.py`` prints the Markdown table. For each
 row: its ratio t_half / t_c; the shortest linear chain that reaches it (``chain_n``, n = 2..8; the
 cascade and ``two_component`` share the chain of three's minimum 1.0780); the power m of the one
 Raikova twitch with its times; and how many reported spreads the row lies from Fuglevand's single
-ratio 1.6783. "+ latency" counts t_c from the model's start after the latency the row's prior
+ratio 1.6783; whether the cooperative model's cone of ratios (0.2296 to 19.81,
+``twitchfit.model.cooperative.RATIO_RANGE``) holds the row with a latency from 0 to the class's
+largest. "+ latency" counts t_c from the model's start after the latency the row's prior
 class allows (``twitchfit.inputs.literature_priors``: at most a third of t_c). Reachability only:
 no fits are run.
 """
@@ -45,14 +47,16 @@ def rows():
             "raikova_power": get_model("raikova").reachability(t_c, t_half).summary[
                 "power_needed"],
             "fuglevand_sd": fuglevand.distance_sd,
+            "cooperative": any(get_model("cooperative").reachability(start, t_half).feasible
+                               for start in (t_c, t_c - latency)),
         })
     return out
 
 
 def markdown() -> str:
     lines = ["| Table 1 row | t_c, t_1/2 (ms) | ratio | biomimetic, two_component (+ latency) "
-             "| shortest chain (+ latency) | raikova m | fuglevand: spreads off |",
-             "|---|---|---|---|---|---|---|"]
+             "| shortest chain (+ latency) | raikova m | fuglevand: spreads off | cooperative |",
+             "|---|---|---|---|---|---|---|---|"]
     for item in rows():
         def yes(flag):
             return "yes" if flag else "no"
@@ -61,7 +65,8 @@ def markdown() -> str:
             f"| {item['id']} | {item['t_c']:g}, {item['t_half']:g} | {item['ratio']:.3f} | "
             f"{yes(item['cascade'])} ({yes(item['cascade_latency'])}) | {item['chain']} "
             f"({item['chain_latency']}) | {item['raikova_power']:.2f} | "
-            f"{'on it' if item['fuglevand_sd'] == 0 else format(item['fuglevand_sd'], '.1f')} |")
+            f"{'on it' if item['fuglevand_sd'] == 0 else format(item['fuglevand_sd'], '.1f')} | "
+            f"{yes(item['cooperative'])} |")
     return "\n".join(lines)
 
 

@@ -286,22 +286,28 @@ def test_features_are_finite_over_the_whole_rate_range(name):
 
 
 @pytest.mark.parametrize("name", ["chain_2", "chain_4", "chain_8", "two_component", "raikova",
-                                  "fuglevand"])
+                                  "fuglevand", "cooperative", "ding2003"])
 def test_reference_values_give_the_asked_contraction_time(name):
     """The starter specs' prior medians (reference_values): t_c exactly (1e-9) and, for a ratio
-    the model reaches, t_half too (1e-6; two_component and fuglevand scale one shape by one
-    factor, as the cascade's reference does, which matches the product t_c t_half)."""
+    the model reaches, t_half too (1e-6; two_component, fuglevand and the two nonlinear models
+    scale one shape by one factor, as the cascade's reference does, which matches the product
+    t_c t_half); gain_for_peak gives a peak of 1 (1e-9)."""
     model = get_model(name)
     t_c, t_half = 40.0, 70.0
+    defaults = {p.name: p.default for p in model.parameters if p.default is not None}
 
     def features(values):
+        values = {**defaults, **values}
         values = {**values, **model.gain_for_peak(values, 1.0)}
-        return model.shape_features({k: np.array([v]) for k, v in values.items()})
+        gain = float(np.ravel(model.gain(values))[0])
+        out = model.shape_features({k: np.array([v]) for k, v in values.items()})
+        assert gain * out["f_peak"][0] == pytest.approx(1.0, rel=1e-9)
+        return out
 
     alone = features(model.reference_values(t_c))
     assert alone["t_c"][0] == pytest.approx(t_c, rel=1e-9)
     both = features(model.reference_values(t_c, t_half))
-    if name in ("two_component", "fuglevand"):
+    if name in ("two_component", "fuglevand", "cooperative", "ding2003"):
         assert both["t_c"][0] * both["t_half"][0] == pytest.approx(t_c * t_half, rel=1e-9)
     else:
         assert both["t_c"][0] == pytest.approx(t_c, rel=1e-6)
@@ -322,6 +328,28 @@ def test_init_writes_a_spec_of_the_model_that_loads(name, tmp_path, capsys):
         spec = load_spec(out)
         assert spec.model == name
         assert set(spec.parameters) == set(model.parameter_names) | {"onset"}
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("name", ["cooperative", "ding2003"])
+def test_init_gives_a_nonlinear_model_its_dimensionless_priors(name, tmp_path, capsys):
+    """twitchfit init with a nonlinear model: the spec loads, varies the reference's shape
+    parameters and the latency, fixes the force scale, and gives the shape parameters that are
+    not time scales (the Hill coefficient, Ding's km) their own prior and bounds, not the class's
+    sigma(log)."""
+    from twitchfit.cli import main
+    from twitchfit.inputs.spec import load_spec
+
+    model = get_model(name)
+    for option in (["--times", "40", "70"], ["--literature", "rat_edl_27c_posterino2000"]):
+        out = tmp_path / f"{name}_{option[0][2:]}.toml"
+        assert main(["init", *option, "--model", name, "--out", str(out)]) == 0
+        spec = load_spec(out)
+        varied = {p for p, item in spec.parameters.items() if item.vary}
+        assert varied == set(model.reference_values(40.0)) | {"onset"}
+        for parameter, (sigma, low, high) in model.dimensionless_priors.items():
+            item = spec.parameters[parameter]
+            assert (item.prior.sigma, item.min, item.max) == (sigma, low, high)
     capsys.readouterr()
 
 

@@ -10,14 +10,15 @@ models' (``fits/models/*.toml``, made by ``fits/make_table1_model_specs.py``), o
 and writes one line per fit; this script reads that file and writes
 ``validation/table1_models_results/table.md`` (and prints it): one line per row, one column per
 model (the cascade ``biomimetic``, the row's shortest reaching ``chain_n``, ``two_component``,
-``raikova``, ``fuglevand``), each cell the fit's status, ``not reachable`` where the model cannot
-reach the row with the latency the row's prior class allows (``fits/model_reach.py``; no spec is
-made; for Fuglevand's twitch the row's distance from its one ratio in target spreads), and ", off"
-after ``ok`` where a posterior predictive median lies more than one target spread from its target.
-A row is *reached* by a model whose fit ends ``ok`` with both predictive medians within one spread
-of their targets; the best of those (the smallest distance of the two medians from their targets,
-in spreads, summed in quadrature) has its predictive t_c and t_half (median and 90 % interval)
-shown beside the targets. A row no model reaches gets each model's reason.
+``raikova``, ``fuglevand``, ``cooperative``), each cell the fit's status, ``not reachable`` where
+the model cannot reach the row with the latency the row's prior class allows
+(``fits/model_reach.py``; no spec is made; for Fuglevand's twitch the row's distance from its one
+ratio in target spreads), and ", off" after ``ok`` where a posterior predictive median lies more
+than one target spread from its target. A row is *reached* by a model whose fit ends ``ok`` with
+both predictive medians within one spread of their targets; the best of those (the smallest
+distance of the two medians from their targets, in spreads, summed in quadrature) has its
+predictive t_c and t_half (median and 90 % interval) shown beside the targets. A row no model
+reaches gets each model's reason.
 """
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "validation" / "table1_models_results"
 #: The table's model columns, in order; ``chain`` stands for the row's shortest reaching chain.
-COLUMNS = ("biomimetic", "chain", "two_component", "raikova", "fuglevand")
+COLUMNS = ("biomimetic", "chain", "two_component", "raikova", "fuglevand", "cooperative")
 
 
 def _reach_rows() -> list[dict]:
@@ -80,6 +81,8 @@ def _failure(model: str, fit, reach: dict) -> str:
             return f"fuglevand {reach['fuglevand_sd']:.1f} spreads off its ratio 1.678"
         if model in ("biomimetic", "two_component"):
             return f"{model}: ratio {reach['ratio']:.3f} < 1.078 even with the class's latency"
+        if model == "cooperative":
+            return f"cooperative: ratio {reach['ratio']:.3f} outside its 0.2296 to 19.81"
         return f"{model}: not reachable"
     if fit["status"] == "ok":
         off = [q for q in ("t_c", "t_half") if str(fit[f"{q}_inside"]) != "True"]

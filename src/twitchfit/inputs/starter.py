@@ -105,14 +105,20 @@ def _lognormal(median: float, sigma: float) -> str:
 
 def _rates(rates: dict, sigma: float, low: float, high: float, why: str, model: str) -> str:
     """The shape parameters: log-normal priors; a rate (1/ms) within ``[low, high]``, any other
-    parameter within a factor :data:`SCALE_RANGE` of its median."""
+    parameter within a factor :data:`SCALE_RANGE` of its median; a model's
+    :attr:`~twitchfit.model.base.TwitchModel.dimensionless_priors` its own spread and bounds."""
     text = ""
+    instance = get_model(model)
     for name, value in rates.items():
-        unit = get_model(model).info(name).unit
+        unit = instance.info(name).unit
         bounds = (low, high) if unit == "1/ms" else (value / SCALE_RANGE, value * SCALE_RANGE)
-        text += _parameter(name, value, *bounds, _lognormal(value, sigma),
-                           f"{why}; log-normal, sigma(log) {sigma:g} (a factor "
-                           f"{math.exp(sigma):.3g} per sd), {unit}")
+        spread, reason = sigma, why
+        if name in instance.dimensionless_priors:
+            spread, *bounds = instance.dimensionless_priors[name]
+            reason = f"{why} (not a time scale: its own spread)"
+        text += _parameter(name, value, *bounds, _lognormal(value, spread),
+                           f"{reason}; log-normal, sigma(log) {spread:g} (a factor "
+                           f"{math.exp(spread):.3g} per sd), {unit}")
     return text
 
 

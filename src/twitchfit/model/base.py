@@ -126,6 +126,11 @@ class TwitchModel:
     boundary_description: str = ""
     #: How starter specs describe :meth:`reference_values` (``"... to t_c 36 ms"``).
     reference_words: str = "the model's reference shape"
+    #: Shape parameters that are not time scales, with their own log-normal prior for starter and
+    #: Table 1 specs: ``{name: (sigma_log, minimum, maximum)}`` around the reference value. The
+    #: other shape parameters get the prior class's sigma(log), the uncertainty of the twitch's
+    #: time scale, which says nothing about e.g. a Hill coefficient.
+    dimensionless_priors: dict = {}
 
     # -- vocabulary --------------------------------------------------------------------------------
     @property

@@ -30,6 +30,8 @@ divided difference through ``expm1``).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .base import ParameterInfo, Reachability, TwitchModel
@@ -46,6 +48,10 @@ from .pulse_integration import (
 #: lie at the grid's corners, so the model reaches beyond them; ``tests/test_cooperative.py``
 #: recomputes them on the 5-point grid, which has the same extreme rows).
 RATIO_RANGE = (0.2296, 19.81)
+#: Hill coefficient of the reference shape (:meth:`Cooperative.reference_values`): inside the 2-5
+#: commonly quoted for force-pCa relations of skinned fibres (no source in the project's literature
+#: notes: a weakly informative choice, not a measurement).
+REFERENCE_HILL = 3.0
 
 
 def reachable_ratio_grid(points: int = 7) -> np.ndarray:
@@ -123,6 +129,32 @@ class Cooperative(TwitchModel):
 
     def reachable_boundary(self):
         return RATIO_RANGE
+
+    #: The Hill coefficient: 1.8-4.9 at 95 % around :data:`REFERENCE_HILL`, bounded to 1-8.
+    dimensionless_priors = {"n_hill": (0.25, 1.0, 8.0)}
+    reference_words = ("the paper's k1, k2 and k3 with half activation at the twitch's calcium "
+                       f"peak and a Hill coefficient of {REFERENCE_HILL:g}, stretched")
+
+    def reference_values(self, t_c: float, t_half: float | None = None) -> dict:
+        """The paper's rates, ``c50`` at the calcium peak of one release with those rates and
+        :data:`REFERENCE_HILL`, time-scaled to ``t_c`` (rates by ``1/s``, ``c50`` by ``s``; with
+        ``t_half``, the one factor that matches ``t_c t_half``; :func:`.ratio_cone.time_scaled`)."""
+        from .parameters import PAPER_PARAMETERS
+        from .ratio_cone import time_scaled
+
+        k1, k2 = PAPER_PARAMETERS.k1, PAPER_PARAMETERS.k2
+        peak_time = math.log(k1 / k2) / (k1 - k2)
+        calcium_peak = (math.exp(-k2 * peak_time) - math.exp(-k1 * peak_time)) / (k1 - k2)
+        reference = {"k1": k1, "k2": k2, "k3": PAPER_PARAMETERS.k3, "c50": calcium_peak,
+                     "n_hill": REFERENCE_HILL}
+        powers = {"k1": -1, "k2": -1, "k3": -1, "c50": 1, "n_hill": 0}
+        return time_scaled(self, reference, powers, t_c, t_half)
+
+    def gain_for_peak(self, values: dict, f_peak: float) -> dict:
+        """The ``amplitude`` whose twitch with the shape ``values`` peaks at ``f_peak``."""
+        from .ratio_cone import gain_for_peak
+
+        return gain_for_peak(self, values, "amplitude", f_peak)
 
     def derived(self, values: dict, mechanics: dict | None = None) -> dict:
         return {"tetanic_force": values["amplitude"] * values["c50"] / values["k3"]}

@@ -112,3 +112,27 @@ class Ding2003(TwitchModel):
 
     def reachable_boundary(self):
         return RATIO_RANGE
+
+    #: km: a factor 7 either way (95 %) around the published 0.103.
+    dimensionless_priors = {"km": (1.0, 0.001, 10.0)}
+    reference_words = "the published twitch (tau1, tau2, tau_c, km) stretched"
+
+    def reference_values(self, t_c: float, t_half: float | None = None) -> dict:
+        """The published ``tau1``, ``tau2`` and ``tau_c`` time-scaled to ``t_c`` (with ``t_half``,
+        the one factor that matches ``t_c t_half``) and the published ``km``
+        (:func:`.ratio_cone.time_scaled`). Not ``r0_offset``: it shapes trains only (the first
+        pulse has ``R_1 = 1``), so a single twitch keeps its default."""
+        from .ratio_cone import time_scaled
+
+        reference = {name: PUBLISHED[name] for name in ("tau1", "tau2", "tau_c", "km")}
+        powers = {"tau1": 1, "tau2": 1, "tau_c": 1, "km": 0, "r0_offset": 0}
+        scaled = time_scaled(self, {**reference, "r0_offset": PUBLISHED["r0_offset"]}, powers,
+                             t_c, t_half)
+        return {name: scaled[name] for name in reference}
+
+    def gain_for_peak(self, values: dict, f_peak: float) -> dict:
+        """The ``scaling_factor`` whose twitch with the shape ``values`` peaks at ``f_peak``."""
+        from .ratio_cone import gain_for_peak
+
+        return gain_for_peak(self, {"r0_offset": PUBLISHED["r0_offset"], **values},
+                             "scaling_factor", f_peak)

@@ -1,15 +1,18 @@
-"""Reachability for a model whose reachable (t_c, t_half) set is a cone of ratios.
+"""Reachability and time scaling for a model whose reachable (t_c, t_half) set is a cone of ratios.
 
 Where scaling every time constant of a model by ``s`` scales its twitch times by ``s`` (the
 nonlinear models with their calcium scale scaled too), the reachable set in the (t_c, t_half)
 plane is the cone ``minimum <= t_half / t_c <= maximum``. The bounds are computed on a grid of
 parameter sets (:func:`twitchfit.model.pulse_integration.ratio_range`), so they are the grid's
 extremes, a slight under-estimate of the model's. A pair outside is projected on the nearer
-boundary ray in units of the stated spreads (relative units where none are given).
+boundary ray in units of the stated spreads (relative units where none are given). The same
+scaling gives such a model a reference shape at any contraction time (:func:`time_scaled`).
 """
 from __future__ import annotations
 
 import math
+
+import numpy as np
 
 from .base import Reachability
 
@@ -54,3 +57,40 @@ def cone_reachability(model, bounds, t_c, t_half, t_c_sd=None, t_half_sd=None) -
                         f"{model.short_title}'s reachable {low:.4g} to {high:.4g}; the closest "
                         f"reachable twitch has t_c {x:.4g} ms, t_1/2 {edge * x:.4g} ms",
                         distance_sd)
+
+
+def time_scaled(model, reference: dict, powers: dict, t_c: float, t_half=None) -> dict:
+    """``reference`` (shape parameters) with its time scale stretched to ``t_c`` (ms).
+
+    Scaling time by ``s`` maps a twitch of a cone model onto another of the same model when each
+    parameter is multiplied by ``s ** powers[name]`` (-1 for a rate, 1 for a time constant or a
+    calcium amount in ms, 0 for a dimensionless shape parameter); the twitch times are then ``s``
+    times the reference's. With ``t_half`` too, ``s`` is the one factor that matches the product
+    ``t_c t_half`` (the ratio is the shape's and cannot change).
+
+    Parameters
+    ----------
+    model : TwitchModel
+        For the reference's features (:meth:`~twitchfit.model.base.TwitchModel.shape_features`).
+    reference : dict of str to float
+    powers : dict of str to int
+        The power of the time scale in each parameter of ``reference``.
+    t_c : float, ms
+    t_half : float, optional, ms
+
+    Returns
+    -------
+    dict of str to float
+    """
+    features = model.shape_features({name: np.array([value]) for name, value in reference.items()})
+    scale = t_c / float(features["t_c"][0])
+    if t_half is not None:
+        scale = math.sqrt(scale * t_half / float(features["t_half"][0]))
+    return {name: value * scale ** powers[name] for name, value in reference.items()}
+
+
+def gain_for_peak(model, values: dict, gain_name: str, f_peak: float) -> dict:
+    """The force scale ``gain_name`` whose twitch with the shape ``values`` peaks at ``f_peak``
+    (the force is proportional to it)."""
+    shape = model.shape_features({name: np.array([value]) for name, value in values.items()})
+    return {gain_name: f_peak / float(shape["f_peak"][0])}
