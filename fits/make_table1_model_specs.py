@@ -18,14 +18,15 @@ model: the shape parameters log-normal with the class's sigma(log) around the mo
 shape at the class's typical cascade t_c
 (:meth:`~twitchfit.model.base.TwitchModel.reference_values`; rates within 1e-4..50 1/ms, other
 shape parameters within a factor 100 of their median), but a shape parameter that is not a time
-scale (the cooperative model's Hill coefficient, Ding's km) with the model's own spread and
-bounds (:attr:`~twitchfit.model.base.TwitchModel.dimensionless_priors`), the latency ``onset``
-with the class's truncated-normal prior capped at t_c / 3, the force scale fixed at the value
-whose twitch peaks at 1 (the times do not depend on it), the model's order constraint. The
-sampler settings are the cascade's but for ``max_steps`` (:data:`MAX_STEPS`): the chain of eight
-stages (nine varied parameters, two of their combinations fixed by the times) and two_component
-on the slowest row need autocorrelation times of 420-540 steps, so 20000 steps are 37-47 of them
-where the convergence rule asks 50; fits that converge earlier stop there, unchanged.
+scale (the cooperative model's Hill coefficient, Ding's km) with the model's own spread and bounds
+(:attr:`~twitchfit.model.base.TwitchModel.dimensionless_priors`), the latency ``onset`` with the
+class's truncated-normal prior capped at t_c / 3, the force scale fixed at the value whose twitch
+peaks at 1 (the times do not depend on it), the model's order constraint (for Ding's model ``tau1
+>= tau_c``, :data:`TABLE1_ORDER`). The sampler settings are the cascade's but for ``max_steps``
+(:data:`MAX_STEPS`): the chain of eight stages (nine varied parameters, two of their combinations
+fixed by the times) and two_component on the slowest row need autocorrelation times of 420-540
+steps, so 20000 steps are 37-47 of them where the convergence rule asks 50; fits that converge
+earlier stop there, unchanged.
 """
 from __future__ import annotations
 
@@ -44,7 +45,15 @@ FOLDER = HERE / "models"
 SHAPE_RANGE = 100.0
 #: The nonlinear models, each given a spec for every row its ratio cone reaches with a latency
 #: between 0 and the class's largest.
-NONLINEAR = ("cooperative",)
+NONLINEAR = ("cooperative", "ding2003")
+#: Order constraints beyond the models' own (``default_order``, which removes exact label
+#: symmetries). Ding's model: two twitch times leave two modes, tau1 above
+#: tau_c and below it (the rise follows the faster of the two, the relaxation the slower); without
+#: the order the rat EDL row's chain put 31 % of its draws at tau1 / tau_c 0.1-0.4 and the rest at
+#: 9-19, and crawled (28 ms a step of 32 walkers: tau1 far below tau_c makes the force stage stiff).
+#: With ``tau1 >= tau_c``, the published twitch's side (50.957 against 20 ms), it converged in 12000
+#: steps, tau 67.
+TABLE1_ORDER = {"ding2003": ("tau1", "tau_c")}
 #: The most steps sampled (the cascade's specs: 20000; see the module docstring).
 MAX_STEPS = 40000
 #: The [least_squares] and [mcmc] sections of every spec.
@@ -107,7 +116,7 @@ def spec_text(row, model_name: str, classes=None) -> str:
                     for parameter, value in model.gain_for_peak(medians, 1.0).items())
     spreads = "".join(f"{quantity}_sd = {_number(sd)}\n"
                       for quantity, sd in priors.assumed_sd.items())
-    order = model.default_order
+    order = TABLE1_ORDER.get(model_name, model.default_order)
     constraints = ("" if len(order) < 2 else "\n[constraints]\norder = ["
                    + ", ".join(f'"{item}"' for item in order) + "]\n")
     return f'''# Made by fits/make_table1_model_specs.py; edit that, not this file.

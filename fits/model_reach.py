@@ -4,11 +4,11 @@ Run from the repository root: ``python fits/model_reach.py`` prints the Markdown
 row: its ratio t_half / t_c; the shortest linear chain that reaches it (``chain_n``, n = 2..8; the
 cascade and ``two_component`` share the chain of three's minimum 1.0780); the power m of the one
 Raikova twitch with its times; and how many reported spreads the row lies from Fuglevand's single
-ratio 1.6783; whether the cooperative model's cone of ratios (0.2296 to 19.81,
-``twitchfit.model.cooperative.RATIO_RANGE``) holds the row with a latency from 0 to the class's
-largest. "+ latency" counts t_c from the model's start after the latency the row's prior
-class allows (``twitchfit.inputs.literature_priors``: at most a third of t_c). Reachability only:
-no fits are run.
+ratio 1.6783; whether the cooperative model's and Ding's cones of ratios (0.2296 to 19.81 and
+0.4361 to 3.695, their ``RATIO_RANGE``) hold the row with a latency from 0 to the class's largest.
+"+ latency" counts t_c from the model's start after the latency the row's prior class allows
+(``twitchfit.inputs.literature_priors``: at most a third of t_c). Reachability only: no fits are
+run.
 """
 from __future__ import annotations
 
@@ -17,6 +17,8 @@ from twitchfit.inputs.literature_priors import literature_priors
 from twitchfit.model.registry import get_model
 
 CHAINS = tuple(f"chain_{n}" for n in range(2, 9))
+#: The nonlinear models, whose reachable ratios are a cone.
+NONLINEAR = ("cooperative", "ding2003")
 
 
 def shortest_chain(t_c: float, t_half: float) -> str:
@@ -47,16 +49,17 @@ def rows():
             "raikova_power": get_model("raikova").reachability(t_c, t_half).summary[
                 "power_needed"],
             "fuglevand_sd": fuglevand.distance_sd,
-            "cooperative": any(get_model("cooperative").reachability(start, t_half).feasible
-                               for start in (t_c, t_c - latency)),
+            **{name: any(get_model(name).reachability(start, t_half).feasible
+                         for start in (t_c, t_c - latency)) for name in NONLINEAR},
         })
     return out
 
 
 def markdown() -> str:
     lines = ["| Table 1 row | t_c, t_1/2 (ms) | ratio | biomimetic, two_component (+ latency) "
-             "| shortest chain (+ latency) | raikova m | fuglevand: spreads off | cooperative |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| shortest chain (+ latency) | raikova m | fuglevand: spreads off | cooperative "
+             "| ding2003 |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for item in rows():
         def yes(flag):
             return "yes" if flag else "no"
@@ -66,7 +69,7 @@ def markdown() -> str:
             f"{yes(item['cascade'])} ({yes(item['cascade_latency'])}) | {item['chain']} "
             f"({item['chain_latency']}) | {item['raikova_power']:.2f} | "
             f"{'on it' if item['fuglevand_sd'] == 0 else format(item['fuglevand_sd'], '.1f')} | "
-            f"{yes(item['cooperative'])} |")
+            f"{yes(item['cooperative'])} | {yes(item['ding2003'])} |")
     return "\n".join(lines)
 
 

@@ -54,11 +54,12 @@ def test_reach_table_agrees_with_reachability_by_hand(reach_rows):
     smallest n whose equal-rate ratio (the chain's minimum) the row's ratio reaches; the cascade
     (and two_component) reach a row exactly when the chain of three does; the Raikova power has
     the row's ratio; Fuglevand's distance is the row's distance in spreads from its single ray; the
-    cooperative model reaches a row whose ratio, with a latency from 0 to the class's largest,
-    lies in its cone."""
+    cooperative and Ding models reach a row whose ratio, with a latency from 0 to the class's
+    largest, lies in their cones."""
     from twitchfit.inputs.literature import load_literature
     from twitchfit.inputs.literature_priors import literature_priors
-    from twitchfit.model.cooperative import RATIO_RANGE
+    from twitchfit.model.cooperative import RATIO_RANGE as COOPERATIVE_RANGE
+    from twitchfit.model.ding2003 import RATIO_RANGE as DING_RANGE
 
     minimum = {n: _equal_rate_ratio(n - 1.0) for n in range(2, 9)}
     table = load_literature().set_index("id")
@@ -85,16 +86,16 @@ def test_reach_table_agrees_with_reachability_by_hand(reach_rows):
         expected = abs(t_c / sd_c * ratio / sd_h - t_half / sd_h / sd_c) / math.hypot(
             1 / sd_c, ratio / sd_h)
         assert row["fuglevand_sd"] == pytest.approx(expected, rel=1e-4), row["id"]
-        low, high = RATIO_RANGE
-        assert row["cooperative"] == any(low <= t_half / start <= high
-                                         for start in (t_c, t_c - latency)), row["id"]
+        for name, (low, high) in (("cooperative", COOPERATIVE_RANGE), ("ding2003", DING_RANGE)):
+            assert row[name] == any(low <= t_half / start <= high
+                                    for start in (t_c, t_c - latency)), (row["id"], name)
 
 
 @pytest.mark.slow
 def test_generator_makes_a_spec_for_every_reaching_model(reach_rows):
     """fits/make_table1_model_specs.py chooses, per row, Raikova's twitch, the reach table's
     shortest chain, two_component exactly where the cascade reaches the row with latency and the
-    cooperative model where its cone does, and
+    cooperative and Ding models where their cones do, and
     makes the same texts twice (deterministic), each with its own sampler budget; every row has
     at least one spec."""
     generator = _load(ROOT / "fits" / "make_table1_model_specs.py")
@@ -104,7 +105,7 @@ def test_generator_makes_a_spec_for_every_reaching_model(reach_rows):
     for row in reach_rows:
         expected = ({"raikova", row["chain"]}
                     | ({"two_component"} if row["cascade_latency"] else set())
-                    | ({"cooperative"} if row["cooperative"] else set()))
+                    | {name for name in ("cooperative", "ding2003") if row[name]})
         expected.discard("none")
         made = {name[len(f"table1_{row['id']}_"):-len(".toml")] for name in first
                 if name.startswith(f"table1_{row['id']}_")}

@@ -10,8 +10,8 @@ models' (``fits/models/*.toml``, made by ``fits/make_table1_model_specs.py``), o
 and writes one line per fit; this script reads that file and writes
 ``validation/table1_models_results/table.md`` (and prints it): one line per row, one column per
 model (the cascade ``biomimetic``, the row's shortest reaching ``chain_n``, ``two_component``,
-``raikova``, ``fuglevand``, ``cooperative``), each cell the fit's status, ``not reachable`` where
-the model cannot reach the row with the latency the row's prior class allows
+``raikova``, ``fuglevand``, ``cooperative``, ``ding2003``), each cell the fit's status, ``not
+reachable`` where the model cannot reach the row with the latency the row's prior class allows
 (``fits/model_reach.py``; no spec is made; for Fuglevand's twitch the row's distance from its one
 ratio in target spreads), and ", off" after ``ok`` where a posterior predictive median lies more
 than one target spread from its target. A row is *reached* by a model whose fit ends ``ok`` with
@@ -32,7 +32,8 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "validation" / "table1_models_results"
 #: The table's model columns, in order; ``chain`` stands for the row's shortest reaching chain.
-COLUMNS = ("biomimetic", "chain", "two_component", "raikova", "fuglevand", "cooperative")
+COLUMNS = ("biomimetic", "chain", "two_component", "raikova", "fuglevand", "cooperative",
+           "ding2003")
 
 
 def _reach_rows() -> list[dict]:
@@ -81,8 +82,8 @@ def _failure(model: str, fit, reach: dict) -> str:
             return f"fuglevand {reach['fuglevand_sd']:.1f} spreads off its ratio 1.678"
         if model in ("biomimetic", "two_component"):
             return f"{model}: ratio {reach['ratio']:.3f} < 1.078 even with the class's latency"
-        if model == "cooperative":
-            return f"cooperative: ratio {reach['ratio']:.3f} outside its 0.2296 to 19.81"
+        if model in ("cooperative", "ding2003"):
+            return f"{model}: ratio {reach['ratio']:.3f} outside its cone of ratios"
         return f"{model}: not reachable"
     if fit["status"] == "ok":
         off = [q for q in ("t_c", "t_half") if str(fit[f"{q}_inside"]) != "True"]
