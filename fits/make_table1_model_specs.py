@@ -43,9 +43,6 @@ HERE = Path(__file__).resolve().parent
 FOLDER = HERE / "models"
 #: Factor within which a shape parameter that is not a rate is bounded around its median.
 SHAPE_RANGE = 100.0
-#: The nonlinear models, each given a spec for every row its ratio cone reaches with a latency
-#: between 0 and the class's largest.
-NONLINEAR = ("cooperative", "ding2003")
 #: Order constraints beyond the models' own (``default_order``, which removes exact label
 #: symmetries). Ding's model: two twitch times leave two modes, tau1 above
 #: tau_c and below it (the rise follows the faster of the two, the relaxation the slower); without
@@ -62,7 +59,7 @@ MODEL_STAGES = STAGES.replace("max_steps = 20000", f"max_steps = {MAX_STEPS}")
 
 def models_for(row, classes=None) -> list[str]:
     """The models that get a spec for ``row`` (see the module docstring)."""
-    from model_reach import shortest_chain
+    from model_reach import NONLINEAR, cone_reaches, shortest_chain
 
     t_c, t_half = float(row["t_c_ms"]), float(row["t_half_ms"])
     names = ["raikova"]
@@ -72,10 +69,7 @@ def models_for(row, classes=None) -> list[str]:
     latency = literature_priors(row, classes).onset_max_ms
     if get_model("two_component").reachability(t_c - latency, t_half).feasible:
         names.append("two_component")
-    for name in NONLINEAR:
-        if any(get_model(name).reachability(start, t_half).feasible
-               for start in (t_c, t_c - latency)):
-            names.append(name)
+    names.extend(name for name in NONLINEAR if cone_reaches(name, t_c, t_half, latency))
     return names
 
 

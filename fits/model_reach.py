@@ -17,7 +17,8 @@ from twitchfit.inputs.literature_priors import literature_priors
 from twitchfit.model.registry import get_model
 
 CHAINS = tuple(f"chain_{n}" for n in range(2, 9))
-#: The nonlinear models, whose reachable ratios are a cone.
+#: The nonlinear models, whose reachable ratios are a cone (each gets a Table 1 spec where its cone
+#: reaches the row: fits/make_table1_model_specs.py).
 NONLINEAR = ("cooperative", "ding2003")
 
 
@@ -27,6 +28,13 @@ def shortest_chain(t_c: float, t_half: float) -> str:
         if get_model(name).reachability(t_c, t_half).feasible:
             return name
     return "none"
+
+
+def cone_reaches(name: str, t_c: float, t_half: float, latency: float) -> bool:
+    """Whether the cone model ``name`` reaches the pair with a latency from 0 to ``latency``
+    (ms): the ratio t_half / (t_c - latency) only grows with it, so the two ends decide."""
+    return any(get_model(name).reachability(start, t_half).feasible
+               for start in (t_c, t_c - latency))
 
 
 def rows():
@@ -49,8 +57,7 @@ def rows():
             "raikova_power": get_model("raikova").reachability(t_c, t_half).summary[
                 "power_needed"],
             "fuglevand_sd": fuglevand.distance_sd,
-            **{name: any(get_model(name).reachability(start, t_half).feasible
-                         for start in (t_c, t_c - latency)) for name in NONLINEAR},
+            **{name: cone_reaches(name, t_c, t_half, latency) for name in NONLINEAR},
         })
     return out
 

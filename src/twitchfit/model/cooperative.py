@@ -152,9 +152,7 @@ class Cooperative(TwitchModel):
 
     def gain_for_peak(self, values: dict, f_peak: float) -> dict:
         """The ``amplitude`` whose twitch with the shape ``values`` peaks at ``f_peak``."""
-        from .ratio_cone import gain_for_peak
-
-        return gain_for_peak(self, values, "amplitude", f_peak)
+        return {"amplitude": f_peak / float(self.shape_features(values)["f_peak"][0])}
 
     def derived(self, values: dict, mechanics: dict | None = None) -> dict:
         return {"tetanic_force": values["amplitude"] * values["c50"] / values["k3"]}

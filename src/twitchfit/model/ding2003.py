@@ -131,8 +131,7 @@ class Ding2003(TwitchModel):
         return {name: scaled[name] for name in reference}
 
     def gain_for_peak(self, values: dict, f_peak: float) -> dict:
-        """The ``scaling_factor`` whose twitch with the shape ``values`` peaks at ``f_peak``."""
-        from .ratio_cone import gain_for_peak
-
-        return gain_for_peak(self, {"r0_offset": PUBLISHED["r0_offset"], **values},
-                             "scaling_factor", f_peak)
+        """The ``scaling_factor`` whose twitch with the shape ``values`` peaks at ``f_peak``
+        (``r0_offset`` at its default where not given: a single twitch does not feel it)."""
+        shape = self.shape_features({"r0_offset": PUBLISHED["r0_offset"], **values})
+        return {"scaling_factor": f_peak / float(shape["f_peak"][0])}

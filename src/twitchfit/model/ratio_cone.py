@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from .base import Reachability
 
 
@@ -82,15 +80,9 @@ def time_scaled(model, reference: dict, powers: dict, t_c: float, t_half=None) -
     -------
     dict of str to float
     """
-    features = model.shape_features({name: np.array([value]) for name, value in reference.items()})
+    features = model.shape_features(reference)
     scale = t_c / float(features["t_c"][0])
     if t_half is not None:
         scale = math.sqrt(scale * t_half / float(features["t_half"][0]))
     return {name: value * scale ** powers[name] for name, value in reference.items()}
 
-
-def gain_for_peak(model, values: dict, gain_name: str, f_peak: float) -> dict:
-    """The force scale ``gain_name`` whose twitch with the shape ``values`` peaks at ``f_peak``
-    (the force is proportional to it)."""
-    shape = model.shape_features({name: np.array([value]) for name, value in values.items()})
-    return {gain_name: f_peak / float(shape["f_peak"][0])}
