@@ -9,8 +9,9 @@ Figures, all measured in this run:
 
 (a) the frog 10 °C fit (fits/frog_tibialis_10C.toml): least squares and a converged posterior
     together, seconds (target: under 10 s on a 2-core machine). Numba's JIT is warmed up first.
-(b) every spec in fits/ fitted and written (figures, NetCDF) with ``--jobs 2``, seconds (target:
-    under 3 minutes).
+(b) the 20 specs of the batch issue 11 timed (:data:`ISSUE_BATCH`) fitted and written (figures,
+    NetCDF) with ``--jobs 2``, seconds (target: under 30 s); (b2) every spec in fits/ likewise
+    (target: under 3 minutes).
 (c) cost per posterior sample of twitchfit's sampler against lmfit's built-in ``Minimizer.emcee``
     driving a ``solve_ivp`` residual on the same spec (RK45 at ode45's default tolerances, features
     read off a 0.1 ms grid: what a port of the paper's MATLAB script would do), extrapolated from a
@@ -93,10 +94,19 @@ def write_seconds(result, repeats: int = 2) -> tuple[float, float]:
     return min(every), min(now)
 
 
-def all_specs_seconds(jobs: int) -> tuple[float, list]:
+#: The 20 specs of the batch issue 11 timed (``fits/`` when it was filed): the two frog specs and
+#: the 18 Table 1 rows; the specs added since (AR(1) trace, temperature, pooling, tetanus) are in
+#: (b2).
+ISSUE_BATCH = ("frog_tibialis_10C.toml", "frog_tibialis_10C_trace.toml", "table1_*.toml")
+
+
+def all_specs_seconds(jobs: int, patterns=("*.toml",)) -> tuple[float, list]:
+    """``run_batch`` of the specs in ``fits/`` matching ``patterns`` into a temporary folder (every
+    result folder written, as ``twitchfit fit`` writes it), seconds."""
     from twitchfit.fit.batch import run_batch
 
-    specs = sorted(glob.glob(str(ROOT / "fits" / "*.toml")))
+    specs = sorted({path for pattern in patterns
+                    for path in glob.glob(str(ROOT / "fits" / pattern))})
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()
         items = run_batch(specs, out, jobs=jobs, progress=False)
@@ -181,15 +191,15 @@ def interleaved_per_sample(rounds: int = 7, our_steps: int = 300) -> tuple[float
     measured in turns (``rounds`` rounds; medians), so that a change of the machine's load
     affects both alike.
 
-    twitchfit's figure is emcee with :class:`twitchfit.fit.sampling.EnsembleSampler` and
-    the default ``[mcmc] moves`` (:mod:`twitchfit.fit.moves`) on the frog problem's log
-    posterior, ``our_steps`` steps of 32 walkers from the least-squares optimum's ball: the
+    twitchfit's figure is the fit's sampler (:func:`twitchfit.fit.sampling.advance`: the
+    default ``[mcmc] moves``, compiled steps where the problem allows, as here) on the frog
+    problem, ``our_steps`` steps of 32 walkers from the least-squares optimum's ball: the
     sampling of the fit without its convergence checks.
     """
     from twitchfit.fit.least_squares import fit_least_squares
     from twitchfit.fit.moves import make_moves
     from twitchfit.fit.pipeline import build_problem
-    from twitchfit.fit.sampling import EnsembleSampler, initial_ball
+    from twitchfit.fit.sampling import EnsembleSampler, advance, initial_ball
     from twitchfit.inputs.spec import McmcSettings, load_spec
 
     problem = build_problem(load_spec(FROG)).problem
@@ -200,7 +210,8 @@ def interleaved_per_sample(rounds: int = 7, our_steps: int = 300) -> tuple[float
         sampler = EnsembleSampler(32, problem.ndim, problem.log_posterior, vectorize=True,
                                   moves=make_moves(McmcSettings().moves))
         begin = time.perf_counter()
-        sampler.run_mcmc(start, our_steps, progress=False)
+        for _ in advance(sampler, problem, start, our_steps, check_every=500):
+            pass  # the fit's own steps: compiled for this problem (fit/compiled_stretch.py)
         ours.append((time.perf_counter() - begin) / (our_steps * 32))
         theirs.append(lmfit_numpy_baseline_seconds_per_sample(n_steps=3))
     return float(np.median(ours)), float(np.median(theirs))
@@ -278,12 +289,14 @@ def main(argv=None) -> int:
           f"{result.timings['sampling_s']:.2f} s, {post.n_steps} steps, converged "
           f"{post.converged}); target < 10 s")
     if not args.quick:
-        batch_seconds, items = all_specs_seconds(args.jobs)
-        statuses = {}
-        for item in items:
-            statuses[item.status] = statuses.get(item.status, 0) + 1
-        print(f"(b) all {len(items)} specs in fits/, --jobs {args.jobs}: {batch_seconds:.1f} s "
-              f"({statuses}); target < 180 s")
+        for label, patterns, target in (("(b) the issue's", ISSUE_BATCH, "30 s (issue 11)"),
+                                        ("(b2) all", ("*.toml",), "180 s")):
+            batch_seconds, items = all_specs_seconds(args.jobs, patterns)
+            statuses = {}
+            for item in items:
+                statuses[item.status] = statuses.get(item.status, 0) + 1
+            print(f"{label} {len(items)} specs in fits/, --jobs {args.jobs}: "
+                  f"{batch_seconds:.1f} s ({statuses}); target < {target}")
     baseline = lmfit_baseline_seconds_per_sample()
     print(f"(c) per posterior sample: twitchfit {ours * 1e6:.1f} us, lmfit Minimizer.emcee + "
           f"solve_ivp {baseline * 1e6:.0f} us; speed-up {baseline / ours:.0f}x; target >= 100x")

@@ -9,7 +9,8 @@ Usage (from the repository root)::
 
 Each round runs, in a fresh interpreter per checkout (this one's ``src`` and ``--before``, in
 turns, each taking each place in turn), emcee with :class:`twitchfit.fit.sampling.EnsembleSampler`
-and the stretch move (``make_moves("stretch")``; ``sampling.MOVES`` before that key) on
+and the stretch move (``make_moves("stretch")``; ``sampling.MOVES`` before that key), stepped as
+the fit steps it (``sampling.advance``, compiled steps; emcee's ``run_mcmc`` before it), on
 ``fits/frog_tibialis_10C.toml``'s problem: ``--steps``
 steps of 32 walkers from the least-squares optimum's ball (the fit's sampling without its
 convergence checks), after a warm-up of 50 steps; and 2,000 calls of ``Problem.log_posterior`` on
@@ -40,6 +41,10 @@ try:  # the [mcmc] moves key; a checkout from before it has sampling.MOVES
 except ImportError:
     from twitchfit.fit.sampling import MOVES
 from twitchfit.inputs.spec import load_spec
+try:  # the fit's stepping (compiled steps); a checkout from before it runs emcee's loop
+    from twitchfit.fit.sampling import advance
+except ImportError:
+    advance = None
 steps = int(sys.argv[1])
 problem = build_problem(load_spec(sys.argv[2])).problem
 least = fit_least_squares(problem, n_starts=2, seed=1)
@@ -49,7 +54,11 @@ def run(n):
                               moves=MOVES())
     sampler.random_state = np.random.RandomState(7).get_state()
     begin = time.perf_counter()
-    sampler.run_mcmc(start, n, progress=False)
+    if advance is None:
+        sampler.run_mcmc(start, n, progress=False)
+    else:  # the fit's own steps (compiled where the problem allows)
+        for _ in advance(sampler, problem, start, n, check_every=500):
+            pass
     return time.perf_counter() - begin, sampler
 run(50)
 seconds, sampler = run(steps)

@@ -12,6 +12,10 @@ class InterruptAfter:
     def __getattr__(self, name):
         return getattr(self._problem, name)
 
+    def compiled_log_posterior(self):
+        """None: the sampler must call :meth:`log_posterior` (the compiled steps never do)."""
+        return None
+
     def log_posterior(self, u):
         self._left -= 1
         if self._left <= 0:

@@ -54,7 +54,7 @@ def _prior_row(prior) -> tuple[float, float, float, float] | None:
 
 
 @numba.njit(cache=True)
-def _ensemble_kernel(u, table, order, theta, prior, jacobian):
+def ensemble_kernel(u, table, order, theta, prior, jacobian):
     walkers, ndim = u.shape
     for m in range(walkers):
         inside = True
@@ -151,5 +151,5 @@ class EnsemblePrior:
         walkers = u.shape[0]
         theta = np.empty_like(u)
         log_prior, log_jacobian = np.empty(walkers), np.empty(walkers)
-        _ensemble_kernel(u, self.table, self.order, theta, log_prior, log_jacobian)
+        ensemble_kernel(u, self.table, self.order, theta, log_prior, log_jacobian)
         return theta, log_prior, log_jacobian

@@ -41,6 +41,7 @@ from ..model.registry import get_model
 from ..model.uniform_grid import uniform_step
 from ..model.vocabulary import FEATURE_UNITS, NUISANCE_PARAMETERS
 from .autoregressive import ARProcess
+from .compiled_posterior import AR1, NO_TRACE, NUISANCES, WHITE, CompiledPosterior
 from .ensemble_prior import EnsemblePrior
 from .features_likelihood import add_features_target
 from .heterogeneity import HETEROGENEITY, total_spreads
@@ -571,6 +572,82 @@ class Problem:
             out[good] += jacobian[good] + self.log_likelihood(theta[good])
         out[~np.isfinite(out)] = -np.inf
         return out
+
+    def compiled_log_posterior(self) -> CompiledPosterior | None:
+        """The compiled form of :meth:`log_posterior`
+        (:class:`twitchfit.fit.compiled_posterior.CompiledPosterior`), or None where there is
+        none.
+
+        It exists for a fit of a model with compiled kernels
+        (:attr:`~twitchfit.model.base.TwitchModel.compiled_shape`: the biomimetic cascade) to
+        features targets and at most one evenly spaced single-twitch force trace with white or
+        AR(1) noise (no heterogeneity, no conditions of their own), with a compiled prior, whose
+        rates are varied within positive finite bounds or fixed, and whose gain and other
+        quantities (:data:`~twitchfit.fit.compiled_posterior.NUISANCES`) are varied or fixed
+        (not computed from varied parameters, as the cascade's amplitude is from a varied
+        k1_star).
+        """
+        uniform = [step is not None for step in self._index["steps"]]
+        rates, gain = self.model.compiled_shape, self.model.compiled_gain
+        if (type(self) is not Problem or not rates or not (self.features or self.traces)
+                or len(self.traces) > 1 or not all(uniform)
+                or HETEROGENEITY in self._index["declared"]
+                or self._index["ensemble_prior"] is None):
+            return None
+        trace = self.traces[0] if self.traces else None
+        if trace is not None and (trace.kind != "force" or trace.is_train
+                                  or trace.noise not in ("white", "ar1")):
+            return None
+        column = self._index["column"]
+        full = self.full_parameters(self._index["initial"][None, :])
+        stated_sd = trace is not None and trace.noise_sd is not None
+        if stated_sd:
+            full["noise_sd"] = float(trace.noise_sd)
+        used = {*rates, gain, "onset", "scale"}
+        if trace is not None:
+            used |= {"baseline", "noise_sd"} | ({"noise_ar1"} if trace.noise == "ar1" else set())
+        sources, fixed = [], []
+        for name in (*rates, gain, *NUISANCES):
+            j = None if (name == "noise_sd" and stated_sd) else column.get(name)
+            if j is not None:
+                if name in rates and not (self._index["lower"][j] > 0.0
+                                          and np.isfinite(self._index["upper"][j])):
+                    return None
+                sources.append(j)
+                fixed.append(0.0)
+            elif name not in used:
+                sources.append(-1)
+                fixed.append(0.0)
+            elif full.get(name) is not None and np.ndim(full[name]) == 0:
+                sources.append(-1)
+                fixed.append(float(full[name]))
+            else:  # computed from varied parameters (the amplitude from a varied k1_star)
+                return None
+        values = np.zeros((len(self.features), 3))
+        spreads = np.ones((len(self.features), 3))
+        counts, log_sigmas, constants = [], [], []
+        for row, (target_values, target_spreads, log_sigma) in enumerate(self._index["features"]):
+            count = len(target_values)
+            values[row, :count] = target_values
+            spreads[row, :count] = target_spreads
+            counts.append(count)
+            log_sigmas.append(log_sigma)
+            constants.append(0.5 * count * _LOG_2PI)
+        prior = self._index["ensemble_prior"]
+        if trace is None:
+            time, step, data, noise, constant = np.empty(0), 1.0, np.empty(0), NO_TRACE, 0.0
+        else:
+            time = np.ascontiguousarray(trace.time_ms, dtype=np.float64)
+            step = float(self._index["steps"][0])
+            data = np.ascontiguousarray(trace.signal, dtype=np.float64)
+            noise = AR1 if trace.noise == "ar1" else WHITE
+            constant = 0.5 * trace.signal.size * _LOG_2PI
+        return CompiledPosterior(prior.table, prior.order, np.array(sources, dtype=np.int64),
+                                 np.array(fixed), values, spreads,
+                                 np.array(counts, dtype=np.int64).reshape(-1),
+                                 np.array(log_sigmas, dtype=float).reshape(-1),
+                                 np.array(constants, dtype=float).reshape(-1), time, step, data,
+                                 noise, constant)
 
     # -- derived quantities ----------------------------------------------------------------------
     def derived(self, theta) -> dict[str, np.ndarray]:

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import FitError
 from ..files import finite_or_none
+from . import compiled_stretch
 from .autocorrelation import GrowingChainTime
 from .moves import make_moves
 from .problem import Problem
@@ -38,6 +39,10 @@ BALL_SCALE = 1e-3
 #: On the three frog specs the Gaussian start did not lower the steps to convergence
 #: (benchmarks/bench_sampler.py), so the ball stays.
 START = "ball"
+#: Run the stretch move's steps compiled where the problem has a compiled log posterior
+#: (:mod:`twitchfit.fit.compiled_stretch`; the same chain as emcee's loop). False: always emcee's
+#: loop (benchmarks compare the two).
+COMPILED = True
 
 
 class EnsembleSampler(emcee.EnsembleSampler):
@@ -166,6 +171,27 @@ def initial_ball(problem: Problem, centre, nwalkers: int, rng) -> tuple[np.ndarr
     return np.array(starts), widened
 
 
+def advance(sampler, problem: Problem, initial, iterations: int, check_every: int,
+            skip_initial_state_check: bool = False):
+    """Run ``iterations`` steps of ``sampler`` (whose log probability is ``problem``'s) from
+    ``initial``, yielding the number of steps of each block once it is in the backend.
+
+    The compiled stretch steps (:mod:`twitchfit.fit.compiled_stretch`, in blocks that end at
+    multiples of ``check_every``) where the problem and the moves allow it and
+    :data:`COMPILED` is true; else emcee's loop (:meth:`EnsembleSampler.sample`), one step at a
+    time. Both give the same chain.
+    """
+    posterior = problem.compiled_log_posterior() if COMPILED else None
+    if compiled_stretch.usable(sampler, posterior):
+        yield from compiled_stretch.compiled_steps(
+            sampler, initial, iterations, posterior, check_every,
+            skip_initial_state_check=skip_initial_state_check)
+        return
+    for _ in sampler.sample(initial, iterations=iterations, progress=False,
+                            skip_initial_state_check=skip_initial_state_check):
+        yield 1
+
+
 def sample_posterior(problem: Problem, centre, settings, progress=None,
                      progress_callback=None, checkpoint=None,
                      resume: bool = False) -> PosteriorResult:
@@ -255,9 +281,10 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
             if not (interrupted_check and check(sampler.iteration)):
                 # A resumed state was already accepted as a start once: emcee's check is not
                 # repeated.
-                for _ in sampler.sample(initial, iterations=remaining, progress=False,
+                for advanced in advance(sampler, problem, initial, remaining,
+                                        settings.check_every,
                                         skip_initial_state_check=saved is not None):
-                    bar.update(1)
+                    bar.update(advanced)
                     if stop_requested():
                         raise KeyboardInterrupt
                     if sampler.iteration % settings.check_every:

@@ -39,6 +39,41 @@ def _is_default(name: str, value) -> bool:
                                                   and value == default)
 
 
+def start_state(sampler, initial_state, iterations: int, skip_initial_state_check=False):
+    """emcee's preparation of a run of ``iterations`` steps: the initial state checked, its log
+    probability computed where it is missing, the sampler's random state set from it, and the
+    backend given room for the steps (without copying an empty chain; see the module
+    docstring).
+
+    Returns
+    -------
+    emcee.state.State
+        A copy of the initial state, with its log probability.
+    """
+    state = State(initial_state, copy=True)
+    if np.shape(state.coords) != (sampler.nwalkers, sampler.ndim):
+        raise ValueError(f"incompatible input dimensions {np.shape(state.coords)}")
+    if not skip_initial_state_check and not walkers_independent(state.coords):
+        raise ValueError("Initial state has a large condition number. Make sure that your "
+                         "walkers are linearly independent for the best performance")
+    sampler.random_state = state.random_state  # emcee's: a missing state changes nothing
+    if state.log_prob is None:
+        state.log_prob, state.blobs = sampler.compute_log_prob(state.coords)
+    if np.shape(state.log_prob) != (sampler.nwalkers,):
+        raise ValueError("incompatible input dimensions")
+    if np.any(np.isnan(state.log_prob)):
+        raise ValueError("The initial log_prob was NaN")
+    backend = sampler.backend
+    if (type(backend) is not emcee.backends.Backend or state.blobs is not None
+            or len(backend.chain)):
+        backend.grow(iterations, state.blobs)
+    else:  # emcee's grow of an empty chain, without copying it into a new array
+        backend._check_blobs(None)
+        backend.chain = np.empty((iterations, backend.nwalkers, backend.ndim), dtype=backend.dtype)
+        backend.log_prob = np.empty((iterations, backend.nwalkers), dtype=backend.dtype)
+    return state
+
+
 def sample_steps(sampler, initial_state, iterations=1, skip_initial_state_check=False,
                  progress=False, **options):
     """:meth:`emcee.EnsembleSampler.sample` with the state copied only where it is read.
@@ -63,27 +98,9 @@ def sample_steps(sampler, initial_state, iterations=1, skip_initial_state_check=
             sampler, initial_state, iterations=iterations,
             skip_initial_state_check=skip_initial_state_check, progress=progress, **options)
         return
-    state = State(initial_state, copy=True)
-    if np.shape(state.coords) != (sampler.nwalkers, sampler.ndim):
-        raise ValueError(f"incompatible input dimensions {np.shape(state.coords)}")
-    if not skip_initial_state_check and not walkers_independent(state.coords):
-        raise ValueError("Initial state has a large condition number. Make sure that your "
-                         "walkers are linearly independent for the best performance")
-    sampler.random_state = state.random_state  # emcee's: a missing state changes nothing
-    if state.log_prob is None:
-        state.log_prob, state.blobs = sampler.compute_log_prob(state.coords)
-    if np.shape(state.log_prob) != (sampler.nwalkers,):
-        raise ValueError("incompatible input dimensions")
-    if np.any(np.isnan(state.log_prob)):
-        raise ValueError("The initial log_prob was NaN")
+    state = start_state(sampler, initial_state, iterations, skip_initial_state_check)
     backend = sampler.backend
     copy_each_step = type(backend) is not emcee.backends.Backend  # only emcee's never reads it
-    if copy_each_step or state.blobs is not None or len(backend.chain):
-        backend.grow(iterations, state.blobs)
-    else:  # emcee's grow of an empty chain, without copying it into a new array
-        backend._check_blobs(None)
-        backend.chain = np.empty((iterations, backend.nwalkers, backend.ndim), dtype=backend.dtype)
-        backend.log_prob = np.empty((iterations, backend.nwalkers), dtype=backend.dtype)
     random = sampler._random
     model = Model(sampler.log_prob_fn, sampler.compute_log_prob, map, random)
     moves, weights = sampler._moves, sampler._weights

@@ -131,6 +131,13 @@ class TwitchModel:
     #: other shape parameters get the prior class's sigma(log), the uncertainty of the twitch's
     #: time scale, which says nothing about e.g. a Hill coefficient.
     dimensionless_priors: dict = {}
+    #: The parameters of the cascade's compiled kernels (features by root finding, the trace's
+    #: residual sums on an even grid) in their order, and the force's gain, where the model's
+    #: force is the cascade's shape times that gain: then a fit's log posterior can be one
+    #: compiled function (:mod:`twitchfit.fit.compiled_posterior`). Empty for every other
+    #: model (a subclass that changes the shape must empty them).
+    compiled_shape: tuple = ()
+    compiled_gain: str = ""
 
     # -- vocabulary --------------------------------------------------------------------------------
     @property

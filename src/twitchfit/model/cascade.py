@@ -53,6 +53,8 @@ class Cascade(TwitchModel):
     derived_units = {"tau3": "ms", "tau2_star": "ms", "c1": "force ms/length",
                      "c12": "force ms/length", "c2": "force ms/length"}
     mechanics = True
+    compiled_shape = ("k1", "k2", "k3")
+    compiled_gain = "amplitude"
     short_title = "linear cascade"
     boundary_description = "k1 = k2 = k3"
     derived_meanings = {

@@ -130,16 +130,23 @@ def half_relaxation_point_scalar(t_peak, k1, k2, k3):
 
 
 @numba.njit(cache=True)
+def unit_shape_features_scalar(k1, k2, k3):
+    """``(t_c, t_half, f_peak)`` of the unit-amplitude shape for valid rates (1/ms): ms, ms and
+    model force units per unit amplitude; for compiled callers (no checks)."""
+    peak = contraction_time_scalar(k1, k2, k3)
+    return (peak, half_relaxation_point_scalar(peak, k1, k2, k3) - peak,
+            math.exp(_log_force_shape(peak, k1, k2, k3)))
+
+
+@numba.njit(cache=True)
 def _features_kernel(k1, k1_star, k2, k2_star, k3, p0, t_c, t_half, f_peak, impulse):
     column, index = first_invalid(k1, k1_star, k2, k2_star, k3, p0)
     if column >= 0:
         return column, index
     for i in range(k1.shape[0]):
-        peak = contraction_time_scalar(k1[i], k2[i], k3[i])
-        t_c[i] = peak
-        t_half[i] = half_relaxation_point_scalar(peak, k1[i], k2[i], k3[i]) - peak
+        t_c[i], t_half[i], shape = unit_shape_features_scalar(k1[i], k2[i], k3[i])
         amplitude = p0[i] * k1_star[i] * k2_star[i]
-        f_peak[i] = amplitude * math.exp(_log_force_shape(peak, k1[i], k2[i], k3[i]))
+        f_peak[i] = amplitude * shape
         impulse[i] = amplitude / (k1[i] * k2[i] * k3[i])
     return -1, -1
 

@@ -211,3 +211,12 @@ def sum_of_squares_uniform(time, step, k1, k2, k3, onset, gain, baseline, data, 
                     signal == "calcium", _WHITE_SUMS if phi is None else _AR1_SUMS, _NO_STORE,
                     gain, baseline, data, k1 if phi is None else phi, sums)
     return sums
+
+
+@numba.njit(cache=True)
+def force_residual_sums(time, step, k1, k2, k3, onset, gain, baseline, data, phi, ar1, sums):
+    """:func:`sum_of_squares_uniform` of the force for compiled callers: every argument an
+    array as documented there (``phi`` read only when ``ar1`` is true), the sums written to
+    ``sums`` (m,)."""
+    _uniform_kernel(time, step, k1, k2, k3, onset, False, _AR1_SUMS if ar1 else _WHITE_SUMS,
+                    np.empty((0, 0)), gain, baseline, data, phi, sums)
