@@ -10,8 +10,9 @@ Figures, all measured in this run:
 (a) the frog 10 °C fit (fits/frog_tibialis_10C.toml): least squares and a converged posterior
     together, seconds (target: under 10 s on a 2-core machine). Numba's JIT is warmed up first.
 (b) the 20 specs of the batch issue 11 timed (:data:`ISSUE_BATCH`) fitted and written (figures,
-    NetCDF) with ``--jobs 2``, seconds (target: under 30 s); (b2) every spec in fits/ likewise
-    (target: under 3 minutes).
+    NetCDF) with ``--jobs 2``, seconds (target: under 30 s); (b1) the same with each fit's
+    ``report.html`` (``twitchfit fit``'s default since it draws them); (b2) every spec in fits/
+    without reports (target: under 3 minutes).
 (c) cost per posterior sample of twitchfit's sampler against lmfit's built-in ``Minimizer.emcee``
     driving a ``solve_ivp`` residual on the same spec (RK45 at ode45's default tolerances, features
     read off a 0.1 ms grid: what a port of the paper's MATLAB script would do), extrapolated from a
@@ -100,16 +101,17 @@ def write_seconds(result, repeats: int = 2) -> tuple[float, float]:
 ISSUE_BATCH = ("frog_tibialis_10C.toml", "frog_tibialis_10C_trace.toml", "table1_*.toml")
 
 
-def all_specs_seconds(jobs: int, patterns=("*.toml",)) -> tuple[float, list]:
+def all_specs_seconds(jobs: int, patterns=("*.toml",), report=False) -> tuple[float, list]:
     """``run_batch`` of the specs in ``fits/`` matching ``patterns`` into a temporary folder (every
-    result folder written, as ``twitchfit fit`` writes it), seconds."""
+    result folder written; with ``report`` each with its ``report.html``, as ``twitchfit fit``
+    writes it by default), seconds."""
     from twitchfit.fit.batch import run_batch
 
     specs = sorted({path for pattern in patterns
                     for path in glob.glob(str(ROOT / "fits" / pattern))})
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()
-        items = run_batch(specs, out, jobs=jobs, progress=False)
+        items = run_batch(specs, out, jobs=jobs, progress=False, report=report)
         return time.perf_counter() - start, items
 
 
@@ -289,9 +291,11 @@ def main(argv=None) -> int:
           f"{result.timings['sampling_s']:.2f} s, {post.n_steps} steps, converged "
           f"{post.converged}); target < 10 s")
     if not args.quick:
-        for label, patterns, target in (("(b) the issue's", ISSUE_BATCH, "30 s (issue 11)"),
-                                        ("(b2) all", ("*.toml",), "180 s")):
-            batch_seconds, items = all_specs_seconds(args.jobs, patterns)
+        for label, patterns, report, target in (
+                ("(b) the issue's", ISSUE_BATCH, False, "30 s (issue 11)"),
+                ("(b1) with reports, the issue's", ISSUE_BATCH, True, "30 s (issue 11)"),
+                ("(b2) all", ("*.toml",), False, "180 s")):
+            batch_seconds, items = all_specs_seconds(args.jobs, patterns, report)
             statuses = {}
             for item in items:
                 statuses[item.status] = statuses.get(item.status, 0) + 1

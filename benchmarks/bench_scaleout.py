@@ -3,7 +3,8 @@
 Usage (from the repository root)::
 
     python benchmarks/bench_scaleout.py                      # 8 SBC replicates per configuration
-    python benchmarks/bench_scaleout.py --n 1000 --workers 1 2 8   # the full study, hours here
+    python benchmarks/bench_scaleout.py --n 100                 # the throughput table
+    python benchmarks/bench_scaleout.py --n 1000 --workers 2 --no-local   # 1,000 on one cluster
     python benchmarks/bench_scaleout.py --spec fits/frog_tibialis_10C_trace.toml --n 4
 
 Runs ``--n`` replicates of the SBC study of ``--spec`` (``twitchfit.fit.calibration.run_study``,
@@ -18,7 +19,7 @@ the code behind ``twitchfit validate sbc``) in each configuration, all in this r
 For each: wall time (cluster start-up not counted, shown apart), replicates per minute, the
 speed-up over (a), and the hours 1,000 replicates would take at that rate. It also checks that
 every configuration gave the same replicates as (a) (the numbers come from the seed and the index,
-wherever a replicate runs).
+wherever a replicate runs). With ``--no-local`` only the clusters run, the first the reference.
 """
 from __future__ import annotations
 
@@ -43,6 +44,9 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2, 4],
                         help="Dask worker processes per cluster (1 2 4)")
+    parser.add_argument("--no-local", action="store_true",
+                        help="skip (a) and (b): only the Dask clusters, the first of them the "
+                        "reference (a long study on a cluster alone)")
     args = parser.parse_args(argv)
 
     import distributed
@@ -61,8 +65,9 @@ def main(argv=None) -> int:
         print(f"  {label}: {rows[-1][1]:.1f} s", flush=True)  # as it goes; the table follows
         return rows[-1]
 
-    baseline = timed("(a) one process, --jobs 1")
-    timed("(b) local workers, --jobs 2", jobs=2)
+    if not args.no_local:
+        timed("(a) one process, --jobs 1")
+        timed("(b) local workers, --jobs 2", jobs=2)
     startups = {}
     for workers in args.workers:
         start = time.perf_counter()
@@ -71,8 +76,9 @@ def main(argv=None) -> int:
             startups[workers] = time.perf_counter() - start
             timed(f"(c) Dask LocalCluster, {workers} worker process{'es' * (workers > 1)}",
                   dask_scheduler=cluster.scheduler_address)
-    print("| configuration | wall time | replicates/min | speed-up over (a) "
-          "| 1,000 replicates | same replicates as (a) |")
+    baseline = rows[0]
+    print(f"| configuration | wall time | replicates/min | speed-up over {baseline[0][:3]} "
+          f"| 1,000 replicates | same replicates as {baseline[0][:3]} |")
     print("|---|---|---|---|---|---|")
     for label, seconds, replicates in rows:
         rate = args.n / seconds * 60.0

@@ -1,5 +1,6 @@
-"""Reports written with the fit (``twitchfit fit --report``) and drawn in worker processes
-(``report --index --jobs``): the same bytes as ``twitchfit report`` writes afterwards, one by one.
+"""Reports written with the fit (``twitchfit fit``, unless ``--no-report``) and drawn in worker
+processes (``report --index --jobs``): the same bytes as ``twitchfit report`` writes afterwards, one
+by one.
 
 The reference is :func:`write_report_if_stale` on a copy of the result folder without its report,
 in this process: the report ``fit --report`` left in the folder must equal it byte for byte
@@ -80,3 +81,13 @@ def test_index_jobs_writes_what_one_process_writes(fitted_with_report, tmp_path)
 def test_report_jobs_needs_index(tmp_path, capsys):
     assert main(["report", str(tmp_path), "--jobs", "2"]) == 2
     assert "--jobs" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("options, written", [((), True), (("--report",), True),
+                                              (("--no-report",), False)])
+def test_fit_writes_the_report_unless_told_not_to(tmp_path, options, written):
+    spec = features_spec(tmp_path, "small", 40.0, 2.0, 50.0, 2.5, max_steps=500, n_starts=2)
+    results = tmp_path / "results"
+    assert main(["fit", str(spec), "--out", str(results), "--no-progress", *options]) in (0, 1)
+    assert (results / "small" / REPORT_FILE).exists() is written

@@ -26,6 +26,7 @@ from twitchfit.fit.pipeline import build_problem, chain_fingerprint, run_fit
 from twitchfit.fit.sampling import sample_posterior
 from twitchfit.inputs.spec import load_spec
 from twitchfit.results.folder import FIGURES, POSTERIOR_FILE, SUMMARY_FILE
+from twitchfit.results.report.javascript import ASSETS_FOLDER
 
 #: Every test here runs fits or subprocesses (minutes in all): ``-m "not slow"`` skips them.
 pytestmark = pytest.mark.slow
@@ -292,8 +293,8 @@ def test_two_batches_into_one_folder_and_database_at_once(spec_path, tmp_path):
         _, err = process.communicate(timeout=300)
         assert process.returncode == 0, err
     folder = out / "resume_frog"
-    # no partial, old or chain files
-    assert sorted(p.name for p in out.iterdir()) == ["resume_frog"]
+    # no partial, old or chain files: the result folder and its report's shared plotly.js
+    assert sorted(p.name for p in out.iterdir()) == [ASSETS_FOLDER, "resume_frog"]
     assert _fit_cli(spec_path, tmp_path / "alone") == 0
     _assert_same_folder(tmp_path / "alone" / "resume_frog", folder)
 

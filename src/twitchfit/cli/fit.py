@@ -209,9 +209,14 @@ def _add_fit(commands) -> None:
     fit.add_argument("--resume", action="store_true",
                      help="continue interrupted chains (OUT/<name>.chain.h5) and keep result "
                      "folders that are up to date with their spec and data")
-    fit.add_argument("--report", action="store_true",
-                     help="also write each fit's report.html (as twitchfit report would; "
-                     "report --index then finds it current)")
+    reports = fit.add_mutually_exclusive_group()
+    reports.add_argument("--no-report", dest="report", action="store_false",
+                         help="do not draw each fit's report.html now (twitchfit report "
+                         "--index draws it later, about a second a fit)")
+    reports.add_argument("--report", dest="report", action="store_true",
+                         help="write each fit's report.html with its folder (the default; as "
+                         "twitchfit report would, so report --index finds it current)")
+    fit.set_defaults(report=True)
     fit.add_argument("--json", action="store_true", help="print a plain-JSON list of outcomes")
     fit.set_defaults(handler=_command_fit)
 

@@ -113,6 +113,26 @@ def log_posterior_kernel(u, table, order, sources, fixed, values, spreads, count
         out[walker] = value if math.isfinite(value) else -np.inf
 
 
+@numba.njit(cache=True)
+def features_residual_kernel(theta, sources, fixed, values, spreads, counts, out):
+    """The standardised residuals ``(predicted - value) / spread`` of every features target, in
+    order, for one parameter set ``theta`` (1, ndim; natural values) into ``out``: those of
+    :meth:`twitchfit.fit.problem.Problem.residuals`, bit for bit."""
+    t_c, t_half, f_peak = unit_shape_features_scalar(_quantity(theta, 0, sources, fixed, _FIRST),
+                                                     _quantity(theta, 0, sources, fixed, _SECOND),
+                                                     _quantity(theta, 0, sources, fixed, _THIRD))
+    t_c = t_c + _quantity(theta, 0, sources, fixed, _ONSET)
+    f_peak = f_peak * (_quantity(theta, 0, sources, fixed, _GAIN)
+                       * _quantity(theta, 0, sources, fixed, _SCALE))
+    position = 0
+    for target in range(values.shape[0]):
+        out[position] = (t_c - values[target, 0]) / spreads[target, 0]
+        out[position + 1] = (t_half - values[target, 1]) / spreads[target, 1]
+        if counts[target] > 2:
+            out[position + 2] = (f_peak - values[target, 2]) / spreads[target, 2]
+        position += counts[target]
+
+
 @dataclass(frozen=True)
 class CompiledPosterior:
     """The arrays :func:`log_posterior_kernel` needs for one problem.
@@ -166,6 +186,16 @@ class CompiledPosterior:
         return (self.table, self.order, self.sources, self.fixed, self.values, self.spreads,
                 self.counts, self.log_sigmas, self.constants, self.time, self.step, self.data,
                 self.trace_noise, self.trace_constant)
+
+    def features_residuals(self, theta) -> np.ndarray:
+        """The features targets' standardised residuals of one parameter set ``theta`` (ndim,
+        natural values), concatenated in target order (what least squares minimises for a
+        problem without traces)."""
+        theta = np.ascontiguousarray(theta, dtype=np.float64).reshape(1, -1)
+        out = np.empty(int(np.sum(self.counts)))
+        features_residual_kernel(theta, self.sources, self.fixed, self.values, self.spreads,
+                                 self.counts, out)
+        return out
 
     def evaluate(self, u) -> np.ndarray:
         """The log posterior of walkers ``u`` (m, ndim), shape (m,)."""

@@ -433,6 +433,11 @@ class Problem:
     def residuals(self, theta, noise_sd=None) -> np.ndarray:
         """Weighted residuals ``(model - data) / spread`` for one parameter set (natural values,
         ndim)."""
+        if "compiled" not in self._index:
+            self._index["compiled"] = self.compiled_log_posterior()
+        compiled = self._index["compiled"]
+        if compiled is not None and not self.traces:  # one compiled call, the same numbers
+            return compiled.features_residuals(theta)
         parts = self._standardised(np.asarray(theta, dtype=float)[None, :], noise_sd)
         return np.concatenate([z[0] for z, _ in parts]) if parts else np.zeros(0)
 
