@@ -20,8 +20,9 @@ Figures, all measured in this run:
 (c2) the same against ``Minimizer.emcee`` driving a NumPy closed-form residual (the force on a
     0.1 ms grid, features read off it: what a user with the closed form writes; target: at least
     60x).
-(c3) (c2) measured in turns, 7 rounds of each (twitchfit: 300 emcee steps on the frog problem,
-    without the fit's convergence checks), medians: the ratio holds when the load changes.
+(c3) (c2) measured in turns, 7 rounds of each (twitchfit: 300 steps of the fit's sampler on the
+    frog problem, without the fit's convergence checks; lmfit: :data:`BASELINE_STEPS` steps),
+    medians: the ratio holds when the load changes.
 (d) the frog fit without and with the chain checkpoint.
 (e) writing the frog fit's result folder (``write_result``: figures, ``predictive.csv``,
     ``posterior.nc``, ``summary.json``) with every chain step drawn in ``chains.png`` (before
@@ -161,7 +162,14 @@ def lmfit_baseline_seconds_per_sample(n_steps: int = 6, nwalkers: int = 32) -> f
     return _lmfit_emcee_seconds_per_sample(residual, params, n_steps, nwalkers)
 
 
-def lmfit_numpy_baseline_seconds_per_sample(n_steps: int = 20, nwalkers: int = 32) -> float:
+#: Steps of each run of the NumPy lmfit baseline: lmfit's set-up and result processing are about
+#: 2 ms a run, so a 3-step run costs twice the 40-step run's 57 us a sample (idle, 2026-12-25) and
+#: a 40-step run is within 5 % of a 100-step one.
+BASELINE_STEPS = 40
+
+
+def lmfit_numpy_baseline_seconds_per_sample(n_steps: int = BASELINE_STEPS,
+                                            nwalkers: int = 32) -> float:
     """lmfit Minimizer.emcee with a NumPy closed-form residual on the frog spec: seconds per
     posterior sample.
 
@@ -215,7 +223,7 @@ def interleaved_per_sample(rounds: int = 7, our_steps: int = 300) -> tuple[float
         for _ in advance(sampler, problem, start, our_steps, check_every=500):
             pass  # the fit's own steps: compiled for this problem (fit/compiled_stretch.py)
         ours.append((time.perf_counter() - begin) / (our_steps * 32))
-        theirs.append(lmfit_numpy_baseline_seconds_per_sample(n_steps=3))
+        theirs.append(lmfit_numpy_baseline_seconds_per_sample())
     return float(np.median(ours)), float(np.median(theirs))
 
 

@@ -56,8 +56,9 @@ def main(argv=None) -> int:
         problem, _ = build(noise, np.random.default_rng(args.seed))
         least = fit_least_squares(problem, n_starts=4, seed=1)
         warm = McmcSettings(max_steps=20, check_every=10)
-        for compiled in (True, False):
-            timed_posterior(problem, least.coordinates, warm, compiled)
+        for compiled in (True, False):  # 10 steps can leave a walker unmoved: tau is NaN then
+            with np.errstate(divide="ignore", invalid="ignore"):
+                timed_posterior(problem, least.coordinates, warm, compiled)
         print(f"{noise} noise, {problem.traces[0].signal.size} samples at 10 kHz, "
               f"{problem.ndim} parameters; load average {os.getloadavg()[0]:.1f}")
         runs = {}

@@ -7,8 +7,8 @@ Usage (from the repository root)::
     git archive 25fc53e src | tar -x -C /tmp/before          # the code before this change
     python benchmarks/bench_report.py --results /tmp/idx_results --before /tmp/before/src
 
-Without ``--results`` the script fits ``fits/frog_tibialis_10C.toml`` once with ``--report``
-(about half a minute)
+Without ``--results`` the script fits ``fits/frog_tibialis_10C.toml`` once with ``--report`` (the
+default of ``twitchfit fit`` now; a few seconds)
 and copies the result folder ``--n`` times (default 20) under different names: every copy is drawn
 in full, so the timing is that of 20 fits.
 
@@ -25,9 +25,8 @@ are not timed):
 (d) this code after one fit's ``report.html`` was removed: one report drawn;
 (e) this code with ``--jobs 2`` (two worker processes), no report there yet;
 (g) this code without ``--jobs`` (one worker per core), no report there yet;
-(f) without ``--results``: the copies as ``twitchfit fit --report`` left them (each with its
-    report, which the index finds current; the target, under 5 s for 20 fits, for a user who
-    fits with ``--report``);
+(f) without ``--results``: the copies as ``twitchfit fit`` leaves them (each with its report,
+    which the index finds current; the target, under 5 s for 20 fits, as a user meets it);
 with the ratios (a)/(b), (a)/(c), (a2)/(e), (b)/(c), and the cost of drawing one report,
 ((b) - (c)) / N. ``--cases`` picks some of them (e.g. ``--cases a2,e`` for the two-worker runs).
 With ``--before`` the outputs of (a) and (b) are also compared: each ``report.html`` of (b) without

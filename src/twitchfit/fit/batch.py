@@ -113,7 +113,8 @@ def fit_one(spec_path, out_dir, progress: bool = False, resume: bool = False,
 
 
 def _write_report(folder) -> None:
-    """The ``report.html`` of a result folder about to be published (``fit --report``)."""
+    """The ``report.html`` of a result folder about to be published (``twitchfit fit``, unless
+    ``--no-report``)."""
     from ..results.report.document import write_report_if_stale
 
     write_report_if_stale(folder)

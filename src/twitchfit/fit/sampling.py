@@ -2,7 +2,9 @@
 
 The ensemble is evaluated all at once (``vectorize=True``) with the exact model. Walkers start in a
 small ball around the least-squares optimum, inside the bounds and constraints (:data:`START`);
-they move by the spec's ``[mcmc] moves`` (:mod:`twitchfit.fit.moves`). Every ``check_every``
+they move by the spec's ``[mcmc] moves`` (:mod:`twitchfit.fit.moves`); with the stretch move and a
+problem that has a compiled log posterior, the steps between two checks run in one compiled call
+(:mod:`twitchfit.fit.compiled_stretch`), the same chain as emcee's loop. Every ``check_every``
 steps the integrated autocorrelation time ``tau`` is estimated (emcee's estimator,
 :func:`twitchfit.fit.autocorrelation.integrated_time`); the run is converged when the
 chain is longer than ``min_tau_multiple * tau`` for every parameter and the estimate changed by
