@@ -85,7 +85,9 @@ def log_posterior_kernel(u, table, order, sources, fixed, values, spreads, count
                 squares = squares + z * z
             features = features + (-0.5 * squares - log_sigmas[target] - constants[target])
         total[walker] = features
-    if trace_noise != NO_TRACE and count > 0:
+    # Without a trace ``time`` is None: numba then drops this branch when it compiles (a fit to
+    # twitch times does not compile the trace's kernel).
+    if time is not None and count > 0:
         inputs = np.empty((7, count))  # rates, onset, gain, baseline, phi of the good walkers
         for i in range(count):
             walker = good[i]
@@ -154,12 +156,12 @@ class CompiledPosterior:
         2 or 3 values per target.
     log_sigmas, constants : ndarray, shape (n_targets,)
         ``sum log spread`` and ``K/2 log(2 pi)`` of each target.
-    time : ndarray, shape (n,), ms
-        The trace's evenly spaced sample times after the stimulus (empty without a trace).
+    time : ndarray, shape (n,), ms, or None
+        The trace's evenly spaced sample times after the stimulus; None without a trace.
     step : float, ms
         Their spacing.
-    data : ndarray, shape (n,), signal units
-        The trace's signal.
+    data : ndarray, shape (n,), signal units, or None
+        The trace's signal; None without a trace.
     trace_noise : int
         :data:`NO_TRACE`, :data:`WHITE` or :data:`AR1`.
     trace_constant : float
@@ -175,9 +177,9 @@ class CompiledPosterior:
     counts: np.ndarray
     log_sigmas: np.ndarray
     constants: np.ndarray
-    time: np.ndarray
+    time: np.ndarray | None
     step: float
-    data: np.ndarray
+    data: np.ndarray | None
     trace_noise: int
     trace_constant: float
 

@@ -640,7 +640,7 @@ class Problem:
             constants.append(0.5 * count * _LOG_2PI)
         prior = self._index["ensemble_prior"]
         if trace is None:
-            time, step, data, noise, constant = np.empty(0), 1.0, np.empty(0), NO_TRACE, 0.0
+            time, step, data, noise, constant = None, 1.0, None, NO_TRACE, 0.0
         else:
             time = np.ascontiguousarray(trace.time_ms, dtype=np.float64)
             step = float(self._index["steps"][0])
