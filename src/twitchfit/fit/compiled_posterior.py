@@ -44,6 +44,25 @@ def _quantity(theta, walker, sources, fixed, index):
     return theta[walker, column] if column >= 0 else fixed[index]
 
 
+@numba.njit(cache=True, inline="always")
+def _gain(theta, walker, sources, fixed):
+    """The model's gain times the scale: signal units per unit shape."""
+    return (_quantity(theta, walker, sources, fixed, _GAIN)
+            * _quantity(theta, walker, sources, fixed, _SCALE))
+
+
+@numba.njit(cache=True, inline="always")
+def _predicted_features(theta, walker, sources, fixed):
+    """t_c (from the stimulus, onset included), t_half and f_peak (signal units) of ``walker``:
+    :meth:`twitchfit.fit.problem.Problem.predicted_features`'s operations."""
+    t_c, t_half, f_peak = unit_shape_features_scalar(
+        _quantity(theta, walker, sources, fixed, _FIRST),
+        _quantity(theta, walker, sources, fixed, _SECOND),
+        _quantity(theta, walker, sources, fixed, _THIRD))
+    return (t_c + _quantity(theta, walker, sources, fixed, _ONSET), t_half,
+            f_peak * _gain(theta, walker, sources, fixed))
+
+
 @numba.njit(cache=True)
 def log_posterior_kernel(u, table, order, sources, fixed, values, spreads, counts, log_sigmas,
                          constants, time, step, data, trace_noise, trace_constant, out):
@@ -66,14 +85,7 @@ def log_posterior_kernel(u, table, order, sources, fixed, values, spreads, count
         count += 1
         if values.shape[0] == 0:
             continue
-        t_c, t_half, f_peak = unit_shape_features_scalar(
-            _quantity(theta, walker, sources, fixed, _FIRST),
-            _quantity(theta, walker, sources, fixed, _SECOND),
-            _quantity(theta, walker, sources, fixed, _THIRD))
-        t_c = t_c + _quantity(theta, walker, sources, fixed, _ONSET)
-        gain = (_quantity(theta, walker, sources, fixed, _GAIN)
-                * _quantity(theta, walker, sources, fixed, _SCALE))
-        f_peak = f_peak * gain
+        t_c, t_half, f_peak = _predicted_features(theta, walker, sources, fixed)
         features = 0.0
         for target in range(values.shape[0]):
             z = (t_c - values[target, 0]) / spreads[target, 0]
@@ -93,8 +105,7 @@ def log_posterior_kernel(u, table, order, sources, fixed, values, spreads, count
             walker = good[i]
             for row, index in enumerate((_FIRST, _SECOND, _THIRD, _ONSET)):
                 inputs[row, i] = _quantity(theta, walker, sources, fixed, index)
-            inputs[4, i] = (_quantity(theta, walker, sources, fixed, _GAIN)
-                            * _quantity(theta, walker, sources, fixed, _SCALE))
+            inputs[4, i] = _gain(theta, walker, sources, fixed)
             inputs[5, i] = _quantity(theta, walker, sources, fixed, _BASELINE)
             inputs[6, i] = _quantity(theta, walker, sources, fixed, _NOISE_AR1)
         sums = np.empty(count)
@@ -120,12 +131,7 @@ def features_residual_kernel(theta, sources, fixed, values, spreads, counts, out
     """The standardised residuals ``(predicted - value) / spread`` of every features target, in
     order, for one parameter set ``theta`` (1, ndim; natural values) into ``out``: those of
     :meth:`twitchfit.fit.problem.Problem.residuals`, bit for bit."""
-    t_c, t_half, f_peak = unit_shape_features_scalar(_quantity(theta, 0, sources, fixed, _FIRST),
-                                                     _quantity(theta, 0, sources, fixed, _SECOND),
-                                                     _quantity(theta, 0, sources, fixed, _THIRD))
-    t_c = t_c + _quantity(theta, 0, sources, fixed, _ONSET)
-    f_peak = f_peak * (_quantity(theta, 0, sources, fixed, _GAIN)
-                       * _quantity(theta, 0, sources, fixed, _SCALE))
+    t_c, t_half, f_peak = _predicted_features(theta, 0, sources, fixed)
     position = 0
     for target in range(values.shape[0]):
         out[position] = (t_c - values[target, 0]) / spreads[target, 0]

@@ -433,9 +433,7 @@ class Problem:
     def residuals(self, theta, noise_sd=None) -> np.ndarray:
         """Weighted residuals ``(model - data) / spread`` for one parameter set (natural values,
         ndim)."""
-        if "compiled" not in self._index:
-            self._index["compiled"] = self.compiled_log_posterior()
-        compiled = self._index["compiled"]
+        compiled = self.compiled_log_posterior()
         if compiled is not None and not self.traces:  # one compiled call, the same numbers
             return compiled.features_residuals(theta)
         parts = self._standardised(np.asarray(theta, dtype=float)[None, :], noise_sd)
@@ -581,7 +579,7 @@ class Problem:
     def compiled_log_posterior(self) -> CompiledPosterior | None:
         """The compiled form of :meth:`log_posterior`
         (:class:`twitchfit.fit.compiled_posterior.CompiledPosterior`), or None where there is
-        none.
+        none; built on the first call and kept (least squares asks for it at every residual).
 
         It exists for a fit of a model with compiled kernels
         (:attr:`~twitchfit.model.base.TwitchModel.compiled_shape`: the biomimetic cascade) to
@@ -592,6 +590,12 @@ class Problem:
         (not computed from varied parameters, as the cascade's amplitude is from a varied
         k1_star).
         """
+        if "compiled" not in self._index:
+            self._index["compiled"] = self._build_compiled_log_posterior()
+        return self._index["compiled"]
+
+    def _build_compiled_log_posterior(self) -> CompiledPosterior | None:
+        """:meth:`compiled_log_posterior`, built from the problem's tables."""
         uniform = [step is not None for step in self._index["steps"]]
         rates, gain = self.model.compiled_shape, self.model.compiled_gain
         if (type(self) is not Problem or not rates or not (self.features or self.traces)
