@@ -36,8 +36,8 @@ from scipy.optimize import brentq
 
 from twitchfit import PAPER_FEATURES, PAPER_PARAMETERS, TwitchFeatures, twitch_features
 from twitchfit.errors import ParameterError
-from twitchfit.model.closed_form import force
-from twitchfit.model.features import force_shape_factor
+from twitchfit.model.closed_form import force, scaled_dd2, scaled_dd3
+from twitchfit.model.features import _divided_differences, force_shape_factor
 from twitchfit.model.parameters import PARAMETER_NAMES
 from twitchfit.model.reference import features_from_grid, paper_script_features
 
@@ -54,6 +54,25 @@ def test_features_match_mpmath_root_finding(rate_triple, mp_reference):
     exact = mp_reference.features(*parameters, computed.t_c, computed.t_half)
     for name, reference in zip(("t_c", "t_half", "f_peak"), exact):
         assert mp_reference.relative_error(getattr(computed, name), reference) <= MP_TOLERANCE, name
+
+
+@pytest.mark.parametrize("rates", [(0.3, 0.06, 0.017), (0.05, 0.05, 0.2), (0.2, 0.05, 0.05),
+                                   (0.05, 0.2, 0.05), (0.05, 0.05, 0.05), (0.4, 0.4, 0.01),
+                                   (0.01, 0.4, 0.4), (3.0, 0.002, 0.02), (0.05, 0.050001, 0.9)])
+@pytest.mark.parametrize("t", [0.5, 20.0, 300.0])
+def test_divided_differences_from_two_expm1_calls_match_the_direct_formulas(rates, t):
+    """The features' evaluation (two expm1 calls for the recurrence, then identities) against
+    scaled_dd2, scaled_dd3 and exp, for every order of the rates and coinciding pairs (which pair
+    is |k1 - k2| depends on where k3 sits): within 8 ulps times ``max(1, (fast - slow) t)``, the
+    conditioning of an exponential of that argument (the closed form's own error bound)."""
+    ulps = 8 * 2.0 ** -52 * max(1.0, (max(rates) - min(rates)) * t)
+    for k1, k2, k3 in set(itertools.permutations(rates)):
+        slow12 = min(k1, k2)
+        expected = (scaled_dd2(k1, k2, t), scaled_dd3(k1, k2, k3, t),
+                    math.exp(-(k1 - slow12) * t), math.exp(-(slow12 - min(k1, k2, k3)) * t))
+        computed = _divided_differences(t, k1, k2, k3)
+        for name, value, reference in zip(("m2", "m3", "decay1", "decay3"), computed, expected):
+            assert value == pytest.approx(reference, rel=ulps, abs=0.0), (name, k1, k2, k3)
 
 
 # --- shapes -------------------------------------------------------------------------------------

@@ -392,7 +392,7 @@ def test_failed_write_leaves_the_old_folder_intact(frog_result, monkeypatch, tmp
     folder = write_result(frog_result, tmp_path)
     before = {p.name: p.read_bytes() for p in folder.iterdir()}
 
-    def broken(figure, path):
+    def broken(figure, path, **options):
         raise OSError(28, "No space left on device", str(path))
 
     monkeypatch.setattr(twitchfit.plots, "save_figure", broken)

@@ -10,6 +10,7 @@ import re
 from pathlib import Path
 
 import numpy as np
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
@@ -42,14 +43,19 @@ def check_figure_path(path, field: str = "plot") -> Path:
     return path
 
 
-def save_figure(figure: Figure, path, dpi: int = 120) -> Path:
-    """Write ``figure`` to ``path`` (format from the suffix) atomically and return the path."""
+def save_figure(figure: Figure, path, dpi: int = 120, crop: bool = True) -> Path:
+    """Write ``figure`` to ``path`` (format from the suffix) atomically and return the path.
+
+    With ``crop`` the image is cropped to what is drawn (``bbox_inches="tight"``), which draws the
+    figure twice; a figure its builder has laid out (the result folder's figures: ``tight_layout``
+    or the corner package's margins) is written as laid out, in one draw.
+    """
     from .files import atomic_path
 
     path = Path(path)
     check_figure_path(path)
     with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=dpi, bbox_inches="tight")
+        figure.savefig(temporary, dpi=dpi, bbox_inches="tight" if crop else None)
     return path
 
 
@@ -370,7 +376,12 @@ def chains_figure(posterior, units=None):
         steps = np.append(steps, chain.shape[0] - 1)
     labels = _labels(posterior.names, units or {})
     for j, ax in enumerate(axes):
-        ax.plot(steps, chain[steps, :, j], color="k", alpha=0.15, lw=0.4)
+        # one collection of the walkers' lines (one artist: a third less drawing time than a line
+        # per walker, the same picture)
+        ax.add_collection(LineCollection(
+            [np.column_stack([steps, chain[steps, walker, j]]) for walker in range(chain.shape[1])],
+            colors="k", alpha=0.15, linewidths=0.4))
+        ax.autoscale_view()
         ax.axvspan(0, posterior.burn, color="tab:orange", alpha=0.15)
         ax.set_ylabel(labels[j], fontsize=8)
     axes[0].set_title(f"{chain.shape[1]} walkers, {chain.shape[0]} steps; burn-in {posterior.burn} "

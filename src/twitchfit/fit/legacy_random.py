@@ -31,7 +31,7 @@ _LOWER_MASK = 0x7FFFFFFF
 _WORD = 0xFFFFFFFF
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _twist(key, i, j, k):
     """MT19937's recurrence for word ``i`` from words ``i`` and ``j`` (= i + 1) and ``k``."""
     y = (np.int64(key[i]) & _UPPER_MASK) | (np.int64(key[j]) & _LOWER_MASK)
@@ -41,17 +41,15 @@ def _twist(key, i, j, k):
     key[i] = np.uint32(value & _WORD)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _regenerate(key):
-    """``mt19937_gen``: the next 624 words of the key."""
-    for i in range(_N - _M):
-        _twist(key, i, i + 1, i + _M)
-    for i in range(_N - _M, _N - 1):
-        _twist(key, i, i + 1, i + _M - _N)
-    _twist(key, _N - 1, 0, _M - 1)
+    """``mt19937_gen``: the next 624 words of the key (one loop, so that its inlined copies stay
+    small)."""
+    for i in range(_N):
+        _twist(key, i, i + 1 if i < _N - 1 else 0, i + _M if i < _N - _M else i + _M - _N)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def next_word(key, position) -> int:
     """``mt19937_next32``: the next tempered 32-bit word, as an int64."""
     if position[0] >= _N:
@@ -67,7 +65,7 @@ def next_word(key, position) -> int:
     return y
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def random_double(key, position) -> float:
     """``RandomState.random_sample()``: a double in [0, 1) from two words (53 bits)."""
     a = next_word(key, position) >> 5
@@ -75,7 +73,7 @@ def random_double(key, position) -> float:
     return (a * 67108864.0 + b) / 9007199254740992.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _mask(largest):
     """The smallest all-ones bit mask >= ``largest`` (``gen_mask``)."""
     mask = largest
@@ -87,7 +85,7 @@ def _mask(largest):
     return mask
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def random_at_most(key, position, largest) -> int:
     """An integer uniform on [0, largest] by masked rejection on 32-bit words (``largest`` below
     2**32 - 1): the legacy bounded integers and ``random_interval`` alike; no draw when
@@ -101,13 +99,13 @@ def random_at_most(key, position, largest) -> int:
             return value
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def random_below(key, position, n) -> int:
     """One element of ``RandomState.randint(n, size=...)``: uniform on [0, n)."""
     return random_at_most(key, position, n - 1)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def shuffle_in_place(key, position, values):
     """``RandomState.shuffle`` of a one-dimensional array."""
     for i in range(values.shape[0] - 1, 0, -1):

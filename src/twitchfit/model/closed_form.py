@@ -41,7 +41,7 @@ from ..errors import ParameterError
 from .parameters import PARAMETER_NAMES, resolve_parameters
 
 #: Spread of the points below which e[x1, x2, x3] is summed as a Taylor series.
-_SERIES_SPREAD = 1.0
+SERIES_SPREAD = 1.0
 #: Terms of that series: with points within 2/3 of their mean the truncation error is below 1e-16.
 _SERIES_TERMS = 17
 
@@ -55,7 +55,7 @@ def phi1(z):
 
 
 @numba.njit(cache=True, inline="always")
-def _sort3_descending(a, b, c):
+def sort3_descending(a, b, c):
     """Return ``a, b, c`` sorted so that the first is the largest (exact: no arithmetic)."""
     if a < b:
         a, b = b, a
@@ -91,9 +91,9 @@ def scaled_dd3(ka, kb, kc, t):
     t : float
         Time, ms, non-negative.
     """
-    fast, middle, slow = _sort3_descending(ka, kb, kc)
+    fast, middle, slow = sort3_descending(ka, kb, kc)
     spread = (fast - slow) * t
-    if spread >= _SERIES_SPREAD:
+    if spread >= SERIES_SPREAD:
         # x1 = -fast t <= x2 = -middle t <= x3 = -slow t; everything scaled by exp(x3).
         upper = phi1(-(middle - slow) * t)
         lower = math.exp(-(middle - slow) * t) * phi1(-(fast - middle) * t)

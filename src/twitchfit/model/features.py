@@ -8,11 +8,12 @@ unimodal. So
 - the half-relaxation point ``t_c + t_half`` is the single root after the peak of
   ``log F(t) - log(F_peak / 2)``, a concave decreasing function there.
 
-Both are solved with Newton's method on scale-free ratios of the exact solution (``k1_star P / C``
+Both are solved with Halley's method on scale-free ratios of the exact solution (``k1_star P / C``
 and ``k2_star C / F``, which never overflow or underflow), kept inside a bracket with bisection as a
 fall-back, to full double precision. Nothing is read off a sampled grid. For the half-relaxation
-root, log-concavity gives a start on the left of the root (``t_c + ln 2 / k_slowest``), after which
-Newton's iterates on a concave function approach the root monotonically from the right.
+root, log-concavity gives a start on the left of the root (``t_c + ln 2 / k_slowest``). Each
+iterate evaluates the solution's divided differences from two ``expm1`` calls (see
+:func:`_divided_differences`), about three iterates per root.
 """
 from __future__ import annotations
 
@@ -23,7 +24,15 @@ import numba
 import numpy as np
 
 from ..errors import ParameterError
-from .closed_form import broadcast_flat, first_invalid, raise_invalid, scaled_dd2, scaled_dd3
+from .closed_form import (
+    SERIES_SPREAD,
+    broadcast_flat,
+    first_invalid,
+    raise_invalid,
+    scaled_dd2,
+    scaled_dd3,
+    sort3_descending,
+)
 from .parameters import PARAMETER_NAMES, PARAMETER_UNITS, resolve_parameters
 
 _MAX_ITERATIONS = 100
@@ -34,6 +43,58 @@ _LN2 = math.log(2.0)
 
 
 @numba.njit(cache=True, inline="always")
+def _exp_and_expm1(z):
+    """``(exp(z), exp(z) - 1)`` for ``z <= 0``, each to about an ulp, from one call: the one of
+    ``exp`` and ``expm1`` whose result is the larger in magnitude, the other by adding or
+    subtracting 1 (without cancellation: below ``-ln 2`` ``exp(z) < 1/2``, above it
+    ``exp(z) >= 1/2``)."""
+    if z < -_LN2:
+        value = math.exp(z)
+        return value, value - 1.0
+    minus_one = math.expm1(z)
+    return 1.0 + minus_one, minus_one
+
+
+@numba.njit(cache=True, inline="always")
+def _divided_differences(t, k1, k2, k3):
+    """Return ``(m2, m3, decay1, decay3)`` at ``t > 0``.
+
+    ``m2 = scaled_dd2(k1, k2, t)`` and ``m3 = scaled_dd3(k1, k2, k3, t)`` (see
+    :mod:`twitchfit.model.closed_form`), ``decay1 = exp(-(k1 - min(k1, k2)) t)`` and ``decay3 =
+    exp(-(min(k1, k2) - min(k1, k2, k3)) t)``. Where the rates spread by at least one unit of
+    ``1/t`` (the divided-difference recurrence of ``scaled_dd3``) all four come from two
+    exponentials: every exponent is ``-(middle - slow) t``, ``-(fast - middle) t`` or their sum,
+    and ``expm1(x + y) = expm1(x) + expm1(y) + expm1(x) expm1(y)`` (terms of one sign apart from a
+    product no larger than either, so a few ulps at most). Within a few ulps of the direct
+    formulas (``tests/test_features.py``).
+    """
+    fast, middle, slow = sort3_descending(k1, k2, k3)
+    spread = (fast - slow) * t
+    if spread < SERIES_SPREAD:
+        slow12 = min(k1, k2)
+        return (scaled_dd2(k1, k2, t), scaled_dd3(k1, k2, k3, t),
+                math.exp(-(k1 - slow12) * t), math.exp(-(slow12 - slow) * t))
+    lower_exponent = -(middle - slow) * t
+    upper_exponent = -(fast - middle) * t
+    lower_exp, lower_m1 = _exp_and_expm1(lower_exponent)
+    upper_exp, upper_m1 = _exp_and_expm1(upper_exponent)
+    lower_phi = 1.0 if lower_exponent == 0.0 else lower_m1 / lower_exponent
+    upper_phi = 1.0 if upper_exponent == 0.0 else upper_m1 / upper_exponent
+    m3 = (lower_phi - lower_exp * upper_phi) / spread
+    # |k1 - k2| is the difference of the two rates other than k3
+    if k3 == slow:
+        m2, pair_exp = upper_phi, upper_exp
+    elif k3 == fast:
+        m2, pair_exp = lower_phi, lower_exp
+    else:
+        m2 = (lower_m1 + upper_m1 + lower_m1 * upper_m1) / -spread
+        pair_exp = lower_exp * upper_exp
+    decay1 = pair_exp if k1 > k2 else 1.0
+    decay3 = lower_exp if k3 < min(k1, k2) else 1.0
+    return m2, m3, decay1, decay3
+
+
+@numba.njit(cache=True, inline="always")
 def _ratios(t, k1, k2, k3):
     """Return ``(Q, R, log_shape)`` at ``t > 0``.
 
@@ -41,20 +102,15 @@ def _ratios(t, k1, k2, k3):
     plus the slowest rate times t, where ``A = p0 k1_star k2_star``; all independent of k1_star,
     k2_star, p0.
     """
-    slow12 = min(k1, k2)
-    slowest = min(slow12, k3)
-    m2 = scaled_dd2(k1, k2, t)
-    m3 = scaled_dd3(k1, k2, k3, t)
-    q = math.exp(-(k1 - slow12) * t) / (t * m2)
-    r = math.exp(-(slow12 - slowest) * t) * m2 / (t * m3)
-    return q, r, math.log(m3)
+    m2, m3, decay1, decay3 = _divided_differences(t, k1, k2, k3)
+    return decay1 / (t * m2), decay3 * m2 / (t * m3), math.log(m3)
 
 
 @numba.njit(cache=True, inline="always")
 def _log_force_shape(t, k1, k2, k3):
     """``log(F / A)`` at ``t > 0`` with ``A = p0 k1_star k2_star``."""
-    slowest = min(k1, k2, k3)
-    return 2.0 * math.log(t) - slowest * t + math.log(scaled_dd3(k1, k2, k3, t))
+    m3 = _divided_differences(t, k1, k2, k3)[1]
+    return 2.0 * math.log(t) - min(k1, k2, k3) * t + math.log(m3)
 
 
 @numba.njit(cache=True)
@@ -95,14 +151,15 @@ def contraction_time_scalar(k1, k2, k3):
 
 
 @numba.njit(cache=True)
-def half_relaxation_point_scalar(t_peak, k1, k2, k3):
+def half_relaxation_point_scalar(t_peak, log_peak_shape, k1, k2, k3):
     """Time (ms after the stimulus) at which the force has fallen to half its peak.
 
     Halley's method on ``h(t) = log F(t) - log(F_peak / 2)``, concave and decreasing after the peak,
     from ``t_peak + ln 2 / k_slowest`` (left of the root by log-concavity), kept inside a bracket.
+    ``log_peak_shape`` is ``_log_force_shape`` at ``t_peak`` (the caller has it for the peak force).
     """
     slowest = min(k1, k2, k3)
-    target = _log_force_shape(t_peak, k1, k2, k3) - _LN2
+    target = log_peak_shape - _LN2
     t = t_peak + _LN2 / slowest
     lower = t_peak
     upper = math.inf
@@ -134,8 +191,9 @@ def unit_shape_features_scalar(k1, k2, k3):
     """``(t_c, t_half, f_peak)`` of the unit-amplitude shape for valid rates (1/ms): ms, ms and
     model force units per unit amplitude; for compiled callers (no checks)."""
     peak = contraction_time_scalar(k1, k2, k3)
-    return (peak, half_relaxation_point_scalar(peak, k1, k2, k3) - peak,
-            math.exp(_log_force_shape(peak, k1, k2, k3)))
+    log_peak_shape = _log_force_shape(peak, k1, k2, k3)
+    return (peak, half_relaxation_point_scalar(peak, log_peak_shape, k1, k2, k3) - peak,
+            math.exp(log_peak_shape))
 
 
 @numba.njit(cache=True)

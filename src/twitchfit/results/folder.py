@@ -60,13 +60,14 @@ def write_result(result, out_dir, figures: bool = True, before_publish=None) -> 
             save_figure(fit_figure(problem, result.prepared.prepared_traces, least.values,
                                    result.posterior,
                                    title=f"{result.spec.title} [{result.status}]"),
-                        partial / "fit.png")
+                        partial / "fit.png", crop=False)
             files["figures"]["fit"] = "fit.png"
             # the numbers of fit.png, for the report's zoomable twitch and its CSV download
             predictive_table(problem, result.prepared.prepared_traces, least.values,
                              result.posterior).to_csv(partial / PREDICTIVE_FILE, index=False)
         if figures and problem.traces:
-            save_figure(residuals_figure(problem, least.values), partial / "residuals.png")
+            save_figure(residuals_figure(problem, least.values), partial / "residuals.png",
+                        crop=False)
             files["figures"]["residuals"] = "residuals.png"
         if result.posterior is not None:
             if figures:
@@ -74,8 +75,8 @@ def write_result(result, out_dir, figures: bool = True, before_publish=None) -> 
                 drawn, values = _figure_columns(result.posterior, problem, least.values)
                 save_figure(corner_figure(drawn, values, units,
                                           [log_scale.get(name, False) for name in drawn.names]),
-                            partial / "corner.png")
-                save_figure(chains_figure(drawn, units), partial / "chains.png")
+                            partial / "corner.png", crop=False)
+                save_figure(chains_figure(drawn, units), partial / "chains.png", crop=False)
                 files["figures"].update({"corner": "corner.png", "chains": "chains.png"})
             _write_netcdf(inference_data(result, summary.units), partial / POSTERIOR_FILE,
                           final / POSTERIOR_FILE)
