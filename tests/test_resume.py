@@ -117,6 +117,32 @@ def test_interrupt_inside_a_convergence_check_is_checked_on_resume(prepared, uni
     _assert_same_posterior(_resumed(prepared, checkpoint), uninterrupted)
 
 
+def test_a_check_writes_the_chain_only_when_the_write_is_a_tenth_of_the_time_since(
+        monkeypatch, tmp_path):
+    """flush_if_due on a fake clock: the first check writes; later ones only once the time since
+    the last write is WRITE_COST_RATIO times that write's duration."""
+    from twitchfit.fit import checkpoint as module
+
+    clock = {"now": 100.0}
+    writes = []
+
+    def timed_flush(self, history, widened):
+        writes.append(clock["now"])
+        clock["now"] += 0.5  # every write takes 0.5 s
+
+    monkeypatch.setattr(module.time, "perf_counter", lambda: clock["now"])
+    monkeypatch.setattr(module.Checkpoint, "flush", timed_flush)
+    checkpoint = Checkpoint(tmp_path / "x.chain.h5", {})
+    done = []
+    for gap in (0.0, 1.0, 3.9, 0.2, 1.0, 6.0):  # seconds of sampling before each check
+        clock["now"] += gap
+        done.append(checkpoint.flush_if_due([], False))
+    # 0.5 s writes: due again 5 s after the end of the last write
+    assert module.WRITE_COST_RATIO == 10.0
+    assert done == [True, False, False, True, False, True]
+    assert writes == pytest.approx([100.0, 105.6, 113.1], abs=1e-9)
+
+
 def test_checkpoint_is_readable_by_emcee(prepared, uninterrupted, tmp_path):
     import emcee
 

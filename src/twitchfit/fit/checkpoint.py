@@ -4,9 +4,12 @@
 :class:`Checkpoint` is an emcee backend: the sampler stores its steps in it
 (``emcee.EnsembleSampler(..., backend=checkpoint)``), in memory like emcee's default
 :class:`emcee.backends.Backend`, and :meth:`Checkpoint.flush` writes the whole chain to
-``OUT/<name>.chain.h5`` in one block, every ``check_every`` steps and when the run is interrupted
-(Ctrl-C, SIGTERM). The file has the layout of emcee's :class:`emcee.backends.HDFBackend` (it is made
-by that backend's ``reset`` and read back through its public getters), so
+``OUT/<name>.chain.h5`` in one block: at a convergence check once the time since the last write is
+at least :data:`WRITE_COST_RATIO` times what that write took (:meth:`Checkpoint.flush_if_due`: the
+first check always writes, and the writes cost at most about a tenth of the run however short the
+steps between checks are), and always when the run is interrupted (Ctrl-C, SIGTERM). The file has
+the layout of emcee's :class:`emcee.backends.HDFBackend` (it is made by that backend's ``reset``
+and read back through its public getters), so
 ``emcee.backends.HDFBackend(path, read_only=True).get_chain()`` reads it. Steps are not written
 through ``HDFBackend.save_step``, which opens the file at every step (2.9 ms per step measured here:
 about 19 s added to the 4 s frog fit's 6500 steps).
@@ -24,6 +27,7 @@ A checkpoint is removed when its fit's result folder has been written.
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,6 +45,10 @@ GROUP = "mcmc"
 FINGERPRINT_ATTRIBUTE = "twitchfit_fingerprint"
 #: Attribute holding the convergence-check history and start details (JSON).
 STATE_ATTRIBUTE = "twitchfit_state"
+#: A check writes the chain only when the time since the last write is at least this many times
+#: that write's duration (a rewrite of the whole chain grows with it; a short fit's steps between
+#: two checks can take less time than the write).
+WRITE_COST_RATIO = 10.0
 
 
 def checkpoint_path(out_dir, name: str) -> Path:
@@ -102,6 +110,21 @@ class Checkpoint(emcee.backends.Backend):
         super().__init__()
         self.path = Path(path)
         self.fingerprint = dict(fingerprint)
+        self._written_at = None  # time.perf_counter() at the end of the last write
+        self._write_seconds = 0.0
+
+    def flush_if_due(self, tau_history, ball_widened: bool) -> bool:
+        """:meth:`flush` at a convergence check if none was written yet or the time since the
+        last write is at least :data:`WRITE_COST_RATIO` times that write's; returns whether it
+        wrote. A kill (SIGKILL) loses the steps since the last write."""
+        now = time.perf_counter()
+        if (self._written_at is not None
+                and now - self._written_at < WRITE_COST_RATIO * self._write_seconds):
+            return False
+        self.flush(tau_history, ball_widened)
+        self._written_at = time.perf_counter()
+        self._write_seconds = self._written_at - now
+        return True
 
     def exists(self) -> bool:
         """Whether the file exists."""

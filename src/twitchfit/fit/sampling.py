@@ -294,7 +294,7 @@ def sample_posterior(problem: Problem, centre, settings, progress=None,
                     if check(sampler.iteration):
                         break
                     if checkpoint is not None:
-                        checkpoint.flush(history, widened)
+                        checkpoint.flush_if_due(history, widened)
     except KeyboardInterrupt:
         bar.close()
         if checkpoint is not None:
