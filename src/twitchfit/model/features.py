@@ -12,8 +12,8 @@ Both are solved with Halley's method on scale-free ratios of the exact solution 
 and ``k2_star C / F``, which never overflow or underflow), kept inside a bracket with bisection as a
 fall-back, to full double precision. Nothing is read off a sampled grid. For the half-relaxation
 root, log-concavity gives a start on the left of the root (``t_c + ln 2 / k_slowest``). Each
-iterate evaluates the solution's divided differences from two ``expm1`` calls (see
-:func:`_divided_differences`), about three iterates per root.
+iterate evaluates the solution's divided differences from two exponentials (see
+:func:`_divided_differences`); a root takes about three iterates.
 """
 from __future__ import annotations
 
